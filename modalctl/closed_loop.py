@@ -1,0 +1,104 @@
+"""Closed loops of the full n-DOF structure with a modal controller.
+
+The plant used to judge a design is always the full structure, never the
+R controlled modes alone, so that spillover into the uncontrolled modes is
+part of every response computed from these systems.
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from .controller import ModalController
+from .plant import output_names, plant, signal_names
+from .structure import Structure
+
+__all__ = ["closed_loop", "INTERCONNECT_LIMIT"]
+
+# control.interconnect builds the loop symbolically from the named signals;
+# it takes seconds at ~1000 states, so above this many DOFs the same
+# matrices are assembled directly (the tests check both routes agree).
+INTERCONNECT_LIMIT = 100
+
+
+def closed_loop(structure: Structure, controller: ModalController | None = None,
+                *, method: str = "auto", name: str | None = None) -> ct.StateSpace:
+    """The structure with the controller in feedback, as a `StateSpace`.
+
+    With u = -K [z; v] the loop is x' = (A - B_u K) x + B_g a_g. The
+    controller may have been designed on another (nominal) model of the
+    same size: this evaluates a design on a perturbed structure.
+
+    Parameters
+    ----------
+    structure : Structure
+        The structure the controller acts on (n DOFs, m actuators).
+    controller : ModalController, optional
+        The controller; None gives the uncontrolled structure with the same
+        signals (``u[j]`` identically zero) so the two compare directly.
+    method : {"auto", "interconnect", "direct"}, optional
+        ``"interconnect"``: `control.interconnect` of `plant` and
+        ``controller.statespace`` by signal name; ``"direct"``: the same
+        matrices assembled directly (fast for large models); ``"auto"``:
+        interconnect up to 100 DOFs.
+    name : str, optional
+
+    Returns
+    -------
+    StateSpace
+        Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
+        (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); states ``z[i]``,
+        ``v[i]``.
+
+    Raises
+    ------
+    TypeError
+        If the arguments are not a Structure and a ModalController.
+    ValueError
+        If the controller's n or m differ from the structure's, or the method
+        is unknown.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
+    >>> cl.ninputs, cl.noutputs
+    (1, 30)
+    """
+    if not isinstance(structure, Structure):
+        raise TypeError(f"structure must be a modalctl.Structure, got "
+                        f"{type(structure).__name__}")
+    if controller is not None and not isinstance(controller, ModalController):
+        raise TypeError(f"controller must be a ModalController (from imsc or "
+                        f"mimsc) or None, got {type(controller).__name__}")
+    if method not in ("auto", "interconnect", "direct"):
+        raise ValueError(f"method must be 'auto', 'interconnect' or 'direct', "
+                         f"got {method!r}")
+    n, m = structure.n, structure.m
+    if controller is not None:
+        cs = controller.structure
+        if (cs.n, cs.m) != (n, m):
+            raise ValueError(f"the controller was designed for n={cs.n} DOFs and "
+                             f"m={cs.m} actuators, the structure has n={n}, m={m}")
+    label = name or (f"{controller.kind} closed loop" if controller is not None
+                     else "uncontrolled")
+    P = plant(structure)
+    outputs = output_names(n, m)
+    if method == "auto":
+        method = "interconnect" if n <= INTERCONNECT_LIMIT else "direct"
+    if controller is not None and method == "interconnect":
+        return ct.interconnect([P, controller.statespace], inplist=["ag"],
+                               outlist=outputs, inputs=["ag"], outputs=outputs,
+                               states=signal_names("z", n) + signal_names("v", n),
+                               name=label)
+    A, B, C, D = (np.asarray(x) for x in (P.A, P.B, P.C, P.D))
+    K = controller.K if controller is not None else np.zeros((m, 2 * n))
+    Bu, Bg = B[:, :m], B[:, m:]
+    Du, Dg = D[:, :m], D[:, m:]
+    Acl = A - Bu @ K
+    Ccl = np.vstack([C - Du @ K, -K])
+    Dcl = np.vstack([Dg, np.zeros((m, 1))])
+    return ct.ss(Acl, Bg, Ccl, Dcl, inputs=["ag"], outputs=outputs,
+                 states=signal_names("z", n) + signal_names("v", n), name=label)

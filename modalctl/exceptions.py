@@ -1,0 +1,33 @@
+"""Exceptions and warnings raised by modalctl.
+
+Every error that modalctl raises for bad input is a `ValueError` or a
+`TypeError` (or a subclass of one of them), so callers can catch the
+standard types; the subclasses below let them be told apart.
+"""
+
+__all__ = ["ModalctlWarning", "SpilloverWarning", "DampingCouplingWarning",
+           "RepeatedFrequencyWarning", "RecordFormatError", "DesignError"]
+
+
+class ModalctlWarning(UserWarning):
+    """Base class of the warnings modalctl issues."""
+
+
+class SpilloverWarning(ModalctlWarning):
+    """A design that was asked to eliminate spillover cannot do so exactly."""
+
+
+class DampingCouplingWarning(ModalctlWarning):
+    """The damping matrix couples the modes (non-classical damping)."""
+
+
+class RepeatedFrequencyWarning(ModalctlWarning):
+    """Two natural frequencies are equal or nearly so; mode order is ambiguous."""
+
+
+class RecordFormatError(ValueError):
+    """A ground-motion record file is malformed or inconsistent with its header."""
+
+
+class DesignError(ValueError):
+    """A controller cannot be designed as asked (infeasible or unstable)."""

@@ -1,0 +1,172 @@
+"""Independent modal space control (IMSC), paper Sections 2-3 (Eqs. 4-22)."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from . import _validation as val
+from .controller import (ModalController, allocation_matrix, modal_model_for,
+                         spillover_index)
+from .exceptions import DesignError
+from .modal_analysis import ModalModel
+from .modal_lqr import imsc_mode_gains, lqr_checked, mode_system
+from .structure import Structure
+
+__all__ = ["imsc"]
+
+METHODS = ("closed-form", "lqr")
+
+
+def mode_weights(Q: Any, R: Any, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-mode (R, 2, 2) state weights and (R,) control weights.
+
+    Q may be a 2x2 matrix or a pair (the diagonal) shared by all modes, or
+    one of those per mode; R a scalar or one value per mode.
+    """
+    try:
+        Qa = np.array(Q, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"Q must be a 2x2 matrix, a pair (its diagonal) or one "
+                        f"of those per mode, got {Q!r}") from None
+    if Qa.shape == (2,) or Qa.shape == (2, 2):
+        Qa = np.broadcast_to(Qa, (n_modes,) + Qa.shape)
+    if Qa.shape == (n_modes, 2):
+        Qa = np.stack([np.diag(q) for q in Qa])
+    if Qa.shape != (n_modes, 2, 2):
+        raise ValueError(f"Q must be 2x2, a pair, or one per controlled mode "
+                         f"({n_modes}), got shape {Qa.shape}")
+    Qs = np.stack([val.check_weight(q, f"Q of controlled mode {k}", 2,
+                                    definite=False) for k, q in enumerate(Qa)])
+    Ra = val.as_vector(R, "R", length=n_modes)
+    bad = np.flatnonzero(Ra <= 0)
+    if bad.size:
+        raise ValueError(f"R must be positive: R = {Ra[bad[0]]:g} for controlled "
+                         f"mode {int(bad[0])}")
+    return Qs, Ra
+
+
+def modal_gains(mm: ModalModel, idx: tuple, Q: np.ndarray, R: np.ndarray,
+                method: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """(g1, g2, residual) for every controlled mode, by closed form or lqr."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    g1, g2 = np.empty(len(idx)), np.empty(len(idx))
+    worst = 0.0
+    for k, j in enumerate(idx):
+        w, xi = mm.omega[j], mm.xi[j]
+        if method == "closed-form":
+            g1[k], g2[k] = imsc_mode_gains(w, xi, Q[k], R[k])
+        else:
+            gain, res = lqr_checked(mode_system(w, xi), np.array([[0.0], [1.0]]),
+                                    Q[k], np.array([[R[k]]]))
+            g1[k], g2[k] = gain[0]
+            worst = max(worst, res)
+    return g1, g2, worst
+
+
+def check_stable(mm: ModalModel, idx: tuple, g1: np.ndarray, g2: np.ndarray,
+                 kind: str) -> None:
+    """Raise DesignError unless every controlled mode is asymptotically stable.
+
+    A mode's closed loop q'' + (2 xi omega + g2) q' + (omega^2 + g1) q = 0
+    is stable iff both coefficients are positive; a zero weight on a rigid
+    or undamped mode leaves it marginally stable.
+    """
+    damp = mm.two_xi_omega[list(idx)] + g2
+    stiff = mm.omega[list(idx)] ** 2 + g1
+    bad = np.flatnonzero((damp <= 0) | (stiff <= 0))
+    if bad.size:
+        j = idx[int(bad[0])]
+        raise DesignError(f"{kind} design leaves controlled mode {j} unstable or "
+                          f"marginally stable (closed-loop damping "
+                          f"{damp[bad[0]]:.3g} 1/s, stiffness {stiff[bad[0]]:.3g} "
+                          f"1/s^2): give it a positive weight in Q")
+
+
+def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
+         R: Any, *, allocation: str = "pinv", weight: Any = None,
+         normalization: str | None = None,
+         method: str = "closed-form") -> ModalController:
+    """Design an independent modal space controller (IMSC), Eqs. (13)-(22).
+
+    Each controlled mode j gets the LQR law V_j = -g1_j q_j - g2_j q_j'
+    minimising the integral of Y_j^T Q_j Y_j + R_j V_j^2 (Eq. 15), with
+    Y_j = (q_j, q_j') and V_j the modal control force (m/s^2 per unit
+    modal coordinate). The modal forces are mapped to the actuators by
+    u = P V_c, where P is a right inverse of L_c = M_c*^-1 Phi_c^T D (Eq. 6).
+    The paper's Eq. (7), (L_c^T L_c)^-1 L_c^T, does not exist when m > R
+    (L_c^T L_c is singular); the valid minimum-norm inverse is used instead.
+    The forces that P V_c puts into the uncontrolled modes are the
+    spillover (Eq. 11), measured by `spillover`.
+
+    Parameters
+    ----------
+    structure : Structure or ModalModel
+        The structure, or its modal model (whose normalisation is then used).
+    modes : int or sequence of int
+        The number R of controlled modes (the first R), or their zero-based
+        indices.
+    Q : array_like
+        State weight: a 2x2 matrix, a pair (its diagonal), or one of those
+        per controlled mode. Positive semi-definite.
+    R : float or array_like
+        Weight on the modal force (> 0), shared or one per controlled mode.
+    allocation : {"pinv", "weighted", "mass"}, optional
+        ``"pinv"`` (default): Moore-Penrose right inverse
+        L_c^T (L_c L_c^T)^-1 (minimum-norm actuator forces). ``"weighted"``:
+        minimises u^T W u with ``weight`` = W (m x m, positive definite).
+        ``"mass"``: W = D^T M^-1 D (the MIMSC weighting).
+    weight : (m, m) array_like, optional
+        W for ``allocation="weighted"``.
+    normalization : {"unit", "mass", "max"}, optional
+        Mode-shape normalisation (default ``"unit"``, the paper's). The
+        weights act on modal coordinates, so the same Q and R give different
+        designs under different normalisations.
+    method : {"closed-form", "lqr"}, optional
+        ``"closed-form"``: the paper's Eqs. (19)-(22) (diagonal Q only);
+        ``"lqr"``: `control.lqr` on each mode's 2x2 system with a checked
+        Riccati residual. The two agree to round-off.
+
+    Returns
+    -------
+    ModalController
+
+    Raises
+    ------
+    ValueError
+        For malformed weights (shape, symmetry, definiteness, R <= 0), mode
+        indices out of range or repeated, an unknown method or allocation.
+    DesignError
+        If m < R (Appendix B), the actuators cannot excite the controlled
+        modes independently, or a controlled mode stays unstable.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.imsc(b, 1, Q=[[57.2, 0], [0, 1]], R=2.0)
+    >>> [round(float(g), 4) for g in (c.g1[0], c.g2[0])]
+    [0.2492, 0.8593]
+    """
+    mm, idx = modal_model_for(structure, modes, normalization)
+    Qs, Rs = mode_weights(Q, R, len(idx))
+    W = None
+    if allocation == "weighted":
+        if weight is None:
+            raise ValueError("allocation='weighted' needs weight= (an m x m "
+                             "positive definite matrix)")
+        W = val.check_weight(weight, "weight", mm.structure.m, definite=True)
+    elif weight is not None:
+        raise ValueError(f"weight is used only with allocation='weighted', not "
+                         f"{allocation!r}")
+    g1, g2, res = modal_gains(mm, idx, Qs, Rs, method)
+    check_stable(mm, idx, g1, g2, "IMSC")
+    P = allocation_matrix(mm, idx, allocation, W)
+    design = dict(method=method, Q=np.array(Q, dtype=float).tolist(),
+                  R=np.array(R, dtype=float).tolist(), allocation=allocation,
+                  weight=None if W is None else W.tolist(),
+                  normalization=mm.normalization, modes=list(idx))
+    return ModalController("IMSC", mm, idx, g1, g2, P, Qs, Rs, design,
+                           spillover_index(mm, idx, P), res)

@@ -1,0 +1,432 @@
+"""Structural models M z'' + C z' + K z = D u - M r a_g (paper Eq. 1).
+
+`Structure` holds the matrices of a linear structure with n degrees of
+freedom (DOFs) and m actuators; `shear_building` builds the lumped-mass
+shear building of the paper's examples, and `floor_actuators` /
+`interstory_actuators` give the usual actuator layouts.
+
+All quantities are SI: masses in kg, stiffness in N/m, damping in N s/m,
+displacements in m, time in s. The external load of the paper's Eq. (1) is
+the base excitation F(t) = -M r a_g(t), with r the influence vector.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Sequence
+
+import numpy as np
+import scipy.sparse as sps
+
+from . import _validation as val
+from ._eigen import eigh_generalized
+from .damping import ModalDamping, RayleighDamping
+
+__all__ = ["Structure", "shear_building", "floor_actuators",
+           "interstory_actuators"]
+
+# A modal damping specification needs all n modes to form C explicitly; above
+# this size that dense n x n matrix is refused (use the modal representation).
+DENSE_C_LIMIT = 5000
+
+
+@dataclass(frozen=True, eq=False)
+class Structure:
+    """A linear structure M z'' + C z' + K z = D u - M r a_g (paper Eq. 1).
+
+    Parameters
+    ----------
+    M : (n, n) array_like or sparse matrix
+        Mass matrix (kg), symmetric positive definite.
+    K : (n, n) array_like or sparse matrix
+        Stiffness matrix (N/m), symmetric positive semi-definite.
+    C : (n, n) array_like or sparse matrix, optional
+        Damping matrix (N s/m), symmetric positive semi-definite. Give either
+        `C` or `damping`; with neither the structure is undamped.
+    damping : ModalDamping or RayleighDamping, optional
+        Damping specification (see `modal_damping`, `rayleigh_damping`).
+    D : (n, m) array_like, optional
+        Actuator location matrix (dimensionless): column j is the pattern of
+        nodal forces produced by a unit force of actuator j. Default I (a force
+        at every DOF, the paper's case). Must have full column rank.
+    r : (n,) array_like, optional
+        Base-excitation influence vector (dimensionless), default ones.
+    dof_names : sequence of str, optional
+        Descriptive DOF names (default ``"DOF 1"``, ...).
+    actuator_names : sequence of str, optional
+        Descriptive actuator names (default ``"actuator 1"``, ...).
+    name : str, optional
+        Name of the structure.
+
+    Attributes
+    ----------
+    M, K, D, r : arrays (sparse for M, K when given sparse)
+    C : array or sparse matrix
+        The damping matrix (N s/m). For a modal damping specification it is
+        formed on first access from all n modes.
+    n : int
+        Number of DOFs.
+    m : int
+        Number of actuators.
+
+    Raises
+    ------
+    ValueError
+        For wrong shapes, non-finite values, non-symmetric matrices, M not
+        positive definite, K or C not positive semi-definite, damping ratios
+        outside [0, 1), or D without full column rank.
+    TypeError
+        For arguments that are not arrays of numbers, or an unknown damping
+        specification.
+
+    Examples
+    --------
+    >>> import numpy as np, modalctl
+    >>> s = modalctl.Structure(np.diag([2.0, 1.0]), [[600.0, -200.0], [-200.0, 200.0]],
+    ...                        damping=modalctl.modal_damping(0.02))
+    >>> s.n, s.m
+    (2, 2)
+    """
+
+    M: Any
+    K: Any
+    C_given: Any = field(default=None, repr=False)
+    damping: ModalDamping | RayleighDamping | None = None
+    D: Any = None
+    r: Any = None
+    dof_names: tuple = ()
+    actuator_names: tuple = ()
+    name: str = ""
+
+    def __init__(self, M, K, *, C=None, damping=None, D=None, r=None,
+                 dof_names: Sequence[str] | None = None,
+                 actuator_names: Sequence[str] | None = None, name: str = ""):
+        M = val.as_matrix(M, "M")
+        n = val.check_square(M, "M")
+        K = val.as_matrix(K, "K")
+        val.check_square(K, "K", n)
+        val.check_symmetric(M, "M")
+        val.check_symmetric(K, "K")
+        if not sps.issparse(M) and np.any(np.diag(M) <= 0):
+            i = int(np.flatnonzero(np.diag(M) <= 0)[0])
+            raise ValueError(f"M must have positive diagonal entries (masses): "
+                             f"M[{i}, {i}] = {M[i, i]:g}")
+        if sps.issparse(M) and np.any(M.diagonal() <= 0):
+            i = int(np.flatnonzero(M.diagonal() <= 0)[0])
+            raise ValueError(f"M must have positive diagonal entries (masses): "
+                             f"M[{i}, {i}] = {M.diagonal()[i]:g}")
+        val.check_positive_definite(M, "M")
+        val.check_positive_semidefinite(K, "K")
+
+        if C is not None and damping is not None:
+            raise ValueError("give either an explicit damping matrix C or a "
+                             "damping specification, not both")
+        if C is not None:
+            C = val.as_matrix(C, "C")
+            val.check_square(C, "C", n)
+            val.check_symmetric(C, "C")
+            val.check_positive_semidefinite(C, "C")
+        if damping is not None and not isinstance(
+                damping, (ModalDamping, RayleighDamping)):
+            raise TypeError(f"damping must come from modal_damping() or "
+                            f"rayleigh_damping(), got {type(damping).__name__}; "
+                            f"pass a matrix as C=")
+
+        if D is None:
+            D = np.eye(n)
+        else:
+            D = val.as_matrix(D, "D", allow_sparse=False)
+            if D.ndim == 2 and D.shape[0] != n:
+                raise ValueError(f"D must have n = {n} rows (one per DOF), got "
+                                 f"shape {D.shape}")
+            if D.shape[1] == 0:
+                raise ValueError("D must have at least one column (actuator)")
+            rank = np.linalg.matrix_rank(D)
+            if rank < D.shape[1]:
+                raise ValueError(f"D must have full column rank: its {D.shape[1]} "
+                                 f"actuator columns have rank {rank} (two "
+                                 f"actuators act in the same pattern)")
+        m = D.shape[1]
+        r = np.ones(n) if r is None else val.as_vector(r, "r", length=n)
+
+        dof_names = _names(dof_names, n, "DOF", "dof_names")
+        actuator_names = _names(actuator_names, m, "actuator", "actuator_names")
+        for arr in (D, r) + (() if sps.issparse(M) else (M,)) \
+                + (() if sps.issparse(K) else (K,)):
+            arr.flags.writeable = False
+        if C is not None and not sps.issparse(C):
+            C.flags.writeable = False
+
+        set_ = object.__setattr__
+        set_(self, "M", M)
+        set_(self, "K", K)
+        set_(self, "C_given", C)
+        set_(self, "D", D)
+        set_(self, "r", r)
+        set_(self, "dof_names", dof_names)
+        set_(self, "actuator_names", actuator_names)
+        set_(self, "name", str(name))
+        if isinstance(damping, RayleighDamping) and not damping.resolved:
+            k = max(i for i, _ in damping.anchors) + 1
+            if k > n:
+                raise ValueError(f"Rayleigh damping anchors mode {k - 1} but the "
+                                 f"structure has only {n} modes")
+            lam, _ = eigh_generalized(M, K, k)
+            damping = damping.resolve(np.sqrt(np.maximum(lam, 0.0)))
+        set_(self, "damping", damping)
+
+    @property
+    def n(self) -> int:
+        """Number of degrees of freedom."""
+        return self.M.shape[0]
+
+    @property
+    def m(self) -> int:
+        """Number of actuators."""
+        return self.D.shape[1]
+
+    @property
+    def is_sparse(self) -> bool:
+        """True when M or K is a scipy.sparse matrix."""
+        return sps.issparse(self.M) or sps.issparse(self.K)
+
+    @cached_property
+    def C(self):
+        """Damping matrix (N s/m), formed from the specification if needed."""
+        if self.C_given is not None:
+            return self.C_given
+        if self.damping is None:
+            return sps.csr_matrix((self.n, self.n)) if self.is_sparse \
+                else _readonly(np.zeros((self.n, self.n)))
+        if isinstance(self.damping, RayleighDamping):
+            C = self.damping.a0 * self.M + self.damping.a1 * self.K
+            return C if sps.issparse(C) else _readonly(np.asarray(C))
+        # Modal damping: C = M Phi diag(2 xi omega) Phi^T M with Phi^T M Phi = I.
+        if self.n > DENSE_C_LIMIT:
+            raise ValueError(f"forming the {self.n} x {self.n} damping matrix of "
+                             f"a modal damping specification needs every mode; "
+                             f"use the modal representation (modal_analysis) "
+                             f"for models above {DENSE_C_LIMIT} DOFs")
+        lam, phi = eigh_generalized(self.M, self.K, self.n, method="dense")
+        omega = np.sqrt(np.maximum(lam, 0.0))
+        xi = self.damping.ratio(self.n)
+        Mphi = self.M @ phi
+        C = (Mphi * (2 * xi * omega)) @ Mphi.T
+        return _readonly(0.5 * (C + C.T))
+
+    def __repr__(self) -> str:
+        label = f"{self.name!r}, " if self.name else ""
+        if self.C_given is not None:
+            damp = "explicit C"
+        elif self.damping is None:
+            damp = "undamped"
+        else:
+            damp = repr(self.damping)
+        kind = "sparse" if self.is_sparse else "dense"
+        return (f"Structure({label}n={self.n} DOF, m={self.m} actuators, "
+                f"{damp}, {kind}, total mass {self.total_mass:.6g} kg)")
+
+    @property
+    def total_mass(self) -> float:
+        """r^T M r (kg): the mass excited by the base motion."""
+        return float(self.r @ (self.M @ self.r))
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr.flags.writeable = False
+    return arr
+
+
+def _names(names, count: int, prefix: str, argname: str) -> tuple:
+    if names is None:
+        return tuple(f"{prefix} {i + 1}" for i in range(count))
+    names = tuple(str(s) for s in names)
+    if len(names) != count:
+        raise ValueError(f"{argname} must have {count} entries, got {len(names)}")
+    return names
+
+
+def floor_actuators(n: int, floors: Sequence[int] | None = None) -> np.ndarray:
+    """Location matrix D for one actuator force at each of the given floors.
+
+    Parameters
+    ----------
+    n : int
+        Number of floors (DOFs).
+    floors : sequence of int, optional
+        Zero-based floor indices (0 = first floor above ground); default every
+        floor, giving D = I (the paper's layout).
+
+    Returns
+    -------
+    D : (n, m) ndarray
+        D[floors[j], j] = 1.
+
+    Raises
+    ------
+    ValueError
+        If a floor index is out of range or repeated.
+
+    Examples
+    --------
+    >>> from modalctl import floor_actuators
+    >>> floor_actuators(3, [0, 2])
+    array([[1., 0.],
+           [0., 0.],
+           [0., 1.]])
+    """
+    floors = _check_floors(n, floors, "floors")
+    D = np.zeros((n, len(floors)))
+    D[floors, np.arange(len(floors))] = 1.0
+    return D
+
+
+def interstory_actuators(n: int, stories: Sequence[int] | None = None) -> np.ndarray:
+    """Location matrix D for actuators acting between adjacent floors.
+
+    Actuator j in story s pushes floor s up by +1 and the floor below by -1
+    (equal and opposite forces); in story 0 the reaction is on the ground.
+
+    Parameters
+    ----------
+    n : int
+        Number of floors.
+    stories : sequence of int, optional
+        Zero-based story indices (story s lies below floor s); default all.
+
+    Returns
+    -------
+    D : (n, m) ndarray
+
+    Raises
+    ------
+    ValueError
+        If a story index is out of range or repeated.
+
+    Examples
+    --------
+    >>> from modalctl import interstory_actuators
+    >>> interstory_actuators(2)
+    array([[ 1., -1.],
+           [ 0.,  1.]])
+    """
+    stories = _check_floors(n, stories, "stories")
+    D = np.zeros((n, len(stories)))
+    for j, s in enumerate(stories):
+        D[s, j] = 1.0
+        if s > 0:
+            D[s - 1, j] = -1.0
+    return D
+
+
+def _check_floors(n: int, floors, name: str) -> list[int]:
+    if floors is None:
+        return list(range(n))
+    try:
+        floors = [int(f) for f in np.atleast_1d(floors)]
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a sequence of integer indices") from None
+    if not floors:
+        raise ValueError(f"{name} must not be empty")
+    bad = [f for f in floors if not 0 <= f < n]
+    if bad:
+        raise ValueError(f"{name} must be in 0..{n - 1}: got {bad[0]}")
+    if len(set(floors)) != len(floors):
+        raise ValueError(f"{name} must not repeat an index: got {floors}")
+    return floors
+
+
+def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
+                   actuators: Any = "floors", r=None, sparse: bool | None = None,
+                   name: str = "shear building") -> Structure:
+    """Lumped-mass shear building with floor 1 at the bottom.
+
+    Parameters
+    ----------
+    masses : float or array_like
+        Floor masses (kg), bottom floor first; a scalar for every floor.
+    stiffnesses : float or array_like
+        Interstory stiffnesses (N/m); entry i connects floor i to the one
+        below it (entry 0 to the ground).
+    n : int, optional
+        Number of floors when both `masses` and `stiffnesses` are scalars.
+    damping : ModalDamping, RayleighDamping or (n, n) array_like, optional
+        Damping specification or explicit damping matrix (N s/m).
+    actuators : str, sequence of int or (n, m) array_like, optional
+        ``"floors"`` (default: a force at every floor, D = I), ``"interstory"``
+        (an actuator in every story), a sequence of zero-based floor indices,
+        ``("interstory", stories)``, or an explicit location matrix D.
+    r : array_like, optional
+        Influence vector (default ones).
+    sparse : bool, optional
+        Store M and K as scipy.sparse matrices; default when n > 1000.
+    name : str, optional
+
+    Returns
+    -------
+    Structure
+
+    Raises
+    ------
+    ValueError
+        If a mass or stiffness is not positive and finite, the sizes disagree,
+        or `n` is missing for scalar input.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.shear_building(3.456e5, 3.405e8, n=6)
+    >>> b.K[0, :2]
+    array([ 6.81e+08, -3.405e+08])
+    """
+    m_arr = np.atleast_1d(np.array(masses, dtype=float)) if np.ndim(masses) else None
+    k_arr = np.atleast_1d(np.array(stiffnesses, dtype=float)) \
+        if np.ndim(stiffnesses) else None
+    sizes = {a.size for a in (m_arr, k_arr) if a is not None}
+    if n is not None:
+        if int(n) != n or n < 1:
+            raise ValueError(f"n must be a positive integer, got {n}")
+        sizes.add(int(n))
+    if not sizes:
+        raise ValueError("n is required when masses and stiffnesses are scalars")
+    if len(sizes) > 1:
+        raise ValueError(f"masses, stiffnesses and n disagree on the number of "
+                         f"floors: {sorted(sizes)}")
+    n = sizes.pop()
+    mvec = val.as_vector(masses, "masses", length=n)
+    kvec = val.as_vector(stiffnesses, "stiffnesses", length=n)
+    for arr, label in ((mvec, "masses"), (kvec, "stiffnesses")):
+        bad = np.flatnonzero(arr <= 0)
+        if bad.size:
+            raise ValueError(f"{label} must be positive: {label}[{bad[0]}] = "
+                             f"{arr[bad[0]]:g}")
+    main = kvec + np.append(kvec[1:], 0.0)
+    off = -kvec[1:]
+    if sparse is None:
+        sparse = n > 1000
+    K = sps.diags([off, main, off], [-1, 0, 1], format="csr")
+    M = sps.diags(mvec, 0, format="csr")
+    if not sparse:
+        K, M = K.toarray(), M.toarray()
+
+    C = None
+    if damping is not None and not isinstance(damping,
+                                              (ModalDamping, RayleighDamping)):
+        C, damping = damping, None
+    if isinstance(actuators, str):
+        if actuators == "floors":
+            D = floor_actuators(n)
+        elif actuators == "interstory":
+            D = interstory_actuators(n)
+        else:
+            raise ValueError(f"actuators must be 'floors', 'interstory', floor "
+                             f"indices or a matrix, got {actuators!r}")
+    elif isinstance(actuators, tuple) and len(actuators) == 2 \
+            and actuators[0] == "interstory":
+        D = interstory_actuators(n, actuators[1])
+    else:
+        arr = np.asarray(actuators)
+        D = arr if arr.ndim == 2 else floor_actuators(n, arr)
+    return Structure(M, K, C=C, damping=damping, D=D, r=r,
+                     dof_names=[f"floor {i + 1}" for i in range(n)], name=name)
