@@ -18,12 +18,15 @@ from .damping import ModalDamping, RayleighDamping, modal_damping, rayleigh_damp
 from .exceptions import (DampingCouplingWarning, DesignError, ModalctlWarning,
                          RecordFormatError, RepeatedFrequencyWarning,
                          SpilloverWarning)
+from .ground_motion import (GroundMotion, band_limited_white_noise, kanai_tajimi,
+                            kanai_tajimi_psd, near_fault_substitute)
 from .identify import identify_masses
 from .imsc import imsc
 from .mimsc import mimsc
 from .modal_analysis import ModalModel, modal_analysis
 from .spillover import SpilloverReport, spillover
 from .plant import modal_plant, plant
+from .records import read_record, write_text_record
 from .structure import (Structure, floor_actuators, interstory_actuators,
                         shear_building)
 
@@ -38,6 +41,8 @@ __all__ = [
     "ModalModel", "modal_analysis", "plant", "modal_plant", "identify_masses",
     "ModalController", "imsc", "mimsc", "closed_loop", "examples",
     "SpilloverReport", "spillover",
+    "GroundMotion", "band_limited_white_noise", "kanai_tajimi", "kanai_tajimi_psd",
+    "near_fault_substitute", "read_record", "write_text_record",
     "DesignError", "RecordFormatError", "ModalctlWarning", "SpilloverWarning",
     "DampingCouplingWarning", "RepeatedFrequencyWarning", "__version__",
 ]

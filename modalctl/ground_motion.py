@@ -4,8 +4,8 @@
 input of the paper's Eq. (1). The generators below produce synthetic
 records by the spectral representation method of Shinozuka:
 
-* `band_limited_white_noise` -- stationary Gaussian noise with a flat
-  two-sided power spectral density S0 between `f_min` and `f_max`;
+* `band_limited_white_noise` -- stationary, nearly Gaussian noise with a
+  flat two-sided power spectral density S0 between `f_min` and `f_max`;
 * `kanai_tajimi` -- Kanai-Tajimi filtered white noise (a soil layer on
   bedrock), optionally modulated by a `jennings_envelope`;
 * `near_fault_substitute` -- a clearly named synthetic stand-in for the
@@ -39,7 +39,7 @@ __all__ = ["G", "GroundMotion", "band_limited_white_noise", "kanai_tajimi",
 G = 9.80665
 
 # No temporary array built while summing the spectral representation may
-# exceed this many bytes (the full N x n_samples cosine table can be GBs).
+# exceed this many bytes (a full N x n_samples cosine table can be GBs).
 _MAX_TEMP_BYTES = 50_000_000
 
 # Resampling uses a polyphase filter only when dt_old/dt_new is this close to
@@ -177,8 +177,8 @@ class GroundMotion:
             raise ValueError(f"acceleration must be finite: sample "
                              f"{bad[0]} is {acc[bad[0]]}")
         if not math.isfinite((acc.size - 1) * dt):
-            raise ValueError(f"duration (n - 1) * dt overflows: n = {acc.size},"
-                             f" dt = {dt:g} s")
+            raise ValueError(f"duration (n - 1) * dt overflows: n = "
+                             f"{acc.size}, dt = {dt:g} s")
         _check_str(self.name, "name")
         _check_str(self.source, "source")
         acc.flags.writeable = False
@@ -254,10 +254,11 @@ class GroundMotion:
         factor = _check_real(factor, "factor")
         return GroundMotion(self.dt, factor * self.acceleration,
                             name=_join(self.name, f"x{factor:.4g}"),
-                            source=_join(self.source, f"scaled by {factor:.6g}",
-                                         "; "))
+                            source=_join(self.source,
+                                         f"scaled by {factor:.6g}", "; "))
 
-    def scaled_to_pga(self, pga: float, *, units: str = "m/s2") -> GroundMotion:
+    def scaled_to_pga(self, pga: float, *,
+                      units: str = "m/s2") -> GroundMotion:
         """Return the record scaled so that its PGA equals `pga`.
 
         Parameters
@@ -303,7 +304,7 @@ class GroundMotion:
 
     def truncated(self, duration: float | None = None, *,
                   start: float = 0.0) -> GroundMotion:
-        """Return the part of the record between `start` and `start + duration`.
+        """Return the part of the record from `start` to `start + duration`.
 
         Samples at times t with start <= t <= start + duration are kept (to
         a tolerance of 1e-6 dt), and the new record's time origin is moved
@@ -500,7 +501,8 @@ def _spectral_sum(amplitudes: np.ndarray, omegas: np.ndarray,
 
     needs only N (n/B + B) cosines and sines and turns the sum into two
     matrix products; frequencies are processed in chunks so that no
-    temporary exceeds _MAX_TEMP_BYTES.
+    temporary other than the (record-sized) products exceeds
+    _MAX_TEMP_BYTES.
     """
     block = max(1, math.isqrt(n))
     n_blocks = -(-n // block)
@@ -524,13 +526,13 @@ def _spectral_sum(amplitudes: np.ndarray, omegas: np.ndarray,
 def _simulate(psd: Callable[[np.ndarray], np.ndarray], omega_l: float,
               omega_u: float, n_freq: int, dt: float, n: int,
               seed: Any) -> np.ndarray:
-    """Shinozuka's spectral representation (his Eq. 30) of a 2-sided PSD."""
+    """Shinozuka's spectral representation (paper Eq. 30) of a 2-sided PSD."""
     d_omega = (omega_u - omega_l) / n_freq
     omegas = omega_l + (np.arange(n_freq) + 0.5) * d_omega
     rng = np.random.default_rng(seed)
     phases = rng.uniform(0.0, 2.0 * np.pi, n_freq)
-    # a_k ~ N(0, 4 S(omega_k) d_omega): each term then carries the power
-    # 2 S d_omega of the bands [omega_k, omega_k + d_omega] at +/- omega_k
+    # a_k ~ N(0, 4 S(omega_k) d_omega): E[a_k^2 cos^2] = 2 S d_omega, the
+    # power of the two bands of width d_omega around +omega_k and -omega_k
     sigma = np.sqrt(4.0 * psd(omegas) * d_omega)
     amplitudes = sigma * rng.standard_normal(n_freq)
     return _spectral_sum(amplitudes, omegas, phases, dt, n)
@@ -540,10 +542,10 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
                              dt: float, *, f_min: float = 0.0,
                              n_frequencies: int | None = None,
                              seed: Any = None) -> GroundMotion:
-    """Stationary Gaussian band-limited white noise ground acceleration.
+    """Stationary band-limited white noise ground acceleration.
 
-    The record is simulated by Shinozuka's spectral representation
-    (Shinozuka 1972, Eq. 30)
+    The record is simulated by Shinozuka's spectral representation (the
+    paper's Eq. 30)
 
         a_g(t) = sum_{k=0}^{N-1} a_k cos(omega_k t + phi_k),
 
@@ -551,7 +553,8 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
     omega_l) / N, omega_k = omega_l + (k + 1/2) d_omega, phases phi_k uniform
     on [0, 2 pi) and amplitudes a_k ~ Normal(0, 4 S0 d_omega). The two-sided
     PSD is then S0 for omega_l < |omega| < omega_u and zero elsewhere, and the
-    variance is 2 S0 (omega_u - omega_l).
+    variance is 2 S0 (omega_u - omega_l). With many terms the process is
+    close to Gaussian.
 
     Parameters
     ----------
@@ -586,6 +589,14 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
     ValueError
         If `S0`, `duration` or `dt` are not positive, the band is empty or
         `f_max` is not below the Nyquist frequency.
+
+    Notes
+    -----
+    The generator ``numpy.random.default_rng(seed)`` first draws the N phases
+    and then the N standard normal variates of the amplitudes, so a record
+    can be rebuilt term by term. The sum is evaluated exactly (to rounding)
+    in blocks; apart from arrays the size of the record, no temporary
+    exceeds about 50 MB.
 
     Examples
     --------
@@ -665,9 +676,11 @@ def jennings_envelope(t: ArrayLike, t_rise: float, t_strong: float,
                       decay: float) -> np.ndarray:
     """Jennings-type amplitude envelope of a non-stationary record.
 
-        e(t) = (t / t_rise)^2                   for 0 <= t < t_rise
-               1                                for t_rise <= t <= t_rise + t_strong
-               exp(-decay (t - t_rise - t_strong))  afterwards,
+        e(t) = (t / t_rise)^2                  for 0 <= t < t_rise,
+               1                               for t_rise <= t <= t_2,
+               exp(-decay (t - t_2))           for t > t_2,
+
+    with t_2 = t_rise + t_strong,
 
     and 0 for t < 0 (Jennings, Housner and Tsai, 1968).
 
@@ -825,7 +838,8 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
 # forward-directivity record, not fitted to the Rinaldi accelerogram.
 _NF_OMEGA_G = 15.6           # rad/s, Kanai-Tajimi soil frequency
 _NF_XI_G = 0.6               # Kanai-Tajimi soil damping ratio
-_NF_ENVELOPE = (1.0, 4.0, 0.35)  # Jennings t_rise (s), t_strong (s), decay (1/s)
+_NF_ENVELOPE = (1.0, 4.0, 0.35)  # Jennings t_rise (s), t_strong (s),
+                                 # decay (1/s)
 _NF_PULSE_PERIOD = 1.0       # s, pulse period Tp = 1 / f_p
 _NF_PULSE_GAMMA = 1.8        # pulse oscillatory character (> 1)
 _NF_PULSE_NU = np.pi / 2     # rad, pulse phase (two-sided velocity pulse)

@@ -63,7 +63,8 @@ _SMC_CORRECTED_ACC = "2"
 
 # Numbers as Fortran writes them: ASCII digits only (Python's float() also
 # takes "1_000", "nan" and non-ASCII digits), D or E exponent.
-_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eEdD][+-]?[0-9]+)?")
+_NUMBER = re.compile(
+    r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eEdD][+-]?[0-9]+)?")
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)
 _INTEGER = re.compile(r"[+-]?[0-9]+")
 
@@ -145,8 +146,8 @@ class _ValueCollector:
 _PEER_NEW_HEADER = re.compile(
     r"\s*NPTS\s*=\s*([^\s,]+)\s*,?\s*DT\s*=\s*([^\s,]+)\s*(?:SEC|S)?\s*,?\s*",
     re.IGNORECASE)
-_PEER_OLD_HEADER = re.compile(r"\s*([^\s,]+)[\s,]+([^\s,]+)\s+NPTS\s*,\s*DT\b.*",
-                              re.IGNORECASE)
+_PEER_OLD_HEADER = re.compile(
+    r"\s*([^\s,]+)[\s,]+([^\s,]+)\s+NPTS\s*,\s*DT\b.*", re.IGNORECASE)
 _PEER_UNITS = {"G": "g", "CM/S/S": "cm/s2", "CM/S2": "cm/s2", "GAL": "cm/s2",
                "M/S/S": "m/s2", "M/S2": "m/s2", "MM/S/S": "mm/s2",
                "MM/S2": "mm/s2"}
@@ -178,8 +179,8 @@ def _parse_peer(lines: list[str], path: Path):
             f"expected '4096 0.0100 NPTS, DT' or 'NPTS= 4096, DT= .0100 SEC'")
     npts_text, dt_text = match.groups()
     if not _INTEGER.fullmatch(npts_text):
-        raise RecordFormatError(f"{_where(path, 4)}: NPTS {npts_text!r} is not "
-                                f"an integer")
+        raise RecordFormatError(f"{_where(path, 4)}: NPTS {npts_text!r} is "
+                                f"not an integer")
     if len(npts_text.lstrip("+-")) > 18:  # int() refuses very long strings
         raise RecordFormatError(f"{_where(path, 4)}: NPTS {npts_text!r} is "
                                 f"implausibly large")
@@ -254,7 +255,8 @@ def _parse_smc(lines: list[str], path: Path):
         for field in _fixed_fields(lines[lineno - 1], _SMC_REAL_WIDTH,
                                    _SMC_REALS_PER_LINE, path, lineno,
                                    "real header"):
-            reals.append(_parse_float(field, path, lineno, "real header entry"))
+            reals.append(_parse_float(field, path, lineno,
+                                      "real header entry"))
 
     def int_line(index: int) -> int:
         return first_int + (index - 1) // _SMC_INTS_PER_LINE

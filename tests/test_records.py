@@ -1,0 +1,389 @@
+"""Tests of modalctl.records: reading PEER, SMC and text accelerograms."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from modalctl.exceptions import RecordFormatError
+from modalctl.ground_motion import G, GroundMotion, near_fault_substitute
+from modalctl.records import read_record, write_text_record
+
+RECORDS = (Path(__file__).resolve().parents[1].parent / "shared" / "data"
+           / "records")
+
+
+@pytest.fixture(scope="module")
+def records_dir():
+    if not RECORDS.is_dir():
+        pytest.skip(f"recorded ground motions not found in {RECORDS}")
+    return RECORDS
+
+
+def write(tmp_path, text, name="rec.AT2"):
+    path = tmp_path / name
+    if isinstance(text, bytes):
+        path.write_bytes(text)
+    else:
+        path.write_text(text, encoding="utf-8")
+    return path
+
+
+PEER_HEAD = ("PEER NGA STRONG MOTION DATABASE RECORD\n"
+             "TEST EVENT, TEST STATION, 000\n"
+             "ACCELERATION TIME HISTORY IN UNITS OF G\n")
+
+
+def peer(npts="10", dt="0.0100", values=None, header=None, units_line=None):
+    """A small PEER file; values default to 10 numbers, 5 per line."""
+    if values is None:
+        values = [f"{0.01 * (i + 1):.6E}" for i in range(10)]
+    rows = [" ".join(values[i:i + 5]) for i in range(0, len(values), 5)]
+    head = PEER_HEAD
+    if units_line is not None:
+        head = head.replace("ACCELERATION TIME HISTORY IN UNITS OF G",
+                            units_line)
+    line4 = header if header is not None else f"{npts}    {dt}    NPTS, DT"
+    return head + line4 + "\n" + "\n".join(rows) + "\n"
+
+
+# ---------------------------------------------------------------------------
+# the real files
+
+class TestRealFiles:
+    def test_nis090(self, records_dir):
+        gm = read_record(records_dir / "NIS090.AT2")
+        assert gm.n_samples == 4096
+        assert gm.dt == 0.01
+        assert gm.pga_g == pytest.approx(0.503, abs=0.002)
+        assert gm.name == "NIS090"
+        assert "KOBE" in gm.source
+
+    def test_rrs228(self, records_dir):
+        gm = read_record(records_dir / "RRS228.AT2")
+        assert gm.n_samples == 1991
+        assert gm.dt == 0.01
+        assert gm.pga_g == pytest.approx(0.825, abs=0.002)
+        t_peak = gm.time[np.argmax(np.abs(gm.acceleration))]
+        assert t_peak == pytest.approx(2.74, abs=0.01)
+        assert repr(gm) == ("GroundMotion(name='RRS228', dt=0.01 s, n=1991, "
+                            "duration=19.90 s, PGA=8.09 m/s^2 (0.825 g))")
+
+    def test_smc(self, records_dir):
+        path = records_dir / "2516b_a.smc"
+        gm = read_record(path)
+        assert gm.n_samples == 41200
+        assert gm.dt == 0.005
+        # the text header states the peak: "pk acc =  3.91E+1" (cm/s^2)
+        header_pga = float(re.search(r"pk acc\s*=\s*(\S+)",
+                                     path.read_text()).group(1))
+        assert header_pga == 39.1
+        assert gm.pga * 100 == pytest.approx(header_pga, rel=0.002)
+        assert "Reston" in gm.source
+
+    @pytest.mark.parametrize("file, fmt", [("NIS090.AT2", "peer"),
+                                           ("RRS228.AT2", "peer"),
+                                           ("2516b_a.smc", "smc")])
+    def test_detection_matches_explicit_format(self, records_dir, file, fmt):
+        detected = read_record(records_dir / file)
+        explicit = read_record(records_dir / file, format=fmt)
+        assert detected == explicit
+        with pytest.raises(RecordFormatError):
+            read_record(records_dir / file,
+                        format="smc" if fmt == "peer" else "peer")
+
+    def test_consistent_dt_and_units_accepted(self, records_dir):
+        gm = read_record(records_dir / "RRS228.AT2", dt=0.01, units="g",
+                         name="Rinaldi")
+        assert gm.name == "Rinaldi"
+        with pytest.raises(ValueError, match="units='m/s2' disagrees"):
+            read_record(records_dir / "RRS228.AT2", units="m/s2")
+        with pytest.raises(ValueError, match="dt=0.02 s disagrees"):
+            read_record(records_dir / "2516b_a.smc", dt=0.02)
+
+
+# ---------------------------------------------------------------------------
+# PEER
+
+class TestPeer:
+    def test_old_and_new_header(self, tmp_path):
+        old = read_record(write(tmp_path, peer(), "old.AT2"))
+        new = read_record(write(tmp_path, peer(
+            header="NPTS=    10, DT=   .0100 SEC"), "new.AT2"))
+        assert old.n_samples == new.n_samples == 10
+        assert old.dt == new.dt == 0.01
+        np.testing.assert_allclose(old.acceleration,
+                                   0.01 * np.arange(1, 11) * G)
+        np.testing.assert_array_equal(old.acceleration, new.acceleration)
+
+    def test_units_cm_s2(self, tmp_path):
+        gm = read_record(write(tmp_path, peer(
+            units_line="ACCELERATION TIME HISTORY IN UNITS OF CM/S/S")))
+        np.testing.assert_allclose(gm.acceleration,
+                                   1e-4 * np.arange(1, 11))
+
+    @pytest.mark.parametrize("text, match", [
+        (peer(values=["1.0"] * 9), r"line 6: file ends after 9 values, but "
+                                   r"NPTS=10 \(line 4\) announces 10"),
+        (peer(values=["1.0"] * 11), r"line 7: more values than the 10"),
+        (peer(values=["1.0"] * 4 + ["abc"] + ["1.0"] * 5),
+         r"line 5: value 'abc' is not a number"),
+        (peer(values=["1.0"] * 7 + ["nan"] + ["1.0"] * 2),
+         r"line 6: non-finite value 'nan'"),
+        (peer(values=["-inf"] + ["1.0"] * 9), r"line 5: non-finite value"),
+        (peer(values=["1e999"] + ["1.0"] * 9), r"line 5: .* overflows"),
+        (peer(values=["1.0"] * 9 + ["1_0"]), r"line 6: value '1_0' is not"),
+        (peer(dt="0.0"), r"line 4: DT must be positive"),
+        (peer(dt="-0.01"), r"line 4: DT must be positive"),
+        (peer(dt="nan"), r"line 4: non-finite DT"),
+        (peer(header="NPTS=    10, DT=   0 SEC"), r"line 4: DT must be"),
+        (peer(npts="0"), r"line 4: NPTS must be positive, got 0"),
+        (peer(npts="-3"), r"line 4: NPTS must be positive, got -3"),
+        (peer(npts="10.5"), r"line 4: NPTS '10.5' is not an integer"),
+        (peer(npts="9" * 30), r"line 4: NPTS .* implausibly large"),
+        (peer(header="10 0.01"), r"line 4: malformed NPTS/DT header"),
+        (peer(header="NPTS 10 DT 0.01"), r"line 4: malformed NPTS/DT"),
+        (PEER_HEAD + "  0.1 0.2 0.3\n", r"line 4: malformed NPTS/DT"),
+        (PEER_HEAD, r"line 3: file ends before line 4"),
+        ("PEER NGA STRONG MOTION DATABASE RECORD\nEVENT\n"
+         "10    0.0100    NPTS, DT\n" + "1.0 " * 10 + "\n",
+         r"line 3: expected 'ACCELERATION"),
+        (peer(units_line="VELOCITY TIME HISTORY IN UNITS OF CM/S"),
+         r"line 3: expected 'ACCELERATION"),
+        (peer(units_line="ACCELERATION TIME HISTORY IN UNITS OF FT/S/S"),
+         r"line 3: unknown acceleration units 'FT/S/S'"),
+        (peer(npts="1", values=["1.0"]), r"at least 2 samples"),
+    ])
+    def test_malformed(self, tmp_path, text, match):
+        path = write(tmp_path, text)
+        with pytest.raises(RecordFormatError, match=match) as info:
+            read_record(path)
+        assert str(path) in str(info.value)
+
+    @pytest.mark.parametrize("data, match", [
+        (b"", "file is empty"),
+        (b"   \n\n \r\n", "file is empty"),
+        (b"\xff\xfe\x00P\x00E\x00E\x00R", "not a text file"),
+        (b"PEER NGA \xc3\x28 RECORD\n", r"not a text file \(byte 9"),
+        (b"PEER\x00NGA\n", "NUL byte at offset 4"),
+    ])
+    def test_not_a_record(self, tmp_path, data, match):
+        path = write(tmp_path, data)
+        with pytest.raises(RecordFormatError, match=match) as info:
+            read_record(path)
+        assert str(path) in str(info.value)
+
+    def test_crlf_and_bom(self, tmp_path):
+        text = "\ufeff" + peer().replace("\n", "\r\n")
+        gm = read_record(write(tmp_path, text))
+        assert gm.n_samples == 10
+
+
+# ---------------------------------------------------------------------------
+# SMC
+
+def small_smc(records_dir, n_header=16, n_values=16, data_type="2"):
+    """The real SMC header announcing `n_header` samples, and `n_values`."""
+    lines = (records_dir / "2516b_a.smc").read_text().splitlines()
+    head, data = lines[:35], lines[35:]
+    head[0] = head[0].replace("2", data_type, 1)
+    head[13] = f"{n_header:10d}" + head[13][10:]  # integer header entry 17
+    values = "".join(data)[:10 * n_values]
+    rows = [values[i:i + 80] for i in range(0, len(values), 80)]
+    return "\n".join(head + rows) + "\n"
+
+
+class TestSmc:
+    def test_small_file(self, tmp_path, records_dir):
+        gm = read_record(write(tmp_path, small_smc(records_dir), "s.smc"))
+        assert gm.n_samples == 16 and gm.dt == 0.005
+        assert gm.acceleration[0] == pytest.approx(2.3489e-2 / 100)
+        assert gm.acceleration[1] == pytest.approx(-1.6646e-2 / 100)
+
+    @pytest.mark.parametrize("kwargs, match", [
+        (dict(n_values=15), r"line 37: file ends after 15 values, but "
+                            r"integer header entry 17 \(line 14\) announces"),
+        (dict(n_values=17), r"line 38: more values than the 16"),
+        (dict(n_header=0), r"line 14: number of samples .* got 0"),
+        (dict(n_header=-32768), r"line 14: number of samples"),
+        (dict(data_type="3"), r"line 1: SMC data type 3 .* not a corrected"),
+    ])
+    def test_malformed(self, tmp_path, records_dir, kwargs, match):
+        path = write(tmp_path, small_smc(records_dir, **kwargs), "s.smc")
+        with pytest.raises(RecordFormatError, match=match) as info:
+            read_record(path)
+        assert str(path) in str(info.value)
+
+    @pytest.mark.parametrize("line, edit, match", [
+        (12, lambda s: s[:10] + "       abc" + s[20:],
+         r"line 12: integer header entry 'abc'"),
+        (13, lambda s: s[:70] + "          ",
+         r"line 13: expected 8 integer header fields of width 10, found 7"),
+        (13, lambda s: s[:30] + "          " + s[40:],
+         r"line 13: integer header field 4 \(columns 31-40\) is blank"),
+        (18, lambda s: s[:15] + "  1.7000000E+38" + s[30:],
+         r"line 18: sampling rate \(real header entry 2\)"),
+        (18, lambda s: s[:15] + " -2.0000000E+02" + s[30:],
+         r"line 18: sampling rate"),
+        (19, lambda s: s[:15] + "            nan" + s[30:],
+         r"line 19: non-finite real header entry"),
+        (13, lambda s: s[:70] + "        99", r"file ends inside the 99 "
+                                             r"comment lines"),
+        (36, lambda s: s[:10] + "    x.yE-2" + s[20:],
+         r"line 36: value 'x.yE-2' is not a number"),
+    ])
+    def test_malformed_header(self, tmp_path, records_dir, line, edit, match):
+        lines = small_smc(records_dir).splitlines()
+        lines[line - 1] = edit(lines[line - 1].ljust(80))
+        path = write(tmp_path, "\n".join(lines) + "\n", "s.smc")
+        with pytest.raises(RecordFormatError, match=match):
+            read_record(path)
+
+    def test_truncated_header(self, tmp_path, records_dir):
+        text = "\n".join(small_smc(records_dir).splitlines()[:20])
+        with pytest.raises(RecordFormatError, match="ends inside the SMC "
+                                                    "header"):
+            read_record(write(tmp_path, text, "s.smc"))
+
+
+# ---------------------------------------------------------------------------
+# plain text
+
+class TestText:
+    def test_round_trip(self, tmp_path):
+        gm = near_fault_substitute()
+        path = write_text_record(gm, tmp_path / "nf.txt")
+        back = read_record(path, units="m/s2")
+        np.testing.assert_array_equal(back.acceleration, gm.acceleration)
+        assert back.dt == pytest.approx(gm.dt, rel=1e-12)
+        assert back.name == "nf"
+        assert path.read_text().startswith("# name: substitute for Rinaldi")
+
+    def test_one_column_and_units(self, tmp_path):
+        path = write(tmp_path, "# comment\n0.1\n\n-0.2\n0.3\n", "a.txt")
+        gm = read_record(path, dt=0.02, units="g")
+        np.testing.assert_allclose(gm.acceleration,
+                                   np.array([0.1, -0.2, 0.3]) * G)
+        assert gm.dt == 0.02
+        gm = read_record(path, format="text", dt=0.02, units="cm/s2")
+        np.testing.assert_allclose(gm.acceleration, [1e-3, -2e-3, 3e-3])
+        gm = read_record(path, dt=0.02, units="mm/s2")
+        np.testing.assert_allclose(gm.acceleration, [1e-4, -2e-4, 3e-4])
+
+    def test_two_columns_csv(self, tmp_path):
+        path = write(tmp_path, "1.00, 0.5\n1.01, 0.6\n1.02, 0.7\n", "a.csv")
+        gm = read_record(path, units="m/s2")
+        assert gm.dt == pytest.approx(0.01)
+        np.testing.assert_array_equal(gm.acceleration, [0.5, 0.6, 0.7])
+        assert "time origin moved from t=1 s" in gm.source
+
+    @pytest.mark.parametrize("text, kwargs, match", [
+        ("0.1\n0.2\n", {}, r"one-column text record; give .* dt="),
+        ("0 0.1\n0.01 0.2\n0.03 0.3\n", {},
+         r"line 2: time step 0.01 s differs from the mean step 0.015 s"),
+        ("0 0.1\n0 0.2\n", {}, "does not increase"),
+        ("0 0.1\n0.01 0.2\n0.02\n", {}, r"line 3: 1 columns, but line 1"),
+        ("0 1 2\n", {}, r"line 1: 3 columns"),
+        ("# only a comment\n", {}, "no data"),
+        ("0 0.1\n", {}, "at least 2 samples"),
+        ("0 0.1\n0.01 abc\n", {}, r"line 2: value 'abc' is not a number"),
+        ("0 0.1\n0.01 inf\n", {}, r"line 2: non-finite value 'inf'"),
+        ("0 1e308\n0.01 1e308\n", dict(units="g"), "overflows when converted"),
+    ])
+    def test_malformed(self, tmp_path, text, kwargs, match):
+        path = write(tmp_path, text, "a.txt")
+        with pytest.raises(RecordFormatError, match=match) as info:
+            read_record(path, **{"units": "m/s2", **kwargs})
+        assert str(path) in str(info.value)
+
+    def test_units_needed(self, tmp_path):
+        path = write(tmp_path, "0 0.1\n0.01 0.2\n", "a.txt")
+        with pytest.raises(RecordFormatError, match="not a PEER or SMC"):
+            read_record(path)
+        with pytest.raises(ValueError, match="units is required"):
+            read_record(path, format="text")
+        with pytest.raises(ValueError, match="dt=0.02 s disagrees"):
+            read_record(path, units="g", dt=0.02)
+
+
+# ---------------------------------------------------------------------------
+# arguments
+
+def test_argument_errors(tmp_path):
+    path = write(tmp_path, peer())
+    with pytest.raises(FileNotFoundError):
+        read_record(tmp_path / "missing.AT2")
+    with pytest.raises(TypeError, match="path must be"):
+        read_record(3)
+    with pytest.raises(ValueError, match="format must be"):
+        read_record(path, format="at2")
+    with pytest.raises(ValueError, match="units must be one of"):
+        read_record(path, units="ft/s2")
+    with pytest.raises(ValueError, match="dt must be a finite positive"):
+        read_record(path, dt=0.0)
+    with pytest.raises(TypeError, match="dt must be a real number"):
+        read_record(path, dt="0.01")
+    with pytest.raises(TypeError, match="name must be a str"):
+        read_record(path, name=5)
+    with pytest.raises(TypeError, match="motion must be a GroundMotion"):
+        write_text_record(np.zeros(3), tmp_path / "x.txt")
+
+
+# ---------------------------------------------------------------------------
+# fuzzing: any input gives a GroundMotion or a RecordFormatError
+
+def _read_or_format_error(path, data, **kwargs):
+    path.write_bytes(data)
+    try:
+        result = read_record(path, **kwargs)
+    except RecordFormatError:
+        return
+    assert isinstance(result, GroundMotion)
+
+
+def _mutate(base, edits):
+    data = bytearray(base)
+    for pos, replacement in edits:
+        pos %= max(len(data), 1)
+        data[pos:pos + 1] = replacement
+    return bytes(data)
+
+
+_EDITS = st.lists(st.tuples(st.integers(0, 10_000), st.binary(max_size=3)),
+                  min_size=1, max_size=8)
+_FUZZ = settings(max_examples=200, deadline=None,
+                 suppress_health_check=[HealthCheck.too_slow])
+
+
+@pytest.fixture(scope="module")
+def fuzz_path(tmp_path_factory):
+    return tmp_path_factory.mktemp("fuzz") / "record.dat"
+
+
+@_FUZZ
+@given(data=st.binary(max_size=400))
+def test_fuzz_any_bytes(fuzz_path, data):
+    _read_or_format_error(fuzz_path, data)
+    _read_or_format_error(fuzz_path, data, format="text", units="g")
+
+
+@_FUZZ
+@given(edits=_EDITS)
+def test_fuzz_mutated_peer(fuzz_path, edits):
+    base = peer(header="NPTS=    10, DT=   .0100 SEC").encode()
+    _read_or_format_error(fuzz_path, _mutate(base, edits))
+    _read_or_format_error(fuzz_path, _mutate(peer().encode(), edits))
+
+
+@pytest.fixture(scope="module")
+def smc_base(records_dir):
+    return small_smc(records_dir).encode()
+
+
+@_FUZZ
+@given(edits=_EDITS)
+def test_fuzz_mutated_smc(fuzz_path, smc_base, edits):
+    _read_or_format_error(fuzz_path, _mutate(smc_base, edits))
