@@ -17,7 +17,8 @@ from .controller import ModalController
 from .damping import ModalDamping, RayleighDamping, modal_damping, rayleigh_damping
 from .exceptions import (DampingCouplingWarning, DesignError, ModalctlWarning,
                          RecordFormatError, RepeatedFrequencyWarning,
-                         SpilloverWarning)
+                         SavedDesignError, SpilloverWarning, StabilityWarning)
+from .persistence import load_controller, save_controller, versions
 from .ground_motion import (GroundMotion, band_limited_white_noise, kanai_tajimi,
                             kanai_tajimi_psd, near_fault_substitute)
 from .identify import identify_masses
@@ -27,8 +28,20 @@ from .modal_analysis import ModalModel, modal_analysis
 from .spillover import SpilloverReport, spillover
 from .plant import modal_plant, plant
 from .records import read_record, write_text_record
+from .simulate import (Comparison, SimulationResult, compare,
+                       higher_mode_response, simulate)
+from .plots import (plot_ground_motion, plot_higher_mode_contributions,
+                    plot_time_histories)
+from .paper import Table1Statistics, Table2Result, table1_statistics, table2
 from .structure import (Structure, floor_actuators, interstory_actuators,
                         shear_building)
+from .frequency import (H2Table, H2VarianceCheck, ModalDampingTable,
+                        bode_comparison, h2_norm_checked, h2_table,
+                        h2_variance_check, modal_damping_table,
+                        pole_zero_comparison, select_channels,
+                        singular_values_comparison)
+from .design_file import DesignFile, DesignFileError, load_design_file
+from .report import Report, ReportTable, design_report, reproduce
 
 try:
     __version__ = _version("modalctl")
@@ -43,6 +56,16 @@ __all__ = [
     "SpilloverReport", "spillover",
     "GroundMotion", "band_limited_white_noise", "kanai_tajimi", "kanai_tajimi_psd",
     "near_fault_substitute", "read_record", "write_text_record",
+    "SimulationResult", "simulate", "Comparison", "compare", "higher_mode_response",
+    "plot_time_histories", "plot_higher_mode_contributions", "plot_ground_motion",
+    "Table1Statistics", "table1_statistics", "Table2Result", "table2",
     "DesignError", "RecordFormatError", "ModalctlWarning", "SpilloverWarning",
     "DampingCouplingWarning", "RepeatedFrequencyWarning", "__version__",
+    "save_controller", "load_controller", "versions", "SavedDesignError",
+    "StabilityWarning",
+    "bode_comparison", "singular_values_comparison", "pole_zero_comparison",
+    "modal_damping_table", "ModalDampingTable", "h2_table", "H2Table",
+    "h2_variance_check", "H2VarianceCheck", "h2_norm_checked", "select_channels",
+    "DesignFile", "DesignFileError", "load_design_file",
+    "reproduce", "design_report", "Report", "ReportTable",
 ]

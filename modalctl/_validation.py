@@ -26,12 +26,17 @@ def as_matrix(value: Any, name: str, *, allow_sparse: bool = True):
     if sps.issparse(value):
         if not allow_sparse:
             raise TypeError(f"{name} must be a dense array, got a sparse matrix")
+        if np.iscomplexobj(value.data):
+            raise TypeError(f"{name} must be real, got complex values")
         mat = sps.csr_matrix(value, dtype=float)
         if not np.all(np.isfinite(mat.data)):
             raise ValueError(f"{name} must contain only finite values "
                              f"(found NaN or inf)")
         return mat
     try:
+        # numpy would silently drop an imaginary part (with a warning only)
+        if np.iscomplexobj(value):
+            raise TypeError("got complex values")
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name} must be a 2-D array of real numbers: {exc}") \

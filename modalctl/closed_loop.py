@@ -82,6 +82,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         if (cs.n, cs.m) != (n, m):
             raise ValueError(f"the controller was designed for n={cs.n} DOFs and "
                              f"m={cs.m} actuators, the structure has n={n}, m={m}")
+    if name is not None and not isinstance(name, str):
+        raise TypeError(f"name must be a str, got {type(name).__name__}")
     label = name or (f"{controller.kind} closed loop" if controller is not None
                      else "uncontrolled")
     P = plant(structure)

@@ -45,7 +45,8 @@ def resolve_modes(modes, n_available: int, *, name: str = "modes") -> tuple[int,
         return tuple(range(int(modes)))
     try:
         idx = [int(k) for k in modes]
-        if any(int(k) != k for k in modes):
+        # [True] would silently mean mode 1, 0.5 mode 0
+        if any(isinstance(k, (bool, np.bool_)) or int(k) != k for k in modes):
             raise TypeError
     except (TypeError, ValueError):
         raise TypeError(f"{name} must be a count or a sequence of integer mode "
@@ -120,11 +121,18 @@ def allocation_matrix(mm: ModalModel, idx: tuple, allocation: str,
         raise DesignError(f"{s.m} actuators cannot control {R} modes: modal "
                           f"space control needs m >= R (paper Appendix B)")
     sv = np.linalg.svd(Hc, compute_uv=False)
-    if sv[-1] <= 1e-10 * sv[0]:
+    # Also test H_c with unit mode shapes and unit actuator patterns (entries
+    # are cosines): the relative test alone cannot see a single controlled
+    # mode (R = 1) with its only actuators at a node.
+    Hn = Hc / np.linalg.norm(phi, axis=0)[:, None] \
+        / np.linalg.norm(s.D, axis=0)[None, :]
+    sv_n = np.linalg.svd(Hn, compute_uv=False)
+    if sv[-1] <= 1e-10 * sv[0] or sv_n[-1] <= 1e-10:
+        rank = int(np.sum((sv > 1e-10 * sv[0]) & (sv_n > 1e-10)))
         raise DesignError(f"the actuators cannot excite the controlled modes "
                           f"independently: H_c = Phi_c^T D has rank "
-                          f"{int(np.sum(sv > 1e-10 * sv[0]))} < R = {R} (an "
-                          f"actuator sits at a node of a controlled mode?)")
+                          f"{rank} < R = {R} (an actuator sits at a node of a "
+                          f"controlled mode?)")
     Lc = Hc / mstar[:, None]
     if allocation == "pinv":
         return np.linalg.pinv(Lc)
@@ -304,6 +312,14 @@ class ModalController:
                      -self.K, inputs=signal_names("z", n) + signal_names("v", n),
                      outputs=signal_names("u", m),
                      name=f"{self.kind} controller")
+
+    def save(self, path) -> "Path":
+        """Save the design to an ``.npz`` file; see `modalctl.save_controller`.
+
+        Reload it with `modalctl.load_controller` (bit for bit).
+        """
+        from .persistence import save_controller
+        return save_controller(self, path)
 
     def table(self) -> list[dict]:
         """One dict per controlled mode: mode, omega, xi open / closed loop, gains."""

@@ -73,6 +73,13 @@ class RayleighDamping:
     a1: float | None = None
     anchors: tuple | None = None
 
+    def __post_init__(self):
+        for name in ("a0", "a1"):
+            value = getattr(self, name)
+            if value is not None and not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"Rayleigh coefficient {name} must be finite "
+                                 f"and >= 0, got {value}")
+
     @property
     def resolved(self) -> bool:
         """True once a0 and a1 are known."""
@@ -95,6 +102,16 @@ class RayleighDamping:
                              "anchor modes (the structure has a rigid-body mode)")
         mat = np.array([[1 / (2 * wi), wi / 2], [1 / (2 * wj), wj / 2]])
         a0, a1 = np.linalg.solve(mat, [xi_i, xi_j])
+        # A negative coefficient makes C = a0 M + a1 K indefinite: the modes
+        # far from the anchors would get negative damping (an unstable model).
+        for coef, value, side in ((a0, "a0", "below"), (a1, "a1", "above")):
+            if coef < 0:
+                raise ValueError(
+                    f"Rayleigh damping with ratios {xi_i:g} at mode {i} and "
+                    f"{xi_j:g} at mode {j} needs {value} = {coef:.6g} < 0, which "
+                    f"gives negative damping to modes {side} them; from the "
+                    f"lower anchor mode to the higher, xi / omega must not "
+                    f"increase and xi * omega must not decrease")
         return RayleighDamping(float(a0), float(a1), self.anchors)
 
     def ratio(self, omega: np.ndarray) -> np.ndarray:

@@ -54,9 +54,11 @@ def ucla_masses_from_gains(G1=UCLA_G1, period: float = UCLA_PERIODS[0]) -> np.nd
     MIMSC's G1 = M phi_1 s_1 / m_1* (Eq. 38) and K phi_1 = omega_1^2 M phi_1
     give phi_1 proportional to K^-1 G1 and m_i = G1_i / (omega_1^2
     (K^-1 G1)_i). With the printed G1 and T_1 = 0.6828 s this yields about
-    82, 106, 107, 108, 103 t; they reproduce T_1 (and s_1 = 4.718e3 kN/m)
+    82, 106, 107, 108, 103 t; they reproduce T_1 and the direction of G1,
     but not the paper's higher periods (0.2114, 0.1210, 0.0840, 0.0684 s
-    against 0.2198, 0.1248, 0.0870, 0.0712 s).
+    against 0.2198, 0.1248, 0.0870, 0.0712 s), nor its s_1: the design on
+    them gives s_1 = 4.676e3 kN/m against the printed 4.718e3, and G1
+    0.9 % below the printed gains throughout.
 
     Parameters
     ----------
@@ -145,6 +147,9 @@ def ucla_math_science(xi1: float = 0.01, *, masses="periods") -> Structure:
             raise ValueError(f"masses must be 'periods', 'gains' or an array of "
                              f"5 masses, got {masses!r}")
     masses = np.asarray(masses, dtype=float)
+    if masses.shape != (5,):
+        raise ValueError(f"masses must be 'periods', 'gains' or an array of 5 "
+                         f"floor masses (kg), got shape {masses.shape}")
     return Structure(np.diag(masses), UCLA_K, damping=rayleigh_damping(xi1),
                      dof_names=[f"floor {i + 1}" for i in range(4)] + ["roof"],
                      name=f"UCLA Math-Science building (xi1 = {100 * xi1:g} %)")

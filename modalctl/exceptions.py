@@ -6,7 +6,8 @@ standard types; the subclasses below let them be told apart.
 """
 
 __all__ = ["ModalctlWarning", "SpilloverWarning", "DampingCouplingWarning",
-           "RepeatedFrequencyWarning", "RecordFormatError", "DesignError"]
+           "RepeatedFrequencyWarning", "StabilityWarning", "RecordFormatError",
+           "DesignError", "SavedDesignError"]
 
 
 class ModalctlWarning(UserWarning):
@@ -25,9 +26,17 @@ class RepeatedFrequencyWarning(ModalctlWarning):
     """Two natural frequencies are equal or nearly so; mode order is ambiguous."""
 
 
+class StabilityWarning(ModalctlWarning):
+    """The closed loop is not asymptotically stable outside the controlled modes."""
+
+
 class RecordFormatError(ValueError):
     """A ground-motion record file is malformed or inconsistent with its header."""
 
 
 class DesignError(ValueError):
     """A controller cannot be designed as asked (infeasible or unstable)."""
+
+
+class SavedDesignError(ValueError):
+    """A saved design file is unreadable, corrupted, truncated or inconsistent."""

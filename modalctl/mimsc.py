@@ -16,7 +16,7 @@ from . import _validation as val
 from .controller import (ModalController, allocation_matrix, modal_model_for,
                          spillover_index)
 from .exceptions import DesignError, SpilloverWarning
-from .imsc import METHODS, check_stable
+from .imsc import METHODS, check_stable, warn_uncontrolled
 from .modal_analysis import ModalModel
 from .modal_lqr import lqr_checked, mimsc_mode_gains, mode_system
 from .structure import Structure
@@ -135,5 +135,6 @@ def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any
     design = dict(method=method, Q1=q1.tolist(), Q2=q2.tolist(), R1=R1,
                   allocation="mass", normalization=mm.normalization,
                   modes=list(idx), strict=bool(strict))
+    warn_uncontrolled(mm, idx, "MIMSC")
     return ModalController("MIMSC", mm, idx, g1, g2, P, Qs, R1 * mstar, design,
                            index, worst, s=sv, d=dv)

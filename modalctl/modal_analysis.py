@@ -63,7 +63,8 @@ class ModalModel:
         Effective modal masses (phi_j^T M r)^2 / m_j* (kg), independent of
         the normalisation; they add up to r^T M r over all n modes.
     normalization : str
-        ``"unit"`` (Phi^T Phi = I, the paper's Appendix A), ``"mass"``
+        ``"unit"`` (columns of unit length, so Phi^T Phi = I when M is a
+        multiple of I, the paper's Appendix A), ``"mass"``
         (Phi^T M Phi = I) or ``"max"`` (largest |component| = 1).
 
     Notes
@@ -177,9 +178,10 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
         N much smaller than n only those modes are computed (shift-invert
         Lanczos, or a tridiagonal solver for a chain with diagonal M).
     normalization : {"unit", "mass", "max"}, optional
-        ``"unit"``: Phi^T Phi = I, each column of unit Euclidean length, the
-        paper's convention (Appendix A), under which m_j* = m for a uniform
-        building; ``"mass"``: Phi^T M Phi = I; ``"max"``: largest component 1.
+        ``"unit"``: each column of unit Euclidean length (Phi^T Phi = I
+        only when M is a multiple of I), the paper's convention (Appendix
+        A), under which m_j* = m for a uniform building; ``"mass"``:
+        Phi^T M Phi = I; ``"max"``: largest component 1.
         Designs depend on this choice through the weights (see `imsc`).
     solver : {"auto", "dense", "tridiagonal", "lanczos"}, optional
         Eigensolver; "auto" picks by size and sparsity.

@@ -36,6 +36,8 @@ def signal_names(prefix: str, count: int) -> list[str]:
 
 def system_name(text: str) -> str:
     """A python-control system name (which may not contain '.') from text."""
+    if not isinstance(text, str):
+        raise TypeError(f"name must be a str, got {type(text).__name__}")
     return text.replace(".", "")
 
 

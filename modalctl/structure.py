@@ -12,6 +12,7 @@ the base excitation F(t) = -M r a_g(t), with r the influence vector.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Sequence
@@ -142,7 +143,14 @@ class Structure:
                                  f"shape {D.shape}")
             if D.shape[1] == 0:
                 raise ValueError("D must have at least one column (actuator)")
-            rank = np.linalg.matrix_rank(D)
+            # One nonzero per column, in distinct rows (floor actuators, D = I)
+            # is full rank by inspection: an SVD of a 3000 x 3000 D takes ~30 s.
+            nz = D != 0
+            rows = np.argmax(nz, axis=0)
+            if np.all(nz.sum(axis=0) == 1) and np.unique(rows).size == D.shape[1]:
+                rank = D.shape[1]
+            else:
+                rank = np.linalg.matrix_rank(D)
             if rank < D.shape[1]:
                 raise ValueError(f"D must have full column rank: its {D.shape[1]} "
                                  f"actuator columns have rank {rank} (two "
@@ -241,6 +249,9 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
 def _names(names, count: int, prefix: str, argname: str) -> tuple:
     if names is None:
         return tuple(f"{prefix} {i + 1}" for i in range(count))
+    if isinstance(names, str):  # would be split into characters
+        raise TypeError(f"{argname} must be a sequence of str, got the single "
+                        f"str {names!r}")
     names = tuple(str(s) for s in names)
     if len(names) != count:
         raise ValueError(f"{argname} must have {count} entries, got {len(names)}")
@@ -321,12 +332,20 @@ def interstory_actuators(n: int, stories: Sequence[int] | None = None) -> np.nda
 
 
 def _check_floors(n: int, floors, name: str) -> list[int]:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise TypeError(f"n must be an integer number of floors, got {n!r}")
+    if n < 1:
+        raise ValueError(f"n must be a positive number of floors, got {n}")
     if floors is None:
         return list(range(n))
     try:
-        floors = [int(f) for f in np.atleast_1d(floors)]
+        arr = np.atleast_1d(floors)
+        if any(int(f) != f for f in arr):  # 0.5 would silently become 0
+            raise TypeError
+        floors = [int(f) for f in arr]
     except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a sequence of integer indices") from None
+        raise TypeError(f"{name} must be a sequence of integer indices, got "
+                        f"{floors!r}") from None
     if not floors:
         raise ValueError(f"{name} must not be empty")
     bad = [f for f in floors if not 0 <= f < n]
@@ -385,8 +404,9 @@ def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
         if np.ndim(stiffnesses) else None
     sizes = {a.size for a in (m_arr, k_arr) if a is not None}
     if n is not None:
-        if int(n) != n or n < 1:
-            raise ValueError(f"n must be a positive integer, got {n}")
+        if isinstance(n, bool) or not isinstance(n, numbers.Real) \
+                or not float(n).is_integer() or n < 1:
+            raise ValueError(f"n must be a positive integer, got {n!r}")
         sizes.add(int(n))
     if not sizes:
         raise ValueError("n is required when masses and stiffnesses are scalars")
@@ -413,6 +433,11 @@ def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
     C = None
     if damping is not None and not isinstance(damping,
                                               (ModalDamping, RayleighDamping)):
+        if np.ndim(damping) < 2:  # a ratio, not a matrix: say how to give one
+            raise TypeError(f"damping must be modal_damping(...), "
+                            f"rayleigh_damping(...) or a damping matrix of "
+                            f"shape ({n}, {n}) (N s/m), got {damping!r}; for a ratio "
+                            f"write damping=modal_damping({damping!r})")
         C, damping = damping, None
     if isinstance(actuators, str):
         if actuators == "floors":

@@ -1,0 +1,613 @@
+"""A user's structure and modal-control design in a small TOML file.
+
+The format is documented, with a complete example, in ``docs/design-file.md``
+(example file ``docs/six_story.toml``). In short::
+
+    name = "six-story building"
+
+    [structure]            # SI units: kg, N/m
+    masses = 3.456e5       # or M = "M.npy" / [[...], ...]
+    stiffnesses = 3.405e8  # or K = "K.csv" / [[...], ...]
+    floors = 6             # needed when masses and stiffnesses are scalars
+
+    [damping]
+    type = "modal"         # "modal" | "rayleigh" | "matrix" | "none"
+    ratios = [0.01, 0.015, 0.02, 0.025, 0.03, 0.035]
+
+    [actuators]
+    layout = "floors"      # "floors" | "interstory" | "matrix"
+
+    [design]
+    method = "both"        # "imsc" | "mimsc" | "both"
+    modes = 1              # a count R, or a list of mode numbers (from 1)
+    Q = [57.2, 1.0]        # IMSC weights on (q, dq), R on the modal force
+    R = 2.0
+    Q1 = 1e5               # MIMSC weights, R = R1 M^-1
+    Q2 = 1e5
+    R1 = 0.1
+
+Floors, stories and modes are numbered from 1 in the file, as on drawings
+and in the paper (the Python API counts from 0). Every problem is reported
+as a `DesignFileError` naming the file, the table and the key, e.g.
+``MODEL.toml: [design] R1 must be > 0, got -1``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+from .controller import ModalController
+from .damping import modal_damping, rayleigh_damping
+from .structure import (Structure, floor_actuators, interstory_actuators,
+                        shear_building)
+
+__all__ = ["DesignFileError", "DesignFile", "load_design_file"]
+
+
+class DesignFileError(ValueError):
+    """A design file is missing, malformed or describes an invalid design."""
+
+
+#: Keys allowed in each table of the file (anything else is a typo).
+KNOWN_KEYS = {
+    "": {"name", "description", "structure", "damping", "actuators", "design",
+         "analysis"},
+    "structure": {"masses", "stiffnesses", "floors", "M", "K", "r"},
+    "damping": {"type", "ratios", "modes", "a0", "a1", "C"},
+    "actuators": {"layout", "locations", "D", "names"},
+    "design": {"method", "modes", "normalization", "Q", "R", "allocation",
+               "Q1", "Q2", "R1", "solver"},
+    "analysis": {"S0", "f_max"},
+}
+
+METHODS = {"imsc": ("IMSC",), "mimsc": ("MIMSC",), "both": ("IMSC", "MIMSC")}
+MATRIX_SUFFIXES = (".npy", ".csv", ".txt")
+
+
+@dataclass(frozen=True, eq=False)
+class DesignFile:
+    """A parsed design file: the structure and the design inputs.
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    name : str
+        Name of the model (``name`` key, default the file name).
+    description : str
+        Free text (``description`` key).
+    structure : Structure
+        The structure (SI units).
+    methods : tuple of str
+        ``("IMSC",)``, ``("MIMSC",)`` or both.
+    modes : tuple of int
+        Zero-based indices of the controlled modes.
+    normalization : str
+        Mode-shape normalisation of the design.
+    imsc_options, mimsc_options : dict
+        Keyword arguments for `imsc` (Q, R, allocation) and `mimsc` (Q1,
+        Q2, R1); empty for a method that is not used.
+    solver : str
+        ``"closed-form"`` or ``"lqr"`` (passed as ``method=``).
+    S0 : float
+        Two-sided PSD of white-noise ground acceleration for the spillover
+        and H2 analysis (m^2/s^3 per rad/s).
+    f_max : float
+        Band limit (Hz) of the spillover acceleration variances.
+    """
+
+    path: Path
+    name: str
+    description: str
+    structure: Structure
+    methods: tuple
+    modes: tuple
+    normalization: str
+    imsc_options: dict = field(repr=False)
+    mimsc_options: dict = field(repr=False)
+    solver: str = "closed-form"
+    S0: float = 0.0159
+    f_max: float = 10.0
+
+    def design(self) -> dict[str, ModalController]:
+        """The controllers, ``{"IMSC": ..., "MIMSC": ...}`` as the file asks.
+
+        Raises
+        ------
+        DesignFileError
+            If a design is infeasible (e.g. fewer actuators than controlled
+            modes); the message names the file and the method.
+        """
+        from .imsc import imsc
+        from .mimsc import mimsc
+        out = {}
+        for kind in self.methods:
+            try:
+                if kind == "IMSC":
+                    out[kind] = imsc(self.structure, list(self.modes),
+                                     normalization=self.normalization,
+                                     method=self.solver, **self.imsc_options)
+                else:
+                    out[kind] = mimsc(self.structure, list(self.modes),
+                                      normalization=self.normalization,
+                                      method=self.solver, **self.mimsc_options)
+            except (ValueError, TypeError) as exc:
+                raise DesignFileError(f"{self.path.name}: [design] the {kind} "
+                                      f"design failed: {exc}") from exc
+        return out
+
+
+class _Reader:
+    """Typed access to one table of the file, raising DesignFileError."""
+
+    def __init__(self, path: Path, section: str, table: dict):
+        self.path, self.section, self.table = path, section, table
+        unknown = sorted(set(table) - KNOWN_KEYS[section])
+        if unknown:
+            where = "" if section else " at the top level"
+            raise self.error(f"unknown key {unknown[0]!r}{where} (known keys: "
+                             f"{', '.join(sorted(KNOWN_KEYS[section]))})",
+                             key=None)
+
+    def error(self, message: str, key: str | None) -> DesignFileError:
+        prefix = f"[{self.section}] " if self.section else ""
+        subject = f"{prefix}{key} " if key is not None else prefix
+        return DesignFileError(f"{self.path.name}: {subject}{message}")
+
+    def has(self, key: str) -> bool:
+        return key in self.table
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self.table.get(key, default)
+
+    def require(self, key: str, why: str = "") -> Any:
+        if key not in self.table:
+            raise self.error(f"is required{why}", key)
+        return self.table[key]
+
+    def string(self, key: str, choices=None, default: str | None = None) -> str | None:
+        if key not in self.table:
+            return default
+        value = self.table[key]
+        if not isinstance(value, str):
+            raise self.error(f"must be a string, got {_show(value)}", key)
+        if choices is not None and value.lower() not in choices:
+            raise self.error(f"must be one of {', '.join(repr(c) for c in choices)}"
+                             f", got {value!r}", key)
+        return value.lower() if choices is not None else value
+
+    def number(self, key: str, *, positive: bool = False, nonneg: bool = False,
+               default: float | None = None, value: Any = None) -> float | None:
+        if value is None:
+            if key not in self.table:
+                return default
+            value = self.table[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(f"must be a number, got {_show(value)}", key)
+        x = float(value)
+        if not math.isfinite(x):
+            raise self.error(f"must be finite, got {value}", key)
+        if positive and not x > 0:
+            raise self.error(f"must be > 0, got {_num(value)}", key)
+        if nonneg and x < 0:
+            raise self.error(f"must be >= 0, got {_num(value)}", key)
+        return x
+
+    def numbers(self, key: str, *, positive: bool = False, nonneg: bool = False,
+                scalar_ok: bool = True) -> float | np.ndarray:
+        """A number or a list of numbers, each checked."""
+        value = self.table[key]
+        if isinstance(value, list):
+            if not value:
+                raise self.error("must not be an empty list", key)
+            out = []
+            for i, v in enumerate(value):
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise self.error(f"must be a list of numbers: entry {i + 1} "
+                                     f"is {_show(v)}", key)
+                x = float(v)
+                if not math.isfinite(x):
+                    raise self.error(f"entry {i + 1} must be finite, got {v}", key)
+                if positive and not x > 0:
+                    raise self.error(f"must be > 0: entry {i + 1} is {_num(v)}", key)
+                if nonneg and x < 0:
+                    raise self.error(f"must be >= 0: entry {i + 1} is {_num(v)}", key)
+                out.append(x)
+            return np.array(out)
+        if not scalar_ok:
+            raise self.error(f"must be a list of numbers, got {_show(value)}", key)
+        return self.number(key, positive=positive, nonneg=nonneg)
+
+    def integers(self, key: str, *, low: int, high: int, what: str) -> list[int]:
+        """A list (or single) of 1-based integers in low..high."""
+        value = self.table[key]
+        items = value if isinstance(value, list) else [value]
+        if not items:
+            raise self.error("must not be an empty list", key)
+        out = []
+        for v in items:
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise self.error(f"must be {what} numbers (integers from 1), got "
+                                 f"{_show(v)}", key)
+            if not low <= v <= high:
+                raise self.error(f"must be {what} numbers in {low}..{high}, got {v}",
+                                 key)
+            out.append(v)
+        if len(set(out)) != len(out):
+            raise self.error(f"must not repeat a {what}: got {out}", key)
+        return out
+
+    def matrix(self, key: str, shape: tuple[int, int | None] | None = None,
+               what: str = "") -> np.ndarray:
+        """A matrix inline (list of rows) or from a .npy / .csv / .txt file."""
+        value = self.table[key]
+        if isinstance(value, str):
+            arr = self._load_matrix(key, value)
+        elif isinstance(value, list):
+            try:
+                arr = np.array(value, dtype=float)
+            except (TypeError, ValueError):
+                raise self.error("must be a list of rows of numbers of equal "
+                                 "length, or a file name", key) from None
+            if arr.ndim == 1 and shape is not None and shape[1] == 1:
+                arr = arr[:, None]
+        else:
+            raise self.error(f"must be a file name (.npy, .csv, .txt) or a list "
+                             f"of rows, got {_show(value)}", key)
+        if arr.ndim != 2:
+            raise self.error(f"must be a 2-D matrix, got {arr.ndim}-D with shape "
+                             f"{arr.shape}", key)
+        if not np.all(np.isfinite(arr)):
+            raise self.error("must contain only finite numbers", key)
+        if shape is not None:
+            rows, cols = shape
+            if arr.shape[0] != rows or (cols is not None and arr.shape[1] != cols):
+                want = f"{rows} x {cols}" if cols is not None else f"{rows} rows"
+                raise self.error(f"must be {want}{what}, got "
+                                 f"{arr.shape[0]} x {arr.shape[1]}", key)
+        return arr
+
+    def _load_matrix(self, key: str, name: str) -> np.ndarray:
+        file = Path(name)
+        if not file.is_absolute():
+            file = self.path.parent / file
+        if file.suffix.lower() not in MATRIX_SUFFIXES:
+            raise self.error(f"file {name!r} must end in .npy, .csv or .txt", key)
+        if not file.is_file():
+            raise self.error(f"file {name!r} not found (looked for {file})", key)
+        try:
+            if file.suffix.lower() == ".npy":
+                arr = np.load(file, allow_pickle=False)
+            else:
+                delim = "," if file.suffix.lower() == ".csv" else None
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")   # empty-file warning
+                    arr = np.loadtxt(file, delimiter=delim, ndmin=2)
+            return np.asarray(arr, dtype=float)
+        except (OSError, ValueError) as exc:
+            raise self.error(f"file {name!r} could not be read as a matrix: "
+                             f"{exc}", key) from None
+
+
+def _show(value: Any) -> str:
+    kind = {bool: "a boolean", str: "a string", list: "a list", dict: "a table",
+            int: "an integer", float: "a number"}.get(type(value), type(value).__name__)
+    text = repr(value)
+    return f"{kind} {text if len(text) < 40 else text[:37] + '...'}"
+
+
+def _num(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _table(path: Path, data: dict, name: str, required: bool) -> _Reader:
+    if name not in data:
+        if required:
+            raise DesignFileError(f"{path.name}: [{name}] table is required")
+        return _Reader(path, name, {})
+    value = data[name]
+    if not isinstance(value, dict):
+        raise DesignFileError(f"{path.name}: {name} must be a table [{name}], "
+                              f"got {_show(value)}")
+    return _Reader(path, name, value)
+
+
+def load_design_file(path: str | os.PathLike) -> DesignFile:
+    """Read and check a design file (format: ``docs/design-file.md``).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The TOML file. Matrix files it names are found relative to it.
+
+    Returns
+    -------
+    DesignFile
+        The structure (SI units) and design inputs; ``.design()`` computes
+        the controllers.
+
+    Raises
+    ------
+    DesignFileError
+        (a ValueError) if the file is missing, not valid TOML, has an
+        unknown key, a missing or ill-typed value, or describes an invalid
+        structure; the message names the file, table and key.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> import modalctl
+    >>> f = Path(modalctl.__file__).parents[1] / "docs" / "six_story.toml"
+    >>> d = modalctl.load_design_file(f)                  # doctest: +SKIP
+    >>> d.structure.n, d.methods                          # doctest: +SKIP
+    (6, ('IMSC', 'MIMSC'))
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DesignFileError(f"{path}: design file not found")
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignFileError(f"{path.name}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise DesignFileError(f"{path.name}: not valid TOML (not UTF-8 text): "
+                              f"{exc}") from None
+    top = _Reader(path, "", data)
+    name = top.string("name", default=path.stem)
+    description = top.string("description", default="")
+
+    structure = _structure(path, data)
+    n = structure.n
+
+    des = _table(path, data, "design", required=True)
+    method = des.string("method", choices=tuple(METHODS), default="both")
+    methods = METHODS[method]
+    modes = _modes(des, n)
+    normalization = des.string("normalization", choices=("unit", "mass", "max"),
+                               default="unit")
+    solver = des.string("solver", choices=("closed-form", "lqr"),
+                        default="closed-form")
+    imsc_opts: dict = {}
+    mimsc_opts: dict = {}
+    if "IMSC" in methods:
+        why = f" for method {method!r} (IMSC weights)"
+        des.require("Q", why)
+        des.require("R", why)
+        imsc_opts["Q"] = _imsc_Q(des, len(modes))
+        imsc_opts["R"] = des.numbers("R", positive=True)
+        imsc_opts["allocation"] = des.string("allocation", choices=("pinv", "mass"),
+                                             default="pinv")
+    elif des.has("Q") or des.has("R") or des.has("allocation"):
+        raise des.error(f"IMSC weights Q, R and allocation are not used by "
+                        f"method {method!r}; remove them or use method 'both'",
+                        key=None)
+    if "MIMSC" in methods:
+        why = f" for method {method!r} (MIMSC weights)"
+        for key in ("Q1", "Q2", "R1"):
+            des.require(key, why)
+        mimsc_opts["Q1"] = des.numbers("Q1", nonneg=True)
+        mimsc_opts["Q2"] = des.numbers("Q2", nonneg=True)
+        mimsc_opts["R1"] = des.number("R1", positive=True)
+    elif des.has("Q1") or des.has("Q2") or des.has("R1"):
+        raise des.error(f"MIMSC weights Q1, Q2, R1 are not used by method "
+                        f"{method!r}; remove them or use method 'both'", key=None)
+    for key, opts in (("Q1", mimsc_opts), ("Q2", mimsc_opts), ("R", imsc_opts)):
+        val = opts.get(key)
+        if isinstance(val, np.ndarray) and val.size != len(modes):
+            raise des.error(f"must be one number or one per controlled mode "
+                            f"({len(modes)}), got {val.size}", key)
+
+    ana = _table(path, data, "analysis", required=False)
+    S0 = ana.number("S0", positive=True, default=0.0159)
+    f_max = ana.number("f_max", positive=True, default=10.0)
+    return DesignFile(path, name, description, structure, methods, tuple(modes),
+                      normalization, imsc_opts, mimsc_opts, solver, S0, f_max)
+
+
+def _modes(des: _Reader, n: int) -> list[int]:
+    if not des.has("modes"):
+        return [0]
+    value = des.get("modes")
+    if isinstance(value, int) and not isinstance(value, bool):
+        if not 1 <= value <= n:
+            raise des.error(f"as a count must be in 1..{n}, got {value}", "modes")
+        return list(range(value))
+    if not isinstance(value, list):
+        raise des.error(f"must be a count or a list of mode numbers (from 1), "
+                        f"got {_show(value)}", "modes")
+    return [k - 1 for k in des.integers("modes", low=1, high=n, what="mode")]
+
+
+def _imsc_Q(des: _Reader, R: int) -> np.ndarray:
+    value = des.get("Q")
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.dtype == object or isinstance(value, (bool, str)):
+        raise des.error(f"must be a pair [Q_q, Q_dq], a 2x2 matrix, or one of "
+                        f"those per controlled mode, got {_show(value)}", "Q")
+    if arr.shape not in ((2,), (2, 2), (R, 2), (R, 2, 2)):
+        raise des.error(f"must be a pair [Q_q, Q_dq], a 2x2 matrix, or one per "
+                        f"controlled mode ({R}), got shape {arr.shape}", "Q")
+    if not np.all(np.isfinite(arr)):
+        raise des.error("must contain only finite numbers", "Q")
+    if arr.ndim == 1 and np.any(arr < 0):
+        raise des.error(f"entries must be >= 0 (weights), got {arr.tolist()}", "Q")
+    return arr
+
+
+def _structure(path: Path, data: dict) -> Structure:
+    st = _table(path, data, "structure", required=True)
+    # Masses: M matrix or a list / scalar of floor masses.
+    if st.has("M") and st.has("masses"):
+        raise st.error("give either masses or M, not both", key=None)
+    if st.has("K") and st.has("stiffnesses"):
+        raise st.error("give either stiffnesses or K, not both", key=None)
+    if not (st.has("M") or st.has("masses")):
+        raise st.error("masses (or a mass matrix M) is required", key=None)
+    if not (st.has("K") or st.has("stiffnesses")):
+        raise st.error("stiffnesses (or a stiffness matrix K) is required", key=None)
+
+    n = None
+    if st.has("floors"):
+        floors = st.get("floors")
+        if isinstance(floors, bool) or not isinstance(floors, int) or floors < 1:
+            raise st.error(f"must be a positive integer, got {_show(floors)}",
+                           "floors")
+        n = floors
+    M = K = None
+    masses = stiffnesses = None
+    if st.has("M"):
+        M = st.matrix("M")
+        if M.shape[0] != M.shape[1]:
+            raise st.error(f"must be square, got {M.shape[0]} x {M.shape[1]}", "M")
+        n = _agree(st, n, M.shape[0], "M")
+    else:
+        masses = st.numbers("masses", positive=True)
+        if isinstance(masses, np.ndarray):
+            n = _agree(st, n, masses.size, "masses")
+    if st.has("K"):
+        K = st.matrix("K", (n, n) if n is not None else None,
+                      " to match the masses" if n is not None else "")
+        if K.shape[0] != K.shape[1]:
+            raise st.error(f"must be square, got {K.shape[0]} x {K.shape[1]}", "K")
+        n = K.shape[0]
+    else:
+        stiffnesses = st.numbers("stiffnesses", positive=True)
+        if isinstance(stiffnesses, np.ndarray):
+            n = _agree(st, n, stiffnesses.size, "stiffnesses")
+    if n is None:
+        raise st.error("floors is required when masses and stiffnesses are "
+                       "single numbers", key=None)
+    if M is None:
+        M = np.diag(np.broadcast_to(masses, (n,)).astype(float))
+    if K is None:
+        K = np.asarray(shear_building(1.0, np.broadcast_to(stiffnesses, (n,)),
+                                      sparse=False).K)
+    r = None
+    if st.has("r"):
+        r = st.numbers("r", scalar_ok=False)
+        if r.size != n:
+            raise st.error(f"must have {n} entries (one per DOF), got {r.size}", "r")
+
+    damping, C = _damping(path, data, n)
+    D, act_names = _actuators(path, data, n)
+    try:
+        return Structure(M, K, C=C, damping=damping, D=D, r=r,
+                         dof_names=[f"floor {i + 1}" for i in range(n)],
+                         actuator_names=act_names,
+                         name=str(data.get("name", path.stem)))
+    except (ValueError, TypeError) as exc:
+        raise DesignFileError(f"{path.name}: [structure] invalid structure: "
+                              f"{exc}") from None
+
+
+def _agree(st: _Reader, n: int | None, size: int, key: str) -> int:
+    if n is not None and size != n:
+        raise st.error(f"has {size} entries but the structure has {n} floors",
+                       key)
+    return size
+
+
+def _damping(path: Path, data: dict, n: int):
+    dm = _table(path, data, "damping", required=False)
+    if not dm.table:
+        return None, None
+    kind = dm.string("type", choices=("modal", "rayleigh", "matrix", "none"),
+                     default="modal" if dm.has("ratios") else None)
+    if kind is None:
+        raise dm.error("is required (modal, rayleigh, matrix or none)", "type")
+    allowed = {"modal": {"type", "ratios"},
+               "rayleigh": {"type", "ratios", "modes", "a0", "a1"},
+               "matrix": {"type", "C"}, "none": {"type"}}[kind]
+    extra = sorted(set(dm.table) - allowed)
+    if extra:
+        raise dm.error(f"is not used by damping type {kind!r}", extra[0])
+    if kind == "none":
+        return None, None
+    if kind == "matrix":
+        dm.require("C", " for damping type 'matrix'")
+        return None, dm.matrix("C", (n, n), " to match the structure")
+    if kind == "modal":
+        dm.require("ratios", " for damping type 'modal'")
+        ratios = dm.numbers("ratios", nonneg=True)
+        arr = np.atleast_1d(ratios)
+        if np.any(arr >= 1):
+            raise dm.error(f"must be damping ratios in [0, 1) (1 % = 0.01), got "
+                           f"{arr.max():g}", "ratios")
+        if arr.size not in (1, n):
+            raise dm.error(f"must be one ratio or one per mode ({n}), got "
+                           f"{arr.size}", "ratios")
+        return modal_damping(ratios), None
+    # Rayleigh: ratios at two modes, or coefficients a0, a1.
+    if dm.has("ratios"):
+        if dm.has("a0") or dm.has("a1"):
+            raise dm.error("give either ratios (and modes) or a0 and a1, not "
+                           "both", key=None)
+        ratios = np.atleast_1d(dm.numbers("ratios", nonneg=True))
+        if ratios.size not in (1, 2):
+            raise dm.error(f"must be one ratio or two (at the two modes), got "
+                           f"{ratios.size}", "ratios")
+        if np.any(ratios >= 1):
+            raise dm.error(f"must be damping ratios in [0, 1) (1 % = 0.01), got "
+                           f"{ratios.max():g}", "ratios")
+        modes = [1, 2]
+        if dm.has("modes"):
+            modes = dm.integers("modes", low=1, high=n, what="mode")
+            if len(modes) != 2:
+                raise dm.error(f"must name two modes, got {modes}", "modes")
+        elif n < 2:
+            raise dm.error("Rayleigh damping from ratios needs two modes; give "
+                           "a0 and a1 for a one-DOF structure", key=None)
+        return rayleigh_damping(ratios.tolist(), tuple(k - 1 for k in modes)), None
+    if not (dm.has("a0") or dm.has("a1")):
+        raise dm.error("needs ratios (with modes) or coefficients a0 (1/s) and "
+                       "a1 (s) for damping type 'rayleigh'", key=None)
+    a0 = dm.number("a0", nonneg=True, default=0.0)
+    a1 = dm.number("a1", nonneg=True, default=0.0)
+    return rayleigh_damping(a0=a0, a1=a1), None
+
+
+def _actuators(path: Path, data: dict, n: int):
+    ac = _table(path, data, "actuators", required=False)
+    layout = ac.string("layout", choices=("floors", "interstory", "matrix"),
+                       default="matrix" if ac.has("D") else "floors")
+    if layout == "matrix":
+        if ac.has("locations"):
+            raise ac.error("is not used with layout 'matrix' (give D)", "locations")
+        ac.require("D", " for layout 'matrix'")
+        D = ac.matrix("D", (n, None), " (one row per DOF)")
+    else:
+        if ac.has("D"):
+            raise ac.error(f"is not used with layout {layout!r}", "D")
+        what = "floor" if layout == "floors" else "story"
+        locs = None
+        if ac.has("locations"):
+            locs = [k - 1 for k in ac.integers("locations", low=1, high=n, what=what)]
+        D = floor_actuators(n, locs) if layout == "floors" \
+            else interstory_actuators(n, locs)
+    names = None
+    if ac.has("names"):
+        value = ac.get("names")
+        if not isinstance(value, list) or not all(isinstance(s, str) for s in value):
+            raise ac.error(f"must be a list of strings, got {_show(value)}", "names")
+        if len(value) != D.shape[1]:
+            raise ac.error(f"must have one name per actuator ({D.shape[1]}), got "
+                           f"{len(value)}", "names")
+        names = value
+    return D, names

@@ -1,0 +1,867 @@
+"""Frequency-domain comparison of designs: Bode, singular values, poles, H2 norms.
+
+Every function here takes the closed loops to compare as a mapping
+``{label: StateSpace}`` (for instance the uncontrolled structure, IMSC and
+MIMSC from `closed_loop`) and selects the channels to compare by signal
+name (``"z[5]"``, ``"a[5]"``, ``"drift[0]"``, ``"u[0]"``; a bare prefix such
+as ``"drift"`` stands for all its channels). The input is the ground
+acceleration ``ag`` (m/s^2), so magnitudes are in m per m/s^2 (displacement,
+drift), (m/s^2) per (m/s^2) (absolute acceleration) and N per m/s^2
+(actuator force).
+
+For white-noise ground acceleration of two-sided intensity S0 (m^2/s^3 per
+rad/s, the convention of `spillover`) the stationary variance of a channel
+with transfer function G is
+
+    sigma^2 = integral of |G(i w)|^2 S0 dw over the real line = 2 pi S0 ||G||_2^2,
+
+so the H2 norm is the RMS response per unit sqrt(2 pi S0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+from scipy.optimize import linear_sum_assignment
+
+from . import _validation as val
+from .controller import ModalController
+from .modal_analysis import ModalModel, modal_analysis
+from .structure import Structure
+
+__all__ = ["bode_comparison", "singular_values_comparison",
+           "pole_zero_comparison", "modal_damping_table", "ModalDampingTable",
+           "h2_table", "H2Table", "h2_variance_check", "H2VarianceCheck",
+           "select_channels", "h2_norm_checked"]
+
+#: SI unit of each signal prefix of `plant` / `closed_loop` (and of `q`,
+#: `dq` for modal coordinates with dimensionless mode shapes).
+UNITS = {"z": "m", "v": "m/s", "a": "m/s^2", "drift": "m", "u": "N",
+         "q": "m", "dq": "m/s"}
+
+# Number of log-spaced frequencies of the default grid; the damped natural
+# frequencies of all poles are added to it so that lightly damped peaks
+# (xi = 1 %: half-power width 2 %) are not cut off between grid points.
+DEFAULT_OMEGA_NUM = 800
+
+
+# ---------------------------------------------------------------------------
+# Channel selection
+# ---------------------------------------------------------------------------
+
+def _expand(names, available: Sequence[str], what: str) -> list[str]:
+    """Signal names from exact names or bare prefixes ("drift" -> drift[0..])."""
+    if isinstance(names, str):
+        names = [names]
+    out: list[str] = []
+    for name in names:
+        if not isinstance(name, str):
+            raise TypeError(f"{what} must be signal names (str), got {name!r}")
+        if name in available:
+            out.append(name)
+            continue
+        group = [s for s in available if s.startswith(name + "[")]
+        if not group:
+            known = sorted({s.split("[")[0] for s in available})
+            raise ValueError(f"{what}: no signal named {name!r}; the system has "
+                             f"{len(available)} signals with prefixes {known} "
+                             f"(e.g. {available[0]!r})")
+        out.extend(group)
+    if not out:
+        raise ValueError(f"{what} must name at least one signal")
+    return out
+
+
+def _check_system(sys, label: str) -> ct.StateSpace:
+    if not isinstance(sys, ct.StateSpace):
+        raise TypeError(f"system {label!r} must be a control.StateSpace (from "
+                        f"closed_loop), got {type(sys).__name__}")
+    if not sys.isctime():
+        raise ValueError(f"system {label!r} must be continuous time")
+    return sys
+
+
+def select_channels(sys: ct.StateSpace, outputs, inputs="ag") -> ct.StateSpace:
+    """The subsystem from `inputs` to `outputs`, selected by signal name.
+
+    Parameters
+    ----------
+    sys : StateSpace
+        A system with named signals (`plant`, `closed_loop`).
+    outputs : str or sequence of str
+        Output names (``"z[5]"``) or bare prefixes (``"drift"`` for every
+        ``drift[i]``).
+    inputs : str or sequence of str, optional
+        Input names (default ``"ag"``, the ground acceleration).
+
+    Returns
+    -------
+    StateSpace
+        Same states, the chosen outputs and inputs (python-control's
+        indexing by signal name, ``sys[outputs, inputs]``).
+
+    Raises
+    ------
+    ValueError
+        If a name matches no signal (the message lists the prefixes).
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> cl = modalctl.closed_loop(modalctl.examples.six_story())
+    >>> modalctl.select_channels(cl, ["z[5]", "drift"]).output_labels[:2]
+    ['z[5]', 'drift[0]']
+    """
+    _check_system(sys, getattr(sys, "name", "sys"))
+    outs = _expand(outputs, list(sys.output_labels), "outputs")
+    ins = _expand(inputs, list(sys.input_labels), "inputs")
+    return sys[outs, ins]
+
+
+def _roof_defaults(sys: ct.StateSpace) -> tuple[str, ...]:
+    """Roof displacement, roof absolute acceleration, first-story drift."""
+    z = [s for s in sys.output_labels if s.startswith("z[")]
+    if not z:
+        raise ValueError("the system has no 'z[i]' outputs: give outputs "
+                         "explicitly")
+    roof = len(z) - 1
+    names = [f"z[{roof}]", f"a[{roof}]", "drift[0]"]
+    return tuple(s for s in names if s in sys.output_labels)
+
+
+def _systems(systems) -> dict[str, ct.StateSpace]:
+    """``{label: StateSpace}`` from a mapping or a sequence of systems."""
+    if isinstance(systems, ct.StateSpace):
+        systems = [systems]
+    if isinstance(systems, Mapping):
+        items = [(str(k), v) for k, v in systems.items()]
+    else:
+        try:
+            items = [(getattr(s, "name", f"system {i}"), s)
+                     for i, s in enumerate(systems)]
+        except TypeError:
+            raise TypeError(f"systems must be a mapping {{label: StateSpace}} "
+                            f"or a sequence of StateSpace, got "
+                            f"{type(systems).__name__}") from None
+    if not items:
+        raise ValueError("systems must contain at least one system")
+    return {label: _check_system(sys, label) for label, sys in items}
+
+
+def _omega_grid(systems: Mapping[str, ct.StateSpace], omega) -> np.ndarray:
+    """The user's grid, or log-spaced around all poles plus their frequencies."""
+    if omega is not None:
+        w = val.as_vector(omega, "omega")
+        if np.any(w <= 0):
+            raise ValueError(f"omega must be positive (rad/s), got min {w.min():g}")
+        return np.sort(w)
+    wn = np.concatenate([np.abs(s.poles()) for s in systems.values()])
+    wn = wn[wn > 0]
+    if wn.size == 0:
+        return np.logspace(-1, 2, DEFAULT_OMEGA_NUM)
+    lo, hi = math.floor(np.log10(wn.min()) - 1), math.ceil(np.log10(wn.max()) + 1)
+    peaks = np.concatenate([np.abs(s.poles().imag) for s in systems.values()])
+    peaks = peaks[(peaks > 10.0 ** lo) & (peaks < 10.0 ** hi)]
+    return np.unique(np.concatenate([np.logspace(lo, hi, DEFAULT_OMEGA_NUM),
+                                     peaks]))
+
+
+def _new_figure(figsize):
+    import matplotlib.pyplot as plt
+    # python-control draws on the current figure when it is empty.
+    return plt.figure(figsize=figsize)
+
+
+# ---------------------------------------------------------------------------
+# Plots
+# ---------------------------------------------------------------------------
+
+def bode_comparison(systems, outputs: Sequence[str] | None = None,
+                    omega=None, *, phase: bool = False, title: str | None = None,
+                    **kwargs) -> ct.ControlPlot:
+    """Bode magnitude (and phase) from ``ag`` to chosen outputs, designs overlaid.
+
+    Parameters
+    ----------
+    systems : mapping {label: StateSpace} or sequence of StateSpace
+        Closed loops to compare (e.g. ``{"uncontrolled": closed_loop(b),
+        "IMSC": ..., "MIMSC": ...}``), all with input ``ag`` (m/s^2).
+    outputs : sequence of str, optional
+        Output names; default roof displacement ``z[n-1]`` (m), roof
+        absolute acceleration ``a[n-1]`` (m/s^2) and first-story drift
+        ``drift[0]`` (m). One row of axes per output.
+    omega : array_like, optional
+        Frequencies (rad/s); default log-spaced a decade beyond the poles,
+        with the damped natural frequencies added so peaks are resolved.
+    phase : bool, optional
+        Also plot the phase (default magnitude only).
+    title : str, optional
+        Figure title.
+    **kwargs
+        Passed to `control.bode_plot` (e.g. ``Hz=True``, ``dB=True``).
+
+    Returns
+    -------
+    ControlPlot
+        python-control's plot object (``.figure``, ``.axes``, ``.lines``).
+
+    Raises
+    ------
+    TypeError, ValueError
+        For systems that are not StateSpace or outputs that do not exist.
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> cp = modalctl.bode_comparison({"uncontrolled": modalctl.closed_loop(b)})
+    >>> cp.axes.shape
+    (3, 1)
+    """
+    sysd = _systems(systems)
+    first = next(iter(sysd.values()))
+    outs = list(outputs) if outputs is not None else list(_roof_defaults(first))
+    subs = {k: select_channels(s, outs) for k, s in sysd.items()}
+    w = _omega_grid(subs, omega)
+    resp = ct.frequency_response(list(subs.values()), w)
+    # bode_plot's `label` keyword fails for non-square MIMO data in
+    # python-control 0.10.2 (labels indexed (system, output, input) but
+    # shaped (system, input, output)); the system name labels each line.
+    for r, label in zip(resp, subs):
+        r.sysname = label
+    _new_figure((7.0, 2.2 * len(outs) * (2 if phase else 1) + 0.8))
+    cplt = ct.bode_plot(resp, plot_phase=phase,
+                        title=title or "Ground acceleration to response: "
+                        + ", ".join(subs), **kwargs)
+    return cplt
+
+
+def singular_values_comparison(systems, outputs="drift", omega=None, *,
+                               title: str | None = None,
+                               **kwargs) -> ct.ControlPlot:
+    """Singular values of the multi-output transfer from ``ag``, designs overlaid.
+
+    With the single input ``ag`` the one singular value is the Euclidean
+    norm of the output vector, e.g. of all interstory drifts (m per m/s^2):
+    a single curve that summarises every story.
+
+    Parameters
+    ----------
+    systems : mapping {label: StateSpace} or sequence of StateSpace
+    outputs : str or sequence of str, optional
+        Output names or prefixes (default ``"drift"``: every story drift).
+    omega : array_like, optional
+        Frequencies (rad/s); default as in `bode_comparison`.
+    title : str, optional
+    **kwargs
+        Passed to `control.singular_values_plot`.
+
+    Returns
+    -------
+    ControlPlot
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> cp = modalctl.singular_values_comparison([modalctl.closed_loop(b)])
+    >>> cp.axes.shape
+    (1, 1)
+    """
+    sysd = _systems(systems)
+    subs = {k: select_channels(s, outputs) for k, s in sysd.items()}
+    w = _omega_grid(subs, omega)
+    names = list(next(iter(subs.values())).output_labels)
+    _new_figure((7.0, 4.0))
+    prefix = sorted({s.split("[")[0] for s in names})
+    return ct.singular_values_plot(
+        list(subs.values()), w, label=list(subs),
+        title=title or f"Singular values, ag to {', '.join(prefix)} "
+        f"({len(names)} outputs)", **kwargs)
+
+
+def pole_zero_comparison(systems, output: str | None = None, *,
+                         title: str | None = None, **kwargs) -> ct.ControlPlot:
+    """Pole-zero map of the closed loops, from ``ag`` to one output.
+
+    Poles (x) are those of the closed loop; zeros (o) those of the channel
+    ``ag`` -> `output` (default the roof displacement).
+
+    Parameters
+    ----------
+    systems : mapping {label: StateSpace} or sequence of StateSpace
+    output : str, optional
+        Output name (default ``z[n-1]``, the roof displacement).
+    title : str, optional
+    **kwargs
+        Passed to `control.pole_zero_plot` (e.g. ``xlim``, ``ylim``).
+
+    Returns
+    -------
+    ControlPlot
+
+    Examples
+    --------
+    >>> import matplotlib; matplotlib.use("Agg")
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> cp = modalctl.pole_zero_comparison([modalctl.closed_loop(b)])
+    >>> cp.axes.shape
+    (1, 1)
+    """
+    sysd = _systems(systems)
+    first = next(iter(sysd.values()))
+    out = output if output is not None else _roof_defaults(first)[0]
+    if not isinstance(out, str):
+        raise TypeError(f"output must be one signal name, got {out!r}")
+    subs = {k: select_channels(s, [out]) for k, s in sysd.items()}
+    _new_figure((7.0, 5.0))
+    return ct.pole_zero_plot(list(subs.values()), label=list(subs),
+                             title=title or f"Poles and zeros, ag to {out}",
+                             **kwargs)
+
+
+# ---------------------------------------------------------------------------
+# Closed-loop modal frequencies and damping
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class ModalDampingTable:
+    """Closed-loop natural frequencies and damping ratios, one row per mode.
+
+    Attributes
+    ----------
+    name : str
+        Name of the closed loop.
+    mode : (N,) ndarray of int
+        Mode number (1-based; the structure's mode the poles belong to).
+    wn : (N,) ndarray
+        Closed-loop natural frequency (rad/s).
+    zeta : (N,) ndarray
+        Closed-loop damping ratio.
+    controlled : (N,) ndarray of bool
+        True for the modes the controller was designed on.
+    wn_open, zeta_open : (N,) ndarray
+        Open-loop (uncontrolled) frequency (rad/s) and damping ratio of the
+        mode; NaN without a controller.
+    wn_design, zeta_design : (N,) ndarray
+        Designed closed-loop values of the controlled modes (rad/s); NaN for
+        the uncontrolled ones.
+    poles : (N, 2) ndarray of complex
+        The two closed-loop poles of each mode (rad/s).
+    """
+
+    name: str
+    mode: np.ndarray
+    wn: np.ndarray
+    zeta: np.ndarray
+    controlled: np.ndarray
+    wn_open: np.ndarray
+    zeta_open: np.ndarray
+    wn_design: np.ndarray
+    zeta_design: np.ndarray
+    poles: np.ndarray
+
+    def __post_init__(self):
+        for f in ("mode", "wn", "zeta", "controlled", "wn_open", "zeta_open",
+                  "wn_design", "zeta_design", "poles"):
+            arr = np.array(getattr(self, f))
+            arr.flags.writeable = False
+            object.__setattr__(self, f, arr)
+
+    @property
+    def f(self) -> np.ndarray:
+        """Closed-loop natural frequencies (Hz)."""
+        return self.wn / (2 * np.pi)
+
+    def rows(self) -> list[dict]:
+        """One dict per mode: mode, wn (rad/s), f (Hz), zeta, controlled, ..."""
+        return [dict(mode=int(self.mode[k]), wn=float(self.wn[k]),
+                     f=float(self.f[k]), zeta=float(self.zeta[k]),
+                     controlled=bool(self.controlled[k]),
+                     wn_open=float(self.wn_open[k]),
+                     zeta_open=float(self.zeta_open[k]),
+                     wn_design=float(self.wn_design[k]),
+                     zeta_design=float(self.zeta_design[k]))
+                for k in range(len(self.mode))]
+
+    def __repr__(self) -> str:
+        lines = [f"ModalDampingTable({self.name!r})",
+                 " mode  controlled  wn (rad/s)    f (Hz)  zeta (%)"
+                 "  open wn  open zeta (%)"]
+        for r in self.rows():
+            lines.append(f" {r['mode']:4d}  {'yes' if r['controlled'] else 'no':>10}"
+                         f"  {r['wn']:10.5g} {r['f']:9.4g} {100 * r['zeta']:9.3f}"
+                         f" {r['wn_open']:8.5g} {100 * r['zeta_open']:14.3f}")
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        head = ("<tr><th>mode</th><th>controlled</th><th>&omega;<sub>n</sub> "
+                "(rad/s)</th><th>f (Hz)</th><th>&zeta; (%)</th><th>open-loop "
+                "&omega;<sub>n</sub></th><th>open-loop &zeta; (%)</th>"
+                "<th>designed &omega;<sub>n</sub></th><th>designed &zeta; (%)"
+                "</th></tr>")
+        body = "".join(
+            f"<tr><td>{r['mode']}</td><td>{'yes' if r['controlled'] else 'no'}"
+            f"</td><td>{r['wn']:.5g}</td><td>{r['f']:.4g}</td>"
+            f"<td>{100 * r['zeta']:.3f}</td><td>{_nan(r['wn_open'], '.5g')}</td>"
+            f"<td>{_nan(100 * r['zeta_open'], '.3f')}</td>"
+            f"<td>{_nan(r['wn_design'], '.5g')}</td>"
+            f"<td>{_nan(100 * r['zeta_design'], '.3f')}</td></tr>"
+            for r in self.rows())
+        return (f"<table><caption>Closed-loop modes of {self.name}</caption>"
+                f"{head}{body}</table>")
+
+
+def _nan(x: float, fmt: str) -> str:
+    return "&ndash;" if not np.isfinite(x) else format(x, fmt)
+
+
+def _mode_poles(wn, zeta) -> np.ndarray:
+    """(N, 2) poles of q'' + 2 zeta wn q' + wn^2 q = 0."""
+    wn, zeta = np.asarray(wn, float), np.asarray(zeta, float)
+    disc = np.sqrt((zeta ** 2 - 1).astype(complex))
+    return np.stack([wn * (-zeta + disc), wn * (-zeta - disc)], axis=1)
+
+
+def _pair_poles(poles: np.ndarray) -> np.ndarray:
+    """Group poles into (N, 2) conjugate (or real) pairs, by frequency."""
+    tol = 1e-9 * max(1.0, float(np.abs(poles).max(initial=0.0)))
+    upper = poles[poles.imag > tol]
+    real = np.sort(poles[np.abs(poles.imag) <= tol].real)
+    pairs = [(p, np.conj(p)) for p in upper]
+    # Real poles (overdamped modes) are paired in order; the pairing of
+    # unrelated real poles is arbitrary without a controller to match to.
+    pairs += [(real[k], real[k + 1] if k + 1 < real.size else np.nan)
+              for k in range(0, real.size, 2)]
+    out = np.array(pairs, dtype=complex).reshape(-1, 2)
+    return out[np.argsort(np.sqrt(np.abs(out[:, 0] * out[:, 1])))]
+
+
+def modal_damping_table(sys: ct.StateSpace,
+                        controller: ModalController | None = None) -> ModalDampingTable:
+    """Closed-loop frequency and damping of every mode, marking controlled ones.
+
+    The poles come from `control.damp`. With a controller each pole is
+    matched to a mode of the structure by an optimal assignment (scipy's
+    `linear_sum_assignment`) on the relative distance to the expected
+    poles: the designed closed-loop poles of the controlled modes and the
+    open-loop poles of the uncontrolled ones. An uncontrolled mode whose
+    frequency or damping has moved away from its open-loop value is a
+    sign of control spillover.
+
+    Parameters
+    ----------
+    sys : StateSpace
+        A closed loop of the structure (`closed_loop`); 2n states.
+    controller : ModalController, optional
+        The controller of the loop; without it the modes are numbered by
+        increasing frequency and none is marked controlled.
+
+    Returns
+    -------
+    ModalDampingTable
+
+    Raises
+    ------
+    TypeError
+        If `sys` is not a StateSpace or `controller` not a ModalController.
+    ValueError
+        If the number of states is not twice the controller's number of DOFs.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
+    >>> t = modalctl.modal_damping_table(modalctl.closed_loop(b, c), c)
+    >>> bool(t.controlled[0]), round(float(t.zeta[0]), 4)
+    (True, 0.1137)
+    """
+    _check_system(sys, getattr(sys, "name", "sys"))
+    if controller is not None and not isinstance(controller, ModalController):
+        raise TypeError(f"controller must be a ModalController or None, got "
+                        f"{type(controller).__name__}")
+    _, _, poles = ct.damp(sys, doprint=False)
+    poles = np.asarray(poles, dtype=complex)
+    name = getattr(sys, "name", "") or "closed loop"
+    if controller is None:
+        pairs = _pair_poles(poles)
+        N = pairs.shape[0]
+        wn, zeta = _pair_wn_zeta(pairs)
+        nan = np.full(N, np.nan)
+        return ModalDampingTable(name, np.arange(1, N + 1), wn, zeta,
+                                 np.zeros(N, bool), nan, nan, nan, nan, pairs)
+    st = controller.structure
+    if poles.size != 2 * st.n:
+        raise ValueError(f"sys has {poles.size} poles but the controller's "
+                         f"structure has n = {st.n} DOFs (2n = {2 * st.n} "
+                         f"expected)")
+    mm = controller.modal_model
+    if not mm.is_complete:
+        mm = modal_analysis(st, st.n, mm.normalization)
+    N = mm.n_modes
+    ctrl = np.zeros(N, bool)
+    ctrl[list(controller.modes)] = True
+    wn_open, zeta_open = np.array(mm.omega, float), np.array(mm.xi, float)
+    wn_design, zeta_design = np.full(N, np.nan), np.full(N, np.nan)
+    wn_design[list(controller.modes)] = controller.closed_loop_omega
+    zeta_design[list(controller.modes)] = controller.closed_loop_xi
+    target_wn = np.where(ctrl, wn_design, wn_open)
+    target_z = np.where(ctrl, zeta_design, zeta_open)
+    targets = _mode_poles(target_wn, target_z).ravel()   # mode k -> 2k, 2k+1
+    scale = np.maximum(np.abs(targets), 1e-12 * max(1.0, np.abs(targets).max()))
+    cost = np.abs(poles[:, None] - targets[None, :]) / scale[None, :]
+    rows, cols = linear_sum_assignment(cost)
+    assigned = np.empty(targets.size, dtype=complex)
+    assigned[cols] = poles[rows]
+    pairs = assigned.reshape(N, 2)
+    wn, zeta = _pair_wn_zeta(pairs)
+    return ModalDampingTable(name, np.arange(1, N + 1), wn, zeta, ctrl, wn_open,
+                             zeta_open, wn_design, zeta_design, pairs)
+
+
+def _pair_wn_zeta(pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """wn = sqrt(p1 p2), zeta = -(p1 + p2) / (2 wn) of each pole pair."""
+    prod = (pairs[:, 0] * pairs[:, 1]).real
+    wn = np.sqrt(np.abs(prod))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zeta = -(pairs[:, 0] + pairs[:, 1]).real / (2 * wn)
+    single = ~np.isfinite(pairs[:, 1])          # an unpaired real pole
+    wn[single] = np.abs(pairs[single, 0])
+    zeta[single] = 1.0
+    return wn, zeta
+
+
+# ---------------------------------------------------------------------------
+# H2 norms and white-noise RMS
+# ---------------------------------------------------------------------------
+
+def _lyapunov_h2(sys: ct.StateSpace) -> float:
+    """H2 norm from the controllability Gramian A P + P A^T + B B^T = 0.
+
+    python-control's scipy route (used without slycot) rejects the Gramian
+    of many stable models above ~100 states because round-off leaves tiny
+    negative eigenvalues in P; only the trace C P C^T is needed, which is
+    accurate, so it is formed here directly.
+    """
+    A, B, C = (np.asarray(x) for x in (sys.A, sys.B, sys.C))
+    P = sla.solve_continuous_lyapunov(A, -B @ B.T)
+    return float(np.sqrt(max(np.trace(C @ P @ C.T).real, 0.0)))
+
+
+def h2_norm_checked(sys: ct.StateSpace) -> float:
+    """H2 norm of a stable continuous system (inf when it does not exist).
+
+    Uses `control.norm` (slycot's AB13BD when installed). A stable system
+    without feed-through has a finite H2 norm; if python-control returns
+    inf for one (its scipy fallback does for many stable systems above
+    ~100 states) the norm is computed from the Lyapunov equation instead.
+
+    Parameters
+    ----------
+    sys : StateSpace
+
+    Returns
+    -------
+    float
+        ||G||_2 (output unit per input unit times s^-1/2); inf for an
+        unstable system or one with direct feed-through D != 0.
+
+    Examples
+    --------
+    >>> import control as ct, modalctl
+    >>> round(modalctl.h2_norm_checked(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0)), 6)
+    0.707107
+    """
+    _check_system(sys, getattr(sys, "name", "sys"))
+    shared = _shared_h2_norm()
+    if shared is not None:
+        return float(shared(sys))
+    if sys.nstates == 0 or not np.any(np.asarray(sys.C)):
+        return 0.0 if not np.any(np.asarray(sys.D)) else math.inf
+    value = float(ct.norm(sys, 2, print_warning=False))
+    if math.isfinite(value):
+        return value
+    stable = np.max(np.linalg.eigvals(np.asarray(sys.A)).real) < 0
+    if stable and not np.any(np.asarray(sys.D)):
+        return _lyapunov_h2(sys)
+    return math.inf
+
+
+def _shared_h2_norm():
+    """The package-wide `h2_norm` of the structured closed loops, if present."""
+    for module in ("modal_closed_loop", "norms"):
+        try:
+            mod = __import__(f"{__package__}.{module}", fromlist=["h2_norm"])
+        except ImportError:
+            continue
+        fun = getattr(mod, "h2_norm", None)
+        if callable(fun):
+            return fun
+    return None
+
+
+@dataclass(frozen=True, eq=False)
+class H2Table:
+    """H2 norms and white-noise RMS responses per channel and design.
+
+    Attributes
+    ----------
+    designs : tuple of str
+        Labels of the systems, in order.
+    channels : tuple of str
+        Output names; a bare prefix (``"u"``) is the vector of all its
+        channels (||G||_2 of the vector is the root sum of squares).
+    units : tuple of str
+        SI unit of each channel's RMS value.
+    h2 : (designs, channels) ndarray
+        ||G||_2 from ``ag`` (unit s^1.5 times the channel's unit).
+    rms : (designs, channels) ndarray
+        sqrt(2 pi S0) ||G||_2: stationary RMS under white-noise ground
+        acceleration of two-sided intensity S0 (unit of the channel).
+    S0 : float
+        Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s).
+    """
+
+    designs: tuple
+    channels: tuple
+    units: tuple
+    h2: np.ndarray
+    rms: np.ndarray
+    S0: float
+
+    def __post_init__(self):
+        for f in ("h2", "rms"):
+            arr = np.array(getattr(self, f), dtype=float)
+            arr.flags.writeable = False
+            object.__setattr__(self, f, arr)
+
+    def value(self, design: str, channel: str, kind: str = "rms") -> float:
+        """One entry: `kind` is ``"rms"`` or ``"h2"``."""
+        if kind not in ("rms", "h2"):
+            raise ValueError(f"kind must be 'rms' or 'h2', got {kind!r}")
+        try:
+            i, j = self.designs.index(design), self.channels.index(channel)
+        except ValueError:
+            raise KeyError(f"no entry ({design!r}, {channel!r}); designs "
+                           f"{list(self.designs)}, channels "
+                           f"{list(self.channels)}") from None
+        return float(getattr(self, kind)[i, j])
+
+    def rows(self) -> list[dict]:
+        """One dict per (design, channel): design, channel, unit, h2, rms."""
+        return [dict(design=d, channel=c, unit=u, h2=float(self.h2[i, j]),
+                     rms=float(self.rms[i, j]))
+                for i, d in enumerate(self.designs)
+                for j, (c, u) in enumerate(zip(self.channels, self.units))]
+
+    def __repr__(self) -> str:
+        width = max(12, *(len(d) for d in self.designs)) + 2
+        head = f"{'channel':<10} {'unit':<6}" + "".join(
+            f"{d:>{width}}" for d in self.designs)
+        lines = [f"H2Table(RMS = sqrt(2 pi S0) ||G||_2, S0 = {self.S0:g} "
+                 f"m^2/s^3 two-sided)", head]
+        for j, (c, u) in enumerate(zip(self.channels, self.units)):
+            lines.append(f"{c:<10} {u:<6}" + "".join(
+                f"{self.rms[i, j]:>{width}.4g}" for i in range(len(self.designs))))
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        head = ("<tr><th>channel</th><th>unit</th>" + "".join(
+            f"<th>{d} ||G||<sub>2</sub></th><th>{d} RMS</th>"
+            for d in self.designs) + "</tr>")
+        body = "".join(
+            f"<tr><td>{c}</td><td>{u}</td>" + "".join(
+                f"<td>{self.h2[i, j]:.4g}</td><td>{self.rms[i, j]:.4g}</td>"
+                for i in range(len(self.designs))) + "</tr>"
+            for j, (c, u) in enumerate(zip(self.channels, self.units)))
+        return (f"<table><caption>H2 norms from a<sub>g</sub> and RMS under "
+                f"white noise, S<sub>0</sub> = {self.S0:g} m&sup2;/s&sup3; "
+                f"(two-sided)</caption>{head}{body}</table>")
+
+
+def h2_table(systems, outputs: Sequence[str] | None = None,
+             S0: float = 0.0159) -> H2Table:
+    """H2 norms from ``ag`` and the white-noise RMS they imply, per design.
+
+    sigma = sqrt(2 pi S0) ||G||_2 for ground acceleration of two-sided PSD
+    S0 on the whole real frequency line (the RMS of the paper's
+    band-limited 0-10 Hz noise is slightly lower for channels with content
+    above 10 Hz, chiefly acceleration).
+
+    Parameters
+    ----------
+    systems : mapping {label: StateSpace} or sequence of StateSpace
+        Closed loops (`closed_loop`) with input ``ag``.
+    outputs : sequence of str, optional
+        Channels: output names, or a bare prefix for the vector of all its
+        channels (``"u"``: every actuator force at once). Default the roof
+        displacement and absolute acceleration, the first-story drift, each
+        actuator force ``u[j]`` and the force vector ``u``, so a design
+        comparison always shows what the control costs.
+    S0 : float, optional
+        Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s);
+        default 0.0159, the paper's.
+
+    Returns
+    -------
+    H2Table
+
+    Raises
+    ------
+    ValueError
+        If S0 is not positive or a channel does not exist.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
+    >>> t = modalctl.h2_table({"MIMSC": modalctl.closed_loop(b, c)}, ["z[5]"])
+    >>> round(t.value("MIMSC", "z[5]") * 100, 2)  # RMS roof displacement, cm
+    2.87
+    """
+    S0 = val.check_positive_scalar(S0, "S0")
+    sysd = _systems(systems)
+    first = next(iter(sysd.values()))
+    if outputs is None:
+        outputs = list(_roof_defaults(first))
+        m = [s for s in first.output_labels if s.startswith("u[")]
+        outputs += m + (["u"] if m else [])
+    elif isinstance(outputs, str):
+        outputs = [outputs]
+    channels = [str(c) for c in outputs]
+    units = [UNITS.get(c.split("[")[0], "") for c in channels]
+    h2 = np.empty((len(sysd), len(channels)))
+    for i, (label, sys) in enumerate(sysd.items()):
+        for j, c in enumerate(channels):
+            h2[i, j] = h2_norm_checked(select_channels(sys, [c]))
+    rms = np.sqrt(2 * np.pi * S0) * h2
+    return H2Table(tuple(sysd), tuple(channels), tuple(units), h2, rms, S0)
+
+
+@dataclass(frozen=True, eq=False)
+class H2VarianceCheck:
+    """Stationary variances from H2 norms beside direct Lyapunov solutions.
+
+    Attributes
+    ----------
+    kind : str
+        The controller's kind.
+    S0 : float
+        Two-sided PSD (m^2/s^3 per rad/s).
+    quantities : tuple of str
+        What each row is (roof displacement, modal coordinates of the
+        uncontrolled modes).
+    units : tuple of str
+        Unit of each variance.
+    from_h2 : ndarray
+        2 pi S0 ||G||_2^2 from `control.norm` on the physical closed loop.
+    from_lyapunov : ndarray
+        Roof: C X C^T with A X + X A^T + 2 pi S0 B B^T = 0 on the same loop;
+        modes: the variances of `spillover` (its modal Lyapunov solution).
+    """
+
+    kind: str
+    S0: float
+    quantities: tuple
+    units: tuple
+    from_h2: np.ndarray
+    from_lyapunov: np.ndarray
+
+    @property
+    def relative_difference(self) -> np.ndarray:
+        """|H2 - Lyapunov| / |Lyapunov| for every row."""
+        ref = np.abs(self.from_lyapunov)
+        return np.abs(self.from_h2 - self.from_lyapunov) / np.where(ref > 0, ref, 1.0)
+
+    def rows(self) -> list[dict]:
+        """One dict per quantity: quantity, unit, h2, lyapunov, rel_diff."""
+        rd = self.relative_difference
+        return [dict(quantity=q, unit=u, h2=float(a), lyapunov=float(b),
+                     rel_diff=float(r))
+                for q, u, a, b, r in zip(self.quantities, self.units,
+                                         self.from_h2, self.from_lyapunov, rd)]
+
+    def __repr__(self) -> str:
+        lines = [f"H2VarianceCheck({self.kind}, S0 = {self.S0:g} m^2/s^3)",
+                 f"{'quantity':<34} {'2 pi S0 |G|^2':>14} {'Lyapunov':>14} "
+                 f"{'rel. diff':>10}"]
+        for r in self.rows():
+            lines.append(f"{r['quantity'] + ' (' + r['unit'] + ')':<34} "
+                         f"{r['h2']:14.6g} {r['lyapunov']:14.6g} "
+                         f"{r['rel_diff']:10.2e}")
+        return "\n".join(lines)
+
+
+def h2_variance_check(structure: Structure, controller: ModalController,
+                      S0: float = 0.0159) -> H2VarianceCheck:
+    """Check sigma^2 = 2 pi S0 ||G||_2^2 against Lyapunov solutions.
+
+    Rows: the roof displacement (physical closed loop, Lyapunov solve of
+    its 2n states) and the modal coordinate q_i of every uncontrolled mode
+    (output q_i = phi_i^T M z / m_i* added to the physical closed loop;
+    Lyapunov value from `spillover`, which solves the modal closed loop).
+    Agreement to round-off ties the frequency-domain tables to the
+    spillover report.
+
+    Parameters
+    ----------
+    structure : Structure
+    controller : ModalController
+    S0 : float, optional
+        Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s).
+
+    Returns
+    -------
+    H2VarianceCheck
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> chk = modalctl.h2_variance_check(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
+    >>> bool(chk.relative_difference.max() < 1e-6)
+    True
+    """
+    from .closed_loop import closed_loop
+    from .spillover import spillover
+    if not isinstance(structure, Structure):
+        raise TypeError(f"structure must be a modalctl.Structure, got "
+                        f"{type(structure).__name__}")
+    if not isinstance(controller, ModalController):
+        raise TypeError(f"controller must be a ModalController, got "
+                        f"{type(controller).__name__}")
+    S0 = val.check_positive_scalar(S0, "S0")
+    cl = closed_loop(structure, controller)
+    n = structure.n
+    roof = select_channels(cl, [f"z[{n - 1}]"])
+    A, B, C = (np.asarray(x) for x in (roof.A, roof.B, roof.C))
+    X = sla.solve_continuous_lyapunov(A, -2 * np.pi * S0 * (B @ B.T))
+    quantities = [f"roof displacement z[{n - 1}] variance"]
+    units = ["m^2"]
+    h2 = [2 * np.pi * S0 * h2_norm_checked(roof) ** 2]
+    lyap = [float((C @ X @ C.T)[0, 0])]
+
+    rep = spillover(structure, controller, S0)
+    mm = controller.modal_model
+    if not (mm.structure is structure and mm.is_complete):
+        mm = modal_analysis(structure, structure.n, mm.normalization)
+    F = np.asarray((structure.M @ mm.Phi).T) / mm.m_star[:, None]   # q = F z
+    Cq = np.hstack([F, np.zeros_like(F)])
+    for k, i in enumerate(rep.uncontrolled):
+        sys_q = ct.ss(cl.A, cl.B, Cq[i:i + 1], 0.0)
+        quantities.append(f"uncontrolled mode {i + 1} q variance")
+        units.append("m^2" if mm.normalization != "mass" else "kg m^2")
+        h2.append(2 * np.pi * S0 * h2_norm_checked(sys_q) ** 2)
+        lyap.append(float(rep.var_q["with"][k]))
+    return H2VarianceCheck(controller.kind, S0, tuple(quantities), tuple(units),
+                           np.array(h2), np.array(lyap))

@@ -1,0 +1,740 @@
+"""Time histories of closed loops under a ground motion, and their statistics.
+
+`simulate` runs a closed loop of `closed_loop` (or any system with the same
+named signals) under a `GroundMotion` and returns a `SimulationResult`;
+`compare` tabulates an uncontrolled structure against one or more designs
+in the layout of the paper's Tables 1 and 2; `higher_mode_response` splits
+off the part of a response carried by the uncontrolled (higher) modes, the
+paper's Figs. 6-8.
+
+Signals keep the names of `modalctl.plant`: ``z[i]`` (m), ``v[i]`` (m/s)
+relative to the ground, ``a[i]`` absolute acceleration (m/s^2),
+``drift[i]`` (m) and ``u[j]`` actuator forces (N); index 0 is floor 1.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import re
+from dataclasses import dataclass
+from functools import cached_property
+from types import MappingProxyType
+from typing import Any, Mapping, Sequence
+
+import control as ct
+import numpy as np
+
+from .closed_loop import closed_loop
+from .controller import ModalController, resolve_modes
+from .ground_motion import GroundMotion
+from .modal_analysis import modal_analysis
+from .plant import drift_matrix, signal_names
+from .structure import Structure
+
+__all__ = ["SimulationResult", "simulate", "Comparison", "compare",
+           "higher_mode_response", "SIGNAL_UNITS", "split_signal"]
+
+#: SI unit of each signal group.
+SIGNAL_UNITS = MappingProxyType({"z": "m", "v": "m/s", "a": "m/s^2",
+                                 "drift": "m", "u": "N"})
+
+# Units of the paper's tables: (factor from SI, unit, short name).
+TABLE_UNITS = MappingProxyType({"z": (100.0, "cm", "disp"),
+                                "v": (100.0, "cm/s", "vel"),
+                                "a": (100.0, "cm/s^2", "acc"),
+                                "drift": (100.0, "cm", "drift"),
+                                "u": (1e-3, "kN", "force")})
+
+_SIGNAL_RE = re.compile(r"^(?P<group>.+)\[(?P<index>-?\d+)\]$")
+
+
+def split_signal(label: str) -> tuple[str, int | None]:
+    """``"z[5]"`` -> ``("z", 5)``; a name without an index -> ``(name, None)``."""
+    match = _SIGNAL_RE.match(label)
+    if match is None:
+        return label, None
+    return match["group"], int(match["index"])
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr = np.array(arr, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
+# ---------------------------------------------------------------------------
+# a single simulation
+
+@dataclass(frozen=True, eq=False, repr=False)
+class SimulationResult:
+    """The time histories of one simulation and their peaks and RMS values.
+
+    Parameters
+    ----------
+    time : (nt,) array_like
+        Sample times (s).
+    outputs : mapping of str to (nt,) array_like
+        Signal name -> time history, in SI units (see `SIGNAL_UNITS`).
+        Stored as a read-only mapping of read-only copies.
+    name : str, optional
+        Name of the simulated system.
+    motion_name : str, optional
+        Name of the excitation.
+
+    Attributes
+    ----------
+    labels : tuple of str
+        Signal names, in the system's output order.
+    peak : mapping of str to float
+        max_t |x(t)| of every signal (SI units).
+    rms : mapping of str to float
+        sqrt(mean_t x(t)^2) over the samples, about zero (not the standard
+        deviation), of every signal (SI units).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> r = SimulationResult(np.arange(3) * 0.1, {"z[0]": [0.0, 0.02, -0.04]})
+    >>> r.peak["z[0]"], r["z[0]"].shape
+    (0.04, (3,))
+    """
+
+    time: np.ndarray
+    outputs: Mapping[str, np.ndarray]
+    name: str = ""
+    motion_name: str = ""
+
+    def __post_init__(self):
+        time = _readonly(self.time)
+        if time.ndim != 1 or time.size < 1:
+            raise ValueError(f"time must be a non-empty 1-D array (s), got "
+                             f"shape {time.shape}")
+        if not isinstance(self.outputs, Mapping):
+            raise TypeError(f"outputs must be a mapping of signal names to "
+                            f"arrays, got {type(self.outputs).__name__}")
+        outputs = {}
+        for label, values in self.outputs.items():
+            if not isinstance(label, str):
+                raise TypeError(f"outputs keys must be signal names (str), got "
+                                f"{label!r}")
+            arr = _readonly(values)
+            if arr.shape != time.shape:
+                raise ValueError(f"outputs[{label!r}] must have shape "
+                                 f"{time.shape} like time, got {arr.shape}")
+            outputs[label] = arr
+        for attr in ("name", "motion_name"):
+            if not isinstance(getattr(self, attr), str):
+                raise TypeError(f"{attr} must be a str")
+        object.__setattr__(self, "time", time)
+        object.__setattr__(self, "outputs", MappingProxyType(outputs))
+
+    # -- access ------------------------------------------------------------
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Signal names in output order."""
+        return tuple(self.outputs)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of time samples nt."""
+        return int(self.time.size)
+
+    def _resolve(self, label: str) -> str:
+        if label in self.outputs:
+            return label
+        group, index = split_signal(label)
+        if index is not None and index < 0:
+            # z[-1]: the last signal of the group (the roof)
+            size = len(self._group_labels(group))
+            if -size <= index:
+                return f"{group}[{size + index}]"
+        raise KeyError(f"no signal {label!r} in this result; signals are "
+                       f"{_abbreviate(self.labels)}")
+
+    def __getitem__(self, label: str) -> np.ndarray:
+        """The time history of signal `label`, e.g. ``result["z[5]"]`` (SI units).
+
+        A negative index counts from the end of the group: ``"z[-1]"`` is the
+        roof displacement.
+        """
+        if not isinstance(label, str):
+            raise TypeError(f"signal name must be a str such as 'z[5]', got "
+                            f"{type(label).__name__}")
+        return self.outputs[self._resolve(label)]
+
+    def __contains__(self, label: object) -> bool:
+        return isinstance(label, str) and label in self.outputs
+
+    def _group_labels(self, group: str) -> list[str]:
+        found = {}
+        for label in self.outputs:
+            g, index = split_signal(label)
+            if g == group and index is not None:
+                found[index] = label
+        return [found[k] for k in sorted(found)]
+
+    @property
+    def groups(self) -> tuple[str, ...]:
+        """The signal groups present (``"z"``, ``"v"``, ``"a"``, ...), in order."""
+        seen = []
+        for label in self.outputs:
+            g, index = split_signal(label)
+            if index is not None and g not in seen:
+                seen.append(g)
+        return tuple(seen)
+
+    def group(self, group: str) -> np.ndarray:
+        """All signals ``group[0]``, ``group[1]``, ... as an (n, nt) array (SI units).
+
+        Raises
+        ------
+        KeyError
+            If the result has no signal of that group.
+        """
+        labels = self._group_labels(group)
+        if not labels:
+            raise KeyError(f"no signal group {group!r} in this result; groups "
+                           f"are {list(self.groups)}")
+        out = np.vstack([self.outputs[label] for label in labels])
+        out.flags.writeable = False
+        return out
+
+    @property
+    def control_forces(self) -> np.ndarray:
+        """Actuator forces u[j] as an (m, nt) array (N); (0, nt) if none."""
+        if "u" not in self.groups:
+            return np.zeros((0, self.n_samples))
+        return self.group("u")
+
+    # -- statistics ----------------------------------------------------------
+
+    @cached_property
+    def peak(self) -> Mapping[str, float]:
+        """max_t |x(t)| of every signal (SI units)."""
+        return MappingProxyType({k: float(np.max(np.abs(x)))
+                                 for k, x in self.outputs.items()})
+
+    @cached_property
+    def rms(self) -> Mapping[str, float]:
+        """Root mean square sqrt(mean x^2) over the samples of every signal (SI)."""
+        return MappingProxyType({k: float(np.sqrt(np.mean(x * x)))
+                                 for k, x in self.outputs.items()})
+
+    def peak_of(self, group: str) -> np.ndarray:
+        """Peaks max |x| of ``group[0]``, ``group[1]``, ... (e.g. per floor; SI)."""
+        return _readonly(np.max(np.abs(self.group(group)), axis=1))
+
+    def rms_of(self, group: str) -> np.ndarray:
+        """RMS values of ``group[0]``, ``group[1]``, ... (SI)."""
+        x = self.group(group)
+        return _readonly(np.sqrt(np.mean(x * x, axis=1)))
+
+    # -- display ---------------------------------------------------------------
+
+    def _summary_rows(self) -> list[tuple[str, str, float, float]]:
+        """(signal, unit, peak, rms) of the roof signals and every u[j]."""
+        rows = []
+        for group in self.groups:
+            labels = self._group_labels(group)
+            chosen = labels if group == "u" else labels[-1:]
+            unit = SIGNAL_UNITS.get(group, "")
+            rows += [(label, unit, self.peak[label], self.rms[label])
+                     for label in chosen]
+        return rows
+
+    def summary(self) -> str:
+        """A text table of the peak and RMS of the roof signals and control forces."""
+        lines = [f"{'signal':>10} {'unit':>6} {'peak':>12} {'rms':>12}"]
+        for label, unit, pk, rm in self._summary_rows():
+            lines.append(f"{label:>10} {unit:>6} {pk:12.5g} {rm:12.5g}")
+        return "\n".join(lines)
+
+    def _title(self) -> str:
+        parts = [p for p in (self.name, self.motion_name) if p]
+        return " under ".join(parts) if parts else "simulation"
+
+    def __repr__(self) -> str:
+        dt = self.time[1] - self.time[0] if self.n_samples > 1 else 0.0
+        head = (f"SimulationResult({self._title()}: {self.n_samples} samples, "
+                f"dt={dt:g} s, {len(self.outputs)} signals; roof and "
+                f"control-force peaks / RMS)")
+        return head + "\n" + self.summary()
+
+    def _repr_html_(self) -> str:
+        body = "".join(
+            f"<tr><td>{html.escape(label)}</td><td>{html.escape(unit)}</td>"
+            f"<td>{pk:.5g}</td><td>{rm:.5g}</td></tr>"
+            for label, unit, pk, rm in self._summary_rows())
+        return (f"<table><caption>{html.escape(self._title())}</caption>"
+                f"<tr><th>signal</th><th>unit</th><th>peak</th><th>rms</th></tr>"
+                f"{body}</table>")
+
+
+def _abbreviate(labels: Sequence[str], limit: int = 8) -> str:
+    labels = list(labels)
+    if len(labels) <= limit:
+        return ", ".join(labels)
+    return ", ".join(labels[:limit]) + f", ... ({len(labels)} in all)"
+
+
+def simulate(system: Any, motion: GroundMotion, *,
+             name: str | None = None) -> SimulationResult:
+    """Response of a closed loop to a ground motion, from rest.
+
+    The system is driven by the ground acceleration as its input ``ag`` on
+    the motion's own time grid, from the zero initial condition (the
+    structure at rest relative to the ground). For a `control.StateSpace`
+    this is `control.forced_response`, which holds the input linear between
+    samples (first-order hold, as `scipy.signal.lsim`). Any other object
+    with a method ``forced_response(t, ag) -> (Y, output_labels)`` (the
+    modal closed loops) is simulated by that method.
+
+    Parameters
+    ----------
+    system : control.StateSpace or object with ``forced_response``
+        A continuous-time system with the single input ``ag`` (m/s^2), such
+        as `closed_loop` returns; its outputs are named e.g. ``z[i]`` (m),
+        ``v[i]`` (m/s), ``a[i]`` (m/s^2), ``drift[i]`` (m), ``u[j]`` (N).
+    motion : GroundMotion
+        The ground acceleration a_g(t) (m/s^2).
+    name : str, optional
+        Name of the result (default the system's name).
+
+    Returns
+    -------
+    SimulationResult
+        Time (s) and every output, with their peaks and RMS values.
+
+    Raises
+    ------
+    TypeError
+        If `system` is neither a StateSpace nor has ``forced_response``, or
+        `motion` is not a GroundMotion.
+    ValueError
+        If the StateSpace is discrete-time or does not have the single input
+        ``ag``, or a ``forced_response`` method returns outputs of the wrong
+        shape.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> from modalctl.ground_motion import band_limited_white_noise
+    >>> b = modalctl.examples.six_story()
+    >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
+    >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
+    >>> r = modalctl.simulate(cl, gm)
+    >>> r.group("z").shape
+    (6, 501)
+    """
+    if not isinstance(motion, GroundMotion):
+        raise TypeError(f"motion must be a GroundMotion, got "
+                        f"{type(motion).__name__}")
+    if name is not None and not isinstance(name, str):
+        raise TypeError(f"name must be a str, got {type(name).__name__}")
+    t, ag = motion.time, motion.acceleration
+    if isinstance(system, ct.StateSpace):
+        if not system.isctime():
+            raise ValueError("system must be a continuous-time StateSpace "
+                             f"(dt = 0), got dt = {system.dt}")
+        if list(system.input_labels) != ["ag"]:
+            raise ValueError(f"system must have the single input 'ag' (ground "
+                             f"acceleration, m/s^2), got inputs "
+                             f"{list(system.input_labels)}")
+        response = ct.forced_response(system, t, ag, initial_state=0.0,
+                                      squeeze=False)
+        Y = np.asarray(response.outputs).reshape(system.noutputs, t.size)
+        labels = list(system.output_labels)
+        sys_name = system.name or ""
+    elif hasattr(system, "forced_response"):
+        Y, labels = system.forced_response(t, np.array(ag))
+        Y, labels = np.asarray(Y, dtype=float), list(labels)
+        if Y.shape != (len(labels), t.size):
+            raise ValueError(f"system.forced_response must return outputs of "
+                             f"shape (n_outputs, n_samples) = ({len(labels)}, "
+                             f"{t.size}), got {Y.shape}")
+        sys_name = str(getattr(system, "name", "") or "")
+    else:
+        raise TypeError(f"system must be a control.StateSpace (e.g. from "
+                        f"closed_loop) or have a forced_response(t, ag) method, "
+                        f"got {type(system).__name__}")
+    if len(set(labels)) != len(labels):
+        raise ValueError("the system's output names must be unique")
+    return SimulationResult(t, dict(zip(labels, Y)),
+                            name=sys_name if name is None else name,
+                            motion_name=motion.name)
+
+
+# ---------------------------------------------------------------------------
+# uncontrolled against controlled: the paper's Tables 1 and 2
+
+def _reduction(unc: float, ctl: float) -> float:
+    """100 (unc - ctl) / unc (%), NaN when the uncontrolled value is zero."""
+    return 100.0 * (unc - ctl) / unc if unc != 0 else math.nan
+
+
+def _column(stat: str, group: str) -> str:
+    factor, unit, short = TABLE_UNITS[group]
+    return f"{stat} {short} ({unit})"
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Comparison:
+    """Uncontrolled against controlled responses of one floor (Tables 1, 2).
+
+    Attributes
+    ----------
+    uncontrolled : SimulationResult
+        The structure without control.
+    controlled : tuple of SimulationResult
+        One result per design, in the order of `labels`.
+    labels : tuple of str
+        Names of the designs.
+    outputs : tuple of str
+        Signal groups tabulated (from ``"z"``, ``"v"``, ``"a"``, ``"drift"``).
+    floor : int
+        Zero-based index of the tabulated floor (DOF).
+    motion : GroundMotion
+        The excitation.
+    structure_name : str
+        Name of the structure.
+
+    Notes
+    -----
+    Table units are the paper's: displacements and drifts in cm, velocities
+    in cm/s, accelerations (absolute) in cm/s^2, forces in kN. Reduction
+    (%) = 100 (uncontrolled - controlled) / uncontrolled.
+    """
+
+    uncontrolled: SimulationResult
+    controlled: tuple
+    labels: tuple
+    outputs: tuple
+    floor: int
+    motion: GroundMotion
+    structure_name: str = ""
+
+    @property
+    def results(self) -> dict[str, SimulationResult]:
+        """``{"uncontrolled": ..., label: ...}``, every simulation by name."""
+        return {"uncontrolled": self.uncontrolled,
+                **dict(zip(self.labels, self.controlled))}
+
+    @property
+    def n_actuators(self) -> int:
+        """Number m of actuators (u[j] signals)."""
+        return self.uncontrolled.control_forces.shape[0]
+
+    def columns(self) -> list[str]:
+        """Column names of `table` after ``design`` and ``case``."""
+        cols = [_column(stat, g) for stat in ("max", "rms") for g in self.outputs]
+        return cols + [f"max u[{j}] (kN)" for j in range(self.n_actuators)]
+
+    def _values(self, result: SimulationResult) -> dict[str, float]:
+        row = {}
+        for stat, source in (("max", result.peak), ("rms", result.rms)):
+            for g in self.outputs:
+                row[_column(stat, g)] = TABLE_UNITS[g][0] * source[f"{g}[{self.floor}]"]
+        return row
+
+    def table(self) -> list[dict]:
+        """Rows uncontrolled / controlled / reduction (%) for each design.
+
+        Returns
+        -------
+        list of dict
+            Keys ``design``, ``case`` (``"uncontrolled"``, ``"controlled"``
+            or ``"reduction (%)"``), then `columns`: e.g. ``"max disp
+            (cm)"``, ``"rms acc (cm/s^2)"`` of floor `floor`, and ``"max
+            u[j] (kN)"`` (None where not applicable).
+        """
+        unc = self._values(self.uncontrolled)
+        forces0 = {f"max u[{j}] (kN)": None for j in range(self.n_actuators)}
+        rows = []
+        for label, result in zip(self.labels, self.controlled):
+            ctl = self._values(result)
+            peaks = result.peak_of("u") if self.n_actuators else []
+            forces = {f"max u[{j}] (kN)": 1e-3 * float(p) for j, p in enumerate(peaks)}
+            rows.append({"design": label, "case": "uncontrolled", **unc, **forces0})
+            rows.append({"design": label, "case": "controlled", **ctl, **forces})
+            rows.append({"design": label, "case": "reduction (%)",
+                         **{k: _reduction(unc[k], ctl[k]) for k in unc}, **forces0})
+        return rows
+
+    def reduction(self, column: str, design: int | str = 0) -> float:
+        """Reduction (%) of one column (e.g. ``"max disp (cm)"``) for one design."""
+        k = self.labels.index(design) if isinstance(design, str) else design
+        return self.table()[3 * k + 2][column]
+
+    def _caption(self) -> str:
+        return (f"{self.structure_name or 'structure'}, floor index {self.floor} "
+                f"(floor {self.floor + 1}), under {self.motion.name or 'motion'}")
+
+    def to_markdown(self, digits: int = 4) -> str:
+        """The table as GitHub markdown (values to `digits` significant digits)."""
+        cols = ["design", "case"] + self.columns()
+        lines = ["| " + " | ".join(cols) + " |",
+                 "|" + "|".join("---" for _ in cols) + "|"]
+        for row in self.table():
+            cells = [_fmt(row[c], digits) for c in cols]
+            lines.append("| " + " | ".join(cells) + " |")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        cols = self.columns()
+        width = max(12, max(len(c) for c in cols) + 1)
+        head = f"Comparison({self._caption()})"
+        lines = [head, f"{'design':<16}{'case':<15}" + "".join(f"{c:>{width}}" for c in cols)]
+        for row in self.table():
+            lines.append(f"{row['design'][:15]:<16}{row['case']:<15}"
+                         + "".join(f"{_fmt(row[c], 4):>{width}}" for c in cols))
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        cols = ["design", "case"] + self.columns()
+        head = "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols) + "</tr>"
+        body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(row[c], 4))}</td>"
+                                        for c in cols) + "</tr>"
+                       for row in self.table())
+        return (f"<table><caption>{html.escape(self._caption())}</caption>"
+                f"{head}{body}</table>")
+
+
+def _fmt(value: Any, digits: int) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return value
+    if not math.isfinite(value):
+        return "nan"
+    return f"{value:.{digits}g}"
+
+
+def _check_structure(structure: Any) -> Structure:
+    if not isinstance(structure, Structure):
+        raise TypeError(f"structure must be a modalctl.Structure, got "
+                        f"{type(structure).__name__}")
+    return structure
+
+
+def _check_controllers(controllers: Any) -> list[ModalController]:
+    if isinstance(controllers, ModalController):
+        return [controllers]
+    try:
+        items = list(controllers)
+    except TypeError:
+        raise TypeError(f"controllers must be a ModalController or a sequence of "
+                        f"them, got {type(controllers).__name__}") from None
+    if not items:
+        raise ValueError("controllers must contain at least one ModalController")
+    for k, c in enumerate(items):
+        if not isinstance(c, ModalController):
+            raise TypeError(f"controllers[{k}] must be a ModalController, got "
+                            f"{type(c).__name__}")
+    return items
+
+
+def _design_labels(controllers: list[ModalController], labels: Any) -> tuple[str, ...]:
+    if labels is None:
+        kinds = [c.kind for c in controllers]
+        out = [k if kinds.count(k) == 1 else f"{k} #{kinds[:i + 1].count(k)}"
+               for i, k in enumerate(kinds)]
+    else:
+        out = [labels] if isinstance(labels, str) else list(labels)
+        if len(out) != len(controllers):
+            raise ValueError(f"labels must give one name per controller "
+                             f"({len(controllers)}), got {len(out)}")
+        if not all(isinstance(s, str) for s in out):
+            raise TypeError("labels must be strings")
+    if len(set(out)) != len(out) or "uncontrolled" in out:
+        raise ValueError(f"labels must be distinct and not 'uncontrolled', got {out}")
+    return tuple(out)
+
+
+def _check_floor(floor: Any, n: int) -> int:
+    if isinstance(floor, bool) or not isinstance(floor, (int, np.integer)):
+        raise TypeError(f"floor must be an int (zero-based DOF index; -1 is the "
+                        f"roof), got {type(floor).__name__}")
+    if not -n <= floor < n:
+        raise ValueError(f"floor must be in -{n}..{n - 1} for {n} DOFs, got {floor}")
+    return int(floor) % n
+
+
+def compare(structure: Structure, controllers: ModalController | Sequence[ModalController],
+            motion: GroundMotion, *, labels: str | Sequence[str] | None = None,
+            outputs: Sequence[str] = ("z", "v", "a"), floor: int = -1,
+            method: str = "auto") -> Comparison:
+    """Simulate the uncontrolled structure and each design on one motion.
+
+    Parameters
+    ----------
+    structure : Structure
+        The structure (the full model: spillover is part of the response).
+    controllers : ModalController or sequence of ModalController
+        The designs to compare.
+    motion : GroundMotion
+        Ground acceleration (m/s^2).
+    labels : str or sequence of str, optional
+        Names of the designs (default their kind, numbered if repeated).
+    outputs : sequence of str, optional
+        Signal groups to tabulate, from ``"z"`` (displacement, cm),
+        ``"v"`` (velocity, cm/s), ``"a"`` (absolute acceleration, cm/s^2)
+        and ``"drift"`` (cm); default ``("z", "v", "a")`` as in Table 1.
+    floor : int, optional
+        Zero-based DOF index of the tabulated floor; default -1, the roof.
+    method : str, optional
+        Passed to `closed_loop`.
+
+    Returns
+    -------
+    Comparison
+        The simulations and a table (``table()``, ``to_markdown()``) in the
+        layout of the paper's Tables 1 and 2: uncontrolled / controlled /
+        reduction (%) rows, peak and RMS columns, peak actuator forces (kN).
+
+    Raises
+    ------
+    TypeError
+        If an argument has the wrong type.
+    ValueError
+        If `outputs` names an unknown group, `floor` is out of range, the
+        labels do not match the controllers, or a controller does not fit
+        the structure.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> from modalctl.ground_motion import band_limited_white_noise
+    >>> b = modalctl.examples.six_story()
+    >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
+    >>> cmp = modalctl.compare(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), gm)
+    >>> [row["case"] for row in cmp.table()]
+    ['uncontrolled', 'controlled', 'reduction (%)']
+    """
+    structure = _check_structure(structure)
+    items = _check_controllers(controllers)
+    names = _design_labels(items, labels)
+    if not isinstance(motion, GroundMotion):
+        raise TypeError(f"motion must be a GroundMotion, got {type(motion).__name__}")
+    outputs = (outputs,) if isinstance(outputs, str) else tuple(outputs)
+    allowed = ("z", "v", "a", "drift")
+    bad = [g for g in outputs if g not in allowed]
+    if bad or not outputs or len(set(outputs)) != len(outputs):
+        raise ValueError(f"outputs must be distinct groups from {allowed}, got "
+                         f"{outputs!r}")
+    floor = _check_floor(floor, structure.n)
+    unc = simulate(closed_loop(structure, method=method), motion, name="uncontrolled")
+    ctl = tuple(simulate(closed_loop(structure, c, method=method), motion, name=label)
+                for c, label in zip(items, names))
+    return Comparison(unc, ctl, names, outputs, floor, motion,
+                      structure_name=structure.name or "")
+
+
+# ---------------------------------------------------------------------------
+# the part of a response carried by the uncontrolled modes (Figs. 6-8)
+
+def higher_mode_response(structure: Structure, controller: ModalController | None,
+                         motion: GroundMotion, *, modes: Sequence[int] | None = None,
+                         method: str = "auto") -> SimulationResult:
+    """The response of every floor rebuilt from the uncontrolled modes only.
+
+    The closed loop of the full structure is simulated; its state is split
+    into modes by the modal filter of *all* n modes of the structure, q =
+    M*^-1 Phi^T M z (exact, not truncated), and the chosen modes r rebuild
+
+        z_r = Phi_r q_r,   v_r = Phi_r q_r',
+        a_r = Phi_r q_r'' + Phi_r Gamma_r a_g = Phi_r M_r*^-1 Phi_r^T M a,
+
+    i.e. each signal is projected by P_r = Phi_r M_r*^-1 Phi_r^T M. The
+    acceleration part a_r is the r-contribution of the *absolute*
+    acceleration a = z'' + r a_g: the relative acceleration of modes r
+    plus their share Phi_r Gamma_r of the rigid ground motion r a_g (the
+    shares of all n modes add up to r, so the contributions of all modes
+    add up to a). Because the projection is exact, non-classical damping
+    and control spillover are both included.
+
+    With MIMSC and D = I the control forces are M-orthogonal to the
+    uncontrolled modes, so this equals the uncontrolled structure's
+    higher-mode response; with IMSC on a structure of non-uniform mass it
+    does not (control spillover).
+
+    Parameters
+    ----------
+    structure : Structure
+        The structure (n DOFs; its modes are computed here, all of them).
+    controller : ModalController or None
+        The design; None gives the uncontrolled structure (then `modes` is
+        required).
+    motion : GroundMotion
+        Ground acceleration (m/s^2).
+    modes : sequence of int, optional
+        Zero-based indices of the modes to keep; default the modes the
+        controller does not control.
+    method : str, optional
+        Passed to `closed_loop`.
+
+    Returns
+    -------
+    SimulationResult
+        Signals ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]`` (absolute, m/s^2)
+        and ``drift[i]`` (m) of the chosen modes' contribution.
+
+    Raises
+    ------
+    TypeError
+        If an argument has the wrong type.
+    ValueError
+        If `modes` is missing for the uncontrolled structure, empty, out of
+        range or repeated, or the controller controls every mode.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> from modalctl.ground_motion import band_limited_white_noise
+    >>> b = modalctl.examples.six_story()
+    >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
+    >>> h = modalctl.higher_mode_response(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), gm)
+    >>> h.name
+    'modes 2-6 of MIMSC closed loop'
+    """
+    structure = _check_structure(structure)
+    if controller is not None and not isinstance(controller, ModalController):
+        raise TypeError(f"controller must be a ModalController or None, got "
+                        f"{type(controller).__name__}")
+    if not isinstance(motion, GroundMotion):
+        raise TypeError(f"motion must be a GroundMotion, got {type(motion).__name__}")
+    n = structure.n
+    if modes is None:
+        if controller is None:
+            raise ValueError("modes is required for the uncontrolled structure "
+                             "(controller=None)")
+        modes = [k for k in range(n) if k not in controller.modes]
+        if not modes:
+            raise ValueError("the controller controls every mode: there are no "
+                             "uncontrolled modes; pass modes=...")
+    idx = list(resolve_modes(list(modes), n))
+    cl = closed_loop(structure, controller, method=method)
+    full = simulate(cl, motion)
+    # All n modes so that the modal filter is exact (q = Phi^-1 z).
+    mm = modal_analysis(structure, n)
+    phi = mm.Phi[:, idx]
+    filt = np.asarray(structure.M @ phi).T / mm.m_star[idx][:, None]   # F_r
+    proj = phi @ filt                                                   # P_r
+    parts = {"z": proj @ full.group("z"), "v": proj @ full.group("v"),
+             "a": proj @ full.group("a")}
+    parts["drift"] = drift_matrix(n) @ parts["z"]
+    outputs = {}
+    for g in ("z", "v", "a", "drift"):
+        outputs.update(zip(signal_names(g, n), parts[g]))
+    return SimulationResult(full.time, outputs,
+                            name=f"modes {_mode_text(idx)} of {cl.name}",
+                            motion_name=motion.name)
+
+
+def _mode_text(idx: list[int]) -> str:
+    """One-based mode numbers: [1, 2, 3] -> '2-4', [1, 4] -> '2, 5'."""
+    nums = [k + 1 for k in idx]
+    if nums == list(range(nums[0], nums[-1] + 1)) and len(nums) > 1:
+        return f"{nums[0]}-{nums[-1]}"
+    return ", ".join(str(k) for k in nums)

@@ -1,0 +1,19 @@
+"""Shared test configuration: a non-interactive matplotlib backend and the records dir."""
+
+from pathlib import Path
+
+import matplotlib
+import pytest
+
+matplotlib.use("Agg")
+
+#: The shared ground-motion records (outside the package, which never reads them).
+RECORDS_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "records"
+
+
+@pytest.fixture(scope="session")
+def records_dir() -> Path:
+    """Directory of the shared records; skips the test when it is absent."""
+    if not RECORDS_DIR.is_dir():
+        pytest.skip(f"shared records directory {RECORDS_DIR} not found")
+    return RECORDS_DIR

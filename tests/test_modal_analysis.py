@@ -1,0 +1,337 @@
+"""Tests of modalctl.modal_analysis, including the paper's Appendix A."""
+
+import warnings
+
+import numpy as np
+import pytest
+import scipy.sparse as sps
+
+import modalctl as mc
+from modalctl import examples
+from modalctl.exceptions import DampingCouplingWarning, RepeatedFrequencyWarning
+
+# Paper, Appendix A (six-story building, unit-length mode shapes).
+PAPER_OMEGA2 = np.array([57.2, 495.4, 1271.4, 2207.4, 3088.9, 3714.2])    # 1/s^2
+PAPER_OMEGA2_UNIT = np.array([0.1, 0.1, 0.1, 0.1, 0.1, 0.1])               # last digit
+PAPER_KSTAR_1E9 = np.array([0.0198, 0.1712, 0.4394, 0.7629, 1.0675, 1.2836])  # 1e9 N/m
+PAPER_MSTAR = 3.456e5                                                       # kg
+PAPER_2XIW = np.array([0.1513, 0.6677, 1.4263, 2.3491, 3.3347, 4.2261])    # 1/s
+# Appendix A's Phi, verbatim (column signs are arbitrary there).
+PAPER_PHI = np.array([
+    [0.1327, 0.3678, -0.5178, -0.5507, 0.4565, 0.2578],
+    [0.2578, 0.5507, -0.3678, 0.1372, -0.5178, -0.4565],
+    [0.3678, 0.4565, 0.2578, 0.5178, 0.1327, 0.5507],
+    [0.4565, 0.1327, 0.5507, -0.2578, 0.3678, -0.5178],
+    [0.5178, -0.2578, 0.1327, -0.4565, -0.5507, 0.3678],
+    [0.5507, -0.5178, -0.4565, 0.3678, 0.2578, -0.1327]])
+
+
+def uniform_omega2(k, m, n, j=None):
+    """Closed form 4 (k/m) sin^2((2j-1) pi / (2(2n+1))) of a uniform shear building."""
+    j = np.arange(1, n + 1) if j is None else np.asarray(j)
+    return 4 * k / m * np.sin((2 * j - 1) * np.pi / (2 * (2 * n + 1))) ** 2
+
+
+@pytest.fixture(scope="module")
+def six():
+    return mc.modal_analysis(examples.six_story())
+
+
+def assert_paper(computed, paper, rtol, what, atol=0.0):
+    """Compare with the paper's value printed beside the computed one."""
+    computed, paper = np.atleast_1d(computed), np.atleast_1d(paper)
+    for j, (c, p) in enumerate(zip(computed, paper)):
+        tol = rtol * abs(p) + np.atleast_1d(atol)[j % np.size(atol)]
+        assert abs(c - p) <= tol, (f"{what}[{j}]: computed {c:.6g}, paper {p:.6g} "
+                                   f"(difference {abs(c - p):.3g} > {tol:.3g})")
+
+
+class TestAppendixA:
+    """Six-story building, m = 3.456e5 kg, k = 3.405e8 N/m, unit-length modes."""
+
+    def test_omega2_closed_form(self, six):
+        exact = uniform_omega2(examples.SIX_STORY_STIFFNESS, examples.SIX_STORY_MASS, 6)
+        np.testing.assert_allclose(six.omega ** 2, exact, rtol=1e-10)
+        np.testing.assert_allclose(six.omega ** 2, [57.2587, 495.556, 1271.74,
+                                                    2208.00, 3089.85, 3715.26],
+                                   rtol=2e-6)
+
+    def test_omega2_against_paper(self, six):
+        """omega^2 to 0.05 % plus half a unit in the paper's last printed digit.
+
+        The paper prints omega_1^2 = 57.2 (three figures: 57.26 truncated),
+        so its resolution alone is 0.09 %; modes 2-6 agree to 0.032 %. The
+        systematic 0.03 % offset is explained by `test_paper_used_k_3404`.
+        """
+        assert_paper(six.omega ** 2, PAPER_OMEGA2, 5e-4, "omega^2 (1/s^2)",
+                     atol=0.5 * PAPER_OMEGA2_UNIT)
+        # Without the print-resolution allowance, modes 2-6 still pass 0.05 %.
+        assert_paper(six.omega[1:] ** 2, PAPER_OMEGA2[1:], 5e-4, "omega^2 modes 2-6")
+
+    def test_modal_mass(self, six):
+        np.testing.assert_allclose(six.m_star, PAPER_MSTAR, rtol=1e-12,
+                                   err_msg=f"m* vs paper {PAPER_MSTAR:g} kg")
+
+    def test_modal_stiffness(self, six):
+        """k_j* to 0.1 %: the paper's k* are its omega^2 times m*, printed to
+        4 decimals of 1e9 N/m; k_1* = 0.0198e9 has three figures (resolution
+        0.25 %), and all inherit the paper's 0.03 % low omega^2."""
+        np.testing.assert_allclose(six.k_star, six.m_star * six.omega ** 2, rtol=1e-14)
+        assert_paper(six.k_star / 1e9, PAPER_KSTAR_1E9, 1e-3, "k* (1e9 N/m)")
+
+    def test_two_xi_omega(self, six):
+        """2 xi_j omega_j: modes 1-5 to 0.05 %; the sixth is a paper erratum.
+
+        The paper prints 2 xi_6 omega_6 = 4.2261; 2 x 0.035 x sqrt(3715.26)
+        = 4.2667 (4.2661 with the paper's own omega_6^2 = 3714.2): the
+        printed value has a wrong digit (4.2261 for 4.2661), 1 % off.
+        """
+        assert_paper(six.two_xi_omega[:5], PAPER_2XIW[:5], 5e-4, "2 xi omega (1/s)")
+        np.testing.assert_allclose(six.two_xi_omega,
+                                   2 * np.array(examples.SIX_STORY_DAMPING) * six.omega,
+                                   rtol=1e-14)
+        c6 = six.two_xi_omega[5]
+        assert c6 == pytest.approx(4.2667, abs=1e-4)
+        assert abs(c6 / PAPER_2XIW[5] - 1) > 0.009, (
+            f"2 xi_6 omega_6: computed {c6:.5g}, paper {PAPER_2XIW[5]} (erratum)")
+        from_paper_omega = 2 * 0.035 * np.sqrt(PAPER_OMEGA2[5])
+        assert from_paper_omega == pytest.approx(4.2661, abs=5e-5), (
+            f"paper's own omega_6^2 gives {from_paper_omega:.5g}, printed 4.2261")
+
+    def test_paper_used_k_3404(self):
+        """Appendix A was computed with k = 3.404e5 kN/m, not the 3.405e5 stated.
+
+        With the eight-story building's k = 3.404e5 kN/m of Yang et al.
+        (1987), every printed omega^2, k* and 2 xi omega (but the erratum
+        2 xi_6 omega_6) is reproduced to half a unit in its last digit;
+        with the stated 3.405e5 kN/m the omega^2 of modes 2-6 are 0.03 % high.
+        """
+        b = mc.shear_building(3.456e5, 3.404e8, n=6,
+                              damping=mc.modal_damping(examples.SIX_STORY_DAMPING))
+        mm = mc.modal_analysis(b)
+        assert_paper(mm.omega ** 2, PAPER_OMEGA2, 0.0, "omega^2 (k=3.404e8)", atol=0.05)
+        assert_paper(mm.k_star / 1e9, PAPER_KSTAR_1E9, 0.0, "k* (k=3.404e8)", atol=5e-5)
+        assert_paper(mm.two_xi_omega[:5], PAPER_2XIW[:5], 0.0, "2 xi omega (k=3.404e8)",
+                     atol=5e-5)
+        stated = mc.modal_analysis(examples.six_story())
+        with pytest.raises(AssertionError):
+            assert_paper(stated.omega[1:] ** 2, PAPER_OMEGA2[1:], 0.0, "omega^2",
+                         atol=0.05)
+
+    def test_mode_shapes(self, six):
+        """Phi up to column signs, to 1e-4 (the paper prints 4 decimals).
+
+        Appendix A has misprints: every 0.5178 should be 0.5187 (the uniform
+        building's mode shapes are sin((2j-1) i pi / 13) / norm, whose
+        entries are a permutation of one set of six values, containing
+        0.5187 and no 0.5178), and the entry 0.1372 (floor 2, mode 4) should
+        be 0.1327.
+        """
+        signs = np.sign(np.sum(six.Phi * PAPER_PHI, axis=0))
+        computed = six.Phi * signs
+        corrected = np.where(PAPER_PHI == 0.5178, 0.5187, PAPER_PHI)
+        corrected = np.where(np.abs(corrected) == 0.5178, -0.5187, corrected)
+        corrected[1, 3] = 0.1327
+        diff = np.abs(computed - corrected)
+        i, j = np.unravel_index(np.argmax(diff), diff.shape)
+        assert diff.max() < 1e-4, (f"Phi[{i}, {j}]: computed {computed[i, j]:.5f}, "
+                                   f"paper (corrected) {corrected[i, j]:.4f}")
+        # The misprints are exactly the entries where the verbatim paper differs.
+        bad = np.argwhere(np.abs(computed - PAPER_PHI) > 1e-4)
+        expected = np.argwhere((np.abs(PAPER_PHI) == 0.5178) | (PAPER_PHI == 0.1372))
+        np.testing.assert_array_equal(bad, expected)
+        assert len(bad) == 7
+
+    def test_mode_shapes_closed_form(self, six):
+        i = np.arange(1, 7)[:, None]
+        j = np.arange(1, 7)[None, :]
+        phi = np.sin((2 * j - 1) * i * np.pi / 13)
+        phi = phi / np.linalg.norm(phi, axis=0)
+        signs = np.sign(np.sum(six.Phi * phi, axis=0))
+        np.testing.assert_allclose(six.Phi * signs, phi, atol=1e-12)
+
+    def test_table_and_repr(self, six):
+        rows = six.table()
+        assert [r["mode"] for r in rows] == [1, 2, 3, 4, 5, 6]
+        assert rows[0]["omega2"] == pytest.approx(57.2587, rel=1e-5)
+        assert "6 of 6 modes" in repr(six) and "<table>" in six._repr_html_()
+        np.testing.assert_allclose(six.periods, 2 * np.pi / six.omega)
+        np.testing.assert_allclose(six.frequencies_hz, six.omega / (2 * np.pi))
+        assert six.is_complete and six.n_modes == 6
+
+
+@pytest.fixture(scope="module")
+def building():
+    """A four-story building with non-uniform masses and stiffnesses."""
+    return mc.shear_building([2e5, 1.5e5, 1.2e5, 1e5], [4e8, 3e8, 2e8, 1e8],
+                             damping=mc.modal_damping(0.02))
+
+
+class TestNormalization:
+    def test_unit(self, building, six):
+        mm = mc.modal_analysis(building, normalization="unit")
+        np.testing.assert_allclose(np.linalg.norm(mm.Phi, axis=0), 1.0, rtol=1e-14)
+        Mstar = mm.Phi.T @ building.M @ mm.Phi
+        np.testing.assert_allclose(Mstar, np.diag(mm.m_star), atol=1e-10 * mm.m_star.max())
+        # Phi^T Phi = I holds for M a multiple of I (the paper's case) ...
+        np.testing.assert_allclose(six.Phi.T @ six.Phi, np.eye(6), atol=1e-14)
+        # ... but not for non-uniform masses.
+        assert np.abs(mm.Phi.T @ mm.Phi - np.eye(4)).max() > 1e-2
+
+    def test_mass(self, building):
+        mm = mc.modal_analysis(building, normalization="mass")
+        np.testing.assert_allclose(mm.Phi.T @ building.M @ mm.Phi, np.eye(4), atol=1e-13)
+        np.testing.assert_allclose(mm.m_star, 1.0, rtol=1e-13)
+        np.testing.assert_allclose(mm.k_star, mm.omega ** 2, rtol=1e-13)
+
+    def test_max(self, building):
+        mm = mc.modal_analysis(building, normalization="max")
+        np.testing.assert_allclose(np.abs(mm.Phi).max(axis=0), 1.0, rtol=1e-14)
+        np.testing.assert_allclose(mm.Phi.max(axis=0), 1.0, rtol=1e-14)
+
+    def test_invariants_do_not_depend_on_normalization(self, building):
+        mms = [mc.modal_analysis(building, normalization=k) for k in ("unit", "mass", "max")]
+        for mm in mms[1:]:
+            np.testing.assert_allclose(mm.omega, mms[0].omega, rtol=1e-13)
+            np.testing.assert_allclose(mm.xi, mms[0].xi, rtol=1e-12)
+            np.testing.assert_allclose(mm.effective_mass, mms[0].effective_mass, rtol=1e-11)
+            # Same shapes up to a positive factor per column (same sign convention).
+            ratio = mm.Phi / mms[0].Phi
+            np.testing.assert_allclose(ratio, np.broadcast_to(ratio[0], ratio.shape),
+                                       rtol=1e-10)
+            assert np.all(ratio > 0)
+        assert [mm.normalization for mm in mms] == ["unit", "mass", "max"]
+
+    def test_sign_convention(self, building):
+        for norm in ("unit", "mass", "max"):
+            phi = mc.modal_analysis(building, normalization=norm).Phi
+            lead = np.argmax(np.abs(phi), axis=0)
+            assert np.all(phi[lead, np.arange(4)] > 0)
+            assert np.all(phi[:, 0] > 0)  # fundamental mode of a shear building
+
+    def test_participation_and_effective_mass(self, building):
+        mm = mc.modal_analysis(building)
+        r = building.r
+        np.testing.assert_allclose(mm.participation,
+                                   mm.Phi.T @ building.M @ r / mm.m_star, rtol=1e-13)
+        np.testing.assert_allclose(mm.effective_mass.sum(), building.total_mass, rtol=1e-12)
+        np.testing.assert_allclose(mm.Phi @ mm.participation, r, atol=1e-12)
+        assert sum(row["eff_mass_pct"] for row in mm.table()) == pytest.approx(100.0)
+        part = mc.modal_analysis(building, 2)
+        assert part.effective_mass.sum() < building.total_mass
+
+
+@pytest.fixture(scope="module")
+def tall():
+    return mc.shear_building(1e5, 1e8, n=3000)
+
+
+class TestSparse:
+    @pytest.mark.parametrize("solver", ["tridiagonal", "lanczos", "auto"])
+    def test_closed_form(self, tall, solver):
+        assert tall.is_sparse
+        mm = mc.modal_analysis(tall, 10, solver=solver)
+        exact = np.sqrt(uniform_omega2(1e8, 1e5, 3000, np.arange(1, 11)))
+        np.testing.assert_allclose(mm.omega, exact, rtol=1e-8)
+        np.testing.assert_allclose(np.linalg.norm(mm.Phi, axis=0), 1.0, rtol=1e-12)
+        np.testing.assert_allclose(mm.Phi.T @ mm.Phi, np.eye(10), atol=1e-10)
+        assert not mm.is_complete and mm.Phi.shape == (3000, 10)
+
+    def test_sparse_dense_agree(self):
+        masses = np.linspace(1e5, 2e5, 40)
+        dense = mc.shear_building(masses, 1e8, damping=mc.modal_damping(0.02))
+        sparse = mc.shear_building(masses, 1e8, damping=mc.modal_damping(0.02),
+                                   sparse=True)
+        ref = mc.modal_analysis(dense, 5)
+        for solver in ("dense", "tridiagonal", "lanczos"):
+            mm = mc.modal_analysis(sparse, 5, solver=solver)
+            np.testing.assert_allclose(mm.omega, ref.omega, rtol=1e-10)
+            np.testing.assert_allclose(mm.Phi, ref.Phi, atol=1e-9)
+            np.testing.assert_allclose(mm.effective_mass, ref.effective_mass, rtol=1e-8)
+
+    def test_tridiagonal_needs_a_chain(self):
+        M = sps.identity(3, format="csr")
+        K = sps.csr_matrix(np.array([[2.0, -1.0, -0.5], [-1.0, 2.0, -1.0],
+                                     [-0.5, -1.0, 2.0]]))
+        with pytest.raises(ValueError, match="tridiagonal solver needs a diagonal M and "
+                                             "a tridiagonal K"):
+            mc.modal_analysis(mc.Structure(M, K), 1, solver="tridiagonal")
+
+
+class TestSpecialCases:
+    def test_repeated_frequencies(self):
+        """Two identical uncoupled oscillators: warned, basis still M-orthogonal."""
+        s = mc.Structure(np.diag([2.0, 2.0]), np.diag([8.0, 8.0]))
+        with pytest.warns(RepeatedFrequencyWarning, match="modes 0 and 1 have equal"):
+            mm = mc.modal_analysis(s, normalization="mass")
+        np.testing.assert_allclose(mm.omega, [2.0, 2.0], rtol=1e-14)
+        np.testing.assert_allclose(mm.Phi.T @ s.M @ mm.Phi, np.eye(2), atol=1e-14)
+        np.testing.assert_allclose(s.K @ mm.Phi, s.M @ mm.Phi * mm.omega ** 2, atol=1e-13)
+
+    def test_distinct_frequencies_do_not_warn(self):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            mc.modal_analysis(examples.six_story())
+
+    def test_non_classical_damping(self):
+        b0 = mc.shear_building(1e5, 1e8, n=3)
+        C = np.diag([2e5, 0.0, 0.0])  # one damper at the first floor
+        b = mc.shear_building(1e5, 1e8, n=3, damping=C)
+        with pytest.warns(DampingCouplingWarning, match="non-classical"):
+            mm = mc.modal_analysis(b)
+        phi = mc.modal_analysis(b0).Phi
+        np.testing.assert_allclose(mm.C_modal, phi.T @ C @ phi, rtol=1e-12, atol=1e-9)
+        off = mm.C_modal - np.diag(np.diag(mm.C_modal))
+        assert np.abs(off).max() > 0.1 * np.abs(mm.C_modal).max()
+        assert mm.damping_coupling > 1e-3
+        np.testing.assert_allclose(mm.c_star, np.diag(mm.C_modal))
+        np.testing.assert_allclose(mm.xi, mm.c_star / (2 * mm.m_star * mm.omega))
+
+    def test_classical_explicit_damping_does_not_warn(self):
+        b = mc.shear_building(1e5, 1e8, n=3)
+        C = 0.3 * b.M + 1e-3 * b.K
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            mm = mc.modal_analysis(mc.shear_building(1e5, 1e8, n=3, damping=C))
+        assert mm.damping_coupling < 1e-12
+        np.testing.assert_allclose(mm.xi, 0.3 / (2 * mm.omega) + 1e-3 * mm.omega / 2,
+                                   rtol=1e-12)
+
+    def test_zero_damping(self):
+        mm = mc.modal_analysis(mc.shear_building(1e5, 1e8, n=3))
+        np.testing.assert_array_equal(mm.xi, 0.0)
+        np.testing.assert_array_equal(mm.C_modal, 0.0)
+        assert mm.damping_coupling == 0.0
+
+    def test_rigid_body_mode(self):
+        s = mc.Structure(np.diag([1.0, 1.0]), [[1.0, -1.0], [-1.0, 1.0]],
+                         damping=mc.modal_damping(0.05))
+        mm = mc.modal_analysis(s)
+        assert mm.omega[0] == pytest.approx(0.0, abs=1e-7)
+        assert mm.omega[1] == pytest.approx(np.sqrt(2.0), rel=1e-12)
+        assert np.isinf(mm.periods[0])
+
+
+class TestErrors:
+    def test_arguments(self, six):
+        b = examples.six_story()
+        with pytest.raises(TypeError, match="structure must be a modalctl.Structure"):
+            mc.modal_analysis(np.eye(2))
+        with pytest.raises(ValueError, match=r"n_modes must be in 1..6"):
+            mc.modal_analysis(b, 0)
+        with pytest.raises(ValueError, match=r"n_modes must be in 1..6"):
+            mc.modal_analysis(b, 7)
+        with pytest.raises(TypeError, match="n_modes must be an integer"):
+            mc.modal_analysis(b, True)
+        with pytest.raises(TypeError, match="n_modes must be an integer"):
+            mc.modal_analysis(b, 2.0)
+        with pytest.raises(ValueError, match="normalization must be one of"):
+            mc.modal_analysis(b, normalization="euclid")
+        with pytest.raises(ValueError, match="unknown eigensolver method 'qr'"):
+            mc.modal_analysis(b, solver="qr")
+
+    def test_results_read_only(self, six):
+        with pytest.raises(ValueError, match="read-only"):
+            six.omega[0] = 1.0
+        with pytest.raises(ValueError, match="read-only"):
+            six.Phi[0, 0] = 1.0

@@ -1,0 +1,40 @@
+"""Packaging facts: the import leaves python-control alone, the README and CI agree."""
+
+import importlib
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_import_does_not_change_control_defaults():
+    code = ("import copy, control; before = copy.deepcopy(control.config.defaults); "
+            "import modalctl; assert control.config.defaults == before, "
+            "'modalctl changed control.config.defaults'")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+def test_public_names_exist():
+    mc = importlib.import_module("modalctl")
+    missing = [name for name in mc.__all__ if not hasattr(mc, name)]
+    assert not missing, f"names in modalctl.__all__ that do not exist: {missing}"
+
+
+def test_py_typed_is_shipped():
+    assert (ROOT / "modalctl" / "py.typed").exists()
+    assert "py.typed" in (ROOT / "pyproject.toml").read_text()
+
+
+def test_readme_starts_with_the_two_commands_and_ci_runs_the_second():
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```\n(.*?)\n```", text, re.S)
+    assert len(blocks) >= 2
+    main_cmd, test_cmd = blocks[0].strip(), blocks[1].strip()
+    assert "modalctl reproduce" in main_cmd
+    assert "pytest" in test_cmd
+    # Both commands come before any other code block or section.
+    assert text.index(blocks[1]) < text.index("## ")
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "blocks[1]" in ci, ".ci/run must run the README's second command"

@@ -1,0 +1,128 @@
+"""Tests of modalctl.plots (Agg backend, see conftest.py)."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+import modalctl
+from modalctl import examples
+from modalctl.ground_motion import G, band_limited_white_noise, near_fault_substitute
+from modalctl.plots import (plot_ground_motion, plot_higher_mode_contributions,
+                            plot_time_histories)
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    yield
+    plt.close("all")
+
+
+@pytest.fixture(scope="module")
+def setup():
+    b = examples.six_story()
+    designs = [modalctl.imsc(b, 1, np.diag([57.2, 1.0]), 2.0),
+               modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)]
+    gm = band_limited_white_noise(0.0159, 10.0, 8.0, 0.01, seed=0)
+    return b, designs, gm, modalctl.compare(b, designs, gm)
+
+
+def test_time_histories_of_a_comparison(setup):
+    *_, cmp = setup
+    fig = plot_time_histories(cmp, "z[5]")
+    assert isinstance(fig, Figure) and len(fig.axes) == 1
+    ax = fig.axes[0]
+    assert len(ax.get_lines()) == 3                  # uncontrolled, IMSC, MIMSC
+    assert ax.get_xlabel() == "time (s)"
+    assert ax.get_ylabel() == "displacement z[5] (cm)"
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        "uncontrolled", "IMSC", "MIMSC"]
+    np.testing.assert_allclose(ax.get_lines()[2].get_ydata(),
+                               100 * cmp.controlled[1]["z[5]"])
+
+
+def test_time_histories_stacked_and_si(setup):
+    *_, cmp = setup
+    fig = plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]", "u[5]"], units="SI",
+                              t_max=2.0, title="roof")
+    assert len(fig.axes) == 4
+    assert [a.get_ylabel() for a in fig.axes] == [
+        "absolute acceleration a[5] (m/s^2)", "velocity v[5] (m/s)",
+        "displacement z[5] (m)", "control force u[5] (N)"]
+    assert all(len(a.get_lines()) == 3 for a in fig.axes)
+    assert max(fig.axes[0].get_lines()[0].get_xdata()) <= 2.0
+    assert fig.axes[0].get_title() == "roof"
+
+
+def test_time_histories_of_results(setup):
+    *_, cmp = setup
+    fig = plot_time_histories([cmp.uncontrolled, cmp.controlled[1]], "v[-1]",
+                              labels=["without", "with"])
+    ax = fig.axes[0]
+    assert len(ax.get_lines()) == 2 and ax.get_ylabel() == "velocity v[-1] (cm/s)"
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["without", "with"]
+    fig = plot_time_histories({"MIMSC": cmp.controlled[1]}, "u[0]")
+    assert fig.axes[0].get_ylabel() == "control force u[0] (kN)"
+
+
+def test_time_histories_checks(setup):
+    *_, cmp = setup
+    with pytest.raises(ValueError, match="units"):
+        plot_time_histories(cmp, "z[5]", units="imperial")
+    with pytest.raises(KeyError):
+        plot_time_histories(cmp, "z[9]")
+    with pytest.raises(TypeError, match="Comparison"):
+        plot_time_histories(3.0, "z[5]")
+    with pytest.raises(ValueError, match="labels"):
+        plot_time_histories(cmp, "z[5]", labels=["one"])
+
+
+def test_higher_mode_contributions(setup):
+    b, designs, gm, _ = setup
+    fig = plot_higher_mode_contributions(b, designs, gm)
+    assert len(fig.axes) == 3
+    for ax, unit in zip(fig.axes, ("cm/s^2", "cm/s", "cm")):
+        assert len(ax.get_lines()) == 3              # uncontrolled, IMSC, MIMSC
+        assert ax.get_ylabel().endswith(f"({unit})")
+        assert max(ax.get_lines()[0].get_xdata()) <= 5.0   # first 5 s
+    assert fig.axes[-1].get_xlabel() == "time (s)"
+    assert "modes 2, 3, 4, 5, 6" in fig.axes[0].get_title()
+    # uniform masses: neither design changes the higher modes
+    unc, imsc_line, mimsc_line = (l.get_ydata() for l in fig.axes[2].get_lines())
+    np.testing.assert_allclose(mimsc_line, unc, atol=1e-9 * np.abs(unc).max())
+
+
+def test_higher_mode_contributions_without_uncontrolled(setup):
+    b, designs, gm, _ = setup
+    fig = plot_higher_mode_contributions(b, designs, gm, signals="z[5]",
+                                         include_uncontrolled=False, t_max=None)
+    lines = fig.axes[0].get_lines()
+    assert len(lines) == 2 and lines[0].get_color() != lines[1].get_color()
+    assert max(lines[0].get_xdata()) == pytest.approx(gm.duration)
+
+
+def test_ground_motion():
+    gm = near_fault_substitute()
+    fig = plot_ground_motion(gm, units="g")
+    ax = fig.axes[0]
+    assert len(ax.get_lines()) == 1
+    assert ax.get_xlabel() == "time (s)" and ax.get_ylabel() == "ground acceleration (g)"
+    assert np.max(np.abs(ax.get_lines()[0].get_ydata())) == pytest.approx(0.58)
+    assert "0.58 g" in ax.get_title()
+    assert "substitute" in ax.get_legend().get_texts()[0].get_text()
+    fig = plot_ground_motion(gm)
+    assert fig.axes[0].get_ylabel() == "ground acceleration (m/s^2)"
+    assert np.max(np.abs(fig.axes[0].get_lines()[0].get_ydata())) == pytest.approx(0.58 * G)
+    with pytest.raises(ValueError, match="units"):
+        plot_ground_motion(gm, units="ft/s2")
+    with pytest.raises(TypeError, match="GroundMotion"):
+        plot_ground_motion(gm.acceleration)
+
+
+def test_plot_into_given_axes(setup):
+    *_, cmp = setup
+    fig, axes = plt.subplots(1, 2)
+    out = plot_time_histories(cmp, ["z[5]", "v[5]"], ax=axes)
+    assert out is fig and len(axes[1].get_lines()) == 3
+    with pytest.raises(ValueError, match="one Axes per signal"):
+        plot_time_histories(cmp, ["z[5]", "v[5]"], ax=axes[0])

@@ -1,0 +1,317 @@
+"""Tests of modalctl.simulate: time histories, comparisons, higher-mode parts."""
+
+import dataclasses
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.signal
+
+import modalctl
+from modalctl import examples
+from modalctl.ground_motion import GroundMotion, band_limited_white_noise
+from modalctl.simulate import (Comparison, SimulationResult, compare,
+                               higher_mode_response, simulate, split_signal)
+
+
+@pytest.fixture(scope="module")
+def building():
+    return examples.six_story()
+
+
+@pytest.fixture(scope="module")
+def designs(building):
+    return {"MIMSC": modalctl.mimsc(building, 1, 1e5, 1e5, 0.1),
+            "IMSC": modalctl.imsc(building, 1, np.diag([57.2, 1.0]), 2.0)}
+
+
+@pytest.fixture(scope="module")
+def noise():
+    return band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
+
+
+@pytest.fixture(scope="module")
+def mimsc_loop(building, designs):
+    return modalctl.closed_loop(building, designs["MIMSC"])
+
+
+@pytest.fixture(scope="module")
+def nonuniform():
+    """A shear building whose masses decrease upwards: IMSC spills over."""
+    masses = [4e5, 3.5e5, 3e5, 2.5e5, 2e5, 1.5e5]
+    return modalctl.shear_building(masses, 3.405e8,
+                                   damping=modalctl.modal_damping([0.02] * 6))
+
+
+# -- simulate ---------------------------------------------------------------
+
+def test_simulate_matches_scipy_lsim(mimsc_loop, noise):
+    r = simulate(mimsc_loop, noise)
+    A, B, C, D = (np.asarray(x) for x in (mimsc_loop.A, mimsc_loop.B,
+                                          mimsc_loop.C, mimsc_loop.D))
+    _, y, _ = scipy.signal.lsim((A, B, C, D), noise.acceleration, noise.time,
+                                X0=np.zeros(A.shape[0]))
+    for k, label in enumerate(mimsc_loop.output_labels):
+        scale = np.max(np.abs(y[:, k]))
+        assert np.max(np.abs(r[label] - y[:, k])) <= 1e-9 * scale, label
+    np.testing.assert_array_equal(r.time, noise.time)
+
+
+def test_simulate_starts_from_rest(mimsc_loop):
+    # a_g(0) != 0, but the structure starts at rest: every output is zero
+    # at t = 0 (the closed loop has no feed-through from a_g).
+    gm = GroundMotion(0.01, np.full(101, 2.0))
+    r = simulate(mimsc_loop, gm)
+    assert all(r[label][0] == 0.0 for label in r.labels)
+    assert r.peak["z[5]"] > 0
+
+
+def test_result_signals_and_units(mimsc_loop, noise):
+    r = simulate(mimsc_loop, noise)
+    assert r.labels == tuple(mimsc_loop.output_labels)
+    assert r.groups == ("z", "v", "a", "drift", "u")
+    assert r.group("z").shape == (6, noise.n_samples)
+    np.testing.assert_array_equal(r.group("z")[5], r["z[5]"])
+    np.testing.assert_array_equal(r["z[-1]"], r["z[5]"])
+    np.testing.assert_array_equal(r.control_forces, r.group("u"))
+    np.testing.assert_allclose(r.peak_of("z"), [r.peak[f"z[{i}]"] for i in range(6)])
+    # drift[0] is the first-storey drift z[0] - 0, drift[5] = z[5] - z[4]
+    np.testing.assert_allclose(r["drift[5]"], r["z[5]"] - r["z[4]"], atol=1e-15)
+    assert r.name == "MIMSC closed loop" and "seed=0" in r.motion_name
+    with pytest.raises(KeyError, match="z\\[6\\]"):
+        r["z[6]"]
+    with pytest.raises(KeyError, match="groups"):
+        r.group("q")
+
+
+def test_peak_and_rms_definitions():
+    t = np.arange(400) * 0.01                    # 4 s: two full periods
+    x = 0.03 * np.sin(2 * np.pi * 0.5 * t) - 0.0  # amplitude 3 cm
+    y = np.where(t < 1.0, -0.2, 0.1)
+    r = SimulationResult(t, {"z[0]": x, "u[0]": y})
+    assert r.peak["u[0]"] == 0.2                 # max |x|, not max x
+    assert r.peak["z[0]"] == pytest.approx(0.03, rel=1e-4)
+    # RMS about zero over the samples: A / sqrt(2) for a sine over full periods
+    assert r.rms["z[0]"] == pytest.approx(0.03 / np.sqrt(2), rel=1e-12)
+    assert r.rms["u[0]"] == pytest.approx(np.sqrt((100 * 0.04 + 300 * 0.01) / 400))
+    np.testing.assert_allclose(r.rms_of("z"), [r.rms["z[0]"]])
+
+
+def test_result_is_frozen_and_read_only(mimsc_loop, noise):
+    r = simulate(mimsc_loop, noise)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.time = None
+    with pytest.raises(TypeError):
+        r.outputs["z[0]"] = np.zeros(3)
+    with pytest.raises(ValueError):
+        r["z[0]"][0] = 1.0
+    with pytest.raises(ValueError):
+        r.group("z")[0, 0] = 1.0
+    with pytest.raises(TypeError):
+        r.peak["z[0]"] = 0.0
+
+
+def test_result_checks_shapes():
+    with pytest.raises(ValueError, match="outputs\\['z\\[0\\]'\\]"):
+        SimulationResult(np.arange(3.0), {"z[0]": np.zeros(4)})
+    with pytest.raises(TypeError, match="mapping"):
+        SimulationResult(np.arange(3.0), [np.zeros(3)])
+
+
+def test_same_seed_same_numbers(mimsc_loop):
+    r1 = simulate(mimsc_loop, band_limited_white_noise(0.0159, 10, 5, 0.01, seed=7))
+    r2 = simulate(mimsc_loop, band_limited_white_noise(0.0159, 10, 5, 0.01, seed=7))
+    r3 = simulate(mimsc_loop, band_limited_white_noise(0.0159, 10, 5, 0.01, seed=8))
+    assert dict(r1.peak) == dict(r2.peak) and dict(r1.rms) == dict(r2.rms)
+    assert r1.peak["z[5]"] != r3.peak["z[5]"]
+
+
+def test_mimsc_reduces_roof_response_on_white_noise(building, designs):
+    gm = band_limited_white_noise(0.0159, 10.0, 20.0, 0.01, seed=0)
+    cmp = compare(building, designs["MIMSC"], gm)
+    for col in ("max disp (cm)", "rms disp (cm)", "rms vel (cm/s)"):
+        assert cmp.reduction(col) > 25.0, (col, cmp.reduction(col))
+    assert cmp.reduction("rms acc (cm/s^2)") > 0.0
+
+
+def test_summary_repr_and_html(mimsc_loop, noise):
+    r = simulate(mimsc_loop, noise)
+    text = repr(r)
+    assert text.startswith("SimulationResult(MIMSC closed loop under")
+    for label in ("z[5]", "v[5]", "a[5]", "drift[5]", "u[0]", "u[5]"):
+        assert label in r.summary()
+    assert "z[4]" not in r.summary()              # roof only, all forces
+    assert f"{r.peak['u[5]']:.5g}" in r.summary()
+    html = r._repr_html_()
+    assert html.startswith("<table>") and "u[5]" in html
+
+
+class _FakeModalLoop:
+    """Duck-typed stand-in for the future ModalClosedLoop."""
+
+    def __init__(self, sys, bad_shape=False):
+        self.sys, self.bad_shape, self.name = sys, bad_shape, "fake modal loop"
+
+    def forced_response(self, t, ag):
+        A, B, C, D = (np.asarray(x) for x in (self.sys.A, self.sys.B,
+                                              self.sys.C, self.sys.D))
+        _, y, _ = scipy.signal.lsim((A, B, C, D), ag, t, X0=np.zeros(A.shape[0]))
+        Y = y.T[:, :-1] if self.bad_shape else y.T
+        return Y, list(self.sys.output_labels)
+
+
+def test_simulate_accepts_forced_response_objects(mimsc_loop, noise):
+    r = simulate(_FakeModalLoop(mimsc_loop), noise)
+    ref = simulate(mimsc_loop, noise)
+    assert r.name == "fake modal loop" and r.labels == ref.labels
+    assert r.peak["u[5]"] == pytest.approx(ref.peak["u[5]"], rel=1e-9)
+    with pytest.raises(ValueError, match="shape"):
+        simulate(_FakeModalLoop(mimsc_loop, bad_shape=True), noise)
+
+
+def test_simulate_argument_checks(building, mimsc_loop, noise):
+    with pytest.raises(TypeError, match="motion must be a GroundMotion"):
+        simulate(mimsc_loop, noise.acceleration)
+    with pytest.raises(TypeError, match="forced_response"):
+        simulate(object(), noise)
+    with pytest.raises(ValueError, match="single input 'ag'"):
+        simulate(modalctl.plant(building), noise)
+    with pytest.raises(ValueError, match="continuous-time"):
+        simulate(ct.c2d(mimsc_loop, 0.01), noise)
+
+
+def test_long_white_noise_rms_approaches_lyapunov():
+    # 2-DOF building (0.98 and 2.58 Hz, 10 % damping) under 2000 s of noise
+    # band-limited to 6 Hz, well above both modes. Stationary covariance:
+    # A X + X A^T + 2 pi S0 B B^T = 0 (two-sided PSD S0 per rad/s).
+    # The sample RMS of one realisation scatters by about 1.5 % (the noise
+    # amplitudes are random), so 5 % is > 3 standard deviations.
+    S0 = 0.01
+    b = modalctl.shear_building(1e5, 1e7, n=2,
+                                damping=modalctl.modal_damping([0.1, 0.1]))
+    gm = band_limited_white_noise(S0, 6.0, 2000.0, 0.02, seed=0)
+    for cl in (modalctl.closed_loop(b),
+               modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))):
+        r = simulate(cl, gm)
+        A, B, C = (np.asarray(x) for x in (cl.A, cl.B, cl.C))
+        X = sla.solve_continuous_lyapunov(A, -2 * np.pi * S0 * B @ B.T)
+        for label in ("z[1]", "v[1]"):
+            c = C[list(cl.output_labels).index(label)]
+            stationary = float(np.sqrt(c @ X @ c))
+            assert r.rms[label] == pytest.approx(stationary, rel=0.05), (
+                f"{cl.name} {label}: simulated RMS {r.rms[label]:.5g}, "
+                f"Lyapunov {stationary:.5g}")
+
+
+def test_split_signal():
+    assert split_signal("drift[12]") == ("drift", 12)
+    assert split_signal("z[-1]") == ("z", -1)
+    assert split_signal("ag") == ("ag", None)
+
+
+# -- compare ------------------------------------------------------------------
+
+def test_compare_table_layout_and_reduction(building, designs, noise):
+    cmp = compare(building, [designs["MIMSC"], designs["IMSC"]], noise)
+    assert isinstance(cmp, Comparison) and cmp.labels == ("MIMSC", "IMSC")
+    rows = cmp.table()
+    assert [(r["design"], r["case"]) for r in rows] == [
+        ("MIMSC", "uncontrolled"), ("MIMSC", "controlled"), ("MIMSC", "reduction (%)"),
+        ("IMSC", "uncontrolled"), ("IMSC", "controlled"), ("IMSC", "reduction (%)")]
+    assert cmp.columns() == [
+        "max disp (cm)", "max vel (cm/s)", "max acc (cm/s^2)",
+        "rms disp (cm)", "rms vel (cm/s)", "rms acc (cm/s^2)"] + [
+        f"max u[{j}] (kN)" for j in range(6)]
+    unc, ctl, red = rows[:3]
+    assert unc["max disp (cm)"] == pytest.approx(100 * cmp.uncontrolled.peak["z[5]"])
+    assert ctl["rms acc (cm/s^2)"] == pytest.approx(100 * cmp.controlled[0].rms["a[5]"])
+    for col in cmp.columns()[:6]:
+        assert red[col] == pytest.approx(100 * (unc[col] - ctl[col]) / unc[col])
+    forces = cmp.controlled[0].peak_of("u") / 1e3
+    assert [ctl[f"max u[{j}] (kN)"] for j in range(6)] == pytest.approx(forces)
+    assert unc["max u[0] (kN)"] is None and red["max u[5] (kN)"] is None
+    assert cmp.reduction("max disp (cm)", "IMSC") == rows[5]["max disp (cm)"]
+
+
+def test_compare_display(building, designs, noise):
+    cmp = compare(building, designs["MIMSC"], noise, labels="MIMSC (Q=1e5)")
+    md = cmp.to_markdown().splitlines()
+    assert len(md) == 2 + 3
+    assert md[0].startswith("| design | case | max disp (cm) |")
+    assert "reduction (%)" in md[4]
+    assert repr(cmp).startswith("Comparison(")
+    assert "<table>" in cmp._repr_html_() and "MIMSC (Q=1e5)" in cmp._repr_html_()
+
+
+def test_compare_floor_and_outputs(building, designs, noise):
+    cmp = compare(building, designs["MIMSC"], noise, outputs=("z", "drift"), floor=0)
+    row = cmp.table()[1]
+    assert set(cmp.columns()[:4]) == {"max disp (cm)", "max drift (cm)",
+                                      "rms disp (cm)", "rms drift (cm)"}
+    assert row["max drift (cm)"] == pytest.approx(100 * cmp.controlled[0].peak["drift[0]"])
+    assert cmp.floor == 0
+
+
+def test_compare_argument_checks(building, designs, noise):
+    with pytest.raises(ValueError, match="labels"):
+        compare(building, [designs["MIMSC"]], noise, labels=["a", "b"])
+    with pytest.raises(ValueError, match="outputs"):
+        compare(building, designs["MIMSC"], noise, outputs=("q",))
+    with pytest.raises(ValueError, match="floor"):
+        compare(building, designs["MIMSC"], noise, floor=6)
+    with pytest.raises(TypeError, match="controllers"):
+        compare(building, [designs["MIMSC"], "IMSC"], noise)
+    with pytest.raises(ValueError, match="distinct"):
+        compare(building, [designs["MIMSC"]] * 2, noise, labels=["x", "x"])
+    # repeated kinds are numbered by default
+    assert compare(building, [designs["MIMSC"]] * 2, noise).labels == ("MIMSC #1", "MIMSC #2")
+
+
+# -- higher_mode_response -------------------------------------------------------
+
+def _relative_difference(r1, r2):
+    return max(np.max(np.abs(r1.group(g) - r2.group(g))) / np.max(np.abs(r2.group(g)))
+               for g in ("z", "v", "a"))
+
+
+@pytest.mark.parametrize("structure_name", ["six_story", "nonuniform"])
+def test_mimsc_leaves_higher_modes_as_uncontrolled(structure_name, building,
+                                                   nonuniform, noise):
+    b = building if structure_name == "six_story" else nonuniform
+    c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
+    h = higher_mode_response(b, c, noise)
+    h0 = higher_mode_response(b, None, noise, modes=range(1, 6))
+    assert _relative_difference(h, h0) < 1e-8
+    assert h.name == "modes 2-6 of MIMSC closed loop"
+
+
+def test_imsc_spillover_changes_higher_modes(nonuniform, noise):
+    m1 = modalctl.modal_analysis(nonuniform).m_star[0]
+    c = modalctl.imsc(nonuniform, 1, np.diag([1e5, 1e5]), 0.1 * m1)
+    assert c.spillover_index > 0.1
+    h = higher_mode_response(nonuniform, c, noise)
+    h0 = higher_mode_response(nonuniform, None, noise, modes=range(1, 6))
+    assert _relative_difference(h, h0) > 1e-2
+
+
+def test_all_modes_rebuild_the_full_response(nonuniform, noise):
+    c = modalctl.imsc(nonuniform, 1, np.diag([57.2, 1.0]), 2.0)
+    full = simulate(modalctl.closed_loop(nonuniform, c), noise)
+    parts = [higher_mode_response(nonuniform, c, noise, modes=[k]) for k in range(6)]
+    for g in ("z", "v", "a", "drift"):
+        total = sum(p.group(g) for p in parts)
+        np.testing.assert_allclose(total, full.group(g), rtol=0,
+                                   atol=1e-10 * np.max(np.abs(full.group(g))))
+
+
+def test_higher_mode_response_checks(building, designs, noise):
+    with pytest.raises(ValueError, match="modes is required"):
+        higher_mode_response(building, None, noise)
+    with pytest.raises(ValueError, match="out of range"):
+        higher_mode_response(building, designs["MIMSC"], noise, modes=[6])
+    all_modes = modalctl.mimsc(building, 6, 1e5, 1e5, 0.1)
+    with pytest.raises(ValueError, match="every mode"):
+        higher_mode_response(building, all_modes, noise)
+    with pytest.raises(TypeError, match="controller"):
+        higher_mode_response(building, "MIMSC", noise)
