@@ -25,6 +25,7 @@ from .identify import identify_masses
 from .imsc import imsc
 from .mimsc import mimsc
 from .modal_analysis import ModalModel, modal_analysis
+from .modal_closed_loop import ModalClosedLoop, h2_norm, modal_closed_loop
 from .spillover import SpilloverReport, spillover
 from .plant import modal_plant, plant
 from .records import read_record, write_text_record
@@ -54,6 +55,7 @@ __all__ = [
     "ModalModel", "modal_analysis", "plant", "modal_plant", "identify_masses",
     "ModalController", "imsc", "mimsc", "closed_loop", "examples",
     "SpilloverReport", "spillover",
+    "ModalClosedLoop", "modal_closed_loop", "h2_norm",
     "GroundMotion", "band_limited_white_noise", "kanai_tajimi", "kanai_tajimi_psd",
     "near_fault_substitute", "read_record", "write_text_record",
     "SimulationResult", "simulate", "Comparison", "compare", "higher_mode_response",

@@ -158,8 +158,11 @@ def check_positive_definite(mat, name: str) -> None:
     """Raise ValueError unless the symmetric matrix `mat` is positive definite."""
     lam, scale = min_eigenvalue(mat)
     if not lam > 1e-13 * scale or scale == 0:
+        # For sparse input min_eigenvalue returns a pivot, not an eigenvalue.
+        what = "pivot (LDL^T)" if sps.issparse(mat) and not _is_diagonal(mat) \
+            else "eigenvalue"
         raise ValueError(f"{name} must be positive definite: its smallest "
-                         f"eigenvalue is {lam:.6g}")
+                         f"{what} is {lam:.6g}")
 
 
 def check_positive_semidefinite(mat, name: str, rtol: float = 1e-10) -> None:

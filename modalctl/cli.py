@@ -81,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
+    import matplotlib
+    matplotlib.use("Agg")      # the commands write files; never open a window
     try:
         if args.command == "reproduce":
             return _reproduce(args)

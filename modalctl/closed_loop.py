@@ -14,7 +14,9 @@ from .controller import ModalController
 from .plant import output_names, plant, signal_names
 from .structure import Structure
 
-__all__ = ["closed_loop", "INTERCONNECT_LIMIT"]
+__all__ = ["closed_loop", "INTERCONNECT_LIMIT", "METHODS"]
+
+METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
 
 # control.interconnect builds the loop symbolically from the named signals;
 # it takes seconds at ~1000 states, so above this many DOFs the same
@@ -23,12 +25,20 @@ INTERCONNECT_LIMIT = 100
 
 
 def closed_loop(structure: Structure, controller: ModalController | None = None,
-                *, method: str = "auto", name: str | None = None) -> ct.StateSpace:
-    """The structure with the controller in feedback, as a `StateSpace`.
+                *, method: str = "auto", name: str | None = None,
+                n_modes: int | None = None, outputs=None,
+                static_correction: bool = True):
+    """The structure with the controller in feedback.
 
     With u = -K [z; v] the loop is x' = (A - B_u K) x + B_g a_g. The
     controller may have been designed on another (nominal) model of the
     same size: this evaluates a design on a perturbed structure.
+
+    Up to 2000 DOFs the default is a `StateSpace` of all 2n states. Above,
+    it is a `ModalClosedLoop`: the same loop in the structure's modal
+    coordinates, which an MIMSC design decouples mode by mode and an IMSC
+    design makes block triangular, evaluated on N modes with a static
+    correction for the others; it never forms an n x n or m x 2n matrix.
 
     Parameters
     ----------
@@ -37,19 +47,31 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     controller : ModalController, optional
         The controller; None gives the uncontrolled structure with the same
         signals (``u[j]`` identically zero) so the two compare directly.
-    method : {"auto", "interconnect", "direct"}, optional
+    method : {"auto", "statespace", "interconnect", "direct", "modal"}, optional
         ``"interconnect"``: `control.interconnect` of `plant` and
         ``controller.statespace`` by signal name; ``"direct"``: the same
-        matrices assembled directly (fast for large models); ``"auto"``:
-        interconnect up to 100 DOFs.
+        matrices assembled directly (fast for large models);
+        ``"statespace"``: interconnect up to 100 DOFs, direct above;
+        ``"modal"``: a `ModalClosedLoop`; ``"auto"`` (default):
+        ``"statespace"`` up to 2000 DOFs (`MODAL_LIMIT`), ``"modal"`` above.
     name : str, optional
+    n_modes : int, optional
+        ``"modal"`` only: number N of evaluation modes (default all up to
+        2000 DOFs, else 200).
+    outputs : str or sequence of str, optional
+        ``"modal"`` only: its default outputs (names such as ``"z[9]"`` or
+        prefixes such as ``"drift"``); default all up to 2000 DOFs, else
+        those of the last DOF, ``drift[0]`` and ``u[0]``.
+    static_correction : bool, optional
+        ``"modal"`` only: add the quasi-static response of the truncated
+        modes to displacements and drifts (default True).
 
     Returns
     -------
-    StateSpace
+    StateSpace or ModalClosedLoop
         Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
-        (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); states ``z[i]``,
-        ``v[i]``.
+        (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); for a StateSpace
+        states ``z[i]``, ``v[i]``.
 
     Raises
     ------
@@ -73,10 +95,19 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     if controller is not None and not isinstance(controller, ModalController):
         raise TypeError(f"controller must be a ModalController (from imsc or "
                         f"mimsc) or None, got {type(controller).__name__}")
-    if method not in ("auto", "interconnect", "direct"):
-        raise ValueError(f"method must be 'auto', 'interconnect' or 'direct', "
-                         f"got {method!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     n, m = structure.n, structure.m
+    from .modal_closed_loop import MODAL_LIMIT, modal_closed_loop
+    if method == "auto":
+        method = "modal" if n > MODAL_LIMIT else "statespace"
+    if method == "modal":
+        return modal_closed_loop(structure, controller, n_modes=n_modes,
+                                 outputs=outputs,
+                                 static_correction=static_correction, name=name)
+    if n_modes is not None or outputs is not None or static_correction is not True:
+        raise ValueError("n_modes, outputs and static_correction apply to "
+                         "method='modal' only")
     if controller is not None:
         cs = controller.structure
         if (cs.n, cs.m) != (n, m):
@@ -88,7 +119,7 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
                      else "uncontrolled")
     P = plant(structure)
     outputs = output_names(n, m)
-    if method == "auto":
+    if method == "statespace":
         method = "interconnect" if n <= INTERCONNECT_LIMIT else "direct"
     if controller is not None and method == "interconnect":
         return ct.interconnect([P, controller.statespace], inplist=["ag"],

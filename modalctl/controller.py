@@ -125,7 +125,8 @@ def allocation_matrix(mm: ModalModel, idx: tuple, allocation: str,
     # are cosines): the relative test alone cannot see a single controlled
     # mode (R = 1) with its only actuators at a node.
     Hn = Hc / np.linalg.norm(phi, axis=0)[:, None] \
-        / np.linalg.norm(s.D, axis=0)[None, :]
+        / (spla.norm(s.D, axis=0) if sps.issparse(s.D)
+           else np.linalg.norm(s.D, axis=0))[None, :]
     sv_n = np.linalg.svd(Hn, compute_uv=False)
     if sv[-1] <= 1e-10 * sv[0] or sv_n[-1] <= 1e-10:
         rank = int(np.sum((sv > 1e-10 * sv[0]) & (sv_n > 1e-10)))
@@ -145,7 +146,8 @@ def allocation_matrix(mm: ModalModel, idx: tuple, allocation: str,
         if _is_identity(s.D):
             # W^-1 = M: P = M Phi_c (Phi_c^T M Phi_c)^-1 M_c* = M Phi_c.
             return np.asarray(s.M @ phi)
-        W = s.D.T @ solver.solve(s.D)      # D^T M^-1 D, m x m
+        Dd = s.D.toarray() if sps.issparse(s.D) else s.D
+        W = Dd.T @ solver.solve(Dd)        # D^T M^-1 D, m x m
         WiLt = np.linalg.solve(W, Lc.T)
         return WiLt @ np.linalg.inv(Lc @ WiLt)
     raise ValueError(f"allocation must be 'pinv', 'weighted' or 'mass', got "
@@ -153,7 +155,11 @@ def allocation_matrix(mm: ModalModel, idx: tuple, allocation: str,
 
 
 def _is_identity(D) -> bool:
-    return D.shape[0] == D.shape[1] and np.array_equal(D, np.eye(D.shape[0]))
+    if D.shape[0] != D.shape[1]:
+        return False
+    if sps.issparse(D):  # the sparse identity of a large Structure
+        return (D - sps.identity(D.shape[0])).count_nonzero() == 0
+    return np.array_equal(D, np.eye(D.shape[0]))
 
 
 def spillover_index(mm: ModalModel, idx: tuple, P: np.ndarray) -> float:

@@ -275,8 +275,8 @@ class _Reader:
         if shape is not None:
             rows, cols = shape
             if arr.shape[0] != rows or (cols is not None and arr.shape[1] != cols):
-                want = f"{rows} x {cols}" if cols is not None else f"{rows} rows"
-                raise self.error(f"must be {want}{what}, got "
+                want = f"be {rows} x {cols}" if cols is not None else f"have {rows} rows"
+                raise self.error(f"must {want}{what}, got "
                                  f"{arr.shape[0]} x {arr.shape[1]}", key)
         return arr
 
@@ -355,6 +355,9 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
     >>> d.structure.n, d.methods                          # doctest: +SKIP
     (6, ('IMSC', 'MIMSC'))
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or os.PathLike, got "
+                        f"{type(path).__name__}")
     path = Path(path)
     if not path.is_file():
         raise DesignFileError(f"{path}: design file not found")
@@ -591,7 +594,7 @@ def _actuators(path: Path, data: dict, n: int):
         if ac.has("locations"):
             raise ac.error("is not used with layout 'matrix' (give D)", "locations")
         ac.require("D", " for layout 'matrix'")
-        D = ac.matrix("D", (n, None), " (one row per DOF)")
+        D = ac.matrix("D", (n, None), " (one per DOF)")
     else:
         if ac.has("D"):
             raise ac.error(f"is not used with layout {layout!r}", "D")

@@ -31,7 +31,7 @@ from scipy.optimize import linear_sum_assignment
 
 from . import _validation as val
 from .controller import ModalController
-from .modal_analysis import ModalModel, modal_analysis
+from .modal_analysis import modal_analysis
 from .structure import Structure
 
 __all__ = ["bode_comparison", "singular_values_comparison",
@@ -453,9 +453,11 @@ def modal_damping_table(sys: ct.StateSpace,
     matched to a mode of the structure by an optimal assignment (scipy's
     `linear_sum_assignment`) on the relative distance to the expected
     poles: the designed closed-loop poles of the controlled modes and the
-    open-loop poles of the uncontrolled ones. An uncontrolled mode whose
-    frequency or damping has moved away from its open-loop value is a
-    sign of control spillover.
+    open-loop poles of the uncontrolled ones. With the exact modal filter
+    of the design model the closed loop is block-triangular in modal
+    coordinates, so control spillover alone leaves the uncontrolled poles
+    in place; they move when the controller acts on a structure other than
+    its design model (modelling error, observation spillover).
 
     Parameters
     ----------
@@ -483,7 +485,7 @@ def modal_damping_table(sys: ct.StateSpace,
     >>> c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
     >>> t = modalctl.modal_damping_table(modalctl.closed_loop(b, c), c)
     >>> bool(t.controlled[0]), round(float(t.zeta[0]), 4)
-    (True, 0.1137)
+    (True, 0.1138)
     """
     _check_system(sys, getattr(sys, "name", "sys"))
     if controller is not None and not isinstance(controller, ModalController):
@@ -562,8 +564,10 @@ def h2_norm_checked(sys: ct.StateSpace) -> float:
 
     Uses `control.norm` (slycot's AB13BD when installed). A stable system
     without feed-through has a finite H2 norm; if python-control returns
-    inf for one (its scipy fallback does for many stable systems above
-    ~100 states) the norm is computed from the Lyapunov equation instead.
+    inf for one (its scipy fallback does for many stable systems of about
+    100 states and more) the norm is recomputed: by the package's
+    structured `h2_norm` when it is available, otherwise from the
+    controllability Gramian.
 
     Parameters
     ----------
@@ -575,6 +579,13 @@ def h2_norm_checked(sys: ct.StateSpace) -> float:
         ||G||_2 (output unit per input unit times s^-1/2); inf for an
         unstable system or one with direct feed-through D != 0.
 
+    Raises
+    ------
+    TypeError
+        If `sys` is not a StateSpace.
+    ValueError
+        If `sys` is discrete time.
+
     Examples
     --------
     >>> import control as ct, modalctl
@@ -582,25 +593,31 @@ def h2_norm_checked(sys: ct.StateSpace) -> float:
     0.707107
     """
     _check_system(sys, getattr(sys, "name", "sys"))
-    shared = _shared_h2_norm()
-    if shared is not None:
-        return float(shared(sys))
     if sys.nstates == 0 or not np.any(np.asarray(sys.C)):
         return 0.0 if not np.any(np.asarray(sys.D)) else math.inf
     value = float(ct.norm(sys, 2, print_warning=False))
     if math.isfinite(value):
         return value
     stable = np.max(np.linalg.eigvals(np.asarray(sys.A)).real) < 0
-    if stable and not np.any(np.asarray(sys.D)):
-        return _lyapunov_h2(sys)
-    return math.inf
+    if not stable or np.any(np.asarray(sys.D)):
+        return math.inf
+    shared = _shared_h2_norm()
+    if shared is not None:
+        try:
+            value = float(shared(sys))
+        except (TypeError, ValueError, AttributeError):
+            value = math.nan      # a signature for other objects: use ours
+        if math.isfinite(value):
+            return value
+    return _lyapunov_h2(sys)
 
 
 def _shared_h2_norm():
     """The package-wide `h2_norm` of the structured closed loops, if present."""
+    import importlib
     for module in ("modal_closed_loop", "norms"):
         try:
-            mod = __import__(f"{__package__}.{module}", fromlist=["h2_norm"])
+            mod = importlib.import_module(f"{__package__}.{module}")
         except ImportError:
             continue
         fun = getattr(mod, "h2_norm", None)
@@ -792,18 +809,20 @@ class H2VarianceCheck:
                                          self.from_h2, self.from_lyapunov, rd)]
 
     def __repr__(self) -> str:
+        width = max(len(f"{q} ({u})") for q, u in zip(self.quantities, self.units))
         lines = [f"H2VarianceCheck({self.kind}, S0 = {self.S0:g} m^2/s^3)",
-                 f"{'quantity':<34} {'2 pi S0 |G|^2':>14} {'Lyapunov':>14} "
+                 f"{'quantity':<{width}} {'2 pi S0 |G|^2':>14} {'Lyapunov':>14} "
                  f"{'rel. diff':>10}"]
         for r in self.rows():
-            lines.append(f"{r['quantity'] + ' (' + r['unit'] + ')':<34} "
+            lines.append(f"{r['quantity'] + ' (' + r['unit'] + ')':<{width}} "
                          f"{r['h2']:14.6g} {r['lyapunov']:14.6g} "
                          f"{r['rel_diff']:10.2e}")
         return "\n".join(lines)
 
 
 def h2_variance_check(structure: Structure, controller: ModalController,
-                      S0: float = 0.0159) -> H2VarianceCheck:
+                      S0: float = 0.0159, *,
+                      spillover_report=None) -> H2VarianceCheck:
     """Check sigma^2 = 2 pi S0 ||G||_2^2 against Lyapunov solutions.
 
     Rows: the roof displacement (physical closed loop, Lyapunov solve of
@@ -819,10 +838,18 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     controller : ModalController
     S0 : float, optional
         Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s).
+    spillover_report : SpilloverReport, optional
+        `spillover(structure, controller, S0)` if already computed (it
+        integrates PSDs and takes a fraction of a second).
 
     Returns
     -------
     H2VarianceCheck
+
+    Raises
+    ------
+    ValueError
+        If `spillover_report` is for another controller kind or S0.
 
     Examples
     --------
@@ -851,7 +878,14 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     h2 = [2 * np.pi * S0 * h2_norm_checked(roof) ** 2]
     lyap = [float((C @ X @ C.T)[0, 0])]
 
-    rep = spillover(structure, controller, S0)
+    rep = spillover_report
+    if rep is None:
+        rep = spillover(structure, controller, S0)
+    elif rep.kind != controller.kind or rep.S0 != S0 \
+            or tuple(rep.controlled) != tuple(controller.modes):
+        raise ValueError(f"spillover_report is for {rep.kind} with S0 = {rep.S0:g} "
+                         f"and modes {list(rep.controlled)}, not for this "
+                         f"{controller.kind} controller with S0 = {S0:g}")
     mm = controller.modal_model
     if not (mm.structure is structure and mm.is_complete):
         mm = modal_analysis(structure, structure.n, mm.normalization)

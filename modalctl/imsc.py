@@ -31,6 +31,15 @@ def mode_weights(Q: Any, R: Any, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
     except (TypeError, ValueError):
         raise TypeError(f"Q must be a 2x2 matrix, a pair (its diagonal) or one "
                         f"of those per mode, got {Q!r}") from None
+    if n_modes == 2 and Qa.shape == (2, 2) and np.all(np.isfinite(Qa)) \
+            and abs(Qa[0, 1] - Qa[1, 0]) > val.SYMMETRY_RTOL * np.abs(Qa).max():
+        # ambiguous: one 2x2 matrix for both modes, or one pair per mode?
+        raise ValueError(f"Q of shape (2, 2) with 2 controlled modes is read "
+                         f"as one 2x2 matrix for both modes, which must be "
+                         f"symmetric: Q[0, 1] = {Qa[0, 1]:.6g} but Q[1, 0] = "
+                         f"{Qa[1, 0]:.6g}; for one diagonal pair per mode give "
+                         f"Q = [np.diag(pair_0), np.diag(pair_1)], shape "
+                         f"(2, 2, 2)")
     if Qa.shape == (2,) or Qa.shape == (2, 2):
         Qa = np.broadcast_to(Qa, (n_modes,) + Qa.shape)
     if Qa.shape == (n_modes, 2):
@@ -160,8 +169,9 @@ def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
         W for ``allocation="weighted"``.
     normalization : {"unit", "mass", "max"}, optional
         Mode-shape normalisation (default ``"unit"``, the paper's). The
-        weights act on modal coordinates, so the same Q and R give different
-        designs under different normalisations.
+        IMSC gains u = -K [z; v] do not depend on it: q_j and the modal force
+        V_j scale alike, so Q and R weigh the same physical quantities (the
+        MIMSC design, whose R acts on u, does depend on it).
     method : {"closed-form", "lqr"}, optional
         ``"closed-form"``: the paper's Eqs. (19)-(22) (diagonal Q only);
         ``"lqr"``: `control.lqr` on each mode's 2x2 system with a checked

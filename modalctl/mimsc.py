@@ -58,7 +58,9 @@ def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any
     R1 : float
         Scale (> 0) of the control weight R = R1 M^-1 (Eq. 48).
     normalization : {"unit", "mass", "max"}, optional
-        Mode-shape normalisation (default ``"unit"``, the paper's).
+        Mode-shape normalisation (default ``"unit"``, the paper's). The
+        design depends on it: Q1, Q2 weigh the modal coordinates, R1 the
+        physical forces.
     method : {"closed-form", "lqr"}, optional
         ``"closed-form"``: Eqs. (50)-(51); ``"lqr"``: `control.lqr` on each
         mode's 2x2 system q'' + 2 xi omega q' + omega^2 q = h / m* with

@@ -182,7 +182,7 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
         only when M is a multiple of I), the paper's convention (Appendix
         A), under which m_j* = m for a uniform building; ``"mass"``:
         Phi^T M Phi = I; ``"max"``: largest component 1.
-        Designs depend on this choice through the weights (see `imsc`).
+        MIMSC designs depend on this choice through the weights (see `mimsc`).
     solver : {"auto", "dense", "tridiagonal", "lanczos"}, optional
         Eigensolver; "auto" picks by size and sparsity.
 

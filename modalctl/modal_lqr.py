@@ -22,6 +22,8 @@ __all__ = ["imsc_mode_gains", "mimsc_mode_gains", "lqr_checked",
 
 # Relative Riccati residual above which a control.lqr solution is not trusted.
 RICCATI_RTOL = 1e-9
+# Residual at which a solution is accurate to round-off (no other solver tried).
+ROUNDOFF_RTOL = 1e-13
 
 
 def mode_system(omega: float, xi: float) -> np.ndarray:
@@ -142,8 +144,10 @@ def lqr_checked(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     Q = 0.5 * (Q + Q.T)
     R = np.atleast_2d(0.5 * (R + np.transpose(R)))
     # Inputs scaled so that B has unit columns (u = Su w); the solution P is
-    # unchanged by that scaling. Then, if slycot's answer fails the residual
-    # test, scipy's solver, then scipy's on a balanced state basis.
+    # unchanged by that scaling. Then, unless slycot's answer is accurate to
+    # round-off, scipy's solver, then scipy's on a balanced state basis, and
+    # the best is kept: a residual of 1e-11 (which passes rtol) can still
+    # leave the gain wrong in its 8th digit.
     norms = np.linalg.norm(B, axis=0)
     su = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
     Bw, Rw = B * su, R * np.outer(su, su)
@@ -156,7 +160,7 @@ def lqr_checked(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
         res = _residual(A, B, Q, R, P)
         if res < best_res:
             best_P, best_res = P, res
-        if res <= rtol:
+        if res <= ROUNDOFF_RTOL:
             break
     if best_res > rtol:
         raise DesignError(f"control.lqr returned an inaccurate Riccati solution "

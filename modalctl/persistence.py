@@ -28,6 +28,7 @@ import platform
 import re
 import tempfile
 import warnings
+import zipfile
 from importlib.metadata import PackageNotFoundError, version as _dist_version
 from pathlib import Path
 from typing import Any
@@ -205,9 +206,11 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
     # D is dense in a Structure but mostly zeros (D = I for a force at every
     # DOF): stored in CSR form then, unless it holds a -0.0 that CSR would
     # turn into +0.0.
-    D = np.asarray(s.D, dtype=float)
-    zeros = D == 0
-    if np.count_nonzero(~zeros) <= 0.1 * D.size and not np.any(np.signbit(D[zeros])):
+    D = s.D if sps.issparse(s.D) else np.asarray(s.D, dtype=float)
+    zeros = None if sps.issparse(D) else D == 0
+    if sps.issparse(D):  # the sparse identity of a large Structure
+        kinds["D"] = _put_matrix(arrays, "structure.D", sps.csr_matrix(D))
+    elif np.count_nonzero(~zeros) <= 0.1 * D.size and not np.any(np.signbit(D[zeros])):
         kinds["D"] = _put_matrix(arrays, "structure.D", sps.csr_matrix(D))
     else:
         kinds["D"] = _put_matrix(arrays, "structure.D", D)
@@ -326,18 +329,22 @@ def _read_archive(path: Path) -> dict:
     """All arrays of an .npz file, or SavedDesignError if it cannot be read."""
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such design file")
+    with open(path, "rb") as fh:
+        magic = fh.read(6)
+    if magic == b"\x93NUMPY":
+        raise SavedDesignError(f"{path}: not a modalctl design file (a single "
+                               f".npy array, not an .npz archive)")
+    if not zipfile.is_zipfile(path):
+        raise SavedDesignError(f"{path}: not a readable modalctl design file "
+                               f"(not a complete .npz archive: the file is "
+                               f"truncated or was not written by "
+                               f"save_controller)")
     try:
-        archive = np.load(path, allow_pickle=False)
-        if not isinstance(archive, np.lib.npyio.NpzFile):
-            raise SavedDesignError(f"{path}: not a modalctl design file (a "
-                                   f"single .npy array, not an .npz archive)")
-        with archive:
+        with np.load(path, allow_pickle=False) as archive:
             return {key: archive[key] for key in archive.files}
-    except SavedDesignError:
-        raise
     except Exception as exc:  # zip, npy and pickle refusals all mean: unreadable
         raise SavedDesignError(f"{path}: not a readable modalctl design file "
-                               f"(truncated or corrupted .npz archive: "
+                               f"(corrupted .npz archive: "
                                f"{type(exc).__name__}: {exc})") from None
 
 
@@ -396,9 +403,10 @@ def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalCo
     if fver.dtype.kind != "i" or fver.shape != ():
         raise rd.error(f"format_version must be an integer, got {fver!r}")
     if int(fver) > FORMAT_VERSION or int(fver) < 1:
+        why = ("the file was written by a newer modalctl"
+               if int(fver) > FORMAT_VERSION else "no such version exists")
         raise rd.error(f"format version {int(fver)} is not supported (this "
-                       f"modalctl reads version {FORMAT_VERSION}); the file was "
-                       f"written by a newer modalctl")
+                       f"modalctl reads version {FORMAT_VERSION}); {why}")
     written = rd.text("modalctl_version")
     if not _VERSION_RE.fullmatch(written):
         raise rd.error(f"modalctl_version {written!r} is not a version number "
@@ -597,9 +605,9 @@ def _verify(rd: _Reader, c: ModalController) -> None:
     # of the problem, which for a few modes of a large model is ~||K||/||M||.
     tol = VERIFY_RTOL * max(float(np.max(np.abs(fresh))), 1e-300) \
         + 1e3 * np.finfo(float).eps * nK / nM
-    worst = np.max(np.abs(fresh - lam))
-    if worst > tol:
-        j = int(np.argmax(np.abs(fresh - lam)))
+    bad = np.flatnonzero(np.abs(fresh - lam) > tol)
+    if bad.size:
+        j = int(bad[0])
         raise rd.error(f"verification failed: omega^2 of mode {j} is "
                        f"{lam[j]:.12g} in the file but {fresh[j]:.12g} "
                        f"recomputed")

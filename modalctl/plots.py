@@ -54,7 +54,10 @@ def _ylabel(signal: str, unit: str) -> str:
 
 
 def _signals(signal: Any) -> list[str]:
-    items = [signal] if isinstance(signal, str) else list(signal)
+    try:
+        items = [signal] if isinstance(signal, str) else list(signal)
+    except TypeError:  # not iterable, e.g. an int
+        items = []
     if not items or not all(isinstance(s, str) for s in items):
         raise TypeError(f"signal must be a signal name such as 'z[5]' or a "
                         f"sequence of them, got {signal!r}")

@@ -4,9 +4,10 @@
 Math-Science building end to end and writes ``report.md`` and
 ``report.html`` (figures embedded as base64 PNG) plus ``figures/*.png``:
 every table of the paper beside the computed values and their relative
-difference, the frequency-domain comparison of the designs (Bode, singular
-values, poles and zeros, closed-loop modal damping, H2 norms and control
-effort), the errata and the versions of the software used.
+difference, the frequency-domain comparison of the designs (Bode, poles
+and zeros, closed-loop modal damping, H2 norms and control effort), the
+errata and the versions of the software used. (Singular-value plots of the
+drift vector: `singular_values_comparison` and notebook 02.)
 
 `design_report` writes the same kind of report for a user's design file
 (`load_design_file`).
@@ -151,7 +152,10 @@ class ReportTable:
     def to_markdown(self) -> str:
         """GitHub markdown: bold caption, pipe table, note."""
         esc = [[c.replace("|", "\\|") for c in r] for r in (self.header,) + self.rows]
-        lines = [f"**{self.title}**", "", "| " + " | ".join(esc[0]) + " |",
+        # a '*' (k*, m*) inside the bold caption would end the emphasis
+        title = self.title.replace("*", "\\*")
+        lines = [f"**{title}**", "",
+                 "| " + " | ".join(esc[0]) + " |",
                  "|" + "|".join("---" for _ in self.header) + "|"]
         lines += ["| " + " | ".join(r) + " |" for r in esc[1:]]
         if self.note:
@@ -436,6 +440,21 @@ def _versions() -> dict:
     return out
 
 
+class _SpilloverCache:
+    """`spillover` reports computed once per controller (each integrates PSDs)."""
+
+    def __init__(self):
+        self._reports: dict = {}
+
+    def __call__(self, structure, controller, S0: float, f_max: float = F_MAX_PAPER):
+        from .spillover import spillover
+        key = (id(structure), id(controller), S0, f_max)
+        if key not in self._reports:
+            self._reports[key] = (spillover(structure, controller, S0, f_max=f_max),
+                                  structure, controller)  # keep ids alive
+        return self._reports[key][0]
+
+
 class _Progress:
     """One line per step on stderr (or a user callback)."""
 
@@ -491,8 +510,7 @@ def _section_appendix_a(doc: _Document, mm) -> None:
         "(see the errata)."))
 
 
-def _section_example1(doc: _Document, b, c_imsc, mm, S0: float) -> Any:
-    from .spillover import spillover
+def _section_example1(doc: _Document, b, c_imsc, mm, S0: float, spill) -> Any:
     P = PAPER_VALUES["ex1"]
     gamma = float(c_imsc.g1[0] / mm.omega[0] ** 2)
     beta = float(c_imsc.g2[0] / mm.two_xi_omega[0])
@@ -505,7 +523,7 @@ def _section_example1(doc: _Document, b, c_imsc, mm, S0: float) -> Any:
          ("g1 (1/s^2)", P["g1"], float(c_imsc.g1[0])),
          ("g2 (1/s)", P["g2"], float(c_imsc.g2[0]))],
         "The paper rounds gamma to 0.0044 before computing beta and the gains."))
-    rep = spillover(b, c_imsc, S0, f_max=F_MAX_PAPER)
+    rep = spill(b, c_imsc, S0)
     k = 0  # mode 2 is the first uncontrolled mode
     V = PAPER_VALUES["ex1_var"]
     items = []
@@ -604,12 +622,11 @@ def _section_table1(doc: _Document, st) -> tuple[ReportTable, ReportTable]:
 
 
 def _section_frequency(doc: _Document, b, designs: dict, S0: float,
-                       prefix: str, roof_label: str) -> dict:
-    """Bode, singular values, poles and zeros, damping and H2 tables."""
+                       prefix: str, roof_label: str, spill, f_max: float) -> dict:
+    """Bode, poles and zeros, closed-loop damping and H2 tables."""
     from .closed_loop import closed_loop
     from .frequency import (bode_comparison, h2_table, h2_variance_check,
-                            modal_damping_table, pole_zero_comparison,
-                            singular_values_comparison)
+                            modal_damping_table, pole_zero_comparison)
     n = b.n
     systems = {"uncontrolled": closed_loop(b)}
     systems.update({k: closed_loop(b, c) for k, c in designs.items()})
@@ -617,9 +634,6 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
                f"{prefix}_bode",
                f"Bode magnitude from a_g to {roof_label} displacement (m per m/s^2), "
                f"absolute acceleration and first-story drift")
-    doc.figure(singular_values_comparison(systems, "drift"), f"{prefix}_singular_values",
-               "Singular value of the transfer from a_g to all story drifts "
-               "(Euclidean norm of the drift vector, m per m/s^2)")
     # Real-axis range of every pole and zero of the plotted channel: the
     # default equal scaling squeezes lightly damped poles onto the axis.
     re_parts = np.concatenate([np.concatenate([s.poles().real, s[[f"z[{n - 1}]"],
@@ -647,8 +661,11 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
             f"structure's modes)",
             ("mode", "controlled", "wn (rad/s)", "f (Hz)", "zeta (%)",
              "open-loop wn", "open-loop zeta (%)", "designed wn", "designed zeta (%)"),
-            rows, "An uncontrolled mode whose frequency or damping differs from "
-                  "its open-loop value shows control spillover."))
+            rows, "With full-state feedback through the exact modal filter the "
+                  "closed loop is block-triangular in modal coordinates, so control "
+                  "spillover does not move the uncontrolled poles (it shows in the "
+                  "responses and zeros instead); they move when the controller acts "
+                  "on a structure other than its design model."))
     outputs = [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]", f"u[{b.m - 1}]", "u"]
     ht = h2_table(systems, outputs, S0)
     units = {"z": ("cm", 100), "a": ("cm/s^2", 100), "drift": ("cm", 100),
@@ -672,7 +689,10 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
         "u rows are the price of each design."))
     check_rows = []
     for label, c in designs.items():
-        chk = h2_variance_check(b, c, S0)
+        rep = spill(b, c, S0, f_max) if len(c.modes) < b.n else None
+        if rep is None:
+            continue
+        chk = h2_variance_check(b, c, S0, spillover_report=rep)
         for r in chk.rows()[:3]:
             check_rows.append((f"{label}: {r['quantity']} ({r['unit']})",
                                f"{r['h2']:.6g}", f"{r['lyapunov']:.6g}",
@@ -817,7 +837,6 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     ('s_1 (N/m)', '8725', '8730')
     """
     import matplotlib
-    import matplotlib.pyplot as plt
 
     from . import examples
     from .ground_motion import GroundMotion, band_limited_white_noise
@@ -837,6 +856,7 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     t0 = time.perf_counter()
     out = Path(out)
     step = _Progress(progress, 12, "modalctl reproduce")
+    spill = _SpilloverCache()
     substitute = record is None
     if record is not None and not isinstance(record, GroundMotion):
         step("reading the record " + str(record))
@@ -859,106 +879,102 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
 
     with warnings.catch_warnings(), matplotlib.rc_context({"figure.max_open_warning": 0}):
         warnings.simplefilter("ignore", category=FutureWarning)
-        backend = matplotlib.get_backend()
-        plt.switch_backend("Agg")      # files only, never a window
-        try:
-            step("Appendix A: modal analysis of the six-story building")
-            b = examples.six_story()
-            mm = modal_analysis(b)
-            _section_appendix_a(doc, mm)
+        step("Appendix A: modal analysis of the six-story building")
+        b = examples.six_story()
+        mm = modal_analysis(b)
+        _section_appendix_a(doc, mm)
 
-            step("Example 1: IMSC design and spillover variances")
-            c_imsc = imsc(b, 1, np.diag([57.2, 1.0]), 2.0)
-            _section_example1(doc, b, c_imsc, mm, S0_PAPER)
+        step("Example 1: IMSC design and spillover variances")
+        c_imsc = imsc(b, 1, np.diag([57.2, 1.0]), 2.0)
+        _section_example1(doc, b, c_imsc, mm, S0_PAPER, spill)
 
-            step("Example 2: MIMSC design")
-            c_mimsc = mimsc(b, 1, 1e5, 1e5, 0.1)
-            _section_example2(doc, c_mimsc)
+        step("Example 2: MIMSC design")
+        c_mimsc = mimsc(b, 1, 1e5, 1e5, 0.1)
+        _section_example2(doc, c_mimsc)
 
-            step(f"Table 1: {seeds} white-noise realisations")
-            st = table1_statistics(n_seeds=seeds, S0=S0_PAPER, f_max=F_MAX_PAPER)
-            doc.heading(2, "Example 2 results: Table 1")
-            _section_table1(doc, st)
+        step(f"Table 1: {seeds} white-noise realisations")
+        st = table1_statistics(n_seeds=seeds, S0=S0_PAPER, f_max=F_MAX_PAPER)
+        doc.heading(2, "Example 2 results: Table 1")
+        _section_table1(doc, st)
 
-            step("time histories and higher-mode contributions (Figs. 2-8)")
-            motion = band_limited_white_noise(S0_PAPER, F_MAX_PAPER, st.duration,
-                                              st.dt, seed=st.seeds[0])
-            labels = ("MIMSC (Ex. 2)", "IMSC (Ex. 1)")
-            cmp = compare(b, [c_mimsc, c_imsc], motion, labels=labels)
-            doc.figure(plot_ground_motion(motion), "six_story_ground_motion",
-                       f"Fig. 2: band-limited white noise, S0 = {S0_PAPER} m^2/s^3, "
-                       f"0-{F_MAX_PAPER:g} Hz (seed {st.seeds[0]})")
-            doc.figure(plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"]),
-                       "six_story_time_histories",
-                       "Figs. 3-5: roof absolute acceleration, velocity and "
-                       "displacement, uncontrolled and controlled (seed "
-                       f"{st.seeds[0]})")
-            doc.figure(plot_higher_mode_contributions(b, [c_imsc, c_mimsc], motion,
-                                                      labels=labels[::-1]),
-                       "six_story_higher_modes",
-                       "Figs. 6-8: contribution of the uncontrolled modes 2-6 to "
-                       "the roof response (first 5 s)")
+        step("time histories and higher-mode contributions (Figs. 2-8)")
+        motion = band_limited_white_noise(S0_PAPER, F_MAX_PAPER, st.duration,
+                                          st.dt, seed=st.seeds[0])
+        labels = ("MIMSC (Ex. 2)", "IMSC (Ex. 1)")
+        cmp = compare(b, [c_mimsc, c_imsc], motion, labels=labels)
+        doc.figure(plot_ground_motion(motion), "six_story_ground_motion",
+                   f"Fig. 2: band-limited white noise, S0 = {S0_PAPER} m^2/s^3, "
+                   f"0-{F_MAX_PAPER:g} Hz (seed {st.seeds[0]})")
+        doc.figure(plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"]),
+                   "six_story_time_histories",
+                   "Figs. 3-5: roof absolute acceleration, velocity and "
+                   "displacement, uncontrolled and controlled (seed "
+                   f"{st.seeds[0]})")
+        doc.figure(plot_higher_mode_contributions(b, [c_imsc, c_mimsc], motion,
+                                                  labels=labels[::-1]),
+                   "six_story_higher_modes",
+                   "Figs. 6-8: contribution of the uncontrolled modes 2-6 to "
+                   "the roof response (first 5 s)")
 
-            step("frequency domain: Bode, singular values, poles, H2 (six-story)")
-            doc.heading(2, "Frequency domain: uncontrolled, IMSC and MIMSC "
-                           "(six-story building)")
-            doc.para("Closed loops of the full 6-DOF structure (python-control "
-                     "StateSpace, input a_g). Channels are selected by signal "
-                     "name; H2 norms by `control.norm`, checked against "
-                     "Lyapunov solutions.")
-            freq = _section_frequency(doc, b, {"IMSC (Ex. 1)": c_imsc,
-                                               "MIMSC (Ex. 2)": c_mimsc},
-                                      S0_PAPER, "six_story", "roof")
-            _section_effort(doc, st, freq["h2"], {"IMSC (Ex. 1)": st.designs[1],
-                                                  "MIMSC (Ex. 2)": st.designs[0]})
+        step("frequency domain: Bode, poles, damping, H2 (six-story)")
+        doc.heading(2, "Frequency domain: uncontrolled, IMSC and MIMSC "
+                       "(six-story building)")
+        doc.para("Closed loops of the full 6-DOF structure (python-control "
+                 "StateSpace, input a_g). Channels are selected by signal "
+                 "name; H2 norms by `control.norm`, checked against "
+                 "Lyapunov solutions.")
+        freq = _section_frequency(doc, b, {"IMSC (Ex. 1)": c_imsc,
+                                           "MIMSC (Ex. 2)": c_mimsc},
+                                  S0_PAPER, "six_story", "roof", spill,
+                                  F_MAX_PAPER)
+        _section_effort(doc, st, freq["h2"], {"IMSC (Ex. 1)": st.designs[1],
+                                              "MIMSC (Ex. 2)": st.designs[0]})
 
-            step("UCLA building: periods and MIMSC gains (xi1 = 1 %, 2 %)")
-            models = _section_ucla_design(doc)
+        step("UCLA building: periods and MIMSC gains (xi1 = 1 %, 2 %)")
+        models = _section_ucla_design(doc)
 
-            step("UCLA building: Table 2 under the "
-                 + ("substitute record" if substitute else "given record"))
-            t2 = _section_table2(doc, record, substitute, models)
-            rec = t2["periods"].record
-            doc.figure(plot_ground_motion(rec, units="g"), "ucla_ground_motion",
-                       "Fig. 11: UCLA excitation" + (
-                           " (SUBSTITUTE, not the Rinaldi record)" if substitute
-                           else ""))
-            for k, xi in enumerate((0.01, 0.02)):
-                doc.figure(plot_time_histories(t2["periods"].comparisons[k], "z[4]"),
-                           f"ucla_roof_xi{round(100 * xi)}",
-                           f"Fig. {12 + k}: UCLA roof displacement, xi1 = "
-                           f"{100 * xi:g} % (masses=periods)")
-            doc.figure(_damping_ratio_figure(), "ucla_damping_ratios",
-                       "Fig. 10: Rayleigh damping ratios of the UCLA modes")
+        step("UCLA building: Table 2 under the "
+             + ("substitute record" if substitute else "given record"))
+        t2 = _section_table2(doc, record, substitute, models)
+        rec = t2["periods"].record
+        doc.figure(plot_ground_motion(rec, units="g"), "ucla_ground_motion",
+                   "Fig. 11: UCLA excitation" + (
+                       " (SUBSTITUTE, not the Rinaldi record)" if substitute
+                       else ""))
+        for k, xi in enumerate((0.01, 0.02)):
+            doc.figure(plot_time_histories(t2["periods"].comparisons[k], "z[4]"),
+                       f"ucla_roof_xi{round(100 * xi)}",
+                       f"Fig. {12 + k}: UCLA roof displacement, xi1 = "
+                       f"{100 * xi:g} % (masses=periods)")
+        doc.figure(_damping_ratio_figure(), "ucla_damping_ratios",
+                   "Fig. 10: Rayleigh damping ratios of the UCLA modes")
 
-            step("UCLA building: frequency domain and IMSC spillover")
-            b_u, _, c_u = models["periods", 0.01]
-            doc.heading(3, "UCLA building: frequency domain, and where IMSC spills over")
-            m1 = modal_analysis(b_u).m_star[0]
-            c_ui = imsc(b_u, 1, np.diag([1e5, 1e5]), examples.UCLA_R1_SI * m1)
-            doc.para("Unequal floor masses make the minimum-norm IMSC allocation "
-                     "push force into the uncontrolled modes; MIMSC's mass-weighted "
-                     "allocation does not. IMSC uses the modal weights MIMSC's "
-                     "R = R1 M^-1 amounts to (Q = diag(1e5, 1e5), R = R1 m_1*), so "
-                     "the two differ only in the allocation.")
-            ufreq = _section_frequency(doc, b_u, {"IMSC": c_ui, "MIMSC": c_u},
-                                       S0_PAPER, "ucla", "roof")
-            _section_spillover(doc, b_u, {"IMSC": c_ui, "MIMSC": c_u})
+        step("UCLA building: frequency domain and IMSC spillover")
+        b_u, _, c_u = models["periods", 0.01]
+        doc.heading(3, "UCLA building: frequency domain, and where IMSC spills over")
+        m1 = modal_analysis(b_u).m_star[0]
+        c_ui = imsc(b_u, 1, np.diag([1e5, 1e5]), examples.UCLA_R1_SI * m1)
+        doc.para("Unequal floor masses make the minimum-norm IMSC allocation "
+                 "push force into the uncontrolled modes; MIMSC's mass-weighted "
+                 "allocation does not. IMSC uses the modal weights MIMSC's "
+                 "R = R1 M^-1 amounts to (Q = diag(1e5, 1e5), R = R1 m_1*), so "
+                 "the two differ only in the allocation.")
+        _section_frequency(doc, b_u, {"IMSC": c_ui, "MIMSC": c_u},
+                           S0_PAPER, "ucla", "roof", spill, F_MAX_PAPER)
+        _section_spillover(doc, b_u, {"IMSC": c_ui, "MIMSC": c_u}, spill)
 
-            step("errata and versions")
-            errata = _errata_text()
-            if errata is None:
-                doc.heading(2, "Errata")
-                doc.para("docs/errata.md of the source tree is not available here; "
-                         "see the project's documentation.")
-            else:
-                doc.markdown(errata)
-            vers = _versions()
-            doc.heading(2, "Versions")
-            doc.table(ReportTable("versions", "Software", ("package", "version"),
-                                  tuple(vers.items())))
-        finally:
-            plt.switch_backend(backend)
+        step("errata and versions")
+        errata = _errata_text()
+        if errata is None:
+            doc.heading(2, "Errata")
+            doc.para("docs/errata.md of the source tree is not available here; "
+                     "see the project's documentation.")
+        else:
+            doc.markdown(errata)
+        vers = _versions()
+        doc.heading(2, "Versions")
+        doc.table(ReportTable("versions", "Software", ("package", "version"),
+                              tuple(vers.items())))
 
     summary = _summary(doc, st, freq, t2, substitute)
     doc.blocks.insert(summary_at, ("md", "\n".join(f"- {s}" for s in summary)))
@@ -993,11 +1009,10 @@ def _section_effort(doc: _Document, st, ht, names: dict) -> None:
                      "norms (whole-line white noise of the same S0)."))
 
 
-def _section_spillover(doc: _Document, b, designs: dict) -> None:
-    from .spillover import spillover
+def _section_spillover(doc: _Document, b, designs: dict, spill) -> None:
     rows = []
     for label, c in designs.items():
-        rep = spillover(b, c, S0_PAPER, f_max=F_MAX_PAPER)
+        rep = spill(b, c, S0_PAPER)
         for r in rep.rows():
             rows.append((label, str(r["mode"]), f"{r['var_q_without']:.4g}",
                          f"{r['var_q_with']:.4g}", f"{r['change_q']:+.2f}",
@@ -1047,6 +1062,7 @@ def _summary(doc: _Document, st, freq, t2, substitute: bool) -> list[str]:
     z = [c for c in ht.channels if c.startswith("z[")][0]
     r0, r1, r2 = (100 * ht.value(d, z) for d in ht.designs)
     t2r = t2["periods"].rows[0]
+    zeta_u = tab("ucla_damping_mimsc").row("1")[4]
     out = [
         f"Example 1 (IMSC): g1 = {g1[2]}, g2 = {g2[2]} (paper {g1[1]}, {g2[1]}; "
         f"the paper carries rounded gamma, beta forward).",
@@ -1065,7 +1081,8 @@ def _summary(doc: _Document, st, freq, t2, substitute: bool) -> list[str]:
         f"Table 2 (xi1 = 1 %, {'SUBSTITUTE record' if substitute else 'given record'}"
         f"): peak roof displacement {t2r['uncontrolled (cm)']:.2f} -> "
         f"{t2r['controlled (cm)']:.2f} cm ({t2r['reduction (%)']:.1f} % reduction; "
-        f"paper 23.39 -> 12.28 cm, 47.5 %).",
+        f"paper 23.39 -> 12.28 cm, 47.5 %). The design overdamps the first mode "
+        f"(closed-loop damping ratio {zeta_u} %), as the paper's own gains do.",
     ]
     return out
 
@@ -1096,9 +1113,6 @@ def design_report(design, out: str | Path, *,
     DesignFileError
         If the file is invalid or a design is infeasible.
     """
-    import matplotlib
-    import matplotlib.pyplot as plt
-
     from .design_file import DesignFile, load_design_file
     from .modal_analysis import modal_analysis
     if not isinstance(design, DesignFile):
@@ -1106,44 +1120,40 @@ def design_report(design, out: str | Path, *,
     t0 = time.perf_counter()
     out = Path(out)
     step = _Progress(progress, 5, "modalctl design")
+    spill = _SpilloverCache()
     doc = _Document(f"modalctl design report: {design.name}", out)
     if design.description:
         doc.para(design.description)
     doc.para(f"Design file `{design.path.name}`; {design.structure!r}.")
-    backend = matplotlib.get_backend()
-    plt.switch_backend("Agg")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", category=FutureWarning)
-            step("modal analysis")
-            mm = modal_analysis(design.structure, normalization=design.normalization)
-            doc.heading(2, "Modes")
-            doc.table(ReportTable(
-                "modes", f"Modes ({design.normalization} normalisation)",
-                ("mode", "omega (rad/s)", "f (Hz)", "T (s)", "xi (%)", "m* (kg)",
-                 "k* (N/m)", "effective mass (%)"),
-                tuple((str(r["mode"]), _fmt(r["omega"]), _fmt(r["f_hz"]),
-                       _fmt(r["period"]), f"{100 * r['xi']:.3f}", _fmt(r["m_star"]),
-                       _fmt(r["k_star"]), f"{r['eff_mass_pct']:.2f}")
-                      for r in mm.table())))
-            step("designs: " + ", ".join(design.methods))
-            controllers = design.design()
-            doc.heading(2, "Gains")
-            for kind, c in controllers.items():
-                doc.table(_gains_table(kind, c))
-            step("spillover")
-            doc.heading(2, "Spillover")
-            _section_spillover_generic(doc, design, controllers)
-            step("frequency domain")
-            doc.heading(2, "Frequency domain")
-            _section_frequency(doc, design.structure, controllers, design.S0,
-                               "design", "top DOF")
-            doc.heading(2, "Versions")
-            vers = _versions()
-            doc.table(ReportTable("versions", "Software", ("package", "version"),
-                                  tuple(vers.items())))
-    finally:
-        plt.switch_backend(backend)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=FutureWarning)
+        step("modal analysis")
+        mm = modal_analysis(design.structure, normalization=design.normalization)
+        doc.heading(2, "Modes")
+        doc.table(ReportTable(
+            "modes", f"Modes ({design.normalization} normalisation)",
+            ("mode", "omega (rad/s)", "f (Hz)", "T (s)", "xi (%)", "m* (kg)",
+             "k* (N/m)", "effective mass (%)"),
+            tuple((str(r["mode"]), _fmt(r["omega"]), _fmt(r["f_hz"]),
+                   _fmt(r["period"]), f"{100 * r['xi']:.3f}", _fmt(r["m_star"]),
+                   _fmt(r["k_star"]), f"{r['eff_mass_pct']:.2f}")
+                  for r in mm.table())))
+        step("designs: " + ", ".join(design.methods))
+        controllers = design.design()
+        doc.heading(2, "Gains")
+        for kind, c in controllers.items():
+            doc.table(_gains_table(kind, c))
+        step("spillover")
+        doc.heading(2, "Spillover")
+        _section_spillover_generic(doc, design, controllers, spill)
+        step("frequency domain")
+        doc.heading(2, "Frequency domain")
+        _section_frequency(doc, design.structure, controllers, design.S0,
+                           "design", "top DOF", spill, design.f_max)
+        doc.heading(2, "Versions")
+        vers = _versions()
+        doc.table(ReportTable("versions", "Software", ("package", "version"),
+                              tuple(vers.items())))
     elapsed = time.perf_counter() - t0
     md, htm = doc.write()
     step("wrote " + str(md) + " and " + str(htm))
@@ -1170,14 +1180,13 @@ def _gains_table(kind: str, c) -> ReportTable:
          "g1 (1/s^2)", "g2 (1/s)", "s (N/m)", "d (N s/m)"), tuple(rows), note)
 
 
-def _section_spillover_generic(doc: _Document, design, controllers) -> None:
-    from .spillover import spillover
+def _section_spillover_generic(doc: _Document, design, controllers, spill) -> None:
     rows = []
     for kind, c in controllers.items():
         if len(c.modes) == design.structure.n:
             rows.append((kind, "–", "every mode is controlled", "", "", ""))
             continue
-        rep = spillover(design.structure, c, design.S0, f_max=design.f_max)
+        rep = spill(design.structure, c, design.S0, design.f_max)
         for r in rep.rows():
             rows.append((kind, str(r["mode"]), f"{r['var_q_without']:.4g}",
                          f"{r['var_q_with']:.4g}", f"{r['change_q']:+.2f}",

@@ -187,7 +187,11 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
     ----------
     structure : Structure
         The structure the controller acts on (its modes are recomputed with
-        the controller's normalisation if it is not the design model).
+        the controller's normalisation if it is not the design model). For
+        a structure other than the design model the controller is taken to
+        feed back that structure's own modal coordinates (a perfect modal
+        filter): the error of the nominal filter (observation spillover) is
+        not included; `closed_loop` gives the exact response.
     controller : ModalController
     S0 : float, optional
         Two-sided PSD of the white-noise ground acceleration (m^2/s^3 per

@@ -31,6 +31,10 @@ __all__ = ["Structure", "shear_building", "floor_actuators",
 # this size that dense n x n matrix is refused (use the modal representation).
 DENSE_C_LIMIT = 5000
 
+# Above this size the default D = I (a force at every DOF) is held as a sparse
+# identity, so that a large model never carries a dense n x n location matrix.
+DENSE_D_LIMIT = 2000
+
 
 @dataclass(frozen=True, eq=False)
 class Structure:
@@ -50,7 +54,8 @@ class Structure:
     D : (n, m) array_like, optional
         Actuator location matrix (dimensionless): column j is the pattern of
         nodal forces produced by a unit force of actuator j. Default I (a force
-        at every DOF, the paper's case). Must have full column rank.
+        at every DOF, the paper's case), held as a scipy.sparse identity above
+        2000 DOFs. Must have full column rank.
     r : (n,) array_like, optional
         Base-excitation influence vector (dimensionless), default ones.
     dof_names : sequence of str, optional
@@ -135,7 +140,7 @@ class Structure:
                             f"pass a matrix as C=")
 
         if D is None:
-            D = np.eye(n)
+            D = sps.identity(n, format="csr") if n > DENSE_D_LIMIT else np.eye(n)
         else:
             D = val.as_matrix(D, "D", allow_sparse=False)
             if D.ndim == 2 and D.shape[0] != n:
@@ -160,7 +165,8 @@ class Structure:
 
         dof_names = _names(dof_names, n, "DOF", "dof_names")
         actuator_names = _names(actuator_names, m, "actuator", "actuator_names")
-        for arr in (D, r) + (() if sps.issparse(M) else (M,)) \
+        for arr in (r,) + (() if sps.issparse(D) else (D,)) \
+                + (() if sps.issparse(M) else (M,)) \
                 + (() if sps.issparse(K) else (K,)):
             arr.flags.writeable = False
         if C is not None and not sps.issparse(C):
@@ -441,7 +447,7 @@ def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
         C, damping = damping, None
     if isinstance(actuators, str):
         if actuators == "floors":
-            D = floor_actuators(n)
+            D = None  # D = I, sparse for large n (see Structure)
         elif actuators == "interstory":
             D = interstory_actuators(n)
         else:

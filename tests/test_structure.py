@@ -104,6 +104,22 @@ class TestStructureValidation:
         with pytest.raises(ValueError, match="C must be positive semi-definite"):
             Structure(M2, K2, C=[[1.0, 2.0], [2.0, 1.0]])
 
+    def test_sparse_definiteness(self):
+        """Sparse matrices are tested by the pivots of a symmetric factorisation."""
+        indefinite = sps.csr_matrix(np.array([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0],
+                                              [0.0, 0.0, 1.0]]))
+        chain = sps.csr_matrix(np.array([[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0],
+                                         [0.0, -1.0, 1.0]]))
+        with pytest.raises(ValueError, match=r"M must be positive definite: its smallest "
+                                             r"pivot \(LDL\^T\) is -3"):
+            Structure(indefinite, chain)
+        with pytest.raises(ValueError, match="K must be positive semi-definite: a negative "
+                                             "pivot"):
+            Structure(sps.identity(3, format="csr"), indefinite)
+        free = sps.csr_matrix(np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0],
+                                        [0.0, -1.0, 1.0]]))
+        Structure(sps.identity(3, format="csr"), free)  # singular PSD is fine
+
     def test_singular_stiffness_is_allowed(self):
         """A free-floating structure (rigid-body mode) has a PSD, singular K."""
         s = Structure(M2, [[1.0, -1.0], [-1.0, 1.0]])

@@ -1,0 +1,1166 @@
+"""Structured closed loops for large models: the modal fast path.
+
+python-control's generic route treats a closed loop as a dense 2n-state
+system: O(n^3) for an LQR design, a covariance or a frequency response and
+O(n^2) per time step, which stops being usable at about 1000 DOFs. A modal
+space controller does not need it. In the modal coordinates of the
+structure the closed loop is
+
+    q_j'' + (c_j + g2_j) q_j' + (a_j + g1_j) q_j = -Gamma_j a_g    (controlled)
+    q_i'' + c_i q_i' + a_i q_i = -Gamma_i a_g - W_i (g1 q_c + g2 q_c')
+                                                              (uncontrolled)
+
+with a = omega^2, c = 2 xi omega and W = L P the modal force each mode
+receives per unit modal control force (W_c = L_c P = I). MIMSC (W_r = 0
+when every controlled M phi_j lies in the range of D) is decoupled mode by
+mode; IMSC is block triangular: the controlled modes drive the
+uncontrolled ones through the spillover W_r, never the other way. Every
+result here is computed from that structure, exactly:
+
+- time histories by exact discretisation of each block with the input
+  linear between samples (first-order hold, as `control.forced_response`);
+- stationary covariances and H2 norms from closed-form 2x2 Lyapunov and
+  Sylvester solutions, cross-modal terms included (not SRSS);
+- frequency responses by modal superposition, vectorised over frequency
+  and mode.
+
+`ModalClosedLoop` is what `closed_loop(..., method="modal")` returns, and
+what ``method="auto"`` returns above `MODAL_LIMIT` DOFs.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from typing import Any, Sequence
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+
+from .controller import ModalController
+from .modal_analysis import ModalModel, modal_analysis
+from .plant import output_names, signal_names, system_name
+from .structure import Structure
+
+__all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "MODAL_LIMIT",
+           "DEFAULT_MODES"]
+
+#: `closed_loop(method="auto")` returns the structured model above this many
+#: DOFs; up to it all modes are kept by default (the model is then exact).
+MODAL_LIMIT = 2000
+
+#: Default number of evaluation modes above `MODAL_LIMIT` DOFs.
+DEFAULT_MODES = 200
+
+# The controller's modal filter read on the evaluation modes, T = F Phi, is a
+# selection of the controlled modes (to round-off) when both come from the
+# same structure. Off-selection entries below this (relative) are dropped;
+# larger ones mean a perturbed structure and a fully coupled loop.
+SELECTION_RTOL = 1e-8
+
+# An uncontrolled mode whose poles lie within this relative distance of a
+# pole of the dense core (the controlled modes) is moved into the core: the
+# Sylvester solution that decouples it would otherwise be ill-conditioned.
+SEPARATION_RTOL = 1e-3
+
+# to_statespace forms dense 2N x 2N matrices: refused above this many modes.
+STATESPACE_LIMIT = 2500
+
+_LABEL = re.compile(r"^(z|v|a|drift|u)(?:\[(\d+)\])?$")
+
+
+@dataclass(frozen=True, eq=False)
+class ModalClosedLoop:
+    """A structure with a modal controller in feedback, in modal form.
+
+    Build it with ``closed_loop(structure, controller, method="modal",
+    n_modes=N)`` (or `modal_closed_loop`). The evaluation model is the
+    first N modes of `structure` (all of them by default up to 2000 DOFs,
+    when the model is exact) with a static correction for the truncated
+    ones; the controller is evaluated on it through its own modal filter
+    and gains, so a controller designed on another (nominal) structure of
+    the same size may be evaluated too (the loop is then fully coupled).
+
+    Attributes
+    ----------
+    structure : Structure
+        The structure the controller acts on.
+    controller : ModalController or None
+        The controller (None: the uncontrolled structure).
+    modal_model : ModalModel
+        The N evaluation modes (the controller's normalisation).
+    outputs : tuple of str
+        Default output names, as `closed_loop`'s: ``z[i]`` (m), ``v[i]``
+        (m/s), ``a[i]`` (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N).
+        All of them up to 2000 DOFs; above, those of the last DOF (the roof
+        of a shear building), the first-story drift and ``u[0]``.
+    truncated : bool
+        True when N < n.
+    static_correction : bool
+        True when the quasi-static response of the truncated modes is added
+        to the displacement and drift outputs (see Notes).
+    coupling : str
+        ``"triangular"`` (the controlled modes drive the uncontrolled ones
+        only), ``"full"`` (a controller designed on another structure reads
+        every mode: one dense block of 2N states) or ``"none"`` (no
+        controller).
+    core : tuple of int
+        Evaluation modes in the dense block: the controlled ones (and any
+        uncontrolled mode with a pole within 1e-3 of theirs, or all modes
+        for ``"full"``); every other mode is a 2x2 block.
+    selection_residual : float
+        max |F Phi - S| of the controller's modal filter F on the evaluation
+        modes against the selection S of the controlled modes (relative to
+        1); terms below 1e-8 are dropped.
+    name : str
+
+    Notes
+    -----
+    *Static correction.* For truncated modes k > N, which respond
+    quasi-statically in the band of interest, q_k = phi_k^T F / k_k* with
+    F = D u - M r a_g, and their sum is
+
+        z_trunc = (K^-1 - Phi_N K*_N^-1 Phi_N^T) F,
+
+    computed with one sparse factorisation of K (or, for a shear-building
+    chain, its explicit flexibility) applied to the R + 1 columns D P and
+    M r; K^-1 is never formed. It is added to ``z`` and ``drift`` in time
+    and frequency responses. Absolute accelerations carry the truncated
+    modes' share of the ground motion, (r - Phi_N Gamma_N) a_g, as
+    `modal_plant` does. Both are feed-through terms, under which white
+    noise would have infinite variance: `covariance`, `rms` and `h2_norm`
+    use the N-mode dynamics alone (with all modes kept there is no such
+    term and every result is exact).
+
+    Off-diagonal modal damping (non-classical C) is neglected, as modal
+    space control neglects it; ``closed_loop(method="direct")`` keeps it.
+    """
+
+    structure: Structure
+    controller: ModalController | None
+    modal_model: ModalModel
+    outputs: tuple
+    truncated: bool
+    static_correction: bool
+    coupling: str
+    core: tuple
+    selection_residual: float
+    name: str = ""
+    _parts: dict = field(default_factory=dict, repr=False)
+
+    # ------------------------------------------------------------------
+    # basic properties
+    # ------------------------------------------------------------------
+    @property
+    def n_modes(self) -> int:
+        """N, the number of evaluation modes."""
+        return self.modal_model.n_modes
+
+    @property
+    def driven(self) -> tuple:
+        """Evaluation modes held as independent 2x2 blocks (not in `core`)."""
+        return self._parts["driven"]
+
+    @property
+    def ninputs(self) -> int:
+        """1: the ground acceleration ``ag`` (m/s^2)."""
+        return 1
+
+    @property
+    def input_labels(self) -> list:
+        """``["ag"]``."""
+        return ["ag"]
+
+    @property
+    def output_labels(self) -> list:
+        """The default output names (a list, as python-control's)."""
+        return list(self.outputs)
+
+    @property
+    def noutputs(self) -> int:
+        """Number of default outputs."""
+        return len(self.outputs)
+
+    @property
+    def nstates(self) -> int:
+        """2N: the states of the evaluation model."""
+        return 2 * self.n_modes
+
+    def output_index(self, name: str) -> int:
+        """Row of output `name` in the default outputs (`forced_response`'s Y).
+
+        Raises
+        ------
+        ValueError
+            If `name` is not one of `outputs`.
+        """
+        try:
+            return self.outputs.index(name)
+        except ValueError:
+            raise ValueError(f"{name!r} is not an output of this closed loop; "
+                             f"its outputs are {_summary(self.outputs)} (pass "
+                             f"outputs= to select others)") from None
+
+    def resolve_outputs(self, outputs: str | Sequence[str] | None = None) -> tuple:
+        """Output names from names or bare prefixes (``"z"`` = every ``z[i]``).
+
+        Raises
+        ------
+        TypeError
+            If `outputs` is not a string or a sequence of strings.
+        ValueError
+            For an unknown name or an index out of range.
+        """
+        if outputs is None:
+            return self.outputs
+        return _resolve_outputs(outputs, self.structure.n, self.structure.m)
+
+    def poles(self) -> np.ndarray:
+        """Closed-loop poles (rad/s): the dense core's, then two per 2x2 mode."""
+        p = self._parts
+        roots = _companion_roots(p["a"][p["drv"]], p["c"][p["drv"]])
+        return np.concatenate([p["core_poles"], roots.reshape(-1)])
+
+    # ------------------------------------------------------------------
+    # output matrices in modal coordinates
+    # ------------------------------------------------------------------
+    def _rows(self, labels: tuple):
+        """(Cq, Cv, dg): y = Cq q + Cv q' + dg a_g for the N-mode model."""
+        p = self._parts
+        st = self.structure
+        N = self.n_modes
+        Phi = self.modal_model.Phi
+        a, c = p["a"], p["c"]
+        k = len(labels)
+        Cq, Cv, dg = np.zeros((k, N)), np.zeros((k, N)), np.zeros(k)
+        kind = np.array([_LABEL.match(s).group(1) for s in labels])
+        idx = np.array([int(_LABEL.match(s).group(2)) for s in labels], dtype=int)
+        T, g1, g2 = p["T"], p["g1"], p["g2"]
+        ru, sg = p.get("RU"), p.get("SG")
+
+        def z_rows(rows: np.ndarray):
+            cq = Phi[rows].copy()
+            cv = np.zeros_like(cq)
+            d = np.zeros(rows.size)
+            if sg is not None:
+                d += sg[rows]
+                if ru is not None:
+                    cq -= (ru[rows] * g1) @ T
+                    cv -= (ru[rows] * g2) @ T
+            return cq, cv, d
+
+        sel = np.flatnonzero(kind == "z")
+        if sel.size:
+            Cq[sel], Cv[sel], dg[sel] = z_rows(idx[sel])
+        sel = np.flatnonzero(kind == "drift")
+        if sel.size:
+            cq, cv, d = z_rows(idx[sel])
+            below = np.flatnonzero(idx[sel] > 0)
+            if below.size:
+                cq2, cv2, d2 = z_rows(idx[sel][below] - 1)
+                cq[below] -= cq2
+                cv[below] -= cv2
+                d[below] -= d2
+            Cq[sel], Cv[sel], dg[sel] = cq, cv, d
+        sel = np.flatnonzero(kind == "v")
+        if sel.size:
+            Cv[sel] = Phi[idx[sel]]
+        sel = np.flatnonzero(kind == "a")
+        if sel.size:
+            ph = Phi[idx[sel]]
+            Cq[sel] = -ph * a
+            Cv[sel] = -ph * c
+            if T is not None:
+                pw = ph @ p["W"]
+                Cq[sel] -= (pw * g1) @ T
+                Cv[sel] -= (pw * g2) @ T
+            if self.truncated:
+                dg[sel] = st.r[idx[sel]] - ph @ p["gamma"]
+        sel = np.flatnonzero(kind == "u")
+        if sel.size and T is not None:
+            P = p["P"][idx[sel]]
+            Cq[sel] = -(P * g1) @ T
+            Cv[sel] = -(P * g2) @ T
+        return Cq, Cv, dg
+
+    def _split_rows(self, labels: tuple):
+        """Rows on the core states, on the 2x2 blocks' q and q', and dg."""
+        p = self._parts
+        Cq, Cv, dg = self._rows(labels)
+        core, drv = p["core_idx"], p["drv"]
+        C_core = np.hstack([Cq[:, core], Cv[:, core]])
+        return C_core, Cq[:, drv], Cv[:, drv], dg
+
+    # ------------------------------------------------------------------
+    # decoupling of the 2x2 blocks from the core (for time and covariance)
+    # ------------------------------------------------------------------
+    @cached_property
+    def _decoupling(self):
+        """Y with w_i = x_i - Y_i x_core independent of the core, and beta.
+
+        x_i' = A_i x_i + E_i x_core + b_i a_g becomes w_i' = A_i w_i +
+        beta_i a_g with A_i Y_i - Y_i A_core = -E_i, beta_i = b_i - Y_i b_core:
+        each mode is then a 2-state system driven by a_g alone.
+        """
+        p = self._parts
+        drv = p["drv"]
+        nd, nc2 = drv.size, p["A_core"].shape[0]
+        b_d = np.zeros((nd, 2))
+        b_d[:, 1] = -p["gamma"][drv]
+        if nd == 0 or nc2 == 0:
+            return np.zeros((nd, 2, nc2)), b_d
+        E = np.zeros((nd, 2, nc2))
+        E[:, 1, :] = p["Ed"]
+        Y = _companion_sylvester(p["a"][drv], p["c"][drv], -p["A_core"], -E)
+        beta = b_d - Y @ p["b_core"]
+        return Y, beta
+
+    # ------------------------------------------------------------------
+    # time histories
+    # ------------------------------------------------------------------
+    def forced_response(self, t: Any, ag: Any,
+                        outputs: str | Sequence[str] | None = None) -> tuple:
+        """Response from rest to a ground acceleration, by exact discretisation.
+
+        Each block is discretised exactly with a_g linear between samples
+        (first-order hold), the assumption of `control.forced_response`, so
+        the two agree to round-off on the same model.
+
+        Parameters
+        ----------
+        t : (nt,) array_like
+            Equally spaced times (s).
+        ag : (nt,) array_like
+            Ground acceleration at those times (m/s^2).
+        outputs : str or sequence of str, optional
+            Output names or prefixes (default `outputs`). Choose few for a
+            large model: Y holds len(outputs) x nt values.
+
+        Returns
+        -------
+        Y : (n_outputs, nt) ndarray
+            The outputs (SI units of each, see `outputs`).
+        labels : tuple of str
+            Their names, in the order of the rows of Y.
+
+        Raises
+        ------
+        ValueError
+            If `t` is not increasing and equally spaced, or `ag` does not
+            match it or is not finite.
+
+        Examples
+        --------
+        >>> import numpy as np, modalctl
+        >>> b = modalctl.examples.six_story()
+        >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1),
+        ...                           method="modal")
+        >>> t = np.arange(0, 5, 0.01)
+        >>> Y, labels = cl.forced_response(t, np.sin(2 * t), outputs="z[5]")
+        >>> Y.shape, labels
+        ((1, 500), ('z[5]',))
+        """
+        t, ag, dt = _check_time(t, ag)
+        labels = self.resolve_outputs(outputs)
+        C_core, Cdq, Cdv, dg = self._split_rows(labels)
+        p = self._parts
+        nt = t.size
+        Y = np.outer(dg, ag)
+        # The dense core: one augmented matrix exponential (as python-control).
+        A_core, b_core = p["A_core"], p["b_core"]
+        nc2 = A_core.shape[0]
+        if nc2:
+            Ad, B0, B1 = _foh(A_core, b_core, dt)
+        Yd, beta = self._decoupling
+        nd = beta.shape[0]
+        if nd:
+            drv = p["drv"]
+            Phi_d, G0, G1 = _foh_companion(p["a"][drv], p["c"][drv], beta, dt)
+            C_core = C_core + Cdq @ Yd[:, 0, :] + Cdv @ Yd[:, 1, :]
+        if nc2:
+            Xc = _dense_recursion(Ad, B0, B1, ag)
+            Y += C_core @ Xc
+        if nd:
+            Wq, Wv = _companion_recursion(Phi_d, G0, G1, ag)
+            Y += Cdq @ Wq + Cdv @ Wv
+        return Y, labels
+
+    # ------------------------------------------------------------------
+    # frequency responses
+    # ------------------------------------------------------------------
+    def frequency_response(self, omega: Any,
+                           outputs: str | Sequence[str] | None = None
+                           ) -> ct.FrequencyResponseData:
+        """Frequency response from ``ag`` by modal superposition.
+
+        Parameters
+        ----------
+        omega : array_like
+            Circular frequencies (rad/s), positive.
+        outputs : str or sequence of str, optional
+            Output names or prefixes (default `outputs`).
+
+        Returns
+        -------
+        FrequencyResponseData
+            Input ``ag``, the chosen outputs; ``.complex`` has shape
+            (n_outputs, 1, n_freq) (output unit per m/s^2).
+
+        Raises
+        ------
+        ValueError
+            If `omega` is empty or holds non-positive or non-finite values.
+
+        Examples
+        --------
+        >>> import numpy as np, modalctl
+        >>> b = modalctl.examples.six_story()
+        >>> cl = modalctl.closed_loop(b, modalctl.imsc(b, 1, (57.2, 1), 2.0),
+        ...                           method="modal")
+        >>> cl.frequency_response(np.logspace(0, 2, 50), "z[5]").complex.shape
+        (1, 1, 50)
+        """
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        if w.ndim != 1 or w.size == 0 or not np.all(np.isfinite(w)) \
+                or np.any(w <= 0):
+            raise ValueError("omega must be a non-empty 1-D array of positive, "
+                             "finite frequencies (rad/s)")
+        H, labels = self._frequency(w, self.resolve_outputs(outputs))
+        return ct.frd(H[:, None, :], w, inputs=["ag"], outputs=list(labels),
+                      name=system_name(self.name or "modal closed loop"))
+
+    def _frequency(self, w: np.ndarray, labels: tuple):
+        p = self._parts
+        C_core, Cdq, Cdv, dg = self._split_rows(labels)
+        s = 1j * w
+        H = np.broadcast_to(dg.astype(complex), (w.size, dg.size)).copy()
+        A_core, b_core = p["A_core"], p["b_core"]
+        nc2 = A_core.shape[0]
+        Xc = _core_frequency(A_core, b_core, s) if nc2 else np.zeros((w.size, 0))
+        if nc2:
+            H += Xc @ C_core.T
+        drv = p["drv"]
+        if drv.size:
+            # x_i = (sI - A_i)^-1 (b_i + E_i x_core): q_i = f_i / (s^2 + c s + a).
+            f = -p["gamma"][drv][None, :] + (Xc @ p["Ed"].T if nc2 else 0.0)
+            den = (s[:, None] + p["c"][drv]) * s[:, None] + p["a"][drv]
+            q = f / den
+            H += q @ Cdq.T + (q * s[:, None]) @ Cdv.T
+        return H.T, labels
+
+    # ------------------------------------------------------------------
+    # stationary covariances and H2 norms
+    # ------------------------------------------------------------------
+    def covariance(self, outputs: str | Sequence[str] | None = None, *,
+                   S0: float = 0.0159) -> np.ndarray:
+        """Stationary covariance of outputs under white-noise ground acceleration.
+
+        a_g has the two-sided PSD S0 on -inf < omega < inf, i.e.
+        E[a_g(t) a_g(t + tau)] = 2 pi S0 delta(tau) (as in `spillover`).
+        Exact for the N-mode model, cross-modal terms included: Lyapunov
+        equation of the dense core, batched Sylvester equations between it
+        and the 2x2 blocks, and closed-form 2x2 solutions between blocks.
+
+        Parameters
+        ----------
+        outputs : str or sequence of str, optional
+            Output names or prefixes (default `outputs`).
+        S0 : float, optional
+            Two-sided PSD of a_g (m^2/s^3), default 0.0159 (paper Example 1).
+
+        Returns
+        -------
+        (n_outputs, n_outputs) ndarray
+            Covariance (products of the outputs' SI units), rows in the order
+            of ``resolve_outputs(outputs)``.
+
+        Raises
+        ------
+        ValueError
+            If S0 is not positive or the loop is not asymptotically stable.
+
+        Notes
+        -----
+        With truncated modes the feed-through terms (static correction,
+        truncated share of the absolute acceleration) are left out: white
+        noise would give them infinite variance.
+        """
+        S0 = _positive(S0, "S0")
+        labels = self.resolve_outputs(outputs)
+        return self._covariance(labels, 2 * np.pi * S0)
+
+    def rms(self, outputs: str | Sequence[str] | None = None, *,
+            S0: float = 0.0159) -> np.ndarray:
+        """Stationary RMS values (SI units) under white noise of two-sided PSD S0.
+
+        See `covariance`.
+        """
+        return np.sqrt(np.maximum(np.diag(self.covariance(outputs, S0=S0)), 0.0))
+
+    def h2_norm(self, outputs: str | Sequence[str] | None = None) -> float:
+        """H2 norm from ``ag`` to the outputs (jointly: root sum of squares).
+
+        ||G||_2^2 = trace(C X C^T) with A X + X A^T + B B^T = 0, as
+        `control.norm(sys, 2)`; computed from the modal closed forms. With
+        truncated modes the feed-through terms are left out (see
+        `covariance`).
+        """
+        labels = self.resolve_outputs(outputs)
+        return float(np.sqrt(max(np.trace(self._covariance(labels, 1.0)), 0.0)))
+
+    def _covariance(self, labels: tuple, intensity: float) -> np.ndarray:
+        p = self._parts
+        self._check_stable()
+        C_core, Cdq, Cdv, _ = self._split_rows(labels)
+        A_core, b_core = p["A_core"], p["b_core"]
+        nc2 = A_core.shape[0]
+        Yd, beta = self._decoupling
+        nd = beta.shape[0]
+        drv = p["drv"]
+        a_d, c_d = p["a"][drv], p["c"][drv]
+        cov = np.zeros((len(labels), len(labels)))
+        if nc2:
+            Ct = C_core + Cdq @ Yd[:, 0, :] + Cdv @ Yd[:, 1, :] if nd else C_core
+            Xcc = sla.solve_continuous_lyapunov(
+                A_core, -intensity * np.outer(b_core, b_core))
+            cov += Ct @ Xcc @ Ct.T
+            if nd:
+                # A_i X_i + X_i A_core^T + intensity beta_i b_core^T = 0.
+                R = -intensity * beta[:, :, None] * b_core[None, None, :]
+                Xdc = _companion_sylvester(a_d, c_d, A_core.T, R)
+                cross = Cdq @ Xdc[:, 0, :] @ Ct.T + Cdv @ Xdc[:, 1, :] @ Ct.T
+                cov += cross + cross.T
+        if nd:
+            cov += _pair_quadratic(a_d, c_d, beta, intensity, Cdq, Cdv)
+        return 0.5 * (cov + cov.T)
+
+    def _check_stable(self) -> None:
+        p = self._parts
+        drv = p["drv"]
+        bad_core = p["core_poles"].real >= 0
+        bad = np.flatnonzero((p["a"][drv] <= 0) | (p["c"][drv] <= 0))
+        if np.any(bad_core) or bad.size:
+            where = (f"mode {int(drv[bad[0]])} (omega^2 = {p['a'][drv][bad[0]]:.4g}, "
+                     f"2 xi omega = {p['c'][drv][bad[0]]:.4g})" if bad.size else
+                     f"pole {p['core_poles'][bad_core][0]:.4g} rad/s")
+            raise ValueError(f"the closed loop is not asymptotically stable "
+                             f"({where}): no stationary covariance or H2 norm "
+                             f"exists")
+
+    # ------------------------------------------------------------------
+    # conversion
+    # ------------------------------------------------------------------
+    def to_statespace(self, outputs: str | Sequence[str] | None = None
+                      ) -> ct.StateSpace:
+        """The N-mode evaluation model as a `control.StateSpace`.
+
+        States ``q[k]``, ``dq[k]`` (modal coordinates of the evaluation
+        modes), input ``ag``, the chosen outputs with their feed-through
+        terms. With all modes kept it is a similarity transform of
+        ``closed_loop(method="direct")``: same poles and responses to
+        round-off.
+
+        Raises
+        ------
+        ValueError
+            If N exceeds 2500 modes (the dense 2N x 2N matrix is not sensible).
+        """
+        N = self.n_modes
+        if N > STATESPACE_LIMIT:
+            raise ValueError(f"a StateSpace of {N} modes would have {2 * N} "
+                             f"dense states; at most {STATESPACE_LIMIT} modes")
+        p = self._parts
+        labels = self.resolve_outputs(outputs)
+        Cq, Cv, dg = self._rows(labels)
+        Z, I = np.zeros((N, N)), np.eye(N)
+        lower_q, lower_v = -np.diag(p["a"]), -np.diag(p["c"])
+        if p["T"] is not None:
+            lower_q = lower_q - (p["W"] * p["g1"]) @ p["T"]
+            lower_v = lower_v - (p["W"] * p["g2"]) @ p["T"]
+        A = np.block([[Z, I], [lower_q, lower_v]])
+        B = np.concatenate([np.zeros(N), -p["gamma"]])[:, None]
+        return ct.ss(A, B, np.hstack([Cq, Cv]), dg[:, None], inputs=["ag"],
+                     outputs=list(labels),
+                     states=signal_names("q", N) + signal_names("dq", N),
+                     name=system_name(self.name or "modal closed loop"))
+
+    def __repr__(self) -> str:
+        st, N = self.structure, self.n_modes
+        kind = self.controller.kind if self.controller is not None else "uncontrolled"
+        modes = (f"{N} of {st.n} modes" + (", truncated" if self.truncated else "")
+                 + (" with static correction" if self.truncated and
+                    self.static_correction else ""))
+        ctrl = (f", {self.controller.n_controlled} controlled modes"
+                if self.controller is not None else "")
+        return (f"ModalClosedLoop({kind}, n={st.n} DOFs, m={st.m} actuators, "
+                f"{modes}{ctrl}, {self.coupling} coupling, dense core "
+                f"{2 * len(self.core)} states, outputs {_summary(self.outputs)})")
+
+
+# ----------------------------------------------------------------------
+# construction
+# ----------------------------------------------------------------------
+def modal_closed_loop(structure: Structure, controller: ModalController | None = None,
+                      *, n_modes: int | None = None,
+                      outputs: str | Sequence[str] | None = None,
+                      static_correction: bool = True,
+                      name: str | None = None) -> ModalClosedLoop:
+    """The closed loop of a structure and a modal controller, in modal form.
+
+    Same as ``closed_loop(structure, controller, method="modal", ...)``.
+
+    Parameters
+    ----------
+    structure : Structure
+        The structure the controller acts on (dense or scipy.sparse M, K).
+    controller : ModalController, optional
+        From `imsc` or `mimsc`, designed on this structure or another one of
+        the same size; None for the uncontrolled structure.
+    n_modes : int, optional
+        Number N of evaluation modes: all n up to 2000 DOFs, else 200 (at
+        least one more than the highest controlled mode). Choose N well
+        above the controlled modes and the excitation band.
+    outputs : str or sequence of str, optional
+        Default outputs (see `ModalClosedLoop.outputs`).
+    static_correction : bool, optional
+        Add the quasi-static response of the truncated modes to ``z`` and
+        ``drift`` (default True; no effect with all modes kept).
+    name : str, optional
+
+    Returns
+    -------
+    ModalClosedLoop
+
+    Raises
+    ------
+    TypeError
+        For arguments of the wrong types.
+    ValueError
+        If the controller does not fit the structure, `n_modes` is not in
+        1..n or does not include every controlled mode, or the static
+        correction is asked for with a singular K.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.shear_building(3.456e5, 3.405e8, n=5000,
+    ...                             damping=modalctl.modal_damping(0.02))
+    >>> c = modalctl.mimsc(b, 3, 1e5, 1e5, 0.1)
+    >>> cl = modalctl.closed_loop(b, c, method="modal", n_modes=100)
+    >>> cl.truncated, cl.coupling, cl.outputs[:2]
+    (True, 'triangular', ('z[4999]', 'v[4999]'))
+    """
+    if not isinstance(structure, Structure):
+        raise TypeError(f"structure must be a modalctl.Structure, got "
+                        f"{type(structure).__name__}")
+    if controller is not None and not isinstance(controller, ModalController):
+        raise TypeError(f"controller must be a ModalController (from imsc or "
+                        f"mimsc) or None, got {type(controller).__name__}")
+    if not isinstance(static_correction, (bool, np.bool_)):
+        raise TypeError(f"static_correction must be True or False, got "
+                        f"{static_correction!r}")
+    n, m = structure.n, structure.m
+    if controller is not None:
+        cs = controller.structure
+        if (cs.n, cs.m) != (n, m):
+            raise ValueError(f"the controller was designed for n={cs.n} DOFs and "
+                             f"m={cs.m} actuators, the structure has n={n}, m={m}")
+    top = max(controller.modes) + 1 if controller is not None else 1
+    if n_modes is None:
+        N = n if n <= MODAL_LIMIT else min(n, max(DEFAULT_MODES, top))
+    else:
+        if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
+            raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
+        N = int(n_modes)
+        if not 1 <= N <= n:
+            raise ValueError(f"n_modes must be in 1..{n} (the number of DOFs), "
+                             f"got {N}")
+        if N < top:
+            raise ValueError(f"n_modes = {N} leaves out controlled mode "
+                             f"{top - 1}: the evaluation model needs at least "
+                             f"{top} modes")
+    if outputs is None:
+        labels = tuple(output_names(n, m)) if n <= MODAL_LIMIT else \
+            (f"z[{n - 1}]", f"v[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]")
+    else:
+        labels = _resolve_outputs(outputs, n, m)
+    mm = _evaluation_modes(structure, controller, N)
+    label = name or (f"{controller.kind} closed loop" if controller is not None
+                     else "uncontrolled")
+    parts, coupling, core, resid = _assemble(structure, controller, mm)
+    truncated = N < n
+    if truncated and static_correction:
+        parts.update(_static_correction(structure, controller, mm))
+    return ModalClosedLoop(structure, controller, mm, labels, truncated,
+                           bool(static_correction) and truncated, coupling, core,
+                           resid, label, parts)
+
+
+def _evaluation_modes(structure: Structure, controller, N: int) -> ModalModel:
+    """The first N modes, reusing the controller's modal model when possible."""
+    if controller is not None:
+        mm = controller.modal_model
+        if mm.structure is structure and mm.n_modes >= N:
+            return mm if mm.n_modes == N else _first_modes(mm, N)
+        return modal_analysis(structure, N, mm.normalization)
+    return modal_analysis(structure, N, "unit")
+
+
+def _first_modes(mm: ModalModel, N: int) -> ModalModel:
+    arrays = {}
+    for name in ("omega", "xi", "m_star", "k_star", "c_star", "participation",
+                 "effective_mass"):
+        arrays[name] = _readonly(getattr(mm, name)[:N])
+    arrays["Phi"] = _readonly(mm.Phi[:, :N])
+    arrays["C_modal"] = _readonly(mm.C_modal[:N, :N])
+    return replace(mm, **arrays)
+
+
+def _assemble(structure: Structure, controller, mm: ModalModel):
+    """The modal closed loop split into a dense core and 2x2 blocks."""
+    N = mm.n_modes
+    a = np.asarray(mm.omega, dtype=float) ** 2
+    c = np.asarray(mm.two_xi_omega, dtype=float)
+    gamma = np.asarray(mm.participation, dtype=float)
+    parts: dict[str, Any] = dict(a=a, c=c, gamma=gamma, T=None, W=None, P=None,
+                                 g1=None, g2=None)
+    if controller is None:
+        core: list[int] = []
+        coupling, resid = "none", 0.0
+    else:
+        P = np.asarray(controller.P)
+        g1, g2 = np.asarray(controller.g1), np.asarray(controller.g2)
+        T = np.asarray(controller.modal_filter @ mm.Phi)          # R x N
+        DP = np.asarray(structure.D @ P)                          # n x R
+        W = (mm.Phi.T @ DP) / mm.m_star[:, None]                  # N x R = L P
+        picked = np.argmax(np.abs(T), axis=1)
+        S = np.zeros_like(T)
+        S[np.arange(T.shape[0]), picked] = 1.0
+        resid = float(np.max(np.abs(T - S)))
+        if resid <= SELECTION_RTOL and np.unique(picked).size == picked.size:
+            T, core, coupling = S, [int(j) for j in picked], "triangular"
+        else:
+            core, coupling = list(range(N)), "full"
+        parts.update(T=T, W=W, P=P, g1=g1, g2=g2)
+    # Move uncontrolled modes whose poles nearly coincide with a core pole
+    # into the core (their decoupling Sylvester equation is ill-conditioned).
+    while True:
+        A_core, b_core = _core_matrices(parts, core)
+        core_poles = np.linalg.eigvals(A_core) if A_core.size else np.zeros(0)
+        drv = np.setdiff1d(np.arange(N), core)
+        if not (core_poles.size and drv.size):
+            break
+        mu = _companion_roots(a[drv], c[drv])                   # nd x 2
+        gap = np.abs(mu[:, :, None] - core_poles[None, None, :])
+        scale = np.maximum(np.abs(mu)[:, :, None], np.abs(core_poles)[None, None, :])
+        close = np.flatnonzero(np.any(gap <= SEPARATION_RTOL * np.maximum(scale, 1e-300),
+                                      axis=(1, 2)))
+        if not close.size:
+            break
+        core = core + [int(j) for j in drv[close]]
+    parts.update(A_core=A_core, b_core=b_core, core_poles=core_poles,
+                 core_idx=np.array(core, dtype=int), drv=drv,
+                 driven=tuple(int(j) for j in drv))
+    if controller is not None and drv.size and core:
+        Tk = parts["T"][:, core]
+        Wd = parts["W"][drv]
+        parts["Ed"] = -np.hstack([(Wd * parts["g1"]) @ Tk, (Wd * parts["g2"]) @ Tk])
+    else:
+        parts["Ed"] = np.zeros((drv.size, 2 * len(core)))
+    return parts, coupling, tuple(core), resid
+
+
+def _core_matrices(parts: dict, core: list):
+    """A (2nc x 2nc) and b (2nc) of the dense core, states [q_core; q_core']."""
+    nc = len(core)
+    a, c, gamma = parts["a"][core], parts["c"][core], parts["gamma"][core]
+    lower_q, lower_v = -np.diag(a), -np.diag(c)
+    if parts["T"] is not None and nc:
+        Tk, Wk = parts["T"][:, core], parts["W"][core]
+        lower_q = lower_q - (Wk * parts["g1"]) @ Tk
+        lower_v = lower_v - (Wk * parts["g2"]) @ Tk
+    A = np.block([[np.zeros((nc, nc)), np.eye(nc)], [lower_q, lower_v]])
+    b = np.concatenate([np.zeros(nc), -gamma])
+    return A, b
+
+
+def _static_correction(structure: Structure, controller, mm: ModalModel) -> dict:
+    """RU = Kres D P (n x R) and SG = -Kres M r (n), Kres = K^-1 - Phi K*^-1 Phi^T."""
+    cols = [np.asarray(structure.M @ structure.r, dtype=float)[:, None]]
+    if controller is not None:
+        cols.insert(0, np.asarray(structure.D @ np.asarray(controller.P)))
+    X = np.hstack(cols)
+    KiX = _stiffness_solve(structure.K, X)
+    res = KiX - mm.Phi @ ((mm.Phi.T @ X) / mm.k_star[:, None])
+    out = {"SG": -res[:, -1].copy()}
+    if controller is not None:
+        out["RU"] = res[:, :-1].copy()
+    return out
+
+
+def _stiffness_solve(K, X: np.ndarray) -> np.ndarray:
+    """K^-1 X without forming K^-1 (flexibility of a chain, sparse LU or Cholesky)."""
+    if sps.issparse(K):
+        k = _chain_from_sparse(K)
+        if k is not None:
+            # K = L^T diag(k) L: story shears are reverse cumulative sums of
+            # the forces, drifts shear / k, displacements their running sum.
+            shear = np.cumsum(X[::-1], axis=0)[::-1]
+            return np.cumsum(shear / k[:, None], axis=0)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", spla.MatrixRankWarning)
+                return spla.splu(sps.csc_matrix(K)).solve(X)
+        except (RuntimeError, spla.MatrixRankWarning):
+            raise ValueError("the static correction needs a non-singular K "
+                             "(the structure has a rigid-body mode): pass "
+                             "static_correction=False") from None
+    try:
+        return sla.cho_solve(sla.cho_factor(np.asarray(K)), X)
+    except np.linalg.LinAlgError:
+        raise ValueError("the static correction needs a positive definite K "
+                         "(the structure has a rigid-body mode): pass "
+                         "static_correction=False") from None
+
+
+def _chain_from_sparse(K):
+    """Story stiffnesses of a shear-building chain K, else None."""
+    from ._eigen import _chain_stiffnesses
+    Kc = K.tocsr()
+    coo = Kc.tocoo()
+    if coo.nnz and np.max(np.abs(coo.row - coo.col)) > 1:
+        return None
+    return _chain_stiffnesses(np.asarray(Kc.diagonal(), dtype=float),
+                              np.asarray(Kc.diagonal(1), dtype=float))
+
+
+# ----------------------------------------------------------------------
+# numerical kernels (vectorised over modes)
+# ----------------------------------------------------------------------
+def _companion_roots(a: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Roots (nd x 2) of s^2 + c s + a, the poles of each 2x2 mode."""
+    disc = np.sqrt((c * c / 4 - a).astype(complex))
+    return np.stack([-c / 2 + disc, -c / 2 - disc], axis=-1)
+
+
+def _companion_sylvester(a: np.ndarray, c: np.ndarray, B: np.ndarray,
+                         R: np.ndarray) -> np.ndarray:
+    """X_i (2 x p) with A_i X_i + X_i B = R_i, A_i = [[0, 1], [-a_i, -c_i]].
+
+    scipy's solve_sylvester would run one Bartels-Stewart per mode; here
+    the Schur form B = U T U^H is computed once and the triangular system
+    is solved column by column for every mode at once (a 2x2 solve each),
+    O(nd p^2). Solvable when no eigenvalue of -B is a pole of mode i.
+    """
+    nd, p = a.size, B.shape[0]
+    if nd == 0 or p == 0:
+        return np.zeros((nd, 2, p))
+    T, U = sla.schur(B.astype(complex), output="complex")
+    Rt = R.astype(complex) @ U
+    Xt = np.zeros((nd, 2, p), dtype=complex)
+    for k in range(p):
+        rhs = Rt[:, :, k] - (Xt[:, :, :k] @ T[:k, k] if k else 0.0)
+        t = T[k, k]
+        # (A_i + t I)^-1 = [[t - c, -1], [a, t]] / (t (t - c) + a)
+        det = t * (t - c) + a
+        Xt[:, 0, k] = ((t - c) * rhs[:, 0] - rhs[:, 1]) / det
+        Xt[:, 1, k] = (a * rhs[:, 0] + t * rhs[:, 1]) / det
+    return (Xt @ U.conj().T).real
+
+
+def _pair_quadratic(a, c, beta, intensity, Cq, Cv) -> np.ndarray:
+    """sum_ik C_i X_ik C_k^T over pairs of 2x2 modes, X_ik in closed form.
+
+    X_ik solves A_i X + X A_k^T + intensity beta_i beta_k^T = 0 (the
+    stationary cross-covariance of modes i and k driven by the same white
+    noise). Eliminating x21 and x22 leaves a 2x2 system in x11, x12 whose
+    determinant is that of the 4x4 Sylvester operator (non-zero for stable
+    modes); it is solved elementwise for all pairs, in row blocks that
+    bound the memory.
+    """
+    nd = a.size
+    out = np.zeros((Cq.shape[0], Cq.shape[0]))
+    step = max(1, int(2e6 // max(nd, 1)))
+    ak, ck = a[None, :], c[None, :]
+    bk0, bk1 = beta[None, :, 0], beta[None, :, 1]
+    for lo in range(0, nd, step):
+        hi = min(nd, lo + step)
+        ai, ci = a[lo:hi, None], c[lo:hi, None]
+        bi0, bi1 = beta[lo:hi, None, 0], beta[lo:hi, None, 1]
+        q11, q12 = intensity * bi0 * bk0, intensity * bi0 * bk1
+        q21, q22 = intensity * bi1 * bk0, intensity * bi1 * bk1
+        alpha, gam = ak - ai, ci + ck
+        r1 = q12 - q21 - ci * q11
+        r2 = -q22 - gam * q12 - ak * q11
+        m22 = alpha - gam * ck
+        det = alpha * m22 + gam * gam * ak
+        x11 = (r1 * m22 - gam * r2) / det
+        x12 = (alpha * r2 + gam * ak * r1) / det
+        x21 = -q11 - x12
+        x22 = ak * x11 + ck * x12 - q12
+        Cqi, Cvi = Cq[:, lo:hi], Cv[:, lo:hi]
+        out += (Cqi @ x11 + Cvi @ x21) @ Cq.T + (Cqi @ x12 + Cvi @ x22) @ Cv.T
+    return out
+
+
+def _foh(A: np.ndarray, b: np.ndarray, dt: float):
+    """(Ad, B0, B1): x[k+1] = Ad x[k] + B0 u[k] + B1 u[k+1], u linear in between.
+
+    The augmented exponential of `control.forced_response`.
+    """
+    n = A.shape[0]
+    Mx = np.zeros((n + 2, n + 2))
+    Mx[:n, :n] = A * dt
+    Mx[:n, n] = b * dt
+    Mx[n, n + 1] = 1.0
+    E = sla.expm(Mx)
+    B1 = E[:n, n + 1]
+    return E[:n, :n], E[:n, n] - B1, B1
+
+
+def _foh_companion(a, c, beta, dt):
+    """FOH discretisation of every 2x2 mode w' = A_i w + beta_i u at once."""
+    nd = a.size
+    Mx = np.zeros((nd, 4, 4))
+    Mx[:, 0, 1] = dt
+    Mx[:, 1, 0] = -a * dt
+    Mx[:, 1, 1] = -c * dt
+    Mx[:, :2, 2] = beta * dt
+    Mx[:, 2, 3] = 1.0
+    E = sla.expm(Mx)
+    B1 = E[:, :2, 3]
+    return E[:, :2, :2], E[:, :2, 2] - B1, B1
+
+
+def _dense_recursion(Ad, B0, B1, u) -> np.ndarray:
+    """States (n x nt) of x[k+1] = Ad x[k] + B0 u[k] + B1 u[k+1], x[0] = 0."""
+    n, nt = Ad.shape[0], u.size
+    F = np.outer(u[:-1], B0) + np.outer(u[1:], B1)            # (nt-1) x n
+    X = np.zeros((nt, n))
+    AdT = Ad.T
+    for k in range(nt - 1):
+        X[k + 1] = X[k] @ AdT + F[k]
+    return X.T
+
+
+def _companion_recursion(Phi, G0, G1, u):
+    """(Wq, Wv), each nd x nt, for w[k+1] = Phi_i w[k] + G0_i u[k] + G1_i u[k+1].
+
+    One Python loop over time, vectorised over modes. The loop is
+    blocked: with s = ~sqrt(nt) the forcing summed over each block of s
+    steps and the block-start states (a recursion with Phi^s) take
+    2 s + nt / s vectorised steps instead of nt, which removes the Python
+    overhead for long records.
+    """
+    nd, nt = Phi.shape[0], u.size
+    steps = nt - 1
+    f0 = np.outer(u[:-1], G0[:, 0]) + np.outer(u[1:], G1[:, 0])   # steps x nd
+    f1 = np.outer(u[:-1], G0[:, 1]) + np.outer(u[1:], G1[:, 1])
+    p00, p01, p10, p11 = Phi[:, 0, 0], Phi[:, 0, 1], Phi[:, 1, 0], Phi[:, 1, 1]
+    s = max(1, int(math.sqrt(steps / 2)))
+    nb = -(-steps // s)
+    pad = nb * s - steps
+    if pad:
+        f0 = np.vstack([f0, np.zeros((pad, nd))])
+        f1 = np.vstack([f1, np.zeros((pad, nd))])
+    f0 = f0.reshape(nb, s, nd)
+    f1 = f1.reshape(nb, s, nd)
+    # Forcing accumulated over each block: g <- Phi g + f, s steps (all blocks).
+    g0, g1 = np.zeros((nb, nd)), np.zeros((nb, nd))
+    for j in range(s):
+        g0, g1 = p00 * g0 + p01 * g1 + f0[:, j], p10 * g0 + p11 * g1 + f1[:, j]
+    # Phi^s for the block-start recursion.
+    s00, s01, s10, s11 = np.ones(nd), np.zeros(nd), np.zeros(nd), np.ones(nd)
+    for _ in range(s):
+        s00, s01, s10, s11 = (p00 * s00 + p01 * s10, p00 * s01 + p01 * s11,
+                              p10 * s00 + p11 * s10, p10 * s01 + p11 * s11)
+    x0, x1 = np.zeros((nb + 1, nd)), np.zeros((nb + 1, nd))
+    for b in range(nb):
+        x0[b + 1] = s00 * x0[b] + s01 * x1[b] + g0[b]
+        x1[b + 1] = s10 * x0[b] + s11 * x1[b] + g1[b]
+    # Fill in every step of every block from its start state.
+    out0, out1 = np.empty((nb, s, nd)), np.empty((nb, s, nd))
+    w0, w1 = x0[:nb], x1[:nb]
+    for j in range(s):
+        out0[:, j], out1[:, j] = w0, w1
+        w0, w1 = p00 * w0 + p01 * w1 + f0[:, j], p10 * w0 + p11 * w1 + f1[:, j]
+    Wq, Wv = out0.reshape(nb * s, nd), out1.reshape(nb * s, nd)
+    if nb * s < nt:  # no padding: the last state is the last block start
+        Wq, Wv = np.vstack([Wq, x0[nb:]]), np.vstack([Wv, x1[nb:]])
+    return Wq[:nt].T, Wv[:nt].T
+
+
+def _core_frequency(A: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(sI - A)^-1 b for every s (n_freq x n): batched solves, or eigenvectors."""
+    n = A.shape[0]
+    if n <= 64:
+        M = s[:, None, None] * np.eye(n) - A
+        return np.linalg.solve(M, np.broadcast_to(b, (s.size, n))[..., None])[..., 0]
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) < 1e8:
+        coef = np.linalg.solve(V, b.astype(complex))
+        return (coef[None, :] / (s[:, None] - lam[None, :])) @ V.T
+    out = np.empty((s.size, n), dtype=complex)
+    for k, sk in enumerate(s):  # a defective core: one solve per frequency
+        out[k] = np.linalg.solve(sk * np.eye(n) - A, b)
+    return out
+
+
+# ----------------------------------------------------------------------
+# argument helpers
+# ----------------------------------------------------------------------
+def _resolve_outputs(outputs, n: int, m: int) -> tuple:
+    if isinstance(outputs, str):
+        outputs = [outputs]
+    try:
+        items = list(outputs)
+    except TypeError:
+        raise TypeError(f"outputs must be a name, a prefix or a sequence of "
+                        f"them, got {outputs!r}") from None
+    if not items:
+        raise ValueError("outputs must name at least one output")
+    labels = []
+    for item in items:
+        if not isinstance(item, str):
+            raise TypeError(f"outputs must be strings such as 'z[3]' or 'drift', "
+                            f"got {item!r}")
+        mt = _LABEL.match(item.strip())
+        if mt is None:
+            raise ValueError(f"unknown output {item!r}: use z[i], v[i], a[i], "
+                             f"drift[i] (i < {n}) or u[j] (j < {m}), or a prefix")
+        kind, index = mt.group(1), mt.group(2)
+        size = m if kind == "u" else n
+        if index is None:
+            labels.extend(signal_names(kind, size))
+        else:
+            if int(index) >= size:
+                raise ValueError(f"output {item!r} is out of range: {kind} has "
+                                 f"indices 0..{size - 1}")
+            labels.append(f"{kind}[{int(index)}]")
+    return tuple(labels)
+
+
+def _check_time(t, ag):
+    t = np.asarray(t, dtype=float)
+    ag = np.asarray(ag, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise ValueError(f"t must be a 1-D array of at least two times (s), got "
+                         f"shape {t.shape}")
+    if ag.shape != t.shape:
+        raise ValueError(f"ag must have one value per time: shape {t.shape}, got "
+                         f"{ag.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(ag))):
+        raise ValueError("t and ag must be finite")
+    steps = np.diff(t)
+    dt = float(steps.mean())
+    if dt <= 0 or np.max(np.abs(steps - dt)) > 1e-9 * max(abs(dt), abs(t).max()):
+        raise ValueError("t must be increasing and equally spaced (the exact "
+                         "discretisation holds a_g linear between samples)")
+    return t, ag, dt
+
+
+def _positive(value, name: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a positive number, got {value!r}") from None
+    if not (math.isfinite(x) and x > 0):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return x
+
+
+def _summary(labels) -> str:
+    labels = list(labels)
+    return ", ".join(labels) if len(labels) <= 6 else \
+        f"{', '.join(labels[:3])}, ... ({len(labels)} outputs)"
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr = np.array(arr)
+    arr.flags.writeable = False
+    return arr
+
+
+# ----------------------------------------------------------------------
+# H2 norm of a StateSpace or a ModalClosedLoop
+# ----------------------------------------------------------------------
+def h2_norm(system: Any, outputs: str | Sequence[str] | None = None) -> float:
+    """H2 norm from Lyapunov equations (StateSpace) or modal closed forms.
+
+    python-control 0.10's scipy route of ``control.norm(sys, 2)`` tests the
+    eigenvalues of the Gramian and returns inf when round-off leaves one
+    slightly negative, which happens for many stable models of about 100
+    states and more. Only trace(C P C^T) is needed, which is accurate:
+    this solves A P + P A^T + B B^T = 0 (or the observability equation
+    when there are fewer outputs than inputs) with
+    `scipy.linalg.solve_continuous_lyapunov` and forms it directly.
+
+    Parameters
+    ----------
+    system : control.StateSpace or ModalClosedLoop
+        A continuous- or discrete-time system; a `ModalClosedLoop` uses its
+        closed forms (see `ModalClosedLoop.h2_norm`).
+    outputs : str or sequence of str, optional
+        Output names (for a StateSpace, names in ``output_labels``; for a
+        ModalClosedLoop, also prefixes). Default all outputs.
+
+    Returns
+    -------
+    float
+        ||G||_2 (output unit per input unit, times s^-1/2); inf for an
+        unstable system or, in continuous time, one with feed-through D != 0.
+
+    Raises
+    ------
+    TypeError
+        If `system` is neither a StateSpace nor a ModalClosedLoop.
+    ValueError
+        For an unknown output name.
+
+    Examples
+    --------
+    >>> import control as ct, modalctl
+    >>> round(modalctl.h2_norm(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0)), 6)
+    0.707107
+    """
+    if isinstance(system, ModalClosedLoop):
+        return system.h2_norm(outputs)
+    if not isinstance(system, ct.StateSpace):
+        raise TypeError(f"system must be a control.StateSpace or a "
+                        f"ModalClosedLoop, got {type(system).__name__}")
+    A, B, C, D = (np.asarray(x, dtype=float) for x in
+                  (system.A, system.B, system.C, system.D))
+    if outputs is not None:
+        names = [outputs] if isinstance(outputs, str) else list(outputs)
+        labels = list(system.output_labels)
+        missing = [s for s in names if s not in labels]
+        if missing:
+            raise ValueError(f"{missing[0]!r} is not an output of the system")
+        rows = [labels.index(s) for s in names]
+        C, D = C[rows], D[rows]
+    if A.shape[0] == 0 or not np.any(C):
+        cont = system.isctime()
+        return math.inf if cont and np.any(D) else float(np.sqrt(np.sum(D * D))) \
+            if not cont else 0.0
+    poles = np.linalg.eigvals(A)
+    if system.isctime():
+        if np.any(D) or np.max(poles.real) >= 0:
+            return math.inf
+        if C.shape[0] < B.shape[1]:
+            Wo = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
+            value = np.trace(B.T @ Wo @ B)
+        else:
+            P = sla.solve_continuous_lyapunov(A, -B @ B.T)
+            value = np.trace(C @ P @ C.T)
+    else:
+        if np.max(np.abs(poles)) >= 1:
+            return math.inf
+        P = sla.solve_discrete_lyapunov(A, B @ B.T)
+        value = np.trace(C @ P @ C.T + D @ D.T)
+    return float(np.sqrt(max(float(value), 0.0)))

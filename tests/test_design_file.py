@@ -1,0 +1,260 @@
+"""The TOML design-file loader: the shipped example and every error path."""
+
+import re
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import modalctl
+from modalctl import DesignFileError, examples, load_design_file
+
+ROOT = Path(__file__).resolve().parents[1]
+SIX_STORY = ROOT / "docs" / "six_story.toml"
+
+BASE = """
+name = "test model"
+
+[structure]
+masses = [2.0e5, 2.0e5, 1.5e5]
+stiffnesses = [3.0e8, 2.5e8, 2.0e8]
+
+[damping]
+type = "modal"
+ratios = 0.02
+
+[design]
+method = "mimsc"
+modes = 1
+Q1 = 1e5
+Q2 = 1e5
+R1 = 0.1
+"""
+
+
+def write(tmp_path, text, name="MODEL.toml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def replace(text, old, new):
+    assert old in text, old
+    return text.replace(old, new)
+
+
+def test_shipped_six_story_file_reproduces_examples_1_and_2():
+    d = load_design_file(SIX_STORY)
+    assert d.structure.n == 6 and d.structure.m == 6
+    assert d.methods == ("IMSC", "MIMSC") and d.modes == (0,)
+    c = d.design()
+    ref = modalctl.mimsc(examples.six_story(), 1, 1e5, 1e5, 0.1)
+    np.testing.assert_allclose(c["MIMSC"].G1, ref.G1, rtol=1e-12)
+    s1 = float(c["MIMSC"].s[0])
+    assert abs(s1 - 8725) / 8725 < 1e-3, f"s1: paper 8725, computed {s1:.1f}"
+    g1 = float(c["IMSC"].g1[0])
+    assert abs(g1 - 0.2517) / 0.2517 < 0.011, f"IMSC g1: paper 0.2517, computed {g1:.4f}"
+    assert d.S0 == 0.0159 and d.f_max == 10.0
+
+
+def test_documentation_examples_load(tmp_path):
+    """Every TOML block of docs/design-file.md is a valid design file."""
+    text = (ROOT / "docs" / "design-file.md").read_text()
+    blocks = re.findall(r"```toml\n(.*?)```", text, re.S)
+    assert len(blocks) >= 3
+    np.savetxt(tmp_path / "K.csv", examples.UCLA_K, delimiter=",")
+    for k, block in enumerate(blocks):
+        d = load_design_file(write(tmp_path, block, f"doc{k}.toml"))
+        assert d.structure.n >= 3
+    ucla = load_design_file(tmp_path / "doc1.toml")
+    np.testing.assert_allclose(modalctl.modal_analysis(ucla.structure).periods,
+                               examples.UCLA_PERIODS, rtol=2e-3)
+    assert ucla.structure.m == 3
+
+
+def test_base_file_and_defaults(tmp_path):
+    d = load_design_file(write(tmp_path, BASE))
+    assert d.name == "test model" and d.methods == ("MIMSC",)
+    np.testing.assert_allclose(np.diag(d.structure.M), [2.0e5, 2.0e5, 1.5e5])
+    np.testing.assert_allclose(d.structure.K[0, :2], [5.5e8, -2.5e8])
+    assert d.normalization == "unit" and d.solver == "closed-form"
+    assert d.imsc_options == {} and d.mimsc_options["R1"] == 0.1
+
+
+@pytest.mark.parametrize("suffix, writer", [
+    (".npy", lambda p, a: np.save(p, a)),
+    (".csv", lambda p, a: np.savetxt(p, a, delimiter=",")),
+    (".txt", lambda p, a: np.savetxt(p, a)),
+])
+def test_matrix_files(tmp_path, suffix, writer):
+    K = np.array(examples.UCLA_K)
+    writer(tmp_path / f"K{suffix}", K)
+    text = replace(BASE, "masses = [2.0e5, 2.0e5, 1.5e5]\nstiffnesses = [3.0e8, 2.5e8, 2.0e8]",
+                   f'masses = 1.0e5\nK = "K{suffix}"')
+    d = load_design_file(write(tmp_path, text))
+    np.testing.assert_allclose(d.structure.K, K)
+    assert d.structure.n == 5
+
+
+def test_inline_matrices_rayleigh_and_interstory(tmp_path):
+    text = """
+    [structure]
+    M = [[2.0e5, 0.0], [0.0, 1.0e5]]
+    K = [[4.0e8, -2.0e8], [-2.0e8, 2.0e8]]
+    [damping]
+    type = "rayleigh"
+    ratios = [0.01, 0.02]
+    [actuators]
+    layout = "interstory"
+    locations = [2]
+    names = ["brace 2"]
+    [design]
+    method = "imsc"
+    Q = [[10.0, 0.0], [0.0, 1.0]]
+    R = 1.0
+    """
+    d = load_design_file(write(tmp_path, text))
+    np.testing.assert_allclose(d.structure.D, [[-1.0], [1.0]])
+    assert d.structure.actuator_names == ("brace 2",)
+    np.testing.assert_allclose(modalctl.modal_analysis(d.structure).xi, [0.01, 0.02],
+                               rtol=1e-10)
+    assert "IMSC" in d.design()
+
+
+def _error(tmp_path, text, files=None):
+    for name, array in (files or {}).items():
+        np.save(tmp_path / name, array)
+    with pytest.raises(DesignFileError) as info:
+        load_design_file(write(tmp_path, text))
+    msg = str(info.value)
+    assert msg.startswith("MODEL.toml: "), msg
+    return msg
+
+
+# (description, edit of BASE, expected message)
+ERRORS = [
+    ("negative R1", ("R1 = 0.1", "R1 = -1"), "MODEL.toml: [design] R1 must be > 0, got -1"),
+    ("R1 of wrong type", ("R1 = 0.1", 'R1 = "small"'),
+     "[design] R1 must be a number, got a string 'small'"),
+    ("negative mass", ("masses = [2.0e5, 2.0e5, 1.5e5]", "masses = [2.0e5, -2.0e5, 1.5e5]"),
+     "[structure] masses must be > 0: entry 2 is -200000"),
+    ("mass of wrong type", ("masses = [2.0e5, 2.0e5, 1.5e5]", 'masses = "heavy"'),
+     "[structure] masses must be a number, got a string 'heavy'"),
+    ("missing masses", ("masses = [2.0e5, 2.0e5, 1.5e5]\n", ""),
+     "[structure] masses (or a mass matrix M) is required"),
+    ("missing stiffnesses", ("stiffnesses = [3.0e8, 2.5e8, 2.0e8]\n", ""),
+     "[structure] stiffnesses (or a stiffness matrix K) is required"),
+    ("length mismatch", ("stiffnesses = [3.0e8, 2.5e8, 2.0e8]", "stiffnesses = [3.0e8, 2.5e8]"),
+     "[structure] stiffnesses has 2 entries but the structure has 3 floors"),
+    ("scalars without floors", ("masses = [2.0e5, 2.0e5, 1.5e5]\nstiffnesses = [3.0e8, 2.5e8, 2.0e8]",
+                                "masses = 2.0e5\nstiffnesses = 3.0e8"),
+     "floors is required when masses and stiffnesses are single numbers"),
+    ("unknown method", ('method = "mimsc"', 'method = "lqg"'),
+     "[design] method must be one of 'imsc', 'mimsc', 'both', got 'lqg'"),
+    ("unknown key", ("R1 = 0.1", "R1 = 0.1\nR_1 = 0.1"), "[design] unknown key 'R_1'"),
+    ("unknown top-level key", ('name = "test model"', 'name = "test model"\ncolour = 1'),
+     "unknown key 'colour' at the top level"),
+    ("missing weight", ("R1 = 0.1\n", ""),
+     "[design] R1 is required for method 'mimsc' (MIMSC weights)"),
+    ("IMSC weight for MIMSC", ("R1 = 0.1", "R1 = 0.1\nR = 2.0"),
+     "IMSC weights Q, R and allocation are not used by method 'mimsc'"),
+    ("mode out of range", ("modes = 1", "modes = 4"), "[design] modes as a count must be in 1..3, got 4"),
+    ("mode list out of range", ("modes = 1", "modes = [1, 7]"),
+     "[design] modes must be mode numbers in 1..3, got 7"),
+    ("mode numbered from 0", ("modes = 1", "modes = [0]"),
+     "[design] modes must be mode numbers in 1..3, got 0"),
+    ("repeated mode", ("modes = 1", "modes = [1, 1]"), "must not repeat a mode"),
+    ("damping ratio as percent", ("ratios = 0.02", "ratios = 2.0"),
+     "[damping] ratios must be damping ratios in [0, 1) (1 % = 0.01), got 2"),
+    ("unknown damping type", ('type = "modal"', 'type = "viscous"'),
+     "[damping] type must be one of 'modal', 'rayleigh', 'matrix', 'none'"),
+    ("rayleigh key for modal", ("ratios = 0.02", "ratios = 0.02\na0 = 0.1"),
+     "[damping] a0 is not used by damping type 'modal'"),
+    ("normalization", ("modes = 1", 'modes = 1\nnormalization = "euclid"'),
+     "[design] normalization must be one of 'unit', 'mass', 'max'"),
+    ("negative Q1", ("Q1 = 1e5", "Q1 = -1e5"), "[design] Q1 must be >= 0, got -100000"),
+    ("Q1 per mode of wrong length", ("Q1 = 1e5", "Q1 = [1e5, 1e5]"),
+     "[design] Q1 must be one number or one per controlled mode (1), got 2"),
+    ("S0 negative", ("R1 = 0.1", "R1 = 0.1\n[analysis]\nS0 = -0.01"),
+     "[analysis] S0 must be > 0, got -0.01"),
+]
+
+
+@pytest.mark.parametrize("what, edit, expected", ERRORS, ids=[e[0] for e in ERRORS])
+def test_error_names_key_and_problem(tmp_path, what, edit, expected):
+    msg = _error(tmp_path, replace(BASE, *edit))
+    assert expected in msg, f"{what}: got {msg!r}"
+
+
+def test_matrix_file_missing(tmp_path):
+    text = replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]", 'K = "nowhere.npy"')
+    msg = _error(tmp_path, text)
+    assert "[structure] K file 'nowhere.npy' not found" in msg
+
+
+def test_matrix_file_wrong_shape(tmp_path):
+    text = replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]", 'K = "K.npy"')
+    msg = _error(tmp_path, text, {"K.npy": np.eye(4)})
+    assert "[structure] K must be 3 x 3 to match the masses, got 4 x 4" in msg
+
+
+def test_matrix_file_unreadable_and_wrong_suffix(tmp_path):
+    (tmp_path / "K.csv").write_text("1,2,x\n")
+    text = replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]", 'K = "K.csv"')
+    assert "could not be read as a matrix" in _error(tmp_path, text)
+    text = replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]", 'K = "K.mat"')
+    assert "must end in .npy, .csv or .txt" in _error(tmp_path, text)
+
+
+def test_invalid_matrix_is_reported_with_the_structure_check(tmp_path):
+    text = replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]",
+                   "K = [[1.0, 2.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]")
+    msg = _error(tmp_path, text)
+    assert "[structure] invalid structure: K must be symmetric" in msg
+
+
+def test_actuator_errors(tmp_path):
+    text = BASE + '\n[actuators]\nlayout = "floors"\nlocations = [1, 5]\n'
+    assert "[actuators] locations must be floor numbers in 1..3, got 5" in _error(tmp_path, text)
+    text = BASE + '\n[actuators]\nlayout = "matrix"\n'
+    assert "[actuators] D is required for layout 'matrix'" in _error(tmp_path, text)
+    text = BASE + '\n[actuators]\nD = "D.npy"\n'
+    assert "[actuators] D must have 3 rows (one per DOF), got 2 x 1" in _error(
+        tmp_path, text, {"D.npy": np.ones((2, 1))})
+    text = BASE + '\n[actuators]\nlayout = "floors"\nnames = ["a", "b"]\n'
+    assert "[actuators] names must have one name per actuator (3), got 2" in _error(
+        tmp_path, text)
+
+
+def test_imsc_Q_shape(tmp_path):
+    text = replace(BASE, 'method = "mimsc"', 'method = "both"') + "Q = [1.0, 2.0, 3.0]\nR = 1.0\n"
+    text = text.replace("[design]\n", "[design]\n", 1)
+    msg = _error(tmp_path, text)
+    assert "[design] Q must be a pair [Q_q, Q_dq], a 2x2 matrix, or one per controlled " \
+           "mode (1), got shape (3,)" in msg
+
+
+def test_not_toml_and_missing_file(tmp_path):
+    msg = _error(tmp_path, "[structure\nmasses = 1")
+    assert "not valid TOML" in msg
+    with pytest.raises(DesignFileError, match="design file not found"):
+        load_design_file(tmp_path / "absent.toml")
+    assert issubclass(DesignFileError, ValueError)
+
+
+def test_missing_tables(tmp_path):
+    assert "[structure] table is required" in _error(tmp_path, '[design]\nmethod = "mimsc"\n')
+    text = BASE[:BASE.index("[design]")]
+    assert "[design] table is required" in _error(tmp_path, text)
+    text = 'structure = 3\n' + BASE[BASE.index("[design]"):]
+    assert "structure must be a table [structure], got an integer 3" in _error(tmp_path, text)
+
+
+def test_infeasible_design_is_a_design_file_error(tmp_path):
+    """Two controlled modes with one actuator: m < R (paper Appendix B)."""
+    text = replace(BASE, "modes = 1", "modes = 2") + '\n[actuators]\nlocations = [3]\n'
+    d = load_design_file(write(tmp_path, text))
+    with pytest.raises(DesignFileError, match=r"MODEL.toml: \[design\] the MIMSC design "
+                                              r"failed: 1 actuators cannot control 2 modes"):
+        d.design()

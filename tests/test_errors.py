@@ -1,0 +1,570 @@
+"""Every documented error of the public API, driven by the table in docs/errors.md.
+
+Each row of the tables in docs/errors.md has an id; TRIGGERS maps each id to
+a callable that provokes that error (it gets a temporary directory for the
+rows that need files). The test checks the exception (or warning) type
+exactly and that the message matches the documented regular expression.
+A row without a trigger, or a trigger without a row, fails the suite, so
+the table and the code cannot drift apart; and every public function of
+``modalctl.__all__`` must appear in at least one row.
+"""
+
+from __future__ import annotations
+
+import builtins
+import inspect
+import re
+import warnings
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.sparse as sps
+
+import modalctl as mc
+from modalctl import exceptions as exc_module
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "errors.md"
+
+# | `id` | `function` | condition | `Exception` | `message regex` |
+ROW = re.compile(r"^\|\s*`(?P<id>[A-Za-z0-9-]+)`\s*\|\s*`(?P<function>[A-Za-z0-9_.]+)`"
+                 r"\s*\|(?P<condition>.*)\|\s*`(?P<type>[A-Za-z]+)`\s*\|"
+                 r"\s*`(?P<pattern>[^`]+)`\s*\|\s*$")
+
+
+def doc_rows() -> dict[str, dict]:
+    """The rows of every table of docs/errors.md whose header starts ``| id |``."""
+    rows: dict[str, dict] = {}
+    header = None  # header line of the table being read
+    for lineno, line in enumerate(DOC.read_text(encoding="utf-8").splitlines(), 1):
+        if not line.startswith("|"):
+            header = None
+            continue
+        if header is None:
+            header = line
+            # rows cut off from their table (e.g. by a blank line) would be
+            # skipped silently by Markdown and by this parser
+            assert not ROW.match(line), (f"docs/errors.md line {lineno}: a row "
+                                         f"outside a table (no header line)")
+            continue
+        if not re.match(r"^\|\s*id\s*\|", header) or re.match(r"^\|[-\s|]+$", line):
+            continue
+        match = ROW.match(line)
+        # a row that does not parse is a broken row, not one to skip
+        assert match is not None, \
+            f"docs/errors.md line {lineno} is not a valid row: {line!r}"
+        row = match.groupdict()
+        assert row["id"] not in rows, f"duplicate id {row['id']!r} in docs/errors.md"
+        row["lineno"] = lineno
+        rows[row["id"]] = row
+    return rows
+
+
+ROWS = doc_rows()
+
+
+def exception_type(name: str) -> type:
+    for space in (exc_module, mc, builtins):
+        if hasattr(space, name):
+            return getattr(space, name)
+    raise AssertionError(f"docs/errors.md names an unknown exception type {name!r}")
+
+
+# ---------------------------------------------------------------------------
+# small models shared by the triggers
+
+M3 = np.diag([1.0, 2.0, 3.0])
+K3 = np.array([[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
+# fixed-fixed chain, unit masses: mode 1 has a node at DOF 1, modes 0 and 2
+# have equal components at DOFs 0 and 2
+K_FIXED = np.array([[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]])
+K_FREE = np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
+
+
+def six():
+    return mc.examples.six_story()
+
+
+def undamped3():
+    return mc.shear_building(1.0, 1.0, n=3)
+
+
+def ctrl6():
+    return mc.imsc(six(), 1, [57.2, 1.0], 2.0)
+
+
+def nonsym(n=3):
+    A = np.eye(n)
+    A[0, 2], A[2, 0] = 1.0, 3.0
+    return A
+
+
+def peer(tmp: Path, body: str, header: str = "NPTS=    4, DT=   .0100 SEC") -> Path:
+    path = tmp / "record.AT2"
+    path.write_text("PEER NGA STRONG MOTION DATABASE RECORD\n"
+                    "Test event, test station\n"
+                    "ACCELERATION TIME HISTORY IN UNITS OF G\n"
+                    f"{header}\n{body}\n")
+    return path
+
+
+def text_file(tmp: Path, body: str, name: str = "record.txt") -> Path:
+    path = tmp / name
+    path.write_text(body)
+    return path
+
+
+def saved(tmp: Path) -> Path:
+    return ctrl6().save(tmp / "design.npz")
+
+
+def tampered(tmp: Path, edit) -> Path:
+    """A saved design whose arrays are edited and re-written with a valid checksum."""
+    from modalctl.persistence import _write_archive
+    path = saved(tmp)
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files if k != "checksum"}
+    edit(arrays)
+    _write_archive(path, arrays)
+    return path
+
+
+def rewritten_without_checksum_update(tmp: Path) -> Path:
+    path = saved(tmp)
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["controller.g1"] = arrays["controller.g1"] * (1 + 1e-15)
+    np.savez(path, **arrays)
+    return path
+
+
+def truncated(tmp: Path) -> Path:
+    path = saved(tmp)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    return path
+
+
+def corrupted(tmp: Path) -> Path:
+    """A saved design with one byte of the stored g1 flipped (zip CRC fails)."""
+    path = saved(tmp)
+    data = bytearray(path.read_bytes())
+    at = data.find(ctrl6().g1.tobytes())
+    assert at > 0
+    data[at] ^= 0xFF
+    path.write_bytes(bytes(data))
+    return path
+
+
+def set_version(arrays, key, value):
+    arrays[key] = np.array(value)
+
+
+def lqr_sys(inputs):
+    return ct.ss(-np.eye(1), np.ones((1, len(inputs))), np.eye(1),
+                 np.zeros((1, len(inputs))), inputs=inputs, outputs=["z[0]"])
+
+
+def gm():
+    return mc.GroundMotion(0.01, np.zeros(11))
+
+
+def sim():
+    return mc.simulate(mc.closed_loop(six()), gm())
+
+
+# ---------------------------------------------------------------------------
+# id -> callable(tmp_path) that raises (or warns) as the row documents
+
+TRIGGERS = {
+    # Structure: shapes and types
+    "structure-not-square": lambda t: mc.Structure(np.ones((2, 3)), K3),
+    "structure-not-2d": lambda t: mc.Structure(np.ones((2, 2, 2)), K3),
+    "structure-none": lambda t: mc.Structure(M3, None),
+    "structure-not-numeric": lambda t: mc.Structure("abc", K3),
+    "structure-complex": lambda t: mc.Structure(M3 + 1j, K3),
+    "structure-empty": lambda t: mc.Structure(np.zeros((0, 0)), np.zeros((0, 0))),
+    "structure-size-mismatch": lambda t: mc.Structure(M3, np.eye(2)),
+    # Structure: values
+    "structure-nan": lambda t: mc.Structure(np.diag([1.0, np.nan, 1.0]), K3),
+    "structure-inf-sparse": lambda t: mc.Structure(
+        M3, sps.csr_matrix(np.diag([1.0, np.inf, 1.0]))),
+    "structure-not-symmetric": lambda t: mc.Structure(nonsym(), K3),
+    "structure-mass-negative": lambda t: mc.Structure(np.diag([1.0, -1.0, 1.0]), K3),
+    "structure-mass-zero": lambda t: mc.Structure(np.diag([1.0, 0.0, 1.0]), K3),
+    "structure-mass-indefinite": lambda t: mc.Structure(
+        np.array([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), K3),
+    "structure-stiffness-indefinite": lambda t: mc.Structure(M3, -K3),
+    "structure-stiffness-indefinite-sparse": lambda t: mc.Structure(
+        sps.identity(3, format="csr"), sps.csr_matrix(-K3)),
+    "structure-damping-indefinite": lambda t: mc.Structure(M3, K3, C=-np.eye(3)),
+    "structure-damping-both": lambda t: mc.Structure(
+        M3, K3, C=np.eye(3), damping=mc.modal_damping(0.02)),
+    "structure-damping-type": lambda t: mc.Structure(M3, K3, damping=0.02),
+    "structure-D-rows": lambda t: mc.Structure(M3, K3, D=np.eye(2)),
+    "structure-D-no-columns": lambda t: mc.Structure(M3, K3, D=np.zeros((3, 0))),
+    "structure-D-rank": lambda t: mc.Structure(M3, K3, D=np.ones((3, 2))),
+    "structure-D-sparse": lambda t: mc.Structure(M3, K3, D=sps.identity(3)),
+    "structure-r-length": lambda t: mc.Structure(M3, K3, r=[1.0, 1.0]),
+    "structure-r-nan": lambda t: mc.Structure(M3, K3, r=[1.0, np.nan, 1.0]),
+    "structure-names-length": lambda t: mc.Structure(M3, K3, dof_names=["a"]),
+    "structure-names-str": lambda t: mc.Structure(M3, K3, dof_names="abc"),
+    # damping specifications
+    "modal-damping-one": lambda t: mc.modal_damping(1.0),
+    "modal-damping-negative": lambda t: mc.modal_damping([0.02, -0.1]),
+    "modal-damping-nan": lambda t: mc.modal_damping(np.nan),
+    "modal-damping-not-numeric": lambda t: mc.modal_damping("five percent"),
+    "modal-damping-class": lambda t: mc.ModalDamping([2.0]),
+    "modal-damping-too-few": lambda t: mc.modal_analysis(
+        mc.Structure(M3, K3, damping=mc.modal_damping([0.01, 0.02]))),
+    "rayleigh-ratio": lambda t: mc.rayleigh_damping(1.5),
+    "rayleigh-coefficient-negative": lambda t: mc.rayleigh_damping(a0=-1.0),
+    "rayleigh-class-negative": lambda t: mc.RayleighDamping(a0=-1.0, a1=0.0),
+    "rayleigh-both": lambda t: mc.rayleigh_damping(0.02, a0=1.0),
+    "rayleigh-neither": lambda t: mc.rayleigh_damping(),
+    "rayleigh-same-modes": lambda t: mc.rayleigh_damping(0.02, modes=(1, 1)),
+    "rayleigh-anchor-range": lambda t: mc.Structure(
+        M3, K3, damping=mc.rayleigh_damping(0.02, modes=(0, 5))),
+    "rayleigh-rigid-body": lambda t: mc.Structure(
+        np.eye(3), K_FREE, damping=mc.rayleigh_damping(0.02)),
+    "rayleigh-negative-fit": lambda t: mc.examples.six_story(
+        damping=mc.rayleigh_damping([0.05, 0.001])),
+    # shear buildings and actuator layouts
+    "shear-mass-nonpositive": lambda t: mc.shear_building([1.0, -1.0], [1.0, 1.0]),
+    "shear-stiffness-zero": lambda t: mc.shear_building(1.0, 0.0, n=3),
+    "shear-stiffness-nan": lambda t: mc.shear_building(1.0, np.nan, n=3),
+    "shear-n-missing": lambda t: mc.shear_building(1.0, 1.0),
+    "shear-n-invalid": lambda t: mc.shear_building(1.0, 1.0, n=0),
+    "shear-sizes": lambda t: mc.shear_building([1.0, 1.0], [1.0, 1.0, 1.0]),
+    "shear-actuators": lambda t: mc.shear_building(1.0, 1.0, n=3, actuators="roof"),
+    "shear-damping-ratio": lambda t: mc.shear_building(1.0, 1.0, n=3, damping=0.05),
+    "floors-range": lambda t: mc.floor_actuators(3, [5]),
+    "floors-repeated": lambda t: mc.floor_actuators(3, [0, 0]),
+    "floors-empty": lambda t: mc.floor_actuators(3, []),
+    "floors-non-integer": lambda t: mc.floor_actuators(3, [0.5]),
+    "floors-n": lambda t: mc.floor_actuators(-1),
+    "floors-n-type": lambda t: mc.floor_actuators("3"),
+    "stories-range": lambda t: mc.interstory_actuators(3, [3]),
+    # modal analysis and plants
+    "modal-not-structure": lambda t: mc.modal_analysis(np.eye(3)),
+    "modal-n-modes-range": lambda t: mc.modal_analysis(six(), 7),
+    "modal-n-modes-type": lambda t: mc.modal_analysis(six(), 2.0),
+    "modal-normalization": lambda t: mc.modal_analysis(six(), normalization="norm"),
+    "modal-solver": lambda t: mc.modal_analysis(six(), solver="qr"),
+    "plant-not-structure": lambda t: mc.plant(np.eye(3)),
+    "plant-too-large": lambda t: mc.plant(mc.shear_building(1.0, 1.0, n=5001)),
+    "plant-name": lambda t: mc.plant(six(), name=3),
+    "modal-plant-type": lambda t: mc.modal_plant(six()),
+    "modal-plant-modes": lambda t: mc.modal_plant(mc.modal_analysis(six()), [9]),
+    # controlled modes
+    "modes-range": lambda t: mc.imsc(six(), [6], [1.0, 1.0], 1.0),
+    "modes-negative": lambda t: mc.imsc(six(), [-1], [1.0, 1.0], 1.0),
+    "modes-repeated": lambda t: mc.imsc(six(), [0, 0], [1.0, 1.0], 1.0),
+    "modes-count": lambda t: mc.imsc(six(), 7, [1.0, 1.0], 1.0),
+    "modes-type": lambda t: mc.imsc(six(), [0.5], [1.0, 1.0], 1.0),
+    "modes-empty": lambda t: mc.mimsc(six(), [], 1.0, 1.0, 0.1),
+    # IMSC weights and options
+    "imsc-Q-shape": lambda t: mc.imsc(six(), 1, [1.0, 1.0, 1.0], 1.0),
+    "imsc-Q-type": lambda t: mc.imsc(six(), 1, "diag", 1.0),
+    "imsc-Q-not-symmetric": lambda t: mc.imsc(six(), 1, [[1.0, 1.0], [0.0, 1.0]], 1.0,
+                                              method="lqr"),
+    "imsc-Q-ambiguous": lambda t: mc.imsc(six(), 2, [[5.0, 1.0], [3.0, 1.0]], 2.0),
+    "imsc-Q-indefinite": lambda t: mc.imsc(six(), 1, [[1.0, 2.0], [2.0, 1.0]], 1.0,
+                                           method="lqr"),
+    "imsc-Q-nan": lambda t: mc.imsc(six(), 1, [np.nan, 1.0], 1.0),
+    "imsc-Q-offdiagonal": lambda t: mc.imsc(six(), 1, [[2.0, 1.0], [1.0, 2.0]], 1.0),
+    "imsc-R-nonpositive": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 0.0),
+    "imsc-R-inf": lambda t: mc.imsc(six(), 1, [1.0, 1.0], np.inf),
+    "imsc-R-length": lambda t: mc.imsc(six(), 2, [1.0, 1.0], [1.0, 1.0, 1.0]),
+    "imsc-method": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 1.0, method="care"),
+    "imsc-allocation": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 1.0, allocation="lsq"),
+    "imsc-weight-missing": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 1.0,
+                                             allocation="weighted"),
+    "imsc-weight-unused": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 1.0,
+                                            weight=np.eye(6)),
+    "imsc-weight-indefinite": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 1.0,
+                                                allocation="weighted",
+                                                weight=-np.eye(6)),
+    "imsc-weight-singular": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 1.0,
+                                              allocation="weighted",
+                                              weight=np.diag([1.0] * 5 + [0.0])),
+    "imsc-structure-type": lambda t: mc.imsc(np.eye(3), 1, [1.0, 1.0], 1.0),
+    "imsc-normalization-mismatch": lambda t: mc.imsc(
+        mc.modal_analysis(six()), 1, [1.0, 1.0], 1.0, normalization="mass"),
+    # designs that cannot be made
+    "design-m-less-than-R": lambda t: mc.imsc(mc.examples.six_story(actuators=[0]),
+                                              2, [1.0, 1.0], 1.0),
+    "design-actuator-at-node": lambda t: mc.imsc(
+        mc.Structure(np.eye(3), K_FIXED, D=[[0.0], [1.0], [0.0]],
+                     damping=mc.modal_damping(0.02)), [1], [1.0, 1.0], 1.0),
+    "design-modes-indistinguishable": lambda t: mc.mimsc(
+        mc.Structure(np.eye(3), K_FIXED, D=[[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]],
+                     damping=mc.modal_damping(0.02)), [0, 2], 1.0, 1.0, 1.0),
+    "design-marginally-stable": lambda t: mc.imsc(undamped3(), 1, [0.0, 0.0], 1.0),
+    "design-unstable-rigid": lambda t: mc.imsc(
+        mc.Structure(np.eye(2), [[1.0, -1.0], [-1.0, 1.0]]), 1, [0.0, 1.0], 1.0,
+        method="lqr"),
+    "design-gain-overflow": lambda t: mc.imsc(six(), 1, [1e300, 1e300], 1e-300),
+    "mimsc-marginally-stable": lambda t: mc.mimsc(undamped3(), 1, 0.0, 0.0, 0.1),
+    # MIMSC weights and options
+    "mimsc-Q-negative": lambda t: mc.mimsc(six(), 1, -1.0, 1.0, 0.1),
+    "mimsc-Q-length": lambda t: mc.mimsc(six(), 2, [1.0, 2.0, 3.0], 1.0, 0.1),
+    "mimsc-Q-nan": lambda t: mc.mimsc(six(), 1, 1.0, np.nan, 0.1),
+    "mimsc-R1-nonpositive": lambda t: mc.mimsc(six(), 1, 1.0, 1.0, 0.0),
+    "mimsc-R1-type": lambda t: mc.mimsc(six(), 1, 1.0, 1.0, [0.1, 0.2]),
+    "mimsc-R1-nan": lambda t: mc.mimsc(six(), 1, 1.0, 1.0, np.nan),
+    "mimsc-method": lambda t: mc.mimsc(six(), 1, 1.0, 1.0, 0.1, method="care"),
+    "mimsc-strict": lambda t: mc.mimsc(mc.examples.six_story(actuators=[0, 5]), 1,
+                                       1.0, 1.0, 0.1, strict=True),
+    # closed loops and spillover
+    "closed-loop-structure": lambda t: mc.closed_loop(3, ctrl6()),
+    "closed-loop-controller": lambda t: mc.closed_loop(six(), "IMSC"),
+    "closed-loop-mismatch": lambda t: mc.closed_loop(undamped3(), ctrl6()),
+    "closed-loop-method": lambda t: mc.closed_loop(six(), ctrl6(), method="fast"),
+    "closed-loop-name": lambda t: mc.closed_loop(six(), None, name=3),
+    "spillover-S0": lambda t: mc.spillover(six(), ctrl6(), -1.0),
+    "spillover-f-max": lambda t: mc.spillover(six(), ctrl6(), f_max=0.0),
+    "spillover-controller": lambda t: mc.spillover(six(), None),
+    "spillover-mismatch": lambda t: mc.spillover(undamped3(), ctrl6()),
+    "spillover-not-stable": lambda t: mc.spillover(
+        undamped3(), mc.imsc(undamped3(), 1, [1.0, 1.0], 1.0)),
+    # identified masses and the paper's examples
+    "identify-K-not-symmetric": lambda t: mc.identify_masses([[1.0, 2.0], [0.0, 1.0]],
+                                                             [1.0, 0.5]),
+    "identify-K-indefinite": lambda t: mc.identify_masses(-np.eye(2), [1.0, 0.5]),
+    "identify-periods-length": lambda t: mc.identify_masses(np.eye(2), [1.0]),
+    "identify-periods-nonpositive": lambda t: mc.identify_masses(np.eye(2), [1.0, -1.0]),
+    "identify-periods-equal": lambda t: mc.identify_masses(np.eye(2), [1.0, 1.0]),
+    "identify-inconsistent": lambda t: mc.identify_masses(
+        np.array([[2e8, -1e8], [-1e8, 1e8]]), [0.5, 0.499]),
+    "ucla-masses": lambda t: mc.examples.ucla_math_science(masses=[1.0, 2.0]),
+    # ground motions
+    "motion-dt-zero": lambda t: mc.GroundMotion(0.0, np.zeros(10)),
+    "motion-dt-negative": lambda t: mc.GroundMotion(-0.01, np.zeros(10)),
+    "motion-dt-type": lambda t: mc.GroundMotion("0.01", np.zeros(10)),
+    "motion-empty": lambda t: mc.GroundMotion(0.01, []),
+    "motion-too-short": lambda t: mc.GroundMotion(0.01, [0.5]),
+    "motion-not-finite": lambda t: mc.GroundMotion(0.01, [0.0, np.nan, 0.0]),
+    "motion-not-1d": lambda t: mc.GroundMotion(0.01, np.zeros((2, 5))),
+    "motion-complex": lambda t: mc.GroundMotion(0.01, np.zeros(5) + 1j),
+    "noise-dt": lambda t: mc.band_limited_white_noise(0.0159, 10.0, 5.0, 0.0, seed=0),
+    "noise-nyquist": lambda t: mc.band_limited_white_noise(0.0159, 60.0, 5.0, 0.01,
+                                                           seed=0),
+    "noise-S0": lambda t: mc.band_limited_white_noise(-1.0, 10.0, 5.0, 0.01, seed=0),
+    "noise-band": lambda t: mc.band_limited_white_noise(0.0159, 10.0, 5.0, 0.01,
+                                                        f_min=10.0, seed=0),
+    "noise-dt-duration": lambda t: mc.band_limited_white_noise(0.0159, 1.0, 0.5, 1.0,
+                                                               seed=0),
+    # record files
+    "record-missing": lambda t: mc.read_record(t / "nothing.AT2"),
+    "record-empty": lambda t: mc.read_record(text_file(t, "\n\n", "empty.AT2")),
+    "record-too-short": lambda t: mc.read_record(text_file(t, "0.0 0.1\n"),
+                                                 units="g"),
+    "record-not-finite": lambda t: mc.read_record(peer(t, "0.1 NaN 0.3 0.4")),
+    "record-fewer-than-header": lambda t: mc.read_record(peer(t, "0.1 0.2 0.3")),
+    "record-more-than-header": lambda t: mc.read_record(peer(t, "0.1 0.2 0.3 0.4 0.5")),
+    "record-bad-header": lambda t: mc.read_record(peer(t, "0.1", header="4 points")),
+    "record-header-dt": lambda t: mc.read_record(
+        peer(t, "0.1 0.2 0.3 0.4", header="NPTS=    4, DT=   0.0 SEC")),
+    "record-dt-disagrees": lambda t: mc.read_record(peer(t, "0.1 0.2 0.3 0.4"),
+                                                    dt=0.02),
+    "record-dt-nonpositive": lambda t: mc.read_record(peer(t, "0.1 0.2 0.3 0.4"),
+                                                      dt=0.0),
+    "record-units-disagree": lambda t: mc.read_record(peer(t, "0.1 0.2 0.3 0.4"),
+                                                      units="m/s2"),
+    "record-units-missing": lambda t: mc.read_record(
+        text_file(t, "0.0 0.1\n0.01 0.2\n")),
+    "record-not-number": lambda t: mc.read_record(peer(t, "0.1 0.2 abc 0.4")),
+    "record-time-not-uniform": lambda t: mc.read_record(
+        text_file(t, "0.0 0.1\n0.01 0.2\n0.03 0.3\n"), units="g"),
+    "record-not-text": lambda t: mc.read_record(text_file(t, "\x00\x01", "bin.AT2")),
+    # simulation
+    "simulate-motion": lambda t: mc.simulate(mc.closed_loop(six()), np.zeros(10)),
+    "simulate-system": lambda t: mc.simulate("closed loop", gm()),
+    "simulate-inputs": lambda t: mc.simulate(lqr_sys(["u[0]"]), gm()),
+    "simulate-discrete": lambda t: mc.simulate(
+        ct.ss(0.5, 1.0, 1.0, 0.0, dt=0.01, inputs=["ag"]), gm()),
+    "compare-no-controller": lambda t: mc.compare(six(), [], gm()),
+    "compare-floor": lambda t: mc.compare(six(), ctrl6(), gm(), floor=9),
+    "compare-outputs": lambda t: mc.compare(six(), ctrl6(), gm(), outputs=("q",)),
+    "higher-modes-none-left": lambda t: mc.higher_mode_response(
+        six(), mc.imsc(six(), 6, [1.0, 1.0], 1.0), gm()),
+    "higher-modes-required": lambda t: mc.higher_mode_response(six(), None, gm()),
+    # frequency domain
+    "frequency-systems-type": lambda t: mc.bode_comparison(3),
+    "frequency-system-type": lambda t: mc.singular_values_comparison({"a": 3}),
+    "frequency-omega": lambda t: mc.bode_comparison({"a": mc.closed_loop(six())},
+                                                    omega=[-1.0, 1.0]),
+    "frequency-output-name": lambda t: mc.select_channels(mc.closed_loop(six()),
+                                                          ["q[0]"]),
+    "pole-zero-output": lambda t: mc.pole_zero_comparison(
+        {"a": mc.closed_loop(six())}, output=["z[0]", "z[1]"]),
+    "damping-table-poles": lambda t: mc.modal_damping_table(
+        mc.closed_loop(mc.shear_building(1.0, 1.0, n=3,
+                                         damping=mc.modal_damping(0.02))), ctrl6()),
+    "h2-norm-type": lambda t: mc.h2_norm_checked(np.eye(2)),
+    "h2-table-S0": lambda t: mc.h2_table({"a": mc.closed_loop(six())}, S0=-1.0),
+    "h2-variance-type": lambda t: mc.h2_variance_check(np.eye(6), ctrl6()),
+    # plots
+    "plot-motion-units": lambda t: mc.plot_ground_motion(gm(), units="ft/s2"),
+    "plot-results-type": lambda t: mc.plot_time_histories(3),
+    "plot-signal-type": lambda t: mc.plot_time_histories(sim(), 3),
+    "plot-signal-missing": lambda t: mc.plot_time_histories(sim(), "q[0]"),
+    "plot-t-max": lambda t: mc.plot_time_histories(sim(), t_max=-1.0),
+    "plot-higher-none-left": lambda t: mc.plot_higher_mode_contributions(
+        six(), mc.imsc(six(), 6, [1.0, 1.0], 1.0), gm()),
+    # more ground motions and records
+    "kanai-tajimi-S0": lambda t: mc.kanai_tajimi(-1.0, 5.0, 0.01, seed=0),
+    "kanai-tajimi-envelope": lambda t: mc.kanai_tajimi(1.0, 5.0, 0.01, seed=0,
+                                                       envelope=(1.0,)),
+    "kanai-tajimi-psd-omega": lambda t: mc.kanai_tajimi_psd([np.nan], 1.0, 15.6, 0.6),
+    "near-fault-pga": lambda t: mc.near_fault_substitute(pga=-1.0),
+    "write-record-motion": lambda t: mc.write_text_record(np.zeros(3), t / "r.txt"),
+    # the paper's tables, design files and reports
+    "table1-seeds": lambda t: mc.table1_statistics(0),
+    "table2-record": lambda t: mc.table2(3),
+    "table2-xi1": lambda t: mc.table2(gm(), xi1=[2.0]),
+    "design-file-missing": lambda t: mc.load_design_file(t / "nothing.toml"),
+    "design-file-type": lambda t: mc.load_design_file(3),
+    "design-report-type": lambda t: mc.design_report(3, t / "out"),
+    "reproduce-seeds": lambda t: mc.reproduce(t / "out", seeds=0, progress=False),
+    # saved designs
+    "save-controller-type": lambda t: mc.save_controller(six(), t / "d.npz"),
+    "save-path-type": lambda t: mc.save_controller(ctrl6(), 42),
+    "method-save-path-type": lambda t: ctrl6().save(None),
+    "load-missing": lambda t: mc.load_controller(t / "nothing.npz"),
+    "load-truncated": lambda t: mc.load_controller(truncated(t)),
+    "load-not-npz": lambda t: mc.load_controller(text_file(t, "g1 = 0.25\n",
+                                                           "design.npz")),
+    "load-single-array": lambda t: mc.load_controller(
+        (np.save(t / "a.npy", np.zeros(3)), t / "a.npy")[1]),
+    "load-pickle": lambda t: mc.load_controller(
+        (np.save(t / "o.npy", np.array([{}], dtype=object), allow_pickle=True),
+         t / "o.npy")[1]),
+    "load-not-design": lambda t: mc.load_controller(
+        (np.savez(t / "x.npz", g1=np.zeros(1)), t / "x.npz")[1]),
+    "load-format-version": lambda t: mc.load_controller(tampered(
+        t, lambda a: set_version(a, "format_version", np.int64(2)))),
+    "load-version-string": lambda t: mc.load_controller(tampered(
+        t, lambda a: set_version(a, "modalctl_version", "banana"))),
+    "load-missing-entry": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.pop("controller.g1"))),
+    "load-checksum": lambda t: mc.load_controller(rewritten_without_checksum_update(t)),
+    "load-wrong-shape": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"controller.g1": np.zeros(2)}))),
+    "load-not-finite": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"controller.g2": np.array([np.nan])}))),
+    "load-bad-meta": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"meta": np.array("{not json")}))),
+    "load-invalid-structure": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"structure.M": a["structure.M"] + np.triu(
+            np.ones((6, 6)), 1)}))),
+    "load-corrupted": lambda t: mc.load_controller(corrupted(t)),
+    "load-verify-fails": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"controller.g1": a["controller.g1"] * 1.001})),
+        verify=True),
+    "load-verify-type": lambda t: mc.load_controller(saved(t), verify="yes"),
+    # warnings: a design is returned, and the problem is said
+    "warn-uncontrolled-undamped": lambda t: mc.imsc(undamped3(), 1, [1.0, 1.0], 1.0),
+    "warn-uncontrolled-rigid": lambda t: mc.mimsc(
+        mc.Structure(np.eye(2), [[1.0, -1.0], [-1.0, 1.0]],
+                     damping=mc.rayleigh_damping(a0=0.0, a1=0.01)), [1], 1.0, 1.0, 1.0),
+    "warn-spillover": lambda t: mc.mimsc(mc.examples.six_story(actuators=[0, 5]), 1,
+                                         1.0, 1.0, 0.1),
+    "warn-repeated-frequencies": lambda t: mc.modal_analysis(
+        mc.Structure(np.eye(2), np.eye(2))),
+    "warn-damping-coupling": lambda t: mc.modal_analysis(
+        mc.Structure(M3, K3, C=np.diag([1.0, 0.0, 0.0]))),
+}
+
+# Public names that take no input that can be wrong, or are result
+# containers built only by modalctl itself; every other public function or
+# class must have at least one row.
+NO_ROW_NEEDED = {
+    "versions": "no arguments",
+    "ModalModel": "result of modal_analysis",
+    "ModalController": "result of imsc / mimsc (its save method has rows)",
+    "SpilloverReport": "result of spillover",
+    "SimulationResult": "result of simulate",
+    "Comparison": "result of compare",
+    "examples": "module; its functions have rows",
+    "ModalDampingTable": "result of modal_damping_table",
+    "H2Table": "result of h2_table",
+    "H2VarianceCheck": "result of h2_variance_check",
+    "Table1Statistics": "result of table1_statistics",
+    "Table2Result": "result of table2",
+    "DesignFile": "result of load_design_file",
+    "Report": "result of reproduce / design_report",
+    "ReportTable": "part of a Report",
+}
+
+
+def test_every_row_has_a_trigger_and_every_trigger_a_row():
+    missing = sorted(set(ROWS) - set(TRIGGERS))
+    extra = sorted(set(TRIGGERS) - set(ROWS))
+    assert not missing, f"rows of docs/errors.md without a trigger: {missing}"
+    assert not extra, f"triggers without a row in docs/errors.md: {extra}"
+
+
+def test_every_public_function_has_a_row():
+    covered = {row["function"].split(".")[0] for row in ROWS.values()}
+    public = []
+    for name in mc.__all__:
+        obj = getattr(mc, name)
+        if name.startswith("_") or name in NO_ROW_NEEDED:
+            continue
+        if inspect.isclass(obj) and issubclass(obj, (Warning, Exception)):
+            continue
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            public.append(name)
+    uncovered = sorted(set(public) - covered)
+    assert not uncovered, (f"public names of modalctl.__all__ with no row in "
+                           f"docs/errors.md: {uncovered}")
+
+
+def test_every_documented_function_exists():
+    for row in ROWS.values():
+        obj = mc
+        for part in row["function"].split("."):
+            assert hasattr(obj, part), (f"docs/errors.md row {row['id']!r} names "
+                                        f"{row['function']!r}, which does not exist")
+            obj = getattr(obj, part)
+
+
+@pytest.mark.parametrize("row_id", sorted(ROWS))
+def test_documented_error(row_id, tmp_path):
+    row = ROWS[row_id]
+    expected = exception_type(row["type"])
+    trigger = TRIGGERS.get(row_id)
+    assert trigger is not None, f"no trigger for row {row_id!r}"
+    if issubclass(expected, Warning):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            trigger(tmp_path)
+        messages = [str(w.message) for w in caught
+                    if type(w.message) is expected]
+        assert messages, (f"{row_id}: no {expected.__name__} issued; got "
+                          f"{[(type(w.message).__name__, str(w.message)) for w in caught]}")
+        assert any(re.search(row["pattern"], m) for m in messages), \
+            f"{row_id}: {messages} do not match {row['pattern']!r}"
+        return
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(Exception) as info:
+            trigger(tmp_path)
+    err = info.value
+    assert type(err) is expected, (f"{row_id}: expected {expected.__name__}, got "
+                                   f"{type(err).__name__}: {err}")
+    # raised by modalctl's own checks, not from inside numpy or scipy
+    origin = info.traceback[-1].frame.f_globals.get("__name__", "")
+    assert not origin.startswith(("numpy", "scipy")), \
+        f"{row_id}: {type(err).__name__} escaped from {origin}"
+    assert re.search(row["pattern"], str(err)), \
+        f"{row_id}: message {str(err)!r} does not match {row['pattern']!r}"
+
+
+def test_a_design_error_is_a_value_error():
+    assert issubclass(mc.DesignError, ValueError)
+    assert issubclass(mc.SavedDesignError, ValueError)
+    assert issubclass(mc.RecordFormatError, ValueError)

@@ -1,0 +1,194 @@
+"""Tests of modalctl.modal_lqr: the paper's closed-form gains against control.lqr."""
+
+import control as ct
+import numpy as np
+import pytest
+
+import modalctl as mc
+from modalctl import examples
+from modalctl.exceptions import DesignError
+from modalctl.modal_lqr import (RICCATI_RTOL, _residual, imsc_mode_gains, lqr_checked,
+                                mimsc_mode_gains, mode_system)
+
+B1 = np.array([[0.0], [1.0]])
+
+
+@pytest.fixture(scope="module")
+def six():
+    return mc.modal_analysis(examples.six_story())
+
+
+def riccati_gain(A, B, Q, R):
+    """control.lqr with scipy's solver, its Riccati residual checked."""
+    K, P, _ = ct.lqr(A, B, Q, R, method="scipy")
+    assert _residual(A, B, Q, np.atleast_2d(R), np.asarray(P)) < 1e-10
+    return np.asarray(K)
+
+
+class TestIMSCClosedForm:
+    def test_example_1(self, six):
+        """Example 1 (Q = diag(57.2, 1), R = 2): gamma = 0.004352, beta = 5.6777.
+
+        The paper prints gamma = 0.0044, beta = 5.6881 and
+        V_c1 = -0.2517 q1 - 0.8606 q1': its gains are its rounded gamma and
+        its beta carried forward, 0.0044 x 57.2 = 0.2517 and
+        5.6881 x 0.1513 = 0.8606, while the unrounded gamma gives
+        g1 = 0.2492 (1 % lower). The paper's beta (0.18 % above the value of
+        Eq. 22) is not reproduced by any rounding tried.
+        """
+        w, xi = six.omega[0], six.xi[0]
+        g1, g2 = imsc_mode_gains(w, xi, np.diag([57.2, 1.0]), 2.0)
+        gamma, beta = g1 / w ** 2, g2 / (2 * xi * w)
+        assert gamma == pytest.approx(0.004352, abs=5e-7), f"gamma {gamma:.6g}, paper 0.0044"
+        assert beta == pytest.approx(5.6777, abs=5e-5), f"beta {beta:.6g}, paper 5.6881"
+        assert g1 == pytest.approx(0.249201, abs=5e-7), f"g1 {g1:.6g}, paper 0.2517"
+        assert g2 == pytest.approx(0.859258, abs=5e-7), f"g2 {g2:.6g}, paper 0.8606"
+        # Eq. (22) itself.
+        assert gamma == pytest.approx(np.sqrt(1 + 57.2 / (w ** 4 * 2.0)) - 1, rel=1e-12)
+        p2 = gamma * w ** 2 * 2.0
+        assert beta == pytest.approx(
+            np.sqrt(1 + (2 * p2 + 1.0) / ((2 * xi * w) ** 2 * 2.0)) - 1, rel=1e-12)
+        # The paper's gains follow from its printed gamma and beta.
+        assert 0.0044 * 57.2 == pytest.approx(0.2517, abs=5e-5)
+        assert 5.6881 * 0.1513 == pytest.approx(0.8606, abs=5e-5)
+        assert abs(beta / 5.6881 - 1) > 1e-3  # the paper's beta is off
+
+    @pytest.mark.parametrize("w,xi,Q,R", [
+        (7.567, 0.01, (57.2, 1.0), 2.0),
+        (60.95, 0.035, (1e3, 10.0), 0.5),
+        (0.3, 0.2, (1e-4, 1e-6), 1e-3),
+        (100.0, 0.0, (1.0, 0.0), 1.0),
+        (5.0, 0.05, (0.0, 1.0), 10.0)])
+    def test_equals_control_lqr(self, w, xi, Q, R):
+        A = mode_system(w, xi)
+        g = imsc_mode_gains(w, xi, np.diag(Q), R)
+        K = riccati_gain(A, B1, np.diag(Q), np.array([[R]]))
+        np.testing.assert_allclose(g, K[0], rtol=1e-9, atol=1e-12 * np.abs(K).max())
+
+    def test_zero_damping(self):
+        """xi = 0, where Eq. (22)'s beta is undefined: g2 = sqrt(2 g1 + Q2 / R)."""
+        g1, g2 = imsc_mode_gains(10.0, 0.0, np.diag([1e4, 4.0]), 1.0)
+        assert np.isfinite(g2)
+        assert g1 == pytest.approx(np.sqrt(1e4 + 1e4) - 100.0, rel=1e-14)
+        assert g2 == pytest.approx(np.sqrt(2 * g1 + 4.0), rel=1e-14)
+
+    def test_no_cancellation(self):
+        """A tiny weight: g1 = Q1 / (2 R omega^2) to first order, not 0 by round-off."""
+        g1, _ = imsc_mode_gains(1e3, 0.02, np.diag([1e-6, 0.0]), 1.0)
+        assert g1 == pytest.approx(1e-6 / (2 * 1e6), rel=1e-10)
+        naive = np.sqrt(1e12 + 1e-6) - 1e6
+        assert naive == 0.0  # the unrationalised form of Eq. (19b) loses it all
+
+    def test_non_diagonal_Q(self):
+        with pytest.raises(ValueError, match="needs a diagonal Q; use method='lqr'"):
+            imsc_mode_gains(7.0, 0.01, np.array([[1.0, 0.1], [0.1, 1.0]]), 1.0)
+
+
+class TestMIMSCClosedForm:
+    def test_example_2(self, six):
+        """Q1 = Q2 = 1e5, R1 = 0.1: s1 = 8730.4 (paper 8725), d1 = 5.4299e5 (paper 5.396e5)."""
+        s, d = mimsc_mode_gains(six.m_star[0], six.k_star[0], six.c_star[0], 1e5, 1e5, 0.1)
+        assert s == pytest.approx(8730.365, rel=1e-6)
+        assert abs(s / 8725 - 1) < 7e-4, f"s1 {s:.6g}, paper 8725 (0.06 %)"
+        assert d == pytest.approx(5.42987e5, rel=1e-5), f"d1 {d:.6g}, paper 5.396e5"
+        assert abs(d / 5.396e5 - 1) < 7e-3, f"d1 {d:.6g}, paper 5.396e5 (0.63 %)"
+
+    def test_eq51_corrected(self, six):
+        """Eq. (51) misses a factor 2; control.lqr agrees with the corrected form.
+
+        The paper's L_j = m* Q1 / (2 k* + s) + Q2 gives d1 = 5.404e5 (and the
+        paper prints 5.396e5); the Riccati solution of the mode (control.lqr)
+        gives 5.430e5 = the corrected L_j = 2 m* Q1 / (2 k* + s) + Q2
+        = 2 R1 s + Q2.
+        """
+        ms, ks, cs = six.m_star[0], six.k_star[0], six.c_star[0]
+        Q1 = Q2 = 1e5
+        R1 = 0.1
+        s, d = mimsc_mode_gains(ms, ks, cs, Q1, Q2, R1)
+        L_paper = ms * Q1 / (2 * ks + s) + Q2
+        d_paper_form = cs * (np.sqrt(1 + L_paper * ms / (R1 * cs ** 2)) - 1)
+        assert d_paper_form == pytest.approx(5.404e5, rel=1e-3), \
+            f"paper's Eq. 51 gives {d_paper_form:.5g}, paper prints 5.396e5"
+        # The mode with input the generalised force h (N): B = [0; 1/m*], R = R1 / m*.
+        K = riccati_gain(mode_system(six.omega[0], six.xi[0]), np.array([[0.0], [1 / ms]]),
+                         np.diag([Q1, Q2]), np.array([[R1 / ms]]))
+        np.testing.assert_allclose(K[0], [s, d], rtol=1e-9)
+        assert abs(K[0, 1] / d_paper_form - 1) > 4e-3, \
+            f"control.lqr d1 = {K[0, 1]:.6g} must differ from the paper's form"
+        # The corrected L_j in both of its forms.
+        assert 2 * ms * Q1 / (2 * ks + s) + Q2 == pytest.approx(2 * R1 * s + Q2, rel=1e-12)
+
+    @pytest.mark.parametrize("ms,ks,cs,Q1,Q2,R1", [
+        (3.456e5, 1.9789e7, 5.23e4, 1e5, 1e5, 0.1),
+        (1.0, 495.6, 0.668, 1.0, 1.0, 1.0),
+        (2e4, 4e8, 0.0, 1e3, 0.0, 1e-3),
+        (1e5, 1e7, 1e4, 0.0, 1e4, 10.0)])
+    def test_equals_control_lqr(self, ms, ks, cs, Q1, Q2, R1):
+        w, xi = np.sqrt(ks / ms), cs / (2 * np.sqrt(ks * ms))
+        K = riccati_gain(mode_system(w, xi), np.array([[0.0], [1 / ms]]),
+                         np.diag([Q1, Q2]), np.array([[R1 / ms]]))
+        np.testing.assert_allclose(mimsc_mode_gains(ms, ks, cs, Q1, Q2, R1), K[0],
+                                   rtol=1e-9, atol=1e-12 * np.abs(K).max())
+
+    def test_zero_damping(self):
+        """c* = 0: d = sqrt(L m* / R1), the limit of Eq. (50b)."""
+        ms, ks, Q1, Q2, R1 = 1e5, 1e8, 1e5, 1e5, 0.1
+        s, d = mimsc_mode_gains(ms, ks, 0.0, Q1, Q2, R1)
+        assert np.isfinite(d) and d > 0
+        assert d == pytest.approx(np.sqrt((2 * R1 * s + Q2) * ms / R1), rel=1e-14)
+        s_eps, d_eps = mimsc_mode_gains(ms, ks, 1e-6, Q1, Q2, R1)
+        assert d_eps == pytest.approx(d, rel=1e-10)
+
+    def test_relation_to_imsc(self, six):
+        """MIMSC's mode problem is IMSC's with R = R1 m*: g = (s, d) / m*."""
+        ms = six.m_star[2]
+        s, d = mimsc_mode_gains(ms, six.k_star[2], six.c_star[2], 3e4, 2e3, 0.05)
+        g1, g2 = imsc_mode_gains(six.omega[2], six.xi[2], np.diag([3e4, 2e3]), 0.05 * ms)
+        np.testing.assert_allclose([g1, g2], [s / ms, d / ms], rtol=1e-12)
+
+
+class TestLqrChecked:
+    def test_slycot_inaccurate_case(self, six):
+        """The MIMSC mode 1 of Example 2 as B = [0; 1], R = R1 m*.
+
+        slycot's Riccati solver (control.lqr's default) returns s1 = 8731.6
+        here, 1.5e-4 off the exact 8730.4, with a relative Riccati residual
+        near 1e-6; lqr_checked sees the residual and re-solves.
+        """
+        pytest.importorskip("slycot")
+        ms = six.m_star[0]
+        A = mode_system(six.omega[0], six.xi[0])
+        Q, R = np.diag([1e5, 1e5]), np.array([[0.1 * ms]])
+        exact = np.array(mimsc_mode_gains(ms, six.k_star[0], six.c_star[0], 1e5, 1e5, 0.1))
+        K, P, _ = ct.lqr(A, B1, Q, R, method="slycot")
+        plain = np.asarray(K)[0] * ms
+        res = _residual(A, B1, Q, R, np.asarray(P))
+        assert abs(plain[0] / exact[0] - 1) > 1e-6 and res > RICCATI_RTOL, (
+            f"slycot now solves this accurately (s1 = {plain[0]:.8g}, exact "
+            f"{exact[0]:.8g}, residual {res:.2g}); update this test")
+        Kc, res_c = lqr_checked(A, B1, Q, R)
+        assert res_c <= RICCATI_RTOL
+        np.testing.assert_allclose(Kc[0] * ms, exact, rtol=1e-10)
+        assert exact[0] == pytest.approx(8730.37, abs=0.01)
+
+    def test_returns_accurate_gain(self):
+        A = np.array([[0.0, 1.0], [-4.0, -0.4]])
+        Q, R = np.diag([3.0, 1.0]), np.array([[0.5]])
+        K, res = lqr_checked(A, B1, Q, R)
+        np.testing.assert_allclose(K, riccati_gain(A, B1, Q, R), rtol=1e-10)
+        assert res < 1e-12
+
+    def test_multi_input_and_asymmetric_Q(self):
+        """Q is symmetrised: x^T Q x only sees (Q + Q^T) / 2."""
+        A = np.array([[0.0, 1.0], [-4.0, -0.4]])
+        B = np.eye(2)
+        Q = np.array([[3.0, 1.0], [0.0, 1.0]])
+        K, _ = lqr_checked(A, B, Q, np.diag([1.0, 2.0]))
+        np.testing.assert_allclose(K, riccati_gain(A, B, 0.5 * (Q + Q.T), np.diag([1.0, 2.0])),
+                                   rtol=1e-10)
+
+    def test_no_stabilising_solution(self):
+        """An unstable mode that the input cannot reach: DesignError."""
+        A = np.array([[1.0, 0.0], [0.0, -1.0]])
+        with pytest.raises(DesignError, match="inaccurate Riccati solution"):
+            lqr_checked(A, B1, np.eye(2), np.array([[1.0]]))

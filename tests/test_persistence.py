@@ -1,0 +1,288 @@
+"""Saved designs (modalctl.persistence) and reproducibility.
+
+Bad files (truncated, corrupted, edited, missing entries, wrong shapes,
+newer formats) are covered row by row in tests/test_errors.py; this file
+checks that good files round-trip bit for bit, that ``verify=True`` accepts
+them and catches a design that does not reproduce, and that seeded results
+are the same on every run.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import warnings
+import zipfile
+
+import numpy as np
+import pytest
+import scipy.sparse as sps
+
+import modalctl as mc
+from modalctl.persistence import FORMAT_NAME, FORMAT_VERSION, _write_archive
+
+
+def six_imsc():
+    return mc.imsc(mc.examples.six_story(), 2, [57.2, 1.0], 2.0)
+
+
+def six_mimsc():
+    return mc.mimsc(mc.examples.six_story(), 1, 1e5, 1e5, 0.1)
+
+
+def partial_mimsc():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mc.SpilloverWarning)
+        return mc.mimsc(mc.examples.six_story(actuators=[0, 3, 5]), [0, 1],
+                        [1e5, 2e5], 1e5, 0.1, method="lqr")
+
+
+def ucla_weighted_lqr():
+    return mc.imsc(mc.examples.ucla_math_science(), 3, [[2.0, 0.5], [0.5, 1.0]],
+                   [1.0, 2.0, 3.0], allocation="weighted",
+                   weight=np.diag([1.0, 2.0, 3.0, 4.0, 5.0]), method="lqr")
+
+
+def explicit_c_mass_normalized():
+    M = np.diag([2.0e5, 1.5e5, 1.0e5])
+    K = 1e8 * np.array([[3.0, -1.5, 0.0], [-1.5, 2.5, -1.0], [0.0, -1.0, 1.0]])
+    C = 1e-3 * K + 0.05 * M
+    s = mc.Structure(M, K, C=C, D=mc.interstory_actuators(3), r=[1.0, 1.0, 0.5],
+                     dof_names=["ground floor", "first", "roof"],
+                     actuator_names=["brace 1", "brace 2", "brace 3"], name="frame")
+    return mc.imsc(s, [0, 2], [1.0, 1.0], 1e-6, allocation="mass",
+                   normalization="mass")
+
+
+def from_truncated_modal_model():
+    b = mc.shear_building(np.linspace(3e5, 2e5, 8), np.linspace(4e8, 2e8, 8),
+                          damping=mc.rayleigh_damping(0.02), actuators=[0, 4, 7])
+    mm = mc.modal_analysis(b, 4, "max")
+    return mc.imsc(mm, [0, 1], [1.0, 0.5], 1e-3)
+
+
+def large_sparse():
+    b = mc.shear_building(1e5, 1e8, n=2500, damping=mc.modal_damping(0.02),
+                          actuators=[999, 1999, 2499])
+    assert b.is_sparse
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mc.SpilloverWarning)
+        return mc.mimsc(b, [0, 1], 1e5, 1e5, 0.1)
+
+
+DESIGNS = {f.__name__: f for f in (six_imsc, six_mimsc, partial_mimsc,
+                                   ucla_weighted_lqr, explicit_c_mass_normalized,
+                                   from_truncated_modal_model, large_sparse)}
+
+
+def same_matrix(a, b) -> bool:
+    if sps.issparse(a) or sps.issparse(b):
+        return (sps.issparse(a) and sps.issparse(b) and a.shape == b.shape
+                and np.array_equal(a.toarray(), b.toarray()))
+    return np.array_equal(a, b) and np.asarray(a).dtype == np.asarray(b).dtype
+
+
+def assert_identical(c, c2):
+    s, s2 = c.structure, c2.structure
+    for name in ("M", "K", "D", "r"):
+        assert same_matrix(getattr(s, name), getattr(s2, name)), f"structure.{name}"
+    # the explicit C (a damping specification's C would need all n modes)
+    assert (s.C_given is None and s2.C_given is None) or \
+        same_matrix(s.C_given, s2.C_given)
+    assert (s.dof_names, s.actuator_names, s.name) == \
+        (s2.dof_names, s2.actuator_names, s2.name)
+    assert repr(s.damping) == repr(s2.damping)
+    mm, mm2 = c.modal_model, c2.modal_model
+    for name in ("omega", "xi", "Phi", "m_star", "k_star", "c_star", "C_modal",
+                 "participation", "effective_mass"):
+        assert np.array_equal(getattr(mm, name), getattr(mm2, name)), f"modal.{name}"
+    assert mm.normalization == mm2.normalization
+    assert mm.damping_coupling == mm2.damping_coupling
+    for name in ("g1", "g2", "P", "Q", "R", "G1", "G2", "modal_filter"):
+        assert np.array_equal(getattr(c, name), getattr(c2, name)), name
+    for name in ("s", "d"):
+        a, b = getattr(c, name), getattr(c2, name)
+        assert (a is None and b is None) or np.array_equal(a, b), name
+    assert (c.kind, c.modes, c.design) == (c2.kind, c2.modes, c2.design)
+    assert c.spillover_index == c2.spillover_index
+    assert c.riccati_residual == c2.riccati_residual
+    assert np.array_equal(c.closed_loop_poles, c2.closed_loop_poles)
+
+
+@pytest.mark.parametrize("name", sorted(DESIGNS))
+def test_round_trip_is_bit_for_bit(name, tmp_path):
+    c = DESIGNS[name]()
+    path = c.save(tmp_path / "design.npz")
+    assert path == tmp_path / "design.npz" and path.is_file()
+    c2 = mc.load_controller(path)
+    assert_identical(c, c2)
+    # the loaded design saves to the same arrays again
+    c2.save(tmp_path / "again.npz")
+    with np.load(path) as a, np.load(tmp_path / "again.npz") as b:
+        assert sorted(a.files) == sorted(b.files)
+        for key in a.files:
+            if key != "meta":  # meta holds the same content; compare parsed
+                assert np.array_equal(a[key], b[key]), key
+        assert json.loads(str(a["meta"])) == json.loads(str(b["meta"]))
+
+
+@pytest.mark.parametrize("name", sorted(DESIGNS))
+def test_verify_accepts_a_good_file(name, tmp_path):
+    c = DESIGNS[name]()
+    c2 = mc.load_controller(mc.save_controller(c, tmp_path / "d.npz"), verify=True)
+    assert np.array_equal(c.g1, c2.g1)
+
+
+def test_physical_gain_and_closed_loop_survive(tmp_path):
+    c = six_mimsc()
+    c2 = mc.load_controller(c.save(tmp_path / "d.npz"))
+    assert np.array_equal(c.K, c2.K)
+    A = np.asarray(mc.closed_loop(c.structure, c).A)
+    A2 = np.asarray(mc.closed_loop(c2.structure, c2).A)
+    assert np.array_equal(A, A2)
+    # the paper's Example 2 value, recomputed on the reloaded design
+    assert c2.s[0] == pytest.approx(8730.37, rel=1e-6), \
+        f"s1 = {c2.s[0]:.6g}, expected 8730.37 (paper 8.725e3)"
+
+
+def test_archive_is_open_and_unpickled(tmp_path):
+    path = six_mimsc().save(tmp_path / "d.npz")
+    with zipfile.ZipFile(path) as zf:
+        names = zf.namelist()
+        assert all(n.endswith(".npy") for n in names)
+        for n in names:
+            header = zf.read(n)[:256].decode("latin1")
+            assert "'descr': '|O'" not in header, f"{n} holds Python objects"
+    with np.load(path, allow_pickle=False) as z:
+        assert str(z["format"]) == FORMAT_NAME
+        assert int(z["format_version"]) == FORMAT_VERSION
+        assert str(z["modalctl_version"]) == mc.__version__
+        assert re.fullmatch(r"[0-9a-f]{64}", str(z["checksum"]))
+        meta = json.loads(str(z["meta"]))
+    assert meta["written_with"] == mc.versions()
+    design = meta["design"]
+    for key in ("method", "Q1", "Q2", "R1", "allocation", "normalization",
+                "modes", "strict"):
+        assert key in design, key
+
+
+def test_save_overwrites_and_leaves_no_temporary_file(tmp_path):
+    path = tmp_path / "d.npz"
+    six_imsc().save(path)
+    c = six_mimsc()
+    mc.save_controller(c, str(path))
+    assert mc.load_controller(path).kind == "MIMSC"
+    assert [p.name for p in tmp_path.iterdir()] == ["d.npz"]
+
+
+def test_save_does_not_add_a_suffix(tmp_path):
+    path = six_imsc().save(tmp_path / "design.modalctl")
+    assert path.name == "design.modalctl"
+    assert mc.load_controller(path).kind == "IMSC"
+
+
+@pytest.mark.parametrize("n", [1500, 2500])
+def test_identity_D_is_stored_compactly(tmp_path, n):
+    # D = I for n DOFs is 8 n^2 bytes dense; stored as CSR it is O(n)
+    b = mc.shear_building(1e5, 1e8, n=n, damping=mc.modal_damping(0.02),
+                          sparse=True)
+    c = mc.imsc(mc.modal_analysis(b, 2), 2, [1.0, 1.0], 1e-6)
+    path = c.save(tmp_path / "d.npz")
+    assert path.stat().st_size < 1e6
+    D = mc.load_controller(path).structure.D
+    assert sps.issparse(D) == sps.issparse(b.D) and same_matrix(D, b.D)
+
+
+def tamper(path, edit):
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files if k != "checksum"}
+    edit(arrays)
+    _write_archive(path, arrays)
+
+
+@pytest.mark.parametrize("key, change, what", [
+    ("controller.P", lambda a: a * (1 + 1e-6), "P differs"),
+    ("controller.s", lambda a: a * (1 + 1e-6), "s differs"),
+    ("modal.omega", lambda a: a * (1 + 1e-6), "not an eigenvector"),
+    ("modal.m_star", lambda a: a * (1 + 1e-6), "m_star differs"),
+])
+def test_verify_catches_a_design_that_does_not_reproduce(tmp_path, key, change, what):
+    path = six_mimsc().save(tmp_path / "d.npz")
+    tamper(path, lambda arrays: arrays.update({key: change(arrays[key])}))
+    mc.load_controller(path)  # consistent checksum: loads without verify
+    with pytest.raises(mc.SavedDesignError, match=what):
+        mc.load_controller(path, verify=True)
+
+
+def test_verify_catches_modes_that_are_not_the_lowest(tmp_path):
+    # store modes 1.. as if they were 0..: still eigenpairs, wrong frequencies
+    b = mc.examples.six_story()
+    c = mc.imsc(mc.modal_analysis(b, 3), [0], [1.0, 1.0], 1.0)
+    path = c.save(tmp_path / "d.npz")
+    full = mc.modal_analysis(b)
+
+    def shift(arrays):
+        for name in ("omega", "xi", "Phi", "m_star", "k_star", "c_star",
+                     "participation", "effective_mass"):
+            value = getattr(full, name)
+            arrays[f"modal.{name}"] = np.ascontiguousarray(
+                value[:, 1:4] if value.ndim == 2 else value[1:4])
+        arrays["modal.C_modal"] = np.diag(full.c_star[1:4])
+    tamper(path, shift)
+    with pytest.raises(mc.SavedDesignError, match="omega\\^2 of mode 0"):
+        mc.load_controller(path, verify=True)
+
+
+# ---------------------------------------------------------------------------
+# reproducibility
+
+
+def test_versions():
+    v = mc.versions()
+    assert set(v) == {"modalctl", "python", "python-control", "slycot", "numpy",
+                      "scipy"}
+    import control
+    import scipy
+    assert v["modalctl"] == mc.__version__
+    assert v["numpy"] == np.__version__
+    assert v["scipy"] == scipy.__version__
+    assert v["python-control"] == control.__version__
+    assert all(isinstance(x, str) and x for x in v.values())
+
+
+def test_same_seed_same_noise():
+    a = mc.band_limited_white_noise(0.0159, 10.0, 20.0, 0.01, seed=7)
+    b = mc.band_limited_white_noise(0.0159, 10.0, 20.0, 0.01, seed=7)
+    c = mc.band_limited_white_noise(0.0159, 10.0, 20.0, 0.01, seed=8)
+    assert np.array_equal(a.acceleration, b.acceleration)
+    assert a.source == b.source
+    assert not np.array_equal(a.acceleration, c.acceleration)
+
+
+def test_same_seed_same_kanai_tajimi_and_near_fault():
+    a = mc.kanai_tajimi(0.01, 10.0, 0.01, seed=3, envelope=(1.0, 4.0, 0.5))
+    b = mc.kanai_tajimi(0.01, 10.0, 0.01, seed=3, envelope=(1.0, 4.0, 0.5))
+    assert np.array_equal(a.acceleration, b.acceleration)
+    assert np.array_equal(mc.near_fault_substitute().acceleration,
+                          mc.near_fault_substitute().acceleration)
+
+
+def test_same_inputs_same_simulation():
+    b = mc.examples.six_story()
+    c = mc.mimsc(b, 1, 1e5, 1e5, 0.1)
+    cl = mc.closed_loop(b, c)
+    runs = [mc.simulate(cl, mc.band_limited_white_noise(0.0159, 10.0, 5.0, 0.01,
+                                                        seed=11))
+            for _ in range(2)]
+    assert runs[0].labels == runs[1].labels
+    for label in runs[0].labels:
+        assert np.array_equal(runs[0][label], runs[1][label]), label
+    assert np.array_equal(runs[0].time, runs[1].time)
+
+
+def test_same_inputs_same_design():
+    a, b = six_mimsc(), six_mimsc()
+    for name in ("g1", "g2", "P", "s", "d"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    a, b = ucla_weighted_lqr(), ucla_weighted_lqr()
+    assert np.array_equal(a.G1, b.G1) and np.array_equal(a.G2, b.G2)

@@ -1,0 +1,206 @@
+"""The main job: `modalctl reproduce` writes a complete report; report helpers."""
+
+import contextlib
+import io
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import control
+import pytest
+
+import modalctl
+from modalctl import cli, report
+
+ROOT = Path(__file__).resolve().parents[1]
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def console_script() -> Path | None:
+    """The installed ``modalctl`` command of this interpreter's environment."""
+    path = Path(sys.executable).parent / "modalctl"
+    return path if path.is_file() else None
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    """One run of the console command's main(), as a user would type it.
+
+    The installed console script runs the same command at the same time in
+    a subprocess (checked by `test_console_script_reproduce`), so the two
+    runs share the wall-clock time.
+    """
+    out = tmp_path_factory.mktemp("report")
+    script = console_script()
+    proc = None
+    if script is not None:
+        sub_out = tmp_path_factory.mktemp("report_subprocess")
+        proc = subprocess.Popen([str(script), "reproduce", "--out", str(sub_out),
+                                 "--seeds", "1", "--quiet"], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True,
+                                env={**os.environ, "MPLBACKEND": "Agg"})
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        status = cli.main(["reproduce", "--out", str(out), "--seeds", "2"])
+    assert status == 0, err.getvalue()
+    md = (out / "report.md").read_text(encoding="utf-8")
+    html = (out / "report.html").read_text(encoding="utf-8")
+    sub = None
+    if proc is not None:
+        stdout, stderr = proc.communicate(timeout=300)
+        sub = (sub_out, proc.returncode, stdout, stderr)
+    return out, md, html, err.getvalue(), sub
+
+
+def test_console_script_reproduce(reproduced):
+    sub = reproduced[4]
+    if sub is None:
+        pytest.skip("the modalctl console script is not installed in this environment")
+    out, status, stdout, stderr = sub
+    assert status == 0, stderr
+    assert stderr == "", "--quiet prints no progress"
+    assert stdout.split() == [str(out / "report.md"), str(out / "report.html")]
+    md = (out / "report.md").read_text(encoding="utf-8")
+    assert row(md, "s_1 (N/m)")[1:3] == ["8725", "8730"]
+    for rel in re.findall(r"\((figures/[^)]+\.png)\)", md):
+        assert (out / rel).read_bytes()[:8] == PNG
+
+
+def row(md: str, quantity: str) -> list[str]:
+    """The cells of the markdown table row that starts with `quantity`."""
+    for line in md.splitlines():
+        if line.startswith(f"| {quantity} |"):
+            return [c.strip() for c in line.strip("|").split("|")]
+    raise AssertionError(f"no row {quantity!r} in report.md")
+
+
+def test_report_files_and_figures(reproduced):
+    out, md, html = reproduced[:3]
+    figures = re.findall(r"!\[[^\]]*\]\((figures/[^)]+\.png)\)", md)
+    assert len(figures) >= 11
+    names = {Path(f).stem for f in figures}
+    for needed in ("six_story_time_histories", "six_story_higher_modes",
+                   "six_story_bode", "six_story_pole_zero", "six_story_ground_motion",
+                   "ucla_ground_motion", "ucla_roof_xi1", "ucla_bode"):
+        assert needed in names, f"figure {needed} missing from the report"
+    for rel in figures:
+        data = (out / rel).read_bytes()
+        assert data[:8] == PNG and len(data) > 1000, f"{rel} is not a PNG"
+    # every figure on disk is in the report, and the HTML embeds each one
+    assert sorted(p.name for p in (out / "figures").iterdir()) == sorted(
+        Path(f).name for f in figures)
+    assert html.count("src='data:image/png;base64,iVBOR") == len(figures)
+    assert "figures/" not in re.sub(r"<figcaption>.*?</figcaption>", "", html)
+
+
+def test_report_example_2_gains_beside_the_paper(reproduced):
+    md = reproduced[1]
+    # paper 8.725e3, computed 8730.37 (Eq. 51's missing factor 2 restored)
+    assert row(md, "s_1 (N/m)")[:4] == ["s_1 (N/m)", "8725", "8730", "+0.06 %"]
+    assert row(md, "d_1 (N s/m)")[1:3] == ["5.396e5", "5.430e5"]
+    assert row(md, "G1[6] (N/m)")[1:3] == ["4805", "4807"]
+    assert row(md, "G2[2] (N s/m)")[1:3] == ["13912", "1.3997e5"]
+
+
+def test_report_appendix_a_and_example_1(reproduced):
+    md = reproduced[1]
+    assert row(md, "omega_1^2 (rad^2/s^2)")[1:3] == ["57.2", "57.26"]
+    assert row(md, "k_6* (1e9 N/m)")[1:3] == ["1.2836", "1.2840"]
+    assert row(md, "2 xi_6 omega_6 (1/s)")[1:3] == ["4.2261", "4.2667"]
+    assert row(md, "g1 (1/s^2)")[1:3] == ["0.2517", "0.2492"]
+    assert row(md, "beta")[1:3] == ["5.6881", "5.6777"]
+    # the spillover rows: increases are compared in percentage points
+    inc = row(md, "increase of var q_2 (%)")
+    assert inc[1] == "17.84" and inc[3].endswith("points")
+
+
+def test_report_ucla_tables(reproduced):
+    md = reproduced[1]
+    s1 = row(md, "s_1 (kN/m)")
+    assert s1[1] == "4718" and s1[2] == "4676", s1     # paper 4.718e3 kN/m
+    assert row(md, "T_2 (s)")[1:3] == ["0.2198", "0.2198"]
+    t2 = row(md, "xi1 = 1 %: uncontrolled (cm)")
+    assert t2[1] == "23.39"
+    assert float(t2[2]) > 5
+    assert "SUBSTITUTE" in md
+
+
+def test_report_table_1_and_frequency_domain(reproduced):
+    md = reproduced[1]
+    t1 = row(md, "max disp (cm)")
+    assert t1[1] == "8.88" and t1[4] == "3.36" and "±" in t1[5]
+    assert row(md, "reduction max disp (cm)")[6].endswith("points")
+    # H2 table: RMS of the roof displacement in cm for the three systems
+    rms = row(md, "z[5] RMS (cm)")
+    assert [float(x) for x in rms[1:]] == pytest.approx([9.561, 3.717, 2.868], abs=2e-3)
+    # the Lyapunov cross-check rows agree to round-off
+    for line in md.splitlines():
+        if "roof displacement z[5] variance" in line:
+            assert float(line.strip("|").split("|")[-1]) < 1e-8
+    assert "Closed-loop modes with MIMSC (Ex. 2)" in md
+    assert "Control effort on the same footing" in md
+
+
+def test_report_summary_errata_versions(reproduced):
+    out, md, html, progress = reproduced[:4]
+    assert md.index("## Summary") < md.index("## Appendix A")
+    assert row(md, "python-control")[1] == control.__version__
+    for pkg in ("modalctl", "numpy", "scipy", "slycot"):
+        row(md, pkg)
+    errata = ROOT / "docs" / "errata.md"
+    if errata.is_file():
+        first = errata.read_text().splitlines()[0].lstrip("# ")
+        assert f"## {first}" in md and first in html
+    lines = [s for s in progress.splitlines() if s.startswith("modalctl reproduce [")]
+    assert len(lines) >= 10, progress
+    assert "<table>" in html and "<h2>Summary</h2>" in html
+
+
+def test_report_table_objects():
+    t = report._comparison_table("x", "title", [
+        ("s_1 (N/m)", "8.725e3", 8730.37), ("gamma", "0.0044", 0.004352),
+        ("reduction (%)", "47.50", 93.57)])
+    assert t.row("s_1 (N/m)") == ("s_1 (N/m)", "8725", "8730", "+0.06 %")
+    assert t.row("gamma")[1:] == ("0.0044", "0.004352", "-1.09 %")
+    assert t.row("reduction (%)")[2:] == ("93.57", "+46.07 points")
+    with pytest.raises(KeyError, match="no row 'beta'"):
+        t.row("beta")
+    assert "| s_1 (N/m) | 8725 | 8730 | +0.06 % |" in t.to_markdown()
+    assert t.to_html().startswith("<table><caption>title</caption>")
+
+
+@pytest.mark.parametrize("x, sig, text", [
+    (8730.37, 4, "8730"), (5.42987e5, 4, "5.430e5"), (57.2587, 4, "57.26"),
+    (0.004352, 4, "0.004352"), (1.3e-12, 3, "1.30e-12"), (0.0, 4, "0"),
+    (float("inf"), 4, "inf"), (float("nan"), 4, "–"), (71610.0, 5, "71610")])
+def test_number_format(x, sig, text):
+    assert report._fmt(x, sig) == text
+
+
+@pytest.mark.parametrize("printed, digits", [
+    ("8.725e3", 4), ("0.0044", 2), ("71610", 5), ("57.2", 3), ("-1.0675", 5)])
+def test_significant_digits(printed, digits):
+    assert report._sig_digits(printed) == digits
+
+
+def test_markdown_to_html_subset():
+    text = ("# Title\n\nSome `code` and **bold**,\ncontinued.\n\n"
+            "| a | b |\n| --- | --- |\n| 1 | x \\| y |\n\n- one\n  more\n- two\n\n"
+            "```\nx < 1\n```\n")
+    out = report.markdown_to_html(text)
+    assert "<h1>Title</h1>" in out
+    assert "<p>Some <code>code</code> and <strong>bold</strong>, continued.</p>" in out
+    assert "<tr><th>a</th><th>b</th></tr><tr><td>1</td><td>x | y</td></tr>" in out
+    assert "<ul><li>one more</li><li>two</li></ul>" in out
+    assert "<pre><code>x &lt; 1</code></pre>" in out
+
+
+def test_reproduce_rejects_bad_arguments(tmp_path):
+    with pytest.raises(ValueError, match="seeds must be at least 1"):
+        modalctl.reproduce(tmp_path, seeds=0, progress=False)
+    with pytest.raises(TypeError, match="seeds must be an int"):
+        modalctl.reproduce(tmp_path, seeds=2.5, progress=False)
+    with pytest.raises(FileNotFoundError):
+        modalctl.reproduce(tmp_path, record=tmp_path / "none.AT2", progress=False)

@@ -1,0 +1,188 @@
+"""Tests of modalctl.spillover: control spillover into the uncontrolled modes."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import modalctl as mc
+from modalctl import examples
+from modalctl.exceptions import DesignError, SpilloverWarning
+
+S0 = 0.0159  # m^2/s^3, the paper's Example 1
+
+
+@pytest.fixture(scope="module")
+def six():
+    return examples.six_story()
+
+
+@pytest.fixture(scope="module")
+def nonuniform():
+    """The six-story building with floor masses 3.0e5 ... 4.0e5 kg."""
+    return mc.shear_building(np.linspace(3e5, 4e5, 6), 3.405e8,
+                             damping=mc.modal_damping(examples.SIX_STORY_DAMPING))
+
+
+@pytest.fixture(scope="module")
+def report_mimsc(six):
+    return mc.spillover(six, mc.mimsc(six, 1, 1e5, 1e5, 0.1), S0)
+
+
+@pytest.fixture(scope="module")
+def report_ex1(six):
+    return mc.spillover(six, mc.imsc(six, 1, Q=[[57.2, 0], [0, 1]], R=2.0), S0)
+
+
+@pytest.fixture(scope="module")
+def report_nonuniform(nonuniform):
+    return mc.spillover(nonuniform, mc.imsc(nonuniform, 1, Q=[[57.2, 0], [0, 1]], R=2.0), S0)
+
+
+class TestNoSpillover:
+    def test_mimsc_identity_D(self, report_mimsc):
+        r = report_mimsc
+        assert r.kind == "MIMSC" and r.controlled == (0,) and r.uncontrolled == (1, 2, 3, 4, 5)
+        scale1, scale2 = np.abs(r.HcG1).max(), np.abs(r.HcG2).max()
+        assert np.abs(r.HrG1).max() < 1e-12 * scale1
+        assert np.abs(r.HrG2).max() < 1e-12 * scale2
+        assert r.relative_G1 < 1e-12 and r.relative_G2 < 1e-12
+        np.testing.assert_allclose(r.HcG1, [[8730.365]], rtol=1e-6)  # s1
+        for key in ("q", "dq", "ddq"):
+            np.testing.assert_allclose(r.change_pct[key], 0.0, atol=1e-8)
+
+    def test_imsc_example_1(self, report_ex1):
+        """IMSC (valid pseudo-inverse, D = I, uniform masses) has no spillover at all.
+
+        The minimum-norm allocation is then P = M phi_1, and
+        L_r P = M_r*^-1 Phi_r^T M phi_1 = 0 by orthogonality: the control force
+        does not reach modes 2-6. The paper's Example 1 reports the mode-2
+        variances rising by 17.84 % (q), 11.86 % (q') and 4.22 % (q''): they
+        rest on Eq. (7), (L_c^T L_c)^-1 L_c^T, which does not exist for m > R
+        (L_c^T L_c is singular), and on lambda_i of Eq. (26a) with the
+        singular (phi_1 phi_1^T)^-1. Read as (phi_1^T phi_1)^-1, lambda_i =
+        phi_i^T phi_1 = 0. The printed 'without control' variance
+        2.8227e-6 is not the base-excitation value (8.07e-5) either.
+        """
+        r = report_ex1
+        np.testing.assert_allclose(r.lam, 0.0, atol=1e-14)
+        assert r.relative_G1 < 1e-12 and r.spillover_index < 1e-12
+        for key, paper in (("q", 17.84), ("dq", 11.86), ("ddq", 4.22)):
+            got = r.change_pct[key][0]
+            assert abs(got) < 1e-8, f"mode-2 {key} variance change {got:.3g} %, paper {paper} %"
+        assert r.var_q["without"][0] == pytest.approx(8.0722e-5, rel=1e-4), \
+            f"var q2 {r.var_q['without'][0]:.5g}, paper 2.8227e-6"
+
+    def test_uncontrolled_variance_closed_form(self, report_ex1, six):
+        """An uncontrolled mode under white a_g: sigma_q^2 = pi S0 Gamma^2 / (2 xi w^3)."""
+        mm = mc.modal_analysis(six)
+        i = np.array(report_ex1.uncontrolled)
+        g2, xi, w = mm.participation[i] ** 2, mm.xi[i], mm.omega[i]
+        np.testing.assert_allclose(report_ex1.var_q["without"],
+                                   np.pi * S0 * g2 / (2 * xi * w ** 3), rtol=1e-10)
+        np.testing.assert_allclose(report_ex1.var_dq["without"],
+                                   np.pi * S0 * g2 / (2 * xi * w), rtol=1e-10)
+
+
+class TestSpillover:
+    def test_nonuniform_masses(self, report_nonuniform):
+        r = report_nonuniform
+        assert r.spillover_index > 1e-2 and r.relative_G1 > 1e-2
+        assert np.abs(r.lam).max() > 1e-2
+        assert np.abs(r.change_pct["q"]).max() > 1e-2
+        np.testing.assert_allclose(r.relative_G1, r.relative_G2, rtol=1e-12)
+
+    def test_fewer_actuators(self):
+        b = examples.six_story(actuators=[0, 2, 5])
+        r = mc.spillover(b, mc.imsc(b, 2, Q=[[57.2, 0], [0, 1]], R=2.0), S0)
+        assert r.relative_G1 > 0.5
+        assert r.change_pct["q"][-1] > 10.0  # mode 6 displacement variance +25 %
+        assert r.lam.shape == (4, 2)
+        assert len(r.rows()) == 4 and r.rows()[0]["mode"] == 3
+
+    def test_lambda_definition(self, report_nonuniform, nonuniform):
+        """Lambda = L_r P: V_r = Lambda V_c (Eq. 11)."""
+        c = mc.imsc(nonuniform, 1, Q=[[57.2, 0], [0, 1]], R=2.0)
+        mm = c.modal_model
+        Lr = mm.Phi[:, 1:].T @ nonuniform.D / mm.m_star[1:, None]
+        np.testing.assert_allclose(report_nonuniform.lam, Lr @ c.P, rtol=1e-12)
+        np.testing.assert_allclose(report_nonuniform.HrG1,
+                                   mm.Phi[:, 1:].T @ nonuniform.D @ c.G1, rtol=1e-12)
+
+    @pytest.mark.parametrize("fixture", ["report_nonuniform", "report_ex1"])
+    def test_lyapunov_equals_psd_integration(self, fixture, request):
+        r = request.getfixturevalue(fixture)
+        for key in ("with", "without"):
+            np.testing.assert_allclose(r.psd_var_q[key], r.var_q[key], rtol=1e-7)
+            np.testing.assert_allclose(r.psd_var_dq[key], r.var_dq[key], rtol=1e-7)
+        # The control-only part may vanish: compare on the scale of the total.
+        np.testing.assert_allclose(r.psd_var_q["control_only"], r.var_q["control_only"],
+                                   rtol=1e-7, atol=1e-7 * r.var_q["with"].max())
+        assert np.all(r.var_ddq["with"] > 0)
+
+    def test_band_limit_and_intensity(self, six, report_ex1):
+        """Variances scale with S0; only the acceleration's depends on the band."""
+        c = mc.imsc(six, 1, Q=[[57.2, 0], [0, 1]], R=2.0)
+        other = mc.spillover(six, c, 2 * S0, f_max=5.0)
+        assert other.omega_u == pytest.approx(2 * np.pi * 5.0)
+        np.testing.assert_allclose(other.var_q["without"], 2 * report_ex1.var_q["without"],
+                                   rtol=1e-12)
+        np.testing.assert_allclose(other.var_dq["with"], 2 * report_ex1.var_dq["with"],
+                                   rtol=1e-12)
+        # Modes 2-6 (3.5-9.7 Hz) lose most of their acceleration above 5 Hz.
+        assert np.all(other.var_ddq["without"] / 2 < report_ex1.var_ddq["without"])
+
+    def test_mimsc_fewer_actuators_warns(self):
+        b = examples.six_story(actuators=mc.floor_actuators(6, [0, 2, 5]))
+        with pytest.warns(SpilloverWarning, match=r"leaves a spillover index of 0\.97"):
+            c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+        with pytest.raises(DesignError, match="cannot eliminate spillover"):
+            mc.mimsc(b, 2, 1e5, 1e5, 0.1, strict=True)
+        r = mc.spillover(b, c)
+        assert r.spillover_index == pytest.approx(c.spillover_index)
+        assert r.relative_G1 > 0.1
+
+    def test_repr(self, report_nonuniform):
+        text = repr(report_nonuniform)
+        assert text.startswith("SpilloverReport(IMSC") and "S0 = 0.0159" in text
+        assert "<table>" in report_nonuniform._repr_html_()
+
+
+class TestIMSCEqualsMIMSC:
+    def test_square_allocation(self):
+        """m = R: both allocations are the unique inverse of L_c.
+
+        MIMSC weighs mode j's force with R_j = R1 m_j*, so
+        imsc(Q = diag(Q1, Q2), R = R1 m_j*) is the same design.
+        """
+        b = mc.shear_building(np.linspace(3e5, 4e5, 6), 3.405e8,
+                              damping=mc.modal_damping(0.02), actuators=[1, 4])
+        with pytest.warns(SpilloverWarning):
+            cm = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+        mstar = cm.modal_model.m_star[:2]
+        ci = mc.imsc(b, 2, Q=np.diag([1e5, 1e5]), R=0.1 * mstar)
+        for a, x in ((ci.G1, cm.G1), (ci.G2, cm.G2), (ci.P, cm.P)):
+            np.testing.assert_allclose(a, x, rtol=1e-10, atol=1e-10 * np.abs(x).max())
+        assert ci.spillover_index == pytest.approx(cm.spillover_index, rel=1e-10)
+        ri, rm = mc.spillover(b, ci), mc.spillover(b, cm)
+        np.testing.assert_allclose(ri.var_q["with"], rm.var_q["with"], rtol=1e-9)
+
+
+class TestErrors:
+    def test_arguments(self, six):
+        c = mc.mimsc(six, 1, 1e5, 1e5, 0.1)
+        with pytest.raises(ValueError, match=r"designed for n=6, m=6; the structure has "
+                                             r"n=5, m=5"):
+            mc.spillover(mc.shear_building(1e5, 1e8, n=5), c)
+        with pytest.raises(ValueError, match=r"the structure has n=6, m=1"):
+            mc.spillover(examples.six_story(actuators=[0]), c)
+        with pytest.raises(TypeError, match="controller must be a ModalController"):
+            mc.spillover(six, c.K)
+        with pytest.raises(TypeError, match="structure must be a modalctl.Structure"):
+            mc.spillover(c.modal_model, c)
+        with pytest.raises(ValueError, match="S0 must be > 0"):
+            mc.spillover(six, c, 0.0)
+        with pytest.raises(ValueError, match="f_max must be > 0"):
+            mc.spillover(six, c, f_max=-1.0)
+        with pytest.raises(ValueError, match="S0 must be finite"):
+            mc.spillover(six, c, np.nan)
