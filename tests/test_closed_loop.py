@@ -168,6 +168,5 @@ class TestClosedLoop:
             mc.closed_loop(six, c.K)
         with pytest.raises(TypeError, match="structure must be a modalctl.Structure"):
             mc.closed_loop(c, c)
-        with pytest.raises(ValueError, match="method must be 'auto', 'interconnect' or "
-                                             "'direct'"):
-            mc.closed_loop(six, c, method="modal")
+        with pytest.raises(ValueError, match="method must be one of"):
+            mc.closed_loop(six, c, method="lyapunov")
