@@ -96,7 +96,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         raise TypeError(f"controller must be a ModalController (from imsc or "
                         f"mimsc) or None, got {type(controller).__name__}")
     if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        raise ValueError(f"method must be one of 'auto', 'statespace', "
+                         f"'interconnect', 'direct' or 'modal', got {method!r}")
     n, m = structure.n, structure.m
     from .modal_closed_loop import MODAL_LIMIT, modal_closed_loop
     if method == "auto":

@@ -83,19 +83,25 @@ class _MassSolver:
 
     def __init__(self, M):
         self.sparse = sps.issparse(M)
+        self.inv_diag = None
         if self.sparse:
             diag = M.diagonal()
             if (M - sps.diags(diag)).count_nonzero() == 0:
                 self.inv_diag = 1.0 / diag
                 self.lu = None
             else:
-                self.inv_diag = None
                 self.lu = spla.splu(sps.csc_matrix(M))
         else:
-            self.fac = sla.cho_factor(np.asarray(M))
+            M = np.asarray(M)
+            diag = np.diag(M)
+            if np.count_nonzero(M) == np.count_nonzero(diag):
+                # Lumped (diagonal) mass: no O(n^3) Cholesky factorisation.
+                self.inv_diag = 1.0 / diag
+            else:
+                self.fac = sla.cho_factor(M)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        if not self.sparse:
+        if not self.sparse and self.inv_diag is None:
             return sla.cho_solve(self.fac, b)
         if self.inv_diag is not None:
             return b * (self.inv_diag[:, None] if b.ndim == 2 else self.inv_diag)

@@ -24,6 +24,15 @@ result here is computed from that structure, exactly:
 - frequency responses by modal superposition, vectorised over frequency
   and mode.
 
+The controlled modes (with any uncontrolled mode whose poles nearly
+coincide with theirs) form a small dense core; every other mode is a 2x2
+block driven by the core. The exact change of variables w_i = x_i -
+Y_i x_core, Y_i from a Sylvester equation solved for all modes at once,
+leaves each w_i driven by a_g alone, so that time histories and
+covariances need no coupled recursion. The controller enters only through
+its factored gains (P, g1, g2 and the R x n modal filter): no n x n or
+m x 2n matrix is formed.
+
 `ModalClosedLoop` is what `closed_loop(..., method="modal")` returns, and
 what ``method="auto"`` returns above `MODAL_LIMIT` DOFs.
 """
@@ -68,6 +77,11 @@ SELECTION_RTOL = 1e-8
 # pole of the dense core (the controlled modes) is moved into the core: the
 # Sylvester solution that decouples it would otherwise be ill-conditioned.
 SEPARATION_RTOL = 1e-3
+
+# The pairwise covariance terms use separable (matrix-product) forms when
+# every 2x2 mode has c^2 / a = 4 xi^2 at least this (xi >= 1e-3): their
+# cancellation then costs at most ~1e-10 relative.
+SEPARABLE_MIN_C2A = 4e-6
 
 # to_statespace forms dense 2N x 2N matrices: refused above this many modes.
 STATESPACE_LIMIT = 2500
@@ -370,25 +384,20 @@ class ModalClosedLoop:
         labels = self.resolve_outputs(outputs)
         C_core, Cdq, Cdv, dg = self._split_rows(labels)
         p = self._parts
-        nt = t.size
         Y = np.outer(dg, ag)
-        # The dense core: one augmented matrix exponential (as python-control).
         A_core, b_core = p["A_core"], p["b_core"]
-        nc2 = A_core.shape[0]
-        if nc2:
-            Ad, B0, B1 = _foh(A_core, b_core, dt)
         Yd, beta = self._decoupling
         nd = beta.shape[0]
         if nd:
             drv = p["drv"]
             Phi_d, G0, G1 = _foh_companion(p["a"][drv], p["c"][drv], beta, dt)
             C_core = C_core + Cdq @ Yd[:, 0, :] + Cdv @ Yd[:, 1, :]
-        if nc2:
-            Xc = _dense_recursion(Ad, B0, B1, ag)
-            Y += C_core @ Xc
-        if nd:
-            Wq, Wv = _companion_recursion(Phi_d, G0, G1, ag)
-            Y += Cdq @ Wq + Cdv @ Wv
+            Y += _simulate(_CompanionStep(Phi_d), G0.T.reshape(-1),
+                           G1.T.reshape(-1), np.hstack([Cdq, Cdv]), ag)
+        if A_core.shape[0]:
+            # The dense core: one augmented exponential, as python-control.
+            Ad, B0, B1 = _foh(A_core, b_core, dt)
+            Y += _simulate(_DenseStep(Ad), B0, B1, C_core, ag)
         return Y, labels
 
     # ------------------------------------------------------------------
@@ -410,7 +419,8 @@ class ModalClosedLoop:
         -------
         FrequencyResponseData
             Input ``ag``, the chosen outputs; ``.complex`` has shape
-            (n_outputs, 1, n_freq) (output unit per m/s^2).
+            (n_outputs, 1, n_freq) (output unit per m/s^2), squeezed to
+            (n_freq,) for a single output as python-control does.
 
         Raises
         ------
@@ -423,8 +433,9 @@ class ModalClosedLoop:
         >>> b = modalctl.examples.six_story()
         >>> cl = modalctl.closed_loop(b, modalctl.imsc(b, 1, (57.2, 1), 2.0),
         ...                           method="modal")
-        >>> cl.frequency_response(np.logspace(0, 2, 50), "z[5]").complex.shape
-        (1, 1, 50)
+        >>> w = np.logspace(0, 2, 50)
+        >>> cl.frequency_response(w, ["z[5]", "drift[0]"]).complex.shape
+        (2, 1, 50)
         """
         w = np.atleast_1d(np.asarray(omega, dtype=float))
         if w.ndim != 1 or w.size == 0 or not np.all(np.isfinite(w)) \
@@ -447,11 +458,37 @@ class ModalClosedLoop:
             H += Xc @ C_core.T
         drv = p["drv"]
         if drv.size:
-            # x_i = (sI - A_i)^-1 (b_i + E_i x_core): q_i = f_i / (s^2 + c s + a).
-            f = -p["gamma"][drv][None, :] + (Xc @ p["Ed"].T if nc2 else 0.0)
-            den = (s[:, None] + p["c"][drv]) * s[:, None] + p["a"][drv]
-            q = f / den
-            H += q @ Cdq.T + (q * s[:, None]) @ Cdv.T
+            # x_i = (sI - A_i)^-1 (b_i + E_i x_core): q_i = h_i f_i with
+            # h_i = 1 / (a_i - w^2 + i c_i w), f_i = -Gamma_i + Ed_i x_core.
+            h = np.empty((w.size, drv.size), dtype=complex)
+            np.subtract(p["a"][drv][None, :], (w * w)[:, None], out=h.real)
+            np.multiply(w[:, None], p["c"][drv][None, :], out=h.imag)
+            np.reciprocal(h, out=h)
+            g = -p["gamma"][drv][:, None]
+            # Spillover forcing Ed x_core = -W_d v with v = Gmap x_core, the
+            # R modal control forces (Ed has rank R, not 2 nc).
+            if nc2 and p["W"] is not None and np.any(p["Ed"]):
+                Wd, v = p["W"][drv], -(Xc @ p["Gmap"].T)
+            else:
+                Wd, v = np.zeros((drv.size, 0)), np.zeros((w.size, 0))
+            k, ne = Cdq.shape[0], Wd.shape[1]
+            if 2 * k * (1 + ne) <= drv.size:
+                # Few outputs: y = sum_i (Cq_i + s Cv_i) h_i f_i is one product
+                # of h with a right-hand matrix; s factors out of the Cv part.
+                cols = [Cdq.T * g, Cdv.T * g]
+                for j in range(ne):
+                    cols += [Cdq.T * Wd[:, j:j + 1], Cdv.T * Wd[:, j:j + 1]]
+                Z = h @ np.hstack(cols)
+                sc = s[:, None]
+                H += Z[:, :k] + sc * Z[:, k:2 * k]
+                for j in range(ne):
+                    lo = 2 * k * (j + 1)
+                    H += v[:, j:j + 1] * (Z[:, lo:lo + k] + sc * Z[:, lo + k:lo + 2 * k])
+            else:
+                h *= (v @ Wd.T + g.T) if ne else g.T
+                H += h @ Cdq.T
+                h *= s[:, None]
+                H += h @ Cdv.T
         return H.T, labels
 
     # ------------------------------------------------------------------
@@ -662,6 +699,8 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
     if controller is not None and not isinstance(controller, ModalController):
         raise TypeError(f"controller must be a ModalController (from imsc or "
                         f"mimsc) or None, got {type(controller).__name__}")
+    if name is not None and not isinstance(name, str):
+        raise TypeError(f"name must be a str, got {type(name).__name__}")
     if not isinstance(static_correction, (bool, np.bool_)):
         raise TypeError(f"static_correction must be True or False, got "
                         f"{static_correction!r}")
@@ -767,11 +806,14 @@ def _assemble(structure: Structure, controller, mm: ModalModel):
     parts.update(A_core=A_core, b_core=b_core, core_poles=core_poles,
                  core_idx=np.array(core, dtype=int), drv=drv,
                  driven=tuple(int(j) for j in drv))
-    if controller is not None and drv.size and core:
+    if controller is not None and core:
+        # The R modal control forces read from the core: v = Gmap x_core, and
+        # the spillover force on driven mode i is -W_i v (Ed = -W_d Gmap).
         Tk = parts["T"][:, core]
-        Wd = parts["W"][drv]
-        parts["Ed"] = -np.hstack([(Wd * parts["g1"]) @ Tk, (Wd * parts["g2"]) @ Tk])
+        parts["Gmap"] = np.hstack([parts["g1"][:, None] * Tk, parts["g2"][:, None] * Tk])
+        parts["Ed"] = -parts["W"][drv] @ parts["Gmap"]
     else:
+        parts["Gmap"] = np.zeros((0, 2 * len(core)))
         parts["Ed"] = np.zeros((drv.size, 2 * len(core)))
     return parts, coupling, tuple(core), resid
 
@@ -877,35 +919,73 @@ def _companion_sylvester(a: np.ndarray, c: np.ndarray, B: np.ndarray,
 def _pair_quadratic(a, c, beta, intensity, Cq, Cv) -> np.ndarray:
     """sum_ik C_i X_ik C_k^T over pairs of 2x2 modes, X_ik in closed form.
 
-    X_ik solves A_i X + X A_k^T + intensity beta_i beta_k^T = 0 (the
+    X_ik solves A_i X + X A_k^T + intensity beta_i beta_k^T = 0: the
     stationary cross-covariance of modes i and k driven by the same white
-    noise). Eliminating x21 and x22 leaves a 2x2 system in x11, x12 whose
-    determinant is that of the 4x4 Sylvester operator (non-zero for stable
-    modes); it is solved elementwise for all pairs, in row blocks that
-    bound the memory.
+    noise. Eliminating x21 = -q11 - x12 and x22 = a_k x11 + c_k x12 - q12
+    leaves 2x2 equations in x11, x12 whose determinant
+
+        det_ik = alpha (alpha - gamma c_k) + gamma^2 a_k,
+        alpha = a_k - a_i,  gamma = c_i + c_k,
+
+    is the Sylvester operator's (non-zero for stable modes). Only x11 and
+    x12 are formed, in row blocks that bound the memory. The numerators
+    (and det) are sums of 10, 8 (and 7) separable terms f(i) g(k), so each
+    is one thin matrix product; that sum cancels where a_i ~ a_k by up to
+    ~1 / (2 xi^2), so for modes with xi < 1e-3 the elementwise formulas
+    are used instead.
     """
     nd = a.size
-    out = np.zeros((Cq.shape[0], Cq.shape[0]))
+    b0, b1 = beta[:, 0], beta[:, 1]
+    u, v, one = b1 + c * b0, c * b1 + a * b0, np.ones(nd)
+    separable = bool(np.min(c * c / a) >= SEPARABLE_MIN_C2A)
+    r1 = [(b0, b1), (-u, b0)]
+    r2 = [(-u, b1), (-b0, v)]
+    m22 = [(one, a - c * c), (-a, one), (-c, c)]
+    gam = [(c, one), (one, c)]
+    alpha = [(one, a), (-a, one)]
+    gam_a = [(c, a), (one, c * a)]
+
+    def mul(P, Q, sign=1.0):
+        return [(sign * f1 * f2, g1 * g2) for f1, g1 in P for f2, g2 in Q]
+
+    def stack(terms):
+        return tuple(np.stack([t[i] for t in terms], axis=1) for i in (0, 1))
+
+    F11, G11 = stack(mul(r1, m22) + mul(gam, r2, -1.0))
+    F12, G12 = stack(mul(alpha, r2) + mul(gam_a, r1))
+    Fd, Gd = stack([(one, a * a), (-2 * a, a), (a * a, one), (c, a * c), (a * c, c),
+                    (a, c * c), (c * c, a)])
+    k = Cq.shape[0]
+    out = np.zeros((k, k))
+    Cva, Cvc = Cv * a, Cv * c
     step = max(1, int(2e6 // max(nd, 1)))
     ak, ck = a[None, :], c[None, :]
-    bk0, bk1 = beta[None, :, 0], beta[None, :, 1]
     for lo in range(0, nd, step):
         hi = min(nd, lo + step)
-        ai, ci = a[lo:hi, None], c[lo:hi, None]
-        bi0, bi1 = beta[lo:hi, None, 0], beta[lo:hi, None, 1]
-        q11, q12 = intensity * bi0 * bk0, intensity * bi0 * bk1
-        q21, q22 = intensity * bi1 * bk0, intensity * bi1 * bk1
-        alpha, gam = ak - ai, ci + ck
-        r1 = q12 - q21 - ci * q11
-        r2 = -q22 - gam * q12 - ak * q11
-        m22 = alpha - gam * ck
-        det = alpha * m22 + gam * gam * ak
-        x11 = (r1 * m22 - gam * r2) / det
-        x12 = (alpha * r2 + gam * ak * r1) / det
-        x21 = -q11 - x12
-        x22 = ak * x11 + ck * x12 - q12
-        Cqi, Cvi = Cq[:, lo:hi], Cv[:, lo:hi]
-        out += (Cqi @ x11 + Cvi @ x21) @ Cq.T + (Cqi @ x12 + Cvi @ x22) @ Cv.T
+        if separable:
+            det = Fd[lo:hi] @ Gd.T
+            X11, X12 = F11[lo:hi] @ G11.T, F12[lo:hi] @ G12.T
+        else:
+            ai, ci = a[lo:hi, None], c[lo:hi, None]
+            al, ga = ak - ai, ci + ck
+            det = al * (al - ga * ck) + ga * ga * ak
+            q = [np.outer(x[lo:hi], y) for x, y in ((b0, b0), (b0, b1), (b1, b0), (b1, b1))]
+            s1 = q[1] - q[2] - ci * q[0]
+            s2 = -q[3] - ga * q[1] - ak * q[0]
+            X11 = s1 * (al - ga * ck) - ga * s2
+            X12 = al * s2 + ga * ak * s1
+        np.reciprocal(det, out=det)
+        det *= intensity
+        L = np.vstack([Cq[:, lo:hi], Cv[:, lo:hi]])
+        X11 *= det
+        LX = L @ X11
+        out += LX[:k] @ Cq.T + LX[k:] @ Cva.T
+        X12 *= det
+        LX = L @ X12
+        out += LX[:k] @ Cv.T - LX[k:] @ Cq.T + LX[k:] @ Cvc.T
+    # The separable parts: -Cv q11 Cq^T - Cv q12 Cv^T.
+    vb0 = Cv @ b0
+    out -= intensity * (np.outer(vb0, Cq @ b0) + np.outer(vb0, Cv @ b1))
     return out
 
 
@@ -925,7 +1005,10 @@ def _foh(A: np.ndarray, b: np.ndarray, dt: float):
 
 
 def _foh_companion(a, c, beta, dt):
-    """FOH discretisation of every 2x2 mode w' = A_i w + beta_i u at once."""
+    """FOH discretisation of every 2x2 mode w' = A_i w + beta_i u at once.
+
+    Returns (Phi, G0, G1) of shapes (nd, 2, 2), (nd, 2), (nd, 2).
+    """
     nd = a.size
     Mx = np.zeros((nd, 4, 4))
     Mx[:, 0, 1] = dt
@@ -933,79 +1016,145 @@ def _foh_companion(a, c, beta, dt):
     Mx[:, 1, 1] = -c * dt
     Mx[:, :2, 2] = beta * dt
     Mx[:, 2, 3] = 1.0
-    E = sla.expm(Mx)
+    E = _expm_stack(Mx)
     B1 = E[:, :2, 3]
     return E[:, :2, :2], E[:, :2, 2] - B1, B1
 
 
-def _dense_recursion(Ad, B0, B1, u) -> np.ndarray:
-    """States (n x nt) of x[k+1] = Ad x[k] + B0 u[k] + B1 u[k+1], x[0] = 0."""
-    n, nt = Ad.shape[0], u.size
-    F = np.outer(u[:-1], B0) + np.outer(u[1:], B1)            # (nt-1) x n
-    X = np.zeros((nt, n))
-    AdT = Ad.T
-    for k in range(nt - 1):
-        X[k + 1] = X[k] @ AdT + F[k]
-    return X.T
+def _expm_stack(X: np.ndarray) -> np.ndarray:
+    """exp of every matrix of a stack (nd, p, p), vectorised over the stack.
 
-
-def _companion_recursion(Phi, G0, G1, u):
-    """(Wq, Wv), each nd x nt, for w[k+1] = Phi_i w[k] + G0_i u[k] + G1_i u[k+1].
-
-    One Python loop over time, vectorised over modes. The loop is
-    blocked: with s = ~sqrt(nt) the forcing summed over each block of s
-    steps and the block-start states (a recursion with Phi^s) take
-    2 s + nt / s vectorised steps instead of nt, which removes the Python
-    overhead for long records.
+    scipy.linalg.expm accepts a stack but runs one Pade approximation per
+    matrix in a Python loop (0.2 s for 1000 4x4 matrices); here: scaling
+    so that each ||X / 2^s||_inf <= 1/4, a degree-16 Taylor polynomial
+    (truncation error below 1e-26) by Horner's rule, then squaring, all
+    as stacked matmuls.
     """
-    nd, nt = Phi.shape[0], u.size
-    steps = nt - 1
-    f0 = np.outer(u[:-1], G0[:, 0]) + np.outer(u[1:], G1[:, 0])   # steps x nd
-    f1 = np.outer(u[:-1], G0[:, 1]) + np.outer(u[1:], G1[:, 1])
-    p00, p01, p10, p11 = Phi[:, 0, 0], Phi[:, 0, 1], Phi[:, 1, 0], Phi[:, 1, 1]
-    s = max(1, int(math.sqrt(steps / 2)))
-    nb = -(-steps // s)
-    pad = nb * s - steps
-    if pad:
-        f0 = np.vstack([f0, np.zeros((pad, nd))])
-        f1 = np.vstack([f1, np.zeros((pad, nd))])
-    f0 = f0.reshape(nb, s, nd)
-    f1 = f1.reshape(nb, s, nd)
-    # Forcing accumulated over each block: g <- Phi g + f, s steps (all blocks).
-    g0, g1 = np.zeros((nb, nd)), np.zeros((nb, nd))
+    nd, p, _ = X.shape
+    if nd == 0:
+        return np.zeros_like(X)
+    norm = np.abs(X).sum(axis=2).max(axis=1)
+    sq = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.25))).astype(int)
+    Xs = X / np.ldexp(1.0, sq)[:, None, None]
+    eye = np.broadcast_to(np.eye(p), X.shape)
+    E = eye.copy()
+    for k in range(16, 0, -1):
+        E = eye + (Xs @ E) / k
+    for r in range(int(sq.max(initial=0))):
+        more = sq > r
+        E[more] = E[more] @ E[more]
+    return E
+
+
+class _DenseStep:
+    """x -> Ad x for a stack of row states (the dense core)."""
+
+    def __init__(self, Ad: np.ndarray):
+        self.Ad = Ad
+
+    def apply(self, X):            # rows of (Ad x)^T
+        return X @ self.Ad.T
+
+    def rapply(self, R):           # rows of R Ad
+        return R @ self.Ad
+
+    def power(self, s: int) -> "_DenseStep":
+        return _DenseStep(np.linalg.matrix_power(self.Ad, s))
+
+
+class _CompanionStep:
+    """x -> Phi x for 2x2 blocks, states laid out as [q-parts, v-parts]."""
+
+    def __init__(self, Phi: np.ndarray):
+        self.Phi = Phi
+        self.p = Phi[:, 0, 0], Phi[:, 0, 1], Phi[:, 1, 0], Phi[:, 1, 1]
+        self.nd = Phi.shape[0]
+
+    def apply(self, X):
+        p00, p01, p10, p11 = self.p
+        x0, x1 = X[..., :self.nd], X[..., self.nd:]
+        return np.concatenate([p00 * x0 + p01 * x1, p10 * x0 + p11 * x1], axis=-1)
+
+    def rapply(self, R):
+        p00, p01, p10, p11 = self.p
+        r0, r1 = R[..., :self.nd], R[..., self.nd:]
+        return np.concatenate([r0 * p00 + r1 * p10, r0 * p01 + r1 * p11], axis=-1)
+
+    def power(self, s: int) -> "_CompanionStep":
+        result = np.broadcast_to(np.eye(2), self.Phi.shape).copy()
+        base, k = self.Phi.copy(), s
+        while k:                   # binary powering of every 2x2 block
+            if k & 1:
+                result = result @ base
+            base = base @ base
+            k >>= 1
+        return _CompanionStep(result)
+
+
+def _simulate(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
+              u: np.ndarray) -> np.ndarray:
+    """y = C x (k x nt) for x[j+1] = Phi x[j] + B0 u[j] + B1 u[j+1], x[0] = 0.
+
+    The time loop is blocked so that Python iterates ~2 sqrt(nt) times, not
+    nt: with blocks of s samples, the state at each block start follows
+    x_{b+1} = Phi^s x_b + g_b (g_b from the inputs of block b, one matrix
+    product for all blocks), and within a block the outputs are
+
+        y[bs + j] = C Phi^j x_b + sum_{l<j} C Phi^(j-1-l) (B0 u[bs+l] + B1 u[bs+l+1]),
+
+    a product with the Markov rows C Phi^j and a Toeplitz product with the
+    Markov parameters. With many outputs (s k > nt) the states of every
+    step are formed instead and y = C x. This is the same recursion as
+    `control.forced_response`'s, regrouped: the results agree to round-off.
+    """
+    nt, k, nx = u.size, C.shape[0], C.shape[1]
+    s = max(1, int(round(math.sqrt(nt))))
+    nb = -(-nt // s)
+    up = np.zeros(nb * s + 1)
+    up[:nt] = u
+    U0, U1 = up[:-1].reshape(nb, s), up[1:].reshape(nb, s)
+    # Phi^(s-1-l) B0, Phi^(s-1-l) B1: the inputs' effect at a block's end.
+    Q = np.empty((s, 2, nx))
+    Q[s - 1] = np.stack([B0, B1])
+    for l in range(s - 2, -1, -1):
+        Q[l] = step.apply(Q[l + 1])
+    g = U0 @ Q[:, 0, :] + U1 @ Q[:, 1, :]
+    X = np.zeros((nb, nx))
+    big = step.power(s)
+    for b in range(nb - 1):
+        X[b + 1] = big.apply(X[b]) + g[b]
+    if s * k <= nt:
+        Mc = np.empty((s, k, nx))
+        Mc[0] = C
+        for j in range(1, s):
+            Mc[j] = step.rapply(Mc[j - 1])
+        h0, h1 = Mc @ B0, Mc @ B1                               # s x k
+        Y = (X @ Mc.reshape(s * k, nx).T).reshape(nb, s, k)
+        # Toeplitz: T[j, l] = h[j - 1 - l] for l < j.
+        jj, ll = np.tril_indices(s, -1)
+        T0, T1 = np.zeros((s, s, k)), np.zeros((s, s, k))
+        T0[jj, ll], T1[jj, ll] = h0[jj - 1 - ll], h1[jj - 1 - ll]
+        Y += (U0 @ T0.transpose(1, 0, 2).reshape(s, s * k)
+              + U1 @ T1.transpose(1, 0, 2).reshape(s, s * k)).reshape(nb, s, k)
+        return Y.reshape(nb * s, k)[:nt].T
+    states = np.empty((nb, s, nx))
+    Z = X
     for j in range(s):
-        g0, g1 = p00 * g0 + p01 * g1 + f0[:, j], p10 * g0 + p11 * g1 + f1[:, j]
-    # Phi^s for the block-start recursion.
-    s00, s01, s10, s11 = np.ones(nd), np.zeros(nd), np.zeros(nd), np.ones(nd)
-    for _ in range(s):
-        s00, s01, s10, s11 = (p00 * s00 + p01 * s10, p00 * s01 + p01 * s11,
-                              p10 * s00 + p11 * s10, p10 * s01 + p11 * s11)
-    x0, x1 = np.zeros((nb + 1, nd)), np.zeros((nb + 1, nd))
-    for b in range(nb):
-        x0[b + 1] = s00 * x0[b] + s01 * x1[b] + g0[b]
-        x1[b + 1] = s10 * x0[b] + s11 * x1[b] + g1[b]
-    # Fill in every step of every block from its start state.
-    out0, out1 = np.empty((nb, s, nd)), np.empty((nb, s, nd))
-    w0, w1 = x0[:nb], x1[:nb]
-    for j in range(s):
-        out0[:, j], out1[:, j] = w0, w1
-        w0, w1 = p00 * w0 + p01 * w1 + f0[:, j], p10 * w0 + p11 * w1 + f1[:, j]
-    Wq, Wv = out0.reshape(nb * s, nd), out1.reshape(nb * s, nd)
-    if nb * s < nt:  # no padding: the last state is the last block start
-        Wq, Wv = np.vstack([Wq, x0[nb:]]), np.vstack([Wv, x1[nb:]])
-    return Wq[:nt].T, Wv[:nt].T
+        states[:, j] = Z
+        Z = step.apply(Z) + np.outer(U0[:, j], B0) + np.outer(U1[:, j], B1)
+    return C @ states.reshape(nb * s, nx)[:nt].T
 
 
 def _core_frequency(A: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
     """(sI - A)^-1 b for every s (n_freq x n): batched solves, or eigenvectors."""
     n = A.shape[0]
-    if n <= 64:
-        M = s[:, None, None] * np.eye(n) - A
-        return np.linalg.solve(M, np.broadcast_to(b, (s.size, n))[..., None])[..., 0]
     lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) < 1e8:
+    if np.linalg.cond(V) < 1e6:   # the usual case: distinct closed-loop poles
         coef = np.linalg.solve(V, b.astype(complex))
         return (coef[None, :] / (s[:, None] - lam[None, :])) @ V.T
+    if n <= 64:                    # near-defective: batched solves
+        M = s[:, None, None] * np.eye(n) - A
+        return np.linalg.solve(M, np.broadcast_to(b, (s.size, n))[..., None])[..., 0]
     out = np.empty((s.size, n), dtype=complex)
     for k, sk in enumerate(s):  # a defective core: one solve per frequency
         out[k] = np.linalg.solve(sk * np.eye(n) - A, b)

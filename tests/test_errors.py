@@ -323,6 +323,43 @@ TRIGGERS = {
     "closed-loop-mismatch": lambda t: mc.closed_loop(undamped3(), ctrl6()),
     "closed-loop-method": lambda t: mc.closed_loop(six(), ctrl6(), method="fast"),
     "closed-loop-name": lambda t: mc.closed_loop(six(), None, name=3),
+    "closed-loop-modal-only": lambda t: mc.closed_loop(six(), None, n_modes=3),
+    # modal closed loops
+    "modal-cl-structure": lambda t: mc.modal_closed_loop(3, ctrl6()),
+    "modal-cl-controller": lambda t: mc.modal_closed_loop(six(), "IMSC"),
+    "modal-cl-mismatch": lambda t: mc.modal_closed_loop(undamped3(), ctrl6()),
+    "modal-cl-name": lambda t: mc.modal_closed_loop(six(), None, name=3),
+    "modal-cl-static-type": lambda t: mc.modal_closed_loop(six(), None,
+                                                           static_correction="yes"),
+    "modal-cl-n-modes-type": lambda t: mc.modal_closed_loop(six(), None, n_modes=2.5),
+    "modal-cl-n-modes-range": lambda t: mc.modal_closed_loop(six(), None, n_modes=7),
+    "modal-cl-n-modes-short": lambda t: mc.modal_closed_loop(
+        six(), mc.imsc(six(), 2, [57.2, 1.0], 2.0), n_modes=1),
+    "modal-cl-singular-k": lambda t: mc.modal_closed_loop(
+        mc.Structure(np.eye(3), K_FREE, damping=mc.modal_damping(0.02)), None, n_modes=2),
+    "modal-cl-outputs-type": lambda t: mc.modal_closed_loop(six(), None, outputs=[3]),
+    "modal-cl-outputs-empty": lambda t: mc.modal_closed_loop(six(), None, outputs=[]),
+    "modal-cl-output-unknown": lambda t: mc.modal_closed_loop(six(), None).forced_response(
+        [0.0, 0.01], [0.0, 0.0], outputs="x[1]"),
+    "modal-cl-output-range": lambda t: mc.modal_closed_loop(six(), None).frequency_response(
+        [1.0], outputs="u[6]"),
+    "modal-cl-output-index": lambda t: mc.modal_closed_loop(
+        six(), None, outputs="z").output_index("v[0]"),
+    "modal-cl-time-grid": lambda t: mc.modal_closed_loop(six(), None).forced_response(
+        [0.0, 0.01, 0.03], [0.0, 0.0, 0.0]),
+    "modal-cl-time-short": lambda t: mc.modal_closed_loop(six(), None).forced_response(
+        [0.0], [0.0]),
+    "modal-cl-ag-shape": lambda t: mc.modal_closed_loop(six(), None).forced_response(
+        [0.0, 0.01, 0.02], [0.0, 0.0]),
+    "modal-cl-ag-nan": lambda t: mc.modal_closed_loop(six(), None).forced_response(
+        [0.0, 0.01], [0.0, np.nan]),
+    "modal-cl-omega": lambda t: mc.modal_closed_loop(six(), None).frequency_response(
+        [0.0, 1.0]),
+    "modal-cl-S0": lambda t: mc.modal_closed_loop(six(), None).covariance(S0=-1.0),
+    "modal-cl-S0-type": lambda t: mc.modal_closed_loop(six(), None).rms(S0="a"),
+    "modal-cl-not-stable": lambda t: mc.modal_closed_loop(undamped3(), None).h2_norm(),
+    "h2-norm-modal-type": lambda t: mc.h2_norm(np.eye(2)),
+    "h2-norm-modal-output": lambda t: mc.h2_norm(lqr_sys(["u[0]"]), ["x"]),
     "spillover-S0": lambda t: mc.spillover(six(), ctrl6(), -1.0),
     "spillover-f-max": lambda t: mc.spillover(six(), ctrl6(), f_max=0.0),
     "spillover-controller": lambda t: mc.spillover(six(), None),

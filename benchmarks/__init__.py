@@ -1,0 +1,528 @@
+"""Benchmarks: modalctl's structured (modal) path against python-control's generic one.
+
+Run with ``python -m benchmarks`` (``--quick`` for a short run); see
+`main`. Every comparison is made in one run, on the same model and the
+same inputs, and the results of both paths are checked against each other
+where both ran.
+
+The model is the uniform shear building of the paper's examples (floor
+mass 3.456e5 kg, story stiffness 3.405e8 N/m, 2 % modal damping, an
+actuator at every floor, D = I; M and K scipy.sparse from 1000 DOFs), with
+R = min(10, n / 2) controlled modes:
+
+- design: MIMSC (Q1 = Q2 = 1e5, R1 = 0.1) from the modal model, against
+  `control.lqr` on the full 2n-state plant with the same weights,
+  Q = T^T blockdiag(Q_j) T (T the modal filter of the controlled modes)
+  and R = R1 M^-1; the two optimal gains are the same (the Riccati
+  equation decouples), so K is compared. IMSC (Q = diag(57.2, 1), R = 2)
+  is timed too;
+- closed loop: ``closed_loop(method="direct")`` (a dense 2n-state
+  StateSpace) against ``method="modal"``;
+- time history: 2000 steps of 0.01 s of seeded band-limited white noise
+  (S0 = 0.0159 m^2/s^3, 10 Hz), `control.forced_response` against
+  `ModalClosedLoop.forced_response`;
+- H2 norm: ``control.norm(sys, 2)`` (slycot) against the modal closed form;
+- frequency response: `StateSpace.frequency_response` at 1000 points
+  against `ModalClosedLoop.frequency_response`;
+
+all for the outputs roof displacement, roof absolute acceleration,
+first-story drift and first actuator force. Generic steps are skipped when
+an O(n^3) extrapolation of their time at n = 200 exceeds a minute
+(``--budget``); their time is then that estimate, marked as such. Large models (5000,
+20,000 and a sparse 100,000-DOF building, 200 evaluation modes) run the
+structured path alone, as a whole pipeline.
+
+Peak memory is measured with `tracemalloc` (allocations made through
+Python and numpy, including numpy work arrays of LAPACK and slycot calls;
+memory that compiled code allocates itself is not seen), the peak above
+the level at the start of each step. Timings are wall-clock
+(`time.perf_counter`) with tracemalloc active for both paths; a step that
+takes under 0.5 s is run three times and the median kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import math
+import os
+import platform
+import statistics
+import sys
+import time
+import tracemalloc
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["Row", "run", "format_table", "results_markdown", "machine_info", "main"]
+
+MASS, STIFFNESS, XI = 3.456e5, 3.405e8, 0.02
+S0, F_MAX, DT, STEPS = 0.0159, 10.0, 0.01, 2000
+N_FREQ = 1000
+BUDGET = 60.0            # s: longest generic step that is run, not extrapolated
+REPEAT_BELOW = 0.5       # s: shorter steps are timed three times (median)
+ALWAYS_RUN = 200         # DOFs: generic steps up to this size always run
+
+#: Targets of issue 6 at n = 1000 (ratios generic / structured).
+TARGETS = {"design": 1e4, "time history": 100.0, "H2 norm": 1000.0,
+           "frequency response": 1000.0}
+PIPELINE_TARGETS = {20000: 5.0, 100000: 30.0}
+
+
+@dataclass
+class Row:
+    """One benchmark step at one size."""
+
+    n: int
+    step: str
+    structured: float | None = None        # s
+    structured_mb: float | None = None
+    generic: float | None = None           # s (measured or estimated)
+    generic_mb: float | None = None
+    estimated: bool = False                # generic skipped: `generic` is `predicted`
+    agreement: float | None = None         # relative difference of the results
+    predicted: float | None = None         # s: O(n^3) extrapolation from n = 200
+    note: str = ""
+
+    @property
+    def ratio(self) -> float | None:
+        if self.structured and self.generic:
+            return self.generic / self.structured
+        return None
+
+
+@dataclass
+class Result:
+    rows: list = field(default_factory=list)
+    machine: dict = field(default_factory=dict)
+    quick: bool = False
+    budget: float = BUDGET
+    total: float = 0.0
+    pipelines: dict = field(default_factory=dict)   # n -> (total s, peak MB)
+
+
+_PEAK = [0.0]   # highest traced memory seen by _measure (bytes), for pipelines
+
+
+def _measure(fun: Callable, repeat: bool = True):
+    """(value, seconds, peak MB above the start) of fun(); median of 3 if quick."""
+    times, value, peak = [], None, 0.0
+    for k in range(3 if repeat else 1):
+        tracemalloc.reset_peak()
+        base = tracemalloc.get_traced_memory()[0]
+        t0 = time.perf_counter()
+        value = fun()
+        times.append(time.perf_counter() - t0)
+        top = tracemalloc.get_traced_memory()[1]
+        _PEAK[0] = max(_PEAK[0], top)
+        peak = max(peak, (top - base) / 1e6)
+        if times[0] >= REPEAT_BELOW:
+            break
+    return value, statistics.median(times), peak
+
+
+def _rel(a, b) -> float:
+    a, b = np.asarray(a), np.asarray(b)
+    scale = np.max(np.abs(b))
+    return float(np.max(np.abs(a - b)) / scale) if scale > 0 else float(np.max(np.abs(a)))
+
+
+def _rows_rel(a, b) -> float:
+    """Largest error of each output row relative to that row's peak."""
+    a, b = np.atleast_2d(a), np.atleast_2d(b)
+    scale = np.maximum(np.abs(b).max(axis=-1), 1e-300)
+    return float((np.abs(a - b).max(axis=-1) / scale).max())
+
+
+def _building(n: int):
+    import modalctl as mc
+    # scipy.sparse M and K from 1000 DOFs on (the generic path densifies them).
+    return mc.shear_building(MASS, STIFFNESS, n=n, damping=mc.modal_damping(XI),
+                             sparse=n >= 1000)
+
+
+def _excitation():
+    from modalctl.ground_motion import band_limited_white_noise
+    gm = band_limited_white_noise(S0, F_MAX, STEPS * DT, DT, seed=0)
+    return gm.time[:STEPS].copy(), gm.acceleration[:STEPS].copy()
+
+
+def _outputs(n: int) -> list:
+    return [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]"]
+
+
+def _exact_omega2(n: int, count: int) -> np.ndarray:
+    j = np.arange(1, count + 1)
+    return 4 * STIFFNESS / MASS * np.sin((2 * j - 1) * np.pi / (2 * (2 * n + 1))) ** 2
+
+
+class _Extrapolator:
+    """Predicts a generic step's time at n from its largest measured smaller n."""
+
+    def __init__(self, budget: float):
+        self.budget = budget
+        self.seen: dict[str, tuple[int, float]] = {}
+
+    def predict(self, step: str, n: int) -> float | None:
+        # Up to 200 DOFs every generic step runs (their times there are
+        # dominated by fixed overheads, which an n^3 law would inflate).
+        if n <= ALWAYS_RUN or step not in self.seen:
+            return None
+        n0, t0 = self.seen[step]
+        return t0 * (n / n0) ** 3
+
+    def record(self, step: str, n: int, seconds: float) -> None:
+        self.seen[step] = (n, seconds)
+
+
+def _generic_step(ex: _Extrapolator, step: str, n: int, fun: Callable | None, log):
+    """(value, s, MB, estimated, prediction): run fun unless its estimate is too long."""
+    guess = ex.predict(step, n)
+    if fun is None or guess is not None and guess > ex.budget:
+        log(f"    {step}: generic skipped, O(n^3) estimate {guess:.0f} s")
+        return None, guess, None, True, guess
+    log(f"    {step}: generic running" + ("" if guess is None else
+                                          f" (O(n^3) estimate {guess:.0f} s)"))
+    value, seconds, mb = _measure(fun)
+    if n <= ALWAYS_RUN:
+        ex.record(step, n, seconds)
+    return value, seconds, mb, False, guess
+
+
+def compare_size(n: int, ex: _Extrapolator, log=print) -> list:
+    """Structured against generic at one size n (dense model, all modes kept)."""
+    import control as ct
+    import modalctl as mc
+
+    rows = []
+    R = min(10, max(1, n // 2))
+    outs = _outputs(n)
+    t, ag = _excitation()
+    w = np.logspace(-1, 2.5, N_FREQ)                 # rad/s
+    b = _building(n)
+    mm, t_modes, mb_modes = _measure(lambda: mc.modal_analysis(b))
+    rows.append(Row(n, "modes (all n)", t_modes, mb_modes,
+                    agreement=_rel(mm.omega ** 2, _exact_omega2(n, n)),
+                    note="agreement: omega^2 against the closed form"))
+    ci, t_i, mb_i = _measure(lambda: mc.imsc(mm, R, (57.2, 1.0), 2.0))
+    rows.append(Row(n, f"IMSC design (R={R})", t_i, mb_i, note="structured only"))
+    cm, t_m, mb_m = _measure(lambda: mc.mimsc(mm, R, 1e5, 1e5, 0.1))
+
+    def lqr(method=None):
+        P = mc.plant(b)
+        A, Bu = np.asarray(P.A), np.asarray(P.B)[:, :n]
+        F = np.asarray(cm.modal_filter)
+        Qq = F.T @ (1e5 * F)
+        Qx = np.zeros((2 * n, 2 * n))
+        Qx[:n, :n], Qx[n:, n:] = Qq, Qq
+        Ru = 0.1 * np.diag(1.0 / np.asarray(b.M.diagonal()))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            K, _, _ = ct.lqr(A, Bu, 0.5 * (Qx + Qx.T), Ru, method=method)
+        return np.asarray(K)
+    K, t_g, mb_g, est, pred = _generic_step(ex, "design", n, lqr, log)
+    note = "agreement: max |K_lqr - K_MIMSC| / max |K_MIMSC| (slycot)"
+    if K is not None and n <= ALWAYS_RUN:
+        # slycot's solution is the less accurate one on physical units:
+        # scipy's Riccati solver (not timed) agrees far better.
+        Ks = lqr(method="scipy")
+        note += f"; with control.lqr(method='scipy'): {_rel(Ks, cm.K):.1e}"
+    rows.append(Row(n, f"MIMSC design (R={R}) vs full-order lqr", t_m, mb_m, t_g, mb_g, est,
+                    None if K is None else _rel(K, cm.K), note=note, predicted=pred))
+    c = cm   # the loops are evaluated with the MIMSC design
+    modal, t_cl, mb_cl = _measure(lambda: mc.closed_loop(b, c, method="modal"))
+    ss, t_ss, mb_ss, est, pred = _generic_step(
+        ex, "closed loop", n, lambda: mc.closed_loop(b, c, method="direct"), log)
+    rows.append(Row(n, "closed loop build", t_cl, mb_cl, t_ss, mb_ss, est, predicted=pred))
+    sub = ss[outs, :] if ss is not None else None
+    (Y, _), t_y, mb_y = _measure(lambda: modal.forced_response(t, ag, outs))
+    r, t_yg, mb_yg, est, pred = _generic_step(
+        ex, "time history", n, None if sub is None else (lambda: ct.forced_response(sub, t, ag)), log)
+    rows.append(Row(n, "time history (2000 steps)", t_y, mb_y, t_yg, mb_yg, est,
+                    None if r is None else _rows_rel(Y, r.outputs), predicted=pred))
+    h, t_h, mb_h = _measure(lambda: modal.h2_norm(outs))
+
+    def norm2():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return float(ct.norm(sub, 2))
+    hg, t_hg, mb_hg, est, pred = _generic_step(ex, "H2 norm", n, None if sub is None else norm2, log)
+    rows.append(Row(n, "H2 norm", t_h, mb_h, t_hg, mb_hg, est,
+                    None if hg is None else abs(h - hg) / abs(hg), predicted=pred))
+    H, t_f, mb_f = _measure(lambda: modal.frequency_response(w, outs))
+    Hg, t_fg, mb_fg, est, pred = _generic_step(
+        ex, "frequency response", n, None if sub is None else (lambda: sub.frequency_response(w)), log)
+    rows.append(Row(n, f"frequency response ({N_FREQ} pts)", t_f, mb_f, t_fg, mb_fg,
+                    est, None if Hg is None else _rows_rel(
+                        np.asarray(H.complex).reshape(len(outs), -1),
+                        np.asarray(Hg.complex).reshape(len(outs), -1)), predicted=pred))
+    for row in rows:
+        log("  " + _line(row))
+    return rows
+
+
+def pipeline(n: int, n_modes: int = 200, log=print) -> tuple:
+    """The structured path alone, end to end, on a sparse n-DOF building."""
+    import modalctl as mc
+
+    rows = []
+    R = 10
+    outs = _outputs(n)
+    t, ag = _excitation()
+    w = np.logspace(-1, 2.5, N_FREQ)
+    tracemalloc.reset_peak()
+    base = tracemalloc.get_traced_memory()[0]
+    _PEAK[0] = base
+    t0 = time.perf_counter()
+    b, ts, mb = _measure(lambda: _building(n), repeat=False)
+    rows.append(Row(n, "building (sparse M, K; D = I sparse)", ts, mb))
+    mm, ts, mb = _measure(lambda: mc.modal_analysis(b, n_modes), repeat=False)
+    rows.append(Row(n, f"modes ({n_modes} of {n})", ts, mb,
+                    agreement=_rel(mm.omega ** 2, _exact_omega2(n, n_modes)),
+                    note="agreement: omega^2 against the closed form"))
+    ci, ts, mb = _measure(lambda: mc.imsc(mm, R, (57.2, 1.0), 2.0), repeat=False)
+    rows.append(Row(n, f"IMSC design (R={R})", ts, mb))
+    cm, ts, mb = _measure(lambda: mc.mimsc(mm, R, 1e5, 1e5, 0.1), repeat=False)
+    rows.append(Row(n, f"MIMSC design (R={R})", ts, mb))
+    for key, c in (("IMSC", ci), ("MIMSC", cm)):
+        cl, ts, mb = _measure(lambda: mc.closed_loop(b, c, outputs=outs), repeat=False)
+        rows.append(Row(n, f"{key} closed loop (N={cl.n_modes}, static corr.)", ts, mb))
+        _, ts, mb = _measure(lambda: cl.forced_response(t, ag), repeat=False)
+        rows.append(Row(n, f"{key} 20 s response, dt = 0.01", ts, mb))
+        _, ts, mb = _measure(lambda: cl.rms(outs[0], S0=S0), repeat=False)
+        rows.append(Row(n, f"{key} roof RMS (white noise)", ts, mb))
+        _, ts, mb = _measure(lambda: cl.frequency_response(w), repeat=False)
+        rows.append(Row(n, f"{key} frequency response ({N_FREQ} pts)", ts, mb))
+    total = time.perf_counter() - t0
+    peak = (_PEAK[0] - base) / 1e6
+    for row in rows:
+        log("  " + _line(row))
+    log(f"  total {total:.2f} s, peak {peak:.0f} MB")
+    return rows, total, peak
+
+
+def run(quick: bool = False, budget: float = BUDGET, log=print) -> Result:
+    """Run every benchmark; returns the rows, machine data and pipeline totals."""
+    result = Result(machine=machine_info(), quick=quick, budget=budget)
+    ex = _Extrapolator(budget)
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    try:
+        for n in ((6, 50, 200) if quick else (6, 50, 200, 1000)):
+            log(f"n = {n}: structured and generic")
+            result.rows += compare_size(n, ex, log)
+        for n in ((5000,) if quick else (5000, 20000, 100000)):
+            log(f"n = {n}: structured pipeline")
+            rows, total, peak = pipeline(n, log=log)
+            result.rows += rows
+            result.pipelines[n] = (total, peak)
+    finally:
+        tracemalloc.stop()
+    result.total = time.perf_counter() - t0
+    result.machine["load average (end)"] = _loadavg()
+    try:
+        import resource
+        result.machine["max RSS (MB)"] = round(
+            resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+    except ImportError:  # not on this platform
+        pass
+    return result
+
+
+# ----------------------------------------------------------------------
+# reporting
+# ----------------------------------------------------------------------
+def _fmt_t(x) -> str:
+    if x is None:
+        return "-"
+    return f"{x * 1e3:.2f} ms" if x < 1 else f"{x:.2f} s"
+
+
+def _fmt_mb(x) -> str:
+    return "-" if x is None else f"{x:.1f}"
+
+
+def _line(row: Row) -> str:
+    ratio = row.ratio
+    return (f"{row.step:44s} {_fmt_t(row.structured):>10s} {_fmt_mb(row.structured_mb):>8s}"
+            f" {(_fmt_t(row.generic) + (' est.' if row.estimated else '')):>14s}"
+            f" {_fmt_mb(row.generic_mb):>8s}"
+            f" {('-' if ratio is None else f'{ratio:,.0f}x'):>10s}"
+            f" {('-' if row.agreement is None else f'{row.agreement:.1e}'):>9s}"
+            f" {_fmt_t(row.predicted):>10s}")
+
+
+def format_table(result: Result) -> str:
+    """Plain-text table of every row, grouped by size."""
+    head = (f"{'step':44s} {'modal':>10s} {'MB':>8s} {'generic':>14s} {'MB':>8s}"
+            f" {'ratio':>10s} {'agree':>9s} {'n^3 est.':>10s}")
+    lines = []
+    for n in dict.fromkeys(r.n for r in result.rows):
+        lines += [f"n = {n}", head]
+        lines += [_line(r) for r in result.rows if r.n == n]
+    return "\n".join(lines)
+
+
+def target_checks(result: Result) -> list:
+    """(target, required, achieved, met, estimated) at n = 1000 and for the pipelines."""
+    out = []
+    keys = {"design": "MIMSC design", "time history": "time history",
+            "H2 norm": "H2 norm", "frequency response": "frequency response"}
+    for name, need in TARGETS.items():
+        row = next((r for r in result.rows if r.n == 1000
+                    and r.step.startswith(keys[name])), None)
+        if row is None or row.ratio is None:
+            continue
+        out.append((f"{name} at n = 1000 (ratio)", f">= {need:,.0f}x",
+                    f"{row.ratio:,.0f}x", row.ratio >= need, row.estimated))
+    for n, limit in PIPELINE_TARGETS.items():
+        if n in result.pipelines:
+            total = result.pipelines[n][0]
+            out.append((f"whole pipeline at n = {n}", f"< {limit:g} s",
+                        f"{total:.2f} s", total < limit, False))
+    return out
+
+
+def results_markdown(result: Result) -> str:
+    """RESULTS.md: the table, the targets, the machine and the versions."""
+    m = result.machine
+    lines = ["# Benchmark results", "",
+             f"Latest run: {m.get('date', '')}, `python -m benchmarks"
+             f"{' --quick' if result.quick else ''}"
+             f"{'' if result.budget == BUDGET else f' --budget {result.budget:g}'}`, "
+             f"total {result.total:.0f} s.",
+             "", "Structured (modal) path against python-control's generic path on the "
+             "same uniform shear building (see `benchmarks/__init__.py`). Times are "
+             "wall-clock. A generic step at n > 200 runs only when its O(n^3) "
+             "extrapolation from n = 200 (last column) is at most the budget, "
+             f"{result.budget:g} s in this run (the default, 60 s, is the issue's rule); "
+             "otherwise it is skipped and *est.* marks that extrapolation in its place. "
+             "Timings run with tracemalloc active, for both paths alike; steps "
+             "under 0.5 s are the median of three runs. "
+             "MB: peak memory of the step above "
+             "its start, by `tracemalloc` (Python/numpy allocations only). *agree*: "
+             "largest relative difference between the two paths' results (for the "
+             "modes, of omega^2 against the closed form of the uniform building).",
+             "", "| n | step | modal | MB | generic | MB | ratio | agree | O(n^3) est. |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in result.rows:
+        ratio = r.ratio
+        lines.append(
+            f"| {r.n} | {r.step} | {_fmt_t(r.structured)} | {_fmt_mb(r.structured_mb)} | "
+            f"{_fmt_t(r.generic)}{' est.' if r.estimated else ''} | {_fmt_mb(r.generic_mb)} | "
+            f"{'-' if ratio is None else f'{ratio:,.0f}x'}"
+            f"{' (est.)' if ratio is not None and r.estimated else ''} | "
+            f"{'-' if r.agreement is None else f'{r.agreement:.1e}'} | "
+            f"{_fmt_t(r.predicted)} |")
+    notes = [f"- n = {r.n}, {r.step}: {r.note}" for r in result.rows if r.note
+             and "slycot" in r.note]
+    if notes:
+        lines += ["", "Design agreement (python-control's default `lqr` uses slycot):", ""]
+        lines += notes
+    lines += ["", "## Targets", "", "| target | required | achieved | met |",
+              "|---|---|---|---|"]
+    for name, need, got, ok, est in target_checks(result):
+        lines.append(f"| {name} | {need} | {got}{' (generic time estimated)' if est else ''}"
+                     f" | {'yes' if ok else 'no'}{' (estimate)' if est else ''} |")
+    for n, (total, peak) in result.pipelines.items():
+        lines.append(f"\nPipeline n = {n}: {total:.2f} s in all (every step above, "
+                     f"in one go), peak {peak:.0f} MB above its start (tracemalloc).")
+    lines += ["", "## Machine and versions", ""]
+    lines += [f"- {k}: {v}" for k, v in m.items()]
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _loadavg() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "n/a"
+
+
+def machine_info() -> dict:
+    """CPU, cores, RAM, load, BLAS and package versions."""
+    import control
+    import scipy
+    import modalctl
+    info: dict = {"date": _dt.datetime.now().isoformat(timespec="seconds")}
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        cpu = platform.processor() or "unknown"
+    info["CPU"] = cpu
+    info["nproc"] = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+        else os.cpu_count()
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemTotal"):
+                info["RAM"] = f"{int(line.split()[1]) / 2 ** 20:.1f} GiB"
+                break
+    except OSError:
+        pass
+    info["load average (start)"] = _loadavg()
+    info["python"] = platform.python_version()
+    info["numpy"] = np.__version__
+    info["scipy"] = scipy.__version__
+    info["control"] = control.__version__
+    try:
+        import slycot
+        info["slycot"] = getattr(slycot, "__version__", "installed")
+    except ImportError:
+        info["slycot"] = "not installed"
+    info["modalctl"] = modalctl.__version__
+    try:
+        blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
+        info["BLAS"] = f"{blas.get('name')} {blas.get('version')}"
+    except Exception:  # show_config's layout differs between numpy versions
+        pass
+    for var in ("OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+        info[var] = os.environ.get(var, "(unset)")
+    try:
+        import threadpoolctl
+        info["threadpools"] = "; ".join(
+            f"{p['internal_api']} {p.get('version')} {p['num_threads']} threads"
+            for p in threadpoolctl.threadpool_info())
+    except ImportError:
+        info["threadpools"] = "threadpoolctl not installed"
+    return info
+
+
+def main(argv=None) -> int:
+    """Command line: ``python -m benchmarks [--quick] [--budget S] [--output PATH]``."""
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks",
+        description="Time modalctl's structured path against python-control's generic "
+                    "path and write benchmarks/RESULTS.md.")
+    parser.add_argument("--quick", action="store_true",
+                        help="sizes 6, 50, 200 and a 5000-DOF pipeline only")
+    parser.add_argument("--budget", type=float, default=BUDGET,
+                        help="longest generic step to run, in s (default 60); longer "
+                             "ones are extrapolated")
+    parser.add_argument("--output", type=Path,
+                        default=Path(__file__).resolve().parent / "RESULTS.md",
+                        help="Markdown file to write (default benchmarks/RESULTS.md)")
+    parser.add_argument("--no-write", action="store_true", help="print only")
+    args = parser.parse_args(argv)
+    if not args.budget > 0:
+        parser.error("--budget must be positive")
+    result = run(quick=args.quick, budget=args.budget)
+    print()
+    print(format_table(result))
+    print()
+    for name, need, got, ok, est in target_checks(result):
+        print(f"target {name}: {got} (needs {need}) -> {'met' if ok else 'NOT met'}"
+              f"{' (generic time estimated)' if est else ''}")
+    print(f"total {result.total:.0f} s")
+    if not args.no_write:
+        args.output.write_text(results_markdown(result))
+        print(f"wrote {args.output}")
+    return 0

@@ -1,0 +1,7 @@
+"""``python -m benchmarks``: see `benchmarks.main`."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
