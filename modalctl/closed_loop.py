@@ -7,10 +7,13 @@ part of every response computed from these systems.
 
 from __future__ import annotations
 
+import warnings
+
 import control as ct
 import numpy as np
 
 from .controller import ModalController
+from .exceptions import StabilityWarning
 from .plant import output_names, plant, signal_names
 from .structure import Structure
 
@@ -123,10 +126,12 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     if method == "statespace":
         method = "interconnect" if n <= INTERCONNECT_LIMIT else "direct"
     if controller is not None and method == "interconnect":
-        return ct.interconnect([P, controller.statespace], inplist=["ag"],
-                               outlist=outputs, inputs=["ag"], outputs=outputs,
-                               states=signal_names("z", n) + signal_names("v", n),
-                               name=label)
+        sys = ct.interconnect([P, controller.statespace], inplist=["ag"],
+                              outlist=outputs, inputs=["ag"], outputs=outputs,
+                              states=signal_names("z", n) + signal_names("v", n),
+                              name=label)
+        _warn_if_unstable(sys, structure, controller)
+        return sys
     A, B, C, D = (np.asarray(x) for x in (P.A, P.B, P.C, P.D))
     K = controller.K if controller is not None else np.zeros((m, 2 * n))
     Bu, Bg = B[:, :m], B[:, m:]
@@ -134,5 +139,37 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     Acl = A - Bu @ K
     Ccl = np.vstack([C - Du @ K, -K])
     Dcl = np.vstack([Dg, np.zeros((m, 1))])
-    return ct.ss(Acl, Bg, Ccl, Dcl, inputs=["ag"], outputs=outputs,
-                 states=signal_names("z", n) + signal_names("v", n), name=label)
+    sys = ct.ss(Acl, Bg, Ccl, Dcl, inputs=["ag"], outputs=outputs,
+                states=signal_names("z", n) + signal_names("v", n), name=label)
+    _warn_if_unstable(sys, structure, controller)
+    return sys
+
+
+# Largest model whose closed-loop poles are checked when a controller acts on
+# a structure other than its design model (an eigenvalue solve of 2n states).
+STABILITY_CHECK_LIMIT = 500
+
+
+def _warn_if_unstable(sys: ct.StateSpace, structure: Structure,
+                      controller: ModalController | None) -> None:
+    """Warn when a controller makes a structure other than its own unstable.
+
+    On its design model a modal controller keeps the loop stable by
+    construction (the controlled modes are checked at design time, the
+    uncontrolled ones keep their own damping). On another structure (model
+    error, non-classical damping) observation and control spillover can
+    destabilise it, which must not pass silently.
+    """
+    if controller is None or structure.n > STABILITY_CHECK_LIMIT:
+        return
+    same = controller.structure is structure \
+        and controller.modal_model.damping_coupling == 0
+    if same:
+        return
+    poles = np.linalg.eigvals(np.asarray(sys.A))
+    worst = poles[np.argmax(poles.real)]
+    if worst.real >= 0:
+        warnings.warn(f"the {controller.kind} closed loop is not asymptotically "
+                      f"stable on this structure: pole at {worst:.4g} rad/s "
+                      f"(the controller was designed on another model)",
+                      StabilityWarning, stacklevel=3)

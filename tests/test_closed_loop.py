@@ -170,3 +170,20 @@ class TestClosedLoop:
             mc.closed_loop(c, c)
         with pytest.raises(ValueError, match="method must be one of"):
             mc.closed_loop(six, c, method="lyapunov")
+
+
+def test_unstable_loop_on_another_structure_warns():
+    """A design applied to a model where it destabilises the loop must say so."""
+    import warnings as _w
+    from modalctl.exceptions import StabilityWarning
+    nominal = mc.examples.six_story()
+    ctrl = mc.mimsc(nominal, 1, 1e5, 1e5, 0.1)
+    # The same building with every actuator wired the wrong way round.
+    reversed_ = mc.Structure(nominal.M, nominal.K, C=nominal.C, D=-np.eye(6))
+    with pytest.warns(StabilityWarning, match="not asymptotically stable"):
+        cl = mc.closed_loop(reversed_, ctrl)
+    assert np.max(cl.poles().real) > 0
+    # On its own design model there is no warning.
+    with _w.catch_warnings():
+        _w.simplefilter("error", StabilityWarning)
+        mc.closed_loop(nominal, ctrl)

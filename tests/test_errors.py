@@ -511,6 +511,10 @@ TRIGGERS = {
                                          1.0, 1.0, 0.1),
     "warn-repeated-frequencies": lambda t: mc.modal_analysis(
         mc.Structure(np.eye(2), np.eye(2))),
+    "warn-closed-loop-unstable": lambda t: mc.closed_loop(
+        mc.Structure(np.diag(np.full(6, 3.456e5)), mc.examples.six_story().K,
+                     D=-np.eye(6)),
+        mc.mimsc(mc.examples.six_story(), 1, 1e5, 1e5, 0.1)),
     "warn-damping-coupling": lambda t: mc.modal_analysis(
         mc.Structure(M3, K3, C=np.diag([1.0, 0.0, 0.0]))),
 }
