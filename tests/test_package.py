@@ -38,3 +38,19 @@ def test_readme_starts_with_the_two_commands_and_ci_runs_the_second():
     assert text.index(blocks[1]) < text.index("## ")
     ci = (ROOT / ".ci" / "run").read_text()
     assert "blocks[1]" in ci, ".ci/run must run the README's second command"
+
+
+def test_readme_python_examples_run():
+    """The README's Python blocks run as written (in order, one namespace)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import warnings
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)\n```", text, re.S)
+    assert blocks, "the README has no Python example"
+    namespace: dict = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an example that warns is a bad example
+        for block in blocks:
+            exec(compile(block, "README.md", "exec"), namespace)
+    assert namespace["result"].peak["z[19999]"] > 0
