@@ -1,13 +1,22 @@
 """Frequency-domain comparison of designs: Bode, singular values, poles, H2 norms.
 
 Every function here takes the closed loops to compare as a mapping
-``{label: StateSpace}`` (for instance the uncontrolled structure, IMSC and
+``{label: closed loop}`` (for instance the uncontrolled structure, IMSC and
 MIMSC from `closed_loop`) and selects the channels to compare by signal
 name (``"z[5]"``, ``"a[5]"``, ``"drift[0]"``, ``"u[0]"``; a bare prefix such
 as ``"drift"`` stands for all its channels). The input is the ground
 acceleration ``ag`` (m/s^2), so magnitudes are in m per m/s^2 (displacement,
 drift), (m/s^2) per (m/s^2) (absolute acceleration) and N per m/s^2
 (actuator force).
+
+A closed loop is either a `control.StateSpace` or a `ModalClosedLoop`
+(``closed_loop(..., method="modal")``, the default above 2000 DOFs), and
+one call may mix both. A `ModalClosedLoop` is never converted to a
+StateSpace: its frequency responses, poles and H2 norms come from its own
+modal closed forms, so a 20,000-DOF model costs what its N evaluation modes
+cost. Its output names are resolved by the loop itself, so any ``z[i]``,
+``v[i]``, ``a[i]``, ``drift[i]`` or ``u[j]`` may be asked for, not only its
+default `outputs`.
 
 For white-noise ground acceleration of two-sided intensity S0 (m^2/s^3 per
 rad/s, the convention of `spillover`) the stationary variance of a channel
@@ -21,8 +30,8 @@ so the H2 norm is the RMS response per unit sqrt(2 pi S0).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Mapping, Sequence, Union
 
 import control as ct
 import numpy as np
@@ -32,12 +41,16 @@ from scipy.optimize import linear_sum_assignment
 from . import _validation as val
 from .controller import ModalController
 from .modal_analysis import modal_analysis
+from .modal_closed_loop import ModalClosedLoop
 from .structure import Structure
 
 __all__ = ["bode_comparison", "singular_values_comparison",
            "pole_zero_comparison", "modal_damping_table", "ModalDampingTable",
            "h2_table", "H2Table", "h2_variance_check", "H2VarianceCheck",
            "select_channels", "h2_norm_checked"]
+
+#: What every function here accepts as one closed loop.
+ClosedLoop = Union[ct.StateSpace, ModalClosedLoop]
 
 #: SI unit of each signal prefix of `plant` / `closed_loop` (and of `q`,
 #: `dq` for modal coordinates with dimensionless mode shapes).
@@ -48,6 +61,16 @@ UNITS = {"z": "m", "v": "m/s", "a": "m/s^2", "drift": "m", "u": "N",
 # frequencies of all poles are added to it so that lightly damped peaks
 # (xi = 1 %: half-power width 2 %) are not cut off between grid points.
 DEFAULT_OMEGA_NUM = 800
+
+# h2_table lists each actuator force u[j] by default only up to this many
+# actuators (the force vector ``u`` always): a large model with an actuator
+# on every floor would otherwise get thousands of columns.
+DEFAULT_FORCE_CHANNELS = 10
+
+# A ModalClosedLoop's joint H2 norm or output-vector norm over many outputs
+# is summed over groups of this many: its covariance and frequency response
+# are formed per group (k x k and k x n_freq), bounding the memory.
+MODAL_CHUNK = 256
 
 
 # ---------------------------------------------------------------------------
@@ -77,36 +100,58 @@ def _expand(names, available: Sequence[str], what: str) -> list[str]:
     return out
 
 
-def _check_system(sys, label: str) -> ct.StateSpace:
+def _check_system(sys, label: str) -> ClosedLoop:
+    if isinstance(sys, ModalClosedLoop):
+        return sys                      # continuous time by construction
     if not isinstance(sys, ct.StateSpace):
-        raise TypeError(f"system {label!r} must be a control.StateSpace (from "
-                        f"closed_loop), got {type(sys).__name__}")
+        raise TypeError(f"system {label!r} must be a control.StateSpace or a "
+                        f"ModalClosedLoop (from closed_loop), got "
+                        f"{type(sys).__name__}")
     if not sys.isctime():
         raise ValueError(f"system {label!r} must be continuous time")
     return sys
 
 
-def select_channels(sys: ct.StateSpace, outputs, inputs="ag") -> ct.StateSpace:
+def _outputs(sys: ClosedLoop, names) -> list[str]:
+    """Output names of `sys` from names or prefixes.
+
+    A ModalClosedLoop resolves them against the whole structure (any DOF or
+    actuator), not only against its default outputs; listing every signal
+    of a 20,000-DOF model to search it is avoided.
+    """
+    if isinstance(sys, ModalClosedLoop):
+        return list(sys.resolve_outputs(names))
+    return _expand(names, list(sys.output_labels), "outputs")
+
+
+def select_channels(sys: ClosedLoop, outputs, inputs="ag") -> ClosedLoop:
     """The subsystem from `inputs` to `outputs`, selected by signal name.
 
     Parameters
     ----------
-    sys : StateSpace
+    sys : StateSpace or ModalClosedLoop
         A system with named signals (`plant`, `closed_loop`).
     outputs : str or sequence of str
         Output names (``"z[5]"``) or bare prefixes (``"drift"`` for every
-        ``drift[i]``).
+        ``drift[i]``). For a ModalClosedLoop any output of its structure,
+        not only its default `outputs`.
     inputs : str or sequence of str, optional
-        Input names (default ``"ag"``, the ground acceleration).
+        Input names (default ``"ag"``, the ground acceleration; the only
+        input of a ModalClosedLoop).
 
     Returns
     -------
-    StateSpace
-        Same states, the chosen outputs and inputs (python-control's
-        indexing by signal name, ``sys[outputs, inputs]``).
+    StateSpace or ModalClosedLoop
+        A StateSpace: same states, the chosen outputs and inputs
+        (python-control's indexing by signal name, ``sys[outputs,
+        inputs]``). A ModalClosedLoop: the same loop with the chosen names
+        as its default `outputs` (nothing is recomputed or converted).
 
     Raises
     ------
+    TypeError
+        If `sys` is neither a StateSpace nor a ModalClosedLoop, or a name
+        is not a str.
     ValueError
         If a name matches no signal (the message lists the prefixes).
 
@@ -118,13 +163,19 @@ def select_channels(sys: ct.StateSpace, outputs, inputs="ag") -> ct.StateSpace:
     ['z[5]', 'drift[0]']
     """
     _check_system(sys, getattr(sys, "name", "sys"))
+    if isinstance(sys, ModalClosedLoop):
+        _expand(inputs, list(sys.input_labels), "inputs")
+        return replace(sys, outputs=tuple(_outputs(sys, outputs)))
     outs = _expand(outputs, list(sys.output_labels), "outputs")
     ins = _expand(inputs, list(sys.input_labels), "inputs")
     return sys[outs, ins]
 
 
-def _roof_defaults(sys: ct.StateSpace) -> tuple[str, ...]:
+def _roof_defaults(sys: ClosedLoop) -> tuple[str, ...]:
     """Roof displacement, roof absolute acceleration, first-story drift."""
+    if isinstance(sys, ModalClosedLoop):
+        roof = sys.structure.n - 1
+        return (f"z[{roof}]", f"a[{roof}]", "drift[0]")
     z = [s for s in sys.output_labels if s.startswith("z[")]
     if not z:
         raise ValueError("the system has no 'z[i]' outputs: give outputs "
@@ -134,41 +185,75 @@ def _roof_defaults(sys: ct.StateSpace) -> tuple[str, ...]:
     return tuple(s for s in names if s in sys.output_labels)
 
 
-def _systems(systems) -> dict[str, ct.StateSpace]:
-    """``{label: StateSpace}`` from a mapping or a sequence of systems."""
-    if isinstance(systems, ct.StateSpace):
+def _force_defaults(sys: ClosedLoop) -> list[str]:
+    """Each actuator force u[j] (up to DEFAULT_FORCE_CHANNELS) and the vector u."""
+    if isinstance(sys, ModalClosedLoop):
+        m = sys.structure.m
+        forces = [f"u[{j}]" for j in range(m)]
+    else:
+        forces = [s for s in sys.output_labels if s.startswith("u[")]
+    if not forces:
+        return []
+    return (forces if len(forces) <= DEFAULT_FORCE_CHANNELS else []) + ["u"]
+
+
+def _systems(systems) -> dict[str, ClosedLoop]:
+    """``{label: closed loop}`` from a mapping or a sequence of systems."""
+    if isinstance(systems, (ct.StateSpace, ModalClosedLoop)):
         systems = [systems]
     if isinstance(systems, Mapping):
         items = [(str(k), v) for k, v in systems.items()]
     else:
         try:
-            items = [(getattr(s, "name", f"system {i}"), s)
+            items = [(getattr(s, "name", None) or f"system {i}", s)
                      for i, s in enumerate(systems)]
         except TypeError:
-            raise TypeError(f"systems must be a mapping {{label: StateSpace}} "
-                            f"or a sequence of StateSpace, got "
+            raise TypeError(f"systems must be a mapping {{label: closed loop}} "
+                            f"or a sequence of closed loops (StateSpace or "
+                            f"ModalClosedLoop), got "
                             f"{type(systems).__name__}") from None
     if not items:
         raise ValueError("systems must contain at least one system")
     return {label: _check_system(sys, label) for label, sys in items}
 
 
-def _omega_grid(systems: Mapping[str, ct.StateSpace], omega) -> np.ndarray:
+def _omega_grid(systems: Mapping[str, ClosedLoop], omega) -> np.ndarray:
     """The user's grid, or log-spaced around all poles plus their frequencies."""
     if omega is not None:
         w = val.as_vector(omega, "omega")
         if np.any(w <= 0):
             raise ValueError(f"omega must be positive (rad/s), got min {w.min():g}")
-        return np.sort(w)
-    wn = np.concatenate([np.abs(s.poles()) for s in systems.values()])
+        return np.unique(w)
+    poles = np.concatenate([np.asarray(s.poles(), dtype=complex)
+                            for s in systems.values()])
+    wn = np.abs(poles)
     wn = wn[wn > 0]
     if wn.size == 0:
         return np.logspace(-1, 2, DEFAULT_OMEGA_NUM)
     lo, hi = math.floor(np.log10(wn.min()) - 1), math.ceil(np.log10(wn.max()) + 1)
-    peaks = np.concatenate([np.abs(s.poles().imag) for s in systems.values()])
+    peaks = np.sort(np.abs(poles.imag))
     peaks = peaks[(peaks > 10.0 ** lo) & (peaks < 10.0 ** hi)]
+    # Conjugate poles from a dense eigensolver differ in the last digits:
+    # keep one frequency per pair.
+    keep = np.concatenate([[True], np.diff(peaks) > 1e-10 * peaks[1:]])[:peaks.size]
     return np.unique(np.concatenate([np.logspace(lo, hi, DEFAULT_OMEGA_NUM),
-                                     peaks]))
+                                     peaks[keep]]))
+
+
+def _frequency_response(sys: ClosedLoop, outputs: list[str], w: np.ndarray,
+                        label: str) -> ct.FrequencyResponseData:
+    """Response from ``ag`` to `outputs` at `w`, named `label`.
+
+    A ModalClosedLoop evaluates its modal superposition (an FRD, which
+    python-control's plots take as response data); a StateSpace goes
+    through `control.frequency_response`.
+    """
+    if isinstance(sys, ModalClosedLoop):
+        resp = sys.frequency_response(w, outputs)
+    else:
+        resp = ct.frequency_response(sys[outputs, ["ag"]], w)
+    resp.sysname = label
+    return resp
 
 
 def _new_figure(figsize):
@@ -188,9 +273,11 @@ def bode_comparison(systems, outputs: Sequence[str] | None = None,
 
     Parameters
     ----------
-    systems : mapping {label: StateSpace} or sequence of StateSpace
+    systems : mapping {label: StateSpace or ModalClosedLoop} or sequence
         Closed loops to compare (e.g. ``{"uncontrolled": closed_loop(b),
-        "IMSC": ..., "MIMSC": ...}``), all with input ``ag`` (m/s^2).
+        "IMSC": ..., "MIMSC": ...}``), all with input ``ag`` (m/s^2); the
+        two kinds may be mixed. A ModalClosedLoop's response is its modal
+        superposition (`ModalClosedLoop.frequency_response`).
     outputs : sequence of str, optional
         Output names; default roof displacement ``z[n-1]`` (m), roof
         absolute acceleration ``a[n-1]`` (m/s^2) and first-story drift
@@ -213,7 +300,8 @@ def bode_comparison(systems, outputs: Sequence[str] | None = None,
     Raises
     ------
     TypeError, ValueError
-        For systems that are not StateSpace or outputs that do not exist.
+        For systems that are neither StateSpace nor ModalClosedLoop, or
+        outputs that do not exist.
 
     Examples
     --------
@@ -226,20 +314,35 @@ def bode_comparison(systems, outputs: Sequence[str] | None = None,
     """
     sysd = _systems(systems)
     first = next(iter(sysd.values()))
-    outs = list(outputs) if outputs is not None else list(_roof_defaults(first))
-    subs = {k: select_channels(s, outs) for k, s in sysd.items()}
-    w = _omega_grid(subs, omega)
-    resp = ct.frequency_response(list(subs.values()), w)
+    names = outputs if outputs is not None else _roof_defaults(first)
+    outs = {k: _outputs(s, names) for k, s in sysd.items()}
+    w = _omega_grid(sysd, omega)
     # bode_plot's `label` keyword fails for non-square MIMO data in
     # python-control 0.10.2 (labels indexed (system, output, input) but
     # shaped (system, input, output)); the system name labels each line.
-    for r, label in zip(resp, subs):
-        r.sysname = label
-    _new_figure((7.0, 2.2 * len(outs) * (2 if phase else 1) + 0.8))
+    resp = [_frequency_response(s, outs[k], w, k) for k, s in sysd.items()]
+    nout = len(outs[next(iter(outs))])
+    _new_figure((7.0, 2.2 * nout * (2 if phase else 1) + 0.8))
     cplt = ct.bode_plot(resp, plot_phase=phase,
                         title=title or "Ground acceleration to response: "
-                        + ", ".join(subs), **kwargs)
+                        + ", ".join(sysd), **kwargs)
     return cplt
+
+
+def _norm_response(sys: ModalClosedLoop, outputs: list[str], w: np.ndarray,
+                   label: str) -> ct.FrequencyResponseData:
+    """|G(i w)| of the output vector of a ModalClosedLoop, as a 1 x 1 FRD.
+
+    With the single input ``ag`` the one singular value of the k x 1
+    response is the Euclidean norm of the column, so the k outputs are
+    summed in groups and never held at once for all frequencies.
+    """
+    total = np.zeros(w.size)
+    for lo in range(0, len(outputs), MODAL_CHUNK):
+        part = sys.frequency_response(w, outputs[lo:lo + MODAL_CHUNK])
+        total += np.sum(np.abs(np.asarray(part.frdata)[:, 0, :]) ** 2, axis=0)
+    return ct.frd(np.sqrt(total)[None, None, :], w, inputs=["ag"],
+                  outputs=["|y|"], name=label)
 
 
 def singular_values_comparison(systems, outputs="drift", omega=None, *,
@@ -253,7 +356,11 @@ def singular_values_comparison(systems, outputs="drift", omega=None, *,
 
     Parameters
     ----------
-    systems : mapping {label: StateSpace} or sequence of StateSpace
+    systems : mapping {label: StateSpace or ModalClosedLoop} or sequence
+        Closed loops, the two kinds mixed if wished. For a ModalClosedLoop
+        the norm of the output vector is summed from its modal frequency
+        responses in groups of outputs, so ``"drift"`` on a 20,000-DOF
+        model does not hold a 20,000 x n_freq array.
     outputs : str or sequence of str, optional
         Output names or prefixes (default ``"drift"``: every story drift).
     omega : array_like, optional
@@ -266,6 +373,11 @@ def singular_values_comparison(systems, outputs="drift", omega=None, *,
     -------
     ControlPlot
 
+    Raises
+    ------
+    TypeError, ValueError
+        As `bode_comparison`.
+
     Examples
     --------
     >>> import matplotlib; matplotlib.use("Agg")
@@ -276,13 +388,18 @@ def singular_values_comparison(systems, outputs="drift", omega=None, *,
     (1, 1)
     """
     sysd = _systems(systems)
-    subs = {k: select_channels(s, outputs) for k, s in sysd.items()}
-    w = _omega_grid(subs, omega)
-    names = list(next(iter(subs.values())).output_labels)
+    outs = {k: _outputs(s, outputs) for k, s in sysd.items()}
+    w = _omega_grid(sysd, omega)
+    data = [_norm_response(s, outs[k], w, k) if isinstance(s, ModalClosedLoop)
+            else s[outs[k], ["ag"]] for k, s in sysd.items()]
+    names = outs[next(iter(outs))]
     _new_figure((7.0, 4.0))
     prefix = sorted({s.split("[")[0] for s in names})
+    # python-control evaluates StateSpace entries at w and reads an FRD's
+    # data at the same points, so both kinds share one call.
+    svd = ct.singular_values_response(data, omega=w)
     return ct.singular_values_plot(
-        list(subs.values()), w, label=list(subs),
+        svd, label=list(sysd),
         title=title or f"Singular values, ag to {', '.join(prefix)} "
         f"({len(names)} outputs)", **kwargs)
 
@@ -292,11 +409,14 @@ def pole_zero_comparison(systems, output: str | None = None, *,
     """Pole-zero map of the closed loops, from ``ag`` to one output.
 
     Poles (x) are those of the closed loop; zeros (o) those of the channel
-    ``ag`` -> `output` (default the roof displacement).
+    ``ag`` -> `output` (default the roof displacement). A ModalClosedLoop
+    contributes its poles only (`ModalClosedLoop.poles`, those of its N
+    evaluation modes): its transmission zeros would need the dense 2N-state
+    model, which is not formed; the default title then says "poles only".
 
     Parameters
     ----------
-    systems : mapping {label: StateSpace} or sequence of StateSpace
+    systems : mapping {label: StateSpace or ModalClosedLoop} or sequence
     output : str, optional
         Output name (default ``z[n-1]``, the roof displacement).
     title : str, optional
@@ -306,6 +426,15 @@ def pole_zero_comparison(systems, output: str | None = None, *,
     Returns
     -------
     ControlPlot
+        ``lines`` has one row per system, [poles, zeros] (an empty list of
+        zeros for a ModalClosedLoop).
+
+    Raises
+    ------
+    TypeError
+        If `output` is not a str, or a system is of another kind.
+    ValueError
+        If the output does not exist or is a prefix of several signals.
 
     Examples
     --------
@@ -321,11 +450,27 @@ def pole_zero_comparison(systems, output: str | None = None, *,
     out = output if output is not None else _roof_defaults(first)[0]
     if not isinstance(out, str):
         raise TypeError(f"output must be one signal name, got {out!r}")
-    subs = {k: select_channels(s, [out]) for k, s in sysd.items()}
+    data, modal = [], []
+    for label, sys in sysd.items():
+        names = _outputs(sys, [out])
+        if len(names) != 1:
+            raise ValueError(f"output must be one signal name, got the prefix "
+                            f"{out!r} ({len(names)} signals)")
+        if isinstance(sys, ModalClosedLoop):
+            modal.append(label)
+            data.append(ct.PoleZeroData(np.asarray(sys.poles(), dtype=complex),
+                                        np.zeros(0, dtype=complex), dt=0,
+                                        sysname=label))
+        else:
+            pz = ct.pole_zero_map(sys[names, ["ag"]])
+            pz.sysname = label
+            data.append(pz)
+    if title is None:
+        title = f"Poles and zeros, ag to {out}"
+        if modal:
+            title += f" (poles only: {', '.join(modal)})"
     _new_figure((7.0, 5.0))
-    return ct.pole_zero_plot(list(subs.values()), label=list(subs),
-                             title=title or f"Poles and zeros, ag to {out}",
-                             **kwargs)
+    return ct.pole_zero_plot(data, label=list(sysd), title=title, **kwargs)
 
 
 # ---------------------------------------------------------------------------
@@ -445,38 +590,48 @@ def _pair_poles(poles: np.ndarray) -> np.ndarray:
     return out[np.argsort(np.sqrt(np.abs(out[:, 0] * out[:, 1])))]
 
 
-def modal_damping_table(sys: ct.StateSpace,
+def modal_damping_table(sys: ClosedLoop,
                         controller: ModalController | None = None) -> ModalDampingTable:
     """Closed-loop frequency and damping of every mode, marking controlled ones.
 
-    The poles come from `control.damp`. With a controller each pole is
-    matched to a mode of the structure by an optimal assignment (scipy's
-    `linear_sum_assignment`) on the relative distance to the expected
-    poles: the designed closed-loop poles of the controlled modes and the
-    open-loop poles of the uncontrolled ones. With the exact modal filter
-    of the design model the closed loop is block-triangular in modal
-    coordinates, so control spillover alone leaves the uncontrolled poles
-    in place; they move when the controller acts on a structure other than
-    its design model (modelling error, observation spillover).
+    The poles come from `control.damp` (a StateSpace) or
+    `ModalClosedLoop.poles` (a ModalClosedLoop: the poles of its N
+    evaluation modes, one row per mode, no dense eigenproblem). With a
+    controller each pole is matched to a mode of the structure by an
+    optimal assignment (scipy's `linear_sum_assignment`) on the relative
+    distance to the expected poles: the designed closed-loop poles of the
+    controlled modes and the open-loop poles of the uncontrolled ones. With
+    the exact modal filter of the design model the closed loop is
+    block-triangular in modal coordinates, so control spillover alone
+    leaves the uncontrolled poles in place; they move when the controller
+    acts on a structure other than its design model (modelling error,
+    observation spillover).
 
     Parameters
     ----------
-    sys : StateSpace
-        A closed loop of the structure (`closed_loop`); 2n states.
+    sys : StateSpace or ModalClosedLoop
+        A closed loop of the structure (`closed_loop`); a StateSpace has 2n
+        states, a ModalClosedLoop 2N (its first N modes).
     controller : ModalController, optional
         The controller of the loop; without it the modes are numbered by
-        increasing frequency and none is marked controlled.
+        increasing frequency and none is marked controlled (also for a
+        ModalClosedLoop, whose own controller is not looked at, so that
+        both kinds give the same table).
 
     Returns
     -------
     ModalDampingTable
+        One row per mode: n rows for a StateSpace, N for a ModalClosedLoop.
 
     Raises
     ------
     TypeError
-        If `sys` is not a StateSpace or `controller` not a ModalController.
+        If `sys` is neither a StateSpace nor a ModalClosedLoop, or
+        `controller` is not a ModalController.
     ValueError
-        If the number of states is not twice the controller's number of DOFs.
+        If the number of states is not twice the controller's number of
+        DOFs (StateSpace), or the ModalClosedLoop's structure has another
+        number of DOFs than the controller's.
 
     Examples
     --------
@@ -491,8 +646,12 @@ def modal_damping_table(sys: ct.StateSpace,
     if controller is not None and not isinstance(controller, ModalController):
         raise TypeError(f"controller must be a ModalController or None, got "
                         f"{type(controller).__name__}")
-    _, _, poles = ct.damp(sys, doprint=False)
-    poles = np.asarray(poles, dtype=complex)
+    modal = isinstance(sys, ModalClosedLoop)
+    if modal:
+        poles = np.asarray(sys.poles(), dtype=complex)
+    else:
+        _, _, poles = ct.damp(sys, doprint=False)
+        poles = np.asarray(poles, dtype=complex)
     name = getattr(sys, "name", "") or "closed loop"
     if controller is None:
         pairs = _pair_poles(poles)
@@ -502,17 +661,22 @@ def modal_damping_table(sys: ct.StateSpace,
         return ModalDampingTable(name, np.arange(1, N + 1), wn, zeta,
                                  np.zeros(N, bool), nan, nan, nan, nan, pairs)
     st = controller.structure
-    if poles.size != 2 * st.n:
-        raise ValueError(f"sys has {poles.size} poles but the controller's "
-                         f"structure has n = {st.n} DOFs (2n = {2 * st.n} "
-                         f"expected)")
-    mm = controller.modal_model
-    if not mm.is_complete:
-        mm = modal_analysis(st, st.n, mm.normalization)
-    N = mm.n_modes
+    if modal:
+        if sys.structure.n != st.n:
+            raise ValueError(f"sys is a ModalClosedLoop of a structure with "
+                             f"n = {sys.structure.n} DOFs but the controller's "
+                             f"structure has n = {st.n} DOFs")
+        N = sys.n_modes
+        wn_open, zeta_open = _design_modes(controller, N, sys)
+    else:
+        if poles.size != 2 * st.n:
+            raise ValueError(f"sys has {poles.size} poles but the controller's "
+                             f"structure has n = {st.n} DOFs (2n = {2 * st.n} "
+                             f"expected)")
+        N = st.n
+        wn_open, zeta_open = _design_modes(controller, N)
     ctrl = np.zeros(N, bool)
     ctrl[list(controller.modes)] = True
-    wn_open, zeta_open = np.array(mm.omega, float), np.array(mm.xi, float)
     wn_design, zeta_design = np.full(N, np.nan), np.full(N, np.nan)
     wn_design[list(controller.modes)] = controller.closed_loop_omega
     zeta_design[list(controller.modes)] = controller.closed_loop_xi
@@ -528,6 +692,24 @@ def modal_damping_table(sys: ct.StateSpace,
     wn, zeta = _pair_wn_zeta(pairs)
     return ModalDampingTable(name, np.arange(1, N + 1), wn, zeta, ctrl, wn_open,
                              zeta_open, wn_design, zeta_design, pairs)
+
+
+def _design_modes(controller: ModalController, N: int,
+                  sys: ModalClosedLoop | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Open-loop omega (rad/s) and xi of the first N modes of the design model.
+
+    The controller's own modal model when it has them; else the evaluation
+    modes of a ModalClosedLoop of that same structure; else a new modal
+    analysis of N modes (sparse for a large model).
+    """
+    mm = controller.modal_model
+    st = controller.structure
+    if mm.n_modes < N:
+        if sys is not None and sys.structure is st and sys.n_modes >= N:
+            mm = sys.modal_model
+        else:
+            mm = modal_analysis(st, N, mm.normalization)
+    return (np.array(mm.omega[:N], dtype=float), np.array(mm.xi[:N], dtype=float))
 
 
 def _pair_wn_zeta(pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -559,30 +741,36 @@ def _lyapunov_h2(sys: ct.StateSpace) -> float:
     return float(np.sqrt(max(np.trace(C @ P @ C.T).real, 0.0)))
 
 
-def h2_norm_checked(sys: ct.StateSpace) -> float:
+def h2_norm_checked(sys: ClosedLoop) -> float:
     """H2 norm of a stable continuous system (inf when it does not exist).
 
-    Uses `control.norm` (slycot's AB13BD when installed). A stable system
-    without feed-through has a finite H2 norm; if python-control returns
-    inf for one (its scipy fallback does for many stable systems of about
-    100 states and more) the norm is recomputed: by the package's
-    structured `h2_norm` when it is available, otherwise from the
-    controllability Gramian.
+    A StateSpace goes through `control.norm` (slycot's AB13BD when
+    installed). A stable system without feed-through has a finite H2 norm;
+    if python-control returns inf for one (its scipy fallback does for many
+    stable systems of about 100 states and more) the norm is recomputed: by
+    the package's structured `h2_norm` when it is available, otherwise from
+    the controllability Gramian.
+
+    A ModalClosedLoop uses its own closed forms (`ModalClosedLoop.h2_norm`)
+    on its default `outputs` jointly, summed over groups of outputs when
+    there are many; with truncated modes the feed-through of the static
+    correction is left out, as that method does, instead of making the
+    norm infinite.
 
     Parameters
     ----------
-    sys : StateSpace
+    sys : StateSpace or ModalClosedLoop
 
     Returns
     -------
     float
         ||G||_2 (output unit per input unit times s^-1/2); inf for an
-        unstable system or one with direct feed-through D != 0.
+        unstable system or a StateSpace with direct feed-through D != 0.
 
     Raises
     ------
     TypeError
-        If `sys` is not a StateSpace.
+        If `sys` is neither a StateSpace nor a ModalClosedLoop.
     ValueError
         If `sys` is discrete time.
 
@@ -593,6 +781,8 @@ def h2_norm_checked(sys: ct.StateSpace) -> float:
     0.707107
     """
     _check_system(sys, getattr(sys, "name", "sys"))
+    if isinstance(sys, ModalClosedLoop):
+        return _modal_h2(sys, list(sys.outputs))
     if sys.nstates == 0 or not np.any(np.asarray(sys.C)):
         return 0.0 if not np.any(np.asarray(sys.D)) else math.inf
     value = float(ct.norm(sys, 2, print_warning=False))
@@ -610,6 +800,21 @@ def h2_norm_checked(sys: ct.StateSpace) -> float:
         if math.isfinite(value):
             return value
     return _lyapunov_h2(sys)
+
+
+def _modal_h2(sys: ModalClosedLoop, outputs: list[str]) -> float:
+    """Joint H2 norm of `outputs` of a ModalClosedLoop (inf if unstable).
+
+    ||G||_2^2 is the trace of the output covariance, so it is the sum of
+    the squared norms of groups of outputs; each group's covariance is
+    k x k, which bounds the memory for a vector such as every ``u[j]``.
+    """
+    if np.max(np.asarray(sys.poles()).real, initial=-math.inf) >= 0:
+        return math.inf
+    total = 0.0
+    for lo in range(0, len(outputs), MODAL_CHUNK):
+        total += sys.h2_norm(outputs[lo:lo + MODAL_CHUNK]) ** 2
+    return math.sqrt(total)
 
 
 def _shared_h2_norm():
@@ -716,14 +921,19 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
 
     Parameters
     ----------
-    systems : mapping {label: StateSpace} or sequence of StateSpace
-        Closed loops (`closed_loop`) with input ``ag``.
+    systems : mapping {label: StateSpace or ModalClosedLoop} or sequence
+        Closed loops (`closed_loop`) with input ``ag``, the two kinds mixed
+        if wished. A ModalClosedLoop's norms come from its modal closed
+        forms (`ModalClosedLoop.h2_norm`); with truncated modes they leave
+        out the feed-through of the static correction (see
+        `h2_norm_checked`).
     outputs : sequence of str, optional
         Channels: output names, or a bare prefix for the vector of all its
         channels (``"u"``: every actuator force at once). Default the roof
         displacement and absolute acceleration, the first-story drift, each
-        actuator force ``u[j]`` and the force vector ``u``, so a design
-        comparison always shows what the control costs.
+        actuator force ``u[j]`` (when there are at most 10 actuators) and
+        the force vector ``u``, so a design comparison always shows what
+        the control costs.
     S0 : float, optional
         Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s);
         default 0.0159, the paper's.
@@ -731,6 +941,7 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     Returns
     -------
     H2Table
+        An unstable loop has inf entries.
 
     Raises
     ------
@@ -750,9 +961,7 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     sysd = _systems(systems)
     first = next(iter(sysd.values()))
     if outputs is None:
-        outputs = list(_roof_defaults(first))
-        m = [s for s in first.output_labels if s.startswith("u[")]
-        outputs += m + (["u"] if m else [])
+        outputs = list(_roof_defaults(first)) + _force_defaults(first)
     elif isinstance(outputs, str):
         outputs = [outputs]
     channels = [str(c) for c in outputs]
@@ -760,7 +969,10 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     h2 = np.empty((len(sysd), len(channels)))
     for i, (label, sys) in enumerate(sysd.items()):
         for j, c in enumerate(channels):
-            h2[i, j] = h2_norm_checked(select_channels(sys, [c]))
+            if isinstance(sys, ModalClosedLoop):
+                h2[i, j] = _modal_h2(sys, _outputs(sys, [c]))
+            else:
+                h2[i, j] = h2_norm_checked(select_channels(sys, [c]))
     rms = np.sqrt(2 * np.pi * S0) * h2
     return H2Table(tuple(sysd), tuple(channels), tuple(units), h2, rms, S0)
 

@@ -437,6 +437,10 @@ TRIGGERS = {
                                                           ["q[0]"]),
     "pole-zero-output": lambda t: mc.pole_zero_comparison(
         {"a": mc.closed_loop(six())}, output=["z[0]", "z[1]"]),
+    "pole-zero-prefix": lambda t: mc.pole_zero_comparison(
+        {"a": mc.closed_loop(six())}, output="drift"),
+    "damping-table-modal-size": lambda t: mc.modal_damping_table(
+        mc.closed_loop(undamped3(), method="modal"), ctrl6()),
     "damping-table-poles": lambda t: mc.modal_damping_table(
         mc.closed_loop(mc.shear_building(1.0, 1.0, n=3,
                                          damping=mc.modal_damping(0.02))), ctrl6()),

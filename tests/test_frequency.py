@@ -277,3 +277,215 @@ def test_h2_variance_check_reuses_a_spillover_report(ucla):
     assert chk.relative_difference.max() < 1e-8
     with pytest.raises(ValueError, match="spillover_report is for IMSC"):
         modalctl.h2_variance_check(b, c_mimsc, 0.0159, spillover_report=rep)
+
+
+# --- ModalClosedLoop (the structured large-model path) ---------------------------
+
+N40 = 40
+_RNG = np.random.default_rng(20030421)
+MASSES40 = 3.456e5 * (1 + 0.4 * _RNG.random(N40))     # non-uniform: IMSC spills over
+STIFF40 = 3.405e8 * (1 + 0.3 * _RNG.random(N40))
+RTOL = 1e-8
+
+
+@pytest.fixture(scope="module")
+def forty():
+    """40-DOF non-uniform building, 5 actuators: IMSC (2 modes, R = 2), MIMSC."""
+    import warnings
+    b = modalctl.shear_building(MASSES40, STIFF40, damping=modalctl.modal_damping(0.02),
+                                actuators=[0, 9, 19, 29, 39])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", modalctl.SpilloverWarning)
+        ctrl = {"IMSC": modalctl.imsc(b, 2, (57.2, 1.0), 2.0),
+                "MIMSC": modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)}
+    ss = {"uncontrolled": modalctl.closed_loop(b)}
+    ss.update({k: modalctl.closed_loop(b, c) for k, c in ctrl.items()})
+    mo = {"uncontrolled": modalctl.closed_loop(b, method="modal")}
+    mo.update({k: modalctl.closed_loop(b, c, method="modal") for k, c in ctrl.items()})
+    assert all(isinstance(s, ct.StateSpace) for s in ss.values())
+    assert all(isinstance(s, modalctl.ModalClosedLoop) for s in mo.values())
+    return b, ctrl, ss, mo
+
+
+def _close(figure):
+    import matplotlib.pyplot as plt
+    plt.close(figure)
+
+
+def test_forty_story_imsc_spills_over(forty):
+    """The comparison below is of a loop with spillover, not a decoupled one."""
+    _, ctrl, _, mo = forty
+    assert mo["IMSC"].coupling == "triangular"
+    assert ctrl["IMSC"].spillover_index > 1e-3, ctrl["IMSC"].spillover_index
+
+
+def test_h2_table_modal_path_equals_statespace_path(forty):
+    _, _, ss, mo = forty
+    t_ss, t_mo = modalctl.h2_table(ss), modalctl.h2_table(mo)
+    assert t_mo.designs == t_ss.designs
+    assert t_mo.channels == t_ss.channels == ("z[39]", "a[39]", "drift[0]") + tuple(
+        f"u[{j}]" for j in range(5)) + ("u",)
+    assert t_mo.units == t_ss.units
+    np.testing.assert_allclose(t_mo.h2, t_ss.h2, rtol=RTOL)
+    np.testing.assert_allclose(t_mo.rms, t_ss.rms, rtol=RTOL)
+    assert t_mo.h2[0, -1] == 0.0          # no force without a controller
+    # both kinds in one call, and a prefix of many channels as one vector
+    mixed = {"uncontrolled": ss["uncontrolled"], "IMSC": mo["IMSC"],
+             "MIMSC": ss["MIMSC"]}
+    t_mix = modalctl.h2_table(mixed, ["z[39]", "drift", "u"])
+    t_ref = modalctl.h2_table(ss, ["z[39]", "drift", "u"])
+    np.testing.assert_allclose(t_mix.h2, t_ref.h2, rtol=RTOL)
+
+
+def test_modal_h2_summed_over_output_groups_is_the_joint_norm(forty, monkeypatch):
+    """Groups of 3 outputs (instead of 256) give the same vector norms."""
+    _, _, ss, mo = forty
+    whole = modalctl.h2_table(mo, ["drift", "u"])
+    monkeypatch.setattr(frequency, "MODAL_CHUNK", 3)
+    grouped = modalctl.h2_table(mo, ["drift", "u"])
+    np.testing.assert_allclose(grouped.h2, whole.h2, rtol=1e-10)
+    drift = mo["MIMSC"].h2_norm([f"drift[{i}]" for i in range(N40)])
+    np.testing.assert_allclose(grouped.value("MIMSC", "drift", "h2"), drift, rtol=1e-10)
+
+
+def test_h2_norm_checked_takes_a_modal_closed_loop(forty):
+    _, _, ss, mo = forty
+    sub_mo = modalctl.select_channels(mo["IMSC"], ["z[39]", "u[4]"])
+    sub_ss = modalctl.select_channels(ss["IMSC"], ["z[39]", "u[4]"])
+    np.testing.assert_allclose(modalctl.h2_norm_checked(sub_mo),
+                               modalctl.h2_norm_checked(sub_ss), rtol=RTOL)
+    # an undamped structure has no H2 norm: inf, as for a StateSpace
+    free = modalctl.closed_loop(modalctl.shear_building(1.0, 1.0, n=3), method="modal")
+    assert math.isinf(modalctl.h2_norm_checked(free))
+    assert math.isinf(modalctl.h2_table({"undamped": free}, ["z[2]"]).h2[0, 0])
+
+
+def test_select_channels_of_a_modal_closed_loop(forty):
+    _, _, _, mo = forty
+    sub = modalctl.select_channels(mo["MIMSC"], ["z[39]", "drift"])
+    assert isinstance(sub, modalctl.ModalClosedLoop)
+    assert sub.output_labels == ["z[39]"] + [f"drift[{i}]" for i in range(N40)]
+    assert mo["MIMSC"].outputs != sub.outputs     # the original is unchanged
+    w = np.array([1.0, 3.0])
+    np.testing.assert_allclose(
+        sub.frequency_response(w).frdata,
+        mo["MIMSC"].frequency_response(w, sub.outputs).frdata, rtol=1e-12)
+    with pytest.raises(ValueError, match="unknown output 'roof'"):
+        modalctl.select_channels(mo["MIMSC"], ["roof"])
+    with pytest.raises(ValueError, match="no signal named 'u'"):
+        modalctl.select_channels(mo["MIMSC"], ["z[0]"], inputs="u")
+
+
+@pytest.mark.parametrize("design", ["uncontrolled", "IMSC", "MIMSC"])
+def test_damping_table_modal_path_equals_statespace_path(forty, design):
+    _, ctrl, ss, mo = forty
+    c = ctrl.get(design)
+    t_ss = modalctl.modal_damping_table(ss[design], c)
+    t_mo = modalctl.modal_damping_table(mo[design], c)
+    assert t_mo.mode.tolist() == t_ss.mode.tolist() == list(range(1, N40 + 1))
+    assert t_mo.controlled.tolist() == t_ss.controlled.tolist()
+    assert int(t_mo.controlled.sum()) == (0 if c is None else 2)
+    np.testing.assert_allclose(t_mo.wn, t_ss.wn, rtol=RTOL)
+    np.testing.assert_allclose(t_mo.zeta, t_ss.zeta, rtol=RTOL, atol=1e-12)
+    np.testing.assert_allclose(t_mo.wn_open, t_ss.wn_open, rtol=RTOL)
+    if c is not None:
+        np.testing.assert_allclose(t_mo.wn[:2], c.closed_loop_omega, rtol=RTOL)
+
+
+def test_damping_table_of_a_truncated_modal_loop_has_its_modes(forty):
+    b, ctrl, ss, _ = forty
+    cl = modalctl.closed_loop(b, ctrl["IMSC"], method="modal", n_modes=12)
+    t = modalctl.modal_damping_table(cl, ctrl["IMSC"])
+    full = modalctl.modal_damping_table(ss["IMSC"], ctrl["IMSC"])
+    assert len(t.rows()) == 12
+    # the first 12 modes of the triangular loop are exact in the truncation
+    np.testing.assert_allclose(t.wn, full.wn[:12], rtol=RTOL)
+    np.testing.assert_allclose(t.zeta, full.zeta[:12], rtol=RTOL)
+
+
+def test_bode_modal_path_draws_the_same_lines(forty):
+    _, _, ss, mo = forty
+    w = np.logspace(0, 2, 150)
+    cp_ss = modalctl.bode_comparison(ss, omega=w, phase=True)
+    cp_mo = modalctl.bode_comparison(mo, omega=w, phase=True)
+    assert cp_mo.axes.shape == cp_ss.axes.shape == (6, 1)
+    for ax_ss, ax_mo in zip(cp_ss.axes.ravel(), cp_mo.axes.ravel()):
+        l_ss, l_mo = ax_ss.get_lines(), ax_mo.get_lines()
+        assert len(l_mo) == len(l_ss) == 3
+        assert [x.get_label() for x in l_mo] == [x.get_label() for x in l_ss]
+    for k in (0, 2, 4):     # magnitude rows: |G| of z[39], a[39], drift[0]
+        for a, b in zip(cp_ss.axes[k, 0].get_lines(), cp_mo.axes[k, 0].get_lines()):
+            np.testing.assert_allclose(b.get_ydata(), a.get_ydata(), rtol=RTOL)
+    _close(cp_ss.figure)
+    _close(cp_mo.figure)
+    # default grid and defaults, both kinds in one call
+    mixed = {"uncontrolled": ss["uncontrolled"], "MIMSC": mo["MIMSC"]}
+    cp = modalctl.bode_comparison(mixed)
+    assert cp.axes.shape == (3, 1)
+    assert [ln.get_label() for ln in cp.axes[0, 0].get_lines()] == list(mixed)
+    _close(cp.figure)
+
+
+def test_singular_values_modal_path_equals_statespace_path(forty, monkeypatch):
+    _, _, ss, mo = forty
+    w = np.logspace(0, 2, 60)
+    mixed = {"uncontrolled": mo["uncontrolled"], "IMSC": ss["IMSC"],
+             "MIMSC": mo["MIMSC"]}
+    monkeypatch.setattr(frequency, "MODAL_CHUNK", 7)   # several output groups
+    cp_mix = modalctl.singular_values_comparison(mixed, "drift", omega=w)
+    cp_ss = modalctl.singular_values_comparison(ss, "drift", omega=w)
+    l_mix, l_ss = cp_mix.axes[0, 0].get_lines(), cp_ss.axes[0, 0].get_lines()
+    assert [x.get_label() for x in l_mix] == list(mixed)
+    for a, b in zip(l_ss, l_mix):
+        np.testing.assert_allclose(b.get_ydata(), a.get_ydata(), rtol=RTOL)
+    _close(cp_mix.figure)
+    _close(cp_ss.figure)
+
+
+def test_pole_zero_of_a_modal_loop_has_poles_only(forty):
+    _, _, ss, mo = forty
+    mixed = {"uncontrolled": ss["uncontrolled"], "IMSC": mo["IMSC"],
+             "MIMSC": ss["MIMSC"]}
+    cp = modalctl.pole_zero_comparison(mixed)
+    assert cp.lines.shape == (3, 2)
+    assert cp.lines[1, 1] == [] and len(cp.lines[0, 1]) == 1     # no zeros drawn
+    pts = cp.lines[1, 0][0]
+    drawn = np.sort_complex(pts.get_xdata() + 1j * pts.get_ydata())
+    np.testing.assert_allclose(drawn, np.sort_complex(ss["IMSC"].poles()), rtol=RTOL)
+    title = cp.figure._suptitle.get_text()
+    assert "poles only: IMSC" in title and "z[39]" in title
+    _close(cp.figure)
+    with pytest.raises(ValueError, match="got the prefix 'drift'"):
+        modalctl.pole_zero_comparison(mo, output="drift")
+
+
+def test_frequency_helpers_on_a_sparse_5000_dof_model():
+    """method="modal" on 5000 DOFs: no StateSpace, exact static limit."""
+    n, m, k = 5000, 3.456e5, 3.405e8
+    b = modalctl.shear_building(m, k, n=n, damping=modalctl.modal_damping(0.02))
+    assert b.m == n                                    # one actuator per floor
+    c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    loops = {"uncontrolled": modalctl.closed_loop(b, method="modal", n_modes=60),
+             "MIMSC": modalctl.closed_loop(b, c, method="modal", n_modes=60)}
+    assert loops["MIMSC"].truncated and loops["MIMSC"].static_correction
+    w = np.logspace(-7, -1, 200)
+    cp = modalctl.bode_comparison(loops, outputs=[f"z[{n - 1}]", "drift[0]"], omega=w)
+    assert cp.axes.shape == (2, 1)
+    assert all(len(ax.get_lines()) == 2 for ax in cp.axes[:, 0])
+    # Far below the first mode (3.1e-4 rad/s) the uncontrolled response is
+    # the static one, z = K^-1 M r a_g: roof m n (n + 1) / (2 k), first drift
+    # m n / k (per m/s^2). The 4940 truncated modes carry 0.3 % of the first
+    # drift there: it is right only with their static correction.
+    mag_roof = cp.axes[0, 0].get_lines()[0].get_ydata()[0]
+    mag_drift = cp.axes[1, 0].get_lines()[0].get_ydata()[0]
+    np.testing.assert_allclose(mag_roof, m * n * (n + 1) / (2 * k), rtol=1e-5)
+    np.testing.assert_allclose(mag_drift, m * n / k, rtol=1e-5)
+    _close(cp.figure)
+    t = modalctl.h2_table(loops, [f"z[{n - 1}]", "u"])
+    assert t.h2[0, 1] == 0.0 and t.h2[1, 1] > 0
+    assert t.value("MIMSC", f"z[{n - 1}]") < t.value("uncontrolled", f"z[{n - 1}]")
+    assert modalctl.h2_table(loops).channels == (f"z[{n - 1}]", f"a[{n - 1}]",
+                                                 "drift[0]", "u")
+    d = modalctl.modal_damping_table(loops["MIMSC"], c)
+    assert len(d.rows()) == 60 and d.controlled.tolist()[:3] == [True, True, False]
+    np.testing.assert_allclose(d.zeta[:2], c.closed_loop_xi, rtol=RTOL)
