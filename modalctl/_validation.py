@@ -227,3 +227,17 @@ def check_positive_scalar(value: Any, name: str, *, allow_zero: bool = False) ->
         bound = ">= 0" if allow_zero else "> 0"
         raise ValueError(f"{name} must be {bound}, got {x}")
     return x
+
+
+def readonly(values, dtype=None) -> np.ndarray:
+    """A read-only copy of `values`, so frozen results cannot be mutated."""
+    arr = np.array(values, dtype=dtype)
+    arr.flags.writeable = False
+    return arr
+
+
+def markdown_table(header, rows) -> list[str]:
+    """Lines of a GitHub pipe table from a header and rows of strings."""
+    lines = ["| " + " | ".join(header) + " |",
+             "|" + "|".join("---" for _ in header) + "|"]
+    return lines + ["| " + " | ".join(r) + " |" for r in rows]

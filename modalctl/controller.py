@@ -23,6 +23,7 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from ._validation import readonly as _readonly
 from .exceptions import DesignError
 from .modal_analysis import ModalModel, modal_analysis
 from .structure import Structure
@@ -382,7 +383,3 @@ class ModalController:
                 f"{self.spillover_index:.3g}</caption>{head}{body}</table>")
 
 
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr = np.array(arr)
-    arr.flags.writeable = False
-    return arr

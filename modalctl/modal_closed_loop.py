@@ -52,6 +52,7 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from ._validation import readonly as _readonly
 from .controller import ModalController
 from .modal_analysis import ModalModel, modal_analysis
 from .plant import output_names, signal_names, system_name
@@ -1230,10 +1231,6 @@ def _summary(labels) -> str:
         f"{', '.join(labels[:3])}, ... ({len(labels)} outputs)"
 
 
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr = np.array(arr)
-    arr.flags.writeable = False
-    return arr
 
 
 # ----------------------------------------------------------------------

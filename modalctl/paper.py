@@ -21,6 +21,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import examples
+from ._validation import markdown_table, readonly
 from .closed_loop import closed_loop
 from .ground_motion import GroundMotion, band_limited_white_noise, near_fault_substitute
 from .imsc import imsc
@@ -187,10 +188,7 @@ class Table1Statistics:
     def to_markdown(self) -> str:
         """The table as GitHub markdown, mean ± sd beside the paper."""
         head, body = self._cells()
-        lines = [self._caption(), "", "| " + " | ".join(head) + " |",
-                 "|" + "|".join("---" for _ in head) + "|"]
-        lines += ["| " + " | ".join(r) + " |" for r in body]
-        return "\n".join(lines)
+        return "\n".join([self._caption(), ""] + markdown_table(head, body))
 
     def __repr__(self) -> str:
         head, body = self._cells()
@@ -311,16 +309,12 @@ def table1_statistics(n_seeds: int = 20, seed: int = 0,
                     continue
                 bucket.setdefault(prefix + col, []).append(value)
     samples = MappingProxyType({
-        case: MappingProxyType({col: _frozen(v) for col, v in cols.items()})
+        case: MappingProxyType({col: readonly(v, float) for col, v in cols.items()})
         for case, cols in collected.items()})
     return Table1Statistics(names, seeds, float(duration), float(dt), float(S0),
                             float(f_max), samples)
 
 
-def _frozen(values) -> np.ndarray:
-    arr = np.array(values, dtype=float)
-    arr.flags.writeable = False
-    return arr
 
 
 # ---------------------------------------------------------------------------
@@ -380,10 +374,7 @@ class Table2Result:
     def to_markdown(self) -> str:
         """The table as GitHub markdown, the paper's values beside."""
         head, body = self._cells()
-        lines = [self._caption(), "", "| " + " | ".join(head) + " |",
-                 "|" + "|".join("---" for _ in head) + "|"]
-        lines += ["| " + " | ".join(r) + " |" for r in body]
-        return "\n".join(lines)
+        return "\n".join([self._caption(), ""] + markdown_table(head, body))
 
     def __repr__(self) -> str:
         head, body = self._cells()

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 
+from ._validation import readonly as _readonly
 from .controller import ModalController
 from .damping import ModalDamping, RayleighDamping
 from .exceptions import SavedDesignError
@@ -553,10 +554,6 @@ def _rebuild(rd: _Reader, meta: dict) -> ModalController:
         s=sd["s"], d=sd["d"])
 
 
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr = np.array(arr)
-    arr.flags.writeable = False
-    return arr
 
 
 # ---------------------------------------------------------------------------

@@ -33,6 +33,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ._validation import markdown_table
+
 __all__ = ["reproduce", "design_report", "Report", "ReportTable", "PAPER_VALUES"]
 
 #: The paper's printed values (strings, as printed; units in the keys).
@@ -154,10 +156,7 @@ class ReportTable:
         esc = [[c.replace("|", "\\|") for c in r] for r in (self.header,) + self.rows]
         # a '*' (k*, m*) inside the bold caption would end the emphasis
         title = self.title.replace("*", "\\*")
-        lines = [f"**{title}**", "",
-                 "| " + " | ".join(esc[0]) + " |",
-                 "|" + "|".join("---" for _ in self.header) + "|"]
-        lines += ["| " + " | ".join(r) + " |" for r in esc[1:]]
+        lines = [f"**{title}**", ""] + markdown_table(esc[0], esc[1:])
         if self.note:
             lines += ["", self.note]
         return "\n".join(lines)

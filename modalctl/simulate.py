@@ -25,6 +25,7 @@ from typing import Any, Mapping, Sequence
 import control as ct
 import numpy as np
 
+from ._validation import markdown_table, readonly
 from .closed_loop import closed_loop
 from .controller import ModalController, resolve_modes
 from .ground_motion import GroundMotion
@@ -57,10 +58,6 @@ def split_signal(label: str) -> tuple[str, int | None]:
     return match["group"], int(match["index"])
 
 
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr = np.array(arr, dtype=float)
-    arr.flags.writeable = False
-    return arr
 
 
 # ---------------------------------------------------------------------------
@@ -106,7 +103,7 @@ class SimulationResult:
     motion_name: str = ""
 
     def __post_init__(self):
-        time = _readonly(self.time)
+        time = readonly(self.time, float)
         if time.ndim != 1 or time.size < 1:
             raise ValueError(f"time must be a non-empty 1-D array (s), got "
                              f"shape {time.shape}")
@@ -118,7 +115,7 @@ class SimulationResult:
             if not isinstance(label, str):
                 raise TypeError(f"outputs keys must be signal names (str), got "
                                 f"{label!r}")
-            arr = _readonly(values)
+            arr = readonly(values, float)
             if arr.shape != time.shape:
                 raise ValueError(f"outputs[{label!r}] must have shape "
                                  f"{time.shape} like time, got {arr.shape}")
@@ -224,12 +221,12 @@ class SimulationResult:
 
     def peak_of(self, group: str) -> np.ndarray:
         """Peaks max |x| of ``group[0]``, ``group[1]``, ... (e.g. per floor; SI)."""
-        return _readonly(np.max(np.abs(self.group(group)), axis=1))
+        return readonly(np.max(np.abs(self.group(group)), axis=1), float)
 
     def rms_of(self, group: str) -> np.ndarray:
         """RMS values of ``group[0]``, ``group[1]``, ... (SI)."""
         x = self.group(group)
-        return _readonly(np.sqrt(np.mean(x * x, axis=1)))
+        return readonly(np.sqrt(np.mean(x * x, axis=1)), float)
 
     # -- display ---------------------------------------------------------------
 
@@ -474,12 +471,8 @@ class Comparison:
     def to_markdown(self, digits: int = 4) -> str:
         """The table as GitHub markdown (values to `digits` significant digits)."""
         cols = ["design", "case"] + self.columns()
-        lines = ["| " + " | ".join(cols) + " |",
-                 "|" + "|".join("---" for _ in cols) + "|"]
-        for row in self.table():
-            cells = [_fmt(row[c], digits) for c in cols]
-            lines.append("| " + " | ".join(cells) + " |")
-        return "\n".join(lines)
+        rows = [[_fmt(row[c], digits) for c in cols] for row in self.table()]
+        return "\n".join(markdown_table(cols, rows))
 
     def __repr__(self) -> str:
         cols = self.columns()
