@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.integrate import quad
+from scipy.integrate import quad, quad_vec
 
 from . import _validation as val
 from .controller import ModalController
@@ -141,11 +141,27 @@ class SpilloverReport:
                 f"</caption>{head}{body}</table>")
 
 
-def _full_modal_model(structure: Structure, controller: ModalController) -> ModalModel:
+# Above this many DOFs the report covers the first N modes only (default
+# 200), as the structured closed loop does; below, every mode.
+ALL_MODES_LIMIT = 2000
+
+
+def _evaluation_modal_model(structure: Structure, controller: ModalController,
+                            n_modes: int | None) -> ModalModel:
+    """The modes the report covers: all of them, or the first `n_modes`."""
+    if n_modes is None:
+        n_modes = structure.n if structure.n <= ALL_MODES_LIMIT \
+            else min(structure.n, 200)
+    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
+        raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
+    top = max(controller.modes) + 1
+    if not top < n_modes <= structure.n:
+        raise ValueError(f"n_modes must be in {top + 1}..{structure.n} (more than "
+                         f"the highest controlled mode, {top - 1}), got {n_modes}")
     mm = controller.modal_model
-    if mm.structure is structure and mm.is_complete:
+    if mm.structure is structure and mm.n_modes == n_modes:
         return mm
-    return modal_analysis(structure, structure.n, mm.normalization)
+    return modal_analysis(structure, int(n_modes), mm.normalization)
 
 
 def modal_closed_loop_matrices(mm: ModalModel, controller: ModalController, *,
@@ -156,22 +172,27 @@ def modal_closed_loop_matrices(mm: ModalModel, controller: ModalController, *,
     forces from the uncontrolled modes; ``direct=False`` removes the ground
     excitation of the uncontrolled modes (leaving what the control forces
     alone drive in them).
+
+    The controller sees q_c = F z through its own (nominal) modal filter F;
+    in the modes of `mm` that is T q with T = F Phi, which is the selection
+    of the controlled modes on the design model and a full R x N coupling
+    on any other structure (observation spillover, and a possibly flipped
+    mode-shape sign, both kept).
     """
     s = mm.structure
     N = mm.n_modes
-    ctrl = list(controller.modes)
     L = (mm.Phi.T @ s.D) / mm.m_star[:, None]          # N x m, Eq. (3d)
-    LG1, LG2 = L @ controller.G1, L @ controller.G2    # N x R
-    unc = np.setdiff1d(np.arange(N), ctrl)
+    T = filter_coupling(mm, controller)                # R x N
+    LG1 = (L @ controller.G1) @ T                      # N x N
+    LG2 = (L @ controller.G2) @ T
+    unc = np.setdiff1d(np.arange(N), list(controller.modes))
     if not spill:
         LG1[unc], LG2[unc] = 0.0, 0.0
     Cm = mm.C_modal / mm.m_star[:, None]
     A = np.zeros((2 * N, 2 * N))
     A[:N, N:] = np.eye(N)
-    A[N:, :N] = -np.diag(mm.omega ** 2)
-    A[N:, N:] = -Cm
-    A[N:, :N][:, ctrl] -= LG1
-    A[N:, N:][:, ctrl] -= LG2
+    A[N:, :N] = -np.diag(mm.omega ** 2) - LG1
+    A[N:, N:] = -Cm - LG2
     B = np.zeros((2 * N, 1))
     B[N:, 0] = -mm.participation
     if not direct:
@@ -179,19 +200,33 @@ def modal_closed_loop_matrices(mm: ModalModel, controller: ModalController, *,
     return A, B
 
 
+def filter_coupling(mm: ModalModel, controller: ModalController) -> np.ndarray:
+    """T = F Phi (R x N): the controller's modal coordinates in those of `mm`."""
+    return np.asarray(controller.modal_filter @ mm.Phi)
+
+
+def _is_design_case(mm: ModalModel, controller: ModalController, T: np.ndarray) -> bool:
+    """True when T selects the controlled modes and the damping is classical.
+
+    Only then does the closed form of Eq. (27) describe the loop.
+    """
+    sel = np.zeros_like(T)
+    sel[np.arange(len(controller.modes)), list(controller.modes)] = 1.0
+    return bool(np.max(np.abs(T - sel)) <= 1e-9 and mm.damping_coupling <= 1e-12)
+
+
 def spillover(structure: Structure, controller: ModalController, S0: float = 0.0159,
-              *, f_max: float = 10.0) -> SpilloverReport:
+              *, f_max: float = 10.0, n_modes: int | None = None) -> SpilloverReport:
     """Spillover matrices and uncontrolled-mode variances of a design.
 
     Parameters
     ----------
     structure : Structure
         The structure the controller acts on (its modes are recomputed with
-        the controller's normalisation if it is not the design model). For
-        a structure other than the design model the controller is taken to
-        feed back that structure's own modal coordinates (a perfect modal
-        filter): the error of the nominal filter (observation spillover) is
-        not included; `closed_loop` gives the exact response.
+        the controller's normalisation if it is not the design model). On a
+        structure other than the design model the controller still measures
+        its modes through its own nominal modal filter, so the report
+        includes that observation spillover (exact when all modes are kept).
     controller : ModalController
     S0 : float, optional
         Two-sided PSD of the white-noise ground acceleration (m^2/s^3 per
@@ -199,6 +234,10 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
     f_max : float, optional
         Band limit (Hz) of the modal acceleration variances (default 10 Hz,
         the paper's band).
+    n_modes : int, optional
+        Number N of modes the report covers (default all n up to 2000 DOFs,
+        else the first 200). The spillover matrices and variances are those
+        of modes R..N-1; `spillover_index` always covers every mode.
 
     Returns
     -------
@@ -223,6 +262,9 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
                    Gamma_j H_j^cl]
 
     (Eq. 27 for R modes; H_j^cl the controlled mode's closed-loop receptance).
+    Where Eq. (27) does not describe the loop (a structure other than the
+    design model, non-classical damping) the quadrature uses the modal
+    loop's own frequency response instead.
     The paper's Eqs. (28b)-(29) use S_w = phi^T phi S0 / m*^2, which
     describes uncorrelated forces at every DOF, not base excitation, and
     add the parts due to control force and excitation as if uncorrelated;
@@ -249,7 +291,7 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
     if (cs.n, cs.m) != (structure.n, structure.m):
         raise ValueError(f"the controller was designed for n={cs.n}, m={cs.m}; "
                          f"the structure has n={structure.n}, m={structure.m}")
-    mm = _full_modal_model(structure, controller)
+    mm = _evaluation_modal_model(structure, controller, n_modes)
     ctrl = tuple(controller.modes)
     unc = tuple(int(i) for i in np.setdiff1d(np.arange(mm.n_modes), ctrl))
     H = mm.Phi.T @ structure.D
@@ -266,6 +308,7 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
              "without": dict(spill=False, direct=True),
              "control_only": dict(spill=True, direct=False)}
     N = mm.n_modes
+    design_case = _is_design_case(mm, controller, filter_coupling(mm, controller))
     for key, opts in cases.items():
         A, B = modal_closed_loop_matrices(mm, controller, **opts)
         eig = np.linalg.eigvals(A)
@@ -276,7 +319,10 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
         X = sla.solve_continuous_lyapunov(A, -2 * np.pi * S0 * (B @ B.T))
         var_q[key] = np.diag(X)[:N][list(unc)].copy()
         var_dq[key] = np.diag(X)[N:][list(unc)].copy()
-        q, dq, ddq = _psd_variances(mm, controller, unc, S0, omega_u, **opts)
+        if design_case:
+            q, dq, ddq = _psd_variances(mm, controller, unc, S0, omega_u, **opts)
+        else:
+            q, dq, ddq = _psd_variances_general(A, B, unc, S0, omega_u)
         psd_q[key], psd_dq[key], var_ddq[key] = q, dq, ddq
     for d in (var_q, var_dq, var_ddq, psd_q, psd_dq):
         for arr in d.values():
@@ -291,6 +337,46 @@ def _ratio(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(a) / nb) if nb > 0 else 0.0
 
 
+def _psd_edges(peaks: np.ndarray, upper: float) -> list[tuple[float, float]]:
+    """Integration intervals on [0, upper) split at the resonances."""
+    top = 20 * peaks[-1]
+    pts = [p for p in peaks if p < upper]
+    edges = [0.0] + pts + ([upper] if np.isfinite(upper) else [top])
+    pairs = list(zip(edges[:-1], edges[1:]))
+    if not np.isfinite(upper):
+        pairs.append((top, np.inf))
+    return pairs
+
+
+def _psd_variances_general(A: np.ndarray, B: np.ndarray, unc, S0: float,
+                           omega_u: float):
+    """Variances by quadrature of the modal loop's own frequency response.
+
+    Used where Eq. (27) does not hold (a structure other than the design
+    model, non-classical damping): q(omega) = (i omega I - A)^-1 B, all
+    uncontrolled modes at once with scipy's vector quadrature.
+    """
+    N = A.shape[0] // 2
+    idx = np.asarray(unc)
+    eye = np.eye(2 * N)
+    poles = np.linalg.eigvals(A)
+    peaks = np.unique(np.round(np.abs(poles.imag[poles.imag > 0]), 12))
+    peaks = peaks if peaks.size else np.array([np.max(np.abs(poles))])
+
+    def mag2(om):
+        x = np.linalg.solve(1j * om * eye - A, B[:, 0])
+        return np.abs(x[idx]) ** 2
+
+    def integrate(fun, upper):
+        total = sum(quad_vec(fun, a, b, epsabs=0.0, epsrel=1e-10, limit=400)[0]
+                    for a, b in _psd_edges(peaks, upper))
+        return 2.0 * S0 * total
+
+    return (integrate(mag2, np.inf),
+            integrate(lambda om: om ** 2 * mag2(om), np.inf),
+            integrate(lambda om: om ** 4 * mag2(om), omega_u))
+
+
 def _psd_variances(mm: ModalModel, controller: ModalController, unc, S0: float,
                    omega_u: float, *, spill: bool, direct: bool):
     """Variances of q, q' (whole line) and q'' (|omega| < omega_u) by quadrature."""
@@ -303,7 +389,6 @@ def _psd_variances(mm: ModalModel, controller: ModalController, unc, S0: float,
     wc2 = w[ctrl] ** 2 + g1
     cc = cw[ctrl] + g2
     peaks = np.sort(np.concatenate([w[list(unc)], np.sqrt(wc2)]))
-    top = 20 * peaks[-1]
 
     def transfer(om: float, k: int) -> complex:
         i = unc[k]
@@ -313,13 +398,8 @@ def _psd_variances(mm: ModalModel, controller: ModalController, unc, S0: float,
         return force / (w[i] ** 2 - om * om + 1j * om * cw[i])
 
     def integrate(fun, upper):
-        pts = [p for p in peaks if p < upper]
-        edges = [0.0] + pts + [upper] if np.isfinite(upper) else [0.0] + pts + [top]
-        total = 0.0
-        for a, b in zip(edges[:-1], edges[1:]):
-            total += quad(fun, a, b, limit=400, epsabs=0.0, epsrel=1e-11)[0]
-        if not np.isfinite(upper):
-            total += quad(fun, top, np.inf, limit=400, epsabs=0.0, epsrel=1e-11)[0]
+        total = sum(quad(fun, a, b, limit=400, epsabs=0.0, epsrel=1e-11)[0]
+                    for a, b in _psd_edges(peaks, upper))
         return 2.0 * S0 * total  # even integrand: twice the half line
 
     out_q, out_dq, out_ddq = (np.empty(len(unc)) for _ in range(3))

@@ -362,6 +362,8 @@ TRIGGERS = {
     "h2-norm-modal-output": lambda t: mc.h2_norm(lqr_sys(["u[0]"]), ["x"]),
     "spillover-S0": lambda t: mc.spillover(six(), ctrl6(), -1.0),
     "spillover-f-max": lambda t: mc.spillover(six(), ctrl6(), f_max=0.0),
+    "spillover-n-modes": lambda t: mc.spillover(six(), ctrl6(), n_modes=1),
+    "spillover-n-modes-type": lambda t: mc.spillover(six(), ctrl6(), n_modes=2.5),
     "spillover-controller": lambda t: mc.spillover(six(), None),
     "spillover-mismatch": lambda t: mc.spillover(undamped3(), ctrl6()),
     "spillover-not-stable": lambda t: mc.spillover(

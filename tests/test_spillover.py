@@ -186,3 +186,75 @@ class TestErrors:
             mc.spillover(six, c, f_max=-1.0)
         with pytest.raises(ValueError, match="S0 must be finite"):
             mc.spillover(six, c, np.nan)
+
+
+def test_large_sparse_model_covers_the_first_n_modes():
+    """Above 2000 DOFs the report covers N modes and agrees with a complete one.
+
+    The uncontrolled modes' variances depend only on their own modes and the
+    controlled ones, so they must equal those of a report over all modes of
+    the same structure at a size where both are affordable.
+    """
+    masses = np.linspace(4e5, 2e5, 20)
+    small = mc.shear_building(masses, 3e8, damping=mc.modal_damping(0.02))
+    ctrl = mc.imsc(small, 2, Q=[1e5, 1e5], R=1.0)
+    full = mc.spillover(small, ctrl)
+    part = mc.spillover(small, ctrl, n_modes=8)
+    assert part.uncontrolled == tuple(range(2, 8))
+    np.testing.assert_allclose(part.var_q["with"], full.var_q["with"][:6], rtol=1e-9)
+    np.testing.assert_allclose(part.HrG1, full.HrG1[:6], rtol=1e-9, atol=1e-12)
+    big = mc.shear_building(np.linspace(4e5, 2e5, 3000), 3e8,
+                            damping=mc.modal_damping(0.02))
+    rep = mc.spillover(big, mc.imsc(big, 2, Q=[1e5, 1e5], R=1.0), n_modes=6)
+    assert rep.lam.shape == (4, 2) and np.all(np.isfinite(rep.var_q["with"]))
+    with pytest.raises(ValueError, match="n_modes must be in 3..20"):
+        mc.spillover(small, ctrl, n_modes=2)
+
+
+def _modal_variances_of_true_loop(structure, ctrl, S0, modes):
+    """Independent reference: Lyapunov on the physical closed loop, then q = Phi^-1 z."""
+    import scipy.linalg as sla
+    cl = mc.closed_loop(structure, ctrl, method="direct")
+    A, B = np.asarray(cl.A), np.asarray(cl.B)
+    X = sla.solve_continuous_lyapunov(A, -2 * np.pi * S0 * B @ B.T)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mc.DampingCouplingWarning)
+        mm = mc.modal_analysis(structure, normalization=ctrl.modal_model.normalization)
+    n = structure.n
+    Fi = np.linalg.solve(mm.Phi.T @ structure.M @ mm.Phi, mm.Phi.T @ structure.M)
+    return np.diag(Fi @ X[:n, :n] @ Fi.T)[list(modes)]
+
+
+def test_perturbed_structure_uses_the_nominal_modal_filter():
+    """On a structure other than its design model the controller still reads its
+    nominal modal filter: observation spillover and any flipped mode-shape sign
+    must be in the report (a perfect-filter model gets mode 1 wrong by 5 %)."""
+    masses = np.array([4.0, 3.5, 3.0, 3.0, 2.5, 2.0]) * 1e5
+    ks = np.array([4.0, 3.6, 3.2, 2.8, 2.4, 2.0]) * 1e8
+    nominal = mc.shear_building(masses, ks, damping=mc.modal_damping(0.02),
+                                actuators=[0, 3, 5])
+    perturbed = mc.shear_building(masses, ks * [1.1, 0.9, 1.1, 0.9, 0.9, 1.1],
+                                  damping=mc.modal_damping(0.02), actuators=[0, 3, 5])
+    for R in (2.0, 0.05):
+        ctrl = mc.imsc(nominal, [1, 2], Q=[[1000, 0], [0, 10]], R=R)
+        rep = mc.spillover(perturbed, ctrl)
+        ref = _modal_variances_of_true_loop(perturbed, ctrl, rep.S0, rep.uncontrolled)
+        np.testing.assert_allclose(rep.var_q["with"], ref, rtol=1e-8)
+        np.testing.assert_allclose(rep.psd_var_q["with"], rep.var_q["with"], rtol=1e-6)
+
+
+def test_non_classical_damping_psd_and_lyapunov_agree():
+    """With off-diagonal modal damping both variance paths use the same (full) model."""
+    base = mc.shear_building(np.array([4.0, 3.5, 3.0, 3.0, 2.5, 2.0]) * 1e5,
+                             3e8, damping=mc.rayleigh_damping(0.02), actuators=[0, 3, 5])
+    C = np.array(base.C)
+    C[0, 0] += 2e6
+    with pytest.warns(mc.DampingCouplingWarning):
+        st = mc.Structure(base.M, base.K, C=C, D=base.D)
+        ctrl = mc.imsc(st, 2, Q=[1e5, 1e5], R=0.05)
+        rep = mc.spillover(st, ctrl)
+    np.testing.assert_allclose(rep.psd_var_q["with"], rep.var_q["with"], rtol=1e-6)
+    np.testing.assert_allclose(rep.psd_var_dq["without"], rep.var_dq["without"],
+                               rtol=1e-6)
+    ref = _modal_variances_of_true_loop(st, ctrl, rep.S0, rep.uncontrolled)
+    np.testing.assert_allclose(rep.var_q["with"], ref, rtol=1e-8)
