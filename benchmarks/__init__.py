@@ -44,11 +44,9 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import math
 import os
 import platform
 import statistics
-import sys
 import time
 import tracemalloc
 import warnings

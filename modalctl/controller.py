@@ -15,7 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Sequence
+from pathlib import Path
+from typing import Any
 
 import control as ct
 import numpy as np

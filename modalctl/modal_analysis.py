@@ -9,10 +9,8 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
-import scipy.sparse as sps
 
 from ._eigen import eigh_generalized
 from .damping import ModalDamping, RayleighDamping

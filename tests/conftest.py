@@ -17,3 +17,10 @@ def records_dir() -> Path:
     if not RECORDS_DIR.is_dir():
         pytest.skip(f"shared records directory {RECORDS_DIR} not found")
     return RECORDS_DIR
+
+
+@pytest.fixture(scope="session")
+def six():
+    """The six-story building of the paper's examples 1 and 2 (immutable)."""
+    from modalctl import examples
+    return examples.six_story()

@@ -11,10 +11,6 @@ from modalctl.plant import output_names
 W = np.logspace(0, 2.3, 30)  # rad/s
 
 
-@pytest.fixture(scope="module")
-def six():
-    return examples.six_story()
-
 
 @pytest.fixture(scope="module")
 def irregular():

@@ -14,10 +14,6 @@ Q_EX1 = [[57.2, 0.0], [0.0, 1.0]]
 R_EX1 = 2.0
 
 
-@pytest.fixture(scope="module")
-def six():
-    return examples.six_story()
-
 
 @pytest.fixture(scope="module")
 def irregular():

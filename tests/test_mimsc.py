@@ -19,10 +19,6 @@ PAPER_G2 = np.array([71610, 13912, 19848, 24634, 27991, 29717], dtype=float)
 PAPER_PHI1 = np.array([0.1327, 0.2578, 0.3678, 0.4565, 0.5187, 0.5507])
 
 
-@pytest.fixture(scope="module")
-def six():
-    return examples.six_story()
-
 
 @pytest.fixture(scope="module")
 def example2(six):

@@ -5,15 +5,10 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl import examples
 from modalctl.plant import drift_matrix, output_names, signal_names
 
 W = np.logspace(-0.5, 2.5, 40)  # rad/s, around the six-story band (7.6-61 rad/s)
 
-
-@pytest.fixture(scope="module")
-def six():
-    return examples.six_story()
 
 
 @pytest.fixture(scope="module")

@@ -12,10 +12,6 @@ from modalctl.exceptions import DesignError, SpilloverWarning
 S0 = 0.0159  # m^2/s^3, the paper's Example 1
 
 
-@pytest.fixture(scope="module")
-def six():
-    return examples.six_story()
-
 
 @pytest.fixture(scope="module")
 def nonuniform():
