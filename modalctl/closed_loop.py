@@ -27,6 +27,18 @@ METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
 INTERCONNECT_LIMIT = 100
 
 
+def check_loop_arguments(structure, controller, name) -> None:
+    """Type checks shared by `closed_loop` and `modal_closed_loop`."""
+    if not isinstance(structure, Structure):
+        raise TypeError(f"structure must be a modalctl.Structure, got "
+                        f"{type(structure).__name__}")
+    if controller is not None and not isinstance(controller, ModalController):
+        raise TypeError(f"controller must be a ModalController (from imsc or "
+                        f"mimsc) or None, got {type(controller).__name__}")
+    if name is not None and not isinstance(name, str):
+        raise TypeError(f"name must be a str, got {type(name).__name__}")
+
+
 def closed_loop(structure: Structure, controller: ModalController | None = None,
                 *, method: str = "auto", name: str | None = None,
                 n_modes: int | None = None, outputs=None,
@@ -92,12 +104,7 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     >>> cl.ninputs, cl.noutputs
     (1, 30)
     """
-    if not isinstance(structure, Structure):
-        raise TypeError(f"structure must be a modalctl.Structure, got "
-                        f"{type(structure).__name__}")
-    if controller is not None and not isinstance(controller, ModalController):
-        raise TypeError(f"controller must be a ModalController (from imsc or "
-                        f"mimsc) or None, got {type(controller).__name__}")
+    check_loop_arguments(structure, controller, name)
     if method not in METHODS:
         raise ValueError(f"method must be one of 'auto', 'statespace', "
                          f"'interconnect', 'direct' or 'modal', got {method!r}")
@@ -117,8 +124,6 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         if (cs.n, cs.m) != (n, m):
             raise ValueError(f"the controller was designed for n={cs.n} DOFs and "
                              f"m={cs.m} actuators, the structure has n={n}, m={m}")
-    if name is not None and not isinstance(name, str):
-        raise TypeError(f"name must be a str, got {type(name).__name__}")
     label = name or (f"{controller.kind} closed loop" if controller is not None
                      else "uncontrolled")
     P = plant(structure)

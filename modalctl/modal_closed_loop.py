@@ -53,6 +53,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from ._validation import readonly as _readonly
+from .closed_loop import check_loop_arguments
 from .controller import ModalController
 from .modal_analysis import ModalModel, modal_analysis
 from .plant import output_names, signal_names, system_name
@@ -694,14 +695,7 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
     >>> cl.truncated, cl.coupling, cl.outputs[:2]
     (True, 'triangular', ('z[4999]', 'v[4999]'))
     """
-    if not isinstance(structure, Structure):
-        raise TypeError(f"structure must be a modalctl.Structure, got "
-                        f"{type(structure).__name__}")
-    if controller is not None and not isinstance(controller, ModalController):
-        raise TypeError(f"controller must be a ModalController (from imsc or "
-                        f"mimsc) or None, got {type(controller).__name__}")
-    if name is not None and not isinstance(name, str):
-        raise TypeError(f"name must be a str, got {type(name).__name__}")
+    check_loop_arguments(structure, controller, name)
     if not isinstance(static_correction, (bool, np.bool_)):
         raise TypeError(f"static_correction must be True or False, got "
                         f"{static_correction!r}")
