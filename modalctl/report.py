@@ -386,6 +386,11 @@ class _Document:
         md, htm = self.out / "report.md", self.out / "report.html"
         md.write_text(self.to_markdown(), encoding="utf-8")
         htm.write_text(self.to_html(), encoding="utf-8")
+        # A figure left from an earlier run into the same folder would sit
+        # beside this report without belonging to it.
+        if self.figdir.is_dir():
+            for old in set(self.figdir.glob("*.png")) - set(self.figures):
+                old.unlink()
         return md, htm
 
 

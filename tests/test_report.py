@@ -204,3 +204,16 @@ def test_reproduce_rejects_bad_arguments(tmp_path):
         modalctl.reproduce(tmp_path, seeds=2.5, progress=False)
     with pytest.raises(FileNotFoundError):
         modalctl.reproduce(tmp_path, record=tmp_path / "none.AT2", progress=False)
+
+
+def test_rewriting_a_report_removes_figures_it_no_longer_has(tmp_path):
+    """A second run into the same folder leaves only its own figures there."""
+    import matplotlib.pyplot as plt
+    from modalctl.report import _Document
+    stale = tmp_path / "figures" / "from_an_older_run.png"
+    stale.parent.mkdir()
+    stale.write_bytes(PNG + b"old")
+    doc = _Document("t", tmp_path)
+    doc.figure(plt.figure(), "current", "a figure of this run")
+    doc.write()
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == ["current.png"]
