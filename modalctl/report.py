@@ -510,9 +510,9 @@ def _section_appendix_a(doc: _Document, mm) -> None:
              "1-3.5 %, mode shapes of unit length (the paper's normalisation).")
     doc.table(_comparison_table(
         "appendix_a", "Appendix A: omega^2, k*, 2 xi omega, m*", items,
-        "Appendix A was computed with k = 3.404e5 kN/m (Yang et al.), not the stated "
-        "3.405e5, hence the +0.03 % (omega_1^2 is printed to 3 digits); its 2 xi_6 omega_6 = 4.2261 is a misprint "
-        "(see the errata)."))
+        "Appendix A was computed with k = 3.404e5 kN/m (Yang et al.), not the "
+        "stated 3.405e5, hence the +0.03 % (omega_1^2 is printed to 3 digits); "
+        "its 2 xi_6 omega_6 = 4.2261 is a misprint (see the errata)."))
 
 
 def _section_example1(doc: _Document, b, c_imsc, mm, S0: float, spill) -> Any:
