@@ -495,7 +495,9 @@ class ModalDampingTable:
         True for the modes the controller was designed on.
     wn_open, zeta_open : (N,) ndarray
         Open-loop (uncontrolled) frequency (rad/s) and damping ratio of the
-        mode; NaN without a controller.
+        mode in the controller's design model; NaN without a controller.
+        When the loop is evaluated on another structure (model error) these
+        are the nominal values, not that structure's own.
     wn_design, zeta_design : (N,) ndarray
         Designed closed-loop values of the controlled modes (rad/s); NaN for
         the uncontrolled ones.
