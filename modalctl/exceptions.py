@@ -7,7 +7,7 @@ standard types; the subclasses below let them be told apart.
 
 __all__ = ["ModalctlWarning", "SpilloverWarning", "DampingCouplingWarning",
            "RepeatedFrequencyWarning", "StabilityWarning", "RecordFormatError",
-           "DesignError", "SavedDesignError"]
+           "DesignError", "SavedDesignError", "ImplausibleRecordWarning"]
 
 
 class ModalctlWarning(UserWarning):
@@ -40,3 +40,7 @@ class DesignError(ValueError):
 
 class SavedDesignError(ValueError):
     """A saved design file is unreadable, corrupted, truncated or inconsistent."""
+
+
+class ImplausibleRecordWarning(ModalctlWarning):
+    """A ground-motion record is physically implausible (e.g. PGA > 10 g): wrong units?"""

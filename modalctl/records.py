@@ -25,6 +25,29 @@ Files are checked strictly: a header that is missing or malformed, a count of
 values that differs from the header's, or a value that is not a finite number
 raises `RecordFormatError` (a `ValueError`) naming the file and the line.
 Records are never silently truncated or padded.
+
+A file cut inside its last number (a partial download, a full disk) still
+holds the announced number of values, the last one wrong: ``0.115999E-02``
+cut by two bytes reads ``0.115999E-0``, a hundred times too large. PEER and
+SMC files are written by Fortran with one edit descriptor, so every value of
+the data has one shape: the number of digits after the decimal point and the
+exponent's width (and in SMC files the 10-column field). Each value must have
+the shape of the first value of the data, each data line as many values as
+the first one (the last line may hold fewer, each of full shape); otherwise
+`RecordFormatError` names the file and the line. Free-format ``"text"``
+records (values written as ``%g``, or by hand) have no such shape and
+cannot be checked this way: a text file cut inside its last number is read
+with a wrong last sample.
+
+Only regular files are read (a directory, FIFO or device is refused before
+anything is read, so ``/dev/zero`` or a pipe cannot exhaust memory or hang),
+and at most `MAX_RECORD_BYTES` (256 MiB) of them. Title and comment lines
+may hold bytes that are not UTF-8 (e.g. a Latin-1 station name): they are
+read with U+FFFD in their place. Lines holding numbers must be ASCII/UTF-8.
+
+A record whose PGA exceeds `PLAUSIBLE_PGA_G` (10 g) after conversion to
+m/s^2 is returned with an `ImplausibleRecordWarning`: it is most likely in
+other units than were given (cm/s^2 read as m/s^2 is a factor of 100).
 """
 
 from __future__ import annotations
@@ -33,13 +56,25 @@ import math
 import numbers
 import os
 import re
+import stat
+import warnings
 from pathlib import Path
 import numpy as np
 
-from .exceptions import RecordFormatError
+from .exceptions import ImplausibleRecordWarning, RecordFormatError
 from .ground_motion import G, GroundMotion
 
-__all__ = ["read_record", "write_text_record", "RecordFormatError"]
+__all__ = ["read_record", "write_text_record", "RecordFormatError",
+           "ImplausibleRecordWarning", "MAX_RECORD_BYTES", "PLAUSIBLE_PGA_G"]
+
+#: Largest record file (bytes) that `read_record` reads: 256 MiB, far more
+#: than any accelerogram (a 41200-sample SMC file is 0.4 MB).
+MAX_RECORD_BYTES = 256 * 2 ** 20
+
+#: A record with a larger PGA (in g) is read with an ImplausibleRecordWarning.
+#: The largest recorded peaks are about 4 g; 10 g leaves a wide margin and
+#: still catches a units mistake (cm/s^2 read as m/s^2 is x100).
+PLAUSIBLE_PGA_G = 10.0
 
 # conversion factors to m/s^2 of the accepted `units`
 _UNIT_FACTORS = {"m/s2": 1.0, "g": G, "cm/s2": 0.01, "mm/s2": 0.001}
@@ -89,22 +124,90 @@ def _parse_float(token: str, path: Path, lineno: int,
                             f"a number")
 
 
-def _decode(data: bytes, path: Path) -> list[str]:
-    """Return the lines of a text file given as bytes."""
+def _read_regular_file(path: Path) -> bytes:
+    """Return the bytes of `path`, a regular file of at most MAX_RECORD_BYTES.
+
+    The file is opened non-blocking (opening a FIFO must not wait for a
+    writer) and checked with fstat on the open descriptor, so that what is
+    read is what was checked. Symbolic links to regular files are followed.
+    """
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
+    try:
+        fd = os.open(path, flags)
+    except IsADirectoryError:  # Windows; POSIX opens a directory read-only
+        raise RecordFormatError(f"{path}: not a regular file (a directory)") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(info.st_mode)
+                    else "a FIFO" if stat.S_ISFIFO(info.st_mode)
+                    else "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode)
+                    else "a socket" if stat.S_ISSOCK(info.st_mode)
+                    else "not a file")
+            raise RecordFormatError(f"{path}: not a regular file ({kind}); "
+                                    f"read_record reads regular files only")
+        too_big = (f"{path}: larger than {MAX_RECORD_BYTES} bytes "
+                   f"(MAX_RECORD_BYTES), the limit for a record file")
+        if info.st_size > MAX_RECORD_BYTES:
+            raise RecordFormatError(too_big)
+        # the size can change after fstat: read at most one byte past the cap
+        chunks, total = [], 0
+        while total <= MAX_RECORD_BYTES:
+            chunk = os.read(fd, min(1 << 20, MAX_RECORD_BYTES + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+        if total > MAX_RECORD_BYTES:
+            raise RecordFormatError(too_big)
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
+
+
+class _Lines(list):
+    """The lines of a record file; `bad` maps 1-based line numbers of lines
+    that are not valid UTF-8 to the offset of the first bad byte."""
+
+    bad: dict[int, int]
+
+
+def _decode(data: bytes, path: Path) -> _Lines:
+    """Return the lines of a text file given as bytes.
+
+    Each line is decoded separately, leniently (U+FFFD for bytes that are
+    not UTF-8): a title or comment line may be in Latin-1. Lines that hold
+    numbers are checked with `_require_text`.
+    """
     nul = data.find(b"\x00")
     if nul >= 0:
         raise RecordFormatError(f"{path}: not a text file (NUL byte at "
                                 f"offset {nul})")
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise RecordFormatError(f"{path}: not a text file (byte {exc.start} "
-                                f"is not valid UTF-8 or ASCII)") from None
-    # split only on real line ends so that line numbers match editors
-    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
-    if lines and lines[-1] == "":
-        lines.pop()
+    if data.startswith(b"\xef\xbb\xbf"):  # UTF-8 byte-order mark
+        data = data[3:]
+    # split only on real line ends so that line numbers match editors (CR
+    # and LF never occur inside a UTF-8 multi-byte sequence)
+    raw = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n").split(b"\n")
+    if raw and raw[-1] == b"":
+        raw.pop()
+    lines = _Lines()
+    lines.bad = {}
+    for lineno, line in enumerate(raw, start=1):
+        try:
+            lines.append(line.decode("utf-8"))
+        except UnicodeDecodeError as exc:
+            lines.bad[lineno] = exc.start
+            lines.append(line.decode("utf-8", errors="replace"))
     return lines
+
+
+def _require_text(lines: _Lines, path: Path, lineno: int) -> None:
+    """Refuse a line holding numbers that is not valid UTF-8 / ASCII."""
+    if lineno in lines.bad:
+        raise RecordFormatError(
+            f"{_where(path, lineno)}: not text (byte {lines.bad[lineno] + 1} "
+            f"of the line is not valid UTF-8 or ASCII); only title and "
+            f"comment lines may hold such bytes")
 
 
 def _detect_format(lines: list[str]) -> str:
@@ -117,12 +220,46 @@ def _detect_format(lines: list[str]) -> str:
     return "text"
 
 
-class _ValueCollector:
-    """Collects data values, refusing more than the header announced."""
+# The shape of a number as Fortran writes it with one edit descriptor: the
+# digits after the point and the exponent (letter, sign, number of digits).
+_SHAPE = re.compile(r"[+-]?[0-9]*(\.[0-9]*)?(?:([eEdD])([+-]?)([0-9]+))?")
 
-    def __init__(self, path: Path, expected: int, header: str):
+
+def _shape(token: str) -> tuple:
+    point, letter, sign, exponent = _SHAPE.fullmatch(token).groups()
+    return (None if point is None else len(point) - 1,
+            None if letter is None else (letter.upper(), bool(sign),
+                                         len(exponent)))
+
+
+def _describe_shape(shape: tuple) -> str:
+    digits, exponent = shape
+    text = ("no decimal point" if digits is None
+            else f"{digits} digit{'s' if digits != 1 else ''} after the point")
+    if exponent is None:
+        return text + ", no exponent"
+    letter, signed, width = exponent
+    return (text + f", a {width}-digit exponent after {letter}"
+            + (" and a sign" if signed else ""))
+
+
+class _ValueCollector:
+    """Collects data values, refusing more than the header announced.
+
+    With ``shaped=True`` (PEER and SMC data, written by Fortran) every value
+    must have the shape of the first one and every data line as many values
+    as the first, except the last line, which may hold fewer: a file cut
+    inside its last number is refused instead of read with a wrong value.
+    """
+
+    def __init__(self, path: Path, expected: int, header: str,
+                 shaped: bool = False):
         self.path, self.expected, self.header = path, expected, header
+        self.shaped = shaped
         self.values: list[float] = []
+        self._ref: tuple | None = None  # (shape, token, lineno)
+        self._per_line: tuple[int, int] | None = None  # (count, lineno)
+        self._short_line: tuple[int, int] | None = None  # (count, lineno)
 
     def add(self, token: str, lineno: int) -> None:
         if len(self.values) == self.expected:
@@ -130,6 +267,40 @@ class _ValueCollector:
                 f"{_where(self.path, lineno)}: more values than the "
                 f"{self.expected} announced by {self.header}")
         self.values.append(_parse_float(token, self.path, lineno))
+        if not self.shaped:
+            return
+        shape = _shape(token)
+        if self._ref is None:
+            self._ref = (shape, token, lineno)
+        elif shape != self._ref[0]:
+            ref_shape, ref_token, ref_line = self._ref
+            raise RecordFormatError(
+                f"{_where(self.path, lineno)}: value {token!r} does not have "
+                f"the shape of the data ({_describe_shape(ref_shape)}, like "
+                f"{ref_token!r} on line {ref_line}); the file is cut off or "
+                f"corrupted")
+
+    def add_line(self, tokens: list[str], lineno: int) -> None:
+        """Add the values of one data line (a blank line adds none)."""
+        if not tokens:
+            return
+        if self.shaped:
+            if self._short_line is not None:
+                count, short = self._short_line
+                raise RecordFormatError(
+                    f"{_where(self.path, short)}: {count} values, but line "
+                    f"{self._per_line[1]} holds {self._per_line[0]}; only the "
+                    f"last data line may hold fewer")
+            if self._per_line is None:
+                self._per_line = (len(tokens), lineno)
+            elif len(tokens) > self._per_line[0]:
+                raise RecordFormatError(
+                    f"{_where(self.path, lineno)}: {len(tokens)} values, but "
+                    f"line {self._per_line[1]} holds {self._per_line[0]}")
+            elif len(tokens) < self._per_line[0]:
+                self._short_line = (len(tokens), lineno)
+        for token in tokens:
+            self.add(token, lineno)
 
     def result(self, last_lineno: int) -> np.ndarray:
         if len(self.values) < self.expected:
@@ -170,6 +341,7 @@ def _parse_peer(lines: list[str], path: Path):
                                 f"units {match.group(1)!r}")
     units = _PEER_UNITS[unit_text]
 
+    _require_text(lines, path, 4)
     header = lines[3]
     match = (_PEER_NEW_HEADER.fullmatch(header)
              or _PEER_OLD_HEADER.fullmatch(header))
@@ -192,10 +364,11 @@ def _parse_peer(lines: list[str], path: Path):
     if dt <= 0:
         raise RecordFormatError(f"{_where(path, 4)}: DT must be positive, got "
                                 f"{dt_text!r}")
-    collector = _ValueCollector(path, npts, f"NPTS={npts} (line 4)")
+    collector = _ValueCollector(path, npts, f"NPTS={npts} (line 4)",
+                                shaped=True)
     for lineno in range(5, len(lines) + 1):
-        for token in lines[lineno - 1].split():
-            collector.add(token, lineno)
+        _require_text(lines, path, lineno)
+        collector.add_line(lines[lineno - 1].split(), lineno)
     values = collector.result(len(lines))
     source = f"{path} (PEER NGA AT2: {lines[1].strip()})"
     return dt, values, units, source
@@ -241,6 +414,8 @@ def _parse_smc(lines: list[str], path: Path):
             f"(needs {first_comment - 1} lines: {_SMC_TEXT_LINES} text, "
             f"{_SMC_INT_LINES} integer, {_SMC_REAL_LINES} real)")
     ints: list[int] = []
+    for lineno in range(first_int, first_comment):
+        _require_text(lines, path, lineno)
     for lineno in range(first_int, first_real):
         for field in _fixed_fields(lines[lineno - 1], _SMC_INT_WIDTH,
                                    _SMC_INTS_PER_LINE, path, lineno,
@@ -293,11 +468,20 @@ def _parse_smc(lines: list[str], path: Path):
             f"{_SMC_INT_N_COMMENTS}")
     collector = _ValueCollector(
         path, n_samples, f"integer header entry {_SMC_INT_N_SAMPLES} "
-                         f"(line {int_line(_SMC_INT_N_SAMPLES)})")
+                         f"(line {int_line(_SMC_INT_N_SAMPLES)})", shaped=True)
     for lineno in range(first_data, len(lines) + 1):
-        for field in _fixed_fields(lines[lineno - 1], _SMC_DATA_WIDTH, None,
-                                   path, lineno, "data"):
-            collector.add(field, lineno)
+        _require_text(lines, path, lineno)
+        line = lines[lineno - 1].rstrip()
+        if len(line) % _SMC_DATA_WIDTH:
+            # fields are right-aligned: a short last field is a cut line
+            k = len(line) // _SMC_DATA_WIDTH
+            raise RecordFormatError(
+                f"{_where(path, lineno)}: data field {k + 1} (columns "
+                f"{k * _SMC_DATA_WIDTH + 1}-{(k + 1) * _SMC_DATA_WIDTH}) is "
+                f"only {len(line) % _SMC_DATA_WIDTH} characters wide; the "
+                f"line is cut off")
+        collector.add_line(_fixed_fields(line, _SMC_DATA_WIDTH, None, path,
+                                         lineno, "data"), lineno)
     values = collector.result(len(lines))
     text = [" ".join(line.split()) for line in lines[1:_SMC_TEXT_LINES]]
     info = "; ".join(t for t in text if t and t != "*")
@@ -315,6 +499,7 @@ def _parse_text(lines: list[str], path: Path, dt: float | None):
         text = line.strip()
         if not text or text.startswith("#"):
             continue
+        _require_text(lines, path, lineno)
         tokens = re.split(r"[\s,]+", text)
         if rows and len(tokens) != len(rows[0]):
             raise RecordFormatError(
@@ -369,16 +554,18 @@ def read_record(path: str | os.PathLike, *, format: str | None = None,
     Parameters
     ----------
     path : str or os.PathLike
-        The file to read (text: UTF-8 or ASCII).
+        The file to read: a regular file (or a symbolic link to one) of at
+        most `MAX_RECORD_BYTES` (256 MiB), text in UTF-8 or ASCII; title and
+        comment lines may hold other bytes (read as U+FFFD).
     format : {None, "peer", "smc", "text"}, optional
         File format (see the module description). None (default) detects it:
         a first line starting with ``PEER`` is a PEER NGA AT2 file, a first
         line with a one-digit data type and a description (e.g. ``2
         CORRECTED ACCELEROGRAM``) is a USGS SMC file, anything else text.
     dt : float, optional
-        Sampling interval (s). Required for a one-column text file; for
-        other files it may be given as a check and must then agree with the
-        file to a relative 1e-6.
+        Sampling interval (s), finite and positive. Required for a
+        one-column text file; for other files it may be given as a check
+        and must then agree with the file to a relative 1e-6.
     units : {"m/s2", "g", "cm/s2", "mm/s2"}, optional
         Units of the acceleration values in the file. Required for text
         files; PEER and SMC files state their own units, and `units` must
@@ -397,16 +584,29 @@ def read_record(path: str | os.PathLike, *, format: str | None = None,
     FileNotFoundError
         If the file does not exist.
     RecordFormatError
-        If the file is not decodable text, is empty, has a missing or
-        malformed header (e.g. NPTS/DT), a non-positive NPTS or DT, fewer or
-        more values than its header announces, or a value that is not a
-        finite number. The message names the file and the line.
+        If the path is not a regular file (a directory, FIFO or device) or
+        is larger than `MAX_RECORD_BYTES`; if the file is not text (a NUL
+        byte, or a line holding numbers that is not UTF-8), is empty, has a
+        missing or malformed header (e.g. NPTS/DT), a non-positive NPTS or
+        DT, fewer or more values than its header announces, or a value that
+        is not a finite number; or, in PEER and SMC files, a value whose
+        shape (digits after the point, exponent width, SMC field width)
+        differs from the data's first value, or a data line other than the
+        last with fewer values than the first: the signs of a file cut off
+        inside its last number. Free-format text records cannot be checked
+        for such a cut. The message names the file and the line.
     TypeError
         If an argument has the wrong type.
     ValueError
         If `format` or `units` is unknown, `dt` is not positive, `units` is
         missing for ``format="text"``, or `dt` / `units` disagree with the
         file's header.
+
+    Warns
+    -----
+    ImplausibleRecordWarning
+        If the record's PGA exceeds `PLAUSIBLE_PGA_G` (10 g): the values are
+        most likely in other units than assumed.
 
     Examples
     --------
@@ -439,7 +639,7 @@ def read_record(path: str | os.PathLike, *, format: str | None = None,
         raise ValueError("units is required for a text record: one of "
                          + ", ".join(_UNIT_FACTORS))
 
-    lines = _decode(path.read_bytes(), path)
+    lines = _decode(_read_regular_file(path), path)
     if not any(line.strip() for line in lines):
         raise RecordFormatError(f"{path}: file is empty")
     fmt = format if format is not None else _detect_format(lines)
@@ -468,11 +668,20 @@ def read_record(path: str | os.PathLike, *, format: str | None = None,
         raise RecordFormatError(f"{path}: a value overflows when converted "
                                 f"from {file_units} to m/s^2")
     try:
-        return GroundMotion(dt_file, acceleration,
-                            name=path.stem if name is None else name,
-                            source=source)
+        motion = GroundMotion(dt_file, acceleration,
+                              name=path.stem if name is None else name,
+                              source=source)
     except ValueError as exc:  # e.g. a record of a single sample
         raise RecordFormatError(f"{path}: {exc}") from None
+    if motion.pga_g > PLAUSIBLE_PGA_G:
+        warnings.warn(
+            f"{path}: PGA = {motion.pga_g:.3g} g ({motion.pga:.4g} m/s^2) "
+            f"exceeds {PLAUSIBLE_PGA_G:g} g, implausible for a ground motion;"
+            f" are the values in {file_units}"
+            + (" (given as units=...)?" if fmt == "text" else
+               " (as the file's header says)?"),
+            ImplausibleRecordWarning, stacklevel=2)
+    return motion
 
 
 def write_text_record(motion: GroundMotion, path: str | os.PathLike) -> Path:

@@ -1,6 +1,8 @@
 """Tests of modalctl.records: reading PEER, SMC and text accelerograms."""
 
+import os
 import re
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -8,12 +10,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from modalctl.exceptions import RecordFormatError
+from modalctl import records as records_module
+from modalctl.exceptions import ImplausibleRecordWarning, RecordFormatError
 from modalctl.ground_motion import G, GroundMotion, near_fault_substitute
 from modalctl.records import read_record, write_text_record
 
-RECORDS = (Path(__file__).resolve().parents[1].parent / "shared" / "data"
-           / "records")
+# MODALCTL_TEST_RECORDS points elsewhere, e.g. from a git worktree
+RECORDS = Path(os.environ.get(
+    "MODALCTL_TEST_RECORDS",
+    Path(__file__).resolve().parents[1].parent / "shared" / "data" / "records"))
 
 
 @pytest.fixture(scope="module")
@@ -167,7 +172,8 @@ class TestPeer:
         (b"", "file is empty"),
         (b"   \n\n \r\n", "file is empty"),
         (b"\xff\xfe\x00P\x00E\x00E\x00R", "not a text file"),
-        (b"PEER NGA \xc3\x28 RECORD\n", r"not a text file \(byte 9"),
+        (peer().replace("1.000000E-02", "1.00000\xe9E-02").encode("latin-1"),
+         r"line 5: not text \(byte 8 of the line is not valid UTF-8"),
         (b"PEER\x00NGA\n", "NUL byte at offset 4"),
     ])
     def test_not_a_record(self, tmp_path, data, match):
@@ -387,3 +393,193 @@ def smc_base(records_dir):
 @given(edits=_EDITS)
 def test_fuzz_mutated_smc(fuzz_path, smc_base, edits):
     _read_or_format_error(fuzz_path, _mutate(smc_base, edits))
+
+
+# ---------------------------------------------------------------------------
+# files cut inside their last number
+
+def _cut(records_dir, tmp_path, name, k):
+    data = (records_dir / name).read_bytes()
+    path = tmp_path / f"cut{k}_{name}"
+    path.write_bytes(data[:-k])
+    return path
+
+
+@pytest.mark.parametrize("name, k_max", [("RRS228.AT2", 30), ("NIS090.AT2", 16),
+                                         ("2516b_a.smc", 24)])
+def test_real_record_cut_off(records_dir, tmp_path, name, k_max):
+    # cutting only the final newline leaves the record intact; cutting any
+    # further, inside the last number or before it, is refused (without the
+    # check, RRS228 cut by 2 bytes read its last sample x100, SMC by 4 x1000)
+    whole = read_record(records_dir / name)
+    once = read_record(_cut(records_dir, tmp_path, name, 1))
+    assert once.dt == whole.dt
+    np.testing.assert_array_equal(once.acceleration, whole.acceleration)
+    for k in range(2, k_max + 1):
+        path = _cut(records_dir, tmp_path, name, k)
+        with pytest.raises(RecordFormatError, match=re.escape(str(path))
+                           + r", line \d+: ") as info:
+            read_record(path)
+        assert re.search("cut off|file ends after|is not a number", str(info.value))
+
+
+@pytest.mark.parametrize("values, match", [
+    # the last value cut: digits after the point, exponent, exponent sign
+    (["1.000000E-02"] * 9 + ["1.00000E-02"],
+     r"line 6: value '1.00000E-02' does not have the shape of the data \(6 "
+     r"digits after the point, a 2-digit exponent after E and a sign, like "
+     r"'1.000000E-02' on line 5\); the file is cut off"),
+    (["1.000000E-02"] * 9 + ["1.000000E-0"], r"line 6: value '1.000000E-0'"),
+    (["1.000000E-02"] * 9 + ["1.000000"], r"line 6: .* does not have the shape"),
+    (["1.000000E-02"] * 9 + ["1."], r"line 6: .* does not have the shape"),
+    (["0.5"] * 9 + ["0."], r"line 6: value '0\.' .* \(1 digit after the point, "
+                           r"no exponent"),
+    # a corrupted value in the middle is refused as well
+    (["1.000000E-02"] * 3 + ["1.0E-02"] + ["1.000000E-02"] * 6, r"line 5: "),
+])
+def test_peer_value_shapes(tmp_path, values, match):
+    with pytest.raises(RecordFormatError, match=match):
+        read_record(write(tmp_path, peer(values=values)))
+
+
+def test_peer_short_line_inside_the_data(tmp_path):
+    text = peer(values=["1.000000E-02"] * 10).replace(
+        "1.000000E-02\n1.000000E-02 ", "1.000000E-02\n1.000000E-02\n", 1)
+    with pytest.raises(RecordFormatError, match=r"line 6: 1 values, but line 5 "
+                                                r"holds 5; only the last data"):
+        read_record(write(tmp_path, text))
+    longer = PEER_HEAD + "10 0.0100 NPTS, DT\n" + "\n".join(
+        [" ".join(["1.000000E-02"] * 4), " ".join(["1.000000E-02"] * 6)]) + "\n"
+    with pytest.raises(RecordFormatError, match=r"line 6: 6 values, but line 5 "
+                                                r"holds 4"):
+        read_record(write(tmp_path, longer))
+
+
+def test_peer_last_line_may_be_short(tmp_path):
+    gm = read_record(write(tmp_path, peer(npts="7", values=[
+        f"{v:.6E}" for v in (-0.1, 0.2, -0.3, 0.4, 0.5, 0.06, -7.0)])))
+    np.testing.assert_allclose(gm.acceleration / G,
+                               [-0.1, 0.2, -0.3, 0.4, 0.5, 0.06, -7.0])
+
+
+def test_smc_field_cut_off(tmp_path, records_dir):
+    text = small_smc(records_dir)           # 16 values: 2 full lines of 8
+    path = write(tmp_path, text[:-5], "s.smc")  # last field "-5.6420E-3"[:6]
+    with pytest.raises(RecordFormatError, match=r"line 37: data field 8 \(columns"
+                                                r" 71-80\) is only 6 characters"
+                                                r" wide; the line is cut off"):
+        read_record(path)
+    lines = text.splitlines()
+    lines[35] = lines[35][:10] + "   2.34E-2" + lines[35][20:]
+    with pytest.raises(RecordFormatError, match=r"line 36: value '2\.34E-2' does "
+                                                r"not have the shape of the data "
+                                                r"\(4 digits after the point"):
+        read_record(write(tmp_path, "\n".join(lines) + "\n", "s.smc"))
+
+
+def test_text_records_are_not_shape_checked(tmp_path):
+    # documented: free-format text cannot be checked (no common shape)
+    gm = read_record(write(tmp_path, "0 0.5\n0.01 0.25\n0.02 1e-3\n", "a.txt"),
+                     units="m/s2")
+    np.testing.assert_array_equal(gm.acceleration, [0.5, 0.25, 1e-3])
+
+
+# ---------------------------------------------------------------------------
+# only regular files, at most MAX_RECORD_BYTES
+
+def test_directory_refused(tmp_path):
+    with pytest.raises(RecordFormatError, match=re.escape(str(tmp_path))
+                       + r": not a regular file \(a directory\)"):
+        read_record(tmp_path)
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs")
+def test_fifo_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "pipe.AT2"
+    os.mkfifo(fifo)
+    # no writer: opening it blocking would hang forever
+    with pytest.raises(RecordFormatError, match=r"pipe\.AT2: not a regular file "
+                                                r"\(a FIFO\)"):
+        read_record(fifo)
+
+
+@pytest.mark.skipif(not Path("/dev/zero").exists(), reason="no /dev/zero")
+def test_device_refused():
+    with pytest.raises(RecordFormatError, match=r"/dev/zero: not a regular file "
+                                                r"\(a device\)"):
+        read_record("/dev/zero", units="g", dt=0.01)
+
+
+def test_symlink_to_regular_file_read(tmp_path):
+    target = write(tmp_path, peer())
+    link = tmp_path / "link.AT2"
+    try:
+        link.symlink_to(target)
+    except OSError:
+        pytest.skip("cannot create symbolic links here")
+    assert read_record(link).n_samples == 10
+
+
+def test_size_cap(tmp_path, monkeypatch):
+    path = write(tmp_path, peer())
+    assert records_module.MAX_RECORD_BYTES == 256 * 2 ** 20
+    monkeypatch.setattr(records_module, "MAX_RECORD_BYTES", path.stat().st_size)
+    assert read_record(path).n_samples == 10
+    monkeypatch.setattr(records_module, "MAX_RECORD_BYTES", path.stat().st_size - 1)
+    with pytest.raises(RecordFormatError, match=r"rec\.AT2: larger than \d+ bytes "
+                                                r"\(MAX_RECORD_BYTES\)"):
+        read_record(path)
+
+
+# ---------------------------------------------------------------------------
+# title lines read leniently, numbers strictly
+
+def test_latin1_title_and_comment_lines(tmp_path):
+    text = peer().replace("TEST STATION", "D\xfczce STATION").encode("latin-1")
+    gm = read_record(write(tmp_path, text))
+    assert gm.n_samples == 10
+    assert "D\ufffdzce STATION" in gm.source
+    gm = read_record(write(tmp_path, "# Stati\xf3n\n0 0.1\n0.01 0.2\n".encode(
+        "latin-1"), "a.txt"), units="g")
+    assert gm.n_samples == 2
+    with pytest.raises(RecordFormatError, match=r"a\.txt, line 2: not text"):
+        read_record(write(tmp_path, b"0 0.1\n0.01 0.2\xb5\n", "a.txt"), units="g")
+    with pytest.raises(RecordFormatError, match=r"rec\.AT2, line 4: not text"):
+        read_record(write(tmp_path, peer(header="10 0.0100 NPTS, DT\xb0").encode(
+            "latin-1")))
+
+
+def test_latin1_smc_text_header(tmp_path, records_dir):
+    lines = small_smc(records_dir).splitlines()
+    lines[5] = lines[5].replace("Reston", "R\xe9ston")
+    gm = read_record(write(tmp_path, ("\n".join(lines) + "\n").encode("latin-1"),
+                           "s.smc"))
+    assert gm.n_samples == 16 and "R\ufffdston" in gm.source
+    lines[12] = lines[12][:5] + "\xb1" + lines[12][6:]
+    with pytest.raises(RecordFormatError, match=r"line 13: not text"):
+        read_record(write(tmp_path, ("\n".join(lines) + "\n").encode("latin-1"),
+                          "s.smc"))
+
+
+# ---------------------------------------------------------------------------
+# implausible peaks
+
+def test_pga_above_10_g_warns(tmp_path):
+    # a record in cm/s^2 read as m/s^2: PGA 500 m/s^2 = 51 g
+    path = write(tmp_path, "0 0.0\n0.01 500.0\n0.02 -120.0\n", "a.txt")
+    with pytest.warns(ImplausibleRecordWarning,
+                      match=r"a\.txt: PGA = 51 g \(500 m/s\^2\) exceeds 10 g, "
+                            r"implausible for a ground motion; are the values "
+                            r"in m/s2 \(given as units=\.\.\.\)\?"):
+        gm = read_record(path, units="m/s2")
+    assert gm.pga == 500.0
+    gm = read_record(path, units="cm/s2")  # 0.51 g: no warning
+    assert gm.pga == pytest.approx(5.0)
+
+
+def test_real_records_do_not_warn(records_dir):
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ImplausibleRecordWarning)
+        for name in ("NIS090.AT2", "RRS228.AT2", "2516b_a.smc"):
+            read_record(records_dir / name)
