@@ -11,6 +11,16 @@ records by the spectral representation method of Shinozuka:
 * `near_fault_substitute` -- a clearly named synthetic stand-in for the
   Northridge 1994 Rinaldi record of the paper, which cannot be shipped.
 
+The spectral sum does not vanish at t = 0: a stationary record would start
+with a step of the ground acceleration from rest (seed 0 of the paper's
+noise: -1.21 m/s^2 at t = 0). Records without an envelope are therefore
+tapered: the first and last `DEFAULT_TAPER` = 1 s are multiplied by a
+raised-cosine (half-cosine) ramp (each ramp at most half the record), w(t) = (1 - cos(pi t / T)) / 2 for 0 <= t
+< T and its mirror image at the end, so that a_g is 0 at both ends and
+rises smoothly; ``taper=`` sets T (s) and ``taper=0`` or ``None`` turns it
+off. Records with an envelope (which itself starts at 0) are not tapered by
+default.
+
 All quantities are SI: time in s, acceleration in m/s^2, frequencies in Hz
 (``f_*``) or rad/s (``omega_*``), and power spectral densities two-sided in
 m^2/s^3 per rad/s (that is (m/s^2)^2 / (rad/s)). Records read from files are
@@ -33,10 +43,20 @@ from scipy.signal import resample_poly
 from .exceptions import ModalctlWarning
 
 __all__ = ["G", "GroundMotion", "band_limited_white_noise", "kanai_tajimi",
-           "kanai_tajimi_psd", "jennings_envelope", "near_fault_substitute"]
+           "kanai_tajimi_psd", "jennings_envelope", "near_fault_substitute",
+           "DEFAULT_TAPER", "MAX_SAMPLES"]
 
 #: Standard acceleration of gravity (m/s^2).
 G = 9.80665
+
+#: Default length (s) of the raised-cosine ramps at both ends of synthetic
+#: records without an envelope (see `taper_window`).
+DEFAULT_TAPER = 1.0
+
+#: Most samples a generated or resampled record may have (8e8 bytes per
+#: array; 11.6 days at 0.01 s): a mistyped dt must fail with a clear error,
+#: not with a MemoryError after minutes.
+MAX_SAMPLES = 100_000_000
 
 # No temporary array built while summing the spectral representation may
 # exceed this many bytes (a full N x n_samples cosine table can be GBs).
@@ -137,8 +157,9 @@ class GroundMotion:
         If `dt` is not a real number, `acceleration` is not numeric, or
         `name` / `source` are not strings.
     ValueError
-        If `dt` is not finite and positive, or `acceleration` is not 1-D,
-        has fewer than 2 samples or contains NaN or inf.
+        If `dt` is not finite and positive (or so small that 1/dt
+        overflows), or `acceleration` is not 1-D, has fewer than 2 samples
+        or contains NaN or inf.
 
     Examples
     --------
@@ -158,6 +179,9 @@ class GroundMotion:
 
     def __post_init__(self):
         dt = _check_positive(self.dt, "dt", " s")
+        if not math.isfinite(1.0 / dt):
+            raise ValueError(f"dt = {dt:g} s is too small: the sampling rate "
+                             f"1/dt overflows")
         if np.iscomplexobj(self.acceleration):
             raise TypeError("acceleration must be real (m/s^2), got a "
                             "complex array")
@@ -386,7 +410,8 @@ class GroundMotion:
         ------
         ValueError
             If `dt` is not positive and finite, or the record would have
-            fewer than 2 samples.
+            fewer than 2 samples (dt longer than the record) or more than
+            `MAX_SAMPLES`.
 
         Warns
         -----
@@ -402,6 +427,10 @@ class GroundMotion:
         """
         dt = _check_positive(dt, "dt", " s")
         ratio = self.dt / dt  # new samples per old sample
+        if not (self.n_samples - 1) * ratio + 1 <= MAX_SAMPLES:
+            raise ValueError(
+                f"resampling to dt = {dt:g} s gives more than MAX_SAMPLES = "
+                f"{MAX_SAMPLES:.0e} samples for a {self.duration:g} s record")
         # tolerance: (n-1) * ratio should be an integer when dt divides evenly
         n_new = math.floor((self.n_samples - 1) * ratio + 1e-6) + 1
         if n_new < 2:
@@ -454,6 +483,9 @@ def _check_duration_dt(duration: Any, dt: Any) -> tuple[float, float, int]:
     if dt > duration:
         raise ValueError(f"dt = {dt:g} s must not exceed duration = "
                          f"{duration:g} s")
+    if not duration / dt + 1 <= MAX_SAMPLES:
+        raise ValueError(f"duration = {duration:g} s at dt = {dt:g} s gives "
+                         f"more than MAX_SAMPLES = {MAX_SAMPLES:.0e} samples")
     # tolerance so that e.g. 15 s at 0.01 s gives 1501 samples, not 1500
     n = math.floor(duration / dt + 1e-6) + 1
     return duration, dt, n
@@ -464,6 +496,39 @@ def _check_nyquist(f_max: float, dt: float) -> None:
     if f_max >= nyquist:
         raise ValueError(f"f_max = {f_max:g} Hz must be below the Nyquist "
                          f"frequency 1/(2 dt) = {nyquist:g} Hz")
+
+
+def _check_taper(taper: Any) -> float:
+    """Return the ramp length (s) of `taper`: a number >= 0 or None (0)."""
+    if taper is None:
+        return 0.0
+    return _check_nonnegative(taper, "taper", " s")
+
+
+def _taper_window(n: int, dt: float, taper: float) -> np.ndarray | None:
+    """Raised-cosine ramps of length `taper` (s) at both ends of n samples.
+
+    w = (1 - cos(pi t / T)) / 2 for t < T, 1 in the middle, mirrored at the
+    end, with T = min(taper, duration / 2); None when T = 0. w is 0 at the
+    first and last sample and has a continuous slope where the ramps meet
+    the plateau.
+    """
+    ramp = min(taper, 0.5 * (n - 1) * dt)
+    if ramp <= 0:
+        return None
+    t = np.arange(n) * dt
+    w = np.ones(n)
+    rising = t < ramp
+    w[rising] = 0.5 * (1.0 - np.cos(np.pi * t[rising] / ramp))
+    return np.minimum(w, w[::-1])  # the same ramp, mirrored, at the end
+
+
+def _taper_text(window: np.ndarray | None, taper: float, n: int,
+                dt: float) -> str:
+    if window is None:
+        return "no taper"
+    return (f"raised-cosine taper {min(taper, 0.5 * (n - 1) * dt):g} s at "
+            f"each end")
 
 
 def _n_frequencies(n_frequencies: Any, duration: float, f_min: float,
@@ -541,7 +606,9 @@ def _simulate(psd: Callable[[np.ndarray], np.ndarray], omega_l: float,
 def band_limited_white_noise(S0: float, f_max: float, duration: float,
                              dt: float, *, f_min: float = 0.0,
                              n_frequencies: int | None = None,
-                             seed: Any = None) -> GroundMotion:
+                             seed: Any = None,
+                             taper: float | None = DEFAULT_TAPER
+                             ) -> GroundMotion:
     """Stationary band-limited white noise ground acceleration.
 
     The record is simulated by Shinozuka's spectral representation (the
@@ -554,7 +621,8 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
     on [0, 2 pi) and amplitudes a_k ~ Normal(0, 4 S0 d_omega). The two-sided
     PSD is then S0 for omega_l < |omega| < omega_u and zero elsewhere, and the
     variance is 2 S0 (omega_u - omega_l). With many terms the process is
-    close to Gaussian.
+    close to Gaussian. The record is then tapered at both ends (see
+    `taper`) so that it starts and ends at rest, a_g = 0.
 
     Parameters
     ----------
@@ -576,6 +644,11 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
     seed : int, numpy.random.Generator or None, optional
         Seed for `numpy.random.default_rng`; the same seed gives the same
         record.
+    taper : float or None, optional
+        Length T (s) of the raised-cosine ramps w(t) = (1 - cos(pi t / T)) / 2
+        that multiply the start of the record and, mirrored, its end;
+        default `DEFAULT_TAPER` = 1 s, at most half the record. 0 or None:
+        no taper (the record starts with a step from rest).
 
     Returns
     -------
@@ -587,8 +660,10 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
     TypeError
         If an argument has the wrong type.
     ValueError
-        If `S0`, `duration` or `dt` are not positive, the band is empty or
-        `f_max` is not below the Nyquist frequency.
+        If `S0`, `duration` or `dt` are not positive and finite, `dt`
+        exceeds `duration`, the record would have more than `MAX_SAMPLES`
+        samples, the band is empty, `f_max` is not below the Nyquist
+        frequency or `taper` is negative or not finite.
 
     Notes
     -----
@@ -612,9 +687,14 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
                          f"{f_max:g} Hz")
     duration, dt, n = _check_duration_dt(duration, dt)
     _check_nyquist(f_max, dt)
+    taper = _check_taper(taper)
     n_freq = _n_frequencies(n_frequencies, duration, f_min, f_max)
     acc = _simulate(lambda w: np.full(w.shape, S0), 2 * np.pi * f_min,
                     2 * np.pi * f_max, n_freq, dt, n, seed)
+    window = _taper_window(n, dt, taper)
+    if window is not None:
+        acc *= window
+        acc += 0.0  # -0.0 where w = 0 would print as "-0"
     band = f"{f_min:g}-{f_max:g} Hz"
     return GroundMotion(
         dt, acc,
@@ -623,7 +703,7 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
         source=f"synthetic: spectral representation (Shinozuka), two-sided "
                f"S0={S0:.6g} m^2/s^3 per rad/s on {band}, N={n_freq} "
                f"frequencies, duration={duration:g} s, dt={dt:g} s, "
-               f"seed={seed}")
+               f"{_taper_text(window, taper, n, dt)}, seed={seed}")
 
 
 def kanai_tajimi_psd(omega: ArrayLike, S0: float, omega_g: float,
@@ -750,8 +830,8 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
                  omega_g: float = 15.6, xi_g: float = 0.6, seed: Any = None,
                  f_max: float | None = None,
                  envelope: tuple[float, float, float]
-                 | Callable[[np.ndarray], ArrayLike] | None = None
-                 ) -> GroundMotion:
+                 | Callable[[np.ndarray], ArrayLike] | None = None,
+                 taper: float | None | str = "auto") -> GroundMotion:
     """Kanai-Tajimi filtered white-noise ground acceleration.
 
     The ground acceleration is the absolute acceleration of a SDOF soil
@@ -760,7 +840,8 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
     representation (see `band_limited_white_noise`) with the PSD
     `kanai_tajimi_psd` on 0 < |omega| < 2 pi f_max, amplitudes a_k ~ Normal(0,
     4 S(omega_k) d_omega) and N = max(1024, ceil(2 duration f_max))
-    frequencies, then optionally multiplied by an envelope e(t).
+    frequencies, then optionally multiplied by an envelope e(t). A record
+    without an envelope is tapered at both ends by default (see `taper`).
 
     Parameters
     ----------
@@ -784,6 +865,11 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
         `jennings_envelope` with those parameters (s, s, 1/s); a callable is
         called with the time array (s) and must return an array of the same
         shape.
+    taper : float, None or "auto", optional
+        Length T (s) of the raised-cosine ramps at both ends, as in
+        `band_limited_white_noise` (at most half the record); 0 or None: no
+        taper. "auto" (default): `DEFAULT_TAPER` = 1 s when `envelope` is
+        None, no taper when an envelope is given.
 
     Returns
     -------
@@ -795,7 +881,9 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
     TypeError
         If an argument has the wrong type.
     ValueError
-        If a parameter is out of range or `f_max` is not below Nyquist.
+        If a parameter is out of range (`dt` not positive and finite or
+        longer than `duration`, more than `MAX_SAMPLES` samples, `taper`
+        negative) or `f_max` is not below Nyquist.
 
     Examples
     --------
@@ -812,6 +900,12 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
     else:
         f_max = _check_positive(f_max, "f_max", " Hz")
         _check_nyquist(f_max, dt)
+    if isinstance(taper, str):
+        if taper != "auto":
+            raise ValueError(f"taper must be a length in s, None or 'auto', "
+                             f"got {taper!r}")
+        taper = DEFAULT_TAPER if envelope is None else 0.0
+    taper = _check_taper(taper)
     n_freq = _n_frequencies(None, duration, 0.0, f_max)
     t = np.arange(n) * dt
     env, env_text = (None, "stationary") if envelope is None else \
@@ -820,6 +914,10 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
                     2 * np.pi * f_max, n_freq, dt, n, seed)
     if env is not None:
         acc *= env
+    window = _taper_window(n, dt, taper)
+    if window is not None:
+        acc *= window
+        acc += 0.0  # -0.0 where w = 0 would print as "-0"
     params = f"S0={S0:.3g} m^2/s^3, omega_g={omega_g:g} rad/s, xi_g={xi_g:g}"
     return GroundMotion(
         dt, acc,
@@ -828,7 +926,7 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
         source=f"synthetic: Kanai-Tajimi spectral representation, two-sided "
                f"{params}, 0-{f_max:g} Hz, N={n_freq} frequencies, "
                f"duration={duration:g} s, dt={dt:g} s, {env_text}, "
-               f"seed={seed}")
+               f"{_taper_text(window, taper, n, dt)}, seed={seed}")
 
 
 # ---------------------------------------------------------------------------

@@ -115,6 +115,24 @@ def text_file(tmp: Path, body: str, name: str = "record.txt") -> Path:
     return path
 
 
+def peer_bytes(tmp: Path, body: bytes) -> Path:
+    path = peer(tmp, "")
+    path.write_bytes(path.read_bytes().rstrip(b"\n") + b"\n" + body + b"\n")
+    return path
+
+
+def fifo(tmp: Path, name: str) -> Path:
+    import os
+    os.mkfifo(tmp / name)
+    return tmp / name
+
+
+def sparse_file(tmp: Path, name: str, size: int) -> Path:
+    with open(tmp / name, "wb") as file:
+        file.truncate(size)   # no data blocks written
+    return tmp / name
+
+
 def saved(tmp: Path) -> Path:
     return ctrl6().save(tmp / "design.npz")
 
@@ -395,6 +413,14 @@ TRIGGERS = {
                                                         f_min=10.0, seed=0),
     "noise-dt-duration": lambda t: mc.band_limited_white_noise(0.0159, 1.0, 0.5, 1.0,
                                                                seed=0),
+    "motion-dt-not-finite": lambda t: mc.GroundMotion(np.nan, np.zeros(10)),
+    "motion-dt-tiny": lambda t: mc.GroundMotion(1e-320, np.zeros(10)),
+    "noise-too-many-samples": lambda t: mc.band_limited_white_noise(0.0159, 10.0, 20.0,
+                                                                    1e-9, seed=0),
+    "noise-taper": lambda t: mc.band_limited_white_noise(0.0159, 10.0, 5.0, 0.01,
+                                                         seed=0, taper=-1.0),
+    "resample-dt-long": lambda t: gm().resampled(1.0),
+    "resample-too-many-samples": lambda t: gm().resampled(1e-12),
     # record files
     "record-missing": lambda t: mc.read_record(t / "nothing.AT2"),
     "record-empty": lambda t: mc.read_record(text_file(t, "\n\n", "empty.AT2")),
@@ -418,6 +444,14 @@ TRIGGERS = {
     "record-time-not-uniform": lambda t: mc.read_record(
         text_file(t, "0.0 0.1\n0.01 0.2\n0.03 0.3\n"), units="g"),
     "record-not-text": lambda t: mc.read_record(text_file(t, "\x00\x01", "bin.AT2")),
+    "record-line-not-text": lambda t: mc.read_record(peer_bytes(t, b"0.1\xb5 0.2 0.3 0.4")),
+    "record-directory": lambda t: mc.read_record(t),
+    "record-fifo": lambda t: mc.read_record(fifo(t, "pipe.AT2")),
+    "record-too-large": lambda t: mc.read_record(sparse_file(t, "big.AT2", 2 ** 28 + 1)),
+    "record-value-shape": lambda t: mc.read_record(peer(t, "0.1 0.2 0.3 0.")),
+    "record-short-line": lambda t: mc.read_record(peer(t, "0.1 0.2\n0.3\n0.4")),
+    "record-dt-not-finite": lambda t: mc.read_record(peer(t, "0.1 0.2 0.3 0.4"),
+                                                     dt=np.inf),
     # simulation
     "simulate-motion": lambda t: mc.simulate(mc.closed_loop(six()), np.zeros(10)),
     "simulate-system": lambda t: mc.simulate("closed loop", gm()),
@@ -463,6 +497,9 @@ TRIGGERS = {
                                                        envelope=(1.0,)),
     "kanai-tajimi-psd-omega": lambda t: mc.kanai_tajimi_psd([np.nan], 1.0, 15.6, 0.6),
     "near-fault-pga": lambda t: mc.near_fault_substitute(pga=-1.0),
+    "near-fault-dt": lambda t: mc.near_fault_substitute(dt=16.0),
+    "kanai-tajimi-taper": lambda t: mc.kanai_tajimi(1.0, 5.0, 0.01, seed=0, taper="yes"),
+    "kanai-tajimi-dt": lambda t: mc.kanai_tajimi(1.0, 5.0, np.inf, seed=0),
     "write-record-motion": lambda t: mc.write_text_record(np.zeros(3), t / "r.txt"),
     # the paper's tables, design files and reports
     "table1-seeds": lambda t: mc.table1_statistics(0),
@@ -523,6 +560,8 @@ TRIGGERS = {
         mc.mimsc(mc.examples.six_story(), 1, 1e5, 1e5, 0.1)),
     "warn-damping-coupling": lambda t: mc.modal_analysis(
         mc.Structure(M3, K3, C=np.diag([1.0, 0.0, 0.0]))),
+    "warn-implausible-pga": lambda t: mc.read_record(
+        text_file(t, "0 0.0\n0.01 500.0\n", "a.txt"), units="m/s2"),
 }
 
 # Public names that take no input that can be wrong, or are result

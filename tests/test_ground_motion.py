@@ -207,7 +207,8 @@ class TestBandLimitedWhiteNoise:
         # Shinozuka Eq. 30 evaluated directly, with the documented draw order
         S0, f_min, f_max, n_freq, seed = 0.02, 1.0, 8.0, 64, 3
         gm = band_limited_white_noise(S0, f_max, 4.0, 0.01, f_min=f_min,
-                                      n_frequencies=n_freq, seed=seed)
+                                      n_frequencies=n_freq, seed=seed,
+                                      taper=None)
         rng = np.random.default_rng(seed)
         d_omega = 2 * np.pi * (f_max - f_min) / n_freq
         omega = 2 * np.pi * f_min + (np.arange(n_freq) + 0.5) * d_omega
@@ -266,6 +267,130 @@ class TestBandLimitedWhiteNoise:
 
 
 # ---------------------------------------------------------------------------
+# tapers: synthetic records start and end at rest
+
+def raised_cosine(t, ramp, duration):
+    w = np.ones_like(t)
+    w = np.where(t < ramp, 0.5 * (1 - np.cos(np.pi * t / ramp)), w)
+    end = duration - t
+    return np.where(end < ramp, 0.5 * (1 - np.cos(np.pi * end / ramp)), w)
+
+
+class TestTaper:
+    def test_white_noise_starts_from_rest(self):
+        # untapered, seed 0 of the paper's noise jumps to -1.21 m/s^2 at t = 0
+        raw = band_limited_white_noise(0.0159, 10.0, 20.0, 0.01, seed=0,
+                                       taper=None)
+        assert raw.acceleration[0] == pytest.approx(-1.2114, abs=1e-4)
+        gm = band_limited_white_noise(0.0159, 10.0, 20.0, 0.01, seed=0)
+        assert gm.acceleration[0] == 0.0 and gm.acceleration[-1] == 0.0
+        assert not np.signbit(gm.acceleration[0])
+        np.testing.assert_allclose(
+            gm.acceleration,
+            raw.acceleration * raised_cosine(gm.time, 1.0, 20.0), atol=1e-15)
+        # only the first and last second change
+        inner = (gm.time >= 1.0) & (gm.time <= 19.0)
+        np.testing.assert_array_equal(gm.acceleration[inner],
+                                      raw.acceleration[inner])
+        assert "raised-cosine taper 1 s at each end" in gm.source
+        assert "no taper" in raw.source
+
+    def test_taper_length_and_off(self):
+        raw = band_limited_white_noise(0.01, 10.0, 10.0, 0.01, seed=3, taper=0)
+        np.testing.assert_array_equal(
+            raw.acceleration, band_limited_white_noise(
+                0.01, 10.0, 10.0, 0.01, seed=3, taper=None).acceleration)
+        long = band_limited_white_noise(0.01, 10.0, 10.0, 0.01, seed=3,
+                                        taper=2.5)
+        np.testing.assert_allclose(
+            long.acceleration, raw.acceleration * raised_cosine(
+                raw.time, 2.5, 10.0), atol=1e-15)
+        # a ramp longer than half the record is shortened to half of it
+        short = band_limited_white_noise(0.01, 10.0, 1.0, 0.01, seed=3)
+        raw1 = band_limited_white_noise(0.01, 10.0, 1.0, 0.01, seed=3, taper=None)
+        np.testing.assert_allclose(
+            short.acceleration, raw1.acceleration * raised_cosine(
+                raw1.time, 0.5, 1.0), atol=1e-15)
+        assert "taper 0.5 s at each end" in short.source
+
+    @pytest.mark.parametrize("taper, exc, match", [
+        (-1.0, ValueError, r"taper must be non-negative, got -1 s"),
+        (np.nan, ValueError, r"taper must be finite"),
+        (np.inf, ValueError, r"taper must be finite"),
+        ("1 s", TypeError, r"taper must be a real number"),
+        (True, TypeError, r"taper must be a real number"),
+    ])
+    def test_bad_taper(self, taper, exc, match):
+        with pytest.raises(exc, match=match):
+            band_limited_white_noise(0.01, 10.0, 5.0, 0.01, seed=0, taper=taper)
+        if not isinstance(taper, str):
+            with pytest.raises(exc, match=match):
+                kanai_tajimi(0.01, 5.0, 0.01, seed=0, taper=taper)
+
+    def test_kanai_tajimi_tapered_unless_enveloped(self):
+        raw = kanai_tajimi(0.01, 10.0, 0.01, seed=2, taper=None)
+        gm = kanai_tajimi(0.01, 10.0, 0.01, seed=2)
+        np.testing.assert_allclose(
+            gm.acceleration, raw.acceleration * raised_cosine(raw.time, 1.0, 10.0),
+            atol=1e-15)
+        env = (2.0, 5.0, 0.5)
+        enveloped = kanai_tajimi(0.01, 10.0, 0.01, seed=2, envelope=env)
+        np.testing.assert_allclose(
+            enveloped.acceleration,
+            raw.acceleration * jennings_envelope(raw.time, *env))
+        both = kanai_tajimi(0.01, 10.0, 0.01, seed=2, envelope=env, taper=1.0)
+        np.testing.assert_allclose(
+            both.acceleration,
+            enveloped.acceleration * raised_cosine(raw.time, 1.0, 10.0),
+            atol=1e-15)
+        with pytest.raises(ValueError, match="taper must be a length in s, None "
+                                             "or 'auto', got 'yes'"):
+            kanai_tajimi(0.01, 10.0, 0.01, taper="yes")
+
+    def test_near_fault_substitute_starts_at_rest(self):
+        gm = near_fault_substitute()
+        assert gm.acceleration[0] == 0.0
+
+
+# ---------------------------------------------------------------------------
+# absurd time steps
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: GroundMotion(1e-320, [0.0, 1.0]),
+     r"dt = \S+ s is too small: the sampling rate 1/dt overflows"),
+    (lambda: GroundMotion(np.nan, [0.0, 1.0]), r"dt must be finite"),
+    (lambda: GroundMotion(np.inf, [0.0, 1.0]), r"dt must be finite"),
+    (lambda: GroundMotion(1e308, [0.0, 1.0, 2.0]), r"duration .* overflows"),
+    (lambda: band_limited_white_noise(0.01, 10.0, 20.0, 1e-9),
+     r"duration = 20 s at dt = 1e-09 s gives more than MAX_SAMPLES = 1e\+08"),
+    (lambda: band_limited_white_noise(0.01, 10.0, 20.0, 1e-320),
+     r"gives more than MAX_SAMPLES"),
+    (lambda: band_limited_white_noise(0.01, 10.0, 1e300, 0.01),
+     r"gives more than MAX_SAMPLES"),
+    (lambda: band_limited_white_noise(0.01, 10.0, 20.0, np.nan),
+     r"dt must be finite"),
+    (lambda: band_limited_white_noise(0.01, 0.1, 1.0, 2.0),
+     r"dt = 2 s must not exceed duration = 1 s"),
+    (lambda: kanai_tajimi(0.01, 20.0, 1e-9), r"gives more than MAX_SAMPLES"),
+    (lambda: kanai_tajimi(0.01, 20.0, -0.01), r"dt must be positive"),
+    (lambda: kanai_tajimi(0.01, 20.0, 21.0), r"must not exceed duration"),
+    (lambda: near_fault_substitute(dt=1e-9), r"gives more than MAX_SAMPLES"),
+    (lambda: near_fault_substitute(dt=np.inf), r"dt must be finite"),
+    (lambda: near_fault_substitute(dt=0.0), r"dt must be positive"),
+    (lambda: near_fault_substitute(dt=16.0), r"must not exceed duration"),
+    (lambda: sine_record().resampled(1e-12),
+     r"resampling to dt = 1e-12 s gives more than MAX_SAMPLES"),
+    (lambda: sine_record().resampled(1e-320), r"gives more than MAX_SAMPLES"),
+    (lambda: sine_record().resampled(20.0), r"leaves fewer than 2 samples"),
+    (lambda: sine_record().resampled(-0.01), r"dt must be positive"),
+    (lambda: sine_record().resampled(np.nan), r"dt must be finite"),
+])
+def test_absurd_time_steps(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
+
+
+# ---------------------------------------------------------------------------
 # Kanai-Tajimi
 
 class TestKanaiTajimi:
@@ -305,7 +430,7 @@ class TestKanaiTajimi:
             kanai_tajimi(0.01, 10.0, 0.05, f_max=10.0)
 
     def test_envelopes(self):
-        stationary = kanai_tajimi(0.01, 20.0, 0.01, seed=4)
+        stationary = kanai_tajimi(0.01, 20.0, 0.01, seed=4, taper=None)
         env = (2.0, 5.0, 0.5)
         modulated = kanai_tajimi(0.01, 20.0, 0.01, seed=4, envelope=env)
         np.testing.assert_allclose(
