@@ -5,7 +5,8 @@ input of the paper's Eq. (1). The generators below produce synthetic
 records by the spectral representation method of Shinozuka:
 
 * `band_limited_white_noise` -- stationary, nearly Gaussian noise with a
-  flat two-sided power spectral density S0 between `f_min` and `f_max`;
+  flat two-sided power spectral density S0 between `f_min` and `f_max`
+  (tapered at both ends, see below);
 * `kanai_tajimi` -- Kanai-Tajimi filtered white noise (a soil layer on
   bedrock), optionally modulated by a `jennings_envelope`;
 * `near_fault_substitute` -- a clearly named synthetic stand-in for the
@@ -15,11 +16,12 @@ The spectral sum does not vanish at t = 0: a stationary record would start
 with a step of the ground acceleration from rest (seed 0 of the paper's
 noise: -1.21 m/s^2 at t = 0). Records without an envelope are therefore
 tapered: the first and last `DEFAULT_TAPER` = 1 s are multiplied by a
-raised-cosine (half-cosine) ramp (each ramp at most half the record), w(t) = (1 - cos(pi t / T)) / 2 for 0 <= t
-< T and its mirror image at the end, so that a_g is 0 at both ends and
-rises smoothly; ``taper=`` sets T (s) and ``taper=0`` or ``None`` turns it
-off. Records with an envelope (which itself starts at 0) are not tapered by
-default.
+raised-cosine (half-cosine) ramp, w(t) = (1 - cos(pi t / T)) / 2 for
+0 <= t < T and its mirror image at the end (T at most half the record), so
+that a_g is 0 at both ends and rises smoothly; ``taper=`` sets T (s) and
+``taper=0`` or ``None`` turns it off. Records with an envelope (which itself
+starts at 0) are not tapered by default. The taper lowers the statistics of
+Table 1 by 0.1-2.6 % (100 seeds of 20 s, see `modalctl.paper`).
 
 All quantities are SI: time in s, acceleration in m/s^2, frequencies in Hz
 (``f_*``) or rad/s (``omega_*``), and power spectral densities two-sided in
@@ -50,7 +52,7 @@ __all__ = ["G", "GroundMotion", "band_limited_white_noise", "kanai_tajimi",
 G = 9.80665
 
 #: Default length (s) of the raised-cosine ramps at both ends of synthetic
-#: records without an envelope (see `taper_window`).
+#: records without an envelope (see `band_limited_white_noise`).
 DEFAULT_TAPER = 1.0
 
 #: Most samples a generated or resampled record may have (8e8 bytes per
@@ -609,7 +611,7 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
                              seed: Any = None,
                              taper: float | None = DEFAULT_TAPER
                              ) -> GroundMotion:
-    """Stationary band-limited white noise ground acceleration.
+    """Band-limited white noise ground acceleration (stationary between its tapers).
 
     The record is simulated by Shinozuka's spectral representation (the
     paper's Eq. 30)

@@ -131,18 +131,22 @@ def _read_regular_file(path: Path) -> bytes:
     writer) and checked with fstat on the open descriptor, so that what is
     read is what was checked. Symbolic links to regular files are followed.
     """
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
+    flags = (os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)
+             | getattr(os, "O_BINARY", 0))
     try:
         fd = os.open(path, flags)
     except IsADirectoryError:  # Windows; POSIX opens a directory read-only
-        raise RecordFormatError(f"{path}: not a regular file (a directory)") from None
+        raise RecordFormatError(f"{path}: not a regular file (a directory); "
+                                f"read_record reads regular files only"
+                                ) from None
     try:
         info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            kind = ("a directory" if stat.S_ISDIR(info.st_mode)
-                    else "a FIFO" if stat.S_ISFIFO(info.st_mode)
-                    else "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode)
-                    else "a socket" if stat.S_ISSOCK(info.st_mode)
+        mode = info.st_mode
+        if not stat.S_ISREG(mode):
+            kind = ("a directory" if stat.S_ISDIR(mode)
+                    else "a FIFO" if stat.S_ISFIFO(mode)
+                    else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                    else "a socket" if stat.S_ISSOCK(mode)
                     else "not a file")
             raise RecordFormatError(f"{path}: not a regular file ({kind}); "
                                     f"read_record reads regular files only")
