@@ -5,13 +5,24 @@ writes ``DIR/report.md`` and ``DIR/report.html`` (see `modalctl.reproduce`).
 ``modalctl design MODEL.toml`` designs the controllers a design file asks
 for and prints the gains, the spillover report and the closed-loop modes
 (format: ``docs/design-file.md``); ``--out DIR`` also writes a report.
+
+Exit status: 0 success; 1 invalid input (a bad record, design file or
+option value; the message is printed); 2 usage error, or the output folder
+cannot be written safely: a file at one of the report's paths was not
+written by modalctl (``--force`` overwrites it), or another run holds the
+folder's lock; 130 interrupted (Ctrl-C). Output-folder rules:
+``docs/errors.md`` (CLI section).
+
+`main` changes no process-wide state: it does not select a matplotlib
+backend (the report draws on figures it owns) and does not touch the
+warnings filters (warnings go through Python's normal mechanism to stderr).
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
-import warnings
 
 __all__ = ["main"]
 
@@ -45,6 +56,7 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--seeds", type=int, default=None, metavar="N",
                      help="white-noise realisations for Table 1 (default 20)")
     rep.add_argument("--quiet", action="store_true", help="no progress lines")
+    rep.add_argument("--force", action="store_true", help=_FORCE_HELP)
 
     des = sub.add_parser(
         "design", help="design controllers from a TOML design file",
@@ -54,7 +66,13 @@ def _parser() -> argparse.ArgumentParser:
     des.add_argument("--out", metavar="DIR",
                      help="also write report.md and report.html to DIR")
     des.add_argument("--quiet", action="store_true", help="no progress lines")
+    des.add_argument("--force", action="store_true", help=_FORCE_HELP)
     return parser
+
+
+_FORCE_HELP = ("overwrite a file at one of the report's own paths (report.md, "
+               "report.html, its figures) that modalctl did not write; other "
+               "files are never deleted")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,8 +87,11 @@ def main(argv: list[str] | None = None) -> int:
     -------
     int
         Exit status: 0 on success, 1 for invalid input (the message is
-        printed to stderr), 2 for a usage error.
+        printed to stderr), 2 for a usage error or an output folder that
+        cannot be written safely (a foreign file at one of the report's
+        paths, or another run's lock), 130 when interrupted (Ctrl-C).
     """
+    from ._output import OutputConflictError, OutputLockedError
     parser = _parser()
     args = parser.parse_args(argv)
     if args.version:
@@ -81,16 +102,22 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
-    import matplotlib
-    matplotlib.use("Agg")      # the commands write files; never open a window
     try:
         if args.command == "reproduce":
             return _reproduce(args)
         return _design(args)
+    except (OutputConflictError, OutputLockedError) as exc:
+        # Not bad input: the folder holds something this run must not touch.
+        print(f"modalctl {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     except (ValueError, OSError) as exc:
         # Bad input (file, record, design) is reported, not traced back.
         print(f"modalctl {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        # The output folder is as it was before the run (staged writing).
+        print(f"modalctl {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 def _reproduce(args) -> int:
@@ -98,12 +125,16 @@ def _reproduce(args) -> int:
     record = None
     if args.record is not None:
         from .records import read_record
-        record = read_record(args.record, dt=args.record_dt, units=args.record_units)
+        try:
+            record = read_record(args.record, dt=args.record_dt,
+                                 units=args.record_units)
+        except ValueError as exc:
+            raise _with_cli_options(exc) from None
     elif args.record_dt is not None or args.record_units is not None:
         raise ValueError("--record-dt and --record-units need --record FILE")
     seeds = DEFAULT_SEEDS if args.seeds is None else args.seeds
     rep = reproduce(args.out, record=record, scale_record=not args.as_recorded,
-                    seeds=seeds, progress=not args.quiet)
+                    seeds=seeds, progress=not args.quiet, force=args.force)
     print(f"{rep.markdown}\n{rep.html}")
     return 0
 
@@ -111,17 +142,14 @@ def _reproduce(args) -> int:
 def _design(args) -> int:
     from .closed_loop import closed_loop
     from .design_file import load_design_file
-    from .exceptions import ModalctlWarning
     from .frequency import h2_table, modal_damping_table
     from .modal_analysis import modal_analysis
     from .spillover import spillover
 
     design = load_design_file(args.model)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", ModalctlWarning)
-        controllers = design.design()
-    for w in caught:
-        print(f"warning: {w.message}", file=sys.stderr)
+    # Warnings (spillover, stability, ...) reach stderr through Python's
+    # normal mechanism: capturing them would change process-wide state.
+    controllers = design.design()
     st = design.structure
     print(f"{design.name}: {st!r}")
     print(modal_analysis(st, normalization=design.normalization))
@@ -142,9 +170,21 @@ def _design(args) -> int:
     print(h2_table(systems, S0=design.S0))
     if args.out:
         from .report import design_report
-        rep = design_report(design, args.out, progress=not args.quiet)
+        rep = design_report(design, args.out, progress=not args.quiet,
+                            force=args.force)
         print(f"\n{rep.markdown}\n{rep.html}")
     return 0
+
+
+def _with_cli_options(exc: ValueError) -> ValueError:
+    """The same error, naming the command's options instead of `read_record`'s
+    keyword arguments (``units=...`` is ``--record-units``)."""
+    msg = re.sub(r"\bunits=(\.\.\.)?", "--record-units UNITS", str(exc))
+    msg = re.sub(r"\bdt=(\.\.\.)?", "--record-dt S", msg)
+    if msg == str(exc):
+        return exc
+    new = type(exc)(msg)
+    return new
 
 
 def _matrix(a) -> str:

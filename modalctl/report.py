@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import base64
 import html
+import io
 import math
 import re
 import sys
 import time
-import warnings
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -33,9 +33,11 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ._output import OutputConflictError, OutputLockedError
 from ._validation import markdown_table
 
-__all__ = ["reproduce", "design_report", "Report", "ReportTable", "PAPER_VALUES"]
+__all__ = ["reproduce", "design_report", "Report", "ReportTable", "PAPER_VALUES",
+           "OutputConflictError", "OutputLockedError"]
 
 #: The paper's printed values (strings, as printed; units in the keys).
 PAPER_VALUES = {
@@ -212,30 +214,101 @@ _INLINE_CODE = re.compile(r"`([^`]+)`")
 _BOLD = re.compile(r"\*\*([^*]+)\*\*")
 _ITALIC = re.compile(r"(?<![\w*])\*([^*\s][^*]*)\*(?![\w*])")
 _LINK = re.compile(r"\[([^\]]+)\]\(([^)\s]+)\)")
+_SCHEME = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]*):")
+_PLACEHOLDER = re.compile("\x00(\\d+)\x00")
+
+
+def _safe_url(url: str) -> bool:
+    """Whether a link target may become a live link: http(s) or relative.
+
+    Any other scheme (``javascript:``, ``data:``, ``file:``, ...) and any
+    control character or backslash (which browsers strip or reinterpret)
+    makes the link plain text.
+    """
+    if any(ord(c) < 0x20 or ord(c) == 0x7f for c in url) or "\\" in url:
+        return False
+    m = _SCHEME.match(url)
+    return m is None or m.group(1).lower() in ("http", "https")
+
+
+def _emphasis(text: str) -> str:
+    """Escape everything (quotes included), then render **bold** and *italic*."""
+    s = html.escape(text, quote=True)
+    s = _BOLD.sub(r"<strong>\1</strong>", s)
+    return _ITALIC.sub(r"<em>\1</em>", s)
 
 
 def _inline(text: str) -> str:
-    """Escape text for HTML and render `code`, **bold**, *italic*, [links](url)."""
-    parts = _INLINE_CODE.split(text)
+    """Escape text for HTML and render `code`, **bold**, *italic*, [links](url).
+
+    Every character of `text` is escaped (``<``, ``>``, ``&``, ``"``, ``'``);
+    only http(s) and relative links become ``<a href>``, other links are
+    shown as their Markdown text.
+    """
+    parts = _INLINE_CODE.split(text.replace("\x00", ""))
     out = []
     for k, part in enumerate(parts):
         if k % 2:
             out.append(f"<code>{html.escape(part)}</code>")
             continue
-        s = html.escape(part, quote=False)
-        s = _BOLD.sub(r"<strong>\1</strong>", s)
-        s = _ITALIC.sub(r"<em>\1</em>", s)
-        s = _LINK.sub(r'<a href="\2">\1</a>', s)
-        out.append(s)
+        links: list[str] = []
+
+        def hold(m, links=links):
+            label, url = m.groups()
+            if _safe_url(url):
+                links.append(f'<a href="{html.escape(url, quote=True)}">'
+                             f'{_emphasis(label)}</a>')
+            else:
+                links.append(html.escape(m.group(0), quote=True))
+            return f"\x00{len(links) - 1}\x00"
+        # Links are cut out first so that emphasis may surround them.
+        s = _emphasis(_LINK.sub(hold, part))
+        out.append(_PLACEHOLDER.sub(lambda m: links[int(m.group(1))], s))
     return "".join(out)
 
 
-def markdown_to_html(text: str) -> str:
+def _plain(text: str) -> str:
+    """Heading text without Markdown markup (for ids and the contents)."""
+    text = _LINK.sub(r"\1", text)
+    return re.sub(r"[`*]", "", text).strip()
+
+
+def _heading_html(level: int, text: str, toc: list | None) -> str:
+    """An ``<hN>``; with `toc`, it gets a unique id and an entry in `toc`."""
+    if toc is None:
+        return f"<h{level}>{_inline(text)}</h{level}>"
+    plain = _plain(text)
+    base = re.sub(r"[^a-z0-9]+", "-", plain.lower()).strip("-") or "section"
+    used = {entry[1] for entry in toc}
+    ident, k = base, 2
+    while ident in used:
+        ident, k = f"{base}-{k}", k + 1
+    toc.append((level, ident, plain))
+    return f'<h{level} id="{ident}">{_inline(text)}</h{level}>'
+
+
+def markdown_to_html(text: str, *, toc: list | None = None) -> str:
     """HTML for the small Markdown subset of the docs (headings, lists, tables).
 
     Written here because no Markdown package is a dependency; it handles
     ATX headings, paragraphs, bullet and numbered lists with continuation
     lines, pipe tables, fenced code blocks and inline code/bold/italic/links.
+    Raw HTML in `text` is not passed through: every character is escaped,
+    and only http(s) and relative links are live (others are shown as text).
+
+    Parameters
+    ----------
+    text : str
+        Markdown.
+    toc : list, optional
+        If given, headings get unique ``id`` attributes (unique also against
+        the entries already in `toc`) and ``(level, id, plain text)`` is
+        appended to `toc` for each.
+
+    Returns
+    -------
+    str
+        HTML fragment.
     """
     lines = text.splitlines()
     out: list[str] = []
@@ -255,8 +328,7 @@ def markdown_to_html(text: str) -> str:
             continue
         m = re.match(r"^(#{1,6})\s+(.*)$", line)
         if m:
-            level = len(m.group(1))
-            out.append(f"<h{level}>{_inline(m.group(2))}</h{level}>")
+            out.append(_heading_html(len(m.group(1)), m.group(2), toc))
             i += 1
             continue
         if line.lstrip().startswith("|"):
@@ -303,8 +375,39 @@ def markdown_to_html(text: str) -> str:
     return "\n".join(out)
 
 
+#: First line of every report.md and the generator <meta> of every report.html:
+#: modalctl's generator marker (see `_adopt_report`).
+_MD_MARKER = "<!-- generated by modalctl"
+_HTML_MARKER = '<meta name="generator" content="modalctl'
+# What reports written before the markers (and the manifest) began with.
+_LEGACY_MD_TITLES = ("# modalctl: reproduction of Fang, Li & Jeary (2003)\n",
+                     "# modalctl design report: ")
+_LEGACY_HTML_START = ("<!DOCTYPE html>\n<html><head><meta charset='utf-8'>"
+                      "<title>modalctl")
+_REPORT_FILES = ("report.md", "report.html")
+_ADOPT_MAX_BYTES = 256 * 2**20
+
+
+def _generator() -> str:
+    from . import __version__
+    return f"modalctl {__version__}"
+
+
+def _close_figure(fig) -> None:
+    """Release a figure that pyplot manages (figures made with
+    `matplotlib.figure.Figure` need nothing); never imports pyplot."""
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None and getattr(fig.canvas, "manager", None) is not None:
+        plt.close(fig)
+
+
 class _Document:
-    """Blocks of a report, rendered to Markdown and to self-contained HTML."""
+    """Blocks of a report, rendered to Markdown and to self-contained HTML.
+
+    Figures are rendered to PNG bytes when added and kept in memory: the
+    HTML embeds exactly these bytes, and `write` stores them under
+    content-hashed names, so a report never shows another run's figure.
+    """
 
     def __init__(self, title: str, out: Path):
         self.title = title
@@ -313,6 +416,7 @@ class _Document:
         self.blocks: list[tuple] = []
         self.tables: list[ReportTable] = []
         self.figures: list[Path] = []
+        self._figure_data: dict[str, bytes] = {}
 
     def heading(self, level: int, text: str) -> None:
         self.blocks.append(("h", level, text))
@@ -329,19 +433,29 @@ class _Document:
         return table
 
     def figure(self, fig, name: str, caption: str) -> Path:
-        """Save a matplotlib Figure (or python-control ControlPlot) as PNG."""
-        import matplotlib.pyplot as plt
+        """Render a matplotlib Figure (or python-control ControlPlot) to PNG.
+
+        The PNG is kept in memory (written by `write`) under the name
+        ``figures/<name>-<12 hex digits of its SHA-256>.png``; the returned
+        path is where it will be. Works on a bare `matplotlib.figure.Figure`
+        (no pyplot, no backend); a pyplot figure is closed.
+        """
+        from ._output import sha256
         fig = getattr(fig, "figure", fig)
-        self.figdir.mkdir(parents=True, exist_ok=True)
-        path = self.figdir / f"{name}.png"
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=90)
+        _close_figure(fig)
+        data = buf.getvalue()
+        rel = f"figures/{name}-{sha256(data)[:12]}.png"
+        self._figure_data[rel] = data
+        path = self.out / rel
         self.figures.append(path)
-        self.blocks.append(("figure", path, caption))
+        self.blocks.append(("figure", rel, caption))
         return path
 
     def to_markdown(self) -> str:
-        parts = [f"# {self.title}"]
+        parts = [f"{_MD_MARKER} {_generator().split()[-1]}; rerunning modalctl "
+                 f"into this folder replaces this file -->\n# {self.title}"]
         for block in self.blocks:
             kind = block[0]
             if kind == "h":
@@ -351,47 +465,119 @@ class _Document:
             elif kind == "table":
                 parts.append(block[1].to_markdown())
             elif kind == "figure":
-                rel = block[1].relative_to(self.out).as_posix()
-                parts.append(f"![{block[2]}]({rel})\n\n*{block[2]}*")
+                parts.append(f"![{block[2]}]({block[1]})\n\n*{block[2]}*")
         return "\n\n".join(parts) + "\n"
 
     def to_html(self) -> str:
-        body = [f"<h1>{html.escape(self.title)}</h1>"]
+        toc: list = []
+        body = []
         for block in self.blocks:
             kind = block[0]
             if kind == "h":
-                body.append(f"<h{block[1]}>{_inline(block[2])}</h{block[1]}>")
+                body.append(_heading_html(block[1], block[2], toc))
             elif kind == "md":
-                body.append(markdown_to_html(block[1]))
+                body.append(markdown_to_html(block[1], toc=toc))
             elif kind == "table":
                 body.append(block[1].to_html())
             elif kind == "figure":
-                data = base64.b64encode(block[1].read_bytes()).decode("ascii")
+                data = base64.b64encode(self._figure_data[block[1]]).decode("ascii")
                 body.append(f"<figure><img alt='{html.escape(block[2], quote=True)}' "
                             f"src='data:image/png;base64,{data}'/><figcaption>"
                             f"{_inline(block[2])}</figcaption></figure>")
+        contents = "".join(
+            f"<li class='toc{level}'><a href='#{ident}'>{html.escape(text)}</a></li>"
+            for level, ident, text in toc if level in (2, 3))
+        nav = (f"<nav class='toc'><h2>Contents</h2><ul>{contents}</ul></nav>"
+               if contents else "")
         style = ("body{font-family:sans-serif;max-width:70em;margin:auto;padding:1em;"
                  "line-height:1.4}table{border-collapse:collapse;margin:1em 0}"
                  "td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}"
                  "td:first-child,th:first-child{text-align:left}caption{font-weight:"
                  "bold;text-align:left;padding:4px 0}img{max-width:100%}"
                  "figcaption{font-style:italic}p.note{font-size:90%;color:#444}"
-                 "code{background:#f3f3f3}")
-        return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>"
-                f"{html.escape(self.title)}</title><style>{style}</style></head>"
-                f"<body>\n" + "\n".join(body) + "\n</body></html>\n")
+                 "code{background:#f3f3f3}nav.toc ul{list-style:none;padding-left:0}"
+                 "li.toc3{margin-left:1.5em}"
+                 "@media (max-width:40em){body{padding:0.3em}table{display:block;"
+                 "overflow-x:auto}}")
+        return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+                f"<meta name=\"viewport\" content=\"width=device-width, "
+                f"initial-scale=1\">"
+                f"<meta name=\"generator\" content=\"{html.escape(_generator())}\">"
+                f"<title>{html.escape(self.title)}</title><style>{style}</style>"
+                f"</head><body>\n<h1>{html.escape(self.title)}</h1>\n{nav}\n"
+                + "\n".join(body) + "\n</body></html>\n")
 
-    def write(self) -> tuple[Path, Path]:
-        self.out.mkdir(parents=True, exist_ok=True)
-        md, htm = self.out / "report.md", self.out / "report.html"
-        md.write_text(self.to_markdown(), encoding="utf-8")
-        htm.write_text(self.to_html(), encoding="utf-8")
-        # A figure left from an earlier run into the same folder would sit
-        # beside this report without belonging to it.
-        if self.figdir.is_dir():
-            for old in set(self.figdir.glob("*.png")) - set(self.figures):
-                old.unlink()
-        return md, htm
+    def write(self, dest) -> tuple[Path, Path]:
+        """Write the figures, report.md and report.html through `dest`.
+
+        `dest` is the `_output.OutputDir` of `out`, entered (locked); the
+        files are staged and moved into place atomically.
+        """
+        files = dict(self._figure_data)
+        files["report.md"] = self.to_markdown().encode("utf-8")
+        files["report.html"] = self.to_html().encode("utf-8")
+        dest.commit(files)
+        return self.out / "report.md", self.out / "report.html"
+
+
+def _is_own_markdown(data: bytes) -> bool:
+    """report.md carries modalctl's marker (or is a pre-marker modalctl report)."""
+    text = data.decode("utf-8", errors="replace")
+    if text.startswith(_MD_MARKER):
+        return True
+    return (text.startswith(_LEGACY_MD_TITLES) and "\n**Software**\n" in text
+            and "\n| modalctl | " in text)
+
+
+def _is_own_html(data: bytes) -> bool:
+    """report.html carries modalctl's generator meta (or is a pre-marker one)."""
+    text = data.decode("utf-8", errors="replace")
+    head = text[:2000]
+    if head.startswith("<!DOCTYPE html>") and _HTML_MARKER in head:
+        return True
+    return text.startswith(_LEGACY_HTML_START) and "<caption>Software</caption>" in text
+
+
+def _adopt_report(folder: Path) -> dict:
+    """The files of a report written before manifests existed: {path: sha256}.
+
+    Called for a folder without a manifest. report.md and report.html are
+    adopted when they carry modalctl's generator marker (or are the reports
+    earlier versions wrote: the title line and the Software table). A
+    ``figures/*.png`` file is adopted only if the adopted report.md links it
+    and the adopted report.html embeds exactly its bytes. Nothing else is
+    adopted.
+    """
+    from ._output import sha256, sha256_file
+    adopted: dict = {}
+    texts = {}
+    for rel, check in zip(_REPORT_FILES, (_is_own_markdown, _is_own_html)):
+        path = folder / rel
+        try:
+            st = path.lstat()
+            if not path.is_file() or path.is_symlink() or st.st_size > _ADOPT_MAX_BYTES:
+                continue
+            data = path.read_bytes()
+        except OSError:
+            continue
+        if check(data):
+            adopted[rel] = sha256(data)
+            texts[rel] = data.decode("utf-8", errors="replace")
+    if len(texts) == 2:
+        embedded = {sha256(base64.b64decode(m)) for m in re.findall(
+            r"data:image/png;base64,([A-Za-z0-9+/=]+)", texts["report.html"])}
+        for rel in set(re.findall(r"\]\((figures/[^)\s/]+\.png)\)", texts["report.md"])):
+            digest = sha256_file(folder / rel)
+            if digest is not None and digest in embedded:
+                adopted[rel] = digest
+    return adopted
+
+
+def _output_dir(out: Path, force: bool):
+    """The locked, checked output folder of a report run."""
+    from ._output import OutputDir
+    return OutputDir(out, force=force, reserved=_REPORT_FILES, adopt=_adopt_report,
+                     generator=_generator())
 
 
 @dataclass(frozen=True, eq=False)
@@ -796,7 +982,8 @@ def _section_table2(doc: _Document, record, substitute: bool, models) -> dict:
 
 def reproduce(out: str | Path = "report", *, record: Any = None,
               scale_record: bool = True, seeds: int = DEFAULT_SEEDS,
-              progress: bool | Callable[[str], None] = True) -> Report:
+              progress: bool | Callable[[str], None] = True,
+              force: bool = False) -> Report:
     """Reproduce the paper's examples and write the report.
 
     Runs Appendix A, Examples 1 and 2, Table 1 (statistically over `seeds`
@@ -804,12 +991,19 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     uncontrolled, IMSC and MIMSC, the UCLA building's periods and gains for
     xi1 = 1 % and 2 % and Table 2, and writes ``report.md``,
     ``report.html`` (self-contained, figures as base64 PNG) and
-    ``figures/*.png`` into `out`.
+    ``figures/<name>-<hash>.png`` into `out`.
+
+    The folder is written safely (`modalctl._output`): it is locked for the
+    run (``out/.modalctl.lock``), every file is staged and moved into place
+    atomically, ``out/.modalctl-manifest.json`` records what the run wrote
+    with each file's SHA-256, and a rerun deletes or overwrites only files
+    the manifest vouches for. Files of the user's in `out` are never
+    touched.
 
     Parameters
     ----------
     out : str or Path, optional
-        Output folder (created; existing report files are overwritten).
+        Output folder (created if missing).
     record : GroundMotion, str or Path, optional
         Ground motion for the UCLA case (Table 2), or a record file read
         with `read_record`. Default: the synthetic `near_fault_substitute`,
@@ -822,6 +1016,10 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     progress : bool or callable, optional
         Print one line per step to stderr (default), or pass each line to a
         callable; False for silence.
+    force : bool, optional
+        Overwrite a file at one of the report's own paths (``report.md``,
+        ``report.html``, its figures) that modalctl did not write (default
+        False: refuse). Never deletes any other file.
 
     Returns
     -------
@@ -832,6 +1030,13 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     ------
     TypeError, ValueError
         For a bad `seeds` or `record`.
+    OutputConflictError
+        (a `FileExistsError`) If a file at one of the report's paths was not
+        written by modalctl and `force` is False; nothing is written.
+    OutputLockedError
+        (a `FileExistsError`) If another run holds the folder's lock.
+    OSError
+        If writing fails; the previous report in `out` is left intact.
 
     Examples
     --------
@@ -841,8 +1046,6 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     >>> rep.table("example2").row("s_1 (N/m)")[:3]       # doctest: +SKIP
     ('s_1 (N/m)', '8725', '8730')
     """
-    import matplotlib
-
     from . import examples
     from .ground_motion import GroundMotion, band_limited_white_noise
     from .imsc import imsc
@@ -882,8 +1085,9 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
              "`modalctl reproduce`.")
     summary_at = len(doc.blocks)
 
-    with warnings.catch_warnings(), matplotlib.rc_context({"figure.max_open_warning": 0}):
-        warnings.simplefilter("ignore", category=FutureWarning)
+    # The folder is locked and checked for foreign report files before the
+    # work starts; everything is written at the end, atomically.
+    with _output_dir(out, force) as dest:
         step("Appendix A: modal analysis of the six-story building")
         b = examples.six_story()
         mm = modal_analysis(b)
@@ -981,12 +1185,12 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
         doc.table(ReportTable("versions", "Software", ("package", "version"),
                               tuple(vers.items())))
 
-    summary = _summary(doc, st, freq, t2, substitute)
-    doc.blocks.insert(summary_at, ("md", "\n".join(f"- {s}" for s in summary)))
-    doc.blocks.insert(summary_at, ("h", 2, "Summary"))
-    elapsed = time.perf_counter() - t0
-    doc.para(f"Run time {elapsed:.1f} s.")
-    md, htm = doc.write()
+        summary = _summary(doc, st, freq, t2, substitute)
+        doc.blocks.insert(summary_at, ("md", "\n".join(f"- {s}" for s in summary)))
+        doc.blocks.insert(summary_at, ("h", 2, "Summary"))
+        elapsed = time.perf_counter() - t0
+        doc.para(f"Run time {elapsed:.1f} s.")
+        md, htm = doc.write(dest)
     step("wrote " + str(md) + " and " + str(htm))
     step.done(f"done: {len(doc.tables)} tables, {len(doc.figures)} figures")
     return Report(out, md, htm, tuple(doc.figures), tuple(doc.tables), elapsed,
@@ -1097,7 +1301,8 @@ def _summary(doc: _Document, st, freq, t2, substitute: bool) -> list[str]:
 # ---------------------------------------------------------------------------
 
 def design_report(design, out: str | Path, *,
-                  progress: bool | Callable[[str], None] = True) -> Report:
+                  progress: bool | Callable[[str], None] = True,
+                  force: bool = False) -> Report:
     """Report of a user's design file: modes, gains, spillover, frequency domain.
 
     Parameters
@@ -1105,8 +1310,11 @@ def design_report(design, out: str | Path, *,
     design : DesignFile, str or Path
         A design file (`load_design_file`) or its path.
     out : str or Path
-        Output folder for ``report.md``, ``report.html`` and ``figures``.
+        Output folder for ``report.md``, ``report.html`` and ``figures``,
+        written safely as by `reproduce` (lock, manifest, atomic replace).
     progress : bool or callable, optional
+        As for `reproduce`.
+    force : bool, optional
         As for `reproduce`.
 
     Returns
@@ -1117,6 +1325,8 @@ def design_report(design, out: str | Path, *,
     ------
     DesignFileError
         If the file is invalid or a design is infeasible.
+    OutputConflictError, OutputLockedError, OSError
+        As for `reproduce`.
     """
     from .design_file import DesignFile, load_design_file
     from .modal_analysis import modal_analysis
@@ -1130,8 +1340,7 @@ def design_report(design, out: str | Path, *,
     if design.description:
         doc.para(design.description)
     doc.para(f"Design file `{design.path.name}`; {design.structure!r}.")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", category=FutureWarning)
+    with _output_dir(out, force) as dest:
         step("modal analysis")
         mm = modal_analysis(design.structure, normalization=design.normalization)
         doc.heading(2, "Modes")
@@ -1159,8 +1368,8 @@ def design_report(design, out: str | Path, *,
         vers = _versions()
         doc.table(ReportTable("versions", "Software", ("package", "version"),
                               tuple(vers.items())))
-    elapsed = time.perf_counter() - t0
-    md, htm = doc.write()
+        elapsed = time.perf_counter() - t0
+        md, htm = doc.write(dest)
     step("wrote " + str(md) + " and " + str(htm))
     return Report(out, md, htm, tuple(doc.figures), tuple(doc.tables), elapsed,
                   vers)
