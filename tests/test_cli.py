@@ -4,12 +4,18 @@ The full ``modalctl reproduce`` run (in process and through the installed
 console script) is checked in test_report.py.
 """
 
+import os
+import re
+import sys
+import warnings
 from pathlib import Path
 
 import control
+import matplotlib
 import pytest
 
 from modalctl import cli
+from modalctl.exceptions import SpilloverWarning
 
 ROOT = Path(__file__).resolve().parents[1]
 SIX_STORY = ROOT / "docs" / "six_story.toml"
@@ -17,7 +23,13 @@ SIX_STORY = ROOT / "docs" / "six_story.toml"
 
 def test_design_prints_gains_spillover_and_closed_loop_and_writes_a_report(
         tmp_path, capsys):
-    assert cli.main(["design", str(SIX_STORY), "--out", str(tmp_path), "--quiet"]) == 0
+    # a report.md of the user's (overwritten with --force) and a plot of the
+    # user's in figures/ (never touched)
+    (tmp_path / "report.md").write_text("my own notes")
+    (tmp_path / "figures").mkdir()
+    (tmp_path / "figures" / "mine.png").write_bytes(b"user's plot")
+    assert cli.main(["design", str(SIX_STORY), "--out", str(tmp_path), "--quiet",
+                     "--force"]) == 0
     captured = capsys.readouterr()
     out = captured.out
     # MIMSC of Example 2: s1 = 8730.4 N/m (paper 8725), G1[0] = 1158.9 N/m
@@ -29,19 +41,47 @@ def test_design_prints_gains_spillover_and_closed_loop_and_writes_a_report(
     assert captured.err == "", "--quiet prints no progress"
     md = (tmp_path / "report.md").read_text()
     assert "MIMSC modal gains" in md and "8730" in md
-    figures = sorted((tmp_path / "figures").iterdir())
-    assert [p.name for p in figures] == ["design_bode.png", "design_pole_zero.png"]
+    assert (tmp_path / "figures" / "mine.png").read_bytes() == b"user's plot"
+    figures = sorted(p for p in (tmp_path / "figures").iterdir() if p.name != "mine.png")
+    assert [re.sub(r"-[0-9a-f]{12}\.png$", "", p.name) for p in figures] == [
+        "design_bode", "design_pole_zero"]
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in figures)
 
 
-def test_design_warns_when_spillover_remains(tmp_path, capsys):
+def test_design_changes_no_process_state_and_lets_warnings_through(
+        tmp_path, monkeypatch):
+    """No backend switch, no warnings filter touched (thread-safety); the
+    SpilloverWarning goes through Python's normal warning mechanism."""
     text = SIX_STORY.read_text().replace('layout = "floors"         # a force at every floor (D = I)',
                                          'layout = "floors"\nlocations = [1, 3, 6]')
     path = tmp_path / "three.toml"
     path.write_text(text)
-    assert cli.main(["design", str(path)]) == 0
-    err = capsys.readouterr().err
-    assert "warning: MIMSC cannot eliminate spillover" in err
+    callers = []
+    real_cw, real_sf = warnings.catch_warnings, warnings.simplefilter
+
+    class SpyCatch(real_cw):
+        def __init__(self, *args, **kwargs):
+            callers.append(sys._getframe(1).f_globals.get("__name__"))
+            super().__init__(*args, **kwargs)
+
+    def spy_simplefilter(*args, **kwargs):
+        callers.append(sys._getframe(1).f_globals.get("__name__"))
+        return real_sf(*args, **kwargs)
+
+    def no_backend_switch(*args, **kwargs):
+        raise AssertionError("modalctl.cli switched the matplotlib backend")
+    backend = matplotlib.get_backend()
+    monkeypatch.setattr(matplotlib, "use", no_backend_switch)
+    with pytest.warns(SpilloverWarning, match="MIMSC cannot eliminate spillover"):
+        filters = list(warnings.filters)
+        monkeypatch.setattr(warnings, "catch_warnings", SpyCatch)
+        monkeypatch.setattr(warnings, "simplefilter", spy_simplefilter)
+        assert cli.main(["design", str(path)]) == 0
+        monkeypatch.setattr(warnings, "catch_warnings", real_cw)
+        monkeypatch.setattr(warnings, "simplefilter", real_sf)
+        assert warnings.filters == filters
+    assert not [c for c in callers if c in ("modalctl.cli", "modalctl.report")]
+    assert matplotlib.get_backend() == backend
 
 
 def test_invalid_design_file_exits_1_with_the_message(tmp_path, capsys):
@@ -68,6 +108,51 @@ def test_unreadable_record_exits_1(tmp_path, capsys):
     assert cli.main(["reproduce", "--out", str(tmp_path), "--record", str(bad),
                      "--quiet"]) == 1
     assert "modalctl reproduce: error:" in capsys.readouterr().err
+
+
+def test_a_text_record_error_names_the_command_options(tmp_path, capsys):
+    one = tmp_path / "one.txt"
+    one.write_text("0.1\n0.2\n0.3\n")
+    out = str(tmp_path / "out")
+    assert cli.main(["reproduce", "--out", out, "--record", str(one), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "--record-units" in err and "units=" not in err, err
+    assert cli.main(["reproduce", "--out", out, "--record", str(one),
+                     "--record-units", "g", "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "--record-dt" in err and "dt=" not in err, err
+
+
+def test_a_foreign_report_in_the_folder_exits_2_naming_it(tmp_path, capsys):
+    (tmp_path / "report.html").write_text("<p>my page</p>")
+    assert cli.main(["reproduce", "--out", str(tmp_path), "--seeds", "1",
+                     "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"modalctl reproduce: error: {tmp_path / 'report.html'} "
+                          f"exists and was not written by modalctl")
+    assert "--force" in err and err.count("\n") == 1
+    assert (tmp_path / "report.html").read_text() == "<p>my page</p>"
+
+
+def test_a_locked_folder_exits_2_naming_the_holder(tmp_path, capsys):
+    from modalctl._output import OutputDir
+    with OutputDir(tmp_path):
+        assert cli.main(["reproduce", "--out", str(tmp_path), "--seeds", "1",
+                         "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"is in use by another modalctl run (pid {os.getpid()} on " in err
+
+
+def test_ctrl_c_prints_one_line_and_exits_130(tmp_path, capsys, monkeypatch):
+    from modalctl import report
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(report, "reproduce", interrupted)
+    assert cli.main(["reproduce", "--out", str(tmp_path), "--quiet"]) == 130
+    captured = capsys.readouterr()
+    assert captured.err == "modalctl reproduce: interrupted\n"
+    assert captured.out == ""
 
 
 def test_no_command_prints_usage(capsys):
