@@ -48,6 +48,8 @@ import time
 from pathlib import Path, PurePosixPath
 from typing import Callable, Mapping
 
+from .exceptions import OutputConflictError, OutputLockedError
+
 __all__ = ["OutputDir", "OutputConflictError", "OutputLockedError", "sha256",
            "sha256_file", "acquire_lock", "release_lock", "read_manifest",
            "MANIFEST_NAME", "LOCK_NAME", "STAGING_PREFIX"]
@@ -57,19 +59,6 @@ MANIFEST_NAME = ".modalctl-manifest.json"
 LOCK_NAME = ".modalctl.lock"
 STAGING_PREFIX = ".modalctl-tmp-"
 _MANIFEST_FORMAT = 1
-
-
-class OutputConflictError(FileExistsError):
-    """A path the run writes holds a file that modalctl did not write.
-
-    Raised instead of overwriting (or deleting) a file the manifest does not
-    vouch for; ``force=True`` (``--force``) overwrites a foreign *file* at one
-    of the run's own paths, never a directory and never anything else.
-    """
-
-
-class OutputLockedError(FileExistsError):
-    """Another run holds the lock ``DIR/.modalctl.lock`` of the output folder."""
 
 
 # ---------------------------------------------------------------------------
@@ -193,7 +182,6 @@ def acquire_lock(directory: str | Path, command: str = "modalctl") -> bytes:
                     and _break_stale_lock(path, raw)):
                 continue
             raise OutputLockedError(
-                errno.EEXIST,
                 f"{Path(directory)} is in use by another modalctl run ({who}); "
                 f"wait for it to finish, or delete {path} if no run is using "
                 f"the folder", str(path)) from None
@@ -202,7 +190,7 @@ def acquire_lock(directory: str | Path, command: str = "modalctl") -> bytes:
         finally:
             os.close(fd)
         return token
-    raise OutputLockedError(errno.EEXIST, f"{Path(directory)}: could not take the "
+    raise OutputLockedError(f"{Path(directory)}: could not take the "
                             f"lock {path}", str(path))
 
 
@@ -334,7 +322,7 @@ class OutputDir:
     # -- lock ---------------------------------------------------------------
     def __enter__(self) -> OutputDir:
         if os.path.lexists(self.path) and not self.path.is_dir():
-            raise OutputConflictError(errno.EEXIST, f"{self.path} exists and is "
+            raise OutputConflictError(f"{self.path} exists and is "
                                       f"not a folder", str(self.path))
         self.path.mkdir(parents=True, exist_ok=True)
         self._token = acquire_lock(self.path, self.generator)
@@ -379,13 +367,13 @@ class OutputDir:
             target = self._inside(rel)
             if target is None:
                 raise OutputConflictError(
-                    errno.EEXIST, f"{self.path / rel}: a folder on its path is a "
+                    f"{self.path / rel}: a folder on its path is a "
                     f"symbolic link or lies outside {self.path}; refusing to write "
                     f"there", str(self.path / rel))
             for parent in list(target.parents)[:len(PurePosixPath(rel).parts) - 1]:
                 if os.path.lexists(parent) and not parent.is_dir():
                     raise OutputConflictError(
-                        errno.EEXIST, f"{parent} is a file that modalctl did not "
+                        f"{parent} is a file that modalctl did not "
                         f"write, where the report needs a folder; move it away",
                         str(parent))
             try:
@@ -394,7 +382,7 @@ class OutputDir:
                 continue
             if stat.S_ISDIR(st.st_mode):
                 raise OutputConflictError(
-                    errno.EEXIST, f"{target} is a folder; the report writes a "
+                    f"{target} is a folder; the report writes a "
                     f"file there (force does not remove folders)", str(target))
             digest = sha256_file(target)
             if digest is not None and (self._known.get(rel) == digest or (
@@ -403,7 +391,7 @@ class OutputDir:
             if self.force:
                 continue
             raise OutputConflictError(
-                errno.EEXIST, f"{target} exists and was not written by modalctl "
+                f"{target} exists and was not written by modalctl "
                 f"(it is not in {MANIFEST_NAME} with its current content); "
                 f"refusing to overwrite it: move it away, or use --force "
                 f"(force=True) to overwrite it", str(target))

@@ -40,3 +40,36 @@ class DesignError(ValueError):
 
 class SavedDesignError(ValueError):
     """A saved design file is unreadable, corrupted, truncated or inconsistent."""
+
+
+class _FolderError(FileExistsError):
+    """A FileExistsError whose text is the message alone (errno EEXIST and
+    the path are in its attributes)."""
+
+    def __init__(self, message: str, filename):
+        import errno
+        super().__init__(errno.EEXIST, message, str(filename))
+
+    def __str__(self) -> str:
+        return self.strerror
+
+
+class OutputConflictError(_FolderError):
+    """A path a report run writes holds a file that modalctl did not write.
+
+    Raised instead of overwriting (or deleting) a file that the folder's
+    manifest does not vouch for; ``force=True`` (``--force``) overwrites a
+    foreign *file* at one of the run's own paths, never a folder and never
+    anything else. ``filename`` is the path in question.
+    """
+
+
+class OutputLockedError(_FolderError):
+    """Another run holds the lock ``DIR/.modalctl.lock`` of the output folder.
+
+    ``filename`` is the lock file.
+    """
+
+
+# (appended separately so that the list above merges cleanly)
+__all__ += ["OutputConflictError", "OutputLockedError"]

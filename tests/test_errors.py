@@ -115,6 +115,30 @@ def text_file(tmp: Path, body: str, name: str = "record.txt") -> Path:
     return path
 
 
+SIX_TOML = Path(__file__).resolve().parents[1] / "docs" / "six_story.toml"
+
+
+def put(path: Path, text: str | None) -> Path:
+    """Create `path` as a file holding `text` (a folder if None)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if text is None:
+        path.mkdir()
+    else:
+        path.write_text(text)
+    return path
+
+
+def locked(out: Path) -> Path:
+    """`out` with the lock of a live run (this process) in it."""
+    import json
+    import os
+    import socket
+    out.mkdir()
+    (out / ".modalctl.lock").write_text(json.dumps(
+        {"pid": os.getpid(), "host": socket.gethostname(), "time": "now"}))
+    return out
+
+
 def saved(tmp: Path) -> Path:
     return ctrl6().save(tmp / "design.npz")
 
@@ -472,6 +496,14 @@ TRIGGERS = {
     "design-file-type": lambda t: mc.load_design_file(3),
     "design-report-type": lambda t: mc.design_report(3, t / "out"),
     "reproduce-seeds": lambda t: mc.reproduce(t / "out", seeds=0, progress=False),
+    # report folders (the rules: test_output.py, test_report.py)
+    "report-foreign-file": lambda t: mc.reproduce(
+        put(t / "out" / "report.md", "mine").parent, seeds=1, progress=False),
+    "report-path-is-folder": lambda t: mc.reproduce(
+        put(t / "out" / "report.html", None).parent, seeds=1, progress=False,
+        force=True),
+    "report-out-not-folder": lambda t: mc.design_report(SIX_TOML, put(t / "out", "x")),
+    "report-folder-locked": lambda t: mc.design_report(SIX_TOML, locked(t / "out")),
     # saved designs
     "save-controller-type": lambda t: mc.save_controller(six(), t / "d.npz"),
     "save-path-type": lambda t: mc.save_controller(ctrl6(), 42),
