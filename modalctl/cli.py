@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from pathlib import Path
 
 __all__ = ["main"]
 
@@ -147,6 +148,12 @@ def _design(args) -> int:
     from .spillover import spillover
 
     design = load_design_file(args.model)
+    if args.out:
+        # Fail before the work on a folder the report cannot be written to
+        # (a foreign report file, another run's lock); checked again on writing.
+        from .report import _output_dir
+        with _output_dir(Path(args.out), args.force):
+            pass
     # Warnings (spillover, stability, ...) reach stderr through Python's
     # normal mechanism: capturing them would change process-wide state.
     controllers = design.design()

@@ -2,7 +2,8 @@
 
 `reproduce` runs the paper's numerical examples 1 and 2 and the UCLA
 Math-Science building end to end and writes ``report.md`` and
-``report.html`` (figures embedded as base64 PNG) plus ``figures/*.png``:
+``report.html`` (figures embedded as base64 PNG) plus
+``figures/<name>-<hash>.png``:
 every table of the paper beside the computed values and their relative
 difference, the frequency-domain comparison of the designs (Bode, poles
 and zeros, closed-loop modal damping, H2 norms and control effort), the
@@ -11,6 +12,11 @@ drift vector: `singular_values_comparison` and notebook 02.)
 
 `design_report` writes the same kind of report for a user's design file
 (`load_design_file`).
+
+Both write their folder through `modalctl._output`: locked, staged and
+moved into place atomically, with a manifest of what they wrote; they never
+delete or overwrite a file modalctl did not write (``docs/errors.md``,
+"Command line and report folders").
 
 Paper values are kept as printed (strings), so the report shows them with
 the paper's own digits; computed values are SI internally and converted to

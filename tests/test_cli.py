@@ -172,3 +172,12 @@ def test_version_lists_the_libraries(capsys):
     assert f"python-control {control.__version__}" in out
     for name in ("modalctl", "numpy", "scipy", "slycot", "matplotlib"):
         assert name in out
+
+
+def test_design_refuses_a_foreign_report_before_designing(tmp_path, capsys):
+    (tmp_path / "report.md").write_text("# notes")
+    assert cli.main(["design", str(SIX_STORY), "--out", str(tmp_path), "--quiet"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""                      # nothing designed or printed
+    assert f"{tmp_path / 'report.md'} exists and was not written by modalctl" in captured.err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.md"]

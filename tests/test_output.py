@@ -301,3 +301,23 @@ def test_output_paths_must_be_inside_the_folder(tmp_path, rel):
     with OutputDir(tmp_path) as out:
         with pytest.raises(ValueError, match="relative path inside the folder"):
             out.commit({rel: b"x"})
+
+
+def test_a_run_in_another_process_holds_the_lock(tmp_path):
+    """A real second process: refused while it runs, free once it exits."""
+    code = ("import sys\nfrom modalctl._output import OutputDir\n"
+            "with OutputDir(sys.argv[1]):\n    print('locked', flush=True)\n"
+            "    sys.stdin.read()\n")
+    env = {**os.environ, "PYTHONPATH": str(Path(_output.__file__).parents[1])}
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], env=env,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline() == "locked\n"
+        with pytest.raises(OutputLockedError, match=rf"\(pid {proc.pid} on "):
+            write(tmp_path, FIRST)
+        assert not (tmp_path / "report.md").exists()
+    finally:
+        proc.communicate("", timeout=60)
+    assert proc.returncode == 0
+    write(tmp_path, FIRST)
+    assert (tmp_path / "report.md").read_bytes() == FIRST["report.md"]
