@@ -164,7 +164,9 @@ def acquire_lock(directory: str | Path, command: str = "modalctl") -> bytes:
     path = Path(directory) / LOCK_NAME
     token = json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
                         "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                        "command": command}).encode("utf-8")
+                        "command": command,
+                        # unique, so that release_lock never takes another's
+                        "id": os.urandom(8).hex()}).encode("utf-8")
     for attempt in range(2):
         try:
             fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
@@ -302,6 +304,14 @@ class OutputDir:
     generator : str, optional
         Recorded in the manifest and the lock.
 
+    Raises
+    ------
+    TypeError
+        If `force` is not a bool.
+    OutputConflictError, OutputLockedError
+        On entering: a foreign file at a `reserved` path, `path` is not a
+        folder, or another run holds the lock.
+
     Examples
     --------
     >>> with OutputDir(folder) as out:                     # doctest: +SKIP
@@ -311,8 +321,10 @@ class OutputDir:
     def __init__(self, path: str | Path, *, force: bool = False,
                  reserved: tuple = (), adopt: Callable[[Path], dict] | None = None,
                  generator: str = "modalctl"):
+        if not isinstance(force, bool):
+            raise TypeError(f"force must be True or False, got {force!r}")
         self.path = Path(path)
-        self.force = bool(force)
+        self.force = force
         self.reserved = tuple(_check_rel(r) for r in reserved)
         self.adopt = adopt
         self.generator = generator

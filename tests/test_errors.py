@@ -503,6 +503,8 @@ TRIGGERS = {
         put(t / "out" / "report.html", None).parent, seeds=1, progress=False,
         force=True),
     "report-out-not-folder": lambda t: mc.design_report(SIX_TOML, put(t / "out", "x")),
+    "report-force-type": lambda t: mc.reproduce(t / "out", seeds=1, progress=False,
+                                                force="yes"),
     "report-folder-locked": lambda t: mc.design_report(SIX_TOML, locked(t / "out")),
     # saved designs
     "save-controller-type": lambda t: mc.save_controller(six(), t / "d.npz"),
