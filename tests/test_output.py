@@ -321,3 +321,44 @@ def test_a_run_in_another_process_holds_the_lock(tmp_path):
     assert proc.returncode == 0
     write(tmp_path, FIRST)
     assert (tmp_path / "report.md").read_bytes() == FIRST["report.md"]
+
+
+def test_a_symlinked_figures_folder_is_refused(tmp_path):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "figures").symlink_to(elsewhere)
+    with pytest.raises(OutputConflictError, match="symbolic link"):
+        write(out, FIRST, force=True)
+    assert list(elsewhere.iterdir()) == []
+
+
+def test_threads_writing_one_folder_take_turns(tmp_path):
+    """Of runs started together in threads, each either writes a complete
+    report or is refused by the lock; the folder ends up one run's report."""
+    import threading
+    barrier = threading.Barrier(4)
+    results = []
+
+    def run(k):
+        files = {"report.md": f"# {k}\n".encode(), "report.html": f"<p>{k}</p>".encode()}
+        barrier.wait()
+        try:
+            write(tmp_path, files)
+            results.append(k)
+        except OutputLockedError:
+            results.append(None)
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    winners = [k for k in results if k is not None]
+    assert winners and len(results) == 4
+    snap = snapshot(tmp_path)
+    last = json.loads(snap[MANIFEST_NAME])["files"]
+    assert last == {"report.md": sha256(snap["report.md"]),
+                    "report.html": sha256(snap["report.html"])}
+    k = int(snap["report.md"][2:-1])
+    assert snap["report.html"] == f"<p>{k}</p>".encode() and k in winners
