@@ -190,8 +190,10 @@ def _with_cli_options(exc: ValueError) -> ValueError:
     msg = re.sub(r"\bdt=(\.\.\.)?", "--record-dt S", msg)
     if msg == str(exc):
         return exc
-    new = type(exc)(msg)
-    return new
+    try:
+        return type(exc)(msg)
+    except TypeError:           # a subclass with another signature
+        return ValueError(msg)
 
 
 def _matrix(a) -> str:
