@@ -47,7 +47,7 @@ from .structure import Structure
 __all__ = ["bode_comparison", "singular_values_comparison",
            "pole_zero_comparison", "modal_damping_table", "ModalDampingTable",
            "h2_table", "H2Table", "h2_variance_check", "H2VarianceCheck",
-           "select_channels", "h2_norm_checked"]
+           "select_channels", "h2_norm_checked", "gain_unit", "h2_unit"]
 
 #: What every function here accepts as one closed loop.
 ClosedLoop = Union[ct.StateSpace, ModalClosedLoop]
@@ -56,6 +56,50 @@ ClosedLoop = Union[ct.StateSpace, ModalClosedLoop]
 #: `dq` for modal coordinates with dimensionless mode shapes).
 UNITS = {"z": "m", "v": "m/s", "a": "m/s^2", "drift": "m", "u": "N",
          "q": "m", "dq": "m/s"}
+
+# The same units as exponents of the base units, from which the units of
+# |G| (output unit per m/s^2 of ground acceleration) and of ||G||_2 (|G|
+# times s^-1/2: the norm integrates |G|^2 over frequency) are derived.
+_EXPONENTS = {"m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s^2": {"m": 1, "s": -2},
+              "N": {"N": 1}}
+_INPUT_UNIT = "m/s^2"       # ground acceleration ag
+
+
+def _unit_text(exponents: Mapping[str, float]) -> str:
+    """'N s^1.5/m' from {'N': 1, 's': 1.5, 'm': -1}; '1' when dimensionless."""
+    def power(base, e):
+        return base if e == 1 else f"{base}^{e:g}"
+    order = ("N", "m", "s")
+    num = [power(b, exponents[b]) for b in order if exponents.get(b, 0) > 0]
+    den = [power(b, -exponents[b]) for b in order if exponents.get(b, 0) < 0]
+    if not num:
+        # no numerator: negative exponents written out (s^-0.5, not 1/s^0.5)
+        return " ".join(power(b, exponents[b]) for b in order
+                        if exponents.get(b, 0) < 0) or "1"
+    return " ".join(num) + ("/" + " ".join(den) if den else "")
+
+
+def gain_unit(signal: str, extra_s: float = 0.0) -> str:
+    """SI unit of the transfer from ``ag`` (m/s^2) to `signal`, times s^extra_s.
+
+    ``gain_unit("z[5]")`` is ``"s^2"`` (m per m/s^2); ``extra_s=-0.5``
+    gives the unit of the H2 norm: ``"s^1.5"`` for displacement and drift,
+    ``"s^0.5"`` for velocity, ``"s^-0.5"`` for absolute acceleration and
+    ``"N s^1.5/m"`` for a force. '' for an unknown signal prefix.
+    """
+    unit = UNITS.get(signal.split("[")[0])
+    if unit is None:
+        return ""
+    exps: dict[str, float] = dict(_EXPONENTS[unit])
+    for base, e in _EXPONENTS[_INPUT_UNIT].items():
+        exps[base] = exps.get(base, 0) - e
+    exps["s"] = exps.get("s", 0) + extra_s
+    return _unit_text(exps)
+
+
+def h2_unit(signal: str) -> str:
+    """SI unit of the H2 norm from ``ag`` to `signal` (|G| times s^-1/2)."""
+    return gain_unit(signal, -0.5)
 
 # Number of log-spaced frequencies of the default grid; the damped natural
 # frequencies of all poles are added to it so that lightly damped peaks
@@ -262,13 +306,57 @@ def _new_figure(figsize):
     return plt.figure(figsize=figsize)
 
 
+def _given_axes(ax, shape: tuple[int, int]) -> np.ndarray:
+    """`ax` (one Axes or an array of them) reshaped to `shape`."""
+    axs = np.empty(1, dtype=object)
+    if hasattr(ax, "plot"):
+        axs[0] = ax
+    else:
+        try:
+            axs = np.array(list(np.ravel(np.asarray(ax, dtype=object))), dtype=object)
+        except TypeError:
+            raise TypeError(f"ax must be a matplotlib Axes or an array of them, "
+                            f"got {type(ax).__name__}") from None
+    if axs.size != shape[0] * shape[1] or not all(hasattr(a, "plot") for a in axs):
+        raise ValueError(f"ax must provide {shape[0] * shape[1]} Axes "
+                         f"({shape[0]} x {shape[1]}), got {axs.size}")
+    return axs.reshape(shape)
+
+
+def _plot(fun, data, ax, shape, title: str, figsize, **kwargs) -> ct.ControlPlot:
+    """Call a python-control plot on new pyplot axes, or on the given `ax`.
+
+    With `ax` the figure is the caller's (possibly one made without
+    pyplot): the title is set here, because python-control's own title
+    handling calls ``pyplot.tight_layout`` on pyplot's current figure.
+    """
+    if ax is None:
+        _new_figure(figsize)
+        return fun(data, title=title, **kwargs)
+    axs = _given_axes(ax, shape)
+    cplt = fun(data, ax=axs if shape != (1, 1) else axs[0, 0], title=False, **kwargs)
+    axs[0, 0].figure.suptitle(title)
+    return cplt
+
+
+def _frequency_label(kwargs: Mapping) -> str:
+    return "frequency (Hz)" if kwargs.get("Hz") else "frequency (rad/s)"
+
+
+def _magnitude_label(signal: str, kwargs: Mapping) -> str:
+    unit = gain_unit(signal) or "SI"
+    if kwargs.get("dB"):
+        return f"|{signal}/ag| (dB re 1 {unit})"
+    return f"|{signal}/ag| ({unit})"
+
+
 # ---------------------------------------------------------------------------
 # Plots
 # ---------------------------------------------------------------------------
 
 def bode_comparison(systems, outputs: Sequence[str] | None = None,
                     omega=None, *, phase: bool = False, title: str | None = None,
-                    **kwargs) -> ct.ControlPlot:
+                    ax=None, **kwargs) -> ct.ControlPlot:
     """Bode magnitude (and phase) from ``ag`` to chosen outputs, designs overlaid.
 
     Parameters
@@ -289,6 +377,11 @@ def bode_comparison(systems, outputs: Sequence[str] | None = None,
         Also plot the phase (default magnitude only).
     title : str, optional
         Figure title.
+    ax : array of matplotlib Axes, optional
+        Axes to draw in, one row per output (two, magnitude and phase, with
+        `phase`), e.g. ``Figure().subplots(3, 1, squeeze=False)``: the
+        figure is then the caller's and pyplot is not used. Default a new
+        pyplot figure.
     **kwargs
         Passed to `control.bode_plot` (e.g. ``Hz=True``, ``dB=True``).
 
@@ -296,12 +389,16 @@ def bode_comparison(systems, outputs: Sequence[str] | None = None,
     -------
     ControlPlot
         python-control's plot object (``.figure``, ``.axes``, ``.lines``).
+        Magnitude axes are labelled with the output and the unit of
+        |G| = output / ag, e.g. ``|z[5]/ag| (s^2)`` (m per m/s^2),
+        ``|a[5]/ag| (1)``, ``|u[0]/ag| (N s^2/m)``; frequencies in rad/s
+        (Hz with ``Hz=True``).
 
     Raises
     ------
     TypeError, ValueError
-        For systems that are neither StateSpace nor ModalClosedLoop, or
-        outputs that do not exist.
+        For systems that are neither StateSpace nor ModalClosedLoop,
+        outputs that do not exist, or `ax` of the wrong kind or number.
 
     Examples
     --------
@@ -321,11 +418,18 @@ def bode_comparison(systems, outputs: Sequence[str] | None = None,
     # python-control 0.10.2 (labels indexed (system, output, input) but
     # shaped (system, input, output)); the system name labels each line.
     resp = [_frequency_response(s, outs[k], w, k) for k, s in sysd.items()]
-    nout = len(outs[next(iter(outs))])
-    _new_figure((7.0, 2.2 * nout * (2 if phase else 1) + 0.8))
-    cplt = ct.bode_plot(resp, plot_phase=phase,
-                        title=title or "Ground acceleration to response: "
-                        + ", ".join(sysd), **kwargs)
+    labels = outs[next(iter(outs))]
+    nrows = len(labels) * (2 if phase else 1)
+    cplt = _plot(ct.bode_plot, resp, ax, (nrows, 1),
+                 title or "Ground acceleration to response: " + ", ".join(sysd),
+                 (7.0, 2.2 * nrows + 0.8), plot_phase=phase, **kwargs)
+    axs = np.asarray(cplt.axes).reshape(nrows, 1)
+    step = 2 if phase else 1
+    for i, name in enumerate(labels):
+        axs[step * i, 0].set_ylabel(_magnitude_label(name, kwargs))
+        if phase:
+            axs[step * i + 1, 0].set_ylabel(f"phase {name}/ag (deg)")
+    axs[-1, 0].set_xlabel(_frequency_label(kwargs))
     return cplt
 
 
@@ -346,7 +450,7 @@ def _norm_response(sys: ModalClosedLoop, outputs: list[str], w: np.ndarray,
 
 
 def singular_values_comparison(systems, outputs="drift", omega=None, *,
-                               title: str | None = None,
+                               title: str | None = None, ax=None,
                                **kwargs) -> ct.ControlPlot:
     """Singular values of the multi-output transfer from ``ag``, designs overlaid.
 
@@ -366,12 +470,17 @@ def singular_values_comparison(systems, outputs="drift", omega=None, *,
     omega : array_like, optional
         Frequencies (rad/s); default as in `bode_comparison`.
     title : str, optional
+    ax : matplotlib Axes, optional
+        Axes to draw in (a figure the caller owns; pyplot is then not
+        used); default a new pyplot figure.
     **kwargs
         Passed to `control.singular_values_plot`.
 
     Returns
     -------
     ControlPlot
+        The y axis is labelled with the unit of the outputs per m/s^2 when
+        they share one (``s^2`` for drifts), the x axis in rad/s.
 
     Raises
     ------
@@ -393,19 +502,26 @@ def singular_values_comparison(systems, outputs="drift", omega=None, *,
     data = [_norm_response(s, outs[k], w, k) if isinstance(s, ModalClosedLoop)
             else s[outs[k], ["ag"]] for k, s in sysd.items()]
     names = outs[next(iter(outs))]
-    _new_figure((7.0, 4.0))
     prefix = sorted({s.split("[")[0] for s in names})
     # python-control evaluates StateSpace entries at w and reads an FRD's
     # data at the same points, so both kinds share one call.
     svd = ct.singular_values_response(data, omega=w)
-    return ct.singular_values_plot(
-        svd, label=list(sysd),
-        title=title or f"Singular values, ag to {', '.join(prefix)} "
-        f"({len(names)} outputs)", **kwargs)
+    cplt = _plot(ct.singular_values_plot, svd, ax, (1, 1),
+                 title or f"Singular values, ag to {', '.join(prefix)} "
+                 f"({len(names)} outputs)", (7.0, 4.0), label=list(sysd), **kwargs)
+    units = {gain_unit(n) for n in names}
+    unit = units.pop() if len(units) == 1 else "SI"
+    a = np.ravel(cplt.axes)[0]
+    what = prefix[0] if len(prefix) == 1 else "y"
+    a.set_ylabel(f"sigma({what}/ag) (dB re 1 {unit})" if kwargs.get("dB")
+                 else f"sigma({what}/ag) ({unit})")
+    a.set_xlabel(_frequency_label(kwargs))
+    return cplt
 
 
 def pole_zero_comparison(systems, output: str | None = None, *,
-                         title: str | None = None, **kwargs) -> ct.ControlPlot:
+                         title: str | None = None, ax=None,
+                         **kwargs) -> ct.ControlPlot:
     """Pole-zero map of the closed loops, from ``ag`` to one output.
 
     Poles (x) are those of the closed loop; zeros (o) those of the channel
@@ -420,6 +536,9 @@ def pole_zero_comparison(systems, output: str | None = None, *,
     output : str, optional
         Output name (default ``z[n-1]``, the roof displacement).
     title : str, optional
+    ax : matplotlib Axes, optional
+        Axes to draw in (a figure the caller owns; pyplot is then not
+        used); default a new pyplot figure.
     **kwargs
         Passed to `control.pole_zero_plot` (e.g. ``xlim``, ``ylim``).
 
@@ -469,8 +588,12 @@ def pole_zero_comparison(systems, output: str | None = None, *,
         title = f"Poles and zeros, ag to {out}"
         if modal:
             title += f" (poles only: {', '.join(modal)})"
-    _new_figure((7.0, 5.0))
-    return ct.pole_zero_plot(data, label=list(sysd), title=title, **kwargs)
+    cplt = _plot(ct.pole_zero_plot, data, ax, (1, 1), title, (7.0, 5.0),
+                 label=list(sysd), **kwargs)
+    a = np.ravel(cplt.axes)[0]
+    a.set_xlabel("real part (rad/s)")
+    a.set_ylabel("imaginary part (rad/s)")
+    return cplt
 
 
 # ---------------------------------------------------------------------------
@@ -486,11 +609,17 @@ class ModalDampingTable:
     name : str
         Name of the closed loop.
     mode : (N,) ndarray of int
-        Mode number (1-based; the structure's mode the poles belong to).
+        Zero-based index of the structure's mode the poles belong to (the
+        index the API takes; mode 0 is the paper's "mode 1").
     wn : (N,) ndarray
-        Closed-loop natural frequency (rad/s).
+        Closed-loop natural frequency (rad/s): sqrt(p1 p2) of the mode's
+        two poles. For an `overdamped` mode it is a parameter of
+        q'' + 2 zeta wn q' + wn^2 q = 0, not a frequency of oscillation
+        (there is none); tables show its real poles instead.
     zeta : (N,) ndarray
-        Closed-loop damping ratio.
+        Closed-loop damping ratio -(p1 + p2) / (2 wn); above 1 for an
+        overdamped mode (``control.damp`` reports such a mode as two real
+        poles, each with zeta = 1).
     controlled : (N,) ndarray of bool
         True for the modes the controller was designed on.
     wn_open, zeta_open : (N,) ndarray
@@ -503,6 +632,9 @@ class ModalDampingTable:
         the uncontrolled ones.
     poles : (N, 2) ndarray of complex
         The two closed-loop poles of each mode (rad/s).
+    overdamped : (N,) ndarray of bool
+        True for a mode whose two poles are real and distinct (zeta > 1):
+        it decays without oscillating. Its `f` is NaN.
     """
 
     name: str
@@ -515,28 +647,37 @@ class ModalDampingTable:
     wn_design: np.ndarray
     zeta_design: np.ndarray
     poles: np.ndarray
+    overdamped: np.ndarray = None
 
     def __post_init__(self):
+        if self.overdamped is None:
+            object.__setattr__(self, "overdamped", _is_overdamped(self.poles))
         for f in ("mode", "wn", "zeta", "controlled", "wn_open", "zeta_open",
-                  "wn_design", "zeta_design", "poles"):
+                  "wn_design", "zeta_design", "poles", "overdamped"):
             arr = np.array(getattr(self, f))
             arr.flags.writeable = False
             object.__setattr__(self, f, arr)
 
     @property
     def f(self) -> np.ndarray:
-        """Closed-loop natural frequencies (Hz)."""
-        return self.wn / (2 * np.pi)
+        """Closed-loop natural frequencies (Hz); NaN for an overdamped mode."""
+        return np.where(self.overdamped, np.nan, self.wn / (2 * np.pi))
 
     def rows(self) -> list[dict]:
-        """One dict per mode: mode, wn (rad/s), f (Hz), zeta, controlled, ..."""
+        """One dict per mode: mode (zero-based), wn (rad/s), f (Hz), zeta, ...
+
+        Also ``overdamped`` and ``poles``: the two closed-loop poles (rad/s)
+        as Python complex numbers (real for an overdamped mode).
+        """
         return [dict(mode=int(self.mode[k]), wn=float(self.wn[k]),
                      f=float(self.f[k]), zeta=float(self.zeta[k]),
                      controlled=bool(self.controlled[k]),
                      wn_open=float(self.wn_open[k]),
                      zeta_open=float(self.zeta_open[k]),
                      wn_design=float(self.wn_design[k]),
-                     zeta_design=float(self.zeta_design[k]))
+                     zeta_design=float(self.zeta_design[k]),
+                     overdamped=bool(self.overdamped[k]),
+                     poles=tuple(complex(p) for p in self.poles[k]))
                 for k in range(len(self.mode))]
 
     def __repr__(self) -> str:
@@ -544,6 +685,13 @@ class ModalDampingTable:
                  " mode  controlled  wn (rad/s)    f (Hz)  zeta (%)"
                  "  open wn  open zeta (%)"]
         for r in self.rows():
+            if r["overdamped"]:
+                cl = f"  overdamped: real poles {format_poles(r['poles'])} rad/s"
+                lines.append(f" {r['mode']:4d}  "
+                             f"{'yes' if r['controlled'] else 'no':>10}{cl}"
+                             f"  (open wn {r['wn_open']:.5g}, zeta "
+                             f"{100 * r['zeta_open']:.3f} %)")
+                continue
             lines.append(f" {r['mode']:4d}  {'yes' if r['controlled'] else 'no':>10}"
                          f"  {r['wn']:10.5g} {r['f']:9.4g} {100 * r['zeta']:9.3f}"
                          f" {r['wn_open']:8.5g} {100 * r['zeta_open']:14.3f}")
@@ -555,10 +703,15 @@ class ModalDampingTable:
                 "&omega;<sub>n</sub></th><th>open-loop &zeta; (%)</th>"
                 "<th>designed &omega;<sub>n</sub></th><th>designed &zeta; (%)"
                 "</th></tr>")
+        def closed(r):
+            if r["overdamped"]:
+                return (f"<td colspan='3'>overdamped: real poles "
+                        f"{format_poles(r['poles'])} rad/s</td>")
+            return (f"<td>{r['wn']:.5g}</td><td>{r['f']:.4g}</td>"
+                    f"<td>{100 * r['zeta']:.3f}</td>")
         body = "".join(
             f"<tr><td>{r['mode']}</td><td>{'yes' if r['controlled'] else 'no'}"
-            f"</td><td>{r['wn']:.5g}</td><td>{r['f']:.4g}</td>"
-            f"<td>{100 * r['zeta']:.3f}</td><td>{_nan(r['wn_open'], '.5g')}</td>"
+            f"</td>{closed(r)}<td>{_nan(r['wn_open'], '.5g')}</td>"
             f"<td>{_nan(100 * r['zeta_open'], '.3f')}</td>"
             f"<td>{_nan(r['wn_design'], '.5g')}</td>"
             f"<td>{_nan(100 * r['zeta_design'], '.3f')}</td></tr>"
@@ -569,6 +722,24 @@ class ModalDampingTable:
 
 def _nan(x: float, fmt: str) -> str:
     return "&ndash;" if not np.isfinite(x) else format(x, fmt)
+
+
+def _is_overdamped(poles: np.ndarray) -> np.ndarray:
+    """(N,) True where a mode's two poles are real and distinct."""
+    poles = np.asarray(poles, dtype=complex).reshape(-1, 2)
+    scale = np.maximum(np.abs(poles).max(axis=1), 1e-300)
+    real = np.all(np.abs(poles.imag) <= 1e-9 * scale[:, None], axis=1)
+    distinct = np.abs(poles[:, 0].real - poles[:, 1].real) > 1e-6 * scale
+    return real & distinct & np.all(np.isfinite(poles), axis=1)
+
+
+def format_poles(poles, digits: int = 4) -> str:
+    """Two poles as text: ``-1.336, -96.66`` (real) or ``-0.123 ± 7.56i``."""
+    p = [complex(x) for x in poles]
+    if all(abs(x.imag) <= 1e-9 * max(abs(x), 1e-300) for x in p):
+        return ", ".join(f"{x.real:.{digits}g}" for x in sorted(p, key=lambda x: -x.real))
+    x = p[0]
+    return f"{x.real:.{digits}g} ± {abs(x.imag):.{digits}g}i"
 
 
 def _mode_poles(wn, zeta) -> np.ndarray:
@@ -660,7 +831,7 @@ def modal_damping_table(sys: ClosedLoop,
         N = pairs.shape[0]
         wn, zeta = _pair_wn_zeta(pairs)
         nan = np.full(N, np.nan)
-        return ModalDampingTable(name, np.arange(1, N + 1), wn, zeta,
+        return ModalDampingTable(name, np.arange(N), wn, zeta,
                                  np.zeros(N, bool), nan, nan, nan, nan, pairs)
     st = controller.structure
     if modal:
@@ -692,7 +863,7 @@ def modal_damping_table(sys: ClosedLoop,
     assigned[cols] = poles[rows]
     pairs = assigned.reshape(N, 2)
     wn, zeta = _pair_wn_zeta(pairs)
-    return ModalDampingTable(name, np.arange(1, N + 1), wn, zeta, ctrl, wn_open,
+    return ModalDampingTable(name, np.arange(N), wn, zeta, ctrl, wn_open,
                              zeta_open, wn_design, zeta_design, pairs)
 
 
@@ -766,8 +937,10 @@ def h2_norm_checked(sys: ClosedLoop) -> float:
     Returns
     -------
     float
-        ||G||_2 (output unit per input unit times s^-1/2); inf for an
-        unstable system or a StateSpace with direct feed-through D != 0.
+        ||G||_2 (output unit per input unit times s^-1/2, see `h2_unit`);
+        inf for an unstable system or a StateSpace with direct
+        feed-through D != 0 (e.g. the absolute acceleration of a
+        truncated modal model).
 
     Raises
     ------
@@ -847,12 +1020,26 @@ class H2Table:
     units : tuple of str
         SI unit of each channel's RMS value.
     h2 : (designs, channels) ndarray
-        ||G||_2 from ``ag`` (unit s^1.5 times the channel's unit).
+        ||G||_2 from ``ag``, in `h2_units`.
     rms : (designs, channels) ndarray
         sqrt(2 pi S0) ||G||_2: stationary RMS under white-noise ground
         acceleration of two-sided intensity S0 (unit of the channel).
     S0 : float
         Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s).
+    h2_units : tuple of str
+        SI unit of each channel's H2 norm: the channel's unit per m/s^2
+        of ``ag``, times s^-1/2 (`h2_unit`): s^1.5 for displacement and
+        drift, s^0.5 for velocity, s^-0.5 for absolute acceleration,
+        N s^1.5/m for a force. Derived from `channels` when not given.
+
+    Notes
+    -----
+    The absolute acceleration of a truncated modal model (fewer modes than
+    DOFs) has a direct feed-through from ``ag`` (the truncated modes' share
+    of the ground motion), so its H2 norm is infinite; a ModalClosedLoop
+    with truncated modes reports the norm of its N-mode part without that
+    term (see `h2_norm_checked`). With every mode kept there is no
+    feed-through and the norm is finite.
     """
 
     designs: tuple
@@ -861,12 +1048,16 @@ class H2Table:
     h2: np.ndarray
     rms: np.ndarray
     S0: float
+    h2_units: tuple = ()
 
     def __post_init__(self):
         for f in ("h2", "rms"):
             arr = np.array(getattr(self, f), dtype=float)
             arr.flags.writeable = False
             object.__setattr__(self, f, arr)
+        if not self.h2_units:
+            object.__setattr__(self, "h2_units",
+                               tuple(h2_unit(str(c)) for c in self.channels))
 
     def value(self, design: str, channel: str, kind: str = "rms") -> float:
         """One entry: `kind` is ``"rms"`` or ``"h2"``."""
@@ -881,9 +1072,9 @@ class H2Table:
         return float(getattr(self, kind)[i, j])
 
     def rows(self) -> list[dict]:
-        """One dict per (design, channel): design, channel, unit, h2, rms."""
+        """One dict per (design, channel): design, channel, unit, h2, h2_unit, rms."""
         return [dict(design=d, channel=c, unit=u, h2=float(self.h2[i, j]),
-                     rms=float(self.rms[i, j]))
+                     h2_unit=self.h2_units[j], rms=float(self.rms[i, j]))
                 for i, d in enumerate(self.designs)
                 for j, (c, u) in enumerate(zip(self.channels, self.units))]
 
@@ -899,14 +1090,16 @@ class H2Table:
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:
-        head = ("<tr><th>channel</th><th>unit</th>" + "".join(
-            f"<th>{d} ||G||<sub>2</sub></th><th>{d} RMS</th>"
-            for d in self.designs) + "</tr>")
+        head = ("<tr><th>channel</th><th>RMS unit</th><th>||G||<sub>2</sub> unit"
+                "</th>" + "".join(
+                    f"<th>{d} ||G||<sub>2</sub></th><th>{d} RMS</th>"
+                    for d in self.designs) + "</tr>")
         body = "".join(
-            f"<tr><td>{c}</td><td>{u}</td>" + "".join(
+            f"<tr><td>{c}</td><td>{u}</td><td>{hu}</td>" + "".join(
                 f"<td>{self.h2[i, j]:.4g}</td><td>{self.rms[i, j]:.4g}</td>"
                 for i in range(len(self.designs))) + "</tr>"
-            for j, (c, u) in enumerate(zip(self.channels, self.units)))
+            for j, (c, u, hu) in enumerate(zip(self.channels, self.units,
+                                               self.h2_units)))
         return (f"<table><caption>H2 norms from a<sub>g</sub> and RMS under "
                 f"white noise, S<sub>0</sub> = {self.S0:g} m&sup2;/s&sup3; "
                 f"(two-sided)</caption>{head}{body}</table>")
@@ -943,7 +1136,7 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     Returns
     -------
     H2Table
-        An unstable loop has inf entries.
+        An unstable loop has inf entries. Norms in `H2Table.h2_units`.
 
     Raises
     ------
@@ -976,7 +1169,8 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
             else:
                 h2[i, j] = h2_norm_checked(select_channels(sys, [c]))
     rms = np.sqrt(2 * np.pi * S0) * h2
-    return H2Table(tuple(sysd), tuple(channels), tuple(units), h2, rms, S0)
+    return H2Table(tuple(sysd), tuple(channels), tuple(units), h2, rms, S0,
+                   tuple(h2_unit(c) for c in channels))
 
 
 @dataclass(frozen=True, eq=False)

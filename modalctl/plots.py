@@ -8,17 +8,17 @@
 - `plot_ground_motion`: the excitation (Figs. 2, 11).
 
 Every function returns the `matplotlib.figure.Figure`; axes are labelled
-with units. By default responses are drawn in the units of the paper's
+with units. Each takes ``ax=`` (axes of a figure the caller owns, e.g. a
+`matplotlib.figure.Figure` made without pyplot); only without it is
+`matplotlib.pyplot` imported, to make a new figure. By default responses are drawn in the units of the paper's
 tables (cm, cm/s, cm/s^2, kN); ``units="SI"`` draws m, m/s, m/s^2, N.
 """
 
 from __future__ import annotations
 
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
-import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.figure import Figure
 
 from .controller import ModalController
 from .ground_motion import G, GroundMotion
@@ -35,6 +35,9 @@ _QUANTITY = {"z": "displacement", "v": "velocity",
              "u": "control force"}
 
 _UNIT_SYSTEMS = ("table", "SI")
+
+if TYPE_CHECKING:       # pyplot is imported only when a new figure is made
+    from matplotlib.figure import Figure
 
 
 def _scale(group: str, units: str) -> tuple[float, str]:
@@ -67,6 +70,7 @@ def _signals(signal: Any) -> list[str]:
 def _axes(ax: Any, count: int, height: float = 2.6):
     """`count` stacked axes sharing time, or the given ones."""
     if ax is None:
+        import matplotlib.pyplot as plt
         fig, axes = plt.subplots(count, 1, sharex=True, squeeze=False,
                                  figsize=(7.0, 0.6 + height * count),
                                  layout="constrained")
@@ -264,7 +268,7 @@ def plot_higher_mode_contributions(structure, controllers: ModalController
     for c, label in zip(items, names):
         results[label] = higher_mode_response(structure, c, motion, modes=modes)
     if title is None:
-        title = f"contribution of modes {', '.join(str(k + 1) for k in modes)}"
+        title = f"contribution of modes {', '.join(str(k) for k in modes)}"
     fig = plot_time_histories(results, signals, t_max=t_max, units=units, ax=ax,
                               title=title)
     if not include_uncontrolled:

@@ -142,7 +142,7 @@ def test_damping_table_without_controller_is_the_structure(six):
     b = six[0]
     t = modalctl.modal_damping_table(six[3]["uncontrolled"])
     mm = modalctl.modal_analysis(b)
-    assert t.mode.tolist() == [1, 2, 3, 4, 5, 6]
+    assert t.mode.tolist() == [0, 1, 2, 3, 4, 5]      # zero-based, as the API
     assert not t.controlled.any()
     np.testing.assert_allclose(t.wn, mm.omega, rtol=1e-10)
     np.testing.assert_allclose(t.zeta, examples.SIX_STORY_DAMPING, rtol=1e-8)
@@ -156,6 +156,26 @@ def test_damping_table_matches_an_overdamped_controlled_mode(ucla):
     assert t.controlled[0] and np.all(np.abs(t.poles[0].imag) < 1e-9)
     np.testing.assert_allclose(t.zeta[0], c.closed_loop_xi[0], rtol=1e-8)
     np.testing.assert_allclose(t.wn[0], c.closed_loop_omega[0], rtol=1e-8)
+
+
+def test_damping_table_shows_an_overdamped_mode_as_its_real_poles(ucla):
+    """No oscillation frequency for two real poles (control.damp: zeta = 1 each)."""
+    b, _, c = ucla
+    cl = modalctl.closed_loop(b, c)
+    t = modalctl.modal_damping_table(cl, c)
+    assert t.overdamped.tolist() == [True, False, False, False, False]
+    assert np.isnan(t.f[0]) and np.isfinite(t.f[1:]).all()
+    wn, zeta, _ = ct.damp(cl, doprint=False)
+    real = np.sort(wn[np.isclose(zeta, 1.0)])
+    np.testing.assert_allclose(np.sort(-t.poles[0].real), real, rtol=1e-9)
+    np.testing.assert_allclose(real, [1.336, 96.66], rtol=5e-4)
+    r = t.rows()[0]
+    assert r["mode"] == 0 and r["overdamped"] and math.isnan(r["f"])
+    text = repr(t)
+    assert "overdamped: real poles -1.336, -96.66 rad/s" in text
+    assert "431" not in text and "1.809" not in text      # no fictitious f, zeta
+    assert "overdamped" in t._repr_html_() and "1.809" not in t._repr_html_()
+    assert frequency.format_poles(t.poles[1]).startswith("-0.2859 ± 28.58")
 
 
 def test_damping_table_shows_model_error_moving_uncontrolled_poles(six):
@@ -382,7 +402,7 @@ def test_damping_table_modal_path_equals_statespace_path(forty, design):
     c = ctrl.get(design)
     t_ss = modalctl.modal_damping_table(ss[design], c)
     t_mo = modalctl.modal_damping_table(mo[design], c)
-    assert t_mo.mode.tolist() == t_ss.mode.tolist() == list(range(1, N40 + 1))
+    assert t_mo.mode.tolist() == t_ss.mode.tolist() == list(range(N40))
     assert t_mo.controlled.tolist() == t_ss.controlled.tolist()
     assert int(t_mo.controlled.sum()) == (0 if c is None else 2)
     np.testing.assert_allclose(t_mo.wn, t_ss.wn, rtol=RTOL)
@@ -489,3 +509,53 @@ def test_frequency_helpers_on_a_sparse_5000_dof_model():
     d = modalctl.modal_damping_table(loops["MIMSC"], c)
     assert len(d.rows()) == 60 and d.controlled.tolist()[:3] == [True, True, False]
     np.testing.assert_allclose(d.zeta[:2], c.closed_loop_xi, rtol=RTOL)
+
+
+# --- units, and figures the caller owns -------------------------------------------
+
+def test_h2_units_follow_from_the_signal_and_ag():
+    # |G| in output unit per m/s^2; ||G||_2 in that times s^-1/2
+    assert [frequency.gain_unit(s) for s in ("z[0]", "drift[2]", "v[1]", "a[5]", "u[0]")] \
+        == ["s^2", "s^2", "s", "1", "N s^2/m"]
+    assert [frequency.h2_unit(s) for s in ("z[0]", "drift[2]", "v[1]", "a[5]", "u[0]", "u")] \
+        == ["s^1.5", "s^1.5", "s^0.5", "s^-0.5", "N s^1.5/m", "N s^1.5/m"]
+
+
+def test_h2_table_states_the_unit_of_each_norm(six):
+    t = modalctl.h2_table(six[3], ["z[5]", "v[5]", "a[5]", "drift[0]", "u[0]", "u"])
+    assert t.h2_units == ("s^1.5", "s^0.5", "s^-0.5", "s^1.5", "N s^1.5/m", "N s^1.5/m")
+    assert t.rows()[0]["h2_unit"] == "s^1.5"
+    assert "N s^1.5/m" in t._repr_html_()
+    # a StateSpace with feed-through from ag (e.g. the absolute acceleration
+    # of a truncated modal model) has an infinite H2 norm
+    assert "feed-through" in frequency.H2Table.__doc__
+    assert math.isinf(modalctl.h2_norm_checked(ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.5]])))
+
+
+def test_frequency_plots_label_units_and_draw_on_a_given_figure(six):
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+    systems = six[3]
+    plt.close("all")
+    fig = Figure()
+    cp = modalctl.bode_comparison(systems, ["z[5]", "a[5]", "u[0]"],
+                                  ax=fig.subplots(3, 1, squeeze=False), title="T")
+    assert cp.figure is fig and fig._suptitle.get_text() == "T"
+    assert [a.get_ylabel() for a in cp.axes[:, 0]] == [
+        "|z[5]/ag| (s^2)", "|a[5]/ag| (1)", "|u[0]/ag| (N s^2/m)"]
+    assert cp.axes[-1, 0].get_xlabel() == "frequency (rad/s)"
+    fig = Figure()
+    cp = modalctl.pole_zero_comparison(systems, ax=fig.add_subplot())
+    assert cp.figure is fig and "rad/s" in cp.axes[0, 0].get_xlabel()
+    fig = Figure()
+    cp = modalctl.singular_values_comparison(systems, ax=fig.add_subplot())
+    assert cp.figure is fig and cp.axes[0, 0].get_ylabel() == "sigma(drift/ag) (s^2)"
+    assert plt.get_fignums() == [], "a given figure needs no pyplot figure"
+    with pytest.raises(ValueError, match="ax must provide 3 Axes"):
+        modalctl.bode_comparison(systems, ["z[5]", "a[5]", "u[0]"],
+                                 ax=Figure().subplots(2, 1))
+    # without ax: a new pyplot figure, labelled the same way
+    cp = modalctl.bode_comparison(systems, ["z[5]"], phase=True, Hz=True)
+    assert cp.axes[0, 0].get_ylabel() == "|z[5]/ag| (s^2)"
+    assert cp.axes[-1, 0].get_xlabel() == "frequency (Hz)"
+    plt.close("all")

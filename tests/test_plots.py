@@ -86,7 +86,7 @@ def test_higher_mode_contributions(setup):
         assert ax.get_ylabel().endswith(f"({unit})")
         assert max(ax.get_lines()[0].get_xdata()) <= 5.0   # first 5 s
     assert fig.axes[-1].get_xlabel() == "time (s)"
-    assert "modes 2, 3, 4, 5, 6" in fig.axes[0].get_title()
+    assert "modes 1, 2, 3, 4, 5" in fig.axes[0].get_title()   # zero-based
     # uniform masses: neither design changes the higher modes
     unc, imsc_line, mimsc_line = (l.get_ydata() for l in fig.axes[2].get_lines())
     np.testing.assert_allclose(mimsc_line, unc, atol=1e-9 * np.abs(unc).max())
@@ -126,3 +126,35 @@ def test_plot_into_given_axes(setup):
     assert out is fig and len(axes[1].get_lines()) == 3
     with pytest.raises(ValueError, match="one Axes per signal"):
         plot_time_histories(cmp, ["z[5]", "v[5]"], ax=axes[0])
+
+
+def test_import_modalctl_does_not_import_pyplot_itself():
+    # python-control 0.10 imports pyplot itself (control.timeplot), so it is
+    # imported first and then forgotten: only an import by modalctl brings
+    # it back into sys.modules.
+    import subprocess
+    import sys
+    code = ("import sys, control\n"
+            "sys.modules.pop('matplotlib.pyplot', None)\n"
+            "import modalctl, modalctl.plots, modalctl.frequency, modalctl.report\n"
+            "import modalctl.cli\n"
+            "print('matplotlib.pyplot' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip() == "False", out.stderr
+
+
+def test_plots_draw_on_a_figure_without_pyplot(setup):
+    b, designs, gm, cmp = setup
+    plt.close("all")
+    fig = Figure()
+    axes = fig.subplots(3, 1, sharex=True)
+    assert plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"], ax=axes) is fig
+    fig2 = Figure()
+    assert plot_ground_motion(gm, ax=fig2.add_subplot()) is fig2
+    fig3 = Figure()
+    out = plot_higher_mode_contributions(b, designs, gm, ax=fig3.subplots(3, 1))
+    assert out is fig3
+    # zero-based mode indices, as the API takes them
+    assert out.axes[0].get_title() == "contribution of modes 1, 2, 3, 4, 5"
+    assert plt.get_fignums() == [], "no pyplot figure was made"
