@@ -29,7 +29,7 @@ from .mimsc import mimsc
 from .modal_analysis import modal_analysis
 from .simulate import Comparison, _fmt, compare, simulate
 
-__all__ = ["table1_statistics", "Table1Statistics", "table2", "Table2Result",
+__all__ = ["table1_statistics", "Table1Statistics", "table2", "Table2Result", "reduction_key",
            "PAPER_TABLE1", "PAPER_TABLE2", "TABLE1_DURATION"]
 
 #: Record length (s) assumed for Example 2. The paper does not state it; it
@@ -59,6 +59,15 @@ PAPER_TABLE1 = MappingProxyType({
 #: controlled (cm), reduction (%), peak roof force (kN)).
 PAPER_TABLE2 = MappingProxyType({0.01: (23.39, 12.28, 47.50, 139.6),
                                  0.02: (22.07, 12.05, 45.40, 136.7)})
+
+
+def reduction_key(column: str) -> str:
+    """Name of the reduction (%) of a response column.
+
+    ``"max disp (cm)"`` -> ``"reduction max disp (%)"``: a reduction is a
+    percentage whatever the unit of the response.
+    """
+    return "reduction " + column.rsplit(" (", 1)[0] + " (%)"
 
 
 def _check_count(value: Any, name: str) -> int:
@@ -97,7 +106,8 @@ class Table1Statistics:
         ``samples[case][column]`` is an array over the seeds, with `case`
         ``"uncontrolled"`` or a design and `column` a column of
         `Comparison.table` (e.g. ``"max disp (cm)"``, ``"max u[5] (kN)"``)
-        or ``"reduction <column>"`` (%) for the designs.
+        or, for the designs, its reduction in per cent, ``"reduction max
+        disp (%)"`` (`reduction_key`).
     """
 
     designs: tuple
@@ -135,13 +145,14 @@ class Table1Statistics:
             ``uncontrolled sd``, ``paper MIMSC``, then ``<design> mean`` and
             ``<design> sd`` for each design (None where not applicable).
             Quantities: the six roof responses (peaks and RMS, cm, cm/s,
-            cm/s^2), their reductions ``"reduction ..."`` (%) and the peak
-            actuator forces ``"max u[j] (kN)"``.
+            cm/s^2), their reductions ``"reduction max disp (%)"`` ... (%)
+            and the peak actuator forces ``"max u[j] (kN)"``. Numbers are
+            Python floats.
         """
         rows = []
         forces = self._force_columns()
-        quantities = (list(_RESPONSE_COLUMNS)
-                      + [f"reduction {c}" for c in _RESPONSE_COLUMNS] + forces)
+        reductions = {reduction_key(c): c for c in _RESPONSE_COLUMNS}
+        quantities = list(_RESPONSE_COLUMNS) + list(reductions) + forces
         for q in quantities:
             row: dict[str, Any] = {"quantity": q}
             if q in _RESPONSE_COLUMNS:
@@ -152,8 +163,8 @@ class Table1Statistics:
             else:
                 row["paper uncontrolled"] = None
                 row["uncontrolled mean"] = row["uncontrolled sd"] = None
-                if q.startswith("reduction "):
-                    row["paper MIMSC"] = PAPER_TABLE1["reduction (%)"][q[len("reduction "):]]
+                if q in reductions:
+                    row["paper MIMSC"] = float(PAPER_TABLE1["reduction (%)"][reductions[q]])
                 else:
                     j = forces.index(q)
                     row["paper MIMSC"] = (PAPER_TABLE1["forces (kN)"][j]
@@ -307,7 +318,8 @@ def table1_statistics(n_seeds: int = 20, seed: int = 0,
             for col, value in row.items():
                 if col in ("design", "case") or value is None:
                     continue
-                bucket.setdefault(prefix + col, []).append(value)
+                key = reduction_key(col) if prefix else col
+                bucket.setdefault(key, []).append(value)
     samples = MappingProxyType({
         case: MappingProxyType({col: readonly(v, float) for col, v in cols.items()})
         for case, cols in collected.items()})
@@ -346,7 +358,7 @@ class Table2Result:
     substitute: bool
 
     def table(self) -> list[dict]:
-        """The rows as a list of dicts (copies)."""
+        """The rows as a list of dicts (copies; numbers are Python floats)."""
         return [dict(r) for r in self.rows]
 
     def _caption(self) -> str:
@@ -457,12 +469,13 @@ def table2(record: GroundMotion | None = None, xi1=(0.01, 0.02), *,
                       outputs=("z",))
         unc, ctl, red = cmp.table()
         paper = PAPER_TABLE2.get(round(xi, 6), (None,) * 4)
-        row = {"xi1": xi, "uncontrolled (cm)": unc["max disp (cm)"],
-               "controlled (cm)": ctl["max disp (cm)"],
-               "reduction (%)": red["max disp (cm)"],
+        row = {"xi1": xi, "uncontrolled (cm)": float(unc["max disp (cm)"]),
+               "controlled (cm)": float(ctl["max disp (cm)"]),
+               "reduction (%)": float(red["max disp (cm)"]),
                # D = I: the last actuator acts at the roof
                "force at roof (kN)": 1e-3 * float(cmp.controlled[0].peak_of("u")[-1])}
-        row.update({f"paper {c}": p for c, p in zip(Table2Result._COLUMNS, paper)})
+        row.update({f"paper {c}": None if p is None else float(p)
+                    for c, p in zip(Table2Result._COLUMNS, paper)})
         rows.append(MappingProxyType(row))
         comparisons.append(cmp)
     return Table2Result(tuple(rows), tuple(comparisons), record, substitute)

@@ -368,7 +368,7 @@ def simulate(system: Any, motion: GroundMotion, *,
 
 def _reduction(unc: float, ctl: float) -> float:
     """100 (unc - ctl) / unc (%), NaN when the uncontrolled value is zero."""
-    return 100.0 * (unc - ctl) / unc if unc != 0 else math.nan
+    return float(100.0 * (unc - ctl) / unc) if unc != 0 else math.nan
 
 
 def _column(stat: str, group: str) -> str:
@@ -432,7 +432,8 @@ class Comparison:
         row = {}
         for stat, source in (("max", result.peak), ("rms", result.rms)):
             for g in self.outputs:
-                row[_column(stat, g)] = TABLE_UNITS[g][0] * source[f"{g}[{self.floor}]"]
+                row[_column(stat, g)] = float(TABLE_UNITS[g][0]
+                                              * source[f"{g}[{self.floor}]"])
         return row
 
     def table(self) -> list[dict]:
@@ -444,7 +445,9 @@ class Comparison:
             Keys ``design``, ``case`` (``"uncontrolled"``, ``"controlled"``
             or ``"reduction (%)"``), then `columns`: e.g. ``"max disp
             (cm)"``, ``"rms acc (cm/s^2)"`` of floor `floor`, and ``"max
-            u[j] (kN)"`` (None where not applicable).
+            u[j] (kN)"`` (None where not applicable); Python floats. In a
+            ``"reduction (%)"`` row every value is a percentage, whatever
+            the column's unit (the displays write it with "%").
         """
         unc = self._values(self.uncontrolled)
         forces0 = {f"max u[{j}] (kN)": None for j in range(self.n_actuators)}
@@ -466,12 +469,19 @@ class Comparison:
 
     def _caption(self) -> str:
         return (f"{self.structure_name or 'structure'}, floor index {self.floor} "
-                f"(floor {self.floor + 1}), under {self.motion.name or 'motion'}")
+                f"under {self.motion.name or 'motion'}")
+
+    def _cell(self, row: dict, column: str, digits: int) -> str:
+        text = _fmt(row[column], digits)
+        # a reduction is a percentage, not in the column's unit (cm, ...)
+        if row["case"] == "reduction (%)" and column not in ("design", "case") and text:
+            text += " %"
+        return text
 
     def to_markdown(self, digits: int = 4) -> str:
         """The table as GitHub markdown (values to `digits` significant digits)."""
         cols = ["design", "case"] + self.columns()
-        rows = [[_fmt(row[c], digits) for c in cols] for row in self.table()]
+        rows = [[self._cell(row, c, digits) for c in cols] for row in self.table()]
         return "\n".join(markdown_table(cols, rows))
 
     def __repr__(self) -> str:
@@ -481,13 +491,13 @@ class Comparison:
         lines = [head, f"{'design':<16}{'case':<15}" + "".join(f"{c:>{width}}" for c in cols)]
         for row in self.table():
             lines.append(f"{row['design'][:15]:<16}{row['case']:<15}"
-                         + "".join(f"{_fmt(row[c], 4):>{width}}" for c in cols))
+                         + "".join(f"{self._cell(row, c, 4):>{width}}" for c in cols))
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:
         cols = ["design", "case"] + self.columns()
         head = "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in cols) + "</tr>"
-        body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(row[c], 4))}</td>"
+        body = "".join("<tr>" + "".join(f"<td>{html.escape(self._cell(row, c, 4))}</td>"
                                         for c in cols) + "</tr>"
                        for row in self.table())
         return (f"<table><caption>{html.escape(self._caption())}</caption>"

@@ -25,8 +25,8 @@ def test_table1_statistics_structure(stats):
     assert rows["max disp (cm)"]["paper uncontrolled"] == 8.88
     assert rows["rms acc (cm/s^2)"]["paper MIMSC"] == 161.0
     assert rows["max u[5] (kN)"]["paper MIMSC"] == 141.59
-    assert rows["reduction max disp (cm)"]["paper MIMSC"] == pytest.approx(62.2, abs=0.05)
-    assert rows["reduction max acc (cm/s^2)"]["paper MIMSC"] == pytest.approx(51.0, abs=0.1)
+    assert rows["reduction max disp (%)"]["paper MIMSC"] == pytest.approx(62.2, abs=0.05)
+    assert rows["reduction max acc (%)"]["paper MIMSC"] == pytest.approx(51.0, abs=0.1)
     x = stats.samples["MIMSC"]["rms disp (cm)"]
     assert x.shape == (3,)
     assert rows["rms disp (cm)"]["MIMSC mean"] == pytest.approx(np.mean(x))
@@ -37,9 +37,37 @@ def test_table1_statistics_structure(stats):
 def test_table1_reductions_are_per_realisation(stats):
     unc = stats.samples["uncontrolled"]["max vel (cm/s)"]
     ctl = stats.samples["MIMSC"]["max vel (cm/s)"]
-    np.testing.assert_allclose(stats.samples["MIMSC"]["reduction max vel (cm/s)"],
+    np.testing.assert_allclose(stats.samples["MIMSC"]["reduction max vel (%)"],
                                100 * (unc - ctl) / unc)
-    assert stats.mean("MIMSC", "reduction rms disp (cm)") > 20.0
+    assert stats.mean("MIMSC", "reduction rms disp (%)") > 20.0
+
+
+def test_table1_reduction_rows_are_labelled_as_percentages(stats):
+    reductions = [r["quantity"] for r in stats.table()
+                  if r["quantity"].startswith("reduction")]
+    assert reductions == ["reduction max disp (%)", "reduction max vel (%)",
+                          "reduction max acc (%)", "reduction rms disp (%)",
+                          "reduction rms vel (%)", "reduction rms acc (%)"]
+    assert not any(k.startswith("reduction") and not k.endswith("(%)")
+                   for k in stats.samples["MIMSC"])
+    assert "| reduction max disp (%) |" in stats.to_markdown()
+
+
+def _plain(value):
+    """Only Python numbers, str, None (and containers of them) in a table."""
+    if isinstance(value, dict) or hasattr(value, "items"):
+        return all(_plain(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return all(_plain(v) for v in value)
+    return value is None or type(value) in (float, int, str, bool)
+
+
+def test_tables_hold_plain_numbers(stats):
+    rows = stats.table()
+    assert _plain(rows) and "np.float64" not in repr(rows)
+    t2 = table2(xi1=0.01)
+    assert _plain(t2.table()) and "np.float64" not in repr(t2.table())
+    assert "np.float64" not in repr(t2.rows)
 
 
 def test_table1_same_seeds_same_numbers(stats):

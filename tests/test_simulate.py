@@ -232,6 +232,10 @@ def test_compare_table_layout_and_reduction(building, designs, noise):
     assert [ctl[f"max u[{j}] (kN)"] for j in range(6)] == pytest.approx(forces)
     assert unc["max u[0] (kN)"] is None and red["max u[5] (kN)"] is None
     assert cmp.reduction("max disp (cm)", "IMSC") == rows[5]["max disp (cm)"]
+    # plain Python numbers, not np.float64(...)
+    assert all(type(v) is float for r in rows for k, v in r.items()
+               if k not in ("design", "case") and v is not None)
+    assert "np.float64" not in repr(rows)
 
 
 def test_compare_display(building, designs, noise):
@@ -240,6 +244,11 @@ def test_compare_display(building, designs, noise):
     assert len(md) == 2 + 3
     assert md[0].startswith("| design | case | max disp (cm) |")
     assert "reduction (%)" in md[4]
+    # the reduction row's cells are percentages, whatever the column's unit
+    cells = [c.strip() for c in md[4].strip("|").split("|")]
+    assert all(c.endswith(" %") for c in cells[2:8]), cells
+    assert "%" not in md[3]
+    assert "floor index 5 under" in repr(cmp)      # zero-based, as the API
     assert repr(cmp).startswith("Comparison(")
     assert "<table>" in cmp._repr_html_() and "MIMSC (Q=1e5)" in cmp._repr_html_()
 
