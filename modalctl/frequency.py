@@ -1301,7 +1301,7 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     Cq = np.hstack([F, np.zeros_like(F)])
     for k, i in enumerate(rep.uncontrolled):
         sys_q = ct.ss(cl.A, cl.B, Cq[i:i + 1], 0.0)
-        quantities.append(f"uncontrolled mode {i + 1} q variance")
+        quantities.append(f"uncontrolled mode {i} q variance")
         units.append("m^2" if mm.normalization != "mass" else "kg m^2")
         h2.append(2 * np.pi * S0 * h2_norm_checked(sys_q) ** 2)
         lyap.append(float(rep.var_q["with"][k]))

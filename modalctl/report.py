@@ -25,7 +25,6 @@ import math
 import re
 import sys
 import time
-import warnings
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -66,8 +65,13 @@ F_MAX_PAPER = 10.0
 RINALDI_PGA_G = 0.58
 RINALDI_DURATION = 15.0
 
-# Default number of white-noise realisations for Table 1 (a few seconds).
-DEFAULT_SEEDS = 20
+# Default number of white-noise realisations for Table 1: seeds 0..99, the
+# seeds of every Table 1 statistic in the report, the errata and the
+# notebooks (about 0.07 s each).
+DEFAULT_SEEDS = 100
+
+# Standard gravity (m/s^2), for the UCLA building's weight.
+_G = 9.80665
 
 
 # ---------------------------------------------------------------------------
@@ -493,6 +497,41 @@ def _errata_text() -> str | None:
 
 
 # ---------------------------------------------------------------------------
+# Figures: drawn on matplotlib Figures the report makes itself (no pyplot,
+# no backend switch), numbered in the order they appear
+# ---------------------------------------------------------------------------
+
+def _canvas(rows: int = 1, cols: int = 1, *, height: float = 2.6,
+            width: float = 7.0, squeeze: bool = True, sharex: bool = True):
+    """A `matplotlib.figure.Figure` made without pyplot, and its axes."""
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width, 0.8 + height * rows), layout="constrained")
+    return fig, fig.subplots(rows, cols, squeeze=squeeze, sharex=sharex)
+
+
+class _Figures:
+    """Adds figures to a document as "Figure 1", "Figure 2", ... in order."""
+
+    def __init__(self, doc: _Document):
+        self.doc = doc
+        self.count = 0
+
+    def __call__(self, fig, name: str, caption: str):
+        self.count += 1
+        return self.doc.figure(fig, name, f"Figure {self.count}: {caption}")
+
+
+def _seed_range(seeds: Sequence[int]) -> str:
+    """'seeds 0-99' (or 'seed 0')."""
+    seeds = list(seeds)
+    if len(seeds) == 1:
+        return f"seed {seeds[0]}"
+    if seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"seeds {seeds[0]}-{seeds[-1]}"
+    return "seeds " + ", ".join(str(k) for k in seeds)
+
+
+# ---------------------------------------------------------------------------
 # The sections of the reproduction report
 # ---------------------------------------------------------------------------
 
@@ -522,12 +561,30 @@ def _section_example1(doc: _Document, b, c_imsc, mm, S0: float, spill) -> Any:
     doc.heading(2, "Example 1: IMSC of the first mode")
     doc.para("Q = diag(57.2, 1), R = 2 (Eqs. 13-22), V_c1 = -g1 q1 - g2 dq1 "
              "with g1 = gamma omega_1^2 and g2 = 2 beta xi_1 omega_1.")
+    hyp = _example1_beta_hypotheses(mm)
     doc.table(_comparison_table(
         "example1", "Example 1: IMSC gains (Eq. 22)",
         [("gamma", P["gamma"], gamma), ("beta", P["beta"], beta),
          ("g1 (1/s^2)", P["g1"], float(c_imsc.g1[0])),
          ("g2 (1/s)", P["g2"], float(c_imsc.g2[0]))],
-        "The paper rounds gamma to 0.0044 before computing beta and the gains."))
+        f"The paper's g1 = {P['g1']} is its rounded gamma = {P['gamma']} times "
+        f"its omega_1^2 = {PAPER_VALUES['omega2'][0]} "
+        f"({_fmt(hyp['g1 from rounded gamma'], 4)}), and its g2 = {P['g2']} is "
+        f"its printed beta times its 2 xi_1 omega_1 = "
+        f"{PAPER_VALUES['two_xi_omega'][0]} ({_fmt(hyp['g2 from printed beta'], 4)}); "
+        f"the printed beta = {P['beta']} itself is not explained (next table)."))
+    doc.table(ReportTable(
+        "example1_beta", "Example 1: which beta each hypothesis gives (Eq. 22)",
+        ("hypothesis", "gamma", "beta", "beta - paper's 5.6881"),
+        tuple((h, _fmt(g, 4), _fmt(bt, 5), f"{bt - float(P['beta']):+.4f}")
+              for h, (g, bt) in hyp["beta"].items()),
+        "beta = sqrt(1 + (2 gamma omega_1^2 + Q22/R) / (2 xi_1 omega_1)^2) - 1. "
+        "None of these gives the printed " + P["beta"] + " (closest: "
+        + min(hyp["beta"], key=lambda h: abs(hyp["beta"][h][1] - float(P["beta"])))
+        + ", " + _fmt(min((abs(v[1] - float(P["beta"])) for v in
+                           hyp["beta"].values())), 2)
+        + " away), so rounding gamma to 0.0044 before computing beta does not "
+        "explain it; the paper's g2 follows from its printed beta."))
     rep = spill(b, c_imsc, S0)
     k = 0  # mode 2 is the first uncontrolled mode
     V = PAPER_VALUES["ex1_var"]
@@ -550,6 +607,38 @@ def _section_example1(doc: _Document, b, c_imsc, mm, S0: float, spill) -> Any:
         f"{c_imsc.spillover_index:.2g}); the paper's variances also do not follow "
         "from its Eqs. (29d-f). See the errata."))
     return rep
+
+
+def _example1_beta_hypotheses(mm) -> dict:
+    """beta of Eq. (22) under each reading of how the paper computed it.
+
+    Returns ``{"beta": {hypothesis: (gamma, beta)}, "g1 from rounded
+    gamma": ..., "g2 from printed beta": ...}`` for Q = diag(57.2, 1), R = 2.
+    """
+    P = PAPER_VALUES
+    Q1, Q2, R = 57.2, 1.0, 2.0
+
+    def gamma_of(w2):
+        return math.sqrt(1.0 + Q1 / (R * w2 ** 2)) - 1.0
+
+    def beta_of(gamma, w2, two_xi_omega):
+        return math.sqrt(1.0 + (2.0 * gamma * w2 + Q2 / R) / two_xi_omega ** 2) - 1.0
+
+    w2, txo = float(mm.omega[0] ** 2), float(mm.two_xi_omega[0])
+    w2_p, txo_p = float(P["omega2"][0]), float(P["two_xi_omega"][0])
+    g_round = float(P["ex1"]["gamma"])
+    out = {
+        f"unrounded, computed omega_1^2 = {_fmt(w2, 4)}":
+            (gamma_of(w2), beta_of(gamma_of(w2), w2, txo)),
+        f"gamma rounded to {P['ex1']['gamma']} first":
+            (g_round, beta_of(g_round, w2, txo)),
+        f"unrounded, the paper's omega_1^2 = {P['omega2'][0]} and 2 xi_1 omega_1 = "
+        f"{P['two_xi_omega'][0]}": (gamma_of(w2_p), beta_of(gamma_of(w2_p), w2_p, txo_p)),
+        f"gamma rounded, the paper's omega_1^2 and 2 xi_1 omega_1":
+            (g_round, beta_of(g_round, w2_p, txo_p)),
+    }
+    return {"beta": out, "g1 from rounded gamma": g_round * w2_p,
+            "g2 from printed beta": float(P["ex1"]["beta"]) * txo_p}
 
 
 def _section_example2(doc: _Document, c_mimsc) -> None:
@@ -597,14 +686,15 @@ def _section_table1(doc: _Document, st) -> tuple[ReportTable, ReportTable]:
         rows.append(tuple(row))
     t1 = doc.table(ReportTable(
         "table1",
-        f"Table 1: roof of the six-story building, mean ± sd over {st.n_seeds} "
-        f"realisations of band-limited white noise (S0 = {st.S0:g} m^2/s^3, "
-        f"0-{st.f_max:g} Hz, {st.duration:g} s, dt = {st.dt:g} s, seeds "
-        f"{st.seeds[0]}..{st.seeds[-1]}); the paper shows one realisation",
+        f"Table 1: roof of the six-story building, mean ± sd over "
+        f"{_seed_range(st.seeds)} ({st.n_seeds} realisations of band-limited "
+        f"white noise, S0 = {st.S0:g} m^2/s^3, 0-{st.f_max:g} Hz, "
+        f"{st.duration:g} s, dt = {st.dt:g} s); the paper shows one realisation",
         tuple(header), tuple(rows),
         "The excitation is random: only statistics are reproducible. The paper "
         "does not give its record length; 20 s from rest is assumed. Reductions "
-        "are per realisation; their differences are in percentage points."))
+        "are per realisation, in per cent of the uncontrolled response; their "
+        "differences from the paper are in percentage points."))
     # IMSC against MIMSC: the paper's 16.3 %, 13.2 %, 12.1 % (acc, vel, disp).
     excess_rows = []
     for g, col in (("a", "max acc (cm/s^2)"), ("v", "max vel (cm/s)"),
@@ -617,7 +707,7 @@ def _section_table1(doc: _Document, st) -> tuple[ReportTable, ReportTable]:
         excess_rows.append(tuple(cells))
     t1b = doc.table(ReportTable(
         "imsc_vs_mimsc", "Section 6: how much larger the IMSC responses are than "
-                         "MIMSC's (mean peaks)",
+                         f"MIMSC's (mean peaks over {_seed_range(st.seeds)})",
         ("quantity", "paper") + tuple(designs[1:]), tuple(excess_rows),
         "With the same modal weights (R = R1 m_1*) IMSC and MIMSC are the same "
         "controller here (D = I, equal masses): no spillover, no difference. "
@@ -627,18 +717,33 @@ def _section_table1(doc: _Document, st) -> tuple[ReportTable, ReportTable]:
 
 
 def _section_frequency(doc: _Document, b, designs: dict, S0: float,
-                       prefix: str, roof_label: str, spill, f_max: float) -> dict:
-    """Bode, poles and zeros, closed-loop damping and H2 tables."""
+                       prefix: str, roof_label: str, spill, f_max: float,
+                       figure=None, where: str = "") -> dict:
+    """Bode, poles and zeros, closed-loop damping and H2 tables.
+
+    `figure` adds a figure (a `_Figures`); `where` names the structure in
+    the captions so that the figures of two structures are told apart.
+    """
     from .closed_loop import closed_loop
-    from .frequency import (bode_comparison, h2_table, h2_variance_check,
-                            modal_damping_table, pole_zero_comparison)
+    from .frequency import (bode_comparison, format_poles, h2_table,
+                            h2_variance_check, modal_damping_table,
+                            pole_zero_comparison)
+    figure = _Figures(doc) if figure is None else figure
+    where = where or (b.name or "structure")
     n = b.n
     systems = {"uncontrolled": closed_loop(b)}
     systems.update({k: closed_loop(b, c) for k, c in designs.items()})
-    doc.figure(bode_comparison(systems, [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]"]),
-               f"{prefix}_bode",
-               f"Bode magnitude from a_g to {roof_label} displacement (m per m/s^2), "
-               f"absolute acceleration and first-story drift")
+    channels = [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]"]
+    fig, axes = _canvas(3, 1, height=2.2, squeeze=False)
+    bode_comparison(systems, channels, ax=axes,
+                    title=f"{where}: ground acceleration to response")
+    figure(fig, f"{prefix}_bode",
+           # no [ ] in a caption: it is also the image's Markdown alt text
+           f"{where}: Bode magnitude from the ground acceleration a_g (m/s^2) to "
+           f"the {roof_label} displacement (|G| in m per m/s^2 = s^2), the "
+           f"{roof_label} absolute acceleration (dimensionless) and the "
+           f"first-story drift (s^2), against frequency in rad/s; "
+           f"{', '.join(systems)}")
     # Real-axis range of every pole and zero of the plotted channel: the
     # default equal scaling squeezes lightly damped poles onto the axis.
     re_parts = np.concatenate([np.concatenate([s.poles().real, s[[f"z[{n - 1}]"],
@@ -646,31 +751,52 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
                                for s in systems.values()])
     lo, hi = min(re_parts.min(), 0.0), max(re_parts.max(), 0.0)
     pad = 0.1 * (hi - lo)
-    doc.figure(pole_zero_comparison(systems, f"z[{n - 1}]",
-                                    xlim=(lo - pad, hi + pad), scaling="auto"),
-               f"{prefix}_pole_zero",
-               f"Closed-loop poles (x) and zeros (o) of a_g to {roof_label} "
-               f"displacement")
+    fig, ax = _canvas(1, 1, height=4.2)
+    pole_zero_comparison(systems, f"z[{n - 1}]", ax=ax,
+                         title=f"{where}: poles and zeros, a_g to z[{n - 1}]",
+                         xlim=(lo - pad, hi + pad), scaling="auto")
+    figure(fig, f"{prefix}_pole_zero",
+           f"{where}: closed-loop poles (x) and zeros (o) of a_g to the "
+           f"{roof_label} displacement (rad/s); {', '.join(systems)}")
     tables = {}
     for label, c in designs.items():
         dt = modal_damping_table(systems[label], c)
-        rows = tuple((str(r["mode"]), "yes" if r["controlled"] else "no",
-                      _fmt(r["wn"]), _fmt(r["f"]), f"{100 * r['zeta']:.3f}",
-                      _fmt(r["wn_open"]), f"{100 * r['zeta_open']:.3f}",
-                      _fmt(r["wn_design"]) if r["controlled"] else "–",
-                      f"{100 * r['zeta_design']:.3f}" if r["controlled"] else "–")
-                     for r in dt.rows())
+        rows = []
+        for r in dt.rows():
+            if r["overdamped"]:
+                closed = ("overdamped", "–", "–")
+            else:
+                closed = (_fmt(r["wn"]), _fmt(r["f"]), f"{100 * r['zeta']:.3f}")
+            if not r["controlled"]:
+                design = ("–", "–")
+            elif r["zeta_design"] > 1:
+                design = ("overdamped", "–")
+            else:
+                design = (_fmt(r["wn_design"]), f"{100 * r['zeta_design']:.3f}")
+            rows.append((str(r["mode"]), "yes" if r["controlled"] else "no",
+                         format_poles(r["poles"])) + closed
+                        + (_fmt(r["wn_open"]), f"{100 * r['zeta_open']:.3f}") + design)
+        over = [r["mode"] for r in dt.rows() if r["overdamped"]]
+        note = ("Mode indices are zero-based (mode 0 is the paper's mode 1). With "
+                "full-state feedback through the exact modal filter the closed loop "
+                "is block-triangular in modal coordinates, so control spillover "
+                "does not move the uncontrolled poles (it shows in the responses "
+                "and zeros instead); they move when the controller acts on a "
+                "structure other than its design model.")
+        if over:
+            note = (f"Mode{'s' if len(over) > 1 else ''} "
+                    f"{', '.join(map(str, over))} {'are' if len(over) > 1 else 'is'} "
+                    "overdamped: two real poles, a decay without oscillation, so no "
+                    "natural frequency or damping ratio is shown (control.damp lists "
+                    "each real pole with zeta = 1). " + note)
         tables[label] = doc.table(ReportTable(
             f"{prefix}_damping_{_slug(label)}",
-            f"Closed-loop modes with {label} (control.damp, matched to the "
-            f"structure's modes)",
-            ("mode", "controlled", "wn (rad/s)", "f (Hz)", "zeta (%)",
-             "open-loop wn", "open-loop zeta (%)", "designed wn", "designed zeta (%)"),
-            rows, "With full-state feedback through the exact modal filter the "
-                  "closed loop is block-triangular in modal coordinates, so control "
-                  "spillover does not move the uncontrolled poles (it shows in the "
-                  "responses and zeros instead); they move when the controller acts "
-                  "on a structure other than its design model."))
+            f"{where}: closed-loop modes with {label} (control.damp, matched to "
+            f"the structure's modes)",
+            ("mode", "controlled", "closed-loop poles (rad/s)", "wn (rad/s)",
+             "f (Hz)", "zeta (%)", "open-loop wn (rad/s)", "open-loop zeta (%)",
+             "designed wn (rad/s)", "designed zeta (%)"),
+            tuple(rows), note))
     outputs = [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]", f"u[{b.m - 1}]", "u"]
     ht = h2_table(systems, outputs, S0)
     units = {"z": ("cm", 100), "a": ("cm/s^2", 100), "drift": ("cm", 100),
@@ -683,15 +809,21 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
             _fmt(f * ht.rms[i, j]) for i in range(len(ht.designs))))
     for j, ch in enumerate(ht.channels):
         rows.append((f"{'u (vector)' if ch == 'u' else ch}: H2 norm "
-                     f"({ht.units[j]} s^1.5)",) + tuple(
+                     f"({ht.h2_units[j]})",) + tuple(
             _fmt(ht.h2[i, j]) for i in range(len(ht.designs))))
     tables["h2"] = doc.table(ReportTable(
-        f"{prefix}_h2", f"H2 norms from a_g and stationary RMS under white noise "
-                        f"S0 = {S0:g} m^2/s^3 (two-sided): RMS = sqrt(2 pi S0) "
+        f"{prefix}_h2", f"{where}: H2 norms from a_g and stationary RMS under white "
+                        f"noise S0 = {S0:g} m^2/s^3 (two-sided): RMS = sqrt(2 pi S0) "
                         f"||G||_2", ("channel",) + ht.designs, tuple(rows),
-        "Whole-line white noise: the RMS of band-limited (0-10 Hz) noise is "
-        "lower for channels with content above 10 Hz, chiefly acceleration. The "
-        "u rows are the price of each design."))
+        "Units of ||G||_2: the channel's unit per m/s^2 of a_g, times s^-1/2 "
+        "(s^1.5 for displacement and drift, s^-0.5 for absolute acceleration, "
+        "N s^1.5/m for a force). Whole-line white noise: the RMS of band-limited "
+        f"(0-{f_max:g} Hz) noise is lower for channels with content above "
+        f"{f_max:g} Hz, chiefly acceleration. The absolute acceleration is finite "
+        "here because every mode is kept; a truncated modal model has a "
+        "feed-through from a_g to it (the truncated modes' share of the ground "
+        "motion), so its H2 norm is infinite. The u rows are the price of each "
+        "design."))
     check_rows = []
     for label, c in designs.items():
         rep = spill(b, c, S0, f_max) if len(c.modes) < b.n else None
@@ -703,9 +835,9 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
                                f"{r['h2']:.6g}", f"{r['lyapunov']:.6g}",
                                f"{r['rel_diff']:.1e}"))
     tables["check"] = doc.table(ReportTable(
-        f"{prefix}_h2_check", "sigma^2 = 2 pi S0 ||G||_2^2 (control.norm) against "
-                              "Lyapunov solutions (physical closed loop; modal "
-                              "variances of the spillover report)",
+        f"{prefix}_h2_check", f"{where}: sigma^2 = 2 pi S0 ||G||_2^2 (control.norm) "
+                              "against Lyapunov solutions (physical closed loop; "
+                              "modal variances of the spillover report)",
         ("quantity", "from H2 norm", "from Lyapunov", "relative difference"),
         tuple(check_rows)))
     return {"systems": systems, "h2": ht, "tables": tables}
@@ -841,8 +973,6 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     >>> rep.table("example2").row("s_1 (N/m)")[:3]       # doctest: +SKIP
     ('s_1 (N/m)', '8725', '8730')
     """
-    import matplotlib
-
     from . import examples
     from .ground_motion import GroundMotion, band_limited_white_noise
     from .imsc import imsc
@@ -882,106 +1012,119 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
              "`modalctl reproduce`.")
     summary_at = len(doc.blocks)
 
-    with warnings.catch_warnings(), matplotlib.rc_context({"figure.max_open_warning": 0}):
-        warnings.simplefilter("ignore", category=FutureWarning)
-        step("Appendix A: modal analysis of the six-story building")
-        b = examples.six_story()
-        mm = modal_analysis(b)
-        _section_appendix_a(doc, mm)
+    step("Appendix A: modal analysis of the six-story building")
+    b = examples.six_story()
+    mm = modal_analysis(b)
+    _section_appendix_a(doc, mm)
 
-        step("Example 1: IMSC design and spillover variances")
-        c_imsc = imsc(b, 1, np.diag([57.2, 1.0]), 2.0)
-        _section_example1(doc, b, c_imsc, mm, S0_PAPER, spill)
+    step("Example 1: IMSC design and spillover variances")
+    c_imsc = imsc(b, 1, np.diag([57.2, 1.0]), 2.0)
+    _section_example1(doc, b, c_imsc, mm, S0_PAPER, spill)
 
-        step("Example 2: MIMSC design")
-        c_mimsc = mimsc(b, 1, 1e5, 1e5, 0.1)
-        _section_example2(doc, c_mimsc)
+    step("Example 2: MIMSC design")
+    c_mimsc = mimsc(b, 1, 1e5, 1e5, 0.1)
+    _section_example2(doc, c_mimsc)
 
-        step(f"Table 1: {seeds} white-noise realisations")
-        st = table1_statistics(n_seeds=seeds, S0=S0_PAPER, f_max=F_MAX_PAPER)
-        doc.heading(2, "Example 2 results: Table 1")
-        _section_table1(doc, st)
+    step(f"Table 1: {seeds} white-noise realisations")
+    st = table1_statistics(n_seeds=seeds, S0=S0_PAPER, f_max=F_MAX_PAPER)
+    doc.heading(2, "Example 2 results: Table 1")
+    _section_table1(doc, st)
 
-        step("time histories and higher-mode contributions (Figs. 2-8)")
-        motion = band_limited_white_noise(S0_PAPER, F_MAX_PAPER, st.duration,
-                                          st.dt, seed=st.seeds[0])
-        labels = ("MIMSC (Ex. 2)", "IMSC (Ex. 1)")
-        cmp = compare(b, [c_mimsc, c_imsc], motion, labels=labels)
-        doc.figure(plot_ground_motion(motion), "six_story_ground_motion",
-                   f"Fig. 2: band-limited white noise, S0 = {S0_PAPER} m^2/s^3, "
-                   f"0-{F_MAX_PAPER:g} Hz (seed {st.seeds[0]})")
-        doc.figure(plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"]),
-                   "six_story_time_histories",
-                   "Figs. 3-5: roof absolute acceleration, velocity and "
-                   "displacement, uncontrolled and controlled (seed "
-                   f"{st.seeds[0]})")
-        doc.figure(plot_higher_mode_contributions(b, [c_imsc, c_mimsc], motion,
-                                                  labels=labels[::-1]),
-                   "six_story_higher_modes",
-                   "Figs. 6-8: contribution of the uncontrolled modes 2-6 to "
-                   "the roof response (first 5 s)")
+    step("time histories and higher-mode contributions (Figs. 2-8)")
+    motion = band_limited_white_noise(S0_PAPER, F_MAX_PAPER, st.duration,
+                                      st.dt, seed=st.seeds[0])
+    labels = ("MIMSC (Ex. 2)", "IMSC (Ex. 1)")
+    cmp = compare(b, [c_mimsc, c_imsc], motion, labels=labels)
+    figure = _Figures(doc)
+    fig, ax = _canvas(1, 1, height=2.8)
+    plot_ground_motion(motion, ax=ax)
+    figure(fig, "six_story_ground_motion",
+           f"six-story building (the paper's Fig. 2): band-limited white noise, "
+           f"S0 = {S0_PAPER} m^2/s^3, 0-{F_MAX_PAPER:g} Hz (seed {st.seeds[0]})")
+    fig, axes = _canvas(3, 1)
+    plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"], ax=axes)
+    figure(fig, "six_story_time_histories",
+           "six-story building (the paper's Figs. 3-5): roof absolute "
+           "acceleration, velocity and displacement, uncontrolled and "
+           f"controlled (seed {st.seeds[0]})")
+    fig, axes = _canvas(3, 1)
+    uncontrolled = [k for k in range(b.n) if k not in c_imsc.modes]
+    plot_higher_mode_contributions(b, [c_imsc, c_mimsc], motion,
+                                   labels=labels[::-1], ax=axes)
+    figure(fig, "six_story_higher_modes",
+           "six-story building (the paper's Figs. 6-8): contribution of the "
+           f"uncontrolled modes {uncontrolled[0]}-{uncontrolled[-1]} (the "
+           f"paper's modes {uncontrolled[0] + 1}-{uncontrolled[-1] + 1}) to the "
+           "roof response (first 5 s)")
 
-        step("frequency domain: Bode, poles, damping, H2 (six-story)")
-        doc.heading(2, "Frequency domain: uncontrolled, IMSC and MIMSC "
-                       "(six-story building)")
-        doc.para("Closed loops of the full 6-DOF structure (python-control "
-                 "StateSpace, input a_g). Channels are selected by signal "
-                 "name; H2 norms by `control.norm`, checked against "
-                 "Lyapunov solutions.")
-        freq = _section_frequency(doc, b, {"IMSC (Ex. 1)": c_imsc,
-                                           "MIMSC (Ex. 2)": c_mimsc},
-                                  S0_PAPER, "six_story", "roof", spill,
-                                  F_MAX_PAPER)
-        _section_effort(doc, st, freq["h2"], {"IMSC (Ex. 1)": st.designs[1],
-                                              "MIMSC (Ex. 2)": st.designs[0]})
+    step("frequency domain: Bode, poles, damping, H2 (six-story)")
+    doc.heading(2, "Frequency domain: uncontrolled, IMSC and MIMSC "
+                   "(six-story building)")
+    doc.para("Closed loops of the full 6-DOF structure (python-control "
+             "StateSpace, input a_g). Channels are selected by signal "
+             "name; H2 norms by `control.norm`, checked against "
+             "Lyapunov solutions.")
+    freq = _section_frequency(doc, b, {"IMSC (Ex. 1)": c_imsc,
+                                       "MIMSC (Ex. 2)": c_mimsc},
+                              S0_PAPER, "six_story", "roof", spill,
+                              F_MAX_PAPER, figure, "six-story building")
+    _section_effort(doc, st, freq["h2"], {"IMSC (Ex. 1)": st.designs[1],
+                                          "MIMSC (Ex. 2)": st.designs[0]})
 
-        step("UCLA building: periods and MIMSC gains (xi1 = 1 %, 2 %)")
-        models = _section_ucla_design(doc)
+    step("UCLA building: periods and MIMSC gains (xi1 = 1 %, 2 %)")
+    models = _section_ucla_design(doc)
+    figure(_damping_ratio_figure(), "ucla_damping_ratios",
+           "UCLA building (the paper's Fig. 10): Rayleigh damping ratios of "
+           "its modes 0-4 (the paper's modes 1-5)")
 
-        step("UCLA building: Table 2 under the "
-             + ("substitute record" if substitute else "given record"))
-        t2 = _section_table2(doc, record, substitute, models)
-        rec = t2["periods"].record
-        doc.figure(plot_ground_motion(rec, units="g"), "ucla_ground_motion",
-                   "Fig. 11: UCLA excitation" + (
-                       " (SUBSTITUTE, not the Rinaldi record)" if substitute
-                       else ""))
-        for k, xi in enumerate((0.01, 0.02)):
-            doc.figure(plot_time_histories(t2["periods"].comparisons[k], "z[4]"),
-                       f"ucla_roof_xi{round(100 * xi)}",
-                       f"Fig. {12 + k}: UCLA roof displacement, xi1 = "
-                       f"{100 * xi:g} % (masses=periods)")
-        doc.figure(_damping_ratio_figure(), "ucla_damping_ratios",
-                   "Fig. 10: Rayleigh damping ratios of the UCLA modes")
+    step("UCLA building: Table 2 under the "
+         + ("substitute record" if substitute else "given record"))
+    t2 = _section_table2(doc, record, substitute, models)
+    rec = t2["periods"].record
+    fig, ax = _canvas(1, 1, height=2.8)
+    plot_ground_motion(rec, units="g", ax=ax)
+    figure(fig, "ucla_ground_motion",
+           "UCLA building (the paper's Fig. 11): excitation" + (
+               " (SUBSTITUTE, not the Rinaldi record)" if substitute else ""))
+    for k, xi in enumerate((0.01, 0.02)):
+        fig, ax = _canvas(1, 1)
+        plot_time_histories(t2["periods"].comparisons[k], "z[4]", ax=ax)
+        figure(fig, f"ucla_roof_xi{round(100 * xi)}",
+               f"UCLA building (the paper's Fig. {12 + k}): roof displacement, "
+               f"xi1 = {100 * xi:g} % (masses=periods)")
+    forces = _section_ucla_forces(doc, models["periods", 0.01][0],
+                                  models["periods", 0.01][2],
+                                  t2["periods"].comparisons[0], substitute)
 
-        step("UCLA building: frequency domain and IMSC spillover")
-        b_u, _, c_u = models["periods", 0.01]
-        doc.heading(3, "UCLA building: frequency domain, and where IMSC spills over")
-        m1 = modal_analysis(b_u).m_star[0]
-        c_ui = imsc(b_u, 1, np.diag([1e5, 1e5]), examples.UCLA_R1_SI * m1)
-        doc.para("Unequal floor masses make the minimum-norm IMSC allocation "
-                 "push force into the uncontrolled modes; MIMSC's mass-weighted "
-                 "allocation does not. IMSC uses the modal weights MIMSC's "
-                 "R = R1 M^-1 amounts to (Q = diag(1e5, 1e5), R = R1 m_1*), so "
-                 "the two differ only in the allocation.")
-        _section_frequency(doc, b_u, {"IMSC": c_ui, "MIMSC": c_u},
-                           S0_PAPER, "ucla", "roof", spill, F_MAX_PAPER)
-        _section_spillover(doc, b_u, {"IMSC": c_ui, "MIMSC": c_u}, spill)
+    step("UCLA building: frequency domain and IMSC spillover")
+    b_u, _, c_u = models["periods", 0.01]
+    doc.heading(3, "UCLA building: frequency domain, and where IMSC spills over")
+    m1 = modal_analysis(b_u).m_star[0]
+    c_ui = imsc(b_u, 1, np.diag([1e5, 1e5]), examples.UCLA_R1_SI * m1)
+    doc.para("Unequal floor masses make the minimum-norm IMSC allocation "
+             "push force into the uncontrolled modes; MIMSC's mass-weighted "
+             "allocation does not. IMSC uses the modal weights MIMSC's "
+             "R = R1 M^-1 amounts to (Q = diag(1e5, 1e5), R = R1 m_1*), so "
+             "the two differ only in the allocation.")
+    _section_frequency(doc, b_u, {"IMSC": c_ui, "MIMSC": c_u},
+                       S0_PAPER, "ucla", "roof", spill, F_MAX_PAPER, figure,
+                       "UCLA building")
+    _section_spillover(doc, b_u, {"IMSC": c_ui, "MIMSC": c_u}, spill)
 
-        step("errata and versions")
-        errata = _errata_text()
-        if errata is None:
-            doc.heading(2, "Errata")
-            doc.para("docs/errata.md of the source tree is not available here; "
-                     "see the project's documentation.")
-        else:
-            doc.markdown(errata)
-        vers = _versions()
-        doc.heading(2, "Versions")
-        doc.table(ReportTable("versions", "Software", ("package", "version"),
-                              tuple(vers.items())))
+    step("errata and versions")
+    errata = _errata_text()
+    if errata is None:
+        doc.heading(2, "Errata")
+        doc.para("docs/errata.md of the source tree is not available here; "
+                 "see the project's documentation.")
+    else:
+        doc.markdown(errata)
+    vers = _versions()
+    doc.heading(2, "Versions")
+    doc.table(ReportTable("versions", "Software", ("package", "version"),
+                          tuple(vers.items())))
 
-    summary = _summary(doc, st, freq, t2, substitute)
+    summary = _summary(doc, st, freq, t2, substitute, forces)
     doc.blocks.insert(summary_at, ("md", "\n".join(f"- {s}" for s in summary)))
     doc.blocks.insert(summary_at, ("h", 2, "Summary"))
     elapsed = time.perf_counter() - t0
@@ -1034,26 +1177,63 @@ def _section_spillover(doc: _Document, b, designs: dict, spill) -> None:
 
 
 def _damping_ratio_figure():
-    """Fig. 10: Rayleigh damping ratio of each UCLA mode for xi1 = 1, 2, 5 %."""
-    import matplotlib.pyplot as plt
+    """Fig. 10: Rayleigh damping ratio of each UCLA mode for xi1 = 1, 2, 5 %.
 
+    Drawn on a `matplotlib.figure.Figure` made here, without pyplot.
+    """
     from . import examples
     from .modal_analysis import modal_analysis
-    fig, ax = plt.subplots(figsize=(6.0, 3.2))
+    fig, ax = _canvas(1, 1, width=6.0, height=2.4)
     for xi in (0.01, 0.02, 0.05):
         mm = modal_analysis(examples.ucla_math_science(xi))
-        ax.plot(np.arange(1, 6), 100 * mm.xi, "o-", label=f"xi1 = {100 * xi:g} %")
-    ax.set_xlabel("mode")
+        ax.plot(np.arange(mm.n_modes), 100 * mm.xi, "o-", label=f"xi1 = {100 * xi:g} %")
+    ax.set_xlabel("mode (zero-based index)")
     ax.set_ylabel("damping ratio (%)")
-    ax.set_xticks(range(1, 6))
+    ax.set_xticks(range(5))
     ax.grid(True, linewidth=0.3)
     ax.legend(fontsize="small")
-    fig.tight_layout()
     return fig
 
 
-def _summary(doc: _Document, st, freq, t2, substitute: bool) -> list[str]:
-    """Key numbers, from the report's own tables."""
+def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
+    """Peak control forces of the UCLA MIMSC design beside the building's weight.
+
+    Also returns the design's closed-loop modal damping table (``damping``).
+    """
+    from .closed_loop import closed_loop
+    from .frequency import modal_damping_table
+    res = cmp.controlled[0]
+    u = np.asarray(res.control_forces)              # (floors, samples), N
+    peaks = np.max(np.abs(u), axis=1)
+    total = float(np.max(np.abs(u.sum(axis=0))))
+    weight = float(np.sum(np.diag(np.asarray(b.M)))) * _G
+    record = ("the SUBSTITUTE record" if substitute
+              else f"the record {cmp.motion.name!r}")
+    rows = [(f"u[{j}]", _fmt(1e-3 * p)) for j, p in enumerate(peaks)]
+    rows.append(("total (sum over floors, peak in time)", _fmt(1e-3 * total)))
+    rows.append(("building weight (sum of floor masses x g)", _fmt(1e-3 * weight)))
+    doc.table(ReportTable(
+        "ucla_forces", f"UCLA building, MIMSC (xi1 = 1 %, masses=periods): peak "
+                       f"control forces under {record}", ("force", "peak (kN)"),
+        tuple(rows),
+        f"The design needs {_fmt(1e-3 * peaks.min(), 3)}-"
+        f"{_fmt(1e-3 * peaks.max(), 3)} kN per floor and a peak total of "
+        f"{_fmt(1e-6 * total, 3)} MN, {100 * total / weight:.0f} % of the "
+        f"building's weight ({_fmt(1e-6 * weight, 3)} MN). The weight uses the "
+        "masses identified from the periods: the paper prints no masses and "
+        "they are not unique (see the errata), so the percentage is indicative. "
+        "Forces of this size are far beyond the paper's 139.6 kN roof force: "
+        "the Eq. (54) design overdamps mode 0."))
+    return {"peaks": peaks, "total": total, "weight": weight,
+            "damping": modal_damping_table(closed_loop(b, c), c)}
+
+
+def _summary(doc: _Document, st, freq, t2, substitute: bool,
+             forces: dict) -> list[str]:
+    """Key numbers, from the report's own tables and results."""
+    from .frequency import format_poles
+    from .paper import reduction_key
+
     def tab(key):
         return next(t for t in doc.tables if t.key == key)
     ex2 = tab("example2")
@@ -1062,19 +1242,29 @@ def _summary(doc: _Document, st, freq, t2, substitute: bool) -> list[str]:
     g1, g2 = ex1.row("g1 (1/s^2)"), ex1.row("g2 (1/s)")
     ua = tab("ucla_gains_xi1").row("s_1 (kN/m)")
     mimsc = st.designs[0]
-    red = st.mean(mimsc, "reduction max disp (cm)")
+    red = st.mean(mimsc, reduction_key("max disp (cm)"))
     ht = freq["h2"]
     z = [c for c in ht.channels if c.startswith("z[")][0]
     r0, r1, r2 = (100 * ht.value(d, z) for d in ht.designs)
     t2r = t2["periods"].rows[0]
-    zeta_u = tab("ucla_damping_mimsc").row("1")[4]
+    cmp = t2["periods"].comparisons[0]
+    dt = forces["damping"]
+    if dt.overdamped[0]:
+        mode0 = (f"The design overdamps mode 0 (the paper's mode 1): two real "
+                 f"closed-loop poles, {format_poles(dt.poles[0])} rad/s, a decay "
+                 f"without oscillation, as the paper's own gains do.")
+    else:
+        mode0 = (f"Closed-loop damping ratio of mode 0 (the paper's mode 1): "
+                 f"{100 * dt.zeta[0]:.1f} %.")
     out = [
         f"Example 1 (IMSC): g1 = {g1[2]}, g2 = {g2[2]} (paper {g1[1]}, {g2[1]}; "
-        f"the paper carries rounded gamma, beta forward).",
+        f"its g1 follows from its rounded gamma, its g2 from its printed beta, "
+        f"which no hypothesis tried reproduces).",
         f"Example 2 (MIMSC): s1 = {s1[2]} N/m, d1 = {d1[2]} N s/m (paper {s1[1]}, "
         f"{d1[1]}: Eq. 51 misses a factor 2).",
         f"Table 1: MIMSC reduces the peak roof displacement by {red:.1f} % on "
-        f"average over {st.n_seeds} realisations (paper, one realisation: 62.2 %).",
+        f"average over {_seed_range(st.seeds)} ({st.n_seeds} realisations; "
+        f"paper, one realisation: 62.2 %).",
         f"Stationary RMS roof displacement under white noise S0 = {S0_PAPER} "
         f"m^2/s^3: {r0:.2f} cm uncontrolled, {r1:.2f} cm {ht.designs[1]}, "
         f"{r2:.2f} cm {ht.designs[2]} (H2 norms, checked against Lyapunov).",
@@ -1086,9 +1276,17 @@ def _summary(doc: _Document, st, freq, t2, substitute: bool) -> list[str]:
         f"Table 2 (xi1 = 1 %, {'SUBSTITUTE record' if substitute else 'given record'}"
         f"): peak roof displacement {t2r['uncontrolled (cm)']:.2f} -> "
         f"{t2r['controlled (cm)']:.2f} cm ({t2r['reduction (%)']:.1f} % reduction; "
-        f"paper 23.39 -> 12.28 cm, 47.5 %). The design overdamps the first mode "
-        f"(closed-loop damping ratio {zeta_u} %), as the paper's own gains do.",
+        f"paper 23.39 -> 12.28 cm, 47.5 %). {mode0}",
     ]
+    p = forces["peaks"]
+    out.append(
+        f"UCLA MIMSC control forces under the "
+        f"{'substitute' if substitute else 'given'} record "
+        f"({cmp.motion.pga_g:.3g} g): {_fmt(1e-3 * p.min(), 3)}-"
+        f"{_fmt(1e-3 * p.max(), 3)} kN per floor, a peak total of "
+        f"{_fmt(1e-6 * forces['total'], 3)} MN, "
+        f"{100 * forces['total'] / forces['weight']:.0f} % of the building's "
+        f"weight (reconstructed, non-unique masses).")
     return out
 
 
@@ -1130,35 +1328,34 @@ def design_report(design, out: str | Path, *,
     if design.description:
         doc.para(design.description)
     doc.para(f"Design file `{design.path.name}`; {design.structure!r}.")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", category=FutureWarning)
-        step("modal analysis")
-        mm = modal_analysis(design.structure, normalization=design.normalization)
-        doc.heading(2, "Modes")
-        doc.table(ReportTable(
-            "modes", f"Modes ({design.normalization} normalisation)",
-            ("mode", "omega (rad/s)", "f (Hz)", "T (s)", "xi (%)", "m* (kg)",
-             "k* (N/m)", "effective mass (%)"),
-            tuple((str(r["mode"]), _fmt(r["omega"]), _fmt(r["f_hz"]),
-                   _fmt(r["period"]), f"{100 * r['xi']:.3f}", _fmt(r["m_star"]),
-                   _fmt(r["k_star"]), f"{r['eff_mass_pct']:.2f}")
-                  for r in mm.table())))
-        step("designs: " + ", ".join(design.methods))
-        controllers = design.design()
-        doc.heading(2, "Gains")
-        for kind, c in controllers.items():
-            doc.table(_gains_table(kind, c))
-        step("spillover")
-        doc.heading(2, "Spillover")
-        _section_spillover_generic(doc, design, controllers, spill)
-        step("frequency domain")
-        doc.heading(2, "Frequency domain")
-        _section_frequency(doc, design.structure, controllers, design.S0,
-                           "design", "top DOF", spill, design.f_max)
-        doc.heading(2, "Versions")
-        vers = _versions()
-        doc.table(ReportTable("versions", "Software", ("package", "version"),
-                              tuple(vers.items())))
+    step("modal analysis")
+    mm = modal_analysis(design.structure, normalization=design.normalization)
+    doc.heading(2, "Modes")
+    doc.table(ReportTable(
+        "modes", f"Modes ({design.normalization} normalisation)",
+        ("mode", "omega (rad/s)", "f (Hz)", "T (s)", "xi (%)", "m* (kg)",
+         "k* (N/m)", "effective mass (%)"),
+        tuple((str(r["mode"]), _fmt(r["omega"]), _fmt(r["f_hz"]),
+               _fmt(r["period"]), f"{100 * r['xi']:.3f}", _fmt(r["m_star"]),
+               _fmt(r["k_star"]), f"{r['eff_mass_pct']:.2f}")
+              for r in mm.table())))
+    step("designs: " + ", ".join(design.methods))
+    controllers = design.design()
+    doc.heading(2, "Gains")
+    for kind, c in controllers.items():
+        doc.table(_gains_table(kind, c))
+    step("spillover")
+    doc.heading(2, "Spillover")
+    _section_spillover_generic(doc, design, controllers, spill)
+    step("frequency domain")
+    doc.heading(2, "Frequency domain")
+    _section_frequency(doc, design.structure, controllers, design.S0,
+                       "design", "top DOF", spill, design.f_max, None,
+                       design.name)
+    doc.heading(2, "Versions")
+    vers = _versions()
+    doc.table(ReportTable("versions", "Software", ("package", "version"),
+                          tuple(vers.items())))
     elapsed = time.perf_counter() - t0
     md, htm = doc.write()
     step("wrote " + str(md) + " and " + str(htm))

@@ -131,7 +131,7 @@ def test_report_table_1_and_frequency_domain(reproduced):
     md = reproduced[1]
     t1 = row(md, "max disp (cm)")
     assert t1[1] == "8.88" and t1[4] == "3.36" and "±" in t1[5]
-    assert row(md, "reduction max disp (cm)")[6].endswith("points")
+    assert row(md, "reduction max disp (%)")[6].endswith("points")
     # H2 table: RMS of the roof displacement in cm for the three systems
     rms = row(md, "z[5] RMS (cm)")
     assert [float(x) for x in rms[1:]] == pytest.approx([9.561, 3.717, 2.868], abs=2e-3)
@@ -139,7 +139,7 @@ def test_report_table_1_and_frequency_domain(reproduced):
     for line in md.splitlines():
         if "roof displacement z[5] variance" in line:
             assert float(line.strip("|").split("|")[-1]) < 1e-8
-    assert "Closed-loop modes with MIMSC (Ex. 2)" in md
+    assert "six-story building: closed-loop modes with MIMSC (Ex. 2)" in md
     assert "Control effort on the same footing" in md
 
 
@@ -217,3 +217,120 @@ def test_rewriting_a_report_removes_figures_it_no_longer_has(tmp_path):
     doc.figure(plt.figure(), "current", "a figure of this run")
     doc.write()
     assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == ["current.png"]
+
+
+# --- report content: labels, units, explanations (w2) ---------------------------
+
+def test_report_labels_reductions_as_percentages(reproduced):
+    md = reproduced[1]
+    for q in ("max disp", "max vel", "max acc", "rms disp", "rms vel", "rms acc"):
+        assert row(md, f"reduction {q} (%)")
+    assert "reduction max disp (cm)" not in md and "reduction max acc (cm/s^2)" not in md
+
+
+def test_report_h2_units(reproduced):
+    md = reproduced[1]
+    assert row(md, "z[5]: H2 norm (s^1.5)") and row(md, "drift[0]: H2 norm (s^1.5)")
+    assert row(md, "a[5]: H2 norm (s^-0.5)")
+    assert row(md, "u[5]: H2 norm (N s^1.5/m)") and row(md, "u (vector): H2 norm (N s^1.5/m)")
+    assert row(md, "z[4]: H2 norm (s^1.5)")                  # UCLA
+    for wrong in ("m s^1.5", "m/s^2 s^1.5", "(N s^1.5)"):
+        assert wrong not in md
+    assert "feed-through from a_g" in md and "H2 norm is infinite" in md
+
+
+def test_report_shows_the_overdamped_ucla_mode_as_real_poles(reproduced):
+    md = reproduced[1]
+    section = md[md.index("UCLA building: closed-loop modes with MIMSC"):]
+    first = next(line for line in section.splitlines() if line.startswith("| 0 |"))
+    cells = [c.strip() for c in first.strip("|").split("|")]
+    assert cells[1] == "yes" and cells[2] == "-1.336, -96.66"
+    assert cells[3] == "overdamped" and cells[4] == cells[5] == "–"
+    assert "431" not in first and "1.809" not in first and "11.37" not in first
+    assert "overdamps mode 0" in md and "-1.336, -96.66 rad/s" in md
+    # zero-based mode indices in every closed-loop mode table
+    six = md[md.index("six-story building: closed-loop modes with MIMSC"):]
+    assert [line.split("|")[1].strip() for line in six.splitlines()
+            if re.match(r"\| \d \|", line)][:6] == ["0", "1", "2", "3", "4", "5"]
+
+
+def test_report_explains_example_1_beta_by_computed_hypotheses(reproduced):
+    md = reproduced[1]
+    betas = {r[0]: r[2] for r in (row(md, h) for h in (
+        "unrounded, computed omega_1^2 = 57.26", "gamma rounded to 0.0044 first",
+        "unrounded, the paper's omega_1^2 = 57.2 and 2 xi_1 omega_1 = 0.1513"))}
+    assert list(betas.values()) == ["5.6777", "5.6956", "5.6811"]
+    assert "rounds gamma to 0.0044 before computing beta" not in md
+    assert "5.6881 itself is not explained" in md
+    assert "g2 = 0.8606 is its printed beta times" in md
+
+
+def test_report_states_the_seeds_of_every_table_1_statistic(reproduced):
+    md = reproduced[1]
+    assert report.DEFAULT_SEEDS == 100            # seeds 0-99 unless asked
+    assert "mean ± sd over seeds 0-1 (2 realisations" in md       # --seeds 2
+    assert "on average over seeds 0-1" in md
+    assert "(mean peaks over seeds 0-1)" in md
+
+
+def test_report_figures_numbered_in_order_with_distinct_captions(reproduced):
+    md = reproduced[1]
+    captions = re.findall(r"^\*(Figure (\d+): [^*]+)\*$", md, flags=re.M)
+    assert [int(k) for _, k in captions] == list(range(1, len(captions) + 1))
+    assert len({c for c, _ in captions}) == len(captions)
+    bode = [c for c, _ in captions if "Bode" in c]
+    assert len(bode) == 2 and "six-story" in bode[0] and "UCLA" in bode[1]
+    assert "(s^2)" in bode[0] and "rad/s" in bode[0]
+    pz = [c for c, _ in captions if "poles (x)" in c]
+    assert len(pz) == 2 and "six-story" in pz[0] and "UCLA" in pz[1]
+
+
+def test_report_states_the_ucla_force_levels(reproduced):
+    md = reproduced[1]
+    section = md[md.index("peak control forces under"):]
+    peaks = [float(row(section, f"u[{j}]")[1]) for j in range(5)]
+    total = float(row(section, "total (sum over floors, peak in time)")[1])
+    weight = float(row(section, "building weight (sum of floor masses x g)")[1])
+    assert min(peaks) > 50 and total >= max(peaks) and 0.1 < total / weight < 1
+    text = (f"The design needs {report._fmt(min(peaks), 3)}-{report._fmt(max(peaks), 3)}"
+            f" kN per floor")
+    assert text in md
+    assert f"{100 * total / weight:.0f} % of the building's weight" in md
+
+
+class _RecordingDoc:
+    """Collects what a report section adds (tables, figures)."""
+
+    def __init__(self):
+        self.tables, self.figures = [], []
+
+    def table(self, t):
+        self.tables.append(t)
+        return t
+
+    def figure(self, fig, name, caption):
+        self.figures.append((getattr(fig, "figure", fig), name, caption))
+
+
+@pytest.mark.filterwarnings("error::FutureWarning")
+def test_report_figures_are_drawn_without_pyplot():
+    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
+    before = plt.get_fignums()
+    fig = report._damping_ratio_figure()
+    assert isinstance(fig, Figure) and fig.canvas.manager is None
+    b = modalctl.examples.six_story()
+    c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
+    doc = _RecordingDoc()
+    report._section_frequency(doc, b, {"MIMSC": c}, 0.0159, "t", "roof",
+                              report._SpilloverCache(), 10.0, None, "test building")
+    assert [name for _, name, _ in doc.figures] == ["t_bode", "t_pole_zero"]
+    for fig, _, caption in doc.figures:
+        assert isinstance(fig, Figure) and fig.canvas.manager is None
+        assert caption.startswith("Figure ") and "test building" in caption
+    assert plt.get_fignums() == before, "no pyplot figure was made"
+
+
+def test_report_sets_no_warning_filters():
+    source = (ROOT / "modalctl" / "report.py").read_text(encoding="utf-8")
+    assert "catch_warnings" not in source and "simplefilter" not in source
