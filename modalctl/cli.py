@@ -43,7 +43,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="use the record as it is, instead of scaling it to the "
                           "paper's PGA 0.58 g and keeping its first 15 s")
     rep.add_argument("--seeds", type=int, default=None, metavar="N",
-                     help="white-noise realisations for Table 1 (default 20)")
+                     help="white-noise realisations for Table 1 (default 100: "
+                          "seeds 0-99)")
     rep.add_argument("--quiet", action="store_true", help="no progress lines")
 
     des = sub.add_parser(

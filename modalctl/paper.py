@@ -29,8 +29,8 @@ from .mimsc import mimsc
 from .modal_analysis import modal_analysis
 from .simulate import Comparison, _fmt, compare, simulate
 
-__all__ = ["table1_statistics", "Table1Statistics", "table2", "Table2Result", "reduction_key",
-           "PAPER_TABLE1", "PAPER_TABLE2", "TABLE1_DURATION"]
+__all__ = ["table1_statistics", "Table1Statistics", "table2", "Table2Result",
+           "reduction_key", "PAPER_TABLE1", "PAPER_TABLE2", "TABLE1_DURATION"]
 
 #: Record length (s) assumed for Example 2. The paper does not state it; it
 #: shows "only 5 s" of its responses in Figs. 6-8 "for clarity", so the runs
@@ -234,7 +234,7 @@ def table1_designs(structure=None) -> dict:
             "IMSC (MIMSC weights)": imsc(b, 1, np.diag([1e5, 1e5]), 0.1 * m1)}
 
 
-def table1_statistics(n_seeds: int = 20, seed: int = 0,
+def table1_statistics(n_seeds: int = 100, seed: int = 0,
                       duration: float = TABLE1_DURATION, dt: float = 0.01, *,
                       S0: float = 0.0159, f_max: float = 10.0) -> Table1Statistics:
     """Example 2's Table 1 reproduced statistically over seeded realisations.
@@ -259,7 +259,9 @@ def table1_statistics(n_seeds: int = 20, seed: int = 0,
     Parameters
     ----------
     n_seeds : int, optional
-        Number of realisations (default 20).
+        Number of realisations (default 100: seeds 0-99, the seeds of every
+        Table 1 statistic in the report, the errata and the notebooks;
+        about 7 s).
     seed : int, optional
         First seed (default 0).
     duration : float, optional

@@ -679,7 +679,8 @@ def _section_table1(doc: _Document, st) -> tuple[ReportTable, ReportTable]:
                                                              r["uncontrolled sd"])
         row = [q, _paper(r["paper uncontrolled"]),
                unc, diff(r["uncontrolled mean"], r["paper uncontrolled"]),
-               _paper(r["paper MIMSC"]),
+               (f"{r['paper MIMSC']:.1f}" if red and r["paper MIMSC"] is not None
+                else _paper(r["paper MIMSC"])),
                _pm(r[f"{designs[0]} mean"], r[f"{designs[0]} sd"]),
                diff(r[f"{designs[0]} mean"], r["paper MIMSC"])]
         row += [_pm(r[f"{d} mean"], r[f"{d} sd"]) for d in designs[1:]]
@@ -950,7 +951,8 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
         Scale a given record to the paper's PGA 0.58 g and keep its first
         15 s, as the paper's Rinaldi record (default True).
     seeds : int, optional
-        Number of realisations for Table 1 (default 20; each takes ~0.3 s).
+        Number of realisations for Table 1, seeds 0..seeds-1 (default 100:
+        seeds 0-99, as in the errata and the notebooks; about 0.07 s each).
     progress : bool or callable, optional
         Print one line per step to stderr (default), or pass each line to a
         callable; False for silence.

@@ -93,3 +93,23 @@ def test_notebook_runs(path, executed):
     assert "Traceback" not in streams
     assert all(c.execution_count is not None for c in nb.cells
                if c.cell_type == "code"), "not every cell ran"
+
+
+def test_table_1_statistics_in_the_notebooks_use_seeds_0_to_99():
+    """The report, the errata and the notebooks show one set of statistics."""
+    import re
+    for path in NOTEBOOKS:
+        nb = nbformat.read(path, as_version=4)
+        for cell in nb.cells:
+            if cell.cell_type != "code":
+                continue
+            for call in re.findall(r"table1_statistics\(([^)]*)\)", cell.source):
+                assert re.sub(r"\s", "", call) in ("", "n_seeds=100,seed=0",
+                                                   "n_seeds=100"), (path.name, call)
+    nb1 = nbformat.read(NOTEBOOKS[0], as_version=4)
+    text = "\n".join(c.source for c in nb1.cells if c.cell_type == "markdown")
+    assert "seeds 0-99" in text
+    nb3 = nbformat.read(NOTEBOOKS[2], as_version=4)
+    text = "\n".join(c.source for c in nb3.cells)
+    assert "400 %" not in text and "overdamped" in text
+    assert "of the weight" in text          # the UCLA force levels, in context
