@@ -645,18 +645,21 @@ def _section_example2(doc: _Document, c_mimsc) -> None:
     P = PAPER_VALUES["ex2"]
     items = [("s_1 (N/m)", P["s1"], float(c_mimsc.s[0])),
              ("d_1 (N s/m)", P["d1"], float(c_mimsc.d[0]))]
-    items += [(f"G1[{i + 1}] (N/m)", P["G1"][i], float(c_mimsc.G1[i, 0]))
+    # G1[i]: actuator (floor) index i, zero-based as in c.G1[i, 0]
+    items += [(f"G1[{i}] (N/m)", P["G1"][i], float(c_mimsc.G1[i, 0]))
               for i in range(6)]
-    items += [(f"G2[{i + 1}] (N s/m)", P["G2"][i], float(c_mimsc.G2[i, 0]))
+    items += [(f"G2[{i}] (N s/m)", P["G2"][i], float(c_mimsc.G2[i, 0]))
               for i in range(6)]
     doc.heading(2, "Example 2: MIMSC of the first mode")
     doc.para("Q1 = Q2 = 1e5, R = 0.1 M^-1 (Eq. 52); gains from the Riccati "
              "solution (Eq. 51 with its missing factor 2 restored).")
     doc.table(_comparison_table(
         "example2", "Example 2: MIMSC gains s1, d1 (Eq. 50) and G1, G2 (Eq. 40)",
-        items, "The paper's G2[2..6] lost a digit (x10: 13912 for 1.3997e5, ...); "
-               "its d1 and G2[1] are 0.6 % low because its Eq. (51) lacks a factor "
-               "2 (see the errata)."))
+        items, "G1[i], G2[i]: floor i, zero-based (G1[0] is the paper's first "
+               "entry); s_1, d_1 are the paper's symbols for mode 0. The paper's "
+               "G2[1..5] lost a digit (x10: 13912 for 1.3997e5, ...); its d1 and "
+               "G2[0] are 0.6 % low because its Eq. (51) lacks a factor 2 (see the "
+               "errata)."))
 
 
 def _section_table1(doc: _Document, st) -> tuple[ReportTable, ReportTable]:
@@ -879,15 +882,15 @@ def _section_ucla_design(doc: _Document) -> dict:
         cg, cp = models["gains", xi][2], models["periods", xi][2]
         items = [("s_1 (kN/m)", pv["s1"], [cg.s[0] / 1e3, cp.s[0] / 1e3]),
                  ("d_1 (kN s/m)", pv["d1"], [cg.d[0] / 1e3, cp.d[0] / 1e3])]
-        items += [(f"G1[{i + 1}] (kN/m)", pv["G1"][i],
+        items += [(f"G1[{i}] (kN/m)", pv["G1"][i],
                    [cg.G1[i, 0] / 1e3, cp.G1[i, 0] / 1e3]) for i in range(5)]
-        items += [(f"G2[{i + 1}] (kN s/m)", pv["G2"][i],
+        items += [(f"G2[{i}] (kN s/m)", pv["G2"][i],
                    [cg.G2[i, 0] / 1e3, cp.G2[i, 0] / 1e3]) for i in range(5)]
         doc.table(_comparison_table(
             f"ucla_gains_xi{round(100 * xi)}",
             f"UCLA building, xi1 = {100 * xi:g} %: MIMSC gains (Eqs. 54, 55)",
-            items, computed_header=("computed (masses=gains)",
-                                    "computed (masses=periods)")))
+            items, "G1[i], G2[i]: floor i, zero-based (floor 0 is the first floor).",
+            computed_header=("computed (masses=gains)", "computed (masses=periods)")))
     return models
 
 

@@ -100,8 +100,8 @@ def test_report_example_2_gains_beside_the_paper(reproduced):
     # paper 8.725e3, computed 8730.37 (Eq. 51's missing factor 2 restored)
     assert row(md, "s_1 (N/m)")[:4] == ["s_1 (N/m)", "8725", "8730", "+0.06 %"]
     assert row(md, "d_1 (N s/m)")[1:3] == ["5.396e5", "5.430e5"]
-    assert row(md, "G1[6] (N/m)")[1:3] == ["4805", "4807"]
-    assert row(md, "G2[2] (N s/m)")[1:3] == ["13912", "1.3997e5"]
+    assert row(md, "G1[5] (N/m)")[1:3] == ["4805", "4807"]     # zero-based floor
+    assert row(md, "G2[1] (N s/m)")[1:3] == ["13912", "1.3997e5"]
 
 
 def test_report_appendix_a_and_example_1(reproduced):
