@@ -312,12 +312,11 @@ def _given_axes(ax, shape: tuple[int, int]) -> np.ndarray:
     if hasattr(ax, "plot"):
         axs[0] = ax
     else:
-        try:
-            axs = np.array(list(np.ravel(np.asarray(ax, dtype=object))), dtype=object)
-        except TypeError:
+        axs = np.ravel(np.asarray(ax, dtype=object))
+        if axs.size == 0 or not all(hasattr(a, "plot") for a in axs):
             raise TypeError(f"ax must be a matplotlib Axes or an array of them, "
-                            f"got {type(ax).__name__}") from None
-    if axs.size != shape[0] * shape[1] or not all(hasattr(a, "plot") for a in axs):
+                            f"got {type(ax).__name__}")
+    if axs.size != shape[0] * shape[1]:
         raise ValueError(f"ax must provide {shape[0] * shape[1]} Axes "
                          f"({shape[0]} x {shape[1]}), got {axs.size}")
     return axs.reshape(shape)

@@ -449,6 +449,11 @@ TRIGGERS = {
     "h2-norm-type": lambda t: mc.h2_norm_checked(np.eye(2)),
     "h2-table-S0": lambda t: mc.h2_table({"a": mc.closed_loop(six())}, S0=-1.0),
     "h2-variance-type": lambda t: mc.h2_variance_check(np.eye(6), ctrl6()),
+    "frequency-ax-type": lambda t: mc.pole_zero_comparison(
+        {"a": mc.closed_loop(six())}, ax=3),
+    "frequency-ax-count": lambda t: mc.bode_comparison(
+        {"a": mc.closed_loop(six())},
+        ax=__import__("matplotlib.figure", fromlist=["Figure"]).Figure().subplots(2, 1)),
     # plots
     "plot-motion-units": lambda t: mc.plot_ground_motion(gm(), units="ft/s2"),
     "plot-results-type": lambda t: mc.plot_time_histories(3),
