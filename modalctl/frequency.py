@@ -47,7 +47,8 @@ from .structure import Structure
 __all__ = ["bode_comparison", "singular_values_comparison",
            "pole_zero_comparison", "modal_damping_table", "ModalDampingTable",
            "h2_table", "H2Table", "h2_variance_check", "H2VarianceCheck",
-           "select_channels", "h2_norm_checked", "gain_unit", "h2_unit"]
+           "select_channels", "h2_norm_checked", "gain_unit", "h2_unit",
+           "format_poles"]
 
 #: What every function here accepts as one closed loop.
 ClosedLoop = Union[ct.StateSpace, ModalClosedLoop]

@@ -10,8 +10,9 @@
 Every function returns the `matplotlib.figure.Figure`; axes are labelled
 with units. Each takes ``ax=`` (axes of a figure the caller owns, e.g. a
 `matplotlib.figure.Figure` made without pyplot); only without it is
-`matplotlib.pyplot` imported, to make a new figure. By default responses are drawn in the units of the paper's
-tables (cm, cm/s, cm/s^2, kN); ``units="SI"`` draws m, m/s, m/s^2, N.
+`matplotlib.pyplot` imported, to make a new figure. By default responses
+are drawn in the units of the paper's tables (cm, cm/s, cm/s^2, kN);
+``units="SI"`` draws m, m/s, m/s^2, N.
 """
 
 from __future__ import annotations
