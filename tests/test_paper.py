@@ -163,7 +163,7 @@ def test_table2_rinaldi_design_of_eq54_overdamps_mode_1(rinaldi_table2):
 
 @pytest.mark.xfail(strict=True, reason=(
     "paper's Table 2 (12.28 cm, 47.5 %, 139.6 kN) is inconsistent with its "
-    "Eq. (54) gains, which overdamp mode 1: computed ~1.4 cm, ~94 %, ~830 kN"))
+    "Eq. (54) gains, which overdamp mode 0 (the paper's mode 1): computed ~1.4 cm, ~94 %, ~830 kN"))
 def test_table2_rinaldi_controlled_matches_paper(rinaldi_table2):
     for row in rinaldi_table2.rows:
         computed, paper = row["controlled (cm)"], row["paper controlled (cm)"]
