@@ -76,9 +76,24 @@ class RayleighDamping:
     def __post_init__(self):
         for name in ("a0", "a1"):
             value = getattr(self, name)
-            if value is not None and not (np.isfinite(value) and value >= 0):
+            if value is None:
+                continue
+            if isinstance(value, (bool, np.bool_)) or not isinstance(
+                    value, (int, float, np.integer, np.floating)):
+                raise TypeError(f"Rayleigh coefficient {name} must be a real "
+                                f"number, got {value!r}")
+            if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"Rayleigh coefficient {name} must be finite "
                                  f"and >= 0, got {value}")
+            object.__setattr__(self, name, float(value))
+        if self.anchors is None and (self.a0 is None or self.a1 is None):
+            missing = " and ".join(k for k in ("a0", "a1")
+                                   if getattr(self, k) is None)
+            raise TypeError(f"RayleighDamping needs both coefficients a0 (1/s) "
+                            f"and a1 (s), or anchors; {missing} missing (or use "
+                            f"rayleigh_damping(ratios, modes))")
+        if self.anchors is not None:
+            object.__setattr__(self, "anchors", _check_anchors(self.anchors))
 
     @property
     def resolved(self) -> bool:
@@ -127,6 +142,32 @@ class RayleighDamping:
         (i, xi_i), (j, xi_j) = self.anchors
         return (f"RayleighDamping(xi={100 * xi_i:g} % at mode {i}, "
                 f"{100 * xi_j:g} % at mode {j})")
+
+
+def _mode_index(value, name: str) -> int:
+    """A zero-based mode index: an int (not a bool, not 2.5), >= 0."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, np.integer, float, np.floating)) \
+            or not float(value).is_integer():
+        raise TypeError(f"{name} must be a pair of integer mode indices, got "
+                        f"{value!r} in it")
+    return int(value)
+
+
+def _check_anchors(anchors) -> tuple:
+    """((mode_i, xi_i), (mode_j, xi_j)) checked: integer modes, ratios in [0, 1)."""
+    try:
+        (i, xi_i), (j, xi_j) = anchors
+    except (TypeError, ValueError):
+        raise TypeError(f"anchors must be ((mode_i, xi_i), (mode_j, xi_j)), got "
+                        f"{anchors!r}") from None
+    i, j = _mode_index(i, "anchors"), _mode_index(j, "anchors")
+    xi = as_vector([xi_i, xi_j], "anchors ratios")
+    _check_ratios(xi, "anchors ratios")
+    if i == j or min(i, j) < 0:
+        raise ValueError(f"anchors must name two different non-negative mode "
+                         f"indices, got {i} and {j}")
+    return ((i, float(xi[0])), (j, float(xi[1])))
 
 
 def _check_ratios(ratios: np.ndarray, name: str) -> None:
@@ -188,6 +229,8 @@ def rayleigh_damping(ratios=None, modes=(0, 1), *, a0=None, a1=None) -> Rayleigh
     ValueError
         If both or neither of `ratios` and (`a0`, `a1`) are given, a ratio is
         outside [0, 1), a coefficient is negative, or the two modes are equal.
+    TypeError
+        If `modes` is not a pair of integer indices (``(0, 2.5)``, ``True``).
 
     Examples
     --------
@@ -216,10 +259,13 @@ def rayleigh_damping(ratios=None, modes=(0, 1), *, a0=None, a1=None) -> Rayleigh
         raise ValueError(f"ratios must be one value or two, got {xi.size}")
     _check_ratios(xi, "ratios")
     try:
-        i, j = (int(k) for k in modes)
-    except (TypeError, ValueError):
+        pair = tuple(modes)
+    except TypeError:
         raise TypeError(f"modes must be a pair of mode indices, got {modes!r}") \
             from None
+    if len(pair) != 2:
+        raise TypeError(f"modes must be a pair of mode indices, got {modes!r}")
+    i, j = (_mode_index(k, "modes") for k in pair)
     if i == j or min(i, j) < 0:
         raise ValueError(f"modes must be two different non-negative mode "
                          f"indices, got {modes!r}")

@@ -7,7 +7,9 @@ standard types; the subclasses below let them be told apart.
 
 __all__ = ["ModalctlWarning", "SpilloverWarning", "DampingCouplingWarning",
            "RepeatedFrequencyWarning", "StabilityWarning", "RecordFormatError",
-           "DesignError", "SavedDesignError"]
+           "DesignError", "SavedDesignError",
+           # model layer (structures, damping, eigensolvers)
+           "IllConditioningWarning", "OverdampedModeWarning"]
 
 
 class ModalctlWarning(UserWarning):
@@ -24,6 +26,22 @@ class DampingCouplingWarning(ModalctlWarning):
 
 class RepeatedFrequencyWarning(ModalctlWarning):
     """Two natural frequencies are equal or nearly so; mode order is ambiguous."""
+
+
+# -- model layer: structures, damping, eigensolvers ------------------------
+class IllConditioningWarning(ModalctlWarning):
+    """The lowest eigenvalue is at the eigensolver's round-off level.
+
+    For a structure that is nearly a mechanism (lambda_min / lambda_max
+    below about 1e3 eps) the dense and Lanczos solvers, whose eigenvalues
+    carry an absolute error of about eps * lambda_max, can get omega_0 wrong
+    by a large factor; the message gives the estimated relative error.
+    """
+
+
+class OverdampedModeWarning(ModalctlWarning):
+    """A mode's damping ratio is 1 or more: it does not oscillate."""
+# -- end of model layer -----------------------------------------------------
 
 
 class StabilityWarning(ModalctlWarning):

@@ -12,18 +12,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._eigen import eigh_generalized
+from ._eigen import eigh_generalized, warn_ill_conditioned
 from .damping import ModalDamping, RayleighDamping
-from .exceptions import DampingCouplingWarning, RepeatedFrequencyWarning
+from .exceptions import (DampingCouplingWarning, OverdampedModeWarning,
+                         RepeatedFrequencyWarning)
 from .structure import Structure
 
 __all__ = ["ModalModel", "modal_analysis", "NORMALIZATIONS"]
 
 NORMALIZATIONS = ("unit", "mass", "max")
 
-# Relative frequency gap below which two modes count as repeated: their
-# order (and the basis of their common eigenspace) is then arbitrary.
-REPEATED_RTOL = 1e-6
+# Two modes count as repeated when their eigenvalues omega^2 differ by no
+# more than the eigensolver's accuracy (a few eps lambda_max for the dense
+# solver, plus ARPACK's tolerance for Lanczos, a few eps relative for a
+# chain; see _eigen.EigenInfo): then their order, and the basis of their
+# common eigenspace, are arbitrary. Distinct close frequencies are not warned.
+REPEATED_ERR_FACTOR = 4.0
 
 # Off-diagonal modal damping (relative to sqrt(c_ii c_jj)) above which the
 # damping counts as non-classical and a warning is issued.
@@ -118,14 +122,20 @@ class ModalModel:
         return self.n_modes == self.structure.n
 
     def table(self) -> list[dict]:
-        """One dict per mode: mode, f (Hz), T (s), omega^2, xi, m*, k*, eff. mass."""
+        """One dict per mode: mode, f (Hz), T (s), omega^2, xi, m*, k*, eff. mass.
+
+        ``mode`` is the zero-based index the API takes (mode 0 is the paper's
+        "mode 1"); the values are plain Python floats.
+        """
         total = self.structure.total_mass
-        return [dict(mode=j + 1, omega=self.omega[j], f_hz=self.frequencies_hz[j],
-                     period=self.periods[j], omega2=self.omega[j] ** 2,
-                     xi=self.xi[j], m_star=self.m_star[j], k_star=self.k_star[j],
-                     gamma=self.participation[j],
-                     eff_mass_pct=100 * self.effective_mass[j] / total
-                     if total > 0 else np.nan)
+        return [dict(mode=j, omega=float(self.omega[j]),
+                     f_hz=float(self.frequencies_hz[j]),
+                     period=float(self.periods[j]),
+                     omega2=float(self.omega[j] ** 2), xi=float(self.xi[j]),
+                     m_star=float(self.m_star[j]), k_star=float(self.k_star[j]),
+                     gamma=float(self.participation[j]),
+                     eff_mass_pct=float(100 * self.effective_mass[j] / total)
+                     if total > 0 else float("nan"))
                 for j in range(self.n_modes)]
 
     def __repr__(self) -> str:
@@ -182,7 +192,8 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
         Phi^T M Phi = I; ``"max"``: largest component 1.
         MIMSC designs depend on this choice through the weights (see `mimsc`).
     solver : {"auto", "dense", "tridiagonal", "lanczos"}, optional
-        Eigensolver; "auto" picks by size and sparsity.
+        Eigensolver; "auto" takes "tridiagonal" for every shear-building
+        chain, else picks by size and sparsity.
 
     Returns
     -------
@@ -198,7 +209,21 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
     Warns
     -----
     RepeatedFrequencyWarning
-        When two frequencies agree to 1e-6 relative (mode order ambiguous).
+        When two eigenvalues omega^2 agree to within the eigensolver's
+        accuracy (mode order and shapes ambiguous): about 8 eps lambda_max
+        for the dense solver, that plus ARPACK's tolerance eps |lambda| for
+        Lanczos, 64 eps relative for a chain; distinct close frequencies
+        (63.245475 and 63.245534 rad/s) are not warned.
+    IllConditioningWarning
+        When lambda_0 / lambda_max is below 1e3 eps and the model is not a
+        shear-building chain (a structure that is nearly a mechanism): the
+        message gives the estimated relative error of omega_0,
+        0.5 eps lambda_max / lambda_0. Chains (diagonal M, K = L^T diag(k) L,
+        dense or sparse, any size) always take the tridiagonal path, whose
+        eigenvalues are accurate to a few eps relative.
+    OverdampedModeWarning
+        When Rayleigh damping or an explicit C gives a mode a damping ratio
+        xi >= 1 (the message names the modes and their xi).
     DampingCouplingWarning
         When Phi^T C Phi has off-diagonal terms above 1e-3 of its diagonal.
 
@@ -225,14 +250,18 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
         raise ValueError(f"normalization must be one of {NORMALIZATIONS}, got "
                          f"{normalization!r}")
     M, K = structure.M, structure.K
-    lam, phi = eigh_generalized(M, K, int(n_modes), method=solver)
+    lam, phi, info = eigh_generalized(
+        M, K, int(n_modes), method=solver,
+        stiffnesses=getattr(structure, "_story_stiffnesses", None),
+        return_info=True)
     scale_k = max(abs(lam).max(), 1e-300)
     if np.any(lam < -1e-9 * scale_k):
         raise ValueError(f"K must be positive semi-definite: the eigenvalue "
                          f"problem gave omega^2 = {lam.min():.6g}")
     lam = np.maximum(lam, 0.0)
     omega = np.sqrt(lam)
-    _warn_repeated(omega)
+    warn_ill_conditioned(lam, info, stacklevel=2)
+    _warn_repeated(lam, REPEATED_ERR_FACTOR * info.abs_err)
 
     # phi is M-orthonormal here; rescale to the requested normalisation and
     # fix the sign so that the largest component is positive.
@@ -253,6 +282,7 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
     m_star = np.einsum("ij,ij->j", phi, Mphi)
     k_star = m_star * lam
     C_modal, xi = _modal_damping(structure, phi, omega, m_star, lam)
+    _warn_overdamped(xi, structure)
     diag = np.sqrt(np.abs(np.outer(np.diag(C_modal), np.diag(C_modal))))
     off = C_modal - np.diag(np.diag(C_modal))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -302,16 +332,38 @@ def _modal_damping(structure: Structure, phi, omega, m_star, lam):
     return np.diag(c), xi
 
 
-def _warn_repeated(omega: np.ndarray) -> None:
-    if omega.size < 2:
+def _warn_overdamped(xi: np.ndarray, structure: Structure) -> None:
+    """OverdampedModeWarning for modes with xi >= 1 (Rayleigh or explicit C).
+
+    Modal damping ratios are checked to lie in [0, 1) when given; a Rayleigh
+    fit or a damping matrix can still make high (or very low) modes
+    critically damped or overdamped: they then do not oscillate.
+    """
+    over = np.flatnonzero(xi >= 1)
+    if not over.size:
         return
-    gap = np.diff(omega)
-    scale = np.maximum(omega[1:], 1e-300)
-    close = np.flatnonzero(gap <= REPEATED_RTOL * scale)
+    source = "an explicit damping matrix C" if structure.C_given is not None \
+        else repr(structure.damping)
+    shown = ", ".join(f"mode {int(j)}: xi = {xi[j]:.4g}" for j in over[:10])
+    more = f" and {over.size - 10} more" if over.size > 10 else ""
+    warnings.warn(f"{over.size} mode(s) critically damped or overdamped (xi >= 1) "
+                  f"by {source}: {shown}{more}; they do not oscillate (two "
+                  f"real poles each)", OverdampedModeWarning, stacklevel=3)
+
+
+def _warn_repeated(lam: np.ndarray, tol: np.ndarray) -> None:
+    """RepeatedFrequencyWarning for eigenvalues equal to the solver's accuracy."""
+    if lam.size < 2:
+        return
+    gap = np.diff(lam)
+    close = np.flatnonzero(gap <= tol[:-1] + tol[1:])
     if close.size:
         j = int(close[0])
+        omega = np.sqrt(lam)
         warnings.warn(f"modes {j} and {j + 1} have equal or nearly equal "
-                      f"frequencies ({omega[j]:.8g} and {omega[j + 1]:.8g} rad/s): "
-                      f"their order and shapes within the shared eigenspace are "
+                      f"frequencies ({omega[j]:.8g} and {omega[j + 1]:.8g} rad/s, "
+                      f"omega^2 differing by {gap[j]:.3g} rad^2/s^2, within the "
+                      f"eigensolver's accuracy {tol[j] + tol[j + 1]:.3g}): their "
+                      f"order and shapes within the shared eigenspace are "
                       f"arbitrary (an M-orthogonal basis is returned)",
                       RepeatedFrequencyWarning, stacklevel=3)

@@ -21,7 +21,7 @@ import numpy as np
 import scipy.sparse as sps
 
 from . import _validation as val
-from ._eigen import eigh_generalized
+from ._eigen import eigh_generalized, warn_ill_conditioned
 from .damping import ModalDamping, RayleighDamping
 
 __all__ = ["Structure", "shear_building", "floor_actuators",
@@ -34,6 +34,12 @@ DENSE_C_LIMIT = 5000
 # Above this size the default D = I (a force at every DOF) is held as a sparse
 # identity, so that a large model never carries a dense n x n location matrix.
 DENSE_D_LIMIT = 2000
+
+# Range of the eigenvalue problem's scale max_i K_ii / M_ii (rad^2/s^2, an
+# estimate of omega_max^2) accepted. Outside it omega^2 or omega^4 (which the
+# designs' closed forms square again) overflow or underflow, and LAPACK fails
+# deep inside; rescaling the units (e.g. t and kN) brings a model back.
+OMEGA2_SCALE_RANGE = (1e-150, 1e150)
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,9 +65,10 @@ class Structure:
     r : (n,) array_like, optional
         Base-excitation influence vector (dimensionless), default ones.
     dof_names : sequence of str, optional
-        Descriptive DOF names (default ``"DOF 1"``, ...).
+        Descriptive DOF names (default ``"DOF 0"``, ``"DOF 1"``, ...,
+        zero-based like every index of the API).
     actuator_names : sequence of str, optional
-        Descriptive actuator names (default ``"actuator 1"``, ...).
+        Descriptive actuator names (default ``"actuator 0"``, ...).
     name : str, optional
         Name of the structure.
 
@@ -81,7 +88,16 @@ class Structure:
     ValueError
         For wrong shapes, non-finite values, non-symmetric matrices, M not
         positive definite, K or C not positive semi-definite, damping ratios
-        outside [0, 1), or D without full column rank.
+        outside [0, 1), more modal damping ratios than the n modes, D
+        without full column rank, or a scale out of range: a mass below the
+        smallest normal float (2.2e-308 kg), or max_i K_ii / M_ii (about
+        omega_max^2) outside [1e-150, 1e150] rad^2/s^2 (rescale the units).
+
+    Warns
+    -----
+    IllConditioningWarning
+        When Rayleigh damping is fitted to the frequencies of a structure
+        that is nearly a mechanism (see `modal_analysis`).
     TypeError
         For arguments that are not arrays of numbers, or an unknown damping
         specification.
@@ -107,7 +123,11 @@ class Structure:
 
     def __init__(self, M, K, *, C=None, damping=None, D=None, r=None,
                  dof_names: Sequence[str] | None = None,
-                 actuator_names: Sequence[str] | None = None, name: str = ""):
+                 actuator_names: Sequence[str] | None = None, name: str = "",
+                 _story_stiffnesses=None):
+        # _story_stiffnesses: a chain's story stiffnesses (N/m), passed by
+        # shear_building so that the eigensolver need not read them back
+        # from K's diagonal k_i + k_{i+1}, which rounds a tiny k_0 away.
         M = val.as_matrix(M, "M")
         n = val.check_square(M, "M")
         K = val.as_matrix(K, "K")
@@ -122,6 +142,7 @@ class Structure:
             i = int(np.flatnonzero(M.diagonal() <= 0)[0])
             raise ValueError(f"M must have positive diagonal entries (masses): "
                              f"M[{i}, {i}] = {M.diagonal()[i]:g}")
+        _check_scale(M, K)
         val.check_positive_definite(M, "M")
         val.check_positive_semidefinite(K, "K")
 
@@ -138,6 +159,11 @@ class Structure:
             raise TypeError(f"damping must come from modal_damping() or "
                             f"rayleigh_damping(), got {type(damping).__name__}; "
                             f"pass a matrix as C=")
+        if isinstance(damping, ModalDamping) and damping.ratios.size > n:
+            raise ValueError(f"damping: modal damping gives {damping.ratios.size} "
+                             f"ratios but the structure has only {n} modes; "
+                             f"give at most one ratio per mode (or a single "
+                             f"ratio for all)")
 
         if D is None:
             D = sps.identity(n, format="csr") if n > DENSE_D_LIMIT else np.eye(n)
@@ -181,12 +207,16 @@ class Structure:
         set_(self, "dof_names", dof_names)
         set_(self, "actuator_names", actuator_names)
         set_(self, "name", str(name))
+        set_(self, "_story_stiffnesses", None if _story_stiffnesses is None
+             else val.readonly(_story_stiffnesses, dtype=float))
         if isinstance(damping, RayleighDamping) and not damping.resolved:
             k = max(i for i, _ in damping.anchors) + 1
             if k > n:
                 raise ValueError(f"Rayleigh damping anchors mode {k - 1} but the "
                                  f"structure has only {n} modes")
-            lam, _ = eigh_generalized(M, K, k)
+            lam, _, info = eigh_generalized(
+                M, K, k, stiffnesses=self._story_stiffnesses, return_info=True)
+            warn_ill_conditioned(lam, info, stacklevel=3)
             damping = damping.resolve(np.sqrt(np.maximum(lam, 0.0)))
         set_(self, "damping", damping)
 
@@ -222,7 +252,10 @@ class Structure:
                              f"a modal damping specification needs every mode; "
                              f"use the modal representation (modal_analysis) "
                              f"for models above {DENSE_C_LIMIT} DOFs")
-        lam, phi = eigh_generalized(self.M, self.K, self.n, method="dense")
+        lam, phi, info = eigh_generalized(
+            self.M, self.K, self.n, stiffnesses=self._story_stiffnesses,
+            return_info=True)
+        warn_ill_conditioned(lam, info, stacklevel=3)
         omega = np.sqrt(np.maximum(lam, 0.0))
         xi = self.damping.ratio(self.n)
         Mphi = self.M @ phi
@@ -252,9 +285,34 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
+def _check_scale(M, K) -> None:
+    """Masses and omega^2 inside the range floating point can handle."""
+    md = np.asarray(M.diagonal(), dtype=float)
+    tiny = np.finfo(float).tiny
+    small = np.flatnonzero((md > 0) & (md < tiny))
+    if small.size:
+        i = int(small[0])
+        raise ValueError(f"M: the mass M[{i}, {i}] = {md[i]:.3g} kg is below the "
+                         f"smallest normal float {tiny:.3g}: its scale is out of "
+                         f"range; rescale the units (e.g. t instead of kg)")
+    if np.any(md <= 0):
+        return  # reported by the positive-mass check
+    kd = np.asarray(K.diagonal(), dtype=float)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        q = kd / md
+    i = int(np.argmax(q))
+    lo, hi = OMEGA2_SCALE_RANGE
+    if q[i] != 0 and not lo <= q[i] <= hi:
+        raise ValueError(f"K, M: the scale of the eigenvalue problem is out of "
+                         f"range: max_i K_ii / M_ii = K[{i}, {i}] / M[{i}, {i}] = "
+                         f"{kd[i]:.3g} / {md[i]:.3g} = {q[i]:.3g} rad^2/s^2 "
+                         f"(about omega_max^2) must lie in [{lo:g}, {hi:g}]; "
+                         f"rescale the units of masses and stiffnesses")
+
+
 def _names(names, count: int, prefix: str, argname: str) -> tuple:
     if names is None:
-        return tuple(f"{prefix} {i + 1}" for i in range(count))
+        return tuple(f"{prefix} {i}" for i in range(count))
     if isinstance(names, str):  # would be split into characters
         raise TypeError(f"{argname} must be a sequence of str, got the single "
                         f"str {names!r}")
@@ -346,7 +404,9 @@ def _check_floors(n: int, floors, name: str) -> list[int]:
         return list(range(n))
     try:
         arr = np.atleast_1d(floors)
-        if any(int(f) != f for f in arr):  # 0.5 would silently become 0
+        # 0.5 would silently become 0, True floor 1
+        if arr.dtype == bool or any(isinstance(f, (bool, np.bool_)) or int(f) != f
+                                    for f in arr):
             raise TypeError
         floors = [int(f) for f in arr]
     except (TypeError, ValueError):
@@ -365,7 +425,10 @@ def _check_floors(n: int, floors, name: str) -> list[int]:
 def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
                    actuators: Any = "floors", r=None, sparse: bool | None = None,
                    name: str = "shear building") -> Structure:
-    """Lumped-mass shear building with floor 1 at the bottom.
+    """Lumped-mass shear building with floor 0 at the bottom.
+
+    Its DOFs are named ``"floor 0"`` (the first floor above the ground),
+    ``"floor 1"``, ..., zero-based like the signal names ``z[0]``, ...
 
     Parameters
     ----------
@@ -395,8 +458,11 @@ def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
     Raises
     ------
     ValueError
-        If a mass or stiffness is not positive and finite, the sizes disagree,
-        or `n` is missing for scalar input.
+        If a mass or stiffness is not positive and finite, the sizes disagree
+        (the message names the shorter list), `n` is missing for scalar
+        input, or the scale is out of range (see `Structure`).
+    TypeError
+        If `masses` or `stiffnesses` are not numbers.
 
     Examples
     --------
@@ -405,21 +471,31 @@ def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
     >>> b.K[0, :2]
     array([ 6.81e+08, -3.405e+08])
     """
-    m_arr = np.atleast_1d(np.array(masses, dtype=float)) if np.ndim(masses) else None
-    k_arr = np.atleast_1d(np.array(stiffnesses, dtype=float)) \
-        if np.ndim(stiffnesses) else None
-    sizes = {a.size for a in (m_arr, k_arr) if a is not None}
+    # Read both lists first, so a non-numeric entry is reported by name.
+    m_arr = val.as_vector(masses, "masses")
+    k_arr = val.as_vector(stiffnesses, "stiffnesses")
+    lengths = {label: a.size for label, a, given in (
+        ("masses", m_arr, masses), ("stiffnesses", k_arr, stiffnesses))
+        if np.ndim(given)}
     if n is not None:
         if isinstance(n, bool) or not isinstance(n, numbers.Real) \
                 or not float(n).is_integer() or n < 1:
             raise ValueError(f"n must be a positive integer, got {n!r}")
-        sizes.add(int(n))
-    if not sizes:
+        lengths["n"] = int(n)
+    if not lengths:
         raise ValueError("n is required when masses and stiffnesses are scalars")
-    if len(sizes) > 1:
+    if len(set(lengths.values())) > 1:
+        # name the list that is shorter than the others
+        short = min(lengths, key=lambda key: (lengths[key], key == "n"))
+        rest = ", ".join(f"{key} {'=' if key == 'n' else 'has'} {size}"
+                         for key, size in lengths.items() if key != short)
+        what = f"n = {lengths[short]}" if short == "n" \
+            else f"{short} has only {lengths[short]} entries"
         raise ValueError(f"masses, stiffnesses and n disagree on the number of "
-                         f"floors: {sorted(sizes)}")
-    n = sizes.pop()
+                         f"floors: {sorted(set(lengths.values()))}: {what} but "
+                         f"{rest}; give one mass and one story stiffness per "
+                         f"floor")
+    n = next(iter(lengths.values()))
     mvec = val.as_vector(masses, "masses", length=n)
     kvec = val.as_vector(stiffnesses, "stiffnesses", length=n)
     for arr, label in ((mvec, "masses"), (kvec, "stiffnesses")):
@@ -460,4 +536,5 @@ def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
         arr = np.asarray(actuators)
         D = arr if arr.ndim == 2 else floor_actuators(n, arr)
     return Structure(M, K, C=C, damping=damping, D=D, r=r,
-                     dof_names=[f"floor {i + 1}" for i in range(n)], name=name)
+                     dof_names=[f"floor {i}" for i in range(n)], name=name,
+                     _story_stiffnesses=kvec)

@@ -152,8 +152,16 @@ class TestAppendixA:
 
     def test_table_and_repr(self, six):
         rows = six.table()
-        assert [r["mode"] for r in rows] == [1, 2, 3, 4, 5, 6]
+        # zero-based, as the API takes them (mode 0 is the paper's "mode 1")
+        assert [r["mode"] for r in rows] == [0, 1, 2, 3, 4, 5]
         assert rows[0]["omega2"] == pytest.approx(57.2587, rel=1e-5)
+        # plain numbers, not np.float64(...) in a printed table
+        assert all(type(v) in (int, float) for r in rows for v in r.values())
+        assert "np.float64" not in repr(rows)
+        lines = repr(six).splitlines()
+        assert lines[2].split()[0] == "0" and lines[-1].split()[0] == "5"
+        assert "<tr><td>0</td>" in six._repr_html_()
+        assert "<td>6</td>" not in six._repr_html_()
         assert "6 of 6 modes" in repr(six) and "<table>" in six._repr_html_()
         np.testing.assert_allclose(six.periods, 2 * np.pi / six.omega)
         np.testing.assert_allclose(six.frequencies_hz, six.omega / (2 * np.pi))

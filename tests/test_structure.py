@@ -18,8 +18,8 @@ class TestStructure:
         np.testing.assert_array_equal(s.D, np.eye(2))
         np.testing.assert_array_equal(s.r, np.ones(2))
         np.testing.assert_array_equal(s.C, np.zeros((2, 2)))
-        assert s.dof_names == ("DOF 1", "DOF 2")
-        assert s.actuator_names == ("actuator 1", "actuator 2")
+        assert s.dof_names == ("DOF 0", "DOF 1")  # zero-based, like z[0]
+        assert s.actuator_names == ("actuator 0", "actuator 1")
         assert s.total_mass == pytest.approx(3.0)
         assert "n=2 DOF" in repr(s) and "undamped" in repr(s)
 
@@ -186,7 +186,7 @@ class TestShearBuilding:
         np.testing.assert_array_equal(b.K, [[30.0, -20.0, 0.0],
                                             [-20.0, 50.0, -30.0],
                                             [0.0, -30.0, 30.0]])
-        assert b.dof_names == ("floor 1", "floor 2", "floor 3")
+        assert b.dof_names == ("floor 0", "floor 1", "floor 2")  # zero-based
         assert not b.is_sparse
 
     def test_scalars_need_n(self):
