@@ -117,8 +117,11 @@ def ucla_math_science(xi1: float = 0.01, *, masses="periods") -> Structure:
     uses instead the masses implied by the paper's gains of Eq. (54)
     (`ucla_masses_from_gains`), which reproduce the paper's design but not
     its higher periods. Damping is Rayleigh with ratio `xi1` at
-    modes 1 and 2 (the paper gives only xi_1; equal ratios at the first two
-    modes is the assumption made here). D = I (five control forces).
+    modes 0 and 1, the paper's modes 1 and 2 (it gives only xi_1; equal
+    ratios at the first two modes is the assumption made here). D = I (five
+    control forces). The DOFs are named ``"floor 0"`` (first floor) ...
+    ``"floor 3"``, ``"roof"``, zero-based like the signal names ``z[0]`` ...
+    ``z[4]``.
 
     Parameters
     ----------
@@ -151,5 +154,5 @@ def ucla_math_science(xi1: float = 0.01, *, masses="periods") -> Structure:
         raise ValueError(f"masses must be 'periods', 'gains' or an array of 5 "
                          f"floor masses (kg), got shape {masses.shape}")
     return Structure(np.diag(masses), UCLA_K, damping=rayleigh_damping(xi1),
-                     dof_names=[f"floor {i + 1}" for i in range(4)] + ["roof"],
+                     dof_names=[f"floor {i}" for i in range(4)] + ["roof"],
                      name=f"UCLA Math-Science building (xi1 = {100 * xi1:g} %)")

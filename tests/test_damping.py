@@ -109,3 +109,57 @@ class TestRayleighDamping:
     def test_types(self):
         assert isinstance(rayleigh_damping(0.02), RayleighDamping)
         assert isinstance(modal_damping(0.02), ModalDamping)
+
+
+class TestSilentAcceptances:
+    """Inputs that were accepted (or failed deep inside) and are now refused."""
+
+    @pytest.mark.parametrize("modes", [(0, 2.5), (True, 1), (0, "1"), (0, 1, 2)])
+    def test_rayleigh_modes_must_be_integer_indices(self, modes):
+        with pytest.raises(TypeError, match=r"modes must be a pair of (integer )?mode "
+                                            r"indices"):
+            rayleigh_damping(0.02, modes=modes)
+
+    def test_rayleigh_integral_float_modes_accepted(self):
+        assert rayleigh_damping(0.02, modes=(0.0, 2.0)).anchors == ((0, 0.02), (2, 0.02))
+
+    @pytest.mark.parametrize("kwargs,missing", [({}, "a0 and a1"), (dict(a0=1.0), "a1"),
+                                                (dict(a1=1.0), "a0")])
+    def test_rayleigh_class_needs_both_coefficients(self, kwargs, missing):
+        with pytest.raises(TypeError, match=rf"RayleighDamping needs both coefficients "
+                                            rf"a0 \(1/s\) and a1 \(s\), or anchors; "
+                                            rf"{missing} missing"):
+            RayleighDamping(**kwargs)
+
+    @pytest.mark.parametrize("bad", ["x", True, [1.0]])
+    def test_rayleigh_class_coefficient_type(self, bad):
+        with pytest.raises(TypeError, match=r"Rayleigh coefficient a0 must be a real "
+                                            r"number, got"):
+            RayleighDamping(a0=bad, a1=0.0)
+
+    def test_rayleigh_class_anchors_checked(self):
+        with pytest.raises(TypeError, match=r"anchors must be a pair of integer mode "
+                                            r"indices"):
+            RayleighDamping(anchors=((0, 0.02), (1.5, 0.02)))
+        with pytest.raises(TypeError, match=r"anchors must be \(\(mode_i, xi_i\)"):
+            RayleighDamping(anchors=(0, 1))
+        assert RayleighDamping(0.1, 0.001) == rayleigh_damping(a0=0.1, a1=0.001)
+
+    def test_more_modal_ratios_than_modes(self):
+        with pytest.raises(ValueError, match=r"damping: modal damping gives 3 ratios "
+                                             r"but the structure has only 2 modes"):
+            mc.Structure(np.eye(2), np.diag([1.0, 2.0]),
+                         damping=modal_damping([0.01, 0.02, 0.03]))
+        # as many ratios as modes, or one, is fine; fewer is fine until a mode
+        # without a ratio is analysed
+        mc.Structure(np.eye(2), np.diag([1.0, 2.0]), damping=modal_damping([0.01, 0.02]))
+        mc.Structure(np.eye(3), np.diag([1.0, 2.0, 3.0]),
+                     damping=modal_damping([0.01, 0.02]))
+
+    def test_overdamped_rayleigh_warns_naming_modes(self):
+        b = mc.examples.six_story(damping=rayleigh_damping(a0=0.05, a1=0.05))
+        with pytest.warns(mc.OverdampedModeWarning, match=r"3 mode\(s\) critically "
+                                                          r"damped or overdamped.*"
+                                                          r"mode 3: xi = 1\.17"):
+            mm = mc.modal_analysis(b)
+        np.testing.assert_array_equal(np.flatnonzero(mm.xi >= 1), [3, 4, 5])

@@ -51,6 +51,12 @@ class TestUCLA:
         np.testing.assert_allclose(mm.periods, examples.UCLA_PERIODS, rtol=1e-8)
         np.testing.assert_allclose(mm.xi[:2], 0.01, rtol=1e-12)
         assert b.dof_names[-1] == "roof" and b.m == 5
+        # zero-based like the signal names z[0] ... z[4]: floor 0 is the first
+        assert b.dof_names == ("floor 0", "floor 1", "floor 2", "floor 3", "roof")
+
+    def test_six_story_names_are_zero_based(self):
+        b = examples.six_story()
+        assert b.dof_names == tuple(f"floor {i}" for i in range(6))
 
     @pytest.mark.parametrize("xi1", [0.01, 0.02])
     def test_mimsc_design_against_paper(self, xi1):

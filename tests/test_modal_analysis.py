@@ -343,3 +343,196 @@ class TestErrors:
             six.omega[0] = 1.0
         with pytest.raises(ValueError, match="read-only"):
             six.Phi[0, 0] = 1.0
+
+
+# ---------------------------------------------------------------------------
+# Nearly-a-mechanism structures and the accuracy of the eigensolvers
+
+def _sturm_lowest(stiffnesses, masses, digits=60):
+    """Lowest eigenvalue of a shear-building chain by bisection in Decimal.
+
+    An independent high-precision reference: the Sturm count of
+    M^-1/2 K M^-1/2 - x I (LDL^T pivots, evaluated in 60 digits on the
+    exact decimal data) is bisected 400 times.
+    """
+    from decimal import Decimal, localcontext
+    with localcontext() as ctx:
+        ctx.prec = digits
+        k = [Decimal(str(v)) for v in stiffnesses]
+        m = [Decimal(str(v)) for v in masses]
+        n = len(k)
+        a = [(k[i] + (k[i + 1] if i + 1 < n else 0)) / m[i] for i in range(n)]
+        b2 = [k[i] ** 2 / (m[i - 1] * m[i]) for i in range(1, n)]
+
+        def below(x):
+            count, q = 0, a[0] - x
+            count += q < 0
+            for i in range(1, n):
+                q = a[i] - x - b2[i - 1] / (q if q != 0 else Decimal("1e-90"))
+                count += q < 0
+            return count
+
+        lo, hi = Decimal(0), max(a) * 4
+        for _ in range(400):
+            mid = (lo + hi) / 2
+            lo, hi = (lo, mid) if below(mid) >= 1 else (mid, hi)
+        return float(hi)
+
+
+NEAR_K = [1e-15, 1.0, 1.0, 1.0, 1.0, 1.0]   # base spring 1e-15 of the others
+
+
+class TestNearlyAMechanism:
+    @pytest.mark.parametrize("sparse", [False, True])
+    @pytest.mark.parametrize("scale", [(1.0, 1.0), (3.456e5, 3.405e8)])
+    def test_chain_fundamental_frequency_exact(self, sparse, scale):
+        """A 6-DOF chain, base spring 1e-15 of the others: omega_0 to 1e-12.
+
+        The dense and Lanczos solvers were off by -11 % and +29 % here (their
+        eigenvalue error eps lambda_max exceeds lambda_0); a chain now always
+        takes the tridiagonal path, whose eigenvalues are drift Rayleigh
+        quotients with the story stiffnesses shear_building keeps.
+        """
+        m, k = scale
+        stiff = [k * s for s in NEAR_K]
+        b = mc.shear_building(m, stiff, sparse=sparse)
+        exact = np.sqrt(_sturm_lowest(stiff, [m] * 6))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # no warning: the result is right
+            mm = mc.modal_analysis(b)
+        assert mm.omega[0] == pytest.approx(exact, rel=1e-12, abs=0)
+        # the higher modes of the nearly free chain, to the same accuracy
+        free = np.sqrt(uniform_omega2(k, m, 6))  # fixed base, for comparison
+        assert np.all(mm.omega[1:] > free[:-1])
+        np.testing.assert_allclose(mm.Phi.T @ b.M @ mm.Phi, np.diag(mm.m_star),
+                                   atol=1e-12 * m)
+
+    def test_chains_always_take_the_tridiagonal_path(self):
+        from modalctl._eigen import eigh_generalized
+        for b in (examples.six_story(), mc.shear_building(1.0, 1.0, n=50),
+                  mc.shear_building(1.0, 1.0, n=50, sparse=True)):
+            *_, info = eigh_generalized(b.M, b.K, b.n, return_info=True)
+            assert info.method == "tridiagonal" and info.chain
+        *_, info = eigh_generalized(b.M, b.K, 3, return_info=True)
+        assert info.method == "tridiagonal"
+
+    def test_free_chain_rigid_body_mode_is_exact(self):
+        # K = L^T diag(k) L with k_0 = 0 is a chain too: omega_0 = 0 exactly
+        s = mc.Structure(np.eye(3), K_FREE_CHAIN)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            mm = mc.modal_analysis(s)
+        assert mm.omega[0] < 1e-12
+        np.testing.assert_allclose(mm.omega[1:] ** 2, [1.0, 3.0], rtol=1e-14)
+
+    def test_non_chain_warns_with_the_estimated_error(self):
+        # a small brace between DOFs 0 and 2: K no longer tridiagonal
+        b = mc.shear_building(1.0, NEAR_K)
+        brace = np.zeros((6, 6))
+        brace[np.ix_([0, 2], [0, 2])] = 1e-3 * np.array([[1.0, -1.0], [-1.0, 1.0]])
+        s = mc.Structure(b.M, b.K + brace)
+        with pytest.warns(mc.IllConditioningWarning,
+                          match=r"nearly a mechanism.*lambda_0 / lambda_max = "
+                                r".* is below 1e3 eps.*dense eigensolver.*"
+                                r"estimated (relative|absolute) error of") as rec:
+            mm = mc.modal_analysis(s)
+        assert issubclass(mc.IllConditioningWarning, mc.ModalctlWarning)
+        # lambda_0 ~ 1.7e-16 is below the error eps lambda_max ~ 8e-16 that
+        # the message states: the computed omega_0 is not to be trusted
+        msg = str(rec[0].message)
+        err = float(msg.split("eps lambda_max = ")[1].split(" ")[0])
+        assert err == pytest.approx(np.finfo(float).eps * mm.omega[-1] ** 2, rel=0.5)
+        assert err > 1e-16
+
+    def test_lanczos_path_warns(self):
+        n = 300
+        kv = np.ones(n)
+        kv[0] = 1e-15
+        K = sps.diags([-kv[1:], kv + np.append(kv[1:], 0.0), -kv[1:]], [-1, 0, 1],
+                      format="lil")
+        K[0, 2] = K[2, 0] = -1e-3           # a brace: not tridiagonal
+        K[0, 0] += 1e-3
+        K[2, 2] += 1e-3
+        s = mc.Structure(sps.identity(n, format="csr"), K.tocsr())
+        with pytest.warns(mc.IllConditioningWarning, match="lanczos eigensolver"):
+            mc.modal_analysis(s, 3)
+
+    def test_well_conditioned_non_chain_does_not_warn(self):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            mc.modal_analysis(examples.ucla_math_science())
+
+
+K_FREE_CHAIN = np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
+
+
+class TestRepeatedFrequencies:
+    def test_distinct_close_frequencies_do_not_warn(self):
+        """63.245475 and 63.245534 rad/s are distinct (gap 100 000 times the
+        dense solver's accuracy): no RepeatedFrequencyWarning."""
+        w = np.array([63.245475, 63.245534])
+        s = mc.Structure(np.eye(2), np.diag(w ** 2))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            mm = mc.modal_analysis(s)
+        np.testing.assert_allclose(mm.omega, w, rtol=1e-14)
+
+    def test_distinct_close_frequencies_lanczos(self):
+        n = 400
+        w2 = np.linspace(1.0, 4.0, n)
+        w2[1] = w2[0] * (1 + 2e-6)           # omega 1e-6 apart, relative
+        K = sps.diags(w2, format="csr")
+        K = K + sps.csr_matrix(([1e-9, 1e-9, -1e-9, -1e-9], ([0, 5, 0, 5], [0, 5, 5, 0])),
+                               shape=(n, n))
+        s = mc.Structure(sps.identity(n, format="csr"), K)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            mm = mc.modal_analysis(s, 4, solver="lanczos")
+        assert mm.omega[1] / mm.omega[0] - 1 == pytest.approx(1e-6, rel=1e-3)
+
+    def test_truly_repeated_in_a_symmetric_non_chain_model(self):
+        """A ring of four masses with ground springs: cyclic symmetry gives an
+        exactly repeated pair (omega^2 = g + 2), which is warned."""
+        g = 0.5
+        K = (2 + g) * np.eye(4) - np.roll(np.eye(4), 1, axis=1) \
+            - np.roll(np.eye(4), -1, axis=1)
+        s = mc.Structure(np.eye(4), K)
+        with pytest.warns(RepeatedFrequencyWarning,
+                          match=r"modes 1 and 2 have equal or nearly equal "
+                                r"frequencies .*within the eigensolver's accuracy"):
+            mm = mc.modal_analysis(s)
+        np.testing.assert_allclose(mm.omega ** 2, [g, g + 2, g + 2, g + 4], rtol=1e-13)
+
+    def test_truly_repeated_lanczos(self):
+        n = 400
+        g = 0.5
+        ring = sps.diags([-np.ones(n - 1), np.full(n, 2 + g), -np.ones(n - 1)],
+                         [-1, 0, 1], format="lil")
+        ring[0, n - 1] = ring[n - 1, 0] = -1.0
+        s = mc.Structure(sps.identity(n, format="csr"), ring.tocsr())
+        with pytest.warns(RepeatedFrequencyWarning, match="modes 1 and 2"):
+            mc.modal_analysis(s, 5, solver="lanczos")
+
+
+class TestOverdamped:
+    def test_rayleigh_overdamped_modes_warn(self):
+        b = examples.six_story(damping=mc.rayleigh_damping(a0=0.05, a1=0.05))
+        with pytest.warns(mc.OverdampedModeWarning,
+                          match=r"mode\(s\) critically damped or overdamped .*"
+                                r"RayleighDamping.*mode 3: xi = ") as rec:
+            mm = mc.modal_analysis(b)
+        over = np.flatnonzero(mm.xi >= 1)
+        assert over.size and over[0] == 3
+        msg = str(rec[0].message)
+        assert "mode 2:" not in msg and f"{over.size} mode(s)" in msg
+
+    def test_explicit_C_overdamped_warns(self):
+        b0 = mc.shear_building(1.0, 1.0, n=3)
+        b = mc.shear_building(1.0, 1.0, n=3, damping=10.0 * b0.K)
+        with pytest.warns(mc.OverdampedModeWarning, match="explicit damping matrix C"):
+            mc.modal_analysis(b)
+
+    def test_underdamped_does_not_warn(self):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            mc.modal_analysis(examples.ucla_math_science())

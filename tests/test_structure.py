@@ -1,5 +1,7 @@
 """Tests of modalctl.structure: Structure, shear_building and actuator layouts."""
 
+import re
+
 import numpy as np
 import pytest
 import scipy.sparse as sps
@@ -275,3 +277,60 @@ class TestActuators:
             fun(3, ["a"])
         with pytest.raises(TypeError, match=rf"{name} must be a sequence of integer"):
             fun(3, [0.5])
+
+
+class TestSilentAcceptances:
+    """Inputs that were accepted (or failed deep inside scipy) and are now refused."""
+
+    @pytest.mark.parametrize("floors", [[True], [False, True], np.array([True])])
+    def test_bools_are_not_floor_indices(self, floors):
+        with pytest.raises(TypeError, match="floors must be a sequence of integer "
+                                            "indices"):
+            floor_actuators(3, floors)
+
+    def test_subnormal_mass(self):
+        with pytest.raises(ValueError, match=r"M: the mass M\[0, 0\] = 1e-320 kg is "
+                                             r"below the smallest normal float .* "
+                                             r"scale is out of range"):
+            shear_building(1e-320, 1.0, n=3)
+
+    def test_omega2_scale_out_of_range(self):
+        with pytest.raises(ValueError, match=r"K, M: the scale of the eigenvalue problem "
+                                             r"is out of range: max_i K_ii / M_ii = "
+                                             r".* = inf rad\^2/s\^2"):
+            shear_building(1e-300, 1e300, n=3)
+        with pytest.raises(ValueError, match=r"scale of the eigenvalue problem is out "
+                                             r"of range.*1e-160"):
+            Structure(np.eye(2), 1e-160 * np.eye(2))
+        # an undamped free body (K = 0) is fine, and so are realistic scales
+        Structure(np.eye(2), np.zeros((2, 2)))
+        shear_building(1e-3, 1e9, n=3)
+
+    def test_masses_not_numbers(self):
+        with pytest.raises(TypeError, match=r"masses must be a number or a 1-D array "
+                                            r"of numbers"):
+            shear_building(["a", "b"], 1)
+        with pytest.raises(TypeError, match=r"stiffnesses must be a number or a 1-D "
+                                            r"array of numbers"):
+            shear_building(1.0, ["a", "b"])
+
+    @pytest.mark.parametrize("masses,stiff,n,short", [
+        ([1.0, 1.0], [1.0, 1.0, 1.0], None, "masses has only 2 entries"),
+        ([1.0, 1.0, 1.0], [1.0, 1.0], None, "stiffnesses has only 2 entries"),
+        ([1.0, 1.0], 1.0, 3, "masses has only 2 entries but n = 3"),
+        (1.0, [1.0, 1.0, 1.0], 2, "n = 2 but stiffnesses has 3")])
+    def test_sizes_name_the_shorter_list(self, masses, stiff, n, short):
+        with pytest.raises(ValueError, match=re.escape(short)):
+            shear_building(masses, stiff, n)
+
+
+class TestStoryStiffnesses:
+    def test_tiny_base_spring_kept_for_the_eigensolver(self):
+        """K's diagonal k_0 + k_1 rounds a base spring of 1e-15 k to 1.11e-15 k:
+        shear_building keeps the story stiffnesses so that modal analysis uses
+        the spring the user gave (omega_0^2 = k_0 / 6 m to first order)."""
+        b = shear_building(1.0, [1e-15, 1.0, 1.0, 1.0, 1.0, 1.0])
+        read_back = b.K[0, 0] - 1.0
+        assert abs(read_back / 1e-15 - 1) > 0.1
+        mm = mc.modal_analysis(b, 1)
+        assert mm.omega[0] ** 2 == pytest.approx(1e-15 / 6, rel=1e-12, abs=0)
