@@ -289,7 +289,10 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
         rel = np.where(diag > 0, np.abs(off) / np.where(diag > 0, diag, 1), 0.0)
     coupling = float(rel.max()) if rel.size else 0.0
     if coupling > COUPLING_WARN:
-        i, j = np.unravel_index(int(np.argmax(rel)), rel.shape)
+        # the first pair at the maximum: a rank-one C couples every pair
+        # equally, and argmax alone would pick one by round-off
+        first = int(np.flatnonzero(rel.ravel() >= coupling * (1 - 1e-9))[0])
+        i, j = np.unravel_index(first, rel.shape)
         warnings.warn(f"damping is non-classical: Phi^T C Phi couples modes "
                       f"{i} and {j} with |c_ij| / sqrt(c_ii c_jj) = {coupling:.3g}; "
                       f"modal space control neglects this coupling "

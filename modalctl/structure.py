@@ -302,7 +302,7 @@ def _check_scale(M, K) -> None:
         q = kd / md
     i = int(np.argmax(q))
     lo, hi = OMEGA2_SCALE_RANGE
-    if q[i] != 0 and not lo <= q[i] <= hi:
+    if q[i] > 0 and not lo <= q[i] <= hi:  # q <= 0: the PSD check reports K
         raise ValueError(f"K, M: the scale of the eigenvalue problem is out of "
                          f"range: max_i K_ii / M_ii = K[{i}, {i}] / M[{i}, {i}] = "
                          f"{kd[i]:.3g} / {md[i]:.3g} = {q[i]:.3g} rad^2/s^2 "

@@ -210,6 +210,10 @@ TRIGGERS = {
     "structure-r-nan": lambda t: mc.Structure(M3, K3, r=[1.0, np.nan, 1.0]),
     "structure-names-length": lambda t: mc.Structure(M3, K3, dof_names=["a"]),
     "structure-names-str": lambda t: mc.Structure(M3, K3, dof_names="abc"),
+    "structure-too-many-ratios": lambda t: mc.Structure(
+        np.eye(2), np.diag([1.0, 2.0]), damping=mc.modal_damping([0.01, 0.02, 0.03])),
+    "structure-mass-subnormal": lambda t: mc.shear_building(1e-320, 1.0, n=3),
+    "structure-scale-range": lambda t: mc.shear_building(1e-300, 1e300, n=3),
     # damping specifications
     "modal-damping-one": lambda t: mc.modal_damping(1.0),
     "modal-damping-negative": lambda t: mc.modal_damping([0.02, -0.1]),
@@ -230,6 +234,10 @@ TRIGGERS = {
         np.eye(3), K_FREE, damping=mc.rayleigh_damping(0.02)),
     "rayleigh-negative-fit": lambda t: mc.examples.six_story(
         damping=mc.rayleigh_damping([0.05, 0.001])),
+    "rayleigh-modes-type": lambda t: mc.rayleigh_damping(0.02, modes=(0, 2.5)),
+    "rayleigh-class-missing": lambda t: mc.RayleighDamping(a0=1.0),
+    "rayleigh-class-type": lambda t: mc.RayleighDamping(a0="x"),
+    "rayleigh-class-anchors": lambda t: mc.RayleighDamping(anchors=(0, 1)),
     # shear buildings and actuator layouts
     "shear-mass-nonpositive": lambda t: mc.shear_building([1.0, -1.0], [1.0, 1.0]),
     "shear-stiffness-zero": lambda t: mc.shear_building(1.0, 0.0, n=3),
@@ -239,12 +247,14 @@ TRIGGERS = {
     "shear-sizes": lambda t: mc.shear_building([1.0, 1.0], [1.0, 1.0, 1.0]),
     "shear-actuators": lambda t: mc.shear_building(1.0, 1.0, n=3, actuators="roof"),
     "shear-damping-ratio": lambda t: mc.shear_building(1.0, 1.0, n=3, damping=0.05),
+    "shear-masses-type": lambda t: mc.shear_building(["a", "b"], 1),
     "floors-range": lambda t: mc.floor_actuators(3, [5]),
     "floors-repeated": lambda t: mc.floor_actuators(3, [0, 0]),
     "floors-empty": lambda t: mc.floor_actuators(3, []),
     "floors-non-integer": lambda t: mc.floor_actuators(3, [0.5]),
     "floors-n": lambda t: mc.floor_actuators(-1),
     "floors-n-type": lambda t: mc.floor_actuators("3"),
+    "floors-bool": lambda t: mc.floor_actuators(3, [True]),
     "stories-range": lambda t: mc.interstory_actuators(3, [3]),
     # modal analysis and plants
     "modal-not-structure": lambda t: mc.modal_analysis(np.eye(3)),
@@ -523,6 +533,13 @@ TRIGGERS = {
         mc.mimsc(mc.examples.six_story(), 1, 1e5, 1e5, 0.1)),
     "warn-damping-coupling": lambda t: mc.modal_analysis(
         mc.Structure(M3, K3, C=np.diag([1.0, 0.0, 0.0]))),
+    "warn-ill-conditioned": lambda t: mc.modal_analysis(mc.Structure(
+        np.eye(3), np.array([[1.001, -1.0, -1e-3], [-1.0, 2.0, -1.0],
+                             [-1e-3, -1.0, 1.001]]) + 1e-15 * np.diag([1.0, 0, 0]))),
+    "warn-overdamped-rayleigh": lambda t: mc.modal_analysis(mc.examples.six_story(
+        damping=mc.rayleigh_damping(a0=0.05, a1=0.05))),
+    "warn-overdamped-C": lambda t: mc.modal_analysis(mc.shear_building(
+        1.0, 1.0, n=3, damping=10.0 * mc.shear_building(1.0, 1.0, n=3).K)),
 }
 
 # Public names that take no input that can be wrong, or are result
