@@ -334,3 +334,15 @@ class TestStoryStiffnesses:
         assert abs(read_back / 1e-15 - 1) > 0.1
         mm = mc.modal_analysis(b, 1)
         assert mm.omega[0] ** 2 == pytest.approx(1e-15 / 6, rel=1e-12, abs=0)
+
+    def test_rayleigh_fit_on_a_nearly_free_non_chain_warns(self):
+        """The Rayleigh anchors use omega_0: on a non-chain model that is nearly
+        a mechanism the fit is warned about (a chain is solved accurately)."""
+        K = np.array([[1.001, -1.0, -1e-3], [-1.0, 2.0, -1.0],
+                      [-1e-3, -1.0, 1.001]]) + 1e-15 * np.diag([1.0, 0.0, 0.0])
+        with pytest.warns(mc.IllConditioningWarning, match="nearly a mechanism"):
+            Structure(np.eye(3), K, damping=mc.rayleigh_damping(0.02))
+        import warnings
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            shear_building(1.0, [1e-15, 1.0, 1.0], damping=mc.rayleigh_damping(0.02))
