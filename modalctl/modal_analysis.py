@@ -210,9 +210,10 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
     -----
     RepeatedFrequencyWarning
         When two eigenvalues omega^2 agree to within the eigensolver's
-        accuracy (mode order and shapes ambiguous): about 8 eps lambda_max
-        for the dense solver, that plus ARPACK's tolerance eps |lambda| for
-        Lanczos, 64 eps relative for a chain; distinct close frequencies
+        accuracy (mode order and shapes ambiguous): their gap is at most 4
+        times the sum of their error estimates, 8 eps lambda_max each for
+        the dense solver, that plus ARPACK's tolerance eps |lambda| for
+        Lanczos, 64 eps |lambda| for a chain. Distinct close frequencies
         (63.245475 and 63.245534 rad/s) are not warned.
     IllConditioningWarning
         When lambda_0 / lambda_max is below 1e3 eps and the model is not a
