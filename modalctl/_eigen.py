@@ -128,8 +128,13 @@ def _tridiagonal_modes(m, d, e, n_modes: int, k=None):
     a, b = d * s * s, e * s[:-1] * s[1:]          # M^-1/2 K M^-1/2
     if n_sub > n // 4:
         # Most of the spectrum: LAPACK's own vectors are as cheap.
-        lam, y = sla.eigh_tridiagonal(a, b, select="i",
-                                      select_range=(0, n_modes - 1))
+        if n_modes == n:
+            # every mode: MRRR (stemr), 8x faster than bisection plus
+            # inverse iteration at n = 2000 (orthogonal to ~1e-13 there)
+            lam, y = sla.eigh_tridiagonal(a, b)
+        else:
+            lam, y = sla.eigh_tridiagonal(a, b, select="i",
+                                          select_range=(0, n_modes - 1))
         return _chain_rayleigh(lam, y * s[:, None], m, k)
     shifts = sla.eigh_tridiagonal(a, b, select="i", select_range=(0, n_sub - 1),
                                   eigvals_only=True)
@@ -175,8 +180,10 @@ def _chain_rayleigh(lam, Z, m, k):
     """
     if k is None:
         return lam, Z
-    Dz = np.diff(Z, axis=0, prepend=0.0)
-    num = np.einsum("ij,ij,i->j", Dz, Dz, k)
+    num = np.empty(Z.shape[1])
+    for c in range(0, Z.shape[1], 256):  # bounded scratch for all n modes
+        Dz = np.diff(Z[:, c:c + 256], axis=0, prepend=0.0)
+        num[c:c + 256] = np.einsum("ij,ij,i->j", Dz, Dz, k)
     den = np.einsum("ij,ij,i->j", Z, Z, m)
     lam = num / den
     order = np.argsort(lam, kind="stable")

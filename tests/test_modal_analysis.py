@@ -407,6 +407,12 @@ class TestNearlyAMechanism:
         np.testing.assert_allclose(mm.Phi.T @ b.M @ mm.Phi, np.diag(mm.m_star),
                                    atol=1e-12 * m)
 
+    @pytest.mark.parametrize("solver", ["dense", "lanczos"])
+    def test_chain_forced_onto_another_solver_warns(self, solver):
+        b = mc.shear_building(1.0, NEAR_K + [1.0] * 4, sparse=True)
+        with pytest.warns(mc.IllConditioningWarning, match=f"the {solver} eigensolver"):
+            mc.modal_analysis(b, 2, solver=solver)
+
     def test_chains_always_take_the_tridiagonal_path(self):
         from modalctl._eigen import eigh_generalized
         for b in (examples.six_story(), mc.shear_building(1.0, 1.0, n=50),
