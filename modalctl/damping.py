@@ -67,6 +67,16 @@ class RayleighDamping:
     anchors : tuple or None
         ``((mode_i, xi_i), (mode_j, xi_j))`` when the coefficients were fitted
         to two modes' ratios; resolved into a0, a1 by `Structure`.
+
+    Raises
+    ------
+    TypeError
+        Without anchors and without both coefficients (``RayleighDamping()``,
+        ``RayleighDamping(a0=1.0)``), for a coefficient that is not a real
+        number, or for anchors that are not two (integer mode, ratio) pairs.
+    ValueError
+        For a negative or non-finite coefficient, an anchor ratio outside
+        [0, 1), or two equal anchor modes.
     """
 
     a0: float | None = None

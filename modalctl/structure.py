@@ -342,6 +342,9 @@ def floor_actuators(n: int, floors: Sequence[int] | None = None) -> np.ndarray:
     ------
     ValueError
         If a floor index is out of range or repeated.
+    TypeError
+        If `n` or a floor index is not an integer (``0.5``, or a bool:
+        ``[True]`` is not floor 1).
 
     Examples
     --------
@@ -469,7 +472,7 @@ def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
     >>> import modalctl
     >>> b = modalctl.shear_building(3.456e5, 3.405e8, n=6)
     >>> b.K[0, :2]
-    array([ 6.81e+08, -3.405e+08])
+    array([ 6.810e+08, -3.405e+08])
     """
     # Read both lists first, so a non-numeric entry is reported by name.
     m_arr = val.as_vector(masses, "masses")
