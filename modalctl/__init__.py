@@ -11,7 +11,7 @@ Data flow one way: `Structure` -> `modal_analysis` (a `ModalModel`) ->
 
 from importlib.metadata import PackageNotFoundError, version as _version
 
-from . import examples
+from . import config, examples
 from .closed_loop import closed_loop
 from .controller import ModalController
 from .damping import ModalDamping, RayleighDamping, modal_damping, rayleigh_damping
@@ -53,7 +53,7 @@ __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
     "ModalDamping", "RayleighDamping", "modal_damping", "rayleigh_damping",
     "ModalModel", "modal_analysis", "plant", "modal_plant", "identify_masses",
-    "ModalController", "imsc", "mimsc", "closed_loop", "examples",
+    "ModalController", "imsc", "mimsc", "closed_loop", "examples", "config",
     "SpilloverReport", "spillover",
     "ModalClosedLoop", "modal_closed_loop", "h2_norm",
     "GroundMotion", "band_limited_white_noise", "kanai_tajimi", "kanai_tajimi_psd",

@@ -46,16 +46,19 @@ def resolve_modes(modes, n_available: int, *, name: str = "modes") -> tuple[int,
                              f"1..{n_available}, got {modes}")
         return tuple(range(int(modes)))
     try:
-        idx = [int(k) for k in modes]
+        given = list(modes)
+        idx = [int(k) for k in given]
         # [True] would silently mean mode 1, 0.5 mode 0
-        if any(isinstance(k, (bool, np.bool_)) or int(k) != k for k in modes):
+        if any(isinstance(k, (bool, np.bool_)) or int(k) != k for k in given):
             raise TypeError
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: [np.inf]
         raise TypeError(f"{name} must be a count or a sequence of integer mode "
                         f"indices, got {modes!r}") from None
     if not idx:
         raise ValueError(f"{name} must name at least one mode")
-    bad = [k for k in idx if not 0 <= k < n_available]
+    # an integral float is shown as given (1e+300, not its 301 digits)
+    bad = [k if isinstance(g, (int, np.integer)) else float(g)
+           for k, g in zip(idx, given) if not 0 <= k < n_available]
     if bad:
         raise ValueError(f"{name}: mode index {bad[0]} is out of range 0.."
                          f"{n_available - 1}")

@@ -8,16 +8,56 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _validation as val
+from . import config
 from .controller import (ModalController, allocation_matrix, modal_model_for,
                          spillover_index)
-from .exceptions import DesignError, StabilityWarning
+from .exceptions import DesignError, SpilloverWarning, StabilityWarning
 from .modal_analysis import ModalModel
-from .modal_lqr import imsc_mode_gains, lqr_checked, mode_system
+from .modal_lqr import (_imsc_gains, check_against_closed_form, imsc_mode_gains,
+                        lqr_checked, mode_system)
 from .structure import Structure
 
 __all__ = ["imsc"]
 
 METHODS = ("closed-form", "lqr")
+# Spillover index below which a design counts as spillover-free (round-off).
+EXACT_TOL = 1e-8
+
+
+def check_real(value: Any, name: str, expect: str = "real numbers") -> None:
+    """TypeError for a bool, string or complex weight (or entry of one).
+
+    numpy would read True as 1, "2" as 2 and drop an imaginary part with at
+    most a ComplexWarning, so these are refused before any conversion.
+    """
+    stack = [value]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, (list, tuple)):
+            stack.extend(x)
+            continue
+        if isinstance(x, np.ndarray):
+            kind = x.dtype.kind
+            if kind == "O":
+                stack.extend(x.ravel().tolist())
+                continue
+            what = {"b": "booleans", "U": "strings", "S": "strings",
+                    "c": "complex values"}.get(kind)
+        elif isinstance(x, (bool, np.bool_)):
+            what = "a boolean"
+        elif isinstance(x, (str, bytes)):
+            what = "a string"
+        elif isinstance(x, (complex, np.complexfloating)):
+            what = "a complex value"
+        else:
+            what = None
+        if what:
+            try:
+                small = np.size(value) <= 6
+            except ValueError:  # a ragged nesting
+                small = False
+            shown = repr(value) if small else f"a {type(value).__name__}"
+            raise TypeError(f"{name} must be {expect}, got {what} in {shown}")
 
 
 def mode_weights(Q: Any, R: Any, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -26,6 +66,9 @@ def mode_weights(Q: Any, R: Any, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
     Q may be a 2x2 matrix or a pair (the diagonal) shared by all modes, or
     one of those per mode; R a scalar or one value per mode.
     """
+    check_real(Q, "Q", "a 2x2 matrix, a pair (its diagonal) or one of those per "
+                       "mode, of real numbers")
+    check_real(R, "R", "a real number or one per controlled mode")
     try:
         Qa = np.array(Q, dtype=float)
     except (TypeError, ValueError):
@@ -73,6 +116,11 @@ def modal_gains(mm: ModalModel, idx: tuple, Q: np.ndarray, R: np.ndarray,
                                     Q[k], np.array([[R[k]]]))
             g1[k], g2[k] = gain[0]
             worst = max(worst, res)
+    if method == "lqr":
+        w, cw = mm.omega[list(idx)], mm.two_xi_omega[list(idx)]
+        exact = [_imsc_gains(w[k], mm.xi[j], Q[k], R[k]) for k, j in enumerate(idx)]
+        check_against_closed_form("IMSC", idx, np.column_stack([w ** 2, cw]),
+                                  np.column_stack([g1, g2]), exact, ("g1", "g2"))
     return g1, g2, worst
 
 
@@ -130,6 +178,12 @@ def warn_uncontrolled(mm: ModalModel, idx: tuple, kind: str) -> None:
                   f"uncontrolled mode {j}{more} is {what} and the controller "
                   f"does not act on it; control that mode or give the "
                   f"structure damping", StabilityWarning, stacklevel=3)
+
+
+def spillover_exceeds_threshold(index: float) -> tuple[bool, float]:
+    """(warn?, threshold): the index against config "spillover_warning_index"."""
+    threshold = config.get("spillover_warning_index")
+    return index > EXACT_TOL and index > threshold, threshold
 
 
 def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
@@ -205,6 +259,7 @@ def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
         if weight is None:
             raise ValueError("allocation='weighted' needs weight= (an m x m "
                              "positive definite matrix)")
+        check_real(weight, "weight")
         W = val.check_weight(weight, "weight", mm.structure.m, definite=True)
     elif weight is not None:
         raise ValueError(f"weight is used only with allocation='weighted', not "
@@ -216,6 +271,15 @@ def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
                   R=np.array(R, dtype=float).tolist(), allocation=allocation,
                   weight=None if W is None else W.tolist(),
                   normalization=mm.normalization, modes=list(idx))
+    index = spillover_index(mm, idx, P)
+    warn, threshold = spillover_exceeds_threshold(index)
+    if warn:
+        warnings.warn(f"the IMSC allocation {allocation!r} puts force into the "
+                      f"uncontrolled modes: spillover index {index:.3g} (> "
+                      f"spillover_warning_index = {threshold:g}; ||D P - M "
+                      f"Phi_c||_M^-1 / ||M Phi_c||_M^-1); allocation='mass' "
+                      f"minimises it, actuators whose range holds every "
+                      f"controlled M phi_j remove it", SpilloverWarning,
+                      stacklevel=2)
     warn_uncontrolled(mm, idx, "IMSC")
-    return ModalController("IMSC", mm, idx, g1, g2, P, Qs, Rs, design,
-                           spillover_index(mm, idx, P), res)
+    return ModalController("IMSC", mm, idx, g1, g2, P, Qs, Rs, design, index, res)

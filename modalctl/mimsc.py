@@ -16,15 +16,14 @@ from . import _validation as val
 from .controller import (ModalController, allocation_matrix, modal_model_for,
                          spillover_index)
 from .exceptions import DesignError, SpilloverWarning
-from .imsc import METHODS, check_stable, warn_uncontrolled
+from .imsc import (EXACT_TOL, METHODS, check_real, check_stable,
+                   spillover_exceeds_threshold, warn_uncontrolled)
 from .modal_analysis import ModalModel
-from .modal_lqr import lqr_checked, mimsc_mode_gains, mode_system
+from .modal_lqr import (check_against_closed_form, lqr_checked, mimsc_mode_gains,
+                        mode_system)
 from .structure import Structure
 
 __all__ = ["mimsc"]
-
-# Spillover index below which a MIMSC design counts as spillover-free.
-EXACT_TOL = 1e-8
 
 
 def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any,
@@ -96,6 +95,11 @@ def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any
     >>> round(float(c.s[0]), 1), round(float(c.d[0]), -1)
     (8730.4, 542990.0)
     """
+    if not isinstance(strict, (bool, np.bool_)):
+        raise TypeError(f"strict must be True or False, got {strict!r}")
+    check_real(Q1, "Q1", "a real number or one per controlled mode")
+    check_real(Q2, "Q2", "a real number or one per controlled mode")
+    check_real(R1, "R1", "a real number")
     mm, idx = modal_model_for(structure, modes, normalization)
     nR = len(idx)
     q1 = val.as_vector(Q1, "Q1", length=nR)
@@ -120,19 +124,28 @@ def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any
                                     np.diag([q1[k], q2[k]]), np.array([[R1 / ms]]))
             sv[k], dv[k] = gain[0]
             worst = max(worst, res)
+    if method == "lqr":
+        sel = list(idx)
+        exact = [mimsc_mode_gains(mm.m_star[j], mm.k_star[j], mm.c_star[j], q1[k],
+                                  q2[k], R1) for k, j in enumerate(idx)]
+        check_against_closed_form("MIMSC", idx, np.column_stack(
+            [mm.k_star[sel], mm.c_star[sel]]), np.column_stack([sv, dv]), exact,
+            ("s", "d"))
     mstar = mm.m_star[list(idx)]
     g1, g2 = sv / mstar, dv / mstar
     check_stable(mm, idx, g1, g2, "MIMSC")
     P = allocation_matrix(mm, idx, "mass")
     index = spillover_index(mm, idx, P)
-    if index > EXACT_TOL:
-        msg = (f"MIMSC cannot eliminate spillover with this actuator layout "
-               f"(every controlled M phi_j must lie in the range of D); the "
-               f"least-squares design leaves a spillover index of {index:.3g} "
-               f"(||D P - M Phi_c||_M^-1 / ||M Phi_c||_M^-1)")
-        if strict:
-            raise DesignError(msg)
-        warnings.warn(msg, SpilloverWarning, stacklevel=2)
+    msg = (f"MIMSC cannot eliminate spillover with this actuator layout "
+           f"(every controlled M phi_j must lie in the range of D); the "
+           f"least-squares design leaves a spillover index of {index:.3g} "
+           f"(||D P - M Phi_c||_M^-1 / ||M Phi_c||_M^-1)")
+    warn, threshold = spillover_exceeds_threshold(index)
+    if strict and index > EXACT_TOL:
+        raise DesignError(msg)
+    if warn:
+        warnings.warn(f"{msg}, above spillover_warning_index = {threshold:g}",
+                      SpilloverWarning, stacklevel=2)
     Qs = np.stack([np.diag([a, b]) for a, b in zip(q1, q2)])
     design = dict(method=method, Q1=q1.tolist(), Q2=q2.tolist(), R1=R1,
                   allocation="mass", normalization=mm.normalization,

@@ -9,21 +9,23 @@ the Riccati residual, so every design can be computed both ways.
 
 from __future__ import annotations
 
-import warnings
-
-import control as ct
 import numpy as np
 import scipy.linalg as sla
 
+from . import _pycontrol
 from .exceptions import DesignError
 
 __all__ = ["imsc_mode_gains", "mimsc_mode_gains", "lqr_checked",
-           "mode_system", "RICCATI_RTOL"]
+           "mode_system", "check_against_closed_form", "RICCATI_RTOL",
+           "CLOSED_FORM_RTOL"]
 
 # Relative Riccati residual above which a control.lqr solution is not trusted.
 RICCATI_RTOL = 1e-9
 # Residual at which a solution is accurate to round-off (no other solver tried).
 ROUNDOFF_RTOL = 1e-13
+# Agreement required between a control.lqr gain and the closed form, relative
+# to the closed-loop coefficient the gain adds to (omega^2 + g1, 2 xi omega + g2).
+CLOSED_FORM_RTOL = 1e-6
 
 
 def mode_system(omega: float, xi: float) -> np.ndarray:
@@ -79,6 +81,17 @@ def imsc_mode_gains(omega: float, xi: float, Q: np.ndarray, R: float) -> tuple[f
     if Q[0, 1] != 0 or Q[1, 0] != 0:
         raise ValueError("the closed form of Eqs. (19)-(22) needs a diagonal Q; "
                          "use method='lqr' for a general Q")
+    return _imsc_gains(omega, xi, Q, R)
+
+
+def _imsc_gains(omega: float, xi: float, Q: np.ndarray, R: float) -> tuple[float, float]:
+    """(g1, g2) of Eqs. (19)-(22) for any symmetric Q; its Q12 plays no part.
+
+    The (1,1) and (2,2) entries of the mode's Riccati equation do not
+    contain Q12 (the cost of 2 Q12 q q' is Q12 q(0)^2, a constant), so
+    this is also the exact gain for a non-diagonal Q: the reference that
+    method="lqr" is checked against.
+    """
     g1 = _sqrt_minus(omega ** 2, Q[0, 0] / R)
     g2 = _sqrt_minus(2.0 * xi * omega, 2.0 * g1 + Q[1, 1] / R)
     return g1, g2
@@ -117,6 +130,71 @@ def mimsc_mode_gains(m_star: float, k_star: float, c_star: float, Q1: float,
     L = 2.0 * R1 * s + Q2
     d = _sqrt_minus(c_star, L * m_star / R1)
     return s, d
+
+
+def check_against_closed_form(kind: str, modes, plant: np.ndarray,
+                              lqr_gains: np.ndarray, exact: np.ndarray,
+                              names: tuple[str, str], *,
+                              rtol: float = CLOSED_FORM_RTOL) -> None:
+    """Raise DesignError where a control.lqr gain differs from the closed form.
+
+    A small Riccati residual does not make the gain right: on badly scaled
+    weights slycot and scipy can return a solution whose residual passes
+    and whose gain is wrong, even in sign. Each gain is compared with the
+    cancellation-free closed form relative to the closed-loop coefficient
+    it adds to: g1 against omega^2 + g1 and g2 against 2 xi omega + g2 (for
+    MIMSC s against k* + s, d against c* + d), the quantities that set the
+    closed-loop poles and that any Riccati solver can deliver to round-off
+    (a gain far smaller than the plant's own coefficient is known only
+    relative to that coefficient).
+
+    Parameters
+    ----------
+    kind : str
+        ``"IMSC"`` or ``"MIMSC"``, for the message.
+    modes : sequence of int
+        Zero-based indices of the controlled modes.
+    plant : (R, 2) ndarray
+        Each mode's open-loop coefficients the gains add to
+        (omega^2, 2 xi omega in 1/s^2, 1/s, or k*, c* in N/m, N s/m).
+    lqr_gains, exact : (R, 2) ndarray
+        control.lqr's gains and the closed form's, in the units of `plant`.
+    names : (str, str)
+        The gains' names (``("g1", "g2")`` or ``("s", "d")``).
+    rtol : float, optional
+        Relative tolerance (default `CLOSED_FORM_RTOL` = 1e-6).
+
+    Raises
+    ------
+    DesignError
+        Naming the mode with the largest disagreement, both values and
+        ``method="closed-form"``.
+    """
+    lqr_gains, exact = np.asarray(lqr_gains, float), np.asarray(exact, float)
+    scale = np.abs(np.asarray(plant, float) + exact)
+    diff = np.abs(lqr_gains - exact)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(diff == 0, 0.0, diff / scale)
+    rel = np.where(np.isnan(rel), np.inf, rel)
+    # an overflowing closed form is reported by the stability check instead
+    rel[~np.isfinite(exact)] = 0.0
+    if not np.any(rel > rtol):
+        return
+    k, i = np.unravel_index(int(np.argmax(rel)), rel.shape)
+    others = int(np.count_nonzero(np.any(rel > rtol, axis=1))) - 1
+    more = f" (and {others} more mode{'s' if others > 1 else ''})" if others else ""
+    raise DesignError(
+        f"{kind} method='lqr': control.lqr returned an inaccurate Riccati "
+        f"solution for controlled mode {int(modes[k])}{more}: {names[i]} = "
+        f"{lqr_gains[k, i]:.10g} where the closed form gives {exact[k, i]:.10g} "
+        f"(difference {rel[k, i]:.2g} of {_COEFFICIENT[names[i]]}, tolerance "
+        f"{rtol:g}); the weights are too badly scaled for the Riccati solver, "
+        f"use method='closed-form'")
+
+
+# The closed-loop coefficient each gain adds to, for messages.
+_COEFFICIENT = {"g1": "omega^2 + g1", "g2": "2 xi omega + g2", "s": "k* + s",
+                "d": "c* + d"}
 
 
 def lqr_checked(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
@@ -178,9 +256,7 @@ def _care(A, B, Q, R, method, balance):
         Ti = np.linalg.inv(T)
         Py = _care(Ti @ A @ T, Ti @ B, T @ Q @ T, R, method, False)
         return Ti.T @ Py @ Ti
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        _, P, _ = ct.lqr(A, B, Q, R, method=method)
+    _, P, _ = _pycontrol.lqr(A, B, Q, R, method=method)
     P = np.asarray(P)
     return 0.5 * (P + P.T)
 

@@ -1,5 +1,9 @@
 """Tests of modalctl.modal_lqr: the paper's closed-form gains against control.lqr."""
 
+import importlib
+import re
+import warnings
+
 import control as ct
 import numpy as np
 import pytest
@@ -7,7 +11,8 @@ import pytest
 import modalctl as mc
 from modalctl import examples
 from modalctl.exceptions import DesignError
-from modalctl.modal_lqr import (RICCATI_RTOL, _residual, imsc_mode_gains, lqr_checked,
+from modalctl.modal_lqr import (CLOSED_FORM_RTOL, RICCATI_RTOL, _residual,
+                                check_against_closed_form, imsc_mode_gains, lqr_checked,
                                 mimsc_mode_gains, mode_system)
 
 B1 = np.array([[0.0], [1.0]])
@@ -192,3 +197,119 @@ class TestLqrChecked:
         A = np.array([[1.0, 0.0], [0.0, -1.0]])
         with pytest.raises(DesignError, match="inaccurate Riccati solution"):
             lqr_checked(A, B1, np.eye(2), np.array([[1.0]]))
+
+
+# ---------------------------------------------------------------------------
+# method="lqr" is checked against the closed form, not only by its residual
+
+# Issue 10's badly scaled 6-floor building (kg, N/m), undamped.
+BAD_MASSES = [1.122, 0.3451, 1e7, 1.1405e5, 1.0, 5.5824e5]
+BAD_STIFFNESSES = [1.0, 1.0, 1.3772e5, 1.4197e6, 3.5580e6, 1.3562e-3]
+BAD_MODES, BAD_Q, BAD_R = [0, 1, 2, 4], [1.0, 1e12], 5.284e-9
+
+
+def bad_building():
+    return mc.shear_building(BAD_MASSES, BAD_STIFFNESSES)
+
+
+def bad_design(method):
+    with warnings.catch_warnings():  # modes 3 and 5: undamped, uncontrolled
+        warnings.simplefilter("ignore", mc.StabilityWarning)
+        return mc.imsc(bad_building(), BAD_MODES, Q=BAD_Q, R=BAD_R, method=method)
+
+
+class TestLqrAgainstClosedForm:
+    def test_closed_form_exact_on_badly_scaled_weights(self):
+        """g1 = (Q11/R) / (w^2 + sqrt(w^4 + Q11/R)) holds to round-off (40-digit reference)."""
+        from decimal import Decimal, getcontext
+        getcontext().prec = 40
+        c = bad_design("closed-form")
+        mm = c.modal_model
+        x1, x2 = Decimal(BAD_Q[0]) / Decimal(BAD_R), Decimal(BAD_Q[1]) / Decimal(BAD_R)
+        for k, j in enumerate(c.modes):
+            w2 = Decimal(float(mm.omega[j])) ** 2
+            g1 = (w2 * w2 + x1).sqrt() - w2
+            g2 = (2 * g1 + x2).sqrt()  # xi = 0
+            assert c.g1[k] == pytest.approx(float(g1), rel=1e-13), f"mode {j}"
+            assert c.g2[k] == pytest.approx(float(g2), rel=1e-13), f"mode {j}"
+        assert c.g1[3] == pytest.approx(237.0407, abs=1e-4)  # mode 4
+
+    def test_badly_scaled_lqr_is_right_or_refused(self):
+        """control.lqr gave g1 = -331727 for mode 4 (exact 237.04) with a passing
+        residual; the result now agrees with the closed form or is refused."""
+        cf = bad_design("closed-form")
+        try:
+            lq = bad_design("lqr")
+        except DesignError as err:
+            msg = str(err)
+            assert re.search(r"controlled mode [0-9]", msg), msg
+            assert "method='closed-form'" in msg and "closed form gives" in msg, msg
+        else:  # a platform whose solvers get it right
+            w2 = cf.modal_model.omega[list(cf.modes)] ** 2
+            np.testing.assert_allclose(w2 + lq.g1, w2 + cf.g1, rtol=CLOSED_FORM_RTOL)
+            np.testing.assert_allclose(lq.g2, cf.g2, rtol=CLOSED_FORM_RTOL)
+
+    @staticmethod
+    def _corrupt(monkeypatch, module, call, factor):
+        """Make the `call`-th lqr_checked call of `module` return its gain x factor."""
+        real, calls = module.lqr_checked, []
+
+        def fake(*args, **kwargs):
+            K, res = real(*args, **kwargs)
+            calls.append(None)
+            return (K * factor if len(calls) == call else K), res
+
+        monkeypatch.setattr(module, "lqr_checked", fake)
+
+    def test_imsc_disagreement_names_mode_and_values(self, monkeypatch):
+        imsc_module = importlib.import_module("modalctl.imsc")
+        b = examples.six_story()
+        cf = mc.imsc(b, [0, 3], [57.2, 1.0], 2.0)
+        self._corrupt(monkeypatch, imsc_module, 2, 1 + 1e-4)  # second mode: 3
+        with pytest.raises(DesignError) as info:
+            mc.imsc(b, [0, 3], [57.2, 1.0], 2.0, method="lqr")
+        msg = str(info.value)
+        assert "controlled mode 3:" in msg, msg
+        assert "method='closed-form'" in msg
+        w2 = cf.modal_model.omega[3] ** 2
+        rel_g1 = cf.g1[1] * 1e-4 / (w2 + cf.g1[1])
+        rel_g2 = cf.g2[1] * 1e-4 / (cf.modal_model.two_xi_omega[3] + cf.g2[1])
+        name = "g1" if rel_g1 > rel_g2 else "g2"
+        exact = getattr(cf, name)[1]
+        assert f"{name} = {exact * (1 + 1e-4):.10g} where the closed form gives " \
+               f"{exact:.10g}" in msg, msg
+
+    def test_imsc_agreement_within_tolerance_passes(self, monkeypatch):
+        imsc_module = importlib.import_module("modalctl.imsc")
+        b = examples.six_story()
+        self._corrupt(monkeypatch, imsc_module, 1, 1 + 1e-8)
+        c = mc.imsc(b, [0, 3], [57.2, 1.0], 2.0, method="lqr")
+        assert c.design["method"] == "lqr"
+
+    def test_mimsc_disagreement_is_refused(self, monkeypatch):
+        mimsc_module = importlib.import_module("modalctl.mimsc")
+        b = examples.six_story()
+        self._corrupt(monkeypatch, mimsc_module, 1, -1.0)  # a wrong sign
+        with pytest.raises(DesignError, match=r"MIMSC method='lqr'.*controlled mode 0: "
+                                              r"[sd] = -.* where the closed form gives "
+                                              r".*method='closed-form'"):
+            mc.mimsc(b, 2, 1e5, 1e5, 0.1, method="lqr")
+
+    def test_non_diagonal_Q_gain_ignores_Q12(self, six):
+        """The cost of 2 Q12 q q' is the constant Q12 q(0)^2: the gain of any
+        symmetric Q is the closed form of its diagonal (what lqr is checked against)."""
+        w, xi = six.omega[0], six.xi[0]
+        Q = np.array([[57.2, 3.0], [3.0, 1.0]])
+        K = riccati_gain(mode_system(w, xi), B1, Q, np.array([[2.0]]))
+        np.testing.assert_allclose(K[0], imsc_mode_gains(w, xi, np.diag(np.diag(Q)), 2.0),
+                                   rtol=1e-10)
+
+    def test_tiny_gain_is_judged_against_the_closed_loop_coefficient(self):
+        """g1 << w^2 is known only relative to w^2 + g1 from any Riccati solver."""
+        plant = np.array([[1e6, 40.0]])
+        exact = np.array([[5e-7, 2.0]])
+        check_against_closed_form("IMSC", [0], plant, exact * [1.001, 1.0], exact,
+                                  ("g1", "g2"))
+        with pytest.raises(DesignError, match="controlled mode 0: g1 = nan"):
+            check_against_closed_form("IMSC", [0], plant, [[np.nan, 2.0]], exact,
+                                      ("g1", "g2"))

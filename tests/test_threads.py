@@ -1,0 +1,120 @@
+"""Designs in threads leave the process-wide warning filters as they were.
+
+`warnings.catch_warnings` saves and restores the global `warnings.filters`;
+python-control's Riccati solvers use it internally, so concurrent designs
+with ``method="lqr"`` used to leave a permanent "ignore" filter behind and
+later warnings were lost. modalctl serialises those calls through one lock
+(`modalctl._pycontrol.CONTROL_LOCK`) and never uses catch_warnings itself.
+"""
+
+from __future__ import annotations
+
+import ast
+import sys
+import threading
+import warnings
+from pathlib import Path
+
+import pytest
+
+import modalctl as mc
+from modalctl import _pycontrol
+
+N_THREADS = 8
+N_DESIGNS = 4
+
+
+def _design_in_threads(target) -> list[BaseException]:
+    errors: list[BaseException] = []
+    barrier = threading.Barrier(N_THREADS)
+
+    def work():
+        try:
+            barrier.wait()
+            for _ in range(N_DESIGNS):
+                target()
+        except BaseException as exc:  # reported by the main thread
+            errors.append(exc)
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-5)  # switch threads as often as possible
+    try:
+        threads = [threading.Thread(target=work) for _ in range(N_THREADS)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(old)
+    return errors
+
+
+def test_threaded_lqr_designs_keep_warning_filters():
+    b = mc.examples.six_story()
+    mm = mc.modal_analysis(b)
+    before = list(warnings.filters)
+    errors = _design_in_threads(
+        lambda: mc.imsc(mm, 6, [57.2, 1.0], 2.0, method="lqr"))
+    assert not errors, errors[0]
+    assert warnings.filters == before
+    # a SpilloverWarning still reaches the user under the filters in force
+    # (record=True keeps the current filters; pytest.warns would reset them)
+    two = mc.examples.six_story(actuators=[0, 5])
+    with warnings.catch_warnings(record=True) as caught:
+        mc.mimsc(two, 1, 1.0, 1.0, 0.1)
+    assert any(issubclass(w.category, mc.SpilloverWarning) for w in caught)
+
+
+def test_lqr_goes_through_the_lock(monkeypatch):
+    """The lqr wrapper holds CONTROL_LOCK while control.lqr runs."""
+    held = []
+    real = _pycontrol.ct.lqr
+
+    def spy(*args, **kwargs):
+        # an RLock owned by this thread can be re-acquired without blocking;
+        # another thread's would make acquire(blocking=False) fail
+        held.append(_pycontrol.CONTROL_LOCK._is_owned())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(_pycontrol.ct, "lqr", spy)
+    mc.imsc(mc.examples.six_story(), 2, [57.2, 1.0], 2.0, method="lqr")
+    mc.mimsc(mc.examples.six_story(), 2, 1e5, 1e5, 0.1, method="lqr")
+    assert held and all(held)
+
+
+FILTER_CALLS = {"catch_warnings", "simplefilter", "filterwarnings", "resetwarnings"}
+RISKY = {"lqr", "dlqr", "lqe", "dlqe", "care", "dare", "lyap", "dlyap"}
+
+
+def _package_files():
+    root = Path(mc.__file__).parent
+    return sorted(root.glob("*.py"))
+
+
+# The design layer; the other modules are checked by their own tests.
+DESIGN_FILES = ("_pycontrol.py", "config.py", "modal_lqr.py", "imsc.py",
+                "mimsc.py", "controller.py", "spillover.py")
+
+
+@pytest.mark.parametrize("name", DESIGN_FILES)
+def test_design_layer_never_touches_warning_filters(name):
+    """No design module calls catch_warnings / simplefilter / filterwarnings."""
+    path = Path(mc.__file__).parent / name
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found = [node.lineno for node in ast.walk(tree)
+             if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+             and node.value.id == "warnings" and node.attr in FILTER_CALLS]
+    assert not found, f"{name} touches the warning filters at lines {found}"
+
+
+@pytest.mark.parametrize("path", _package_files(), ids=lambda p: p.name)
+def test_riccati_solvers_only_through_the_wrappers(path):
+    """control.lqr and friends are called only in modalctl/_pycontrol.py."""
+    if path.name == "_pycontrol.py":
+        return
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found = [node.lineno for node in ast.walk(tree)
+             if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+             and node.value.id in ("ct", "control") and node.attr in RISKY]
+    assert not found, (f"{path.name} calls a python-control solver that uses "
+                       f"catch_warnings at lines {found}: use modalctl._pycontrol")
