@@ -183,6 +183,8 @@ def spillover_index(mm: ModalModel, idx: tuple, P: np.ndarray) -> float:
     mode, including modes not computed, without needing them.
     """
     s = mm.structure
+    if len(idx) == s.n:  # every mode controlled: no mode to spill into
+        return 0.0
     phi = mm.Phi[:, list(idx)]
     target = np.asarray(s.M @ phi)
     err = s.D @ P - target
@@ -339,21 +341,26 @@ class ModalController:
         return save_controller(self, path)
 
     def table(self) -> list[dict]:
-        """One dict per controlled mode: mode, omega, xi open / closed loop, gains."""
+        """One dict per controlled mode: mode, omega, xi open / closed loop, gains.
+
+        ``mode`` is the zero-based index the API takes (mode 0 is the
+        paper's "mode 1"); the values are plain Python floats.
+        """
         mm = self.modal_model
         rows = []
         for k, j in enumerate(self.modes):
-            row = dict(mode=j + 1, omega=mm.omega[j], xi=mm.xi[j],
-                       omega_cl=self.closed_loop_omega[k],
-                       xi_cl=self.closed_loop_xi[k], g1=self.g1[k], g2=self.g2[k])
+            row = dict(mode=int(j), omega=float(mm.omega[j]), xi=float(mm.xi[j]),
+                       omega_cl=float(self.closed_loop_omega[k]),
+                       xi_cl=float(self.closed_loop_xi[k]), g1=float(self.g1[k]),
+                       g2=float(self.g2[k]))
             if self.s is not None:
-                row.update(s=self.s[k], d=self.d[k])
+                row.update(s=float(self.s[k]), d=float(self.d[k]))
             rows.append(row)
         return rows
 
     def __repr__(self) -> str:
         st = self.structure
-        head = (f"ModalController({self.kind}, modes {[j + 1 for j in self.modes]} "
+        head = (f"ModalController({self.kind}, modes {[int(j) for j in self.modes]} "
                 f"of {st.n}, m={st.m} actuators, "
                 f"{self.design.get('method', '')}, normalization="
                 f"{self.modal_model.normalization!r}, spillover index "

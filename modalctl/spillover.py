@@ -95,20 +95,23 @@ class SpilloverReport:
         return out
 
     def rows(self) -> list[dict]:
-        """One dict per uncontrolled mode (1-based ``mode``)."""
+        """One dict per uncontrolled mode: its zero-based ``mode`` index and plain floats."""
         ch = self.change_pct
-        return [dict(mode=i + 1, lam=self.lam[k].tolist(),
-                     var_q_without=self.var_q["without"][k],
-                     var_q_with=self.var_q["with"][k], change_q=ch["q"][k],
-                     var_dq_without=self.var_dq["without"][k],
-                     var_dq_with=self.var_dq["with"][k], change_dq=ch["dq"][k],
-                     var_ddq_without=self.var_ddq["without"][k],
-                     var_ddq_with=self.var_ddq["with"][k], change_ddq=ch["ddq"][k])
+        return [dict(mode=int(i), lam=self.lam[k].tolist(),
+                     var_q_without=float(self.var_q["without"][k]),
+                     var_q_with=float(self.var_q["with"][k]),
+                     change_q=float(ch["q"][k]),
+                     var_dq_without=float(self.var_dq["without"][k]),
+                     var_dq_with=float(self.var_dq["with"][k]),
+                     change_dq=float(ch["dq"][k]),
+                     var_ddq_without=float(self.var_ddq["without"][k]),
+                     var_ddq_with=float(self.var_ddq["with"][k]),
+                     change_ddq=float(ch["ddq"][k]))
                 for k, i in enumerate(self.uncontrolled)]
 
     def __repr__(self) -> str:
         lines = [f"SpilloverReport({self.kind}, controlled modes "
-                 f"{[j + 1 for j in self.controlled]}, ||HrG1||/||HcG1|| = "
+                 f"{[int(j) for j in self.controlled]}, ||HrG1||/||HcG1|| = "
                  f"{self.relative_G1:.3g}, ||HrG2||/||HcG2|| = "
                  f"{self.relative_G2:.3g}, index {self.spillover_index:.3g}, "
                  f"S0 = {self.S0:g} m^2/s^3)",
@@ -155,9 +158,14 @@ def _evaluation_modal_model(structure: Structure, controller: ModalController,
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
         raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
     top = max(controller.modes) + 1
-    if not top < n_modes <= structure.n:
-        raise ValueError(f"n_modes must be in {top + 1}..{structure.n} (more than "
-                         f"the highest controlled mode, {top - 1}), got {n_modes}")
+    # every controlled mode, and an uncontrolled one unless there is none
+    # (R = n: the report is empty) or one lies below the highest controlled
+    every = len(controller.modes) == structure.n
+    low = top if every or len(controller.modes) < top else top + 1
+    if not low <= n_modes <= structure.n:
+        raise ValueError(f"n_modes must be in {low}..{structure.n} (the controlled "
+                         f"modes, up to mode {top - 1}, and an uncontrolled "
+                         f"one), got {n_modes}")
     mm = controller.modal_model
     if mm.structure is structure and mm.n_modes == n_modes:
         return mm
@@ -236,8 +244,12 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
         the paper's band).
     n_modes : int, optional
         Number N of modes the report covers (default all n up to 2000 DOFs,
-        else the first 200). The spillover matrices and variances are those
-        of modes R..N-1; `spillover_index` always covers every mode.
+        else the first 200); it must cover every controlled mode and at
+        least one uncontrolled mode. The spillover matrices and variances
+        are those of the uncontrolled modes among the first N;
+        `spillover_index` always covers every mode. A design that controls
+        every mode (R = n) gets an empty report: no uncontrolled mode,
+        relative spillover and spillover index 0.
 
     Returns
     -------
@@ -310,6 +322,11 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
     N = mm.n_modes
     design_case = _is_design_case(mm, controller, filter_coupling(mm, controller))
     for key, opts in cases.items():
+        if not unc:  # every mode is controlled: nothing spills over
+            q = dq = ddq = np.zeros(0)
+            var_q[key], var_dq[key] = q.copy(), dq.copy()
+            psd_q[key], psd_dq[key], var_ddq[key] = q.copy(), dq.copy(), ddq.copy()
+            continue
         A, B = modal_closed_loop_matrices(mm, controller, **opts)
         eig = np.linalg.eigvals(A)
         if np.max(eig.real) >= 0:

@@ -12,6 +12,7 @@ the table and the code cannot drift apart; and every public function of
 from __future__ import annotations
 
 import builtins
+import importlib
 import inspect
 import re
 import warnings
@@ -166,6 +167,21 @@ def lqr_sys(inputs):
                  np.zeros((1, len(inputs))), inputs=inputs, outputs=["z[0]"])
 
 
+def lqr_disagrees():
+    """method='lqr' with control.lqr's gain of the second mode 1e-4 off."""
+    from unittest import mock
+    imsc_module = importlib.import_module("modalctl.imsc")
+    real, calls = imsc_module.lqr_checked, []
+
+    def off(*args, **kwargs):
+        K, res = real(*args, **kwargs)
+        calls.append(None)
+        return (K * (1 + 1e-4) if len(calls) == 2 else K), res
+
+    with mock.patch.object(imsc_module, "lqr_checked", off):
+        mc.imsc(six(), 2, [57.2, 1.0], 2.0, method="lqr")
+
+
 def gm():
     return mc.GroundMotion(0.01, np.zeros(11))
 
@@ -263,10 +279,12 @@ TRIGGERS = {
     "modes-repeated": lambda t: mc.imsc(six(), [0, 0], [1.0, 1.0], 1.0),
     "modes-count": lambda t: mc.imsc(six(), 7, [1.0, 1.0], 1.0),
     "modes-type": lambda t: mc.imsc(six(), [0.5], [1.0, 1.0], 1.0),
+    "modes-inf": lambda t: mc.imsc(six(), [np.inf], [1.0, 1.0], 1.0),
     "modes-empty": lambda t: mc.mimsc(six(), [], 1.0, 1.0, 0.1),
     # IMSC weights and options
     "imsc-Q-shape": lambda t: mc.imsc(six(), 1, [1.0, 1.0, 1.0], 1.0),
     "imsc-Q-type": lambda t: mc.imsc(six(), 1, "diag", 1.0),
+    "imsc-Q-complex": lambda t: mc.imsc(six(), 1, np.array([1.0 + 0j, 1.0]), 1.0),
     "imsc-Q-not-symmetric": lambda t: mc.imsc(six(), 1, [[1.0, 1.0], [0.0, 1.0]], 1.0,
                                               method="lqr"),
     "imsc-Q-ambiguous": lambda t: mc.imsc(six(), 2, [[5.0, 1.0], [3.0, 1.0]], 2.0),
@@ -276,6 +294,8 @@ TRIGGERS = {
     "imsc-Q-offdiagonal": lambda t: mc.imsc(six(), 1, [[2.0, 1.0], [1.0, 2.0]], 1.0),
     "imsc-R-nonpositive": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 0.0),
     "imsc-R-inf": lambda t: mc.imsc(six(), 1, [1.0, 1.0], np.inf),
+    "imsc-R-type": lambda t: mc.imsc(six(), 1, [1.0, 1.0], "2"),
+    "imsc-R-bool": lambda t: mc.imsc(six(), 1, [1.0, 1.0], True),
     "imsc-R-length": lambda t: mc.imsc(six(), 2, [1.0, 1.0], [1.0, 1.0, 1.0]),
     "imsc-method": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 1.0, method="care"),
     "imsc-allocation": lambda t: mc.imsc(six(), 1, [1.0, 1.0], 1.0, allocation="lsq"),
@@ -306,10 +326,14 @@ TRIGGERS = {
         mc.Structure(np.eye(2), [[1.0, -1.0], [-1.0, 1.0]]), 1, [0.0, 1.0], 1.0,
         method="lqr"),
     "design-gain-overflow": lambda t: mc.imsc(six(), 1, [1e300, 1e300], 1e-300),
+    "design-lqr-inaccurate": lambda t: lqr_disagrees(),
     "mimsc-marginally-stable": lambda t: mc.mimsc(undamped3(), 1, 0.0, 0.0, 0.1),
     # MIMSC weights and options
     "mimsc-Q-negative": lambda t: mc.mimsc(six(), 1, -1.0, 1.0, 0.1),
     "mimsc-Q-length": lambda t: mc.mimsc(six(), 2, [1.0, 2.0, 3.0], 1.0, 0.1),
+    "mimsc-Q-complex": lambda t: mc.mimsc(six(), 1, 1.0, np.array([1.0 + 0j]), 0.1),
+    "mimsc-R1-bool": lambda t: mc.mimsc(six(), 1, 1.0, 1.0, True),
+    "mimsc-strict-type": lambda t: mc.mimsc(six(), 1, 1.0, 1.0, 0.1, strict="yes"),
     "mimsc-Q-nan": lambda t: mc.mimsc(six(), 1, 1.0, np.nan, 0.1),
     "mimsc-R1-nonpositive": lambda t: mc.mimsc(six(), 1, 1.0, 1.0, 0.0),
     "mimsc-R1-type": lambda t: mc.mimsc(six(), 1, 1.0, 1.0, [0.1, 0.2]),
@@ -363,6 +387,13 @@ TRIGGERS = {
     "spillover-S0": lambda t: mc.spillover(six(), ctrl6(), -1.0),
     "spillover-f-max": lambda t: mc.spillover(six(), ctrl6(), f_max=0.0),
     "spillover-n-modes": lambda t: mc.spillover(six(), ctrl6(), n_modes=1),
+    # configuration
+    "config-key-unknown": lambda t: mc.config.override(spillover_warning=1.0).__enter__(),
+    "config-defaults-unknown": lambda t: mc.config.defaults["x"],
+    "config-defaults-delete": lambda t: mc.config.defaults.__delitem__(
+        "spillover_warning_index"),
+    "config-value-type": lambda t: mc.config.override(spillover_warning_index="1").__enter__(),
+    "config-value-range": lambda t: mc.config.override(spillover_warning_index=-1).__enter__(),
     "spillover-n-modes-type": lambda t: mc.spillover(six(), ctrl6(), n_modes=2.5),
     "spillover-controller": lambda t: mc.spillover(six(), None),
     "spillover-mismatch": lambda t: mc.spillover(undamped3(), ctrl6()),
@@ -515,6 +546,9 @@ TRIGGERS = {
                      damping=mc.rayleigh_damping(a0=0.0, a1=0.01)), [1], 1.0, 1.0, 1.0),
     "warn-spillover": lambda t: mc.mimsc(mc.examples.six_story(actuators=[0, 5]), 1,
                                          1.0, 1.0, 0.1),
+    "warn-spillover-imsc": lambda t: mc.imsc(
+        mc.examples.six_story(actuators=mc.interstory_actuators(6, [0, 1, 2])), 3,
+        [57.2, 1.0], 2.0),
     "warn-repeated-frequencies": lambda t: mc.modal_analysis(
         mc.Structure(np.eye(2), np.eye(2))),
     "warn-closed-loop-unstable": lambda t: mc.closed_loop(
