@@ -121,6 +121,8 @@ class SpilloverReport:
             lines.append(f" {r['mode']:4d} {r['var_q_without']:15.6g} "
                          f"{r['var_q_with']:14.6g} {r['change_q']:10.4g} "
                          f"{r['change_dq']:17.4g} {r['change_ddq']:17.4g}")
+        if not self.uncontrolled:
+            lines.append(" (every mode is controlled: no spillover)")
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:

@@ -58,7 +58,76 @@ class TestExample1:
             np.roots([1.0, mm.two_xi_omega[0] + c.g2[0], mm.omega[0] ** 2 + c.g1[0]])),
             rtol=1e-12)
         assert "IMSC" in repr(c) and "<table>" in c._repr_html_()
-        assert c.table()[0]["mode"] == 1
+        assert c.table()[0]["mode"] == 0
+
+
+class TestTablesAndReprs:
+    def test_zero_based_indices_and_plain_floats(self, six):
+        """Reprs and tables print the indices the API takes: modes (0, 1, 2)."""
+        c = mc.imsc(six, 3, Q_EX1, R_EX1)
+        assert c.modes == (0, 1, 2)
+        text = repr(c)
+        assert "modes [0, 1, 2] of 6" in text, text
+        assert [r["mode"] for r in c.table()] == [0, 1, 2]
+        first_column = [line.split()[0] for line in text.splitlines()[2:]]
+        assert first_column == ["0", "1", "2"]
+        html = c._repr_html_()
+        assert "<tr><td>0</td>" in html and "<tr><td>3</td>" not in html
+        for row in c.table():
+            for key, value in row.items():
+                assert type(value) is (int if key == "mode" else float), (key, type(value))
+        assert "np.float64" not in str(c.table())
+        # a subset keeps its own indices
+        sub = mc.imsc(six, [1, 4], Q_EX1, R_EX1)
+        assert "modes [1, 4] of 6" in repr(sub)
+        assert [r["mode"] for r in sub.table()] == [1, 4]
+
+    def test_mimsc_table(self, six):
+        c = mc.mimsc(six, [0, 2], 1e5, 1e5, 0.1)
+        assert "modes [0, 2] of 6" in repr(c)
+        rows = c.table()
+        assert [r["mode"] for r in rows] == [0, 2]
+        assert type(rows[0]["s"]) is float and type(rows[0]["d"]) is float
+        assert "np.float64" not in str(rows)
+
+
+class TestSpilloverWarning:
+    """One threshold, config key spillover_warning_index, for IMSC and MIMSC."""
+
+    def interstory(self, stories=(0, 1, 2)):
+        return examples.six_story(actuators=mc.interstory_actuators(6, list(stories)))
+
+    def test_imsc_warns_above_the_threshold(self):
+        b = self.interstory()
+        with pytest.warns(mc.SpilloverWarning,
+                          match=r"IMSC allocation 'pinv' .*spillover index 30\.8 \(> "
+                                r"spillover_warning_index = 0\.1"):
+            c = mc.imsc(b, 3, Q_EX1, R_EX1)
+        assert c.spillover_index == pytest.approx(30.769, abs=1e-3)
+
+    def test_imsc_quiet_below_the_threshold(self, six, irregular):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", mc.SpilloverWarning)
+            mc.imsc(six, 3, Q_EX1, R_EX1)  # equal masses, D = I: no spillover
+            c = mc.imsc(mc.examples.ucla_math_science(), 1, [1e3, 1.0], 1.0)
+        assert 1e-8 < c.spillover_index < 0.1
+
+    @pytest.mark.parametrize("stories", [(0, 1, 2), (2, 4, 5), (0, 3, 5)])
+    def test_square_layout_imsc_and_mimsc_warn_alike(self, stories):
+        """m = R: the allocations are the same unique inverse, so are the warnings."""
+        b = self.interstory(stories)
+        for threshold in (0.1, 1e3):
+            with mc.config.override(spillover_warning_index=threshold):
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    ci = mc.imsc(b, 3, Q_EX1, R_EX1)
+                    cm = mc.mimsc(b, 3, 1e5, 1e5, 0.1)
+            kinds = ["MIMSC" if str(w.message).startswith("MIMSC") else "IMSC"
+                     for w in caught if issubclass(w.category, mc.SpilloverWarning)]
+            assert ci.spillover_index == pytest.approx(cm.spillover_index, rel=1e-9)
+            expected = ci.spillover_index > threshold
+            assert ("IMSC" in kinds) == expected and ("MIMSC" in kinds) == expected, \
+                (threshold, ci.spillover_index, kinds)
 
 
 class TestClosedFormAgainstLqr:
@@ -83,6 +152,8 @@ class TestClosedFormAgainstLqr:
         np.testing.assert_allclose([c.g1[0], c.g2[0]], np.ravel(K), rtol=1e-9)
 
 
+# the irregular building's pinv allocations spill over (index 0.13-0.16)
+@pytest.mark.filterwarnings("ignore::modalctl.SpilloverWarning")
 class TestAllocation:
     def test_pinv_is_minimum_norm_right_inverse(self, irregular):
         c = mc.imsc(irregular, 2, Q=[1e3, 1.0], R=1.0)
@@ -143,6 +214,8 @@ class TestAllocation:
         assert c.spillover_index > 0.1
 
 
+# the irregular building's pinv allocations spill over (index 0.13-0.16)
+@pytest.mark.filterwarnings("ignore::modalctl.SpilloverWarning")
 class TestWeightsAndOptions:
     def test_weight_forms(self, six):
         ref = mc.imsc(six, 3, Q=np.diag([5.0, 1.0]), R=2.0)
@@ -244,6 +317,39 @@ class TestErrors:
             mc.imsc(six, 2, [1.0, 1.0], [1.0, -1.0])
         with pytest.raises(ValueError, match="R must have 2 entries, got 3"):
             mc.imsc(six, 2, [1.0, 1.0], [1.0, 1.0, 1.0])
+
+    @pytest.mark.parametrize("Q,R,what", [
+        ([57.2 + 1j, 1.0], 2.0, "Q .*got a complex value"),
+        (np.array([57.2 + 0j, 1.0]), 2.0, "Q .*got complex values"),
+        (np.diag([57.2, 1.0]).astype(complex), 2.0, "Q .*got complex values"),
+        ([True, 1.0], 2.0, "Q .*got a boolean"),
+        (["57.2", "1"], 2.0, "Q .*got a string"),
+        ([57.2, 1.0], 2.0 + 0j, "R must be a real number .*got a complex value"),
+        ([57.2, 1.0], np.complex128(2.0), "R must be a real number .*got a complex value"),
+        ([57.2, 1.0], "2", "R must be a real number or one per controlled mode, got a "
+                           "string in '2'"),
+        ([57.2, 1.0], True, "R must be a real number .*got a boolean in True"),
+        ([57.2, 1.0], [2.0, np.True_], "R must be a real number .*got a boolean"),
+    ])
+    def test_weights_must_be_real_numbers(self, six, Q, R, what):
+        """numpy would read these as numbers (dropping an imaginary part with a
+        ComplexWarning at most); they are refused."""
+        n = 2 if np.ndim(R) == 1 else 1
+        with pytest.raises(TypeError, match=what):
+            mc.imsc(six, n, Q, R)
+
+    def test_complex_weight_matrix(self, six):
+        with pytest.raises(TypeError, match="weight must be real numbers, got complex"):
+            mc.imsc(six, 1, Q_EX1, R_EX1, allocation="weighted",
+                    weight=np.eye(6, dtype=complex))
+
+    def test_non_finite_mode_index(self, six):
+        for modes in ([np.inf], [0, np.nan], [-np.inf]):
+            with pytest.raises(TypeError, match=r"modes must be a count or a sequence "
+                                                r"of integer mode indices"):
+                mc.imsc(six, modes, Q_EX1, R_EX1)
+        with pytest.raises(ValueError, match=r"mode index 1e\+300 is out of range 0\.\.5"):
+            mc.imsc(six, [1e300], Q_EX1, R_EX1)
 
     def test_options(self, six):
         with pytest.raises(ValueError, match=r"method must be one of \('closed-form', "

@@ -1,5 +1,6 @@
 """Tests of modalctl.mimsc, including the paper's Example 2."""
 
+import re
 import warnings
 
 import numpy as np
@@ -168,6 +169,30 @@ class TestActuatorLayouts:
         np.testing.assert_allclose(mc.mimsc(mm, 1, 1e5, 1e5, 0.1).K, mass.K, rtol=1e-12)
 
 
+class TestSpilloverThreshold:
+    """The warning follows config key spillover_warning_index; strict=True does not."""
+
+    @staticmethod
+    def nearly_exact(six, eps):
+        """One actuator pattern M phi_0 + eps phi_5 (unit masses): spillover index eps."""
+        mm = mc.modal_analysis(six)
+        d = np.asarray(six.M @ mm.Phi[:, 0]) / examples.SIX_STORY_MASS + eps * mm.Phi[:, 5]
+        return mc.Structure(six.M, six.K, D=d[:, None], damping=six.damping)
+
+    def test_below_threshold_is_quiet_but_not_exact(self, six):
+        b = self.nearly_exact(six, 0.05)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", SpilloverWarning)
+            c = mc.mimsc(b, 1, 1e5, 1e5, 0.1)
+        assert c.spillover_index == pytest.approx(0.05, rel=1e-9)
+        with pytest.raises(DesignError, match="cannot eliminate spillover"):
+            mc.mimsc(b, 1, 1e5, 1e5, 0.1, strict=True)
+        with mc.config.override(spillover_warning_index=0.01):
+            with pytest.warns(SpilloverWarning, match=r"spillover index of 0\.05.*above "
+                                                      r"spillover_warning_index = 0\.01"):
+                mc.mimsc(b, 1, 1e5, 1e5, 0.1)
+
+
 class TestSpecialCases:
     def test_zero_damping(self):
         """c* = 0: d_j = sqrt((2 R1 s_j + Q2) m_j* / R1), the limit of Eq. (50b)."""
@@ -210,6 +235,27 @@ class TestErrors:
             mc.mimsc(six, 1, 1.0, 1.0, np.inf)
         with pytest.raises(TypeError, match="R1 must be a real number"):
             mc.mimsc(six, 1, 1.0, 1.0, "0.1x")
+
+    @pytest.mark.parametrize("Q1,Q2,R1,what", [
+        (1e5 + 1j, 1e5, 0.1, "Q1 .*got a complex value"),
+        (1e5, np.array([1e5 + 0j]), 0.1, "Q2 .*got complex values"),
+        (True, 1e5, 0.1, "Q1 .*got a boolean"),
+        (1e5, "1e5", 0.1, "Q2 .*got a string"),
+        (1e5, 1e5, 0.1 + 0j, "R1 must be a real number, got a complex value"),
+        (1e5, 1e5, True, "R1 must be a real number, got a boolean in True"),
+        (1e5, 1e5, "0.1", "R1 must be a real number, got a string in '0.1'"),
+    ])
+    def test_weights_must_be_real_numbers(self, six, Q1, Q2, R1, what):
+        with pytest.raises(TypeError, match=what):
+            mc.mimsc(six, 1, Q1, Q2, R1)
+
+    @pytest.mark.parametrize("strict", ["yes", 1, 0, None, "False"])
+    def test_strict_must_be_a_bool(self, six, strict):
+        with pytest.raises(TypeError, match=f"strict must be True or False, got "
+                                            f"{re.escape(repr(strict))}"):
+            mc.mimsc(six, 1, 1e5, 1e5, 0.1, strict=strict)
+        c = mc.mimsc(six, 1, 1e5, 1e5, 0.1, strict=np.True_)  # numpy bools are fine
+        assert c.design["strict"] is True
 
     def test_options_and_modes(self, six):
         with pytest.raises(ValueError, match="method must be one of"):

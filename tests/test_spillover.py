@@ -11,6 +11,9 @@ from modalctl.exceptions import DesignError, SpilloverWarning
 
 S0 = 0.0159  # m^2/s^3, the paper's Example 1
 
+# Most layouts here spill over on purpose; pytest.warns still sees the warnings.
+pytestmark = pytest.mark.filterwarnings("ignore::modalctl.SpilloverWarning")
+
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +97,7 @@ class TestSpillover:
         assert r.relative_G1 > 0.5
         assert r.change_pct["q"][-1] > 10.0  # mode 6 displacement variance +25 %
         assert r.lam.shape == (4, 2)
-        assert len(r.rows()) == 4 and r.rows()[0]["mode"] == 3
+        assert len(r.rows()) == 4 and r.rows()[0]["mode"] == 2  # zero-based
 
     def test_lambda_definition(self, report_nonuniform, nonuniform):
         """Lambda = L_r P: V_r = Lambda V_c (Eq. 11)."""
@@ -142,6 +145,64 @@ class TestSpillover:
         text = repr(report_nonuniform)
         assert text.startswith("SpilloverReport(IMSC") and "S0 = 0.0159" in text
         assert "<table>" in report_nonuniform._repr_html_()
+
+    def test_zero_based_indices_and_plain_floats(self, report_nonuniform):
+        """Reprs and rows print the indices the API takes (controlled mode 0)."""
+        r = report_nonuniform
+        assert r.controlled == (0,) and r.uncontrolled == (1, 2, 3, 4, 5)
+        text = repr(r)
+        assert "controlled modes [0]," in text, text
+        assert [line.split()[0] for line in text.splitlines()[2:]] == \
+            ["1", "2", "3", "4", "5"]
+        assert [row["mode"] for row in r.rows()] == [1, 2, 3, 4, 5]
+        html = r._repr_html_()
+        assert "<tr><td>1</td>" in html and "<tr><td>6</td>" not in html
+        for row in r.rows():
+            assert type(row["mode"]) is int
+            assert all(type(v) is float for k, v in row.items() if k not in ("mode", "lam"))
+        assert "np.float64" not in str(r.rows())
+
+
+class TestEveryModeControlled:
+    """R = n: no uncontrolled mode, an empty report with spillover 0."""
+
+    @pytest.mark.parametrize("design", [
+        lambda b: mc.imsc(b, b.n, [57.2, 1.0], 2.0),
+        lambda b: mc.mimsc(b, b.n, 1e5, 1e5, 0.1)], ids=["IMSC", "MIMSC"])
+    @pytest.mark.parametrize("structure", [
+        lambda: mc.Structure([[2e5]], [[3e8]], damping=mc.modal_damping(0.02)),
+        lambda: examples.six_story(),
+        lambda: mc.shear_building(np.linspace(3e5, 4e5, 6), 3.405e8,
+                                  damping=mc.modal_damping(0.02))],
+        ids=["1-DOF", "six-story", "nonuniform"])
+    def test_empty_report(self, structure, design):
+        b = structure()
+        c = design(b)
+        r = mc.spillover(b, c, S0)
+        assert r.uncontrolled == () and r.controlled == tuple(range(b.n))
+        assert r.spillover_index == 0.0 and c.spillover_index == 0.0
+        assert r.relative_G1 == 0.0 and r.relative_G2 == 0.0
+        assert r.HrG1.shape == (0, b.n) and r.lam.shape == (0, b.n)
+        assert r.rows() == []
+        for d in (r.var_q, r.var_dq, r.var_ddq, r.psd_var_q, r.psd_var_dq):
+            assert set(d) == {"with", "without", "control_only"}
+            assert all(v.shape == (0,) for v in d.values())
+        assert "every mode is controlled" in repr(r)
+        assert "<table>" in r._repr_html_()
+
+    def test_uncontrolled_mode_below_the_highest_controlled(self):
+        """Modes 0 and 2 of 3 controlled: mode 1 is reported (n_modes = 3 = n)."""
+        b = mc.shear_building([1.0, 2.0, 3.0], 100.0, damping=mc.modal_damping(0.02))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SpilloverWarning)
+            c = mc.imsc(b, [0, 2], [1.0, 1.0], 1.0)
+        r = mc.spillover(b, c)
+        assert r.uncontrolled == (1,) and r.relative_G1 > 0.1
+        np.testing.assert_allclose(r.psd_var_q["with"], r.var_q["with"], rtol=1e-7)
+        with pytest.raises(ValueError, match=r"n_modes must be in 3\.\.3 \(the controlled "
+                                             r"modes, up to mode 2, and an uncontrolled "
+                                             r"one\), got 2"):
+            mc.spillover(b, c, n_modes=2)
 
 
 class TestIMSCEqualsMIMSC:
