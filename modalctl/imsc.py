@@ -229,7 +229,10 @@ def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
     method : {"closed-form", "lqr"}, optional
         ``"closed-form"``: the paper's Eqs. (19)-(22) (diagonal Q only);
         ``"lqr"``: `control.lqr` on each mode's 2x2 system with a checked
-        Riccati residual. The two agree to round-off.
+        Riccati residual, and each gain checked against the closed form
+        (to 1e-6 of the closed-loop coefficient omega^2 + g1, 2 xi omega +
+        g2; a general symmetric Q has the closed form of its diagonal,
+        since Q12 does not change the gain).
 
     Returns
     -------
@@ -237,12 +240,26 @@ def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
 
     Raises
     ------
+    TypeError
+        For weights that are not real numbers (complex, boolean or string
+        entries), non-integer mode indices.
     ValueError
         For malformed weights (shape, symmetry, definiteness, R <= 0), mode
         indices out of range or repeated, an unknown method or allocation.
     DesignError
         If m < R (Appendix B), the actuators cannot excite the controlled
-        modes independently, or a controlled mode stays unstable.
+        modes independently, a controlled mode stays unstable, or
+        ``method="lqr"`` returns a gain that differs from the closed form.
+
+    Warns
+    -----
+    SpilloverWarning
+        When the spillover index exceeds the configuration key
+        ``spillover_warning_index`` (default 0.1, see `modalctl.config`;
+        the same threshold as `mimsc`'s).
+    StabilityWarning
+        When an undamped or rigid-body uncontrolled mode keeps the closed
+        loop from being asymptotically stable.
 
     Examples
     --------

@@ -64,9 +64,11 @@ def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any
         ``"closed-form"``: Eqs. (50)-(51); ``"lqr"``: `control.lqr` on each
         mode's 2x2 system q'' + 2 xi omega q' + omega^2 q = h / m* with
         input the generalised force h_j (N) and weights diag(Q1j, Q2j),
-        R1 / m_j*. The two agree to round-off.
+        R1 / m_j*; each gain is checked against the closed form (to 1e-6 of
+        k* + s, c* + d).
     strict : bool, optional
-        Raise instead of warning when spillover cannot be eliminated exactly.
+        Raise when spillover cannot be eliminated exactly (spillover index
+        above 1e-8), whatever ``spillover_warning_index`` says.
 
     Returns
     -------
@@ -75,17 +77,23 @@ def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any
 
     Raises
     ------
+    TypeError
+        For weights that are not real numbers (complex, boolean or string),
+        a `strict` that is not a bool, non-integer mode indices.
     ValueError
         For malformed weights, mode indices, method.
     DesignError
         If m < R (Appendix B), the actuators cannot excite the controlled
-        modes independently, a controlled mode stays unstable, or (with
-        ``strict=True``) spillover cannot be eliminated.
+        modes independently, a controlled mode stays unstable,
+        ``method="lqr"`` returns a gain that differs from the closed form,
+        or (with ``strict=True``) spillover cannot be eliminated.
 
     Warns
     -----
     SpilloverWarning
-        When the actuator layout leaves residual spillover.
+        When the actuator layout leaves a spillover index above the
+        configuration key ``spillover_warning_index`` (default 0.1, see
+        `modalctl.config`; the same threshold as `imsc`'s).
 
     Examples
     --------

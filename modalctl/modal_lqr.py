@@ -4,7 +4,11 @@ Each controlled mode j is the 2-state system Y' = A_j Y + B_j v with
 Y = (q_j, q_j') and A_j = [[0, 1], [-omega_j^2, -2 xi_j omega_j]] (Eq. 14).
 Its optimal gain has a closed form (Eqs. 19-22 for IMSC, Eqs. 50-51 for
 MIMSC); `lqr_checked` computes the same gain with `control.lqr` and checks
-the Riccati residual, so every design can be computed both ways.
+the Riccati residual, so every design can be computed both ways. A small
+residual does not prove the gain right, so `check_against_closed_form`
+compares the two per mode. control.lqr is called through
+`modalctl._pycontrol` (one lock: its solvers change the process-wide
+warning filters).
 """
 
 from __future__ import annotations

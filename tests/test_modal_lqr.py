@@ -84,6 +84,18 @@ class TestIMSCClosedForm:
         naive = np.sqrt(1e12 + 1e-6) - 1e6
         assert naive == 0.0  # the unrationalised form of Eq. (19b) loses it all
 
+    def test_no_cancellation_in_g2(self):
+        """Heavy damping, tiny weights: g2 = x / (2 xi w + sqrt((2 xi w)^2 + x)),
+        x = 2 g1 + Q2 / R, keeps every digit (the naive difference keeps none)."""
+        w, xi, R = 1e3, 0.5, 1.0
+        g1, g2 = imsc_mode_gains(w, xi, np.diag([1e-12, 1e-13]), R)
+        x = 2 * g1 + 1e-13 / R
+        a = 2 * xi * w
+        assert g2 == pytest.approx(x / (2 * a) * (1 - x / (4 * a * a)), rel=1e-12)
+        assert np.sqrt(a * a + x) - a == 0.0  # what Eq. (22)'s form would give
+        s, d = mimsc_mode_gains(1.0, w ** 2, a, 1e-12, 1e-13, R)
+        assert (s, d) == pytest.approx((g1, g2), rel=1e-12)
+
     def test_non_diagonal_Q(self):
         with pytest.raises(ValueError, match="needs a diagonal Q; use method='lqr'"):
             imsc_mode_gains(7.0, 0.01, np.array([[1.0, 0.1], [0.1, 1.0]]), 1.0)
@@ -215,6 +227,7 @@ def bad_building():
 def bad_design(method):
     with warnings.catch_warnings():  # modes 3 and 5: undamped, uncontrolled
         warnings.simplefilter("ignore", mc.StabilityWarning)
+        warnings.simplefilter("ignore", mc.SpilloverWarning)  # index 954
         return mc.imsc(bad_building(), BAD_MODES, Q=BAD_Q, R=BAD_R, method=method)
 
 
