@@ -291,12 +291,12 @@ def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
     index = spillover_index(mm, idx, P)
     warn, threshold = spillover_exceeds_threshold(index)
     if warn:
+        hint = "" if allocation == "mass" else "allocation='mass' minimises it, "
         warnings.warn(f"the IMSC allocation {allocation!r} puts force into the "
                       f"uncontrolled modes: spillover index {index:.3g} (> "
                       f"spillover_warning_index = {threshold:g}; ||D P - M "
-                      f"Phi_c||_M^-1 / ||M Phi_c||_M^-1); allocation='mass' "
-                      f"minimises it, actuators whose range holds every "
-                      f"controlled M phi_j remove it", SpilloverWarning,
-                      stacklevel=2)
+                      f"Phi_c||_M^-1 / ||M Phi_c||_M^-1); {hint}actuators "
+                      f"whose range holds every controlled M phi_j remove it",
+                      SpilloverWarning, stacklevel=2)
     warn_uncontrolled(mm, idx, "IMSC")
     return ModalController("IMSC", mm, idx, g1, g2, P, Qs, Rs, design, index, res)
