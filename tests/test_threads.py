@@ -118,3 +118,24 @@ def test_riccati_solvers_only_through_the_wrappers(path):
              and node.value.id in ("ct", "control") and node.attr in RISKY]
     assert not found, (f"{path.name} calls a python-control solver that uses "
                        f"catch_warnings at lines {found}: use modalctl._pycontrol")
+
+
+# python-control functions modalctl calls directly, without the lock.
+DIRECT_CALLS = ("ss", "StateSpace", "interconnect", "forced_response",
+                "frequency_response", "bode_plot", "singular_values_plot",
+                "singular_values_response", "pole_zero_map", "pole_zero_plot",
+                "damp", "frd", "FrequencyResponseData", "norm")
+
+
+@pytest.mark.parametrize("name", DIRECT_CALLS)
+def test_unlocked_python_control_calls_leave_the_filters_alone(name):
+    """The modules of the python-control functions called without the lock do
+    not use catch_warnings (a python-control upgrade that adds it fails here:
+    route the call through modalctl._pycontrol)."""
+    import inspect
+
+    import control as ct
+    module = inspect.getmodule(getattr(ct, name))
+    source = inspect.getsource(module)
+    assert "catch_warnings" not in source and "simplefilter" not in source, \
+        f"control.{name} ({module.__name__}) now touches the warning filters"
