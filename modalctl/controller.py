@@ -46,16 +46,19 @@ def resolve_modes(modes, n_available: int, *, name: str = "modes") -> tuple[int,
                              f"1..{n_available}, got {modes}")
         return tuple(range(int(modes)))
     try:
-        idx = [int(k) for k in modes]
+        given = list(modes)
+        idx = [int(k) for k in given]
         # [True] would silently mean mode 1, 0.5 mode 0
-        if any(isinstance(k, (bool, np.bool_)) or int(k) != k for k in modes):
+        if any(isinstance(k, (bool, np.bool_)) or int(k) != k for k in given):
             raise TypeError
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: [np.inf]
         raise TypeError(f"{name} must be a count or a sequence of integer mode "
                         f"indices, got {modes!r}") from None
     if not idx:
         raise ValueError(f"{name} must name at least one mode")
-    bad = [k for k in idx if not 0 <= k < n_available]
+    # an integral float is shown as given (1e+300, not its 301 digits)
+    bad = [k if isinstance(g, (int, np.integer)) else float(g)
+           for k, g in zip(idx, given) if not 0 <= k < n_available]
     if bad:
         raise ValueError(f"{name}: mode index {bad[0]} is out of range 0.."
                          f"{n_available - 1}")
@@ -180,6 +183,8 @@ def spillover_index(mm: ModalModel, idx: tuple, P: np.ndarray) -> float:
     mode, including modes not computed, without needing them.
     """
     s = mm.structure
+    if len(idx) == s.n:  # every mode controlled: no mode to spill into
+        return 0.0
     phi = mm.Phi[:, list(idx)]
     target = np.asarray(s.M @ phi)
     err = s.D @ P - target
@@ -336,21 +341,26 @@ class ModalController:
         return save_controller(self, path)
 
     def table(self) -> list[dict]:
-        """One dict per controlled mode: mode, omega, xi open / closed loop, gains."""
+        """One dict per controlled mode: mode, omega, xi open / closed loop, gains.
+
+        ``mode`` is the zero-based index the API takes (mode 0 is the
+        paper's "mode 1"); the values are plain Python floats.
+        """
         mm = self.modal_model
         rows = []
         for k, j in enumerate(self.modes):
-            row = dict(mode=j + 1, omega=mm.omega[j], xi=mm.xi[j],
-                       omega_cl=self.closed_loop_omega[k],
-                       xi_cl=self.closed_loop_xi[k], g1=self.g1[k], g2=self.g2[k])
+            row = dict(mode=int(j), omega=float(mm.omega[j]), xi=float(mm.xi[j]),
+                       omega_cl=float(self.closed_loop_omega[k]),
+                       xi_cl=float(self.closed_loop_xi[k]), g1=float(self.g1[k]),
+                       g2=float(self.g2[k]))
             if self.s is not None:
-                row.update(s=self.s[k], d=self.d[k])
+                row.update(s=float(self.s[k]), d=float(self.d[k]))
             rows.append(row)
         return rows
 
     def __repr__(self) -> str:
         st = self.structure
-        head = (f"ModalController({self.kind}, modes {[j + 1 for j in self.modes]} "
+        head = (f"ModalController({self.kind}, modes {[int(j) for j in self.modes]} "
                 f"of {st.n}, m={st.m} actuators, "
                 f"{self.design.get('method', '')}, normalization="
                 f"{self.modal_model.normalization!r}, spillover index "
