@@ -14,7 +14,7 @@ import numpy as np
 
 from .controller import ModalController
 from .exceptions import StabilityWarning
-from .plant import output_names, plant, signal_names
+from .plant import mass_solver, output_names, plant, signal_names
 from .structure import Structure
 
 __all__ = ["closed_loop", "INTERCONNECT_LIMIT", "METHODS"]
@@ -126,28 +126,56 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
                              f"m={cs.m} actuators, the structure has n={n}, m={m}")
     label = name or (f"{controller.kind} closed loop" if controller is not None
                      else "uncontrolled")
-    P = plant(structure)
     outputs = output_names(n, m)
     if method == "statespace":
         method = "interconnect" if n <= INTERCONNECT_LIMIT else "direct"
     if controller is not None and method == "interconnect":
-        sys = ct.interconnect([P, controller.statespace], inplist=["ag"],
+        sys = ct.interconnect([plant(structure), controller.statespace], inplist=["ag"],
                               outlist=outputs, inputs=["ag"], outputs=outputs,
                               states=signal_names("z", n) + signal_names("v", n),
                               name=label)
         _warn_if_unstable(sys, structure, controller)
         return sys
-    A, B, C, D = (np.asarray(x) for x in (P.A, P.B, P.C, P.D))
-    K = controller.K if controller is not None else np.zeros((m, 2 * n))
-    Bu, Bg = B[:, :m], B[:, m:]
-    Du, Dg = D[:, :m], D[:, m:]
-    Acl = A - Bu @ K
-    Ccl = np.vstack([C - Du @ K, -K])
-    Dcl = np.vstack([Dg, np.zeros((m, 1))])
-    sys = ct.ss(Acl, Bg, Ccl, Dcl, inputs=["ag"], outputs=outputs,
+    A, B, C, D = _direct_matrices(structure, controller)
+    sys = ct.ss(A, B, C, D, inputs=["ag"], outputs=outputs,
                 states=signal_names("z", n) + signal_names("v", n), name=label)
+    del A, C   # ct.ss keeps copies: free ours before the stability check
     _warn_if_unstable(sys, structure, controller)
     return sys
+
+
+def _direct_matrices(structure: Structure, controller: ModalController | None):
+    """A, B, C, D of the closed loop, assembled in place from the factored gains.
+
+    With K = P [g1 F, g2 F] (F the R x n modal filter) the feedback term
+    B_u K = (M^-1 D P) [g1 F, g2 F] costs O(n^2 R), never the O(n^2 m) of
+    forming K and multiplying (m = n for an actuator at every floor); the
+    absolute-acceleration rows of C are the lower block rows of A. Memory:
+    A, C and one n x n work array.
+    """
+    n, m = structure.n, structure.m
+    solve = mass_solver(structure.M)
+    A = np.zeros((2 * n, 2 * n))
+    np.fill_diagonal(A[:n, n:], 1.0)
+    A[n:, :n] = solve(structure.K)
+    A[n:, n:] = solve(structure.C)
+    np.negative(A[n:], out=A[n:])
+    C = np.zeros((4 * n + m, 2 * n))
+    if controller is not None:
+        F = np.asarray(controller.modal_filter)
+        GF = np.hstack([controller.g1[:, None] * F, controller.g2[:, None] * F])
+        P = np.asarray(controller.P)
+        A[n:] -= solve(structure.D @ P) @ GF
+        np.negative(P @ GF, out=C[4 * n:])
+    np.fill_diagonal(C[:n, :n], 1.0)
+    np.fill_diagonal(C[n:2 * n, n:], 1.0)
+    C[2 * n:3 * n] = A[n:]
+    drift = C[3 * n:4 * n, :n]
+    np.fill_diagonal(drift, 1.0)
+    np.fill_diagonal(drift[1:], -1.0)
+    B = np.zeros((2 * n, 1))
+    B[n:, 0] = -np.asarray(structure.r, dtype=float)
+    return A, B, C, np.zeros((4 * n + m, 1))
 
 
 # Largest model whose closed-loop poles are checked when a controller acts on

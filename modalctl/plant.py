@@ -50,6 +50,27 @@ def _dense(mat) -> np.ndarray:
     return mat.toarray() if sps.issparse(mat) else np.asarray(mat, dtype=float)
 
 
+def mass_solver(M):
+    """X -> M^-1 X as a dense array, for the SPD mass matrix M.
+
+    A lumped (diagonal) M, the usual case, is a row scaling: O(n^2) for an
+    n x n right-hand side instead of a Cholesky factorisation and two
+    triangular solves, O(n^3).
+    """
+    if sps.issparse(M):
+        Mc = sps.coo_matrix(M)
+        if np.all(Mc.row == Mc.col):
+            d = np.asarray(M.diagonal(), dtype=float)
+            return lambda X: _dense(X) / d[:, None]
+        M = M.toarray()
+    M = np.asarray(M, dtype=float)
+    d = np.diag(M).copy()
+    if np.count_nonzero(M) == np.count_nonzero(d):
+        return lambda X: _dense(X) / d[:, None]
+    fac = sla.cho_factor(M)
+    return lambda X: sla.cho_solve(fac, _dense(X))
+
+
 def output_names(n: int, m: int | None = None) -> list[str]:
     """Output names of the plant and closed loops: z, v, a, drift (, u)."""
     names = signal_names("z", n) + signal_names("v", n) + signal_names("a", n) \
@@ -102,12 +123,8 @@ def plant(structure: Structure, *, name: str | None = None) -> ct.StateSpace:
                          f"{2 * n} states; above {DENSE_PLANT_LIMIT} DOFs use the "
                          f"modal representation (modal_analysis, closed_loop "
                          f"with method='modal')")
-    M = _dense(structure.M)
-    # M^-1 [K, C, D] through one Cholesky factorisation (M is SPD).
-    fac = sla.cho_factor(M)
-    MiK = sla.cho_solve(fac, _dense(structure.K))
-    MiC = sla.cho_solve(fac, _dense(structure.C))
-    MiD = sla.cho_solve(fac, _dense(structure.D))
+    solve = mass_solver(structure.M)
+    MiK, MiC, MiD = solve(structure.K), solve(structure.C), solve(structure.D)
     Z, I = np.zeros((n, n)), np.eye(n)
     A = np.block([[Z, I], [-MiK, -MiC]])
     B = np.block([[np.zeros((n, m)), np.zeros((n, 1))],
