@@ -11,13 +11,15 @@ import warnings
 
 import control as ct
 import numpy as np
+import scipy.sparse as sps
 
 from .controller import ModalController
+from .damping import ModalDamping
 from .exceptions import StabilityWarning
 from .plant import mass_solver, output_names, plant, signal_names
 from .structure import Structure
 
-__all__ = ["closed_loop", "INTERCONNECT_LIMIT", "METHODS"]
+__all__ = ["closed_loop", "route_costs", "INTERCONNECT_LIMIT", "METHODS"]
 
 METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
 
@@ -111,7 +113,7 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     n, m = structure.n, structure.m
     from .modal_closed_loop import MODAL_LIMIT, modal_closed_loop
     if method == "auto":
-        method = "modal" if n > MODAL_LIMIT else "statespace"
+        method = _auto_route(structure, controller, n_modes)
     if method == "modal":
         return modal_closed_loop(structure, controller, n_modes=n_modes,
                                  outputs=outputs,
@@ -176,6 +178,124 @@ def _direct_matrices(structure: Structure, controller: ModalController | None):
     B = np.zeros((2 * n, 1))
     B[n:, 0] = -np.asarray(structure.r, dtype=float)
     return A, B, C, np.zeros((4 * n + m, 1))
+
+
+# ----------------------------------------------------------------------
+# route choice by cost
+# ----------------------------------------------------------------------
+# Unit costs of the cost model, on one core (only their ratios and the fixed
+# terms matter for the choice). The dense route writes every entry of its
+# 2n x 2n A and (4n + m) x 2n C twice (assembly, then python-control's copy)
+# and python-control checks every signal name; the modal route works on
+# n x N and N x R arrays.
+_FLOP = 1.0 / 5e9        # s per floating-point operation (BLAS 3)
+_BYTE = 1.0 / 2e9        # s per byte allocated and written
+_NAME = 3e-6             # s per signal name of a StateSpace
+_DENSE_FIXED = 1e-3      # s: set-up of a StateSpace
+_MODAL_FIXED = 3e-3      # s: the modal route's many small array operations
+_EIGH_FLOPS = 12.0       # x n^3: dense symmetric-definite eigh with vectors
+_EIG_FLOPS = 25.0        # x n^3: dense non-symmetric eigvals (Hessenberg QR)
+_LABEL_BYTES = 80        # bytes of one output name held by a ModalClosedLoop
+
+
+def _nnz(mat) -> int:
+    return int(mat.nnz) if sps.issparse(mat) else int(np.prod(np.shape(mat)))
+
+
+def route_costs(structure: Structure, controller: ModalController | None = None,
+                n_modes: int | None = None) -> dict:
+    """Estimated time (s) and peak memory (bytes) of the dense and modal routes.
+
+    The model `closed_loop(method="auto")` chooses by: it counts the
+    floating-point operations and the bytes each route allocates (the
+    dense route's O(n^2) matrices, a dense eigensolution where one is
+    needed, the stability check on a foreign structure; the modal route's
+    modal analysis unless the controller's modal model is reused, its
+    n x N and N x R products and its dense core). The unit costs are
+    nominal (5 GFLOP/s, 2 GB/s); only their ratios matter for the choice.
+
+    Parameters
+    ----------
+    structure : Structure
+    controller : ModalController, optional
+    n_modes : int, optional
+        Evaluation modes of the modal route (its default otherwise).
+
+    Returns
+    -------
+    dict
+        ``{"dense": (seconds, bytes), "modal": (seconds, bytes)}``.
+    """
+    from ._eigen import DENSE_LIMIT
+    from .modal_closed_loop import default_modes
+    n, m = structure.n, structure.m
+    R = controller.n_controlled if controller is not None else 0
+    same = controller is not None and controller.structure is structure
+    classical_given = structure.C_given is None
+    # --- dense: A (2n x 2n) and C ((4n + m) x 2n), twice, and the M^-1 K work array.
+    result = 8.0 * (4 * n * n + 2 * n * (4 * n + m))
+    peak = 2 * result + 8.0 * n * n
+    flops = 4.0 * n * n * R + 4.0 * m * n * R
+    if "C" not in structure.__dict__ and classical_given and \
+            isinstance(structure.damping, ModalDamping):
+        flops += (_EIGH_FLOPS + 2.0) * n ** 3    # forming C needs every mode
+        peak = max(peak, result + 8.0 * 5 * n * n)
+    if not _diagonal(structure.M):
+        flops += n ** 3 / 3 + 4.0 * n ** 3       # Cholesky, M^-1 K and M^-1 C
+    if controller is not None and n <= STABILITY_CHECK_LIMIT and not (
+            same and controller.modal_model.damping_coupling == 0):
+        flops += _EIG_FLOPS * (2 * n) ** 3
+        peak = max(peak, result + 8.0 * 2 * (2 * n) ** 2)
+    names = 2 * n + 4 * n + m + 1
+    dense = (_DENSE_FIXED + flops * _FLOP + 2 * result * _BYTE + names * _NAME, peak)
+    # --- modal: N modes, a dense core of 2 nc states.
+    N = default_modes(structure, controller) if n_modes is None else int(n_modes)
+    mm = controller.modal_model if controller is not None else None
+    reuse = same and mm.n_modes >= N
+    flops, peak = 0.0, 0.0
+    if not reuse:
+        sparse = sps.issparse(structure.M) or sps.issparse(structure.K)
+        if not sparse or n <= DENSE_LIMIT and N > n // 4 or n <= 200:
+            flops += _EIGH_FLOPS * n ** 3
+            peak += 8.0 * 11 * n * n              # eigh's copies and work arrays
+        else:   # Lanczos or the tridiagonal solver: a few n x N blocks
+            flops += 40.0 * n * N * N
+            peak += 8.0 * 4 * n * N
+        flops += 4.0 * (_nnz(structure.M) + _nnz(structure.K)) * N
+    nc = 0 if controller is None else R if same else N
+    flops += 4.0 * n * N * R + 2.0 * _nnz(structure.D) * R + _EIG_FLOPS * (2 * nc) ** 3
+    peak += 8.0 * (3 * n * R + 4 * N * R + 3 * (2 * nc) ** 2 + 6 * N) \
+        + _LABEL_BYTES * (4 * n + m) + 5e4       # default output names, small arrays
+    if N < n:   # static correction: one solve with K for R + 1 columns
+        flops += 50.0 * n * (R + 1)
+        peak += 8.0 * 3 * n * (R + 1)
+    modal = (_MODAL_FIXED + flops * _FLOP + peak * _BYTE, peak)
+    return {"dense": dense, "modal": modal}
+
+
+def _diagonal(M) -> bool:
+    if sps.issparse(M):
+        c = sps.coo_matrix(M)
+        return bool(np.all(c.row == c.col))
+    M = np.asarray(M)
+    return np.count_nonzero(M) == np.count_nonzero(np.diag(M))
+
+
+def _auto_route(structure: Structure, controller, n_modes) -> str:
+    """'direct' or 'modal': the cheaper by `route_costs` (time, then memory).
+
+    The modal route neglects non-classical damping: with an explicit C that
+    is not known to be classical the dense (exact) route is kept up to
+    `MODAL_LIMIT` DOFs.
+    """
+    from .modal_closed_loop import MODAL_LIMIT
+    if structure.C_given is not None and structure.n <= MODAL_LIMIT:
+        mm = controller.modal_model if controller is not None else None
+        if mm is None or mm.structure is not structure or mm.damping_coupling > 0:
+            return "direct"
+    cost = route_costs(structure, controller, n_modes)
+    (td, md), (tm, mmem) = cost["dense"], cost["modal"]
+    return "modal" if (td, md) > (tm, mmem) else "direct"
 
 
 # Largest model whose closed-loop poles are checked when a controller acts on

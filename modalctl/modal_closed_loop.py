@@ -707,7 +707,7 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
                              f"m={cs.m} actuators, the structure has n={n}, m={m}")
     top = max(controller.modes) + 1 if controller is not None else 1
     if n_modes is None:
-        N = n if n <= MODAL_LIMIT else min(n, max(DEFAULT_MODES, top))
+        N = default_modes(structure, controller)
     else:
         if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
             raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
@@ -734,6 +734,32 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
     return ModalClosedLoop(structure, controller, mm, labels, truncated,
                            bool(static_correction) and truncated, coupling, core,
                            resid, label, parts)
+
+
+def default_modes(structure: Structure, controller: ModalController | None) -> int:
+    """Default number N of evaluation modes, chosen by what they cost.
+
+    All n modes (the model is then exact) up to `DEFAULT_MODES` DOFs, when
+    the controller's modal model of this structure already holds them all,
+    or, up to `MODAL_LIMIT` DOFs, when the eigensolver would solve the dense
+    problem for `DEFAULT_MODES` modes anyway; else `DEFAULT_MODES` (never
+    fewer than the highest controlled mode plus one) with the static
+    correction.
+    """
+    from ._eigen import DENSE_LIMIT
+    n = structure.n
+    if n <= DEFAULT_MODES:
+        return n
+    if controller is not None:
+        mm = controller.modal_model
+        if mm.structure is structure and mm.n_modes == n:
+            return n
+    sparse = structure.is_sparse
+    # The rule of _eigen.eigh_generalized(method="auto") for DEFAULT_MODES modes.
+    if n <= MODAL_LIMIT and (not sparse or n <= DENSE_LIMIT and DEFAULT_MODES > n // 4):
+        return n
+    top = max(controller.modes) + 1 if controller is not None else 1
+    return min(n, max(DEFAULT_MODES, top))
 
 
 def _evaluation_modes(structure: Structure, controller, N: int) -> ModalModel:

@@ -145,13 +145,53 @@ class TestClosedLoop:
                                    atol=1e-12 * np.abs(P.A).max())
         assert np.all(ct.poles(cl).real < 0)
 
-    def test_large_model_uses_direct(self):
-        b = mc.shear_building(1e5, 1e8, n=120, damping=mc.modal_damping(0.02))
+    def test_auto_route_by_cost(self):
+        """auto takes the route route_costs estimates cheaper; both agree."""
+        from modalctl.closed_loop import route_costs
+        for n, kind in ((12, ct.StateSpace), (120, mc.ModalClosedLoop)):
+            b = mc.shear_building(1e5, 1e8, n=n, damping=mc.modal_damping(0.02))
+            c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+            cost = route_costs(b, c)
+            assert (cost["dense"] > cost["modal"]) == (kind is mc.ModalClosedLoop)
+            auto = mc.closed_loop(b, c)
+            assert isinstance(auto, kind)
+            direct = mc.closed_loop(b, c, method="direct")
+            outs = [f"z[{n - 1}]", "drift[0]", "u[0]"]
+            H = mc.closed_loop(b, c, method="modal").frequency_response(W, outs).complex
+            np.testing.assert_allclose(H, direct[outs, "ag"].frequency_response(W).complex,
+                                       rtol=1e-8, atol=1e-10 * np.abs(H).max())
+        # The dense route costs O(n^2) memory, the modal one O(n N).
+        b = mc.shear_building(1e5, 1e8, n=400, damping=mc.modal_damping(0.02))
         c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
-        auto = mc.closed_loop(b, c)
-        direct = mc.closed_loop(b, c, method="direct")
-        np.testing.assert_array_equal(auto.A, direct.A)
-        assert auto.noutputs == 4 * 120 + 120
+        cost = route_costs(b, c)
+        assert cost["dense"][1] > 100 * cost["modal"][1]
+        assert isinstance(mc.closed_loop(b, c), mc.ModalClosedLoop)
+
+    def test_auto_keeps_dense_for_explicit_damping(self):
+        """The modal route neglects non-classical C: auto keeps the exact route."""
+        b = mc.shear_building(1e5, 1e8, n=120, damping=mc.modal_damping(0.02))
+        C = np.asarray(b.C).copy()
+        C[0, 0] *= 3.0                     # a damper at the first floor: non-classical
+        s = mc.Structure(b.M, b.K, C=C)
+        c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+        assert isinstance(mc.closed_loop(s, None), ct.StateSpace)
+        assert isinstance(mc.closed_loop(s, c), ct.StateSpace)
+
+    def test_direct_with_consistent_mass(self):
+        """A non-diagonal M takes the Cholesky route; same loop as A - B_u K."""
+        M = np.array([[2.0, 0.5, 0.0], [0.5, 2.0, 0.5], [0.0, 0.5, 1.5]]) * 1e5
+        base = mc.shear_building(1e5, 1e8, n=3)
+        s = mc.Structure(M, base.K, C=1e-3 * np.asarray(base.K))   # classical
+        c = mc.mimsc(s, 1, 1e5, 1e5, 0.1)
+        cl = mc.closed_loop(s, c, method="direct")
+        P = mc.plant(s)
+        Minv = np.linalg.inv(M)
+        np.testing.assert_allclose(P.A[3:, :3], -Minv @ np.asarray(base.K), rtol=1e-12)
+        np.testing.assert_allclose(cl.A, P.A - P.B[:, :3] @ c.K, rtol=1e-12,
+                                   atol=1e-12 * np.abs(P.A).max())
+        np.testing.assert_allclose(cl.C[-3:], -c.K, rtol=1e-12)
+        ref = mc.closed_loop(s, c, method="interconnect")
+        np.testing.assert_allclose(cl.C, ref.C, rtol=1e-12, atol=1e-12 * np.abs(ref.C).max())
 
     def test_errors(self, designs, six):
         c = designs["MIMSC"]
