@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import math
 import re
-import warnings
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any, Sequence
@@ -439,7 +438,8 @@ class ModalClosedLoop:
         >>> cl.frequency_response(w, ["z[5]", "drift[0]"]).complex.shape
         (2, 1, 50)
         """
-        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        w = np.atleast_1d(_real_array(omega, "omega", "an array of real frequencies "
+                                      "(rad/s)"))
         if w.ndim != 1 or w.size == 0 or not np.all(np.isfinite(w)) \
                 or np.any(w <= 0):
             raise ValueError("omega must be a non-empty 1-D array of positive, "
@@ -876,14 +876,22 @@ def _stiffness_solve(K, X: np.ndarray) -> np.ndarray:
             # the forces, drifts shear / k, displacements their running sum.
             shear = np.cumsum(X[::-1], axis=0)[::-1]
             return np.cumsum(shear / k[:, None], axis=0)
+        # splu raises on an exactly singular K; a K singular to round-off
+        # (a rigid-body mode) shows as a pivot at the level of round-off.
+        message = ("the static correction needs a non-singular K (the structure "
+                   "has a rigid-body mode): pass static_correction=False")
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error", spla.MatrixRankWarning)
-                return spla.splu(sps.csc_matrix(K)).solve(X)
-        except (RuntimeError, spla.MatrixRankWarning):
-            raise ValueError("the static correction needs a non-singular K "
-                             "(the structure has a rigid-body mode): pass "
-                             "static_correction=False") from None
+            lu = spla.splu(sps.csc_matrix(K))
+        except RuntimeError:
+            raise ValueError(message) from None
+        piv = np.abs(lu.U.diagonal())
+        if not (np.all(np.isfinite(piv))
+                and piv.min() > np.finfo(float).eps * K.shape[0] * piv.max()):
+            raise ValueError(message)
+        out = lu.solve(np.asarray(X, dtype=float))
+        if not np.all(np.isfinite(out)):
+            raise ValueError(message)
+        return out
     try:
         return sla.cho_solve(sla.cho_factor(np.asarray(K)), X)
     except np.linalg.LinAlgError:
@@ -1186,6 +1194,9 @@ def _core_frequency(A: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
 # argument helpers
 # ----------------------------------------------------------------------
 def _resolve_outputs(outputs, n: int, m: int) -> tuple:
+    if isinstance(outputs, (bytes, bytearray)):
+        raise TypeError(f"outputs must be a name, a prefix or a sequence of "
+                        f"them (str), got {outputs!r}")
     if isinstance(outputs, str):
         outputs = [outputs]
     try:
@@ -1216,9 +1227,31 @@ def _resolve_outputs(outputs, n: int, m: int) -> tuple:
     return tuple(labels)
 
 
+_KINDS = {"U": "strings", "S": "bytes", "c": "complex numbers", "b": "booleans",
+          "O": "objects", "M": "dates", "m": "time deltas", "V": "records"}
+
+
+def _real_array(value, name: str, what: str) -> np.ndarray:
+    """value as a float array, or a TypeError/ValueError naming the argument.
+
+    Strings, complex numbers, booleans and objects are refused before numpy
+    would (with an error about some string it cannot convert).
+    """
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):     # ragged nested sequences
+        raise ValueError(f"{name} must be {what}, got a ragged sequence") from None
+    if arr.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be {what}, got "
+                        f"{_KINDS.get(arr.dtype.kind, str(arr.dtype))}"
+                        + (f" ({value!r})" if arr.ndim == 0 else ""))
+    return arr.astype(float, copy=False)
+
+
 def _check_time(t, ag):
-    t = np.asarray(t, dtype=float)
-    ag = np.asarray(ag, dtype=float)
+    t = _real_array(t, "t", "a 1-D array of real times (s)")
+    ag = _real_array(ag, "ag", "a 1-D array of real ground accelerations (m/s^2), "
+                     "one per time in t")
     if t.ndim != 1 or t.size < 2:
         raise ValueError(f"t must be a 1-D array of at least two times (s), got "
                          f"shape {t.shape}")
@@ -1236,6 +1269,8 @@ def _check_time(t, ag):
 
 
 def _positive(value, name: str) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a positive number, got {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError):

@@ -415,3 +415,81 @@ class TestInterface:
         b = mc.simulate(modal, gm)
         for name in ("z[47]", "drift[0]", "u[2]"):
             assert rel_err(b[name], a[name]) < RTOL
+
+
+@pytest.fixture(scope="module")
+def loop():
+    return mc.modal_closed_loop(mc.examples.six_story())
+
+
+class TestBadInput:
+    """Bad arguments of ModalClosedLoop's methods name the argument (issue 10)."""
+
+    def test_forced_response(self, loop):
+        t = np.arange(100) * 0.01
+        with pytest.raises(TypeError, match=r"^ag must be a 1-D array of real ground "
+                                            r"accelerations \(m/s\^2\), one per time in t, "
+                                            r"got strings$"):
+            loop.forced_response(t, ["a"] * 100)
+        with pytest.raises(TypeError, match=r"^t must be a 1-D array of real times \(s\), "
+                                            r"got strings$"):
+            loop.forced_response(["0.0"] * 100, np.zeros(100))
+        with pytest.raises(TypeError, match="ag must be .* got complex numbers"):
+            loop.forced_response(t, np.ones(100) * 1j)
+        with pytest.raises(TypeError, match=r"ag must be .* got objects \(None\)"):
+            loop.forced_response(t, None)
+        with pytest.raises(TypeError, match="ag must be .* got booleans"):
+            loop.forced_response(t, [True] * 100)
+        with pytest.raises(ValueError, match="ag must be .* got a ragged sequence"):
+            loop.forced_response(t, [[1.0, 2.0], [3.0]])
+        with pytest.raises(ValueError, match="t and ag must be finite"):
+            loop.forced_response(t, np.r_[np.inf, np.zeros(99)])
+        Y, _ = loop.forced_response(t, list(range(100)), "z[0]")   # integers are fine
+        assert Y.shape == (1, 100) and np.all(np.isfinite(Y))
+
+    def test_other_methods(self, loop):
+        with pytest.raises(TypeError, match=r"^omega must be an array of real "
+                                            r"frequencies \(rad/s\), got strings$"):
+            loop.frequency_response(["a", "b"])
+        with pytest.raises(TypeError, match="omega must be .* got complex numbers"):
+            loop.frequency_response([1j])
+        with pytest.raises(TypeError, match="S0 must be a positive number, got True"):
+            loop.covariance("z[0]", S0=True)
+        with pytest.raises(TypeError, match=r"outputs must be .* \(str\), got b'z'"):
+            loop.h2_norm(b"z")
+        with pytest.raises(TypeError, match="outputs must be strings"):
+            loop.rms([3])
+
+
+def _singular_sparse_chain(n=8, tiny=0.0):
+    """A free-free sparse chain (rigid-body mode) that is not a shear building."""
+    k = np.random.default_rng(1).uniform(0.5, 2.0, n)
+    k[0] = tiny
+    L = sps.eye(n) - sps.eye(n, k=-1)
+    return mc.Structure(sps.eye(n, format="csr") * 1e3, (L.T @ sps.diags(k) @ L).tocsr(),
+                        damping=mc.modal_damping(0.02))
+
+
+def test_loop_modules_never_touch_warnings_filters():
+    """catch_warnings / simplefilter are not thread-safe: the loop layer avoids them."""
+    import inspect
+    from modalctl import closed_loop as cl_mod, plant as plant_mod
+    for module in (mcl_mod, cl_mod, plant_mod):
+        source = inspect.getsource(module)
+        assert "catch_warnings" not in source and "simplefilter" not in source, module
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.3])
+def test_singular_sparse_stiffness(scale):
+    """A singular sparse K is found from its factorisation (exactly singular, or
+    singular to round-off: a pivot at the level of eps)."""
+    s = _singular_sparse_chain()
+    s = mc.Structure(s.M, s.K * scale, damping=mc.modal_damping(0.02))
+    assert mcl_mod._chain_from_sparse(s.K) is None     # the sparse LU route
+    before = list(warnings.filters)
+    with pytest.raises(ValueError, match=r"the static correction needs a non-singular "
+                                         r"K \(the structure has a rigid-body mode\)"):
+        mc.modal_closed_loop(s, None, n_modes=3)
+    assert warnings.filters == before
+    # Without the correction the truncated loop is built.
+    assert mc.modal_closed_loop(s, None, n_modes=3, static_correction=False).truncated
