@@ -337,6 +337,10 @@ TRIGGERS = {
         six(), mc.imsc(six(), 2, [57.2, 1.0], 2.0), n_modes=1),
     "modal-cl-singular-k": lambda t: mc.modal_closed_loop(
         mc.Structure(np.eye(3), K_FREE, damping=mc.modal_damping(0.02)), None, n_modes=2),
+    "modal-cl-outputs-bytes": lambda t: mc.modal_closed_loop(six(), None).h2_norm(b"z"),
+    "modal-cl-singular-sparse-k": lambda t: mc.modal_closed_loop(
+        mc.Structure(sps.eye(3, format="csr"), sps.csr_matrix(K_FREE),
+                     damping=mc.modal_damping(0.02)), None, n_modes=2),
     "modal-cl-outputs-type": lambda t: mc.modal_closed_loop(six(), None, outputs=[3]),
     "modal-cl-outputs-empty": lambda t: mc.modal_closed_loop(six(), None, outputs=[]),
     "modal-cl-output-unknown": lambda t: mc.modal_closed_loop(six(), None).forced_response(
@@ -353,10 +357,19 @@ TRIGGERS = {
         [0.0, 0.01, 0.02], [0.0, 0.0]),
     "modal-cl-ag-nan": lambda t: mc.modal_closed_loop(six(), None).forced_response(
         [0.0, 0.01], [0.0, np.nan]),
+    "modal-cl-t-type": lambda t: mc.modal_closed_loop(six(), None).forced_response(
+        ["0", "0.01"], [0.0, 0.0]),
+    "modal-cl-ag-type": lambda t: mc.modal_closed_loop(six(), None).forced_response(
+        np.arange(100) * 0.01, ["a"] * 100),
+    "modal-cl-ag-ragged": lambda t: mc.modal_closed_loop(six(), None).forced_response(
+        [0.0, 0.01], [[0.0], [0.0, 1.0]]),
+    "modal-cl-omega-type": lambda t: mc.modal_closed_loop(six(), None).frequency_response(
+        [1j, 2j]),
     "modal-cl-omega": lambda t: mc.modal_closed_loop(six(), None).frequency_response(
         [0.0, 1.0]),
     "modal-cl-S0": lambda t: mc.modal_closed_loop(six(), None).covariance(S0=-1.0),
     "modal-cl-S0-type": lambda t: mc.modal_closed_loop(six(), None).rms(S0="a"),
+    "modal-cl-S0-bool": lambda t: mc.modal_closed_loop(six(), None).covariance(S0=True),
     "modal-cl-not-stable": lambda t: mc.modal_closed_loop(undamped3(), None).h2_norm(),
     "h2-norm-modal-type": lambda t: mc.h2_norm(np.eye(2)),
     "h2-norm-modal-output": lambda t: mc.h2_norm(lqr_sys(["u[0]"]), ["x"]),
