@@ -51,11 +51,19 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     controller may have been designed on another (nominal) model of the
     same size: this evaluates a design on a perturbed structure.
 
-    Up to 2000 DOFs the default is a `StateSpace` of all 2n states. Above,
-    it is a `ModalClosedLoop`: the same loop in the structure's modal
+    The default route is chosen by cost (`route_costs`): a `StateSpace` of
+    all 2n states, assembled directly, while it is estimated cheaper, else
+    a `ModalClosedLoop`: the same loop in the structure's modal
     coordinates, which an MIMSC design decouples mode by mode and an IMSC
-    design makes block triangular, evaluated on N modes with a static
-    correction for the others; it never forms an n x n or m x 2n matrix.
+    design makes block triangular, on N modes (all of them where that
+    costs little, see `modal_closed_loop`) with a static correction for
+    the others; it never forms an n x n or m x 2n matrix. The dense route
+    needs O(n^2) memory and, with modal damping, an O(n^3) eigensolution
+    for C; the modal route reuses the controller's modal model. For the
+    uniform shear buildings of the benchmarks (an actuator at every floor)
+    the switch lies at about 60 DOFs for a controlled loop. An explicit
+    damping matrix not known to be classical keeps the dense (exact) route
+    up to 2000 DOFs (`MODAL_LIMIT`): the modal route neglects the coupling.
 
     Parameters
     ----------
@@ -69,19 +77,21 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         ``controller.statespace`` by signal name; ``"direct"``: the same
         matrices assembled directly (fast for large models);
         ``"statespace"``: interconnect up to 100 DOFs, direct above;
-        ``"modal"``: a `ModalClosedLoop`; ``"auto"`` (default):
-        ``"statespace"`` up to 2000 DOFs (`MODAL_LIMIT`), ``"modal"`` above.
+        ``"modal"``: a `ModalClosedLoop`; ``"auto"`` (default): ``"direct"``
+        or ``"modal"``, whichever `route_costs` estimates cheaper.
     name : str, optional
     n_modes : int, optional
-        ``"modal"`` only: number N of evaluation modes (default all up to
-        2000 DOFs, else 200).
+        ``"modal"`` or ``"auto"`` only (giving it, `outputs` or
+        `static_correction` makes ``"auto"`` take the modal route): number N
+        of evaluation modes (default `default_modes`).
     outputs : str or sequence of str, optional
-        ``"modal"`` only: its default outputs (names such as ``"z[9]"`` or
-        prefixes such as ``"drift"``); default all up to 2000 DOFs, else
-        those of the last DOF, ``drift[0]`` and ``u[0]``.
+        ``"modal"`` or ``"auto"`` only: its default outputs
+        (names such as ``"z[9]"`` or prefixes such as ``"drift"``); default
+        all up to 2000 DOFs, else those of the last DOF, ``drift[0]`` and
+        ``u[0]``.
     static_correction : bool, optional
-        ``"modal"`` only: add the quasi-static response of the truncated
-        modes to displacements and drifts (default True).
+        ``"modal"`` or ``"auto"`` only: add the quasi-static response of
+        the truncated modes to displacements and drifts (default True).
 
     Returns
     -------
@@ -111,21 +121,24 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         raise ValueError(f"method must be one of 'auto', 'statespace', "
                          f"'interconnect', 'direct' or 'modal', got {method!r}")
     n, m = structure.n, structure.m
-    from .modal_closed_loop import MODAL_LIMIT, modal_closed_loop
-    if method == "auto":
-        method = _auto_route(structure, controller, n_modes)
-    if method == "modal":
-        return modal_closed_loop(structure, controller, n_modes=n_modes,
-                                 outputs=outputs,
-                                 static_correction=static_correction, name=name)
-    if n_modes is not None or outputs is not None or static_correction is not True:
-        raise ValueError("n_modes, outputs and static_correction apply to "
-                         "method='modal' only")
     if controller is not None:
         cs = controller.structure
         if (cs.n, cs.m) != (n, m):
             raise ValueError(f"the controller was designed for n={cs.n} DOFs and "
                              f"m={cs.m} actuators, the structure has n={n}, m={m}")
+    from .modal_closed_loop import modal_closed_loop
+    modal_options = n_modes is not None or outputs is not None \
+        or static_correction is not True
+    if method == "auto":
+        # Options of the modal route ask for it; else the cheaper route.
+        method = "modal" if modal_options else _auto_route(structure, controller, n_modes)
+    if method == "modal":
+        return modal_closed_loop(structure, controller, n_modes=n_modes,
+                                 outputs=outputs,
+                                 static_correction=static_correction, name=name)
+    if modal_options:
+        raise ValueError("n_modes, outputs and static_correction apply to "
+                         "method='modal' (or 'auto') only")
     label = name or (f"{controller.kind} closed loop" if controller is not None
                      else "uncontrolled")
     outputs = output_names(n, m)

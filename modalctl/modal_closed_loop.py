@@ -34,7 +34,8 @@ its factored gains (P, g1, g2 and the R x n modal filter): no n x n or
 m x 2n matrix is formed.
 
 `ModalClosedLoop` is what `closed_loop(..., method="modal")` returns, and
-what ``method="auto"`` returns above `MODAL_LIMIT` DOFs.
+what ``method="auto"`` returns where `closed_loop.route_costs` estimates
+it cheaper than the dense StateSpace.
 """
 
 from __future__ import annotations
@@ -58,14 +59,16 @@ from .modal_analysis import ModalModel, modal_analysis
 from .plant import output_names, signal_names, system_name
 from .structure import Structure
 
-__all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "MODAL_LIMIT",
-           "DEFAULT_MODES"]
+__all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes",
+           "MODAL_LIMIT", "DEFAULT_MODES"]
 
-#: `closed_loop(method="auto")` returns the structured model above this many
-#: DOFs; up to it all modes are kept by default (the model is then exact).
+#: Up to this many DOFs all modes may be kept by default (see `default_modes`;
+#: the model is then exact), all outputs are the default ones, and
+#: `closed_loop(method="auto")` keeps the dense route for an explicit C not
+#: known to be classical.
 MODAL_LIMIT = 2000
 
-#: Default number of evaluation modes above `MODAL_LIMIT` DOFs.
+#: Default number of evaluation modes when not all are kept (`default_modes`).
 DEFAULT_MODES = 200
 
 # The controller's modal filter read on the evaluation modes, T = F Phi, is a
@@ -96,8 +99,9 @@ class ModalClosedLoop:
 
     Build it with ``closed_loop(structure, controller, method="modal",
     n_modes=N)`` (or `modal_closed_loop`). The evaluation model is the
-    first N modes of `structure` (all of them by default up to 2000 DOFs,
-    when the model is exact) with a static correction for the truncated
+    first N modes of `structure` (all of them by default where that costs
+    little, see `default_modes`; the model is then exact) with a static
+    correction for the truncated
     ones; the controller is evaluated on it through its own modal filter
     and gains, so a controller designed on another (nominal) structure of
     the same size may be evaluated too (the loop is then fully coupled).
@@ -662,9 +666,11 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
         From `imsc` or `mimsc`, designed on this structure or another one of
         the same size; None for the uncontrolled structure.
     n_modes : int, optional
-        Number N of evaluation modes: all n up to 2000 DOFs, else 200 (at
-        least one more than the highest controlled mode). Choose N well
-        above the controlled modes and the excitation band.
+        Number N of evaluation modes, default `default_modes`: all n up to
+        200 DOFs, when the controller's modal model holds all n, or up to
+        2000 DOFs when the eigensolver is dense anyway; else 200 (at least
+        one more than the highest controlled mode). Choose N well above the
+        controlled modes and the excitation band.
     outputs : str or sequence of str, optional
         Default outputs (see `ModalClosedLoop.outputs`).
     static_correction : bool, optional

@@ -167,6 +167,12 @@ class TestClosedLoop:
         assert cost["dense"][1] > 100 * cost["modal"][1]
         assert isinstance(mc.closed_loop(b, c), mc.ModalClosedLoop)
 
+    def test_auto_with_modal_options_takes_the_modal_route(self, six):
+        cl = mc.closed_loop(six, None, n_modes=3)
+        assert isinstance(cl, mc.ModalClosedLoop) and cl.n_modes == 3 and cl.truncated
+        with pytest.raises(ValueError, match=r"apply to method='modal' \(or 'auto'\) only"):
+            mc.closed_loop(six, None, method="statespace", outputs="z")
+
     def test_auto_keeps_dense_for_explicit_damping(self):
         """The modal route neglects non-classical C: auto keeps the exact route."""
         b = mc.shear_building(1e5, 1e8, n=120, damping=mc.modal_damping(0.02))

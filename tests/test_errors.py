@@ -323,7 +323,8 @@ TRIGGERS = {
     "closed-loop-mismatch": lambda t: mc.closed_loop(undamped3(), ctrl6()),
     "closed-loop-method": lambda t: mc.closed_loop(six(), ctrl6(), method="fast"),
     "closed-loop-name": lambda t: mc.closed_loop(six(), None, name=3),
-    "closed-loop-modal-only": lambda t: mc.closed_loop(six(), None, n_modes=3),
+    "closed-loop-modal-only": lambda t: mc.closed_loop(six(), None, method="direct",
+                                                       n_modes=3),
     # modal closed loops
     "modal-cl-structure": lambda t: mc.modal_closed_loop(3, ctrl6()),
     "modal-cl-controller": lambda t: mc.modal_closed_loop(six(), "IMSC"),

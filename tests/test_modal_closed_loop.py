@@ -379,7 +379,7 @@ class TestInterface:
 
     def test_errors(self, cases):
         s, c = cases["IMSC 5 actuators"]
-        with pytest.raises(ValueError, match="apply to method='modal' only"):
+        with pytest.raises(ValueError, match="apply to method='modal' \\(or 'auto'\\) only"):
             mc.closed_loop(s, c, method="direct", n_modes=5)
         with pytest.raises(ValueError, match="leaves out controlled mode 2"):
             mc.closed_loop(s, c, method="modal", n_modes=2)
@@ -493,3 +493,21 @@ def test_singular_sparse_stiffness(scale):
     assert warnings.filters == before
     # Without the correction the truncated loop is built.
     assert mc.modal_closed_loop(s, None, n_modes=3, static_correction=False).truncated
+
+
+def test_default_modes_by_cost(monkeypatch):
+    """All modes where they cost little (exact model), else DEFAULT_MODES."""
+    dm, N0 = mcl_mod.default_modes, mcl_mod.DEFAULT_MODES
+    sparse = lambda n: mc.shear_building(1e5, 1e8, n=n, sparse=True)
+    assert dm(sparse(150), None) == 150
+    # The eigensolver is dense for 200 of 799 modes anyway, Lanczos for 200 of 801.
+    assert dm(sparse(799), None) == 799
+    assert dm(sparse(801), None) == N0
+    assert dm(mc.shear_building(1e5, 1e8, n=900), None) == 900     # dense matrices
+    assert dm(sparse(3000), None) == N0
+    # A controller's modal model holding every mode is reused: all modes, free.
+    monkeypatch.setattr(mcl_mod, "DEFAULT_MODES", 20)
+    b = sparse(100)
+    few = mc.mimsc(mc.modal_analysis(b, 5), 3, 1e5, 1e5, 0.1)
+    every = mc.mimsc(mc.modal_analysis(b), 3, 1e5, 1e5, 0.1)
+    assert dm(b, few) == 20 and dm(b, every) == 100
