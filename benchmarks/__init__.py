@@ -32,6 +32,13 @@ an O(n^3) extrapolation of their time at n = 200 exceeds a minute
 20,000 and a sparse 100,000-DOF building, 200 evaluation modes) run the
 structured path alone, as a whole pipeline.
 
+``python -m benchmarks --switch`` measures only the route switch of
+``closed_loop(method="auto")`` (see `route_switch`): the time and peak
+memory of the last size built densely and the first built modally, for a
+controlled (MIMSC) and an uncontrolled loop, the step ratios between them
+(issue 10 asks for at most 1.5x), and the sizes 2000 / 2001 around the
+former fixed switch; it rewrites only its own section of RESULTS.md.
+
 Peak memory is measured with `tracemalloc` (allocations made through
 Python and numpy, including numpy work arrays of LAPACK and slycot calls;
 memory that compiled code allocates itself is not seen), the peak above
@@ -56,7 +63,8 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Row", "run", "format_table", "results_markdown", "machine_info", "main"]
+__all__ = ["Row", "run", "format_table", "results_markdown", "machine_info", "main",
+           "route_switch", "switch_markdown"]
 
 MASS, STIFFNESS, XI = 3.456e5, 3.405e8, 0.02
 S0, F_MAX, DT, STEPS = 0.0159, 10.0, 0.01, 2000
@@ -69,6 +77,8 @@ ALWAYS_RUN = 200         # DOFs: generic steps up to this size always run
 TARGETS = {"design": 1e4, "time history": 100.0, "H2 norm": 1000.0,
            "frequency response": 1000.0}
 PIPELINE_TARGETS = {20000: 5.0, 100000: 30.0}
+STEP_TARGET = 1.5        # largest time / memory step across the route switch (issue 10)
+SWITCH_SECTION = "## Route switch of closed_loop(method=\"auto\")"
 
 
 @dataclass
@@ -303,6 +313,138 @@ def pipeline(n: int, n_modes: int = 200, log=print) -> tuple:
     return rows, total, peak
 
 
+@dataclass
+class SwitchRow:
+    """closed_loop(method="auto") at one size: the route, time and peak memory."""
+
+    case: str
+    n: int
+    route: str
+    seconds: float
+    mb: float
+    estimate: tuple = ()     # route_costs: (dense s, dense MB, modal s, modal MB)
+
+
+def _switch_case(n: int, controlled: bool):
+    import modalctl as mc
+    b = _building(n)
+    c = mc.mimsc(b, min(10, max(1, n // 2)), 1e5, 1e5, 0.1) if controlled else None
+    return b, c
+
+
+def _auto_is_modal(n: int, controlled: bool) -> bool:
+    from modalctl.closed_loop import _auto_route
+    b, c = _switch_case(n, controlled)
+    return _auto_route(b, c, None) == "modal"
+
+
+def _switch_measure(case: str, n: int, controlled: bool, repeat: bool = True) -> SwitchRow:
+    import modalctl as mc
+    from modalctl.closed_loop import route_costs
+    b, c = _switch_case(n, controlled)
+
+    def build():
+        b.__dict__.pop("C", None)     # as on a first call: C not yet formed
+        return mc.closed_loop(b, c)
+    est = route_costs(b, c)
+    cl, seconds, mb = _measure(build, repeat=repeat)
+    route = "modal" if isinstance(cl, mc.ModalClosedLoop) else "dense"
+    return SwitchRow(case, n, route, seconds, mb,
+                     (est["dense"][0], est["dense"][1] / 1e6,
+                      est["modal"][0], est["modal"][1] / 1e6))
+
+
+def route_switch(log=print, former: bool = True) -> list:
+    """closed_loop(method="auto") on either side of its route switch.
+
+    For the benchmark building (an actuator at every floor, MIMSC with R =
+    min(10, n/2), and the uncontrolled loop) the switch size n* (the first
+    modal one) is found by bisection on `closed_loop.route_costs`; the last
+    dense size n* - 1 and n* are then timed (median of 3 when short) and
+    their tracemalloc peaks taken, as is the first call of a user (the
+    damping matrix not yet formed). With `former`, sizes 2000 and 2001
+    (the former fixed switch, where the dense route took 17 s and 3 GB)
+    run once each, for the controlled loop.
+    """
+    rows = []
+    started = tracemalloc.is_tracing()
+    if not started:
+        tracemalloc.start()
+    try:
+        for case, controlled in (("MIMSC", True), ("uncontrolled", False)):
+            lo, hi = 2, 2000
+            if _auto_is_modal(lo, controlled) or not _auto_is_modal(hi, controlled):
+                log(f"  {case}: no switch in {lo}..{hi}")
+                continue
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                lo, hi = (lo, mid) if _auto_is_modal(mid, controlled) else (mid, hi)
+            for n in (lo, hi):
+                row = _switch_measure(case, n, controlled)
+                rows.append(row)
+                log(f"  {case} n = {n}: {row.route} {_fmt_t(row.seconds)} {row.mb:.2f} MB")
+        if former:
+            for n in (2000, 2001):
+                row = _switch_measure("MIMSC", n, True, repeat=False)
+                rows.append(row)
+                log(f"  MIMSC n = {n}: {row.route} {_fmt_t(row.seconds)} {row.mb:.2f} MB")
+    finally:
+        if not started:
+            tracemalloc.stop()
+    return rows
+
+
+def _steps(rows: list) -> list:
+    """(case, n_dense, n_modal, time step, memory step) across each switch."""
+    out = []
+    for case in dict.fromkeys(r.case for r in rows):
+        pair = [r for r in rows if r.case == case and r.n < 2000]
+        if len(pair) == 2 and pair[0].route != pair[1].route:
+            a, b = pair
+            out.append((case, a.n, b.n, max(a.seconds, b.seconds) / min(a.seconds, b.seconds),
+                        max(a.mb, b.mb) / max(min(a.mb, b.mb), 1e-6)))
+    return out
+
+
+def switch_markdown(rows: list, machine: dict) -> str:
+    """The RESULTS.md section of `route_switch`."""
+    lines = [SWITCH_SECTION, "",
+             f"Run: {machine.get('date', '')}, `python -m benchmarks --switch`, load "
+             f"average {machine.get('load average (start)', '')} (2 cores shared: "
+             f"times are indicative). `closed_loop(b, c)` with the default "
+             f"`method=\"auto\"`, which takes the dense `StateSpace` or the "
+             f"`ModalClosedLoop` by the estimate of `closed_loop.route_costs`; "
+             f"first call (the damping matrix not formed yet), controller's modal "
+             f"model reused. MB: tracemalloc peak above the start. *est.*: the cost "
+             f"model's time and memory of the two routes.", "",
+             "| case | n | route | time | MB | est. dense | est. modal |",
+             "|---|---:|---|---:|---:|---:|---:|"]
+    for r in rows:
+        ds, dm, ms, mm = r.estimate
+        lines.append(f"| {r.case} | {r.n} | {r.route} | {_fmt_t(r.seconds)} | {r.mb:.2f} | "
+                     f"{_fmt_t(ds)}, {dm:.2f} MB | {_fmt_t(ms)}, {mm:.2f} MB |")
+    lines += ["", f"Steps across the switch (larger / smaller; target <= {STEP_TARGET:g}x):", ""]
+    for case, na, nb, ts, ms in _steps(rows):
+        lines.append(f"- {case}, n = {na} -> {nb}: time {ts:.2f}x "
+                     f"({'met' if ts <= STEP_TARGET else 'NOT met'}), memory {ms:.2f}x "
+                     f"({'met' if ms <= STEP_TARGET else 'NOT met'})")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _write_switch_section(path: Path, section: str) -> None:
+    text = path.read_text() if path.exists() else "# Benchmark results\n"
+    start = text.find(SWITCH_SECTION)
+    if start >= 0:
+        end = text.find("\n## ", start + len(SWITCH_SECTION))
+        text = text[:start] + section + (text[end + 1:] if end >= 0 else "")
+    else:
+        marker = text.find("\n## Machine and versions")
+        text = (text[:marker + 1] + section + "\n" + text[marker + 1:]) if marker >= 0 \
+            else text.rstrip("\n") + "\n\n" + section
+    path.write_text(text)
+
+
 def run(quick: bool = False, budget: float = BUDGET, log=print) -> Result:
     """Run every benchmark; returns the rows, machine data and pipeline totals."""
     result = Result(machine=machine_info(), quick=quick, budget=budget)
@@ -509,7 +651,21 @@ def main(argv=None) -> int:
                         default=Path(__file__).resolve().parent / "RESULTS.md",
                         help="Markdown file to write (default benchmarks/RESULTS.md)")
     parser.add_argument("--no-write", action="store_true", help="print only")
+    parser.add_argument("--switch", action="store_true",
+                        help="only the route switch of closed_loop(method='auto'); "
+                             "rewrites its section of RESULTS.md")
+    parser.add_argument("--no-former", action="store_true",
+                        help="with --switch: skip sizes 2000 and 2001")
     args = parser.parse_args(argv)
+    if args.switch:
+        machine = machine_info()
+        rows = route_switch(former=not args.no_former)
+        section = switch_markdown(rows, machine)
+        print(section)
+        if not args.no_write:
+            _write_switch_section(args.output, section)
+            print(f"wrote {args.output}")
+        return 0
     if not args.budget > 0:
         parser.error("--budget must be positive")
     result = run(quick=args.quick, budget=args.budget)

@@ -204,9 +204,14 @@ def _direct_matrices(structure: Structure, controller: ModalController | None):
 _FLOP = 1.0 / 5e9        # s per floating-point operation (BLAS 3)
 _BYTE = 1.0 / 2e9        # s per byte allocated and written
 _NAME = 3e-6             # s per signal name of a StateSpace
-_DENSE_FIXED = 1e-3      # s: set-up of a StateSpace
-_MODAL_FIXED = 3e-3      # s: the modal route's many small array operations
-_EIGH_FLOPS = 12.0       # x n^3: dense symmetric-definite eigh with vectors
+_DENSE_FIXED = 7e-4      # s: set-up of a StateSpace
+_MODAL_FIXED = 1.2e-3    # s: the modal route's many small array operations
+_MODAL_ENTRY = 1.2e-7    # s per entry of the n x N mode shapes the modal route reads
+_EIGH_FIXED = 3e-4       # s: set-up of one dense eigensolution
+_EIGH_FLOPS = 5.0        # x n^3: dense symmetric-definite eigh with vectors
+_C_FLOPS = 16.0          # x n^3: forming a modal-damping C (eigh, M Phi, products)
+# (nominal constants, fitted on the benchmark building with one BLAS thread
+# and tracemalloc active; see benchmarks/RESULTS.md, "Route switch")
 _EIG_FLOPS = 25.0        # x n^3: dense non-symmetric eigvals (Hessenberg QR)
 _LABEL_BYTES = 80        # bytes of one output name held by a ModalClosedLoop
 
@@ -248,10 +253,11 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
     # --- dense: A (2n x 2n) and C ((4n + m) x 2n), twice, and the M^-1 K work array.
     result = 8.0 * (4 * n * n + 2 * n * (4 * n + m))
     peak = 2 * result + 8.0 * n * n
-    flops = 4.0 * n * n * R + 4.0 * m * n * R
+    flops, fixed = 4.0 * n * n * R + 4.0 * m * n * R, _DENSE_FIXED
     if "C" not in structure.__dict__ and classical_given and \
             isinstance(structure.damping, ModalDamping):
-        flops += (_EIGH_FLOPS + 2.0) * n ** 3    # forming C needs every mode
+        flops += _C_FLOPS * n ** 3               # forming C needs every mode
+        fixed += _EIGH_FIXED
         peak = max(peak, result + 8.0 * 5 * n * n)
     if not _diagonal(structure.M):
         flops += n ** 3 / 3 + 4.0 * n ** 3       # Cholesky, M^-1 K and M^-1 C
@@ -260,21 +266,22 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
         flops += _EIG_FLOPS * (2 * n) ** 3
         peak = max(peak, result + 8.0 * 2 * (2 * n) ** 2)
     names = 2 * n + 4 * n + m + 1
-    dense = (_DENSE_FIXED + flops * _FLOP + 2 * result * _BYTE + names * _NAME, peak)
+    dense = (fixed + flops * _FLOP + 2 * result * _BYTE + names * _NAME, peak)
     # --- modal: N modes, a dense core of 2 nc states.
     N = default_modes(structure, controller) if n_modes is None else int(n_modes)
     mm = controller.modal_model if controller is not None else None
     reuse = same and mm.n_modes >= N
-    flops, peak = 0.0, 0.0
+    flops, peak, fixed = 0.0, 0.0, _MODAL_FIXED + _MODAL_ENTRY * n * N
     if not reuse:
         sparse = sps.issparse(structure.M) or sps.issparse(structure.K)
         if not sparse or n <= DENSE_LIMIT and N > n // 4 or n <= 200:
             flops += _EIGH_FLOPS * n ** 3
+            fixed += _EIGH_FIXED
             peak += 8.0 * 11 * n * n              # eigh's copies and work arrays
         else:   # Lanczos or the tridiagonal solver: a few n x N blocks
             flops += 40.0 * n * N * N
             peak += 8.0 * 4 * n * N
-        flops += 4.0 * (_nnz(structure.M) + _nnz(structure.K)) * N
+        flops += 2.0 * (_nnz(structure.M) + _nnz(structure.K)) * N
     nc = 0 if controller is None else R if same else N
     flops += 4.0 * n * N * R + 2.0 * _nnz(structure.D) * R + _EIG_FLOPS * (2 * nc) ** 3
     peak += 8.0 * (3 * n * R + 4 * N * R + 3 * (2 * nc) ** 2 + 6 * N) \
@@ -282,7 +289,7 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
     if N < n:   # static correction: one solve with K for R + 1 columns
         flops += 50.0 * n * (R + 1)
         peak += 8.0 * 3 * n * (R + 1)
-    modal = (_MODAL_FIXED + flops * _FLOP + peak * _BYTE, peak)
+    modal = (fixed + flops * _FLOP + peak * _BYTE, peak)
     return {"dense": dense, "modal": modal}
 
 
@@ -294,8 +301,14 @@ def _diagonal(M) -> bool:
     return np.count_nonzero(M) == np.count_nonzero(np.diag(M))
 
 
+# The dense StateSpace is python-control's own type: auto keeps it until the
+# modal route is estimated this much faster (a step of at most this size).
+DENSE_PREFERENCE = 1.25
+
+
 def _auto_route(structure: Structure, controller, n_modes) -> str:
-    """'direct' or 'modal': the cheaper by `route_costs` (time, then memory).
+    """'direct' or 'modal': the modal route once `route_costs` estimates it
+    `DENSE_PREFERENCE` times faster than the dense one.
 
     The modal route neglects non-classical damping: with an explicit C that
     is not known to be classical the dense (exact) route is kept up to
@@ -307,8 +320,8 @@ def _auto_route(structure: Structure, controller, n_modes) -> str:
         if mm is None or mm.structure is not structure or mm.damping_coupling > 0:
             return "direct"
     cost = route_costs(structure, controller, n_modes)
-    (td, md), (tm, mmem) = cost["dense"], cost["modal"]
-    return "modal" if (td, md) > (tm, mmem) else "direct"
+    (td, _), (tm, _) = cost["dense"], cost["modal"]
+    return "modal" if td > DENSE_PREFERENCE * tm else "direct"
 
 
 # Largest model whose closed-loop poles are checked when a controller acts on

@@ -147,12 +147,13 @@ class TestClosedLoop:
 
     def test_auto_route_by_cost(self):
         """auto takes the route route_costs estimates cheaper; both agree."""
-        from modalctl.closed_loop import route_costs
+        from modalctl.closed_loop import DENSE_PREFERENCE, route_costs
         for n, kind in ((12, ct.StateSpace), (120, mc.ModalClosedLoop)):
             b = mc.shear_building(1e5, 1e8, n=n, damping=mc.modal_damping(0.02))
             c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
             cost = route_costs(b, c)
-            assert (cost["dense"] > cost["modal"]) == (kind is mc.ModalClosedLoop)
+            faster = cost["dense"][0] > DENSE_PREFERENCE * cost["modal"][0]
+            assert faster == (kind is mc.ModalClosedLoop)
             auto = mc.closed_loop(b, c)
             assert isinstance(auto, kind)
             direct = mc.closed_loop(b, c, method="direct")
@@ -166,6 +167,10 @@ class TestClosedLoop:
         cost = route_costs(b, c)
         assert cost["dense"][1] > 100 * cost["modal"][1]
         assert isinstance(mc.closed_loop(b, c), mc.ModalClosedLoop)
+        # The paper's buildings keep python-control's StateSpace.
+        for s in (examples.six_story(), examples.ucla_math_science()):
+            for c in (None, mc.imsc(s, 2, (57.2, 1.0), 2.0), mc.mimsc(s, s.n, 1e5, 1e5, 0.1)):
+                assert isinstance(mc.closed_loop(s, c), ct.StateSpace)
 
     def test_auto_with_modal_options_takes_the_modal_route(self, six):
         cl = mc.closed_loop(six, None, n_modes=3)
