@@ -338,16 +338,35 @@ def _auto_is_modal(n: int, controlled: bool) -> bool:
     return _auto_route(b, c, None) == "modal"
 
 
-def _switch_measure(case: str, n: int, controlled: bool, repeat: bool = True) -> SwitchRow:
+def _switch_measure(case: str, n: int, controlled: bool, repeat: bool = True,
+                    method: str = "auto", design=None) -> SwitchRow:
     import modalctl as mc
     from modalctl.closed_loop import route_costs
-    b, c = _switch_case(n, controlled)
+    b, c = design or _switch_case(n, controlled)
 
     def build():
         b.__dict__.pop("C", None)     # as on a first call: C not yet formed
-        return mc.closed_loop(b, c)
+        return mc.closed_loop(b, c, method=method)
     est = route_costs(b, c)
-    cl, seconds, mb = _measure(build, repeat=repeat)
+    # Memory from one run under tracemalloc; time with tracemalloc stopped (it
+    # slows the modal route's many small allocations more than the dense
+    # route's few large ones), the fastest of 7 runs when short: on a shared
+    # machine a millisecond step is often preempted.
+    cl, _, mb = _measure(build, repeat=False)
+    tracing = tracemalloc.is_tracing()
+    tracemalloc.stop()
+    try:
+        times = []
+        for _ in range(7 if repeat else 1):
+            t0 = time.perf_counter()
+            build()
+            times.append(time.perf_counter() - t0)
+            if times[0] >= REPEAT_BELOW:
+                break
+        seconds = min(times)
+    finally:
+        if tracing:
+            tracemalloc.start()
     route = "modal" if isinstance(cl, mc.ModalClosedLoop) else "dense"
     return SwitchRow(case, n, route, seconds, mb,
                      (est["dense"][0], est["dense"][1] / 1e6,
@@ -372,7 +391,7 @@ def route_switch(log=print, former: bool = True) -> list:
         tracemalloc.start()
     try:
         for case, controlled in (("MIMSC", True), ("uncontrolled", False)):
-            lo, hi = 2, 2000
+            lo, hi = 2, 500
             if _auto_is_modal(lo, controlled) or not _auto_is_modal(hi, controlled):
                 log(f"  {case}: no switch in {lo}..{hi}")
                 continue
@@ -385,9 +404,15 @@ def route_switch(log=print, former: bool = True) -> list:
                 log(f"  {case} n = {n}: {row.route} {_fmt_t(row.seconds)} {row.mb:.2f} MB")
         if former:
             for n in (2000, 2001):
-                row = _switch_measure("MIMSC", n, True, repeat=False)
+                design = _switch_case(n, True)
+                row = _switch_measure("MIMSC", n, True, repeat=False, design=design)
                 rows.append(row)
                 log(f"  MIMSC n = {n}: {row.route} {_fmt_t(row.seconds)} {row.mb:.2f} MB")
+                if n == 2000:   # the dense route, which auto took here before
+                    row = _switch_measure("MIMSC, method='direct'", n, True,
+                                          repeat=False, method="direct", design=design)
+                    rows.append(row)
+                    log(f"  MIMSC direct n = {n}: {_fmt_t(row.seconds)} {row.mb:.2f} MB")
     finally:
         if not started:
             tracemalloc.stop()
@@ -398,7 +423,7 @@ def _steps(rows: list) -> list:
     """(case, n_dense, n_modal, time step, memory step) across each switch."""
     out = []
     for case in dict.fromkeys(r.case for r in rows):
-        pair = [r for r in rows if r.case == case and r.n < 2000]
+        pair = [r for r in rows if r.case == case and r.n <= 500]
         if len(pair) == 2 and pair[0].route != pair[1].route:
             a, b = pair
             out.append((case, a.n, b.n, max(a.seconds, b.seconds) / min(a.seconds, b.seconds),
@@ -415,7 +440,10 @@ def switch_markdown(rows: list, machine: dict) -> str:
              f"`method=\"auto\"`, which takes the dense `StateSpace` or the "
              f"`ModalClosedLoop` by the estimate of `closed_loop.route_costs`; "
              f"first call (the damping matrix not formed yet), controller's modal "
-             f"model reused. MB: tracemalloc peak above the start. *est.*: the cost "
+             f"model reused. Time: fastest of 7 runs (one above 0.5 s) with "
+             f"tracemalloc stopped, one BLAS thread (OPENBLAS_NUM_THREADS="
+             f"{machine.get('OPENBLAS_NUM_THREADS', '')}). MB: tracemalloc peak "
+             f"above the start, in a separate run. *est.*: the cost "
              f"model's time and memory of the two routes.", "",
              "| case | n | route | time | MB | est. dense | est. modal |",
              "|---|---:|---|---:|---:|---:|---:|"]

@@ -201,17 +201,18 @@ def _direct_matrices(structure: Structure, controller: ModalController | None):
 # 2n x 2n A and (4n + m) x 2n C twice (assembly, then python-control's copy)
 # and python-control checks every signal name; the modal route works on
 # n x N and N x R arrays.
-_FLOP = 1.0 / 5e9        # s per floating-point operation (BLAS 3)
+_FLOP = 1.0 / 6e9        # s per floating-point operation (BLAS 3, one thread)
 _BYTE = 1.0 / 2e9        # s per byte allocated and written
-_NAME = 3e-6             # s per signal name of a StateSpace
-_DENSE_FIXED = 7e-4      # s: set-up of a StateSpace
-_MODAL_FIXED = 1.2e-3    # s: the modal route's many small array operations
-_MODAL_ENTRY = 1.2e-7    # s per entry of the n x N mode shapes the modal route reads
-_EIGH_FIXED = 3e-4       # s: set-up of one dense eigensolution
-_EIGH_FLOPS = 5.0        # x n^3: dense symmetric-definite eigh with vectors
+_NAME = 1e-6             # s per signal name of a StateSpace
+_DENSE_FIXED = 1.5e-4    # s: set-up of a StateSpace
+_MODAL_FIXED = 3e-4      # s: the modal route's many small array operations
+_CORE_MODE = 1e-5        # s per mode of the modal route's dense core
+_EIGH_FIXED = 5e-5       # s: set-up of one dense eigensolution
+_EIGH_FLOPS = 1.5        # x n^3: modal_analysis, dense solver, every mode
+_EIGH_BYTES = 400.0      # x n^2: its work arrays, normalisation and checks
 _C_FLOPS = 16.0          # x n^3: forming a modal-damping C (eigh, M Phi, products)
-# (nominal constants, fitted on the benchmark building with one BLAS thread
-# and tracemalloc active; see benchmarks/RESULTS.md, "Route switch")
+# (fitted on the benchmark building, one BLAS thread, tracemalloc off; see
+# benchmarks/RESULTS.md, "Route switch")
 _EIG_FLOPS = 25.0        # x n^3: dense non-symmetric eigvals (Hessenberg QR)
 _LABEL_BYTES = 80        # bytes of one output name held by a ModalClosedLoop
 
@@ -271,25 +272,26 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
     N = default_modes(structure, controller) if n_modes is None else int(n_modes)
     mm = controller.modal_model if controller is not None else None
     reuse = same and mm.n_modes >= N
-    flops, peak, fixed = 0.0, 0.0, _MODAL_FIXED + _MODAL_ENTRY * n * N
+    nc = 0 if controller is None else R if same else N
+    flops, peak, work = 0.0, 0.0, 0.0
+    fixed = _MODAL_FIXED + _CORE_MODE * nc
     if not reuse:
         sparse = sps.issparse(structure.M) or sps.issparse(structure.K)
         if not sparse or n <= DENSE_LIMIT and N > n // 4 or n <= 200:
             flops += _EIGH_FLOPS * n ** 3
+            work += _EIGH_BYTES * n * n
             fixed += _EIGH_FIXED
             peak += 8.0 * 11 * n * n              # eigh's copies and work arrays
         else:   # Lanczos or the tridiagonal solver: a few n x N blocks
             flops += 40.0 * n * N * N
             peak += 8.0 * 4 * n * N
-        flops += 2.0 * (_nnz(structure.M) + _nnz(structure.K)) * N
-    nc = 0 if controller is None else R if same else N
     flops += 4.0 * n * N * R + 2.0 * _nnz(structure.D) * R + _EIG_FLOPS * (2 * nc) ** 3
     peak += 8.0 * (3 * n * R + 4 * N * R + 3 * (2 * nc) ** 2 + 6 * N) \
         + _LABEL_BYTES * (4 * n + m) + 5e4       # default output names, small arrays
     if N < n:   # static correction: one solve with K for R + 1 columns
         flops += 50.0 * n * (R + 1)
         peak += 8.0 * 3 * n * (R + 1)
-    modal = (fixed + flops * _FLOP + peak * _BYTE, peak)
+    modal = (fixed + flops * _FLOP + (peak + work) * _BYTE, peak)
     return {"dense": dense, "modal": modal}
 
 
