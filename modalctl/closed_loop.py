@@ -151,46 +151,60 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
                               name=label)
         _warn_if_unstable(sys, structure, controller)
         return sys
-    A, B, C, D = _direct_matrices(structure, controller)
-    sys = ct.ss(A, B, C, D, inputs=["ag"], outputs=outputs,
+    # python-control copies the matrices it is given: give it zero-strided
+    # placeholders and fill its own copies of A and C in place, so that the
+    # loop is held once (2n x 2n and (4n + m) x 2n), not twice.
+    B = np.zeros((2 * n, 1))
+    B[n:, 0] = -np.asarray(structure.r, dtype=float)
+    zA, zC = _zeros(2 * n, 2 * n), _zeros(4 * n + m, 2 * n)
+    sys = ct.ss(zA, B, zC, np.zeros((4 * n + m, 1)), inputs=["ag"], outputs=outputs,
                 states=signal_names("z", n) + signal_names("v", n), name=label)
-    del A, C   # ct.ss keeps copies: free ours before the stability check
+    A, C = sys.A, sys.C
+    if not (A.flags.writeable and C.flags.writeable and not np.may_share_memory(A, zA)
+            and not np.may_share_memory(C, zC)):   # a python-control keeping views
+        A, C = np.zeros(A.shape), np.zeros(C.shape)
+        _fill_direct(structure, controller, A, C)
+        sys = ct.ss(A, B, C, np.zeros((4 * n + m, 1)), inputs=["ag"], outputs=outputs,
+                    states=signal_names("z", n) + signal_names("v", n), name=label)
+    else:
+        _fill_direct(structure, controller, A, C)
     _warn_if_unstable(sys, structure, controller)
     return sys
 
 
-def _direct_matrices(structure: Structure, controller: ModalController | None):
-    """A, B, C, D of the closed loop, assembled in place from the factored gains.
+def _zeros(rows: int, cols: int) -> np.ndarray:
+    """A read-only (rows, cols) array of zeros that takes no memory."""
+    return np.broadcast_to(np.zeros(1), (rows, cols))
+
+
+def _fill_direct(structure: Structure, controller: ModalController | None,
+                 A: np.ndarray, C: np.ndarray) -> None:
+    """Write the closed loop's A and C (zeros on entry) from the factored gains.
 
     With K = P [g1 F, g2 F] (F the R x n modal filter) the feedback term
     B_u K = (M^-1 D P) [g1 F, g2 F] costs O(n^2 R), never the O(n^2 m) of
     forming K and multiplying (m = n for an actuator at every floor); the
-    absolute-acceleration rows of C are the lower block rows of A. Memory:
-    A, C and one n x n work array.
+    absolute-acceleration rows of C are the lower block rows of A.
     """
-    n, m = structure.n, structure.m
+    n = structure.n
     solve = mass_solver(structure.M)
-    A = np.zeros((2 * n, 2 * n))
     np.fill_diagonal(A[:n, n:], 1.0)
-    A[n:, :n] = solve(structure.K)
-    A[n:, n:] = solve(structure.C)
-    np.negative(A[n:], out=A[n:])
-    C = np.zeros((4 * n + m, 2 * n))
+    lower = A[n:]
+    solve(structure.K, out=lower[:, :n])
+    solve(structure.C, out=lower[:, n:])
+    np.negative(lower, out=lower)
     if controller is not None:
         F = np.asarray(controller.modal_filter)
         GF = np.hstack([controller.g1[:, None] * F, controller.g2[:, None] * F])
         P = np.asarray(controller.P)
-        A[n:] -= solve(structure.D @ P) @ GF
+        lower -= solve(structure.D @ P) @ GF
         np.negative(P @ GF, out=C[4 * n:])
     np.fill_diagonal(C[:n, :n], 1.0)
     np.fill_diagonal(C[n:2 * n, n:], 1.0)
-    C[2 * n:3 * n] = A[n:]
+    C[2 * n:3 * n] = lower
     drift = C[3 * n:4 * n, :n]
     np.fill_diagonal(drift, 1.0)
     np.fill_diagonal(drift[1:], -1.0)
-    B = np.zeros((2 * n, 1))
-    B[n:, 0] = -np.asarray(structure.r, dtype=float)
-    return A, B, C, np.zeros((4 * n + m, 1))
 
 
 # ----------------------------------------------------------------------
@@ -251,9 +265,9 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
     R = controller.n_controlled if controller is not None else 0
     same = controller is not None and controller.structure is structure
     classical_given = structure.C_given is None
-    # --- dense: A (2n x 2n) and C ((4n + m) x 2n), twice, and the M^-1 K work array.
+    # --- dense: A (2n x 2n) and C ((4n + m) x 2n), held once.
     result = 8.0 * (4 * n * n + 2 * n * (4 * n + m))
-    peak = 2 * result + 8.0 * n * n
+    peak = result + (8.0 * n * n if sps.issparse(structure.K) else 0.0)   # K.toarray()
     flops, fixed = 4.0 * n * n * R + 4.0 * m * n * R, _DENSE_FIXED
     if "C" not in structure.__dict__ and classical_given and \
             isinstance(structure.damping, ModalDamping):

@@ -51,24 +51,35 @@ def _dense(mat) -> np.ndarray:
 
 
 def mass_solver(M):
-    """X -> M^-1 X as a dense array, for the SPD mass matrix M.
+    """(X, out=None) -> M^-1 X as a dense array, for the SPD mass matrix M.
 
     A lumped (diagonal) M, the usual case, is a row scaling: O(n^2) for an
     n x n right-hand side instead of a Cholesky factorisation and two
-    triangular solves, O(n^3).
+    triangular solves, O(n^3); with `out` it is written there directly.
     """
     if sps.issparse(M):
         Mc = sps.coo_matrix(M)
-        if np.all(Mc.row == Mc.col):
-            d = np.asarray(M.diagonal(), dtype=float)
-            return lambda X: _dense(X) / d[:, None]
-        M = M.toarray()
-    M = np.asarray(M, dtype=float)
-    d = np.diag(M).copy()
-    if np.count_nonzero(M) == np.count_nonzero(d):
-        return lambda X: _dense(X) / d[:, None]
+        diagonal = bool(np.all(Mc.row == Mc.col))
+        d = np.asarray(M.diagonal(), dtype=float)
+        if not diagonal:
+            M = M.toarray()
+    else:
+        M = np.asarray(M, dtype=float)
+        d = np.diag(M).copy()
+        diagonal = np.count_nonzero(M) == np.count_nonzero(d)
+    if diagonal:
+        def solve(X, out=None):
+            return np.divide(_dense(X), d[:, None], out=out)
+        return solve
     fac = sla.cho_factor(M)
-    return lambda X: sla.cho_solve(fac, _dense(X))
+
+    def solve(X, out=None):
+        Y = sla.cho_solve(fac, _dense(X))
+        if out is None:
+            return Y
+        out[...] = Y
+        return out
+    return solve
 
 
 def output_names(n: int, m: int | None = None) -> list[str]:

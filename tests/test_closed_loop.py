@@ -165,12 +165,27 @@ class TestClosedLoop:
         b = mc.shear_building(1e5, 1e8, n=400, damping=mc.modal_damping(0.02))
         c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
         cost = route_costs(b, c)
-        assert cost["dense"][1] > 100 * cost["modal"][1]
+        assert cost["dense"][1] > 50 * cost["modal"][1]
         assert isinstance(mc.closed_loop(b, c), mc.ModalClosedLoop)
         # The paper's buildings keep python-control's StateSpace.
         for s in (examples.six_story(), examples.ucla_math_science()):
             for c in (None, mc.imsc(s, 2, (57.2, 1.0), 2.0), mc.mimsc(s, s.n, 1e5, 1e5, 0.1)):
                 assert isinstance(mc.closed_loop(s, c), ct.StateSpace)
+
+    def test_direct_holds_the_loop_once(self):
+        """The dense route's peak memory is its A and C, not copies or m x 2n products."""
+        import tracemalloc
+        b = mc.shear_building(1e5, 1e8, n=150, damping=mc.rayleigh_damping(0.02, (0, 2)))
+        c = mc.mimsc(b, 3, 1e5, 1e5, 0.1)
+        c.modal_filter, b.C       # cached inputs, formed before measuring
+        tracemalloc.start()
+        try:
+            cl = mc.closed_loop(b, c, method="direct")
+            peak = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        held = cl.A.nbytes + cl.C.nbytes
+        assert peak < 1.2 * held + 5e5, (peak, held)
 
     def test_auto_with_modal_options_takes_the_modal_route(self, six):
         cl = mc.closed_loop(six, None, n_modes=3)
