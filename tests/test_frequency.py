@@ -298,8 +298,8 @@ def forty():
         warnings.simplefilter("ignore", modalctl.SpilloverWarning)
         ctrl = {"IMSC": modalctl.imsc(b, 2, (57.2, 1.0), 2.0),
                 "MIMSC": modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)}
-    ss = {"uncontrolled": modalctl.closed_loop(b)}
-    ss.update({k: modalctl.closed_loop(b, c) for k, c in ctrl.items()})
+    ss = {"uncontrolled": modalctl.closed_loop(b, method="direct")}
+    ss.update({k: modalctl.closed_loop(b, c, method="direct") for k, c in ctrl.items()})
     mo = {"uncontrolled": modalctl.closed_loop(b, method="modal")}
     mo.update({k: modalctl.closed_loop(b, c, method="modal") for k, c in ctrl.items()})
     assert all(isinstance(s, ct.StateSpace) for s in ss.values())

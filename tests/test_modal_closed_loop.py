@@ -366,7 +366,8 @@ class TestH2Norm:
 class TestInterface:
     def test_closed_loop_methods(self, cases):
         s, c = cases["IMSC D=I"]
-        assert isinstance(mc.closed_loop(s, c), ct.StateSpace)        # auto, small
+        # auto: at 48 DOFs the modal route is estimated cheaper (route_costs)
+        assert isinstance(mc.closed_loop(s, c), mc.ModalClosedLoop)
         assert isinstance(mc.closed_loop(s, c, method="statespace"), ct.StateSpace)
         modal = mc.closed_loop(s, c, method="modal", n_modes=10, outputs="drift")
         assert isinstance(modal, mc.ModalClosedLoop)
@@ -498,7 +499,8 @@ def test_singular_sparse_stiffness(scale):
 def test_default_modes_by_cost(monkeypatch):
     """All modes where they cost little (exact model), else DEFAULT_MODES."""
     dm, N0 = mcl_mod.default_modes, mcl_mod.DEFAULT_MODES
-    sparse = lambda n: mc.shear_building(1e5, 1e8, n=n, sparse=True)
+    sparse = lambda n: mc.shear_building(1e5, 1e8, n=n, sparse=True,
+                                         damping=mc.modal_damping(0.02))
     assert dm(sparse(150), None) == 150
     # The eigensolver is dense for 200 of 799 modes anyway, Lanczos for 200 of 801.
     assert dm(sparse(799), None) == 799
