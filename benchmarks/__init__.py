@@ -456,8 +456,26 @@ def switch_markdown(rows: list, machine: dict) -> str:
         lines.append(f"- {case}, n = {na} -> {nb}: time {ts:.2f}x "
                      f"({'met' if ts <= STEP_TARGET else 'NOT met'}), memory {ms:.2f}x "
                      f"({'met' if ms <= STEP_TARGET else 'NOT met'})")
-    lines.append("")
+    lines += ["", NOTES_SWITCH, ""]
     return "\n".join(lines)
+
+
+NOTES_SWITCH = (
+    "The time step is what the cost model controls: `closed_loop` keeps the dense "
+    "StateSpace until the modal route is estimated 1.25x faster (`DENSE_PREFERENCE`). "
+    "The memory step cannot be brought under 1.5x by the choice of route: the "
+    "StateSpace holds 8 (4n^2 + 2n(4n + m)) bytes (held once: the direct route fills "
+    "python-control's own copies of A and C), 1.4-1.7x what the modal route "
+    "holds already at 5-6 DOFs (the paper's buildings) and 2x from about 20 DOFs "
+    "on; a switch meeting 1.5x in memory would return a ModalClosedLoop for the "
+    "paper's buildings too. In absolute terms the step at "
+    "the switch is below 1 MB. From 2000 to 2001 DOFs both sizes take the modal "
+    "route; the time rises there because `mimsc` computes every mode up to 2000 "
+    "DOFs (`controller.ALL_MODES_LIMIT`) and only the controlled ones above, so at "
+    "2001 the closed loop computes its 200 evaluation modes itself. "
+    "`method='direct'` at 2000 DOFs (what `auto` took there before: 17 s and 3 GB "
+    "in the issue) now assembles A and C from the factored gains in O(n^2 R) and "
+    "holds them once; its time is the O(n^3) modal-damping matrix C.")
 
 
 def _write_switch_section(path: Path, section: str) -> None:
@@ -465,7 +483,7 @@ def _write_switch_section(path: Path, section: str) -> None:
     start = text.find(SWITCH_SECTION)
     if start >= 0:
         end = text.find("\n## ", start + len(SWITCH_SECTION))
-        text = text[:start] + section + (text[end + 1:] if end >= 0 else "")
+        text = text[:start] + section + ("\n" + text[end + 1:] if end >= 0 else "")
     else:
         marker = text.find("\n## Machine and versions")
         text = (text[:marker + 1] + section + "\n" + text[marker + 1:]) if marker >= 0 \

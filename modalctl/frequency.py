@@ -10,7 +10,7 @@ drift), (m/s^2) per (m/s^2) (absolute acceleration) and N per m/s^2
 (actuator force).
 
 A closed loop is either a `control.StateSpace` or a `ModalClosedLoop`
-(``closed_loop(..., method="modal")``, the default above 2000 DOFs), and
+(``closed_loop(..., method="modal")``, the default where it is cheaper), and
 one call may mix both. A `ModalClosedLoop` is never converted to a
 StateSpace: its frequency responses, poles and H2 norms come from its own
 modal closed forms, so a 20,000-DOF model costs what its N evaluation modes

@@ -277,7 +277,7 @@ class TestLargeSparse:
             ci = mc.imsc(mm, 4, (57.2, 1.0), 2.0)
             cm = mc.mimsc(mm, 4, 1e5, 1e5, 0.1)
             for c in (ci, cm):
-                cl = mc.closed_loop(b, c, n_modes=40)     # auto: modal above 2000 DOFs
+                cl = mc.closed_loop(b, c, n_modes=40)     # auto with n_modes: modal
                 assert isinstance(cl, mc.ModalClosedLoop) and cl.n_modes == 40
                 Y, labels = cl.forced_response(T, AG)
                 assert Y.shape == (len(cl.outputs), T.size)
