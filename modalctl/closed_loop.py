@@ -16,7 +16,7 @@ import scipy.sparse as sps
 from .controller import ModalController
 from .damping import ModalDamping
 from .exceptions import StabilityWarning
-from .plant import mass_solver, output_names, plant, signal_names
+from .plant import DENSE_PLANT_LIMIT, mass_solver, output_names, plant, signal_names
 from .structure import Structure
 
 __all__ = ["closed_loop", "route_costs", "INTERCONNECT_LIMIT", "METHODS"]
@@ -105,8 +105,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     TypeError
         If the arguments are not a Structure and a ModalController.
     ValueError
-        If the controller's n or m differ from the structure's, or the method
-        is unknown.
+        If the controller's n or m differ from the structure's, the method
+        is unknown, or a dense route is asked for above 5000 DOFs.
 
     Examples
     --------
@@ -139,6 +139,10 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     if modal_options:
         raise ValueError("n_modes, outputs and static_correction apply to "
                          "method='modal' (or 'auto') only")
+    if n > DENSE_PLANT_LIMIT:
+        raise ValueError(f"a dense closed loop of {n} DOFs would have {2 * n} "
+                         f"states; above {DENSE_PLANT_LIMIT} DOFs use "
+                         f"method='modal' (or 'auto')")
     label = name or (f"{controller.kind} closed loop" if controller is not None
                      else "uncontrolled")
     outputs = output_names(n, m)

@@ -187,6 +187,12 @@ class TestClosedLoop:
         held = cl.A.nbytes + cl.C.nbytes
         assert peak < 1.2 * held + 5e5, (peak, held)
 
+    def test_dense_route_refused_above_the_plant_limit(self):
+        big = mc.shear_building(1e5, 1e8, n=5001, damping=mc.modal_damping(0.02))
+        for method in ("direct", "statespace"):
+            with pytest.raises(ValueError, match="a dense closed loop of 5001 DOFs"):
+                mc.closed_loop(big, None, method=method)
+
     def test_auto_with_modal_options_takes_the_modal_route(self, six):
         cl = mc.closed_loop(six, None, n_modes=3)
         assert isinstance(cl, mc.ModalClosedLoop) and cl.n_modes == 3 and cl.truncated

@@ -322,6 +322,8 @@ TRIGGERS = {
     "closed-loop-controller": lambda t: mc.closed_loop(six(), "IMSC"),
     "closed-loop-mismatch": lambda t: mc.closed_loop(undamped3(), ctrl6()),
     "closed-loop-method": lambda t: mc.closed_loop(six(), ctrl6(), method="fast"),
+    "closed-loop-too-large": lambda t: mc.closed_loop(mc.shear_building(1.0, 1.0, n=5001),
+                                                      method="direct"),
     "closed-loop-name": lambda t: mc.closed_loop(six(), None, name=3),
     "closed-loop-modal-only": lambda t: mc.closed_loop(six(), None, method="direct",
                                                        n_modes=3),
