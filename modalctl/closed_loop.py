@@ -11,13 +11,15 @@ import warnings
 
 import control as ct
 import numpy as np
+import scipy.sparse as sps
 
 from .controller import ModalController
+from .damping import ModalDamping
 from .exceptions import StabilityWarning
-from .plant import output_names, plant, signal_names
+from .plant import DENSE_PLANT_LIMIT, mass_solver, output_names, plant, signal_names
 from .structure import Structure
 
-__all__ = ["closed_loop", "INTERCONNECT_LIMIT", "METHODS"]
+__all__ = ["closed_loop", "route_costs", "INTERCONNECT_LIMIT", "METHODS"]
 
 METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
 
@@ -49,11 +51,19 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     controller may have been designed on another (nominal) model of the
     same size: this evaluates a design on a perturbed structure.
 
-    Up to 2000 DOFs the default is a `StateSpace` of all 2n states. Above,
-    it is a `ModalClosedLoop`: the same loop in the structure's modal
+    The default route is chosen by cost (`route_costs`): a `StateSpace` of
+    all 2n states, assembled directly, while it is estimated cheaper, else
+    a `ModalClosedLoop`: the same loop in the structure's modal
     coordinates, which an MIMSC design decouples mode by mode and an IMSC
-    design makes block triangular, evaluated on N modes with a static
-    correction for the others; it never forms an n x n or m x 2n matrix.
+    design makes block triangular, on N modes (all of them where that
+    costs little, see `modal_closed_loop`) with a static correction for
+    the others; it never forms an n x n or m x 2n matrix. The dense route
+    needs O(n^2) memory and, with modal damping, an O(n^3) eigensolution
+    for C; the modal route reuses the controller's modal model. For the
+    uniform shear buildings of the benchmarks (an actuator at every floor)
+    the switch lies at about 60 DOFs for a controlled loop. An explicit
+    damping matrix not known to be classical keeps the dense (exact) route
+    up to 2000 DOFs (`MODAL_LIMIT`): the modal route neglects the coupling.
 
     Parameters
     ----------
@@ -67,19 +77,21 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         ``controller.statespace`` by signal name; ``"direct"``: the same
         matrices assembled directly (fast for large models);
         ``"statespace"``: interconnect up to 100 DOFs, direct above;
-        ``"modal"``: a `ModalClosedLoop`; ``"auto"`` (default):
-        ``"statespace"`` up to 2000 DOFs (`MODAL_LIMIT`), ``"modal"`` above.
+        ``"modal"``: a `ModalClosedLoop`; ``"auto"`` (default): ``"direct"``
+        or ``"modal"``, whichever `route_costs` estimates cheaper.
     name : str, optional
     n_modes : int, optional
-        ``"modal"`` only: number N of evaluation modes (default all up to
-        2000 DOFs, else 200).
+        ``"modal"`` or ``"auto"`` only (giving it, `outputs` or
+        `static_correction` makes ``"auto"`` take the modal route): number N
+        of evaluation modes (default `default_modes`).
     outputs : str or sequence of str, optional
-        ``"modal"`` only: its default outputs (names such as ``"z[9]"`` or
-        prefixes such as ``"drift"``); default all up to 2000 DOFs, else
-        those of the last DOF, ``drift[0]`` and ``u[0]``.
+        ``"modal"`` or ``"auto"`` only: its default outputs
+        (names such as ``"z[9]"`` or prefixes such as ``"drift"``); default
+        all up to 2000 DOFs, else those of the last DOF, ``drift[0]`` and
+        ``u[0]``.
     static_correction : bool, optional
-        ``"modal"`` only: add the quasi-static response of the truncated
-        modes to displacements and drifts (default True).
+        ``"modal"`` or ``"auto"`` only: add the quasi-static response of
+        the truncated modes to displacements and drifts (default True).
 
     Returns
     -------
@@ -93,8 +105,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     TypeError
         If the arguments are not a Structure and a ModalController.
     ValueError
-        If the controller's n or m differ from the structure's, or the method
-        is unknown.
+        If the controller's n or m differ from the structure's, the method
+        is unknown, or a dense route is asked for above 5000 DOFs.
 
     Examples
     --------
@@ -109,45 +121,227 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         raise ValueError(f"method must be one of 'auto', 'statespace', "
                          f"'interconnect', 'direct' or 'modal', got {method!r}")
     n, m = structure.n, structure.m
-    from .modal_closed_loop import MODAL_LIMIT, modal_closed_loop
-    if method == "auto":
-        method = "modal" if n > MODAL_LIMIT else "statespace"
-    if method == "modal":
-        return modal_closed_loop(structure, controller, n_modes=n_modes,
-                                 outputs=outputs,
-                                 static_correction=static_correction, name=name)
-    if n_modes is not None or outputs is not None or static_correction is not True:
-        raise ValueError("n_modes, outputs and static_correction apply to "
-                         "method='modal' only")
     if controller is not None:
         cs = controller.structure
         if (cs.n, cs.m) != (n, m):
             raise ValueError(f"the controller was designed for n={cs.n} DOFs and "
                              f"m={cs.m} actuators, the structure has n={n}, m={m}")
+    from .modal_closed_loop import modal_closed_loop
+    modal_options = n_modes is not None or outputs is not None \
+        or static_correction is not True
+    if method == "auto":
+        # Options of the modal route ask for it; else the cheaper route.
+        method = "modal" if modal_options else _auto_route(structure, controller, n_modes)
+    if method == "modal":
+        return modal_closed_loop(structure, controller, n_modes=n_modes,
+                                 outputs=outputs,
+                                 static_correction=static_correction, name=name)
+    if modal_options:
+        raise ValueError("n_modes, outputs and static_correction apply to "
+                         "method='modal' (or 'auto') only")
+    if n > DENSE_PLANT_LIMIT:
+        raise ValueError(f"a dense closed loop of {n} DOFs would have {2 * n} "
+                         f"states; above {DENSE_PLANT_LIMIT} DOFs use "
+                         f"method='modal' (or 'auto')")
     label = name or (f"{controller.kind} closed loop" if controller is not None
                      else "uncontrolled")
-    P = plant(structure)
     outputs = output_names(n, m)
     if method == "statespace":
         method = "interconnect" if n <= INTERCONNECT_LIMIT else "direct"
     if controller is not None and method == "interconnect":
-        sys = ct.interconnect([P, controller.statespace], inplist=["ag"],
+        sys = ct.interconnect([plant(structure), controller.statespace], inplist=["ag"],
                               outlist=outputs, inputs=["ag"], outputs=outputs,
                               states=signal_names("z", n) + signal_names("v", n),
                               name=label)
         _warn_if_unstable(sys, structure, controller)
         return sys
-    A, B, C, D = (np.asarray(x) for x in (P.A, P.B, P.C, P.D))
-    K = controller.K if controller is not None else np.zeros((m, 2 * n))
-    Bu, Bg = B[:, :m], B[:, m:]
-    Du, Dg = D[:, :m], D[:, m:]
-    Acl = A - Bu @ K
-    Ccl = np.vstack([C - Du @ K, -K])
-    Dcl = np.vstack([Dg, np.zeros((m, 1))])
-    sys = ct.ss(Acl, Bg, Ccl, Dcl, inputs=["ag"], outputs=outputs,
+    # python-control copies the matrices it is given: give it zero-strided
+    # placeholders and fill its own copies of A and C in place, so that the
+    # loop is held once (2n x 2n and (4n + m) x 2n), not twice.
+    B = np.zeros((2 * n, 1))
+    B[n:, 0] = -np.asarray(structure.r, dtype=float)
+    zA, zC = _zeros(2 * n, 2 * n), _zeros(4 * n + m, 2 * n)
+    sys = ct.ss(zA, B, zC, np.zeros((4 * n + m, 1)), inputs=["ag"], outputs=outputs,
                 states=signal_names("z", n) + signal_names("v", n), name=label)
+    A, C = sys.A, sys.C
+    if not (A.flags.writeable and C.flags.writeable and not np.may_share_memory(A, zA)
+            and not np.may_share_memory(C, zC)):   # a python-control keeping views
+        A, C = np.zeros(A.shape), np.zeros(C.shape)
+        _fill_direct(structure, controller, A, C)
+        sys = ct.ss(A, B, C, np.zeros((4 * n + m, 1)), inputs=["ag"], outputs=outputs,
+                    states=signal_names("z", n) + signal_names("v", n), name=label)
+    else:
+        _fill_direct(structure, controller, A, C)
     _warn_if_unstable(sys, structure, controller)
     return sys
+
+
+def _zeros(rows: int, cols: int) -> np.ndarray:
+    """A read-only (rows, cols) array of zeros that takes no memory."""
+    return np.broadcast_to(np.zeros(1), (rows, cols))
+
+
+def _fill_direct(structure: Structure, controller: ModalController | None,
+                 A: np.ndarray, C: np.ndarray) -> None:
+    """Write the closed loop's A and C (zeros on entry) from the factored gains.
+
+    With K = P [g1 F, g2 F] (F the R x n modal filter) the feedback term
+    B_u K = (M^-1 D P) [g1 F, g2 F] costs O(n^2 R), never the O(n^2 m) of
+    forming K and multiplying (m = n for an actuator at every floor); the
+    absolute-acceleration rows of C are the lower block rows of A.
+    """
+    n = structure.n
+    solve = mass_solver(structure.M)
+    np.fill_diagonal(A[:n, n:], 1.0)
+    lower = A[n:]
+    solve(structure.K, out=lower[:, :n])
+    solve(structure.C, out=lower[:, n:])
+    np.negative(lower, out=lower)
+    if controller is not None:
+        F = np.asarray(controller.modal_filter)
+        GF = np.hstack([controller.g1[:, None] * F, controller.g2[:, None] * F])
+        P = np.asarray(controller.P)
+        lower -= solve(structure.D @ P) @ GF
+        np.negative(P @ GF, out=C[4 * n:])
+    np.fill_diagonal(C[:n, :n], 1.0)
+    np.fill_diagonal(C[n:2 * n, n:], 1.0)
+    C[2 * n:3 * n] = lower
+    drift = C[3 * n:4 * n, :n]
+    np.fill_diagonal(drift, 1.0)
+    np.fill_diagonal(drift[1:], -1.0)
+
+
+# ----------------------------------------------------------------------
+# route choice by cost
+# ----------------------------------------------------------------------
+# Unit costs of the cost model, on one core (only their ratios and the fixed
+# terms matter for the choice). The dense route writes every entry of its
+# 2n x 2n A and (4n + m) x 2n C twice (assembly, then python-control's copy)
+# and python-control checks every signal name; the modal route works on
+# n x N and N x R arrays.
+_FLOP = 1.0 / 6e9        # s per floating-point operation (BLAS 3, one thread)
+_BYTE = 1.0 / 2e9        # s per byte allocated and written
+_NAME = 1e-6             # s per signal name of a StateSpace
+_DENSE_FIXED = 1.5e-4    # s: set-up of a StateSpace
+_MODAL_FIXED = 3e-4      # s: the modal route's many small array operations
+_CORE_MODE = 1e-5        # s per mode of the modal route's dense core
+_EIGH_FIXED = 5e-5       # s: set-up of one dense eigensolution
+_EIGH_FLOPS = 1.5        # x n^3: modal_analysis, dense solver, every mode
+_EIGH_BYTES = 400.0      # x n^2: its work arrays, normalisation and checks
+_C_FLOPS = 16.0          # x n^3: forming a modal-damping C (eigh, M Phi, products)
+# (fitted on the benchmark building, one BLAS thread, tracemalloc off; see
+# benchmarks/RESULTS.md, "Route switch")
+_EIG_FLOPS = 25.0        # x n^3: dense non-symmetric eigvals (Hessenberg QR)
+_LABEL_BYTES = 80        # bytes of one output name held by a ModalClosedLoop
+
+
+def _nnz(mat) -> int:
+    return int(mat.nnz) if sps.issparse(mat) else int(np.prod(np.shape(mat)))
+
+
+def route_costs(structure: Structure, controller: ModalController | None = None,
+                n_modes: int | None = None) -> dict:
+    """Estimated time (s) and peak memory (bytes) of the dense and modal routes.
+
+    The model `closed_loop(method="auto")` chooses by: it counts the
+    floating-point operations and the bytes each route allocates (the
+    dense route's O(n^2) matrices, a dense eigensolution where one is
+    needed, the stability check on a foreign structure; the modal route's
+    modal analysis unless the controller's modal model is reused, its
+    n x N and N x R products and its dense core). The unit costs are
+    nominal (5 GFLOP/s, 2 GB/s); only their ratios matter for the choice.
+
+    Parameters
+    ----------
+    structure : Structure
+    controller : ModalController, optional
+    n_modes : int, optional
+        Evaluation modes of the modal route (its default otherwise).
+
+    Returns
+    -------
+    dict
+        ``{"dense": (seconds, bytes), "modal": (seconds, bytes)}``.
+    """
+    from ._eigen import DENSE_LIMIT
+    from .modal_closed_loop import default_modes
+    n, m = structure.n, structure.m
+    R = controller.n_controlled if controller is not None else 0
+    same = controller is not None and controller.structure is structure
+    classical_given = structure.C_given is None
+    # --- dense: A (2n x 2n) and C ((4n + m) x 2n), held once.
+    result = 8.0 * (4 * n * n + 2 * n * (4 * n + m))
+    peak = result + (8.0 * n * n if sps.issparse(structure.K) else 0.0)   # K.toarray()
+    flops, fixed = 4.0 * n * n * R + 4.0 * m * n * R, _DENSE_FIXED
+    if "C" not in structure.__dict__ and classical_given and \
+            isinstance(structure.damping, ModalDamping):
+        flops += _C_FLOPS * n ** 3               # forming C needs every mode
+        fixed += _EIGH_FIXED
+        peak = max(peak, result + 8.0 * 5 * n * n)
+    if not _diagonal(structure.M):
+        flops += n ** 3 / 3 + 4.0 * n ** 3       # Cholesky, M^-1 K and M^-1 C
+    if controller is not None and n <= STABILITY_CHECK_LIMIT and not (
+            same and controller.modal_model.damping_coupling == 0):
+        flops += _EIG_FLOPS * (2 * n) ** 3
+        peak = max(peak, result + 8.0 * 2 * (2 * n) ** 2)
+    names = 2 * n + 4 * n + m + 1
+    dense = (fixed + flops * _FLOP + 2 * result * _BYTE + names * _NAME, peak)
+    # --- modal: N modes, a dense core of 2 nc states.
+    N = default_modes(structure, controller) if n_modes is None else int(n_modes)
+    mm = controller.modal_model if controller is not None else None
+    reuse = same and mm.n_modes >= N
+    nc = 0 if controller is None else R if same else N
+    flops, peak, work = 0.0, 0.0, 0.0
+    fixed = _MODAL_FIXED + _CORE_MODE * nc
+    if not reuse:
+        sparse = sps.issparse(structure.M) or sps.issparse(structure.K)
+        if not sparse or n <= DENSE_LIMIT and N > n // 4 or n <= 200:
+            flops += _EIGH_FLOPS * n ** 3
+            work += _EIGH_BYTES * n * n
+            fixed += _EIGH_FIXED
+            peak += 8.0 * 11 * n * n              # eigh's copies and work arrays
+        else:   # Lanczos or the tridiagonal solver: a few n x N blocks
+            flops += 40.0 * n * N * N
+            peak += 8.0 * 4 * n * N
+    flops += 4.0 * n * N * R + 2.0 * _nnz(structure.D) * R + _EIG_FLOPS * (2 * nc) ** 3
+    peak += 8.0 * (3 * n * R + 4 * N * R + 3 * (2 * nc) ** 2 + 6 * N) \
+        + _LABEL_BYTES * (4 * n + m) + 5e4       # default output names, small arrays
+    if N < n:   # static correction: one solve with K for R + 1 columns
+        flops += 50.0 * n * (R + 1)
+        peak += 8.0 * 3 * n * (R + 1)
+    modal = (fixed + flops * _FLOP + (peak + work) * _BYTE, peak)
+    return {"dense": dense, "modal": modal}
+
+
+def _diagonal(M) -> bool:
+    if sps.issparse(M):
+        c = sps.coo_matrix(M)
+        return bool(np.all(c.row == c.col))
+    M = np.asarray(M)
+    return np.count_nonzero(M) == np.count_nonzero(np.diag(M))
+
+
+# The dense StateSpace is python-control's own type: auto keeps it until the
+# modal route is estimated this much faster (a step of at most this size).
+DENSE_PREFERENCE = 1.25
+
+
+def _auto_route(structure: Structure, controller, n_modes) -> str:
+    """'direct' or 'modal': the modal route once `route_costs` estimates it
+    `DENSE_PREFERENCE` times faster than the dense one.
+
+    The modal route neglects non-classical damping: with an explicit C that
+    is not known to be classical the dense (exact) route is kept up to
+    `MODAL_LIMIT` DOFs.
+    """
+    from .modal_closed_loop import MODAL_LIMIT
+    if structure.C_given is not None and structure.n <= MODAL_LIMIT:
+        mm = controller.modal_model if controller is not None else None
+        if mm is None or mm.structure is not structure or mm.damping_coupling > 0:
+            return "direct"
+    cost = route_costs(structure, controller, n_modes)
+    (td, _), (tm, _) = cost["dense"], cost["modal"]
+    return "modal" if td > DENSE_PREFERENCE * tm else "direct"
 
 
 # Largest model whose closed-loop poles are checked when a controller acts on

@@ -34,14 +34,14 @@ its factored gains (P, g1, g2 and the R x n modal filter): no n x n or
 m x 2n matrix is formed.
 
 `ModalClosedLoop` is what `closed_loop(..., method="modal")` returns, and
-what ``method="auto"`` returns above `MODAL_LIMIT` DOFs.
+what ``method="auto"`` returns where `closed_loop.route_costs` estimates
+it cheaper than the dense StateSpace.
 """
 
 from __future__ import annotations
 
 import math
 import re
-import warnings
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any, Sequence
@@ -59,14 +59,16 @@ from .modal_analysis import ModalModel, modal_analysis
 from .plant import output_names, signal_names, system_name
 from .structure import Structure
 
-__all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "MODAL_LIMIT",
-           "DEFAULT_MODES"]
+__all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes",
+           "MODAL_LIMIT", "DEFAULT_MODES"]
 
-#: `closed_loop(method="auto")` returns the structured model above this many
-#: DOFs; up to it all modes are kept by default (the model is then exact).
+#: Up to this many DOFs all modes may be kept by default (see `default_modes`;
+#: the model is then exact), all outputs are the default ones, and
+#: `closed_loop(method="auto")` keeps the dense route for an explicit C not
+#: known to be classical.
 MODAL_LIMIT = 2000
 
-#: Default number of evaluation modes above `MODAL_LIMIT` DOFs.
+#: Default number of evaluation modes when not all are kept (`default_modes`).
 DEFAULT_MODES = 200
 
 # The controller's modal filter read on the evaluation modes, T = F Phi, is a
@@ -97,8 +99,9 @@ class ModalClosedLoop:
 
     Build it with ``closed_loop(structure, controller, method="modal",
     n_modes=N)`` (or `modal_closed_loop`). The evaluation model is the
-    first N modes of `structure` (all of them by default up to 2000 DOFs,
-    when the model is exact) with a static correction for the truncated
+    first N modes of `structure` (all of them by default where that costs
+    little, see `default_modes`; the model is then exact) with a static
+    correction for the truncated
     ones; the controller is evaluated on it through its own modal filter
     and gains, so a controller designed on another (nominal) structure of
     the same size may be evaluated too (the loop is then fully coupled).
@@ -439,7 +442,8 @@ class ModalClosedLoop:
         >>> cl.frequency_response(w, ["z[5]", "drift[0]"]).complex.shape
         (2, 1, 50)
         """
-        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        w = np.atleast_1d(_real_array(omega, "omega", "an array of real frequencies "
+                                      "(rad/s)"))
         if w.ndim != 1 or w.size == 0 or not np.all(np.isfinite(w)) \
                 or np.any(w <= 0):
             raise ValueError("omega must be a non-empty 1-D array of positive, "
@@ -662,9 +666,11 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
         From `imsc` or `mimsc`, designed on this structure or another one of
         the same size; None for the uncontrolled structure.
     n_modes : int, optional
-        Number N of evaluation modes: all n up to 2000 DOFs, else 200 (at
-        least one more than the highest controlled mode). Choose N well
-        above the controlled modes and the excitation band.
+        Number N of evaluation modes, default `default_modes`: all n up to
+        200 DOFs, when the controller's modal model holds all n, or up to
+        2000 DOFs when the eigensolver is dense anyway; else 200 (at least
+        one more than the highest controlled mode). Choose N well above the
+        controlled modes and the excitation band.
     outputs : str or sequence of str, optional
         Default outputs (see `ModalClosedLoop.outputs`).
     static_correction : bool, optional
@@ -707,7 +713,7 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
                              f"m={cs.m} actuators, the structure has n={n}, m={m}")
     top = max(controller.modes) + 1 if controller is not None else 1
     if n_modes is None:
-        N = n if n <= MODAL_LIMIT else min(n, max(DEFAULT_MODES, top))
+        N = default_modes(structure, controller)
     else:
         if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
             raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
@@ -734,6 +740,32 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
     return ModalClosedLoop(structure, controller, mm, labels, truncated,
                            bool(static_correction) and truncated, coupling, core,
                            resid, label, parts)
+
+
+def default_modes(structure: Structure, controller: ModalController | None) -> int:
+    """Default number N of evaluation modes, chosen by what they cost.
+
+    All n modes (the model is then exact) up to `DEFAULT_MODES` DOFs, when
+    the controller's modal model of this structure already holds them all,
+    or, up to `MODAL_LIMIT` DOFs, when the eigensolver would solve the dense
+    problem for `DEFAULT_MODES` modes anyway; else `DEFAULT_MODES` (never
+    fewer than the highest controlled mode plus one) with the static
+    correction.
+    """
+    from ._eigen import DENSE_LIMIT
+    n = structure.n
+    if n <= DEFAULT_MODES:
+        return n
+    if controller is not None:
+        mm = controller.modal_model
+        if mm.structure is structure and mm.n_modes == n:
+            return n
+    sparse = structure.is_sparse
+    # The rule of _eigen.eigh_generalized(method="auto") for DEFAULT_MODES modes.
+    if n <= MODAL_LIMIT and (not sparse or n <= DENSE_LIMIT and DEFAULT_MODES > n // 4):
+        return n
+    top = max(controller.modes) + 1 if controller is not None else 1
+    return min(n, max(DEFAULT_MODES, top))
 
 
 def _evaluation_modes(structure: Structure, controller, N: int) -> ModalModel:
@@ -850,14 +882,22 @@ def _stiffness_solve(K, X: np.ndarray) -> np.ndarray:
             # the forces, drifts shear / k, displacements their running sum.
             shear = np.cumsum(X[::-1], axis=0)[::-1]
             return np.cumsum(shear / k[:, None], axis=0)
+        # splu raises on an exactly singular K; a K singular to round-off
+        # (a rigid-body mode) shows as a pivot at the level of round-off.
+        message = ("the static correction needs a non-singular K (the structure "
+                   "has a rigid-body mode): pass static_correction=False")
         try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error", spla.MatrixRankWarning)
-                return spla.splu(sps.csc_matrix(K)).solve(X)
-        except (RuntimeError, spla.MatrixRankWarning):
-            raise ValueError("the static correction needs a non-singular K "
-                             "(the structure has a rigid-body mode): pass "
-                             "static_correction=False") from None
+            lu = spla.splu(sps.csc_matrix(K))
+        except RuntimeError:
+            raise ValueError(message) from None
+        piv = np.abs(lu.U.diagonal())
+        if not (np.all(np.isfinite(piv))
+                and piv.min() > np.finfo(float).eps * K.shape[0] * piv.max()):
+            raise ValueError(message)
+        out = lu.solve(np.asarray(X, dtype=float))
+        if not np.all(np.isfinite(out)):
+            raise ValueError(message)
+        return out
     try:
         return sla.cho_solve(sla.cho_factor(np.asarray(K)), X)
     except np.linalg.LinAlgError:
@@ -1160,6 +1200,9 @@ def _core_frequency(A: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
 # argument helpers
 # ----------------------------------------------------------------------
 def _resolve_outputs(outputs, n: int, m: int) -> tuple:
+    if isinstance(outputs, (bytes, bytearray)):
+        raise TypeError(f"outputs must be a name, a prefix or a sequence of "
+                        f"them (str), got {outputs!r}")
     if isinstance(outputs, str):
         outputs = [outputs]
     try:
@@ -1190,9 +1233,31 @@ def _resolve_outputs(outputs, n: int, m: int) -> tuple:
     return tuple(labels)
 
 
+_KINDS = {"U": "strings", "S": "bytes", "c": "complex numbers", "b": "booleans",
+          "O": "objects", "M": "dates", "m": "time deltas", "V": "records"}
+
+
+def _real_array(value, name: str, what: str) -> np.ndarray:
+    """value as a float array, or a TypeError/ValueError naming the argument.
+
+    Strings, complex numbers, booleans and objects are refused before numpy
+    would (with an error about some string it cannot convert).
+    """
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):     # ragged nested sequences
+        raise ValueError(f"{name} must be {what}, got a ragged sequence") from None
+    if arr.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be {what}, got "
+                        f"{_KINDS.get(arr.dtype.kind, str(arr.dtype))}"
+                        + (f" ({value!r})" if arr.ndim == 0 else ""))
+    return arr.astype(float, copy=False)
+
+
 def _check_time(t, ag):
-    t = np.asarray(t, dtype=float)
-    ag = np.asarray(ag, dtype=float)
+    t = _real_array(t, "t", "a 1-D array of real times (s)")
+    ag = _real_array(ag, "ag", "a 1-D array of real ground accelerations (m/s^2), "
+                     "one per time in t")
     if t.ndim != 1 or t.size < 2:
         raise ValueError(f"t must be a 1-D array of at least two times (s), got "
                          f"shape {t.shape}")
@@ -1210,6 +1275,8 @@ def _check_time(t, ag):
 
 
 def _positive(value, name: str) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a positive number, got {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError):
