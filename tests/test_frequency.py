@@ -244,16 +244,15 @@ def test_h2_norm_equals_the_frequency_integral(six):
 
 
 def test_h2_norm_checked_recovers_from_a_spurious_inf(monkeypatch):
-    """python-control's scipy route returns inf for this stable 90-state loop."""
+    """python-control's scipy route returns inf for many stable loops of about
+    100 states (whether it does for this one depends on round-off), so the
+    spurious inf is injected here to make the test deterministic."""
     b = modalctl.shear_building(3e5, 3e8, n=45, damping=modalctl.modal_damping(0.02))
     cl = modalctl.closed_loop(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1), method="direct")
     G = cl[["z[44]"], ["ag"]]
     reference = float(ct.norm(G, 2, method="slycot")) if ct.slycot_check() else None
-    original = ct.norm
     monkeypatch.setattr(frequency, "_shared_h2_norm", lambda: None)
-    monkeypatch.setattr(frequency.ct, "norm",
-                        lambda sys, p=2, **kw: original(sys, p, method="scipy", **kw))
-    assert math.isinf(original(G, 2, method="scipy", print_warning=False))
+    monkeypatch.setattr(frequency.ct, "norm", lambda sys, p=2, **kw: math.inf)
     value = modalctl.h2_norm_checked(G)
     P = sla.solve_continuous_lyapunov(G.A, -G.B @ G.B.T)
     np.testing.assert_allclose(value, np.sqrt((G.C @ P @ G.C.T)[0, 0]), rtol=1e-10)
