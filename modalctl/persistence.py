@@ -25,9 +25,10 @@ import hashlib
 import json
 import os
 import platform
+import math
 import re
-import tempfile
-import warnings
+import secrets
+import stat
 import zipfile
 from importlib.metadata import PackageNotFoundError, version as _dist_version
 from pathlib import Path
@@ -134,21 +135,76 @@ def _checksum(arrays: dict) -> str:
     return h.hexdigest()
 
 
-def _write_archive(path: Path, arrays: dict) -> None:
-    """Write `arrays` plus their checksum to `path`, atomically."""
+def _target(path: Path) -> Path:
+    """The file a save writes: `path`, or the file a symbolic link points to.
+
+    Raises FileNotFoundError (missing folder), IsADirectoryError and
+    PermissionError (a file whose mode bits make it read-only), each naming
+    `path`, before anything is written.
+    """
+    # A link is written through (its target is replaced, the link kept), as
+    # open(path, "w") would; replacing the link itself by a regular file
+    # would silently cut it.
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    via = f" (the target of the symbolic link {path})" if target != path else ""
+    if not target.parent.is_dir():
+        raise FileNotFoundError(f"cannot save the design to {target}{via}: the "
+                                f"folder {target.parent} does not exist")
+    try:
+        st = os.stat(target)
+    except FileNotFoundError:
+        return target
+    if stat.S_ISDIR(st.st_mode):
+        raise IsADirectoryError(f"cannot save the design to {target}{via}: it "
+                                f"is a directory")
+    # The mode bits, not os.access: root may write anything, and a file made
+    # read-only is a request not to overwrite it.
+    if not st.st_mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH):
+        raise PermissionError(f"cannot save the design to {target}{via}: the "
+                              f"file is read-only (mode "
+                              f"{stat.S_IMODE(st.st_mode):03o}); make it "
+                              f"writable or save to another file")
+    if not stat.S_ISREG(st.st_mode):
+        raise PermissionError(f"cannot save the design to {target}{via}: it is "
+                              f"not a regular file")
+    return target
+
+
+def _write_archive(path: Path, arrays: dict) -> Path:
+    """Write `arrays` plus their checksum to `path`, atomically; return the file."""
+    target = _target(Path(path))
     arrays = dict(arrays)
     arrays["checksum"] = np.array(_checksum(arrays))
+    try:
+        mode = stat.S_IMODE(os.stat(target).st_mode)
+    except FileNotFoundError:
+        mode = None
     # Written beside the target and renamed, so that an interrupted save
-    # never leaves a truncated file under the final name.
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp",
-                               dir=path.parent)
+    # never leaves a truncated file under the final name. Mode 0o666 lets
+    # the kernel apply the umask, as for any new file; a replaced file keeps
+    # its own mode.
+    for _ in range(100):
+        tmp = target.parent / f".{target.name}.{secrets.token_hex(6)}.tmp"
+        try:
+            fd = os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+            break
+        except FileExistsError:
+            continue
+    else:  # pragma: no cover - 100 collisions of 48 random bits
+        raise FileExistsError(f"cannot save the design to {target}: no free "
+                              f"temporary name in {target.parent}")
     try:
         with os.fdopen(fd, "wb") as fh:
+            if mode is not None:
+                os.fchmod(fh.fileno(), mode)
             np.savez(fh, **arrays)
-        os.replace(tmp, path)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
+    return target
 
 
 def _check_path(path: Any) -> Path:
@@ -258,22 +314,68 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
 # ---------------------------------------------------------------------------
 # reading
 
-class _Reader:
-    """Typed access to the arrays of an archive, with errors naming the file."""
+# Every member a design archive can hold (anything else is refused unread).
+_MEMBERS = frozenset(
+    {"format", "format_version", "modalctl_version", "meta", "checksum",
+     "structure.r", "structure.damping_ratios"}
+    | {f"structure.{name}{part}" for name in "MKCD"
+       for part in ("", ".data", ".indices", ".indptr", ".shape")}
+    | {f"modal.{name}" for name in _MODAL_ARRAYS}
+    | {f"controller.{name}" for name in _CONTROLLER_ARRAYS + ("s", "d")})
+# dtype kind each member must have: float64 unless listed here.
+_KINDS = {"format": "U", "modalctl_version": "U", "meta": "U", "checksum": "U",
+          "format_version": "i",
+          **{f"structure.{name}{part}": "i" for name in "MKCD"
+             for part in (".indices", ".indptr", ".shape")}}
+_KIND_NAMES = {"f": "float64", "i": "int64", "U": "text"}
+# Largest .npy header read (numpy's own default limit).
+_MAX_HEADER = 10000
+# Longest text of the short text entries, in characters.
+_TEXT_MAX = {"format": 100, "modalctl_version": 100, "checksum": 100}
 
-    def __init__(self, path: Path, arrays: dict):
-        self.path, self.arrays = path, arrays
+
+def _short(text: str, limit: int = 60) -> str:
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+class _Reader:
+    """Typed access to the arrays of an archive, with errors naming the file.
+
+    Arrays are read from the archive on first use, after their headers have
+    been checked (see `_Archive`).
+    """
+
+    def __init__(self, path: Path, archive: "_Archive"):
+        self.path, self.archive, self.arrays = path, archive, {}
 
     def error(self, text: str) -> SavedDesignError:
         return SavedDesignError(f"{self.path}: {text}")
 
+    def has(self, key: str) -> bool:
+        return key in self.archive.headers
+
     def require(self, key: str) -> np.ndarray:
         if key not in self.arrays:
-            raise self.error(f"missing entry {key!r}; the file is not a "
-                             f"complete modalctl design")
+            if key not in self.archive.headers:
+                raise self.error(f"missing entry {key!r}; the file is not a "
+                                 f"complete modalctl design")
+            self.arrays[key] = self.archive.read(key)
         return self.arrays[key]
 
+    def read_all(self) -> dict:
+        for key in self.archive.headers:
+            self.require(key)
+        return self.arrays
+
     def text(self, key: str) -> str:
+        shape = self.archive.shape(key)
+        if shape is not None and shape != ():
+            raise self.error(f"entry {key!r} must be a text scalar, got shape "
+                             f"{shape}")
+        if key in _TEXT_MAX and key in self.archive.headers \
+                and self.archive.headers[key][0].itemsize > 4 * _TEXT_MAX[key]:
+            raise self.error(f"entry {key!r} is longer than "
+                             f"{_TEXT_MAX[key]} characters")
         arr = self.require(key)
         if arr.dtype.kind != "U" or arr.shape != ():
             raise self.error(f"entry {key!r} must be a text scalar, got dtype "
@@ -326,27 +428,123 @@ class _Reader:
         return mat
 
 
-def _read_archive(path: Path) -> dict:
-    """All arrays of an .npz file, or SavedDesignError if it cannot be read."""
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such design file")
-    with open(path, "rb") as fh:
-        magic = fh.read(6)
-    if magic == b"\x93NUMPY":
-        raise SavedDesignError(f"{path}: not a modalctl design file (a single "
-                               f".npy array, not an .npz archive)")
-    if not zipfile.is_zipfile(path):
-        raise SavedDesignError(f"{path}: not a readable modalctl design file "
-                               f"(not a complete .npz archive: the file is "
-                               f"truncated or was not written by "
-                               f"save_controller)")
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            return {key: archive[key] for key in archive.files}
-    except Exception as exc:  # zip, npy and pickle refusals all mean: unreadable
-        raise SavedDesignError(f"{path}: not a readable modalctl design file "
-                               f"(corrupted .npz archive: "
-                               f"{type(exc).__name__}: {exc})") from None
+class _Archive:
+    """The members of a saved design, read with bounds checked beforehand.
+
+    Opening checks every zip entry (name, storage, sizes) and every ``.npy``
+    header (dtype, shape) without reading any array data; `read` then reads
+    one member with a hard cap of exactly the bytes its header declares.
+    Members must be stored uncompressed (as `save_controller` writes them),
+    so no member can hold more bytes than the file itself: the memory a
+    load needs is bounded by the file's size, whatever the zip headers say.
+    """
+
+    def __init__(self, path: Path, fh, size: int):
+        self.path, self.size = path, size
+        try:
+            self.zf = zipfile.ZipFile(fh)
+        except (zipfile.BadZipFile, OSError, ValueError) as exc:
+            raise SavedDesignError(f"{path}: not a readable modalctl design file "
+                                   f"(not a complete .npz archive: the file is "
+                                   f"truncated or was not written by "
+                                   f"save_controller)") from None
+        self.headers: dict[str, tuple] = {}
+        self.infos: dict[str, zipfile.ZipInfo] = {}
+        infos = self.zf.infolist()
+        if "format.npy" not in {info.filename for info in infos}:
+            raise self.error("not a modalctl design file (no 'format' entry)")
+        if len(infos) > len(_MEMBERS):
+            raise self.error(f"{len(infos)} entries, more than a modalctl design "
+                             f"has ({len(_MEMBERS)} at most)")
+        total = 0
+        for info in infos:
+            key = info.filename[:-4] if info.filename.endswith(".npy") else None
+            if key not in _MEMBERS:
+                raise self.error(f"unexpected entry {_short(info.filename)!r} "
+                                 f"(not part of a modalctl design)")
+            if key in self.infos:
+                raise self.error(f"entry {key!r} appears twice")
+            if info.flag_bits & 0x1:
+                raise self.error(f"entry {key!r} is encrypted")
+            if info.compress_type != zipfile.ZIP_STORED:
+                raise self.error(f"entry {key!r} is compressed; save_controller "
+                                 f"writes uncompressed archives, whose arrays "
+                                 f"cannot inflate beyond the file's size")
+            total += info.compress_size
+            if info.file_size != info.compress_size \
+                    or info.header_offset + info.compress_size > size \
+                    or total > size:
+                raise self.error(f"entry {key!r} declares {info.file_size} "
+                                 f"bytes, more than the file holds (forged or "
+                                 f"corrupted zip sizes)")
+            self.infos[key] = info
+        for key, info in self.infos.items():
+            self.headers[key] = self._header(key, info)
+
+    def error(self, text: str) -> SavedDesignError:
+        return SavedDesignError(f"{self.path}: {text}")
+
+    def _open(self, key: str):
+        try:
+            return self.zf.open(self.infos[key])
+        except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+            raise self._corrupted(exc) from None
+
+    def _corrupted(self, exc: BaseException) -> SavedDesignError:
+        return SavedDesignError(f"{self.path}: not a readable modalctl design "
+                                f"file (corrupted .npz archive: "
+                                f"{type(exc).__name__}: {exc})")
+
+    def _header(self, key: str, info: zipfile.ZipInfo) -> tuple:
+        """(dtype, shape, fortran_order, header length) of one member."""
+        fmt = np.lib.format
+        with self._open(key) as stream:
+            try:
+                major, _ = fmt.read_magic(stream)
+                reader = {1: fmt.read_array_header_1_0,
+                          2: fmt.read_array_header_2_0}.get(major)
+                if reader is None:
+                    raise ValueError(f".npy format version {major}")
+                shape, fortran, dtype = reader(stream, max_header_size=_MAX_HEADER)
+                offset = stream.tell()
+            except (zipfile.BadZipFile, OSError, EOFError) as exc:
+                raise self._corrupted(exc) from None
+            except (ValueError, SyntaxError, TypeError) as exc:
+                raise self.error(f"entry {key!r} is not a valid .npy array "
+                                 f"({type(exc).__name__}: {exc})") from None
+        if dtype.hasobject or dtype.kind not in _KINDS.get(key, "f"):
+            raise self.error(f"entry {key!r} has dtype {dtype}, expected "
+                             f"{_KIND_NAMES[_KINDS.get(key, 'f')]}")
+        if dtype.kind in "fi" and dtype.itemsize != 8:
+            raise self.error(f"entry {key!r} has dtype {dtype}, expected a "
+                             f"64-bit {_KIND_NAMES[dtype.kind]}")
+        count = math.prod(shape)
+        if offset + count * dtype.itemsize != info.file_size:
+            raise self.error(f"entry {key!r} declares shape {shape} of {dtype} "
+                             f"({count * dtype.itemsize} bytes) but holds "
+                             f"{info.file_size - offset} bytes")
+        return dtype, tuple(shape), fortran, offset
+
+    def shape(self, key: str) -> tuple | None:
+        return self.headers[key][1] if key in self.headers else None
+
+    def read(self, key: str) -> np.ndarray:
+        """One member, reading no more than the bytes its header declares."""
+        dtype, shape, fortran, offset = self.headers[key]
+        nbytes = math.prod(shape) * dtype.itemsize
+        with self._open(key) as stream:
+            try:
+                stream.read(offset)
+                data = stream.read(nbytes)
+                # reading past the end makes zipfile check the CRC-32
+                extra = stream.read(1)
+            except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
+                raise self._corrupted(exc) from None
+        if len(data) != nbytes or extra:
+            raise self.error(f"entry {key!r} does not hold the {nbytes} bytes "
+                             f"its header declares")
+        arr = np.frombuffer(bytearray(data), dtype=dtype)
+        return arr.reshape(shape, order="F" if fortran else "C")
 
 
 def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalController:
@@ -394,41 +592,156 @@ def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalCo
     path = _check_path(path)
     if not isinstance(verify, (bool, np.bool_)):
         raise TypeError(f"verify must be True or False, got {verify!r}")
-    rd = _Reader(path, _read_archive(path))
-    if "format" not in rd.arrays:
-        raise rd.error("not a modalctl design file (no 'format' entry)")
-    if rd.text("format") != FORMAT_NAME:
-        raise rd.error(f"not a modalctl design file (format "
-                       f"{rd.text('format')!r})")
-    fver = rd.require("format_version")
-    if fver.dtype.kind != "i" or fver.shape != ():
-        raise rd.error(f"format_version must be an integer, got {fver!r}")
-    if int(fver) > FORMAT_VERSION or int(fver) < 1:
-        why = ("the file was written by a newer modalctl"
-               if int(fver) > FORMAT_VERSION else "no such version exists")
-        raise rd.error(f"format version {int(fver)} is not supported (this "
-                       f"modalctl reads version {FORMAT_VERSION}); {why}")
-    written = rd.text("modalctl_version")
-    if not _VERSION_RE.fullmatch(written):
-        raise rd.error(f"modalctl_version {written!r} is not a version number "
-                       f"such as '0.1.0'")
-    try:
-        meta = json.loads(rd.text("meta"))
-        if not isinstance(meta, dict):
-            raise ValueError("not a JSON object")
-    except ValueError as exc:
-        raise rd.error(f"entry 'meta' is not valid JSON: {exc}") from None
-    for key in _required_keys(rd, meta):
-        rd.require(key)
-    stored = rd.text("checksum")
-    if stored != _checksum(rd.arrays):
-        raise rd.error("checksum mismatch: the arrays differ from those the "
-                       "SHA-256 checksum was computed over when the file was "
-                       "written (corrupted or edited file)")
+    with _open_archive(path) as archive:
+        rd = _Reader(path, archive)
+        if not rd.has("format"):
+            raise rd.error("not a modalctl design file (no 'format' entry)")
+        if rd.text("format") != FORMAT_NAME:
+            raise rd.error(f"not a modalctl design file (format "
+                           f"{rd.text('format')!r})")
+        fver = rd.require("format_version")
+        if fver.dtype.kind != "i" or fver.shape != ():
+            raise rd.error(f"format_version must be an integer, got {fver!r}")
+        if int(fver) > FORMAT_VERSION or int(fver) < 1:
+            why = ("the file was written by a newer modalctl"
+                   if int(fver) > FORMAT_VERSION else "no such version exists")
+            raise rd.error(f"format version {int(fver)} is not supported (this "
+                           f"modalctl reads version {FORMAT_VERSION}); {why}")
+        written = rd.text("modalctl_version")
+        if not _VERSION_RE.fullmatch(written):
+            raise rd.error(f"modalctl_version {_short(written)!r} is not a "
+                           f"version number such as '0.1.0'")
+        meta = _parse_meta(rd)
+        for key in _required_keys(rd, meta):
+            if not rd.has(key):
+                rd.require(key)  # raises: missing entry
+        _check_shapes(rd, meta)
+        stored = rd.text("checksum")
+        if stored != _checksum(rd.read_all()):
+            raise rd.error("checksum mismatch: the arrays differ from those the "
+                           "SHA-256 checksum was computed over when the file "
+                           "was written (corrupted or edited file)")
     controller = _rebuild(rd, meta)
     if verify:
         _verify(rd, controller)
     return controller
+
+
+class _open_archive:
+    """Context manager: an `_Archive` of `path` and the file it reads."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __enter__(self) -> _Archive:
+        path = self.path
+        try:
+            # O_NONBLOCK: opening a FIFO must not wait for a writer.
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        except FileNotFoundError:
+            raise FileNotFoundError(f"{path}: no such design file") from None
+        except IsADirectoryError:
+            raise SavedDesignError(f"{path}: not a modalctl design file (a "
+                                   f"directory)") from None
+        fh = os.fdopen(fd, "rb")
+        try:
+            st = os.fstat(fh.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                raise SavedDesignError(f"{path}: not a modalctl design file "
+                                       f"(not a regular file)")
+            if fh.read(6) == b"\x93NUMPY":
+                raise SavedDesignError(f"{path}: not a modalctl design file (a "
+                                       f"single .npy array, not an .npz "
+                                       f"archive)")
+            fh.seek(0)
+            self.fh = fh
+            return _Archive(path, fh, st.st_size)
+        except BaseException:
+            fh.close()
+            raise
+
+    def __exit__(self, *exc) -> None:
+        self.fh.close()
+
+
+def _finite_constant(name: str):
+    raise ValueError(f"{name} is not a finite number")
+
+
+def _parse_meta(rd: _Reader) -> dict:
+    """The JSON metadata, refusing non-finite numbers and deep nesting."""
+    try:
+        meta = json.loads(rd.text("meta"), parse_constant=_finite_constant)
+        if not isinstance(meta, dict):
+            raise ValueError("not a JSON object")
+    except RecursionError:
+        raise rd.error("entry 'meta' is not valid JSON: nested too deeply") \
+            from None
+    except ValueError as exc:
+        raise rd.error(f"entry 'meta' is not valid JSON: {exc}") from None
+    # Numbers too large for a float (1e999) parse as inf without a constant.
+    stack = [meta]
+    while stack:
+        value = stack.pop()
+        if isinstance(value, dict):
+            stack.extend(value.values())
+        elif isinstance(value, list):
+            stack.extend(value)
+        elif isinstance(value, float) and not math.isfinite(value):
+            raise rd.error("entry 'meta' holds a number that is not finite")
+    return meta
+
+
+def _check_shapes(rd: _Reader, meta: dict) -> None:
+    """Check the headers' shapes against the design's sizes, reading no data.
+
+    n comes from M, m from D, N from omega and R from the metadata's modes;
+    only the CSR shape entries (two integers each) are read for this.
+    """
+    archive = rd.archive
+    storage = _meta(rd, meta, "structure", "storage", kind=dict)
+
+    def dims(name: str):
+        base = f"structure.{name}"
+        if storage.get(name) == "dense":
+            return archive.shape(base)
+        if storage.get(name) == "csr" and archive.shape(base + ".shape") == (2,):
+            return tuple(int(x) for x in rd.require(base + ".shape"))
+        return None
+
+    M = dims("M")
+    if M is None or len(M) != 2 or M[0] != M[1]:
+        return  # reported by _rebuild with the full reason
+    n = M[0]
+    D = dims("D")
+    m = D[1] if D is not None and len(D) == 2 else None
+    omega = archive.shape("modal.omega")
+    N = omega[0] if omega is not None and len(omega) == 1 else None
+    modes = meta.get("modes")
+    R = len(modes) if isinstance(modes, list) else None
+    want = {"structure.r": (n,), "modal.Phi": (n, N), "modal.C_modal": (N, N),
+            "controller.P": (m, R), "controller.Q": (R, 2, 2)}
+    want.update({f"modal.{k}": (N,) for k in _MODAL_ARRAYS
+                 if k not in ("Phi", "C_modal")})
+    want.update({f"controller.{k}": (R,) for k in ("g1", "g2", "R", "s", "d")})
+    for name in "MKCD":
+        base = f"structure.{name}"
+        if storage.get(name) == "csr":
+            nnz = archive.shape(base + ".data")
+            rows = n if name != "D" else (D[0] if D is not None else None)
+            want[base + ".indices"] = nnz
+            want[base + ".indptr"] = (rows + 1,) if rows is not None else None
+        elif name in "KC":
+            want[base] = (n, n)
+    for key, shape in want.items():
+        got = archive.shape(key)
+        if got is not None and shape is not None and None not in shape \
+                and got != shape:
+            raise rd.error(f"entry {key!r} has shape {got}, expected {shape}")
+    ratios = archive.shape("structure.damping_ratios")
+    if ratios is not None and (len(ratios) != 1 or not 1 <= ratios[0] <= n):
+        raise rd.error(f"entry 'structure.damping_ratios' has shape {ratios}, "
+                       f"expected (k,) with 1 <= k <= {n}")
 
 
 def _meta(rd: _Reader, meta: dict, *keys, kind=None):
@@ -576,11 +889,66 @@ def _norm(mat) -> float:
     return float(np.linalg.norm(mat))
 
 
+def _coupling(C_modal: np.ndarray) -> float:
+    """max |c_ij| / sqrt(c_ii c_jj), i != j (ModalModel.damping_coupling)."""
+    diag = np.sqrt(np.abs(np.outer(np.diag(C_modal), np.diag(C_modal))))
+    off = np.abs(C_modal - np.diag(np.diag(C_modal)))
+    rel = np.divide(off, diag, out=np.zeros_like(off), where=diag > 0)
+    return float(rel.max()) if rel.size else 0.0
+
+
+def _redesign(c: ModalController) -> dict:
+    """g1, g2, P, Q, R (s, d) and the spillover index from the stored inputs.
+
+    The design steps of `imsc` / `mimsc` on the loaded modal model, without
+    the warnings the original design already gave.
+    """
+    from . import _validation as val
+    from .controller import allocation_matrix, spillover_index
+    from .imsc import METHODS, modal_gains, mode_weights
+    from .modal_lqr import lqr_checked, mimsc_mode_gains, mode_system
+
+    mm, idx, design = c.modal_model, tuple(c.modes), c.design
+    method = design["method"]
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    out: dict = {}
+    if c.kind == "IMSC":
+        Qs, Rs = mode_weights(design["Q"], design["R"], len(idx))
+        g1, g2, _ = modal_gains(mm, idx, Qs, Rs, method)
+        weight = design.get("weight")
+        W = None if weight is None else val.check_weight(
+            weight, "weight", mm.structure.m, definite=True)
+        out.update(g1=g1, g2=g2, Q=Qs, R=Rs,
+                   P=allocation_matrix(mm, idx, design["allocation"], W))
+    else:
+        q1 = val.as_vector(design["Q1"], "Q1", length=len(idx))
+        q2 = val.as_vector(design["Q2"], "Q2", length=len(idx))
+        R1 = val.check_positive_scalar(design["R1"], "R1")
+        sv, dv = np.empty(len(idx)), np.empty(len(idx))
+        for k, j in enumerate(idx):
+            ms = mm.m_star[j]
+            if method == "closed-form":
+                sv[k], dv[k] = mimsc_mode_gains(ms, mm.k_star[j], mm.c_star[j],
+                                                q1[k], q2[k], R1)
+            else:
+                gain, _ = lqr_checked(mode_system(mm.omega[j], mm.xi[j]),
+                                      np.array([[0.0], [1.0 / ms]]),
+                                      np.diag([q1[k], q2[k]]),
+                                      np.array([[R1 / ms]]))
+                sv[k], dv[k] = gain[0]
+        mstar = mm.m_star[list(idx)]
+        out.update(g1=sv / mstar, g2=dv / mstar, s=sv, d=dv, R=R1 * mstar,
+                   Q=np.stack([np.diag([a, b]) for a, b in zip(q1, q2)]),
+                   P=allocation_matrix(mm, idx, "mass"))
+    out["spillover_index"] = spillover_index(mm, idx, out["P"])
+    return out
+
+
 def _verify(rd: _Reader, c: ModalController) -> None:
     """Recompute the modes' checks and the design; raise if they disagree."""
     from ._eigen import eigh_generalized
-    from .imsc import imsc
-    from .mimsc import mimsc
+    from .modal_analysis import _modal_damping
 
     mm = c.modal_model
     s = mm.structure
@@ -619,18 +987,19 @@ def _verify(rd: _Reader, c: ModalController) -> None:
         checks["max normalization"] = (np.ones(mm.n_modes),
                                        np.max(np.abs(Phi), axis=0))
 
-    design = c.design
+    # Everything else the modal model stores follows from the stored Phi,
+    # omega and the structure's damping and r: recomputed as modal_analysis
+    # computes it.
+    C_modal, xi = _modal_damping(s, Phi, mm.omega, mstar, lam)
+    Mr = Phi.T @ np.asarray(s.M @ s.r)
+    checks.update({"xi": (mm.xi, xi), "C_modal": (mm.C_modal, C_modal),
+                   "c_star": (mm.c_star, np.diag(C_modal)),
+                   "participation": (mm.participation, Mr / mstar),
+                   "effective_mass": (mm.effective_mass, Mr ** 2 / mstar),
+                   "damping_coupling": (mm.damping_coupling,
+                                        _coupling(C_modal))})
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            if c.kind == "IMSC":
-                again = imsc(mm, list(c.modes), design["Q"], design["R"],
-                             allocation=design["allocation"],
-                             weight=design.get("weight"),
-                             method=design["method"])
-            else:
-                again = mimsc(mm, list(c.modes), design["Q1"], design["Q2"],
-                              design["R1"], method=design["method"])
+        again = _redesign(c)
     except KeyError as exc:
         raise rd.error(f"verification failed: design input {exc} is missing") \
             from None
@@ -639,12 +1008,13 @@ def _verify(rd: _Reader, c: ModalController) -> None:
                        f"a design: {exc}") from None
     for name in ("g1", "g2", "P", "Q", "R", "s", "d"):
         if getattr(c, name) is not None:
-            checks[name] = (getattr(c, name), getattr(again, name))
-    # The spillover index is itself relative (0 when exact): compared
-    # absolutely below 1.
-    checks["spillover_index"] = (c.spillover_index, again.spillover_index)
+            checks[name] = (getattr(c, name), again[name])
+    # The spillover index and the damping coupling are themselves relative
+    # (0 when exact): compared absolutely below 1.
+    checks["spillover_index"] = (c.spillover_index, again["spillover_index"])
     for name, (a, b) in checks.items():
-        diff = _rel_diff(a, b, 1.0 if name == "spillover_index" else 1e-300)
+        diff = _rel_diff(a, b, 1.0 if name in ("spillover_index",
+                                               "damping_coupling") else 1e-300)
         if not diff <= VERIFY_RTOL:
             raise rd.error(f"verification failed: {name} differs from its "
                            f"recomputation by {diff:.3g} (relative) > "
