@@ -286,3 +286,267 @@ def test_same_inputs_same_design():
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     a, b = ucla_weighted_lqr(), ucla_weighted_lqr()
     assert np.array_equal(a.G1, b.G1) and np.array_equal(a.G2, b.G2)
+
+
+# ---------------------------------------------------------------------------
+# untrusted files: bounded memory, checked before reading
+
+
+def _with_member(path, name, writer, compress=zipfile.ZIP_DEFLATED):
+    """Append a member to the archive at `path`, streamed (never in memory)."""
+    with zipfile.ZipFile(path, "a") as zf:
+        with zf.open(zipfile.ZipInfo(name) if compress == zipfile.ZIP_STORED
+                     else _deflated(name), "w", force_zip64=True) as fh:
+            writer(fh)
+
+
+def _deflated(name):
+    info = zipfile.ZipInfo(name)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    return info
+
+
+def _zeros_npy(n_bytes):
+    """Writer of an .npy float64 member of `n_bytes` zero bytes, in 1 MB chunks."""
+    def write(fh):
+        n = n_bytes // 8
+        np.lib.format.write_array_header_1_0(
+            fh, {"descr": "<f8", "fortran_order": False, "shape": (n,)})
+        chunk = bytes(1 << 20)
+        left = n * 8
+        while left:
+            fh.write(chunk[:min(left, len(chunk))])
+            left -= min(left, len(chunk))
+    return write
+
+
+def _load_peak(path, **kwargs):
+    """(exception, peak traced memory in bytes) of load_controller(path)."""
+    import tracemalloc
+    tracemalloc.start()
+    try:
+        with pytest.raises(mc.SavedDesignError) as info:
+            mc.load_controller(path, **kwargs)
+        return info.value, tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_zip_bomb_member_is_refused_unread(tmp_path):
+    # ~100 kB compressed inflating to 100 MB, under a name no design has
+    path = six_mimsc().save(tmp_path / "d.npz")
+    _with_member(path, "junk.npy", _zeros_npy(100 << 20))
+    assert path.stat().st_size < 2 << 20
+    err, peak = _load_peak(path)
+    assert "unexpected entry 'junk.npy'" in str(err)
+    assert peak < 50 << 20, f"peak {peak / 2**20:.0f} MB while refusing"
+
+
+def test_compressed_member_under_a_design_name_is_refused_unread(tmp_path):
+    path = six_mimsc().save(tmp_path / "d.npz")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files if k != "controller.g1"}
+    np.savez(path, **arrays)
+    _with_member(path, "controller.g1.npy", _zeros_npy(100 << 20))
+    err, peak = _load_peak(path)
+    assert "entry 'controller.g1' is compressed" in str(err)
+    assert peak < 50 << 20, f"peak {peak / 2**20:.0f} MB while refusing"
+
+
+def test_forged_zip_sizes_are_refused(tmp_path):
+    # the central directory claims 4 GB for a stored member of a few bytes
+    path = six_mimsc().save(tmp_path / "d.npz")
+    data = bytearray(path.read_bytes())
+    with zipfile.ZipFile(path) as zf:
+        info = zf.getinfo("controller.g1.npy")
+    # this member's central-directory record: signature, 42 bytes, its name
+    name = b"controller.g1.npy"
+    at = data.find(b"PK\x01\x02")
+    while data[at + 46:at + 46 + len(name)] != name:
+        at = data.find(b"PK\x01\x02", at + 1)
+        assert at > 0
+    data[at + 20:at + 28] = (0xFFFFFFF0).to_bytes(4, "little") * 2
+    path.write_bytes(bytes(data))
+    err, peak = _load_peak(path)
+    assert re.search(r"entry 'controller\.g1' declares \d+ bytes, more than the "
+                     r"file holds", str(err)), str(err)
+    assert info.file_size < 1000 and peak < 50 << 20
+
+
+def test_npy_header_larger_than_its_member_is_refused_unread(tmp_path):
+    # a stored member whose .npy header claims 8 GB of data
+    path = six_mimsc().save(tmp_path / "d.npz")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files if k != "modal.Phi"}
+    np.savez(path, **arrays)
+
+    def forged(fh):
+        np.lib.format.write_array_header_1_0(
+            fh, {"descr": "<f8", "fortran_order": False, "shape": (6, 1 << 27)})
+        fh.write(bytes(48))
+    _with_member(path, "modal.Phi.npy", forged, zipfile.ZIP_STORED)
+    err, peak = _load_peak(path)
+    assert "entry 'modal.Phi' declares shape (6, 134217728)" in str(err)
+    assert peak < 50 << 20
+
+
+def test_header_shape_is_checked_against_the_design_before_reading(tmp_path):
+    # a consistent but oversized Phi (10000 modes for 6 DOFs): refused by its
+    # header, before its 480 kB are read
+    path = six_mimsc().save(tmp_path / "d.npz")
+    tamper(path, lambda a: a.update({"modal.Phi": np.zeros((6, 10000))}))
+    from modalctl import persistence
+    read = []
+    orig = persistence._Archive.read
+
+    def spy(self, key):
+        read.append(key)
+        return orig(self, key)
+    try:
+        persistence._Archive.read = spy
+        with pytest.raises(mc.SavedDesignError,
+                           match=r"entry 'modal\.Phi' has shape \(6, 10000\), "
+                                 r"expected \(6, 6\)"):
+            mc.load_controller(path)
+    finally:
+        persistence._Archive.read = orig
+    assert "modal.Phi" not in read
+
+
+def test_deeply_nested_metadata_is_a_saved_design_error(tmp_path):
+    path = six_mimsc().save(tmp_path / "d.npz")
+    tamper(path, lambda a: a.update({"meta": np.array("[" * 100000 + "]" * 100000)}))
+    with pytest.raises(mc.SavedDesignError, match="entry 'meta' is not valid "
+                                                  "JSON: nested too deeply"):
+        mc.load_controller(path)
+
+
+@pytest.mark.parametrize("old, new", [
+    ('"spillover_index": 0.0', '"spillover_index": NaN'),
+    ('"spillover_index": 0.0', '"spillover_index": 1e999'),
+    ('"R1": 0.1', '"R1": Infinity'),
+])
+def test_non_finite_metadata_is_refused(tmp_path, old, new):
+    path = six_mimsc().save(tmp_path / "d.npz")
+
+    def edit(arrays):
+        text = str(arrays["meta"]).replace(" ", "")
+        old_, new_ = old.replace(" ", ""), new.replace(" ", "")
+        assert old_ in text, text
+        arrays["meta"] = np.array(text.replace(old_, new_))
+    tamper(path, edit)
+    with pytest.raises(mc.SavedDesignError, match="meta"):
+        mc.load_controller(path)
+
+
+def _scale(key, factor):
+    return lambda a: a.update({key: a[key] * factor})
+
+
+def _offdiag(a):
+    C = a["modal.C_modal"].copy()
+    C[0, 1] = C[1, 0] = 1e-3 * C[0, 0]
+    a["modal.C_modal"] = C
+
+
+@pytest.mark.parametrize("edit, what", [
+    (_scale("structure.damping_ratios", 1.5), "xi differs"),
+    (_scale("structure.r", 1.01), "participation differs"),
+    (_scale("modal.xi", 1.01), "xi differs"),
+    (_scale("modal.participation", 1.01), "participation differs"),
+    (_scale("modal.effective_mass", 1.01), "effective_mass differs"),
+    (_scale("modal.c_star", 1.01), "c_star differs"),
+    (_offdiag, "C_modal differs"),
+], ids=["damping_ratios", "r", "xi", "participation", "effective_mass", "c_star",
+        "C_modal"])
+def test_verify_recomputes_every_stored_modal_quantity(tmp_path, edit, what):
+    path = six_mimsc().save(tmp_path / "d.npz")
+    tamper(path, edit)
+    mc.load_controller(path)  # consistent checksum: loads without verify
+    with pytest.raises(mc.SavedDesignError, match="verification failed: " + what):
+        mc.load_controller(path, verify=True)
+
+
+def test_verify_recomputes_c_modal_of_an_explicit_c(tmp_path):
+    path = explicit_c_mass_normalized().save(tmp_path / "d.npz")
+    tamper(path, _scale("structure.C", 1.01))
+    with pytest.raises(mc.SavedDesignError, match="verification failed: xi differs"):
+        mc.load_controller(path, verify=True)
+
+
+def test_verify_gives_no_warning_again(tmp_path):
+    path = partial_mimsc().save(tmp_path / "d.npz")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        mc.load_controller(path, verify=True)
+    assert not caught, [str(w.message) for w in caught]
+
+
+# ---------------------------------------------------------------------------
+# how files are written
+
+
+def _umask_modes(tmp_path, umask):
+    import os
+    old = os.umask(umask)
+    try:
+        return six_imsc().save(tmp_path / f"d{umask:o}.npz").stat().st_mode & 0o777
+    finally:
+        os.umask(old)
+
+
+def test_new_file_gets_the_umask_mode(tmp_path):
+    assert _umask_modes(tmp_path, 0o022) == 0o644
+    assert _umask_modes(tmp_path, 0o077) == 0o600
+
+
+def test_replaced_file_keeps_its_mode(tmp_path):
+    path = six_imsc().save(tmp_path / "d.npz")
+    path.chmod(0o640)
+    six_mimsc().save(path)
+    assert path.stat().st_mode & 0o777 == 0o640
+    assert mc.load_controller(path).kind == "MIMSC"
+
+
+def test_read_only_file_is_not_replaced(tmp_path):
+    # the mode bits decide, also for root (who may write anything)
+    path = six_imsc().save(tmp_path / "d.npz")
+    path.chmod(0o444)
+    before = path.read_bytes()
+    with pytest.raises(PermissionError, match=r"d\.npz: the file is read-only "
+                                              r"\(mode 444\)"):
+        six_mimsc().save(path)
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.npz"]
+
+
+def test_symlink_is_written_through(tmp_path):
+    target = six_imsc().save(tmp_path / "real.npz")
+    link = tmp_path / "link.npz"
+    link.symlink_to("real.npz")
+    assert mc.save_controller(six_mimsc(), link) == link
+    assert link.is_symlink() and link.resolve() == target
+    assert mc.load_controller(target).kind == "MIMSC"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.npz", "real.npz"]
+
+
+def test_missing_folder_names_the_target(tmp_path):
+    with pytest.raises(FileNotFoundError) as info:
+        six_imsc().save(tmp_path / "no" / "d.npz")
+    msg = str(info.value)
+    assert str(tmp_path / "no" / "d.npz") in msg and "does not exist" in msg
+    assert ".tmp" not in msg
+
+
+def test_directory_target_is_refused(tmp_path):
+    (tmp_path / "d.npz").mkdir()
+    with pytest.raises(IsADirectoryError, match=r"d\.npz: it is a directory"):
+        six_imsc().save(tmp_path / "d.npz")
+    assert list((tmp_path / "d.npz").iterdir()) == []
+
+
+def test_persistence_never_changes_warning_filters():
+    import inspect
+    from modalctl import persistence
+    src = inspect.getsource(persistence)
+    assert "catch_warnings" not in src and "simplefilter" not in src
