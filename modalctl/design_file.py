@@ -3,6 +3,7 @@
 The format is documented, with a complete example, in ``docs/design-file.md``
 (example file ``docs/six_story.toml``). In short::
 
+    format_version = 2     # indices below count from 0
     name = "six-story building"
 
     [structure]            # SI units: kg, N/m
@@ -19,30 +20,33 @@ The format is documented, with a complete example, in ``docs/design-file.md``
 
     [design]
     method = "both"        # "imsc" | "mimsc" | "both"
-    modes = 1              # a count R, or a list of mode numbers (from 1)
+    modes = 1              # a count R, or a list of mode indices (from 0)
     Q = [57.2, 1.0]        # IMSC weights on (q, dq), R on the modal force
     R = 2.0
     Q1 = 1e5               # MIMSC weights, R = R1 M^-1
     Q2 = 1e5
     R1 = 0.1
 
-Floors, stories and modes are numbered from 1 in the file, as on drawings
-and in the paper (the Python API counts from 0). Every problem is reported
-as a `DesignFileError` naming the file, the table and the key, e.g.
-``MODEL.toml: [design] R1 must be > 0, got -1``.
+Floors, stories and modes are zero-based indices in the file, as in the
+Python API (mode 0 is the paper's "mode 1", floor 0 the bottom floor);
+version-1 files, which counted from 1, are refused when they list indices.
+Every problem is reported as a `DesignFileError` naming the file (as given),
+the table and the key, e.g. ``MODEL.toml: [design] R1 must be > 0, got -1``.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import re
+import stat
 import sys
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sps
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -61,10 +65,22 @@ class DesignFileError(ValueError):
     """A design file is missing, malformed or describes an invalid design."""
 
 
+#: Format version of design files read and written by this modalctl
+#: (version 2: zero-based indices; version 1, the default when the key is
+#: absent, counted modes, floors and stories from 1).
+FORMAT_VERSION = 2
+#: Largest number of DOFs (floors, or the size of M and K) a design file may
+#: describe: every mode of the model is computed and reported.
+MAX_DOFS = 2000
+#: Above this many DOFs the structure is built with sparse matrices.
+SPARSE_ABOVE = 1000
+#: Largest design file or matrix file read, in bytes.
+MAX_FILE_BYTES = 128 * 2 ** 20
+
 #: Keys allowed in each table of the file (anything else is a typo).
 KNOWN_KEYS = {
-    "": {"name", "description", "structure", "damping", "actuators", "design",
-         "analysis"},
+    "": {"format_version", "name", "description", "structure", "damping",
+         "actuators", "design", "analysis"},
     "structure": {"masses", "stiffnesses", "floors", "M", "K", "r"},
     "damping": {"type", "ratios", "modes", "a0", "a1", "C"},
     "actuators": {"layout", "locations", "D", "names"},
@@ -145,7 +161,7 @@ class DesignFile:
                                       normalization=self.normalization,
                                       method=self.solver, **self.mimsc_options)
             except (ValueError, TypeError) as exc:
-                raise DesignFileError(f"{self.path.name}: [design] the {kind} "
+                raise DesignFileError(f"{self.path}: [design] the {kind} "
                                       f"design failed: {exc}") from exc
         return out
 
@@ -165,7 +181,7 @@ class _Reader:
     def error(self, message: str, key: str | None) -> DesignFileError:
         prefix = f"[{self.section}] " if self.section else ""
         subject = f"{prefix}{key} " if key is not None else prefix
-        return DesignFileError(f"{self.path.name}: {subject}{message}")
+        return DesignFileError(f"{self.path}: {subject}{message}")
 
     def has(self, key: str) -> bool:
         return key in self.table
@@ -216,23 +232,23 @@ class _Reader:
             out = []
             for i, v in enumerate(value):
                 if isinstance(v, bool) or not isinstance(v, (int, float)):
-                    raise self.error(f"must be a list of numbers: entry {i + 1} "
+                    raise self.error(f"must be a list of numbers: entry {i} "
                                      f"is {_show(v)}", key)
                 x = float(v)
                 if not math.isfinite(x):
-                    raise self.error(f"entry {i + 1} must be finite, got {v}", key)
+                    raise self.error(f"entry {i} must be finite, got {v}", key)
                 if positive and not x > 0:
-                    raise self.error(f"must be > 0: entry {i + 1} is {_num(v)}", key)
+                    raise self.error(f"must be > 0: entry {i} is {_num(v)}", key)
                 if nonneg and x < 0:
-                    raise self.error(f"must be >= 0: entry {i + 1} is {_num(v)}", key)
+                    raise self.error(f"must be >= 0: entry {i} is {_num(v)}", key)
                 out.append(x)
             return np.array(out)
         if not scalar_ok:
             raise self.error(f"must be a list of numbers, got {_show(value)}", key)
         return self.number(key, positive=positive, nonneg=nonneg)
 
-    def integers(self, key: str, *, low: int, high: int, what: str) -> list[int]:
-        """A list (or single) of 1-based integers in low..high."""
+    def integers(self, key: str, *, high: int, what: str) -> list[int]:
+        """A list (or single) of zero-based indices in 0..high."""
         value = self.table[key]
         items = value if isinstance(value, list) else [value]
         if not items:
@@ -240,10 +256,10 @@ class _Reader:
         out = []
         for v in items:
             if isinstance(v, bool) or not isinstance(v, int):
-                raise self.error(f"must be {what} numbers (integers from 1), got "
+                raise self.error(f"must be {what} indices (integers from 0), got "
                                  f"{_show(v)}", key)
-            if not low <= v <= high:
-                raise self.error(f"must be {what} numbers in {low}..{high}, got {v}",
+            if not 0 <= v <= high:
+                raise self.error(f"must be {what} indices in 0..{high}, got {v}",
                                  key)
             out.append(v)
         if len(set(out)) != len(out):
@@ -259,7 +275,7 @@ class _Reader:
         elif isinstance(value, list):
             try:
                 arr = np.array(value, dtype=float)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise self.error("must be a list of rows of numbers of equal "
                                  "length, or a file name", key) from None
             if arr.ndim == 1 and shape is not None and shape[1] == 1:
@@ -270,6 +286,10 @@ class _Reader:
         if arr.ndim != 2:
             raise self.error(f"must be a 2-D matrix, got {arr.ndim}-D with shape "
                              f"{arr.shape}", key)
+        if max(arr.shape) > MAX_DOFS:
+            raise self.error(f"is {arr.shape[0]} x {arr.shape[1]}; a design file "
+                             f"may describe at most {MAX_DOFS} DOFs and "
+                             f"actuators", key)
         if not np.all(np.isfinite(arr)):
             raise self.error("must contain only finite numbers", key)
         if shape is not None:
@@ -281,25 +301,120 @@ class _Reader:
         return arr
 
     def _load_matrix(self, key: str, name: str) -> np.ndarray:
+        # Relative names are relative to the design file, not to the
+        # current directory. The file's contents never appear in a message:
+        # the name could point at any readable file.
         file = Path(name)
         if not file.is_absolute():
             file = self.path.parent / file
-        if file.suffix.lower() not in MATRIX_SUFFIXES:
+        suffix = file.suffix.lower()
+        if suffix not in MATRIX_SUFFIXES:
             raise self.error(f"file {name!r} must end in .npy, .csv or .txt", key)
-        if not file.is_file():
-            raise self.error(f"file {name!r} not found (looked for {file})", key)
         try:
-            if file.suffix.lower() == ".npy":
-                arr = np.load(file, allow_pickle=False)
-            else:
-                delim = "," if file.suffix.lower() == ".csv" else None
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")   # empty-file warning
-                    arr = np.loadtxt(file, delimiter=delim, ndmin=2)
-            return np.asarray(arr, dtype=float)
-        except (OSError, ValueError) as exc:
-            raise self.error(f"file {name!r} could not be read as a matrix: "
-                             f"{exc}", key) from None
+            data = _read_regular(file)
+        except FileNotFoundError:
+            raise self.error(f"file {name!r} not found (looked for {file})",
+                             key) from None
+        except _NotRegular as exc:
+            raise self.error(f"file {name!r} is {exc} (looked for {file})",
+                             key) from None
+        except OSError as exc:
+            why = exc.strerror or type(exc).__name__
+            raise self.error(f"file {name!r} cannot be read ({why})",
+                             key) from None
+        if suffix == ".npy":
+            return self._npy(key, name, data)
+        return self._text_matrix(key, name, data, "," if suffix == ".csv" else None)
+
+    def _npy(self, key: str, name: str, data: bytes) -> np.ndarray:
+        import io
+        try:
+            arr = np.load(io.BytesIO(data), allow_pickle=False)
+        except (ValueError, OSError, EOFError, SyntaxError, TypeError):
+            raise self.error(f"file {name!r} is not a valid .npy array file",
+                             key) from None
+        if arr.dtype.kind == "c":
+            raise self.error(f"file {name!r} holds complex values; a matrix "
+                             f"must be real", key)
+        if arr.dtype.kind not in "fiu":
+            raise self.error(f"file {name!r} holds {arr.dtype} values, not real "
+                             f"numbers", key)
+        return np.asarray(arr, dtype=float)
+
+    def _text_matrix(self, key: str, name: str, data: bytes,
+                     delim: str | None) -> np.ndarray:
+        """Rows of numbers, one row per line; '#' starts a comment."""
+        try:
+            text = data.decode("utf-8-sig")
+        except UnicodeDecodeError:
+            raise self.error(f"file {name!r} is not UTF-8 text", key) from None
+        rows = []
+        for lineno, line in enumerate(text.splitlines(), 1):
+            line = line.split("#", 1)[0].strip()
+            if not line:
+                continue
+            tokens = [t.strip() for t in line.split(delim)]
+            row = []
+            for col, token in enumerate(tokens):
+                x = _real(token)
+                if x is None:
+                    what = "a complex number" if _COMPLEX.fullmatch(token) \
+                        else "not a real number"
+                    raise self.error(f"file {name!r} line {lineno}, column "
+                                     f"{col}: {what}", key)
+                row.append(x)
+            if rows and len(row) != len(rows[0]):
+                raise self.error(f"file {name!r} line {lineno} has {len(row)} "
+                                 f"numbers, the first row {len(rows[0])}", key)
+            rows.append(row)
+        if not rows:
+            raise self.error(f"file {name!r} holds no numbers", key)
+        return np.array(rows, dtype=float)
+
+
+# A token such as 1+2j, (1-2.5e3j) or 3j: named as complex, never echoed.
+_COMPLEX = re.compile(r"\(?[-+]?[0-9.eE+-]*[-+]?[0-9.eE]*[jJ]\)?")
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
+
+def _real(token: str) -> float | None:
+    """The value of a decimal number token, or None."""
+    if not _NUMBER.fullmatch(token):
+        return None
+    return float(token)
+
+
+class _NotRegular(OSError):
+    """A path that names a directory, FIFO, device or socket."""
+
+
+def _read_regular(file: Path, limit: int | None = None) -> bytes:
+    """The bytes of a regular file of at most `limit` bytes.
+
+    O_NONBLOCK: opening a FIFO must not wait for a writer; fstat then
+    refuses anything but a regular file (a device such as /dev/zero would
+    never end).
+    """
+    limit = MAX_FILE_BYTES if limit is None else limit
+    try:
+        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except IsADirectoryError:
+        raise _NotRegular("a directory, not a file") from None
+    with os.fdopen(fd, "rb") as fh:
+        st = os.fstat(fh.fileno())
+        if stat.S_ISDIR(st.st_mode):
+            raise _NotRegular("a directory, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            raise _NotRegular("not a regular file")
+        if st.st_size > limit:
+            raise _NotRegular(f"{st.st_size} bytes, more than the "
+                              f"{limit // 2 ** 20} MiB a design file or "
+                              f"matrix file may have")
+        data = fh.read(limit + 1)
+    if len(data) > limit:  # grew while being read
+        raise _NotRegular(f"more than the {limit // 2 ** 20} MiB a design file "
+                          f"or matrix file may have")
+    return data
 
 
 def _show(value: Any) -> str:
@@ -316,11 +431,11 @@ def _num(value: Any) -> str:
 def _table(path: Path, data: dict, name: str, required: bool) -> _Reader:
     if name not in data:
         if required:
-            raise DesignFileError(f"{path.name}: [{name}] table is required")
+            raise DesignFileError(f"{path}: [{name}] table is required")
         return _Reader(path, name, {})
     value = data[name]
     if not isinstance(value, dict):
-        raise DesignFileError(f"{path.name}: {name} must be a table [{name}], "
+        raise DesignFileError(f"{path}: {name} must be a table [{name}], "
                               f"got {_show(value)}")
     return _Reader(path, name, value)
 
@@ -359,17 +474,30 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
         raise TypeError(f"path must be a str or os.PathLike, got "
                         f"{type(path).__name__}")
     path = Path(path)
-    if not path.is_file():
-        raise DesignFileError(f"{path}: design file not found")
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        raw = _read_regular(path)
+    except FileNotFoundError:
+        raise DesignFileError(f"{path}: design file not found") from None
+    except _NotRegular as exc:
+        raise DesignFileError(f"{path}: not a design file: {exc}") from None
+    except OSError as exc:
+        raise DesignFileError(f"{path}: cannot be read "
+                              f"({exc.strerror or type(exc).__name__})") from None
+    try:
+        # utf-8-sig: a byte-order mark, as some editors write, is dropped
+        data = tomllib.loads(raw.decode("utf-8-sig"))
     except tomllib.TOMLDecodeError as exc:
-        raise DesignFileError(f"{path.name}: not valid TOML: {exc}") from None
+        raise DesignFileError(f"{path}: not valid TOML: {exc}") from None
     except UnicodeDecodeError as exc:
-        raise DesignFileError(f"{path.name}: not valid TOML (not UTF-8 text): "
-                              f"{exc}") from None
+        raise DesignFileError(f"{path}: not valid TOML (not UTF-8 text): "
+                              f"{exc.reason} at byte {exc.start}") from None
+    except RecursionError:
+        raise DesignFileError(f"{path}: not valid TOML: nested too deeply") \
+            from None
     top = _Reader(path, "", data)
+    version = _format_version(top)
+    if version == 1:
+        _refuse_v1_indices(path, data)
     name = top.string("name", default=path.stem)
     description = top.string("description", default="")
 
@@ -421,6 +549,42 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
                       normalization, imsc_opts, mimsc_opts, solver, S0, f_max)
 
 
+def _format_version(top: _Reader) -> int:
+    if not top.has("format_version"):
+        return 1
+    value = top.get("format_version")
+    if isinstance(value, bool) or not isinstance(value, int) \
+            or value not in (1, FORMAT_VERSION):
+        raise top.error(f"must be 1 or {FORMAT_VERSION} (this modalctl reads "
+                        f"versions 1 and {FORMAT_VERSION}), got {_show(value)}",
+                        "format_version")
+    return value
+
+
+# Keys that hold indices of modes, floors or stories: (table, key, what).
+_INDEX_KEYS = (("design", "modes", "mode"), ("damping", "modes", "mode"),
+               ("actuators", "locations", "floor or story"))
+
+
+def _refuse_v1_indices(path: Path, data: dict) -> None:
+    """Version 1 numbered from 1: refuse the index lists it holds, unread.
+
+    A version-1 file without index lists means the same in both versions
+    and is read (a count ``modes = 2`` is a count in both).
+    """
+    for table, key, what in _INDEX_KEYS:
+        value = data.get(table)
+        value = value.get(key) if isinstance(value, dict) else None
+        if isinstance(value, list) or (table == "actuators" and value is not None):
+            raise DesignFileError(
+                f"{path}: [{table}] {key} lists {what} numbers of a version-1 "
+                f"design file, which counted from 1; indices now count from 0 "
+                f"(mode 0 is the fundamental mode, floor 0 the bottom floor). "
+                f"To convert the file, subtract 1 from each index in "
+                f"[design] modes, [damping] modes and [actuators] locations "
+                f"and add format_version = 2 at the top of the file")
+
+
 def _modes(des: _Reader, n: int) -> list[int]:
     if not des.has("modes"):
         return [0]
@@ -430,9 +594,9 @@ def _modes(des: _Reader, n: int) -> list[int]:
             raise des.error(f"as a count must be in 1..{n}, got {value}", "modes")
         return list(range(value))
     if not isinstance(value, list):
-        raise des.error(f"must be a count or a list of mode numbers (from 1), "
+        raise des.error(f"must be a count or a list of mode indices (from 0), "
                         f"got {_show(value)}", "modes")
-    return [k - 1 for k in des.integers("modes", low=1, high=n, what="mode")]
+    return des.integers("modes", high=n - 1, what="mode")
 
 
 def _imsc_Q(des: _Reader, R: int) -> np.ndarray:
@@ -472,6 +636,9 @@ def _structure(path: Path, data: dict) -> Structure:
         if isinstance(floors, bool) or not isinstance(floors, int) or floors < 1:
             raise st.error(f"must be a positive integer, got {_show(floors)}",
                            "floors")
+        if floors > MAX_DOFS:
+            raise st.error(f"must be at most {MAX_DOFS} (the largest model a "
+                           f"design file may describe), got {floors}", "floors")
         n = floors
     M = K = None
     masses = stiffnesses = None
@@ -497,11 +664,22 @@ def _structure(path: Path, data: dict) -> Structure:
     if n is None:
         raise st.error("floors is required when masses and stiffnesses are "
                        "single numbers", key=None)
+    # Large shear buildings are built sparse: a dense 1e3 x 1e3 pair is
+    # already 16 MB, and their modes come from the tridiagonal solver.
+    sparse = n > SPARSE_ABOVE
     if M is None:
-        M = np.diag(np.broadcast_to(masses, (n,)).astype(float))
+        diag = np.broadcast_to(masses, (n,)).astype(float)
+        M = sps.diags(diag, format="csr") if sparse else np.diag(diag)
     if K is None:
-        K = np.asarray(shear_building(1.0, np.broadcast_to(stiffnesses, (n,)),
-                                      sparse=False).K)
+        k = np.broadcast_to(stiffnesses, (n,)).astype(float)
+        with np.errstate(over="ignore"):
+            overflow = not np.all(np.isfinite(k[:-1] + k[1:]))
+        if overflow:
+            raise st.error(f"are too large: adjacent stories add up to more "
+                           f"than the largest float ({np.finfo(float).max:.4g} "
+                           f"N/m); give them in N/m", "stiffnesses")
+        K = shear_building(1.0, k, sparse=sparse).K
+        K = K.tocsr() if sparse else np.asarray(K)
     r = None
     if st.has("r"):
         r = st.numbers("r", scalar_ok=False)
@@ -512,11 +690,11 @@ def _structure(path: Path, data: dict) -> Structure:
     D, act_names = _actuators(path, data, n)
     try:
         return Structure(M, K, C=C, damping=damping, D=D, r=r,
-                         dof_names=[f"floor {i + 1}" for i in range(n)],
+                         dof_names=[f"floor {i}" for i in range(n)],
                          actuator_names=act_names,
                          name=str(data.get("name", path.stem)))
     except (ValueError, TypeError) as exc:
-        raise DesignFileError(f"{path.name}: [structure] invalid structure: "
+        raise DesignFileError(f"{path}: [structure] invalid structure: "
                               f"{exc}") from None
 
 
@@ -524,6 +702,9 @@ def _agree(st: _Reader, n: int | None, size: int, key: str) -> int:
     if n is not None and size != n:
         raise st.error(f"has {size} entries but the structure has {n} floors",
                        key)
+    if size > MAX_DOFS:
+        raise st.error(f"has {size} entries; a design file may describe at "
+                       f"most {MAX_DOFS} floors", key)
     return size
 
 
@@ -569,15 +750,15 @@ def _damping(path: Path, data: dict, n: int):
         if np.any(ratios >= 1):
             raise dm.error(f"must be damping ratios in [0, 1) (1 % = 0.01), got "
                            f"{ratios.max():g}", "ratios")
-        modes = [1, 2]
+        modes = [0, 1]
         if dm.has("modes"):
-            modes = dm.integers("modes", low=1, high=n, what="mode")
+            modes = dm.integers("modes", high=n - 1, what="mode")
             if len(modes) != 2:
                 raise dm.error(f"must name two modes, got {modes}", "modes")
         elif n < 2:
             raise dm.error("Rayleigh damping from ratios needs two modes; give "
                            "a0 and a1 for a one-DOF structure", key=None)
-        return rayleigh_damping(ratios.tolist(), tuple(k - 1 for k in modes)), None
+        return rayleigh_damping(ratios.tolist(), tuple(modes)), None
     if not (dm.has("a0") or dm.has("a1")):
         raise dm.error("needs ratios (with modes) or coefficients a0 (1/s) and "
                        "a1 (s) for damping type 'rayleigh'", key=None)
@@ -601,7 +782,7 @@ def _actuators(path: Path, data: dict, n: int):
         what = "floor" if layout == "floors" else "story"
         locs = None
         if ac.has("locations"):
-            locs = [k - 1 for k in ac.integers("locations", low=1, high=n, what=what)]
+            locs = ac.integers("locations", high=n - 1, what=what)
         D = floor_actuators(n, locs) if layout == "floors" \
             else interstory_actuators(n, locs)
     names = None

@@ -14,6 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SIX_STORY = ROOT / "docs" / "six_story.toml"
 
 BASE = """
+format_version = 2
 name = "test model"
 
 [structure]
@@ -99,6 +100,7 @@ def test_matrix_files(tmp_path, suffix, writer):
 
 def test_inline_matrices_rayleigh_and_interstory(tmp_path):
     text = """
+    format_version = 2
     [structure]
     M = [[2.0e5, 0.0], [0.0, 1.0e5]]
     K = [[4.0e8, -2.0e8], [-2.0e8, 2.0e8]]
@@ -107,7 +109,7 @@ def test_inline_matrices_rayleigh_and_interstory(tmp_path):
     ratios = [0.01, 0.02]
     [actuators]
     layout = "interstory"
-    locations = [2]
+    locations = [1]
     names = ["brace 2"]
     [design]
     method = "imsc"
@@ -125,10 +127,12 @@ def test_inline_matrices_rayleigh_and_interstory(tmp_path):
 def _error(tmp_path, text, files=None):
     for name, array in (files or {}).items():
         np.save(tmp_path / name, array)
+    path = write(tmp_path, text)
     with pytest.raises(DesignFileError) as info:
-        load_design_file(write(tmp_path, text))
+        load_design_file(path)
     msg = str(info.value)
-    assert msg.startswith("MODEL.toml: "), msg
+    # the path as given, not only the file name
+    assert msg.startswith(f"{path}: "), msg
     return msg
 
 
@@ -138,7 +142,7 @@ ERRORS = [
     ("R1 of wrong type", ("R1 = 0.1", 'R1 = "small"'),
      "[design] R1 must be a number, got a string 'small'"),
     ("negative mass", ("masses = [2.0e5, 2.0e5, 1.5e5]", "masses = [2.0e5, -2.0e5, 1.5e5]"),
-     "[structure] masses must be > 0: entry 2 is -200000"),
+     "[structure] masses must be > 0: entry 1 is -200000"),
     ("mass of wrong type", ("masses = [2.0e5, 2.0e5, 1.5e5]", 'masses = "heavy"'),
      "[structure] masses must be a number, got a string 'heavy'"),
     ("missing masses", ("masses = [2.0e5, 2.0e5, 1.5e5]\n", ""),
@@ -160,10 +164,10 @@ ERRORS = [
     ("IMSC weight for MIMSC", ("R1 = 0.1", "R1 = 0.1\nR = 2.0"),
      "IMSC weights Q, R and allocation are not used by method 'mimsc'"),
     ("mode out of range", ("modes = 1", "modes = 4"), "[design] modes as a count must be in 1..3, got 4"),
-    ("mode list out of range", ("modes = 1", "modes = [1, 7]"),
-     "[design] modes must be mode numbers in 1..3, got 7"),
-    ("mode numbered from 0", ("modes = 1", "modes = [0]"),
-     "[design] modes must be mode numbers in 1..3, got 0"),
+    ("mode list out of range", ("modes = 1", "modes = [1, 3]"),
+     "[design] modes must be mode indices in 0..2, got 3"),
+    ("negative mode index", ("modes = 1", "modes = [-1]"),
+     "[design] modes must be mode indices in 0..2, got -1"),
     ("repeated mode", ("modes = 1", "modes = [1, 1]"), "must not repeat a mode"),
     ("damping ratio as percent", ("ratios = 0.02", "ratios = 2.0"),
      "[damping] ratios must be damping ratios in [0, 1) (1 % = 0.01), got 2"),
@@ -200,9 +204,11 @@ def test_matrix_file_wrong_shape(tmp_path):
 
 
 def test_matrix_file_unreadable_and_wrong_suffix(tmp_path):
-    (tmp_path / "K.csv").write_text("1,2,x\n")
+    (tmp_path / "K.csv").write_text("1,2,SECRET\n")
     text = replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]", 'K = "K.csv"')
-    assert "could not be read as a matrix" in _error(tmp_path, text)
+    msg = _error(tmp_path, text)
+    assert "K file 'K.csv' line 1, column 2: not a real number" in msg
+    assert "SECRET" not in msg
     text = replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]", 'K = "K.mat"')
     assert "must end in .npy, .csv or .txt" in _error(tmp_path, text)
 
@@ -215,8 +221,8 @@ def test_invalid_matrix_is_reported_with_the_structure_check(tmp_path):
 
 
 def test_actuator_errors(tmp_path):
-    text = BASE + '\n[actuators]\nlayout = "floors"\nlocations = [1, 5]\n'
-    assert "[actuators] locations must be floor numbers in 1..3, got 5" in _error(tmp_path, text)
+    text = BASE + '\n[actuators]\nlayout = "floors"\nlocations = [1, 3]\n'
+    assert "[actuators] locations must be floor indices in 0..2, got 3" in _error(tmp_path, text)
     text = BASE + '\n[actuators]\nlayout = "matrix"\n'
     assert "[actuators] D is required for layout 'matrix'" in _error(tmp_path, text)
     text = BASE + '\n[actuators]\nD = "D.npy"\n'
@@ -253,7 +259,7 @@ def test_missing_tables(tmp_path):
 
 def test_infeasible_design_is_a_design_file_error(tmp_path):
     """Two controlled modes with one actuator: m < R (paper Appendix B)."""
-    text = replace(BASE, "modes = 1", "modes = 2") + '\n[actuators]\nlocations = [3]\n'
+    text = replace(BASE, "modes = 1", "modes = 2") + '\n[actuators]\nlocations = [2]\n'
     d = load_design_file(write(tmp_path, text))
     with pytest.raises(DesignFileError, match=r"MODEL.toml: \[design\] the MIMSC design "
                                               r"failed: 1 actuators cannot control 2 modes"):
