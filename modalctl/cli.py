@@ -110,7 +110,7 @@ def _reproduce(args) -> int:
 
 def _design(args) -> int:
     from .closed_loop import closed_loop
-    from .design_file import load_design_file
+    from .design_file import _no_stationary_variance, load_design_file
     from .exceptions import ModalctlWarning
     from .frequency import h2_table, modal_damping_table
     from .modal_analysis import modal_analysis
@@ -133,7 +133,10 @@ def _design(args) -> int:
         print(_matrix(c.G1))
         print("G2 (N s/m):")
         print(_matrix(c.G2))
-        if len(c.modes) < st.n:
+        why = _no_stationary_variance(c)
+        if why is not None:
+            print(f"spillover: cannot be computed: {why}")
+        elif len(c.modes) < st.n:
             print(spillover(st, c, design.S0, f_max=design.f_max))
         cl = closed_loop(st, c)
         systems[kind] = cl

@@ -400,21 +400,29 @@ def _read_regular(file: Path, limit: int | None = None) -> bytes:
         fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except IsADirectoryError:
         raise _NotRegular("a directory, not a file") from None
-    with os.fdopen(fd, "rb") as fh:
-        st = os.fstat(fh.fileno())
+    try:
+        st = os.fstat(fd)
         if stat.S_ISDIR(st.st_mode):
             raise _NotRegular("a directory, not a file")
         if not stat.S_ISREG(st.st_mode):
             raise _NotRegular("not a regular file")
+    except BaseException:
+        os.close(fd)
+        raise
+    with os.fdopen(fd, "rb") as fh:
         if st.st_size > limit:
             raise _NotRegular(f"{st.st_size} bytes, more than the "
-                              f"{limit // 2 ** 20} MiB a design file or "
-                              f"matrix file may have")
+                              f"{_bytes(limit)} a design file or matrix file "
+                              f"may have")
         data = fh.read(limit + 1)
     if len(data) > limit:  # grew while being read
-        raise _NotRegular(f"more than the {limit // 2 ** 20} MiB a design file "
-                          f"or matrix file may have")
+        raise _NotRegular(f"more than the {_bytes(limit)} a design file or "
+                          f"matrix file may have")
     return data
+
+
+def _bytes(n: int) -> str:
+    return f"{n // 2 ** 20} MiB" if n % 2 ** 20 == 0 else f"{n} bytes"
 
 
 def _show(value: Any) -> str:
@@ -795,3 +803,25 @@ def _actuators(path: Path, data: dict, n: int):
                            f"{len(value)}", "names")
         names = value
     return D, names
+
+
+def _no_stationary_variance(controller: ModalController) -> str | None:
+    """Why white-noise variances of a design cannot be computed, or None.
+
+    An uncontrolled mode without damping (xi omega = 0: an undamped
+    structure, or a rigid-body mode) is left marginally stable by modal
+    control, so its response to stationary white noise grows without bound
+    and no stationary variance (spillover report, Lyapunov check) exists.
+    """
+    mm = controller.modal_model
+    free = [j for j in range(mm.n_modes) if j not in set(controller.modes)
+            and not mm.xi[j] * mm.omega[j] > 0]
+    if not free:
+        return None
+    listed = ", ".join(str(j) for j in free[:5]) + (", ..." if len(free) > 5 else "")
+    return (f"uncontrolled mode{'s' if len(free) > 1 else ''} {listed} "
+            f"{'have' if len(free) > 1 else 'has'} no damping: the {controller.kind} "
+            f"closed loop is only marginally stable, its response to white noise "
+            f"never becomes stationary, so the variances (and the spillover they "
+            f"would show) cannot be computed; give the structure damping "
+            f"([damping] in the design file)")

@@ -16,7 +16,20 @@ holds every design input and every result:
   written with, and a SHA-256 checksum over all the arrays.
 
 Nothing is pickled: files are written from numeric and text arrays only and
-read with ``allow_pickle=False``, so loading a file cannot run code.
+read without unpickling, so loading a file cannot run code. Loading treats
+the file as untrusted: every zip entry's name, storage and size and every
+``.npy`` header's dtype and shape are checked against what the design needs
+before any array is read, members must be stored uncompressed (no entry can
+inflate), and each read stops at the bytes its header declares, so a load
+never needs more memory than about the size of the file.
+
+The checksum detects corruption (a truncated copy, a flipped bit, an array
+edited without updating it). It is not a signature: anyone who edits a file
+can recompute it. ``load_controller(path, verify=True)`` recomputes every
+derived quantity from the stored design inputs and refuses a file whose
+results do not follow from them; a file with edited *inputs* (a different M
+or Q) is a different, consistent design, and only the file's origin can
+vouch for it.
 """
 
 from __future__ import annotations
@@ -222,20 +235,40 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
     controller : ModalController
         The design (from `imsc` or `mimsc`).
     path : str or os.PathLike
-        File to write (overwritten if it exists); no suffix is added.
+        File to write; no suffix is added. An existing file is replaced
+        atomically (written to a temporary file beside it, then renamed) and
+        keeps its permission bits; a new file gets mode 0o666 minus the
+        process umask, like any file the process creates. A symbolic link is
+        written through: the file it points to is replaced, the link stays.
 
     Returns
     -------
     Path
-        The file written.
+        `path` as given.
 
     Raises
     ------
     TypeError
         If `controller` is not a ModalController, `path` is not a path, or
         the design dict holds a value that cannot be stored as JSON.
+    FileNotFoundError
+        If the folder of `path` (or of a link's target) does not exist; the
+        message names the file to be written.
+    PermissionError
+        If `path` exists and its mode bits make it read-only (checked on the
+        bits, so a read-only file is not replaced even by root), or it is
+        not a regular file.
+    IsADirectoryError
+        If `path` is a directory.
     OSError
-        If the file cannot be written.
+        If the file cannot be written otherwise (the previous file is then
+        untouched).
+
+    Notes
+    -----
+    The SHA-256 checksum stored in the file detects corruption, not
+    tampering: whoever edits the file can recompute it. Load untrusted
+    files with ``verify=True`` (see `load_controller`).
 
     See Also
     --------
@@ -559,11 +592,18 @@ def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalCo
     path : str or os.PathLike
         The ``.npz`` file.
     verify : bool, optional
-        Also recompute the design from the stored inputs and check that it
-        agrees to a relative 1e-10: that the stored modes are eigenpairs of
-        the stored (M, K) with the stored normalisation and the lowest
-        frequencies, and that `imsc` / `mimsc` on the stored modal model
-        reproduce g1, g2, P (and s, d) and the spillover index.
+        Also recompute every stored derived quantity from the stored design
+        inputs and check that it agrees to a relative 1e-10: that the stored
+        modes are eigenpairs of the stored (M, K) with the stored
+        normalisation and the lowest frequencies; that m*, k*, the damping
+        ratios xi, c*, Phi^T C Phi, the damping coupling, the participation
+        factors and effective masses follow from Phi, M, K, r and the
+        damping (ratios, Rayleigh coefficients or explicit C); and that the
+        IMSC / MIMSC design steps on the stored modal model reproduce g1,
+        g2, P, Q, R (and s, d) and the spillover index. The checksum alone
+        only detects corruption (it can be recomputed by whoever edits the
+        file); verification detects results that do not follow from the
+        inputs.
 
     Returns
     -------
@@ -574,12 +614,16 @@ def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalCo
     FileNotFoundError
         If the file does not exist.
     SavedDesignError
-        (a ValueError) if the file is not a readable .npz archive (e.g.
-        truncated), is not a modalctl design, was written by a newer format
-        version, has a malformed version, lacks an entry, fails its SHA-256
-        checksum, holds arrays of the wrong shape, dtype or non-finite
-        values, or (with ``verify=True``) does not reproduce. The message
-        names the file and the problem.
+        (a ValueError) if the file is not a regular file or not a readable
+        .npz archive (e.g. truncated), is not a modalctl design, holds an
+        entry a design does not have, a compressed entry, zip or .npy sizes
+        that disagree with its contents or with the design's dimensions,
+        was written by a newer format version, has a malformed version,
+        lacks an entry, fails its SHA-256 checksum, holds arrays of the
+        wrong shape, dtype or non-finite values, metadata that is not JSON,
+        nested too deeply or not finite, or (with ``verify=True``) does not
+        reproduce. The message names the file and the problem; nothing is
+        read beyond the sizes the design needs.
     TypeError
         If `path` is not a path.
 
@@ -643,12 +687,15 @@ class _open_archive:
         except IsADirectoryError:
             raise SavedDesignError(f"{path}: not a modalctl design file (a "
                                    f"directory)") from None
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            os.close(fd)
+            what = "a directory" if stat.S_ISDIR(st.st_mode) else \
+                "not a regular file"
+            raise SavedDesignError(f"{path}: not a modalctl design file "
+                                   f"({what})")
         fh = os.fdopen(fd, "rb")
         try:
-            st = os.fstat(fh.fileno())
-            if not stat.S_ISREG(st.st_mode):
-                raise SavedDesignError(f"{path}: not a modalctl design file "
-                                       f"(not a regular file)")
             if fh.read(6) == b"\x93NUMPY":
                 raise SavedDesignError(f"{path}: not a modalctl design file (a "
                                        f"single .npy array, not an .npz "

@@ -1154,7 +1154,7 @@ def design_report(design, out: str | Path, *,
         step("frequency domain")
         doc.heading(2, "Frequency domain")
         _section_frequency(doc, design.structure, controllers, design.S0,
-                           "design", "top DOF", spill, design.f_max)
+                           "design", "top DOF", _stationary_only(spill), design.f_max)
         doc.heading(2, "Versions")
         vers = _versions()
         doc.table(ReportTable("versions", "Software", ("package", "version"),
@@ -1185,11 +1185,30 @@ def _gains_table(kind: str, c) -> ReportTable:
          "g1 (1/s^2)", "g2 (1/s)", "s (N/m)", "d (N s/m)"), tuple(rows), note)
 
 
+def _stationary_only(spill):
+    """`spill` that gives None (no report) where no stationary variance exists."""
+    from .design_file import _no_stationary_variance
+
+    def call(structure, controller, S0, f_max=F_MAX_PAPER):
+        if _no_stationary_variance(controller) is not None:
+            return None
+        return spill(structure, controller, S0, f_max)
+    return call
+
+
 def _section_spillover_generic(doc: _Document, design, controllers, spill) -> None:
+    from .design_file import _no_stationary_variance
     rows = []
+    notes = []
     for kind, c in controllers.items():
         if len(c.modes) == design.structure.n:
             rows.append((kind, "–", "every mode is controlled", "", "", ""))
+            continue
+        why = _no_stationary_variance(c)
+        if why is not None:
+            # spillover() would refuse (no stationary variance): say why
+            rows.append((kind, "–", "cannot be computed", "", "", ""))
+            notes.append(f"{kind}: {why}.")
             continue
         rep = spill(design.structure, c, design.S0, design.f_max)
         for r in rep.rows():
@@ -1202,4 +1221,4 @@ def _section_spillover_generic(doc: _Document, design, controllers, spill) -> No
                      f"control forces (S0 = {design.S0:g} m^2/s^3, acceleration "
                      f"band 0-{design.f_max:g} Hz)",
         ("design", "mode", "var q without", "var q with", "change of var q (%)",
-         "change of var ddq (%)"), tuple(rows)))
+         "change of var ddq (%)"), tuple(rows), " ".join(notes)))

@@ -264,3 +264,211 @@ def test_infeasible_design_is_a_design_file_error(tmp_path):
     with pytest.raises(DesignFileError, match=r"MODEL.toml: \[design\] the MIMSC design "
                                               r"failed: 1 actuators cannot control 2 modes"):
         d.design()
+
+
+# ---------------------------------------------------------------------------
+# format versions: zero-based indices
+
+
+V1_INDEX_EDITS = [
+    ("design modes", ("modes = 1", "modes = [1]"), "[design] modes lists mode numbers"),
+    ("damping modes", ('type = "modal"\nratios = 0.02',
+                       'type = "rayleigh"\nratios = 0.02\nmodes = [1, 2]'),
+     "[damping] modes lists mode numbers"),
+    ("actuator locations", ("R1 = 0.1", "R1 = 0.1\n[actuators]\nlocations = [1, 3]"),
+     "[actuators] locations lists floor or story numbers"),
+]
+
+
+@pytest.mark.parametrize("header", ["", "format_version = 1\n"], ids=["absent", "1"])
+@pytest.mark.parametrize("what, edit, expected", V1_INDEX_EDITS,
+                         ids=[e[0] for e in V1_INDEX_EDITS])
+def test_version_1_file_with_indices_is_refused_with_advice(tmp_path, header, what,
+                                                           edit, expected):
+    text = header + replace(BASE, "format_version = 2\n", "").replace(*edit)
+    msg = _error(tmp_path, text)
+    assert expected in msg
+    assert "subtract 1 from each index" in msg and "format_version = 2" in msg
+
+
+def test_version_1_file_without_indices_is_read(tmp_path):
+    d = load_design_file(write(tmp_path, replace(BASE, "format_version = 2\n", "")))
+    assert d.modes == (0,) and d.structure.n == 3
+
+
+def test_version_2_indices_are_zero_based(tmp_path):
+    text = replace(BASE, "modes = 1", "modes = [0, 2]")
+    text = replace(text, 'type = "modal"\nratios = 0.02',
+                   'type = "rayleigh"\nratios = 0.02\nmodes = [0, 2]')
+    text += '\n[actuators]\nlocations = [0, 2]\n'
+    d = load_design_file(write(tmp_path, text))
+    assert d.modes == (0, 2)
+    np.testing.assert_allclose(d.structure.D, [[1, 0], [0, 0], [0, 1]])
+    xi = modalctl.modal_analysis(d.structure).xi
+    np.testing.assert_allclose(xi[[0, 2]], 0.02, rtol=1e-10)
+    assert d.structure.dof_names == ("floor 0", "floor 1", "floor 2")
+
+
+@pytest.mark.parametrize("value", ["3", "0", '"2"', "true"])
+def test_unknown_format_version(tmp_path, value):
+    msg = _error(tmp_path, replace(BASE, "format_version = 2", f"format_version = {value}"))
+    assert "format_version must be 1 or 2" in msg
+
+
+def test_shipped_files_are_version_2():
+    assert SIX_STORY.read_text().count("format_version = 2") == 1
+    text = (ROOT / "docs" / "design-file.md").read_text()
+    for block in re.findall(r"```toml\n(.*?)```", text, re.S):
+        assert block.startswith("format_version = 2"), block[:40]
+
+
+# ---------------------------------------------------------------------------
+# reading: paths, encodings, bounds
+
+
+def test_error_shows_the_path_as_given(tmp_path, monkeypatch):
+    (tmp_path / "models").mkdir()
+    write(tmp_path / "models", replace(BASE, "R1 = 0.1", "R1 = -1"))
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(DesignFileError) as info:
+        load_design_file("models/MODEL.toml")
+    assert str(info.value).startswith("models/MODEL.toml: [design] R1 must be > 0")
+
+
+def test_byte_order_mark_is_ignored(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + textwrap.dedent(BASE).encode())
+    assert load_design_file(path).name == "test model"
+
+
+@pytest.mark.parametrize("value", ["100000", "9223372036854775807"])
+def test_floors_above_the_maximum_are_refused(tmp_path, value):
+    text = replace(BASE, "masses = [2.0e5, 2.0e5, 1.5e5]\nstiffnesses = [3.0e8, 2.5e8, 2.0e8]",
+                   f"masses = 2.0e5\nstiffnesses = 3.0e8\nfloors = {value}")
+    msg = _error(tmp_path, text)
+    assert f"[structure] floors must be at most {modalctl.design_file.MAX_DOFS}" in msg
+    assert value in msg
+
+
+def test_long_lists_and_large_matrices_are_refused(tmp_path):
+    n = modalctl.design_file.MAX_DOFS + 1
+    text = replace(BASE, "masses = [2.0e5, 2.0e5, 1.5e5]", f"masses = {[1.0] * n}")
+    assert f"[structure] masses has {n} entries; a design file may describe at most" \
+        in _error(tmp_path, text)
+    text = replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]", 'K = "K.npy"')
+    assert f"[structure] K is {n} x 1; a design file may describe at most" in _error(
+        tmp_path, text, {"K.npy": np.zeros((n, 1))})
+
+
+def test_shear_building_above_1000_floors_is_sparse(tmp_path):
+    import scipy.sparse as sps
+    text = replace(BASE, "masses = [2.0e5, 2.0e5, 1.5e5]\nstiffnesses = [3.0e8, 2.5e8, 2.0e8]",
+                   "masses = 2.0e5\nstiffnesses = 3.0e8\nfloors = 1001")
+    st = load_design_file(write(tmp_path, text)).structure
+    assert st.n == 1001 and sps.issparse(st.M) and sps.issparse(st.K)
+    assert st.K.nnz == 3 * 1001 - 2
+    text = replace(text, "floors = 1001", "floors = 1000")
+    assert not sps.issparse(load_design_file(write(tmp_path, text)).structure.K)
+
+
+def test_overflowing_stiffness_names_file_and_key(tmp_path):
+    text = replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]", "stiffnesses = 1e308")
+    msg = _error(tmp_path, text)
+    assert "[structure] stiffnesses are too large" in msg
+
+
+def test_matrix_file_is_relative_to_the_design_file(tmp_path, monkeypatch):
+    (tmp_path / "models").mkdir()
+    np.save(tmp_path / "models" / "K.npy", np.array(examples.UCLA_K))
+    np.save(tmp_path / "K.npy", np.eye(5))  # a decoy in the current directory
+    text = replace(BASE, "masses = [2.0e5, 2.0e5, 1.5e5]\nstiffnesses = [3.0e8, 2.5e8, 2.0e8]",
+                   'masses = 1.0e5\nK = "K.npy"')
+    write(tmp_path / "models", text)
+    monkeypatch.chdir(tmp_path)
+    d = load_design_file("models/MODEL.toml")
+    np.testing.assert_allclose(d.structure.K, examples.UCLA_K)
+
+
+def _k_file(tmp_path, name):
+    return replace(BASE, "stiffnesses = [3.0e8, 2.5e8, 2.0e8]", f'K = "{name}"')
+
+
+def test_matrix_file_must_be_a_regular_file(tmp_path):
+    import os
+    (tmp_path / "dir.npy").mkdir()
+    assert "K file 'dir.npy' is a directory, not a file" in _error(
+        tmp_path, _k_file(tmp_path, "dir.npy"))
+    os.mkfifo(tmp_path / "fifo.csv")  # opening must not wait for a writer
+    assert "K file 'fifo.csv' is not a regular file" in _error(
+        tmp_path, _k_file(tmp_path, "fifo.csv"))
+    (tmp_path / "zero.npy").symlink_to("/dev/zero")
+    assert "K file 'zero.npy' is not a regular file" in _error(
+        tmp_path, _k_file(tmp_path, "zero.npy"))
+
+
+def test_design_file_must_be_a_regular_file(tmp_path):
+    import os
+    os.mkfifo(tmp_path / "fifo.toml")
+    with pytest.raises(DesignFileError, match="fifo.toml: not a design file: not a "
+                                              "regular file"):
+        load_design_file(tmp_path / "fifo.toml")
+
+
+def test_matrix_file_size_is_bounded(tmp_path, monkeypatch):
+    monkeypatch.setattr(modalctl.design_file, "MAX_FILE_BYTES", 1000)
+    np.savetxt(tmp_path / "K.txt", np.eye(30))
+    assert re.search(r"K file 'K\.txt' is \d+ bytes, more than the 1000 bytes",
+                     _error(tmp_path, _k_file(tmp_path, "K.txt")))
+
+
+@pytest.mark.parametrize("name, content", [
+    ("K.txt", "1 2 3\n4 SECRET 6\n7 8 9\n"),
+    ("K.csv", "password = SECRET\n"),
+    ("K.npy", "SECRET token\n"),
+    ("K.csv", "\x00\x01SECRET\xff\n"),
+])
+def test_unreadable_matrix_file_is_not_echoed(tmp_path, name, content):
+    (tmp_path / name).write_bytes(content.encode("latin-1"))
+    msg = _error(tmp_path, _k_file(tmp_path, name))
+    assert "SECRET" not in msg and f"K file {name!r}" in msg
+
+
+def test_complex_matrix_files_are_refused(tmp_path):
+    np.save(tmp_path / "K.npy", np.eye(3) * (1 + 1j))
+    assert "K file 'K.npy' holds complex values" in _error(tmp_path, _k_file(tmp_path, "K.npy"))
+    (tmp_path / "K.csv").write_text("1,0,0\n0,1+2j,0\n0,0,1\n")
+    assert "K file 'K.csv' line 2, column 1: a complex number" in _error(
+        tmp_path, _k_file(tmp_path, "K.csv"))
+
+
+def test_design_file_never_changes_warning_filters():
+    import inspect
+    src = inspect.getsource(modalctl.design_file)
+    assert "catch_warnings" not in src and "simplefilter" not in src
+
+
+# ---------------------------------------------------------------------------
+# an undamped model (no [damping], documented as optional)
+
+UNDAMPED = BASE.replace('[damping]\ntype = "modal"\nratios = 0.02\n', "")
+
+
+def test_undamped_design_prints_a_complete_result(tmp_path, capsys):
+    from modalctl.cli import main
+    assert "[damping]" not in UNDAMPED
+    path = write(tmp_path, UNDAMPED)
+    assert main(["design", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "spillover: cannot be computed: uncontrolled modes 1, 2 have no damping" in out
+    assert "give the structure damping" in out
+    assert "H2Table" in out
+
+
+def test_undamped_design_report_says_what_cannot_be_computed(tmp_path):
+    with pytest.warns(modalctl.StabilityWarning, match="uncontrolled mode 1"):
+        rep = modalctl.design_report(write(tmp_path, UNDAMPED), tmp_path / "out",
+                                     progress=False)
+    md = rep.markdown.read_text()
+    assert "cannot be computed" in md
+    assert "uncontrolled modes 1, 2 have no damping" in md
+    assert "Frequency domain" in md
