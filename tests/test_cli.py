@@ -36,7 +36,7 @@ def test_design_prints_gains_spillover_and_closed_loop_and_writes_a_report(
 
 def test_design_warns_when_spillover_remains(tmp_path, capsys):
     text = SIX_STORY.read_text().replace('layout = "floors"         # a force at every floor (D = I)',
-                                         'layout = "floors"\nlocations = [1, 3, 6]')
+                                         'layout = "floors"\nlocations = [0, 2, 5]')
     path = tmp_path / "three.toml"
     path.write_text(text)
     assert cli.main(["design", str(path)]) == 0
@@ -49,7 +49,7 @@ def test_invalid_design_file_exits_1_with_the_message(tmp_path, capsys):
     path.write_text(SIX_STORY.read_text().replace("R1 = 0.1 ", "R1 = -1 "))
     assert cli.main(["design", str(path)]) == 1
     err = capsys.readouterr().err
-    assert "modalctl design: error: MODEL.toml: [design] R1 must be > 0, got -1" in err
+    assert f"modalctl design: error: {path}: [design] R1 must be > 0, got -1" in err
 
 
 def test_missing_design_file_exits_1(tmp_path, capsys):
