@@ -545,12 +545,11 @@ class _Archive:
             except (ValueError, SyntaxError, TypeError) as exc:
                 raise self.error(f"entry {key!r} is not a valid .npy array "
                                  f"({type(exc).__name__}: {exc})") from None
-        if dtype.hasobject or dtype.kind not in _KINDS.get(key, "f"):
+        kind = _KINDS.get(key, "f")
+        if dtype.hasobject or dtype.kind != kind \
+                or (kind != "U" and dtype.itemsize != 8):
             raise self.error(f"entry {key!r} has dtype {dtype}, expected "
-                             f"{_KIND_NAMES[_KINDS.get(key, 'f')]}")
-        if dtype.kind in "fi" and dtype.itemsize != 8:
-            raise self.error(f"entry {key!r} has dtype {dtype}, expected a "
-                             f"64-bit {_KIND_NAMES[dtype.kind]}")
+                             f"{_KIND_NAMES[kind]}")
         count = math.prod(shape)
         if offset + count * dtype.itemsize != info.file_size:
             raise self.error(f"entry {key!r} declares shape {shape} of {dtype} "

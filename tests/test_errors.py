@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import builtins
 import inspect
+import os
 import re
 import warnings
 from pathlib import Path
@@ -154,6 +155,76 @@ def corrupted(tmp: Path) -> Path:
     assert at > 0
     data[at] ^= 0xFF
     path.write_bytes(bytes(data))
+    return path
+
+
+def with_member(tmp: Path, name: str, data: bytes, compress=False) -> Path:
+    """A saved design with one more zip member."""
+    import zipfile
+    path = saved(tmp)
+    with zipfile.ZipFile(path, "a", zipfile.ZIP_DEFLATED if compress
+                         else zipfile.ZIP_STORED) as zf:
+        zf.writestr(name, data)
+    return path
+
+
+def forged_size(tmp: Path) -> Path:
+    """A saved design whose central directory claims 4 GB for controller.g1."""
+    path = saved(tmp)
+    data = bytearray(path.read_bytes())
+    name = b"controller.g1.npy"
+    at = data.find(b"PK\x01\x02")
+    while data[at + 46:at + 46 + len(name)] != name:
+        at = data.find(b"PK\x01\x02", at + 1)
+    data[at + 20:at + 28] = (0xFFFFFFF0).to_bytes(4, "little") * 2
+    path.write_bytes(bytes(data))
+    return path
+
+
+def forged_header(tmp: Path) -> Path:
+    """A saved design whose modal.Phi header claims 8 GB."""
+    import io
+    head = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        head, {"descr": "<f8", "fortran_order": False, "shape": (6, 1 << 27)})
+    path = saved(tmp)
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files if k != "modal.Phi"}
+    np.savez(path, **arrays)
+    return with_member_at(path, "modal.Phi.npy", head.getvalue() + bytes(48))
+
+
+def with_member_at(path: Path, name: str, data: bytes) -> Path:
+    import zipfile
+    with zipfile.ZipFile(path, "a") as zf:
+        zf.writestr(name, data)
+    return path
+
+
+def design_toml(tmp: Path, text: str = "", name: str = "MODEL.toml",
+                version: str = "format_version = 2\n") -> Path:
+    """A small valid design file, with `text` replacing its [structure] table."""
+    struct = text or "masses = 1.0\nstiffnesses = 1.0\nfloors = 3\n"
+    path = tmp / name
+    path.write_text(f"{version}[structure]\n{struct}\n[damping]\nratios = 0.02\n"
+                    f"[design]\nmethod = \"mimsc\"\nmodes = [0]\nQ1 = 1.0\n"
+                    f"Q2 = 1.0\nR1 = 1.0\n")
+    return path
+
+
+def k_file(tmp: Path, name: str, content=None) -> Path:
+    """A design file whose K is the matrix file `name` (written when given)."""
+    if isinstance(content, np.ndarray):
+        np.save(tmp / name, content)
+    elif content is not None:
+        (tmp / name).write_text(content)
+    return design_toml(tmp, f'masses = 1.0\nK = "{name}"\n')
+
+
+def sparse_file(tmp: Path, name: str, size: int) -> Path:
+    path = tmp / name
+    with open(path, "wb") as fh:
+        fh.truncate(size)  # a hole: no disk space used
     return path
 
 
@@ -472,6 +543,26 @@ TRIGGERS = {
     "design-file-type": lambda t: mc.load_design_file(3),
     "design-report-type": lambda t: mc.design_report(3, t / "out"),
     "reproduce-seeds": lambda t: mc.reproduce(t / "out", seeds=0, progress=False),
+    "design-file-not-regular": lambda t: mc.load_design_file(
+        (os.mkfifo(t / "fifo.toml"), t / "fifo.toml")[1]),
+    "design-file-too-large": lambda t: mc.load_design_file(
+        sparse_file(t, "big.toml", 129 * 2 ** 20)),
+    "design-file-version": lambda t: mc.load_design_file(
+        design_toml(t, version="format_version = 3\n")),
+    "design-file-v1-indices": lambda t: mc.load_design_file(
+        design_toml(t, version="")),
+    "design-file-floors": lambda t: mc.load_design_file(
+        design_toml(t, "masses = 1.0\nstiffnesses = 1.0\nfloors = 100000\n")),
+    "design-file-stiffness-overflow": lambda t: mc.load_design_file(
+        design_toml(t, "masses = 1.0\nstiffnesses = 1e308\nfloors = 3\n")),
+    "design-file-matrix-not-regular": lambda t: mc.load_design_file(
+        ((t / "zero.npy").symlink_to("/dev/zero"), k_file(t, "zero.npy"))[1]),
+    "design-file-matrix-too-large": lambda t: mc.load_design_file(
+        (sparse_file(t, "K.txt", 129 * 2 ** 20), k_file(t, "K.txt"))[1]),
+    "design-file-matrix-complex": lambda t: mc.load_design_file(
+        k_file(t, "K.npy", np.eye(3) * (1 + 1j))),
+    "design-file-matrix-not-number": lambda t: mc.load_design_file(
+        k_file(t, "K.csv", "1,2,SECRET\n")),
     # saved designs
     "save-controller-type": lambda t: mc.save_controller(six(), t / "d.npz"),
     "save-path-type": lambda t: mc.save_controller(ctrl6(), 42),
@@ -508,6 +599,32 @@ TRIGGERS = {
         t, lambda a: a.update({"controller.g1": a["controller.g1"] * 1.001})),
         verify=True),
     "load-verify-type": lambda t: mc.load_controller(saved(t), verify="yes"),
+    "load-verify-modal": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"structure.damping_ratios":
+                               a["structure.damping_ratios"] * 1.5})), verify=True),
+    "load-not-regular": lambda t: mc.load_controller(
+        (os.mkfifo(t / "d.npz"), t / "d.npz")[1]),
+    "load-directory": lambda t: mc.load_controller(
+        ((t / "d.npz").mkdir(), t / "d.npz")[1]),
+    "load-unexpected-entry": lambda t: mc.load_controller(
+        with_member(t, "junk.npy", b"x")),
+    "load-compressed-entry": lambda t: mc.load_controller(
+        with_member(t, "controller.s.npy", bytes(10 ** 6), compress=True)),
+    "load-forged-size": lambda t: mc.load_controller(forged_size(t)),
+    "load-header-size": lambda t: mc.load_controller(forged_header(t)),
+    "load-header-dtype": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"controller.g1": a["controller.g1"].astype(np.float32)}))),
+    "load-header-shape": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"modal.Phi": np.zeros((6, 10000))}))),
+    "load-meta-nested": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"meta": np.array("[" * 10 ** 5 + "]" * 10 ** 5)}))),
+    "load-meta-not-finite": lambda t: mc.load_controller(tampered(
+        t, lambda a: a.update({"meta": np.array(str(a["meta"]).replace(
+            '"riccati_residual": ', '"riccati_residual": NaN, "x": '))}))),
+    "save-missing-folder": lambda t: ctrl6().save(t / "no" / "d.npz"),
+    "save-read-only": lambda t: ctrl6().save(
+        (saved(t).chmod(0o444), t / "design.npz")[1]),
+    "save-directory": lambda t: ctrl6().save(((t / "d.npz").mkdir(), t / "d.npz")[1]),
     # warnings: a design is returned, and the problem is said
     "warn-uncontrolled-undamped": lambda t: mc.imsc(undamped3(), 1, [1.0, 1.0], 1.0),
     "warn-uncontrolled-rigid": lambda t: mc.mimsc(
