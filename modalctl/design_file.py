@@ -100,7 +100,7 @@ class DesignFile:
     Attributes
     ----------
     path : Path
-        The file.
+        The file, as given to `load_design_file`.
     name : str
         Name of the model (``name`` key, default the file name).
     description : str
@@ -454,7 +454,10 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
     Parameters
     ----------
     path : str or path-like
-        The TOML file. Matrix files it names are found relative to it.
+        The TOML file (UTF-8, a leading byte-order mark is ignored): a
+        regular file of at most `MAX_FILE_BYTES`. Matrix files it names are
+        found relative to its folder, and must be regular files of at most
+        that size too.
 
     Returns
     -------
@@ -465,9 +468,14 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
     Raises
     ------
     DesignFileError
-        (a ValueError) if the file is missing, not valid TOML, has an
-        unknown key, a missing or ill-typed value, or describes an invalid
-        structure; the message names the file, table and key.
+        (a ValueError) if the file is missing, not a regular file, too
+        large, not valid TOML, of an unknown format_version, a version-1
+        file that lists indices (counted from 1; the message says how to
+        convert it), has an unknown key, a missing or ill-typed value,
+        describes more than `MAX_DOFS` DOFs or an invalid structure, or
+        names a matrix file that is missing, not regular, too large, complex
+        or not numbers. The message names the file (the path as given), the
+        table and the key, and never quotes a matrix file's contents.
 
     Examples
     --------
