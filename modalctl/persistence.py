@@ -208,7 +208,7 @@ def _write_archive(path: Path, arrays: dict) -> Path:
                               f"temporary name in {target.parent}")
     try:
         with os.fdopen(fd, "wb") as fh:
-            if mode is not None:
+            if mode is not None and hasattr(os, "fchmod"):  # not on Windows
                 os.fchmod(fh.fileno(), mode)
             np.savez(fh, **arrays)
             fh.flush()
