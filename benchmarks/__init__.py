@@ -154,7 +154,7 @@ def _building(n: int):
 
 
 def _excitation():
-    from modalctl.ground_motion import band_limited_white_noise
+    from modalctl.excitation.ground_motion import band_limited_white_noise
     gm = band_limited_white_noise(S0, F_MAX, STEPS * DT, DT, seed=0)
     return gm.time[:STEPS].copy(), gm.acceleration[:STEPS].copy()
 
@@ -333,7 +333,7 @@ def _switch_case(n: int, controlled: bool):
 
 
 def _auto_is_modal(n: int, controlled: bool) -> bool:
-    from modalctl.closed_loop import _auto_route
+    from modalctl.loop.closed_loop import _auto_route
     b, c = _switch_case(n, controlled)
     return _auto_route(b, c, None) == "modal"
 
@@ -341,7 +341,7 @@ def _auto_is_modal(n: int, controlled: bool) -> bool:
 def _switch_measure(case: str, n: int, controlled: bool, repeat: bool = True,
                     method: str = "auto", design=None) -> SwitchRow:
     import modalctl as mc
-    from modalctl.closed_loop import route_costs
+    from modalctl.loop.closed_loop import route_costs
     b, c = design or _switch_case(n, controlled)
 
     def build():

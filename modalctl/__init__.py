@@ -9,52 +9,47 @@ Data flow one way: `Structure` -> `modal_analysis` (a `ModalModel`) ->
 `control.StateSpace`) -> responses and reports. All quantities are SI.
 """
 
-from importlib.metadata import PackageNotFoundError, version as _version
-
-from . import config, examples
-from .closed_loop import closed_loop
-from .controller import ModalController
-from .damping import ModalDamping, RayleighDamping, modal_damping, rayleigh_damping
-from .exceptions import (DampingCouplingWarning, DesignError, ModalctlWarning,
+from ._core import config, exceptions
+from ._core.version import __version__
+from .paper import examples
+from .loop.closed_loop import closed_loop
+from .design.controller import ModalController
+from .model.damping import ModalDamping, RayleighDamping, modal_damping, rayleigh_damping
+from ._core.exceptions import (DampingCouplingWarning, DesignError, ModalctlWarning,
                          RecordFormatError, RepeatedFrequencyWarning,
                          SavedDesignError, SpilloverWarning, StabilityWarning)
-from .exceptions import IllConditioningWarning, OverdampedModeWarning
-from .persistence import load_controller, save_controller, versions
-from .ground_motion import (GroundMotion, band_limited_white_noise, kanai_tajimi,
+from ._core.exceptions import IllConditioningWarning, OverdampedModeWarning
+from .io.persistence import load_controller, save_controller, versions
+from .excitation.ground_motion import (GroundMotion, band_limited_white_noise, kanai_tajimi,
                             kanai_tajimi_psd, near_fault_substitute)
-from .identify import identify_masses
-from .imsc import imsc
-from .mimsc import mimsc
-from .modal_analysis import ModalModel, modal_analysis
-from .modal_closed_loop import ModalClosedLoop, h2_norm, modal_closed_loop
-from .spillover import SpilloverReport, spillover
-from .plant import modal_plant, plant
-from .records import read_record, write_text_record
-from .simulate import (Comparison, SimulationResult, compare,
+from .model.identify import identify_masses
+from .design.imsc import imsc
+from .design.mimsc import mimsc
+from .model.modal_analysis import ModalModel, modal_analysis
+from .loop.modal_closed_loop import ModalClosedLoop, h2_norm, modal_closed_loop
+from .analysis.spillover import SpilloverReport, spillover
+from .loop.plant import modal_plant, plant
+from .excitation.records import read_record, write_text_record
+from .analysis.simulate import (Comparison, SimulationResult, compare,
                        higher_mode_response, simulate)
-from .plots import (plot_ground_motion, plot_higher_mode_contributions,
+from .analysis.plots import (plot_ground_motion, plot_higher_mode_contributions,
                     plot_time_histories)
-from .paper import Table1Statistics, Table2Result, table1_statistics, table2
-from .structure import (Structure, floor_actuators, interstory_actuators,
+from .paper.tables import Table1Statistics, Table2Result, table1_statistics, table2
+from .model.structure import (Structure, floor_actuators, interstory_actuators,
                         shear_building)
-from .frequency import (H2Table, H2VarianceCheck, ModalDampingTable,
+from .analysis.frequency import (H2Table, H2VarianceCheck, ModalDampingTable,
                         bode_comparison, h2_norm_checked, h2_table,
                         h2_variance_check, modal_damping_table,
                         pole_zero_comparison, select_channels,
                         singular_values_comparison)
-from .design_file import DesignFile, DesignFileError, load_design_file
-from .report import Report, ReportTable, design_report, reproduce
-
-try:
-    __version__ = _version("modalctl")
-except PackageNotFoundError:  # running from a source tree without install
-    __version__ = "0.1.0"
+from .io.design_file import DesignFile, DesignFileError, load_design_file
+from .paper.report import Report, ReportTable, design_report, reproduce
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
     "ModalDamping", "RayleighDamping", "modal_damping", "rayleigh_damping",
     "ModalModel", "modal_analysis", "plant", "modal_plant", "identify_masses",
-    "ModalController", "imsc", "mimsc", "closed_loop", "examples", "config",
+    "ModalController", "imsc", "mimsc", "closed_loop", "examples", "config", "exceptions",
     "SpilloverReport", "spillover",
     "ModalClosedLoop", "modal_closed_loop", "h2_norm",
     "GroundMotion", "band_limited_white_noise", "kanai_tajimi", "kanai_tajimi_psd",

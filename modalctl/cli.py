@@ -93,11 +93,11 @@ def main(argv: list[str] | None = None) -> int:
         cannot be written safely (a foreign file at one of the report's
         paths, or another run's lock), 130 when interrupted (Ctrl-C).
     """
-    from ._output import OutputConflictError, OutputLockedError
+    from .io.output import OutputConflictError, OutputLockedError
     parser = _parser()
     args = parser.parse_args(argv)
     if args.version:
-        from .report import _versions
+        from .paper.report import _versions
         for name, ver in _versions().items():
             print(f"{name} {ver}")
         return 0
@@ -123,10 +123,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _reproduce(args) -> int:
-    from .report import DEFAULT_SEEDS, reproduce
+    from .paper.report import DEFAULT_SEEDS, reproduce
     record = None
     if args.record is not None:
-        from .records import read_record
+        from .excitation.records import read_record
         try:
             record = read_record(args.record, dt=args.record_dt,
                                  units=args.record_units)
@@ -142,17 +142,17 @@ def _reproduce(args) -> int:
 
 
 def _design(args) -> int:
-    from .closed_loop import closed_loop
-    from .design_file import _no_stationary_variance, load_design_file
-    from .frequency import h2_table, modal_damping_table
-    from .modal_analysis import modal_analysis
-    from .spillover import spillover
+    from .loop.closed_loop import closed_loop
+    from .io.design_file import _no_stationary_variance, load_design_file
+    from .analysis.frequency import h2_table, modal_damping_table
+    from .model.modal_analysis import modal_analysis
+    from .analysis.spillover import spillover
 
     design = load_design_file(args.model)
     if args.out:
         # Fail before the work on a folder the report cannot be written to
         # (a foreign report file, another run's lock); checked again on writing.
-        from .report import _output_dir
+        from .paper.report import _output_dir
         with _output_dir(Path(args.out), args.force):
             pass
     # Warnings (spillover, stability, ...) reach stderr through Python's
@@ -180,7 +180,7 @@ def _design(args) -> int:
     print()
     print(h2_table(systems, S0=design.S0))
     if args.out:
-        from .report import design_report
+        from .paper.report import design_report
         rep = design_report(design, args.out, progress=not args.quiet,
                             force=args.force)
         print(f"\n{rep.markdown}\n{rep.html}")

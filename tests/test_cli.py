@@ -15,7 +15,7 @@ import matplotlib
 import pytest
 
 from modalctl import cli
-from modalctl.exceptions import SpilloverWarning
+from modalctl._core.exceptions import SpilloverWarning
 
 ROOT = Path(__file__).resolve().parents[1]
 SIX_STORY = ROOT / "docs" / "six_story.toml"
@@ -80,7 +80,7 @@ def test_design_changes_no_process_state_and_lets_warnings_through(
         monkeypatch.setattr(warnings, "catch_warnings", real_cw)
         monkeypatch.setattr(warnings, "simplefilter", real_sf)
         assert warnings.filters == filters
-    assert not [c for c in callers if c in ("modalctl.cli", "modalctl.report")]
+    assert not [c for c in callers if c in ("modalctl.cli", "modalctl.paper.report")]
     assert matplotlib.get_backend() == backend
 
 
@@ -135,7 +135,7 @@ def test_a_foreign_report_in_the_folder_exits_2_naming_it(tmp_path, capsys):
 
 
 def test_a_locked_folder_exits_2_naming_the_holder(tmp_path, capsys):
-    from modalctl._output import OutputDir
+    from modalctl.io.output import OutputDir
     with OutputDir(tmp_path):
         assert cli.main(["reproduce", "--out", str(tmp_path), "--seeds", "1",
                          "--quiet"]) == 2
@@ -144,7 +144,7 @@ def test_a_locked_folder_exits_2_naming_the_holder(tmp_path, capsys):
 
 
 def test_ctrl_c_prints_one_line_and_exits_130(tmp_path, capsys, monkeypatch):
-    from modalctl import report
+    from modalctl.paper import report
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt

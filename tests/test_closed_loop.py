@@ -6,7 +6,7 @@ import pytest
 
 import modalctl as mc
 from modalctl import examples
-from modalctl.plant import output_names
+from modalctl.loop.plant import output_names
 
 W = np.logspace(0, 2.3, 30)  # rad/s
 
@@ -147,7 +147,7 @@ class TestClosedLoop:
 
     def test_auto_route_by_cost(self):
         """auto takes the route route_costs estimates cheaper; both agree."""
-        from modalctl.closed_loop import DENSE_PREFERENCE, route_costs
+        from modalctl.loop.closed_loop import DENSE_PREFERENCE, route_costs
         for n, kind in ((12, ct.StateSpace), (120, mc.ModalClosedLoop)):
             b = mc.shear_building(1e5, 1e8, n=n, damping=mc.modal_damping(0.02))
             c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
@@ -243,7 +243,7 @@ class TestClosedLoop:
 def test_unstable_loop_on_another_structure_warns():
     """A design applied to a model where it destabilises the loop must say so."""
     import warnings as _w
-    from modalctl.exceptions import StabilityWarning
+    from modalctl._core.exceptions import StabilityWarning
     nominal = mc.examples.six_story()
     ctrl = mc.mimsc(nominal, 1, 1e5, 1e5, 0.1)
     # The same building with every actuator wired the wrong way round.

@@ -346,12 +346,12 @@ def test_floors_above_the_maximum_are_refused(tmp_path, value):
     text = replace(BASE, "masses = [2.0e5, 2.0e5, 1.5e5]\nstiffnesses = [3.0e8, 2.5e8, 2.0e8]",
                    f"masses = 2.0e5\nstiffnesses = 3.0e8\nfloors = {value}")
     msg = _error(tmp_path, text)
-    assert f"[structure] floors must be at most {modalctl.design_file.MAX_DOFS}" in msg
+    assert f"[structure] floors must be at most {modalctl.io.design_file.MAX_DOFS}" in msg
     assert value in msg
 
 
 def test_long_lists_and_large_matrices_are_refused(tmp_path):
-    n = modalctl.design_file.MAX_DOFS + 1
+    n = modalctl.io.design_file.MAX_DOFS + 1
     text = replace(BASE, "masses = [2.0e5, 2.0e5, 1.5e5]", f"masses = {[1.0] * n}")
     assert f"[structure] masses has {n} entries; a design file may describe at most" \
         in _error(tmp_path, text)
@@ -415,7 +415,7 @@ def test_design_file_must_be_a_regular_file(tmp_path):
 
 
 def test_matrix_file_size_is_bounded(tmp_path, monkeypatch):
-    monkeypatch.setattr(modalctl.design_file, "MAX_FILE_BYTES", 1000)
+    monkeypatch.setattr(modalctl.io.design_file, "MAX_FILE_BYTES", 1000)
     np.savetxt(tmp_path / "K.txt", np.eye(30))
     assert re.search(r"K file 'K\.txt' is \d+ bytes, more than the 1000 bytes",
                      _error(tmp_path, _k_file(tmp_path, "K.txt")))
@@ -443,7 +443,7 @@ def test_complex_matrix_files_are_refused(tmp_path):
 
 def test_design_file_never_changes_warning_filters():
     import inspect
-    src = inspect.getsource(modalctl.design_file)
+    src = inspect.getsource(modalctl.io.design_file)
     assert "catch_warnings" not in src and "simplefilter" not in src
 
 

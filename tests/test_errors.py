@@ -165,7 +165,7 @@ def saved(tmp: Path) -> Path:
 
 def tampered(tmp: Path, edit) -> Path:
     """A saved design whose arrays are edited and re-written with a valid checksum."""
-    from modalctl.persistence import _write_archive
+    from modalctl.io.persistence import _write_archive
     path = saved(tmp)
     with np.load(path, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files if k != "checksum"}
@@ -283,7 +283,7 @@ def lqr_sys(inputs):
 def lqr_disagrees():
     """method='lqr' with control.lqr's gain of the second mode 1e-4 off."""
     from unittest import mock
-    imsc_module = importlib.import_module("modalctl.imsc")
+    imsc_module = importlib.import_module("modalctl.design.imsc")
     real, calls = imsc_module.lqr_checked, []
 
     def off(*args, **kwargs):

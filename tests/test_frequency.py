@@ -9,7 +9,8 @@ import scipy.linalg as sla
 from scipy.integrate import quad
 
 import modalctl
-from modalctl import examples, frequency
+from modalctl import examples
+from modalctl.analysis import frequency
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ import pytest
 from scipy.integrate import quad
 from scipy.signal import welch
 
-from modalctl.exceptions import ModalctlWarning
-from modalctl.ground_motion import (G, GroundMotion, band_limited_white_noise,
+from modalctl._core.exceptions import ModalctlWarning
+from modalctl.excitation.ground_motion import (G, GroundMotion, band_limited_white_noise,
                                     jennings_envelope, kanai_tajimi,
                                     kanai_tajimi_psd, near_fault_substitute)
 

@@ -8,8 +8,8 @@ import pytest
 
 import modalctl as mc
 from modalctl import examples
-from modalctl.exceptions import DesignError, SpilloverWarning
-from modalctl.modal_lqr import lqr_checked
+from modalctl._core.exceptions import DesignError, SpilloverWarning
+from modalctl.design.modal_lqr import lqr_checked
 
 # Paper, Example 2 (Q1 = Q2 = 1e5, R1 = 0.1, first mode, D = I).
 PAPER_S1 = 8.725e3        # N/m

@@ -8,7 +8,7 @@ import scipy.sparse as sps
 
 import modalctl as mc
 from modalctl import examples
-from modalctl.exceptions import DampingCouplingWarning, RepeatedFrequencyWarning
+from modalctl._core.exceptions import DampingCouplingWarning, RepeatedFrequencyWarning
 
 # Paper, Appendix A (six-story building, unit-length mode shapes).
 PAPER_OMEGA2 = np.array([57.2, 495.4, 1271.4, 2207.4, 3088.9, 3714.2])    # 1/s^2
@@ -414,7 +414,7 @@ class TestNearlyAMechanism:
             mc.modal_analysis(b, 2, solver=solver)
 
     def test_chains_always_take_the_tridiagonal_path(self):
-        from modalctl._eigen import eigh_generalized
+        from modalctl.model.eigensolvers import eigh_generalized
         for b in (examples.six_story(), mc.shear_building(1.0, 1.0, n=50),
                   mc.shear_building(1.0, 1.0, n=50, sparse=True)):
             *_, info = eigh_generalized(b.M, b.K, b.n, return_info=True)

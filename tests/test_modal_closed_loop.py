@@ -19,8 +19,8 @@ import scipy.sparse as sps
 import modalctl as mc
 
 # The function modalctl.modal_closed_loop shadows its module's name.
-mcl_mod = importlib.import_module("modalctl.modal_closed_loop")
-from modalctl._eigen import eigh_generalized
+mcl_mod = importlib.import_module("modalctl.loop.modal_closed_loop")
+from modalctl.model.eigensolvers import eigh_generalized
 
 RTOL = 1e-8
 N_DOF = 48
@@ -409,7 +409,7 @@ class TestInterface:
 
     def test_simulate_duck_typing(self, pairs):
         # modalctl.simulate calls forced_response(t, ag) on non-StateSpace systems.
-        from modalctl.ground_motion import band_limited_white_noise
+        from modalctl.excitation.ground_motion import band_limited_white_noise
         ss, modal = pairs["MIMSC 5 actuators"]
         gm = band_limited_white_noise(0.0159, 10.0, 4.0, 0.01, seed=1)
         a = mc.simulate(ss, gm)
@@ -474,7 +474,8 @@ def _singular_sparse_chain(n=8, tiny=0.0):
 def test_loop_modules_never_touch_warnings_filters():
     """catch_warnings / simplefilter are not thread-safe: the loop layer avoids them."""
     import inspect
-    from modalctl import closed_loop as cl_mod, plant as plant_mod
+    from modalctl.loop import closed_loop as cl_mod
+    from modalctl.loop import plant as plant_mod
     for module in (mcl_mod, cl_mod, plant_mod):
         source = inspect.getsource(module)
         assert "catch_warnings" not in source and "simplefilter" not in source, module

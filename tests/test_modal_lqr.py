@@ -10,8 +10,8 @@ import pytest
 
 import modalctl as mc
 from modalctl import examples
-from modalctl.exceptions import DesignError
-from modalctl.modal_lqr import (CLOSED_FORM_RTOL, RICCATI_RTOL, _residual,
+from modalctl._core.exceptions import DesignError
+from modalctl.design.modal_lqr import (CLOSED_FORM_RTOL, RICCATI_RTOL, _residual,
                                 check_against_closed_form, imsc_mode_gains, lqr_checked,
                                 mimsc_mode_gains, mode_system)
 
@@ -275,7 +275,7 @@ class TestLqrAgainstClosedForm:
         monkeypatch.setattr(module, "lqr_checked", fake)
 
     def test_imsc_disagreement_names_mode_and_values(self, monkeypatch):
-        imsc_module = importlib.import_module("modalctl.imsc")
+        imsc_module = importlib.import_module("modalctl.design.imsc")
         b = examples.six_story()
         cf = mc.imsc(b, [0, 3], [57.2, 1.0], 2.0)
         self._corrupt(monkeypatch, imsc_module, 2, 1 + 1e-4)  # second mode: 3
@@ -293,14 +293,14 @@ class TestLqrAgainstClosedForm:
                f"{exact:.10g}" in msg, msg
 
     def test_imsc_agreement_within_tolerance_passes(self, monkeypatch):
-        imsc_module = importlib.import_module("modalctl.imsc")
+        imsc_module = importlib.import_module("modalctl.design.imsc")
         b = examples.six_story()
         self._corrupt(monkeypatch, imsc_module, 1, 1 + 1e-8)
         c = mc.imsc(b, [0, 3], [57.2, 1.0], 2.0, method="lqr")
         assert c.design["method"] == "lqr"
 
     def test_mimsc_disagreement_is_refused(self, monkeypatch):
-        mimsc_module = importlib.import_module("modalctl.mimsc")
+        mimsc_module = importlib.import_module("modalctl.design.mimsc")
         b = examples.six_story()
         self._corrupt(monkeypatch, mimsc_module, 1, -1.0)  # a wrong sign
         with pytest.raises(DesignError, match=r"MIMSC method='lqr'.*controlled mode 0: "

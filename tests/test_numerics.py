@@ -18,7 +18,7 @@ import pytest
 import scipy.sparse as sps
 
 import modalctl as mc
-from modalctl.spillover import modal_closed_loop_matrices
+from modalctl.analysis.spillover import modal_closed_loop_matrices
 
 # Relative accuracy of closed-loop poles and of closed form against lqr.
 POLE_RTOL = 1e-9

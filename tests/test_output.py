@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from modalctl import _output
-from modalctl._output import (LOCK_NAME, MANIFEST_NAME, OutputConflictError, OutputDir,
+from modalctl.io import output as _output
+from modalctl.io.output import (LOCK_NAME, MANIFEST_NAME, OutputConflictError, OutputDir,
                               OutputLockedError, sha256)
 
 
@@ -305,7 +305,7 @@ def test_output_paths_must_be_inside_the_folder(tmp_path, rel):
 
 def test_a_run_in_another_process_holds_the_lock(tmp_path):
     """A real second process: refused while it runs, free once it exits."""
-    code = ("import sys\nfrom modalctl._output import OutputDir\n"
+    code = ("import sys\nfrom modalctl.io.output import OutputDir\n"
             "with OutputDir(sys.argv[1]):\n    print('locked', flush=True)\n"
             "    sys.stdin.read()\n")
     env = {**os.environ, "PYTHONPATH": str(Path(_output.__file__).parents[1])}

@@ -5,9 +5,9 @@ import pytest
 
 import modalctl
 from modalctl import examples
-from modalctl.paper import (PAPER_TABLE1, PAPER_TABLE2, Table1Statistics,
+from modalctl.paper.tables import (PAPER_TABLE1, PAPER_TABLE2, Table1Statistics,
                             Table2Result, table1_designs, table1_statistics, table2)
-from modalctl.records import read_record
+from modalctl.excitation.records import read_record
 
 
 @pytest.fixture(scope="module")

@@ -19,7 +19,7 @@ import pytest
 import scipy.sparse as sps
 
 import modalctl as mc
-from modalctl.persistence import FORMAT_NAME, FORMAT_VERSION, _write_archive
+from modalctl.io.persistence import FORMAT_NAME, FORMAT_VERSION, _write_archive
 
 
 def six_imsc():
@@ -395,7 +395,7 @@ def test_header_shape_is_checked_against_the_design_before_reading(tmp_path):
     # header, before its 480 kB are read
     path = six_mimsc().save(tmp_path / "d.npz")
     tamper(path, lambda a: a.update({"modal.Phi": np.zeros((6, 10000))}))
-    from modalctl import persistence
+    from modalctl.io import persistence
     read = []
     orig = persistence._Archive.read
 
@@ -547,6 +547,6 @@ def test_directory_target_is_refused(tmp_path):
 
 def test_persistence_never_changes_warning_filters():
     import inspect
-    from modalctl import persistence
+    from modalctl.io import persistence
     src = inspect.getsource(persistence)
     assert "catch_warnings" not in src and "simplefilter" not in src

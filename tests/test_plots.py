@@ -7,8 +7,8 @@ from matplotlib.figure import Figure
 
 import modalctl
 from modalctl import examples
-from modalctl.ground_motion import G, band_limited_white_noise, near_fault_substitute
-from modalctl.plots import (plot_ground_motion, plot_higher_mode_contributions,
+from modalctl.excitation.ground_motion import G, band_limited_white_noise, near_fault_substitute
+from modalctl.analysis.plots import (plot_ground_motion, plot_higher_mode_contributions,
                             plot_time_histories)
 
 

@@ -10,10 +10,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from modalctl import records as records_module
-from modalctl.exceptions import ImplausibleRecordWarning, RecordFormatError
-from modalctl.ground_motion import G, GroundMotion, near_fault_substitute
-from modalctl.records import read_record, write_text_record
+from modalctl.excitation import records as records_module
+from modalctl._core.exceptions import ImplausibleRecordWarning, RecordFormatError
+from modalctl.excitation.ground_motion import G, GroundMotion, near_fault_substitute
+from modalctl.excitation.records import read_record, write_text_record
 
 # MODALCTL_TEST_RECORDS points elsewhere, e.g. from a git worktree
 RECORDS = Path(os.environ.get(

@@ -16,7 +16,8 @@ import control
 import pytest
 
 import modalctl
-from modalctl import cli, report
+from modalctl import cli
+from modalctl.paper import report
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -292,7 +293,7 @@ def test_a_rerun_that_fails_leaves_the_previous_report_intact(designed, tmp_path
     """ENOSPC while staging, then Ctrl-C between moving report.md and
     report.html (new figures already in place): the CLI exits 1 and 130, and
     the folder is byte for byte the previous report."""
-    from modalctl import _output
+    from modalctl.io import output as _output
     model, out, _ = designed
     work = tmp_path / "out"
     shutil.copytree(out, work)
@@ -335,7 +336,7 @@ def test_a_foreign_report_is_refused_before_the_work(tmp_path):
 
 
 def test_a_locked_folder_is_refused_naming_the_holder(tmp_path):
-    from modalctl._output import OutputDir
+    from modalctl.io.output import OutputDir
     with OutputDir(tmp_path):
         with pytest.raises(report.OutputLockedError, match=f"pid {os.getpid()}"):
             modalctl.reproduce(tmp_path, seeds=1, progress=False)
@@ -375,7 +376,7 @@ def test_a_report_without_the_marker_is_not_adopted(tmp_path):
 def test_figures_are_saved_without_pyplot_and_embedded_from_memory(tmp_path,
                                                                     monkeypatch):
     from matplotlib.figure import Figure
-    from modalctl._output import OutputDir
+    from modalctl.io.output import OutputDir
     monkeypatch.setitem(sys.modules, "matplotlib.pyplot", None)   # import fails
     doc = report._Document("t", tmp_path)
     fig = Figure(figsize=(2, 1))
@@ -536,7 +537,7 @@ def test_report_figures_are_drawn_without_pyplot():
 
 
 def test_report_sets_no_warning_filters():
-    source = (ROOT / "modalctl" / "report.py").read_text(encoding="utf-8")
+    source = (ROOT / "modalctl" / "paper" / "report.py").read_text(encoding="utf-8")
     assert "catch_warnings" not in source and "simplefilter" not in source
 
 

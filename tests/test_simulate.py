@@ -10,8 +10,8 @@ import scipy.signal
 
 import modalctl
 from modalctl import examples
-from modalctl.ground_motion import GroundMotion, band_limited_white_noise
-from modalctl.simulate import (Comparison, SimulationResult, compare,
+from modalctl.excitation.ground_motion import GroundMotion, band_limited_white_noise
+from modalctl.analysis.simulate import (Comparison, SimulationResult, compare,
                                higher_mode_response, simulate, split_signal)
 
 

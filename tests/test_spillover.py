@@ -7,7 +7,7 @@ import pytest
 
 import modalctl as mc
 from modalctl import examples
-from modalctl.exceptions import DesignError, SpilloverWarning
+from modalctl._core.exceptions import DesignError, SpilloverWarning
 
 S0 = 0.0159  # m^2/s^3, the paper's Example 1
 

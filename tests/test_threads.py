@@ -4,7 +4,7 @@
 python-control's Riccati solvers use it internally, so concurrent designs
 with ``method="lqr"`` used to leave a permanent "ignore" filter behind and
 later warnings were lost. modalctl serialises those calls through one lock
-(`modalctl._pycontrol.CONTROL_LOCK`) and never uses catch_warnings itself.
+(`modalctl._core.pycontrol.CONTROL_LOCK`) and never uses catch_warnings itself.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 import modalctl as mc
-from modalctl import _pycontrol
+from modalctl._core import pycontrol as _pycontrol
 
 N_THREADS = 8
 N_DESIGNS = 4
@@ -88,36 +88,35 @@ RISKY = {"lqr", "dlqr", "lqe", "dlqe", "care", "dare", "lyap", "dlyap"}
 
 def _package_files():
     root = Path(mc.__file__).parent
-    return sorted(root.glob("*.py"))
+    return sorted(root.rglob("*.py"))
 
 
-# The design layer; the other modules are checked by their own tests.
-DESIGN_FILES = ("_pycontrol.py", "config.py", "modal_lqr.py", "imsc.py",
-                "mimsc.py", "controller.py", "spillover.py")
+def _rel(path: Path) -> str:
+    return path.relative_to(Path(mc.__file__).parent).as_posix()
 
 
-@pytest.mark.parametrize("name", DESIGN_FILES)
-def test_design_layer_never_touches_warning_filters(name):
-    """No design module calls catch_warnings / simplefilter / filterwarnings."""
-    path = Path(mc.__file__).parent / name
+@pytest.mark.parametrize("path", _package_files(), ids=_rel)
+def test_no_module_touches_warning_filters(path):
+    """No module calls catch_warnings / simplefilter / filterwarnings (the
+    lock module only holds the lock around python-control's own calls)."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     found = [node.lineno for node in ast.walk(tree)
              if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
              and node.value.id == "warnings" and node.attr in FILTER_CALLS]
-    assert not found, f"{name} touches the warning filters at lines {found}"
+    assert not found, f"{_rel(path)} touches the warning filters at lines {found}"
 
 
-@pytest.mark.parametrize("path", _package_files(), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", _package_files(), ids=_rel)
 def test_riccati_solvers_only_through_the_wrappers(path):
     """control.lqr and friends are called only in modalctl/_pycontrol.py."""
-    if path.name == "_pycontrol.py":
+    if _rel(path) == "_core/pycontrol.py":
         return
     tree = ast.parse(path.read_text(encoding="utf-8"))
     found = [node.lineno for node in ast.walk(tree)
              if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
              and node.value.id in ("ct", "control") and node.attr in RISKY]
     assert not found, (f"{path.name} calls a python-control solver that uses "
-                       f"catch_warnings at lines {found}: use modalctl._pycontrol")
+                       f"catch_warnings at lines {found}: use modalctl._core.pycontrol")
 
 
 # python-control functions modalctl calls directly, without the lock.

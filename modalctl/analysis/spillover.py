@@ -18,10 +18,10 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.integrate import quad, quad_vec
 
-from . import _validation as val
-from .controller import ModalController
-from .modal_analysis import ModalModel, modal_analysis
-from .structure import Structure
+from .._core import validation as val
+from ..design.controller import ModalController
+from ..model.modal_analysis import ModalModel, modal_analysis
+from ..model.structure import Structure
 
 __all__ = ["SpilloverReport", "spillover", "modal_closed_loop_matrices"]
 

@@ -21,13 +21,13 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import examples
-from ._validation import markdown_table, readonly
-from .closed_loop import closed_loop
-from .ground_motion import GroundMotion, band_limited_white_noise, near_fault_substitute
-from .imsc import imsc
-from .mimsc import mimsc
-from .modal_analysis import modal_analysis
-from .simulate import Comparison, _fmt, compare, simulate
+from .._core.validation import markdown_table, readonly
+from ..loop.closed_loop import closed_loop
+from ..excitation.ground_motion import GroundMotion, band_limited_white_noise, near_fault_substitute
+from ..design.imsc import imsc
+from ..design.mimsc import mimsc
+from ..model.modal_analysis import modal_analysis
+from ..analysis.simulate import Comparison, _fmt, compare, simulate
 
 __all__ = ["table1_statistics", "Table1Statistics", "table2", "Table2Result",
            "reduction_key", "PAPER_TABLE1", "PAPER_TABLE2", "TABLE1_DURATION"]

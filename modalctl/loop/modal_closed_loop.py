@@ -52,12 +52,12 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from ._validation import readonly as _readonly
+from .._core.validation import readonly as _readonly
 from .closed_loop import check_loop_arguments
-from .controller import ModalController
-from .modal_analysis import ModalModel, modal_analysis
+from ..design.controller import ModalController
+from ..model.modal_analysis import ModalModel, modal_analysis
 from .plant import output_names, signal_names, system_name
-from .structure import Structure
+from ..model.structure import Structure
 
 __all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes",
            "MODAL_LIMIT", "DEFAULT_MODES"]
@@ -752,7 +752,7 @@ def default_modes(structure: Structure, controller: ModalController | None) -> i
     fewer than the highest controlled mode plus one) with the static
     correction.
     """
-    from ._eigen import DENSE_LIMIT
+    from ..model.eigensolvers import DENSE_LIMIT
     n = structure.n
     if n <= DEFAULT_MODES:
         return n
@@ -908,7 +908,7 @@ def _stiffness_solve(K, X: np.ndarray) -> np.ndarray:
 
 def _chain_from_sparse(K):
     """Story stiffnesses of a shear-building chain K, else None."""
-    from ._eigen import _chain_stiffnesses
+    from ..model.eigensolvers import _chain_stiffnesses
     Kc = K.tocsr()
     coo = Kc.tocoo()
     if coo.nnz and np.max(np.abs(coo.row - coo.col)) > 1:

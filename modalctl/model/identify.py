@@ -12,7 +12,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import least_squares
 
-from . import _validation as val
+from .._core import validation as val
 
 __all__ = ["identify_masses"]
 

@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from . import _pycontrol
-from .exceptions import DesignError
+from .._core import pycontrol as _pycontrol
+from .._core.exceptions import DesignError
 
 __all__ = ["imsc_mode_gains", "mimsc_mode_gains", "lqr_checked",
            "mode_system", "check_against_closed_form", "RICCATI_RTOL",

@@ -61,7 +61,7 @@ import warnings
 from pathlib import Path
 import numpy as np
 
-from .exceptions import ImplausibleRecordWarning, RecordFormatError
+from .._core.exceptions import ImplausibleRecordWarning, RecordFormatError
 from .ground_motion import G, GroundMotion
 
 __all__ = ["read_record", "write_text_record", "RecordFormatError",

@@ -48,7 +48,7 @@ import time
 from pathlib import Path, PurePosixPath
 from typing import Callable, Mapping
 
-from .exceptions import OutputConflictError, OutputLockedError
+from .._core.exceptions import OutputConflictError, OutputLockedError
 
 __all__ = ["OutputDir", "OutputConflictError", "OutputLockedError", "sha256",
            "sha256_file", "acquire_lock", "release_lock", "read_manifest",

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._eigen import eigh_generalized, warn_ill_conditioned
+from .eigensolvers import eigh_generalized, warn_ill_conditioned
 from .damping import ModalDamping, RayleighDamping
-from .exceptions import (DampingCouplingWarning, OverdampedModeWarning,
+from .._core.exceptions import (DampingCouplingWarning, OverdampedModeWarning,
                          RepeatedFrequencyWarning)
 from .structure import Structure
 

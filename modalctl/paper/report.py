@@ -39,8 +39,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ._output import OutputConflictError, OutputLockedError
-from ._validation import markdown_table
+from ..io.output import OutputConflictError, OutputLockedError
+from .._core.validation import markdown_table
 
 __all__ = ["reproduce", "design_report", "Report", "ReportTable", "PAPER_VALUES",
            "OutputConflictError", "OutputLockedError"]
@@ -400,7 +400,7 @@ _ADOPT_MAX_BYTES = 256 * 2**20
 
 
 def _generator() -> str:
-    from . import __version__
+    from .._core.version import __version__
     return f"modalctl {__version__}"
 
 
@@ -451,7 +451,7 @@ class _Document:
         path is where it will be. Works on a bare `matplotlib.figure.Figure`
         (no pyplot, no backend); a pyplot figure is closed.
         """
-        from ._output import sha256
+        from ..io.output import sha256
         fig = getattr(fig, "figure", fig)
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=90)
@@ -559,7 +559,7 @@ def _adopt_report(folder: Path) -> dict:
     and the adopted report.html embeds exactly its bytes. Nothing else is
     adopted.
     """
-    from ._output import sha256, sha256_file
+    from ..io.output import sha256, sha256_file
     adopted: dict = {}
     texts = {}
     for rel, check in zip(_REPORT_FILES, (_is_own_markdown, _is_own_html)):
@@ -586,7 +586,7 @@ def _adopt_report(folder: Path) -> dict:
 
 def _output_dir(out: Path, force: bool):
     """The locked, checked output folder of a report run."""
-    from ._output import OutputDir
+    from ..io.output import OutputDir
     return OutputDir(out, force=force, reserved=_REPORT_FILES, adopt=_adopt_report,
                      generator=_generator())
 
@@ -635,7 +635,7 @@ def _versions() -> dict:
     """`modalctl.versions` (the computing libraries) plus matplotlib."""
     import matplotlib
 
-    from .persistence import versions
+    from ..io.persistence import versions
     out = dict(versions())
     out["matplotlib"] = matplotlib.__version__
     return out
@@ -648,7 +648,7 @@ class _SpilloverCache:
         self._reports: dict = {}
 
     def __call__(self, structure, controller, S0: float, f_max: float = F_MAX_PAPER):
-        from .spillover import spillover
+        from ..analysis.spillover import spillover
         key = (id(structure), id(controller), S0, f_max)
         if key not in self._reports:
             self._reports[key] = (spillover(structure, controller, S0, f_max=f_max),
@@ -682,7 +682,7 @@ class _Progress:
 
 def _errata_text() -> str | None:
     """docs/errata.md of the source tree, headings moved one level down."""
-    path = Path(__file__).resolve().parents[1] / "docs" / "errata.md"
+    path = Path(__file__).resolve().parents[2] / "docs" / "errata.md"
     if not path.is_file():
         return None
     text = path.read_text(encoding="utf-8")
@@ -921,8 +921,8 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
     `figure` adds a figure (a `_Figures`); `where` names the structure in
     the captions so that the figures of two structures are told apart.
     """
-    from .closed_loop import closed_loop
-    from .frequency import (bode_comparison, format_poles, h2_table,
+    from ..loop.closed_loop import closed_loop
+    from ..analysis.frequency import (bode_comparison, format_poles, h2_table,
                             h2_variance_check, modal_damping_table,
                             pole_zero_comparison)
     figure = _Figures(doc) if figure is None else figure
@@ -1046,8 +1046,8 @@ def _slug(text: str) -> str:
 
 def _section_ucla_design(doc: _Document) -> dict:
     from . import examples
-    from .mimsc import mimsc
-    from .modal_analysis import modal_analysis
+    from ..design.mimsc import mimsc
+    from ..model.modal_analysis import modal_analysis
     P = PAPER_VALUES
     models = {}
     for masses in ("gains", "periods"):
@@ -1088,7 +1088,7 @@ def _section_ucla_design(doc: _Document) -> dict:
 
 
 def _section_table2(doc: _Document, record, substitute: bool, models) -> dict:
-    from .paper import table2
+    from .tables import table2
     results = {m: table2(record, masses=m) for m in ("periods", "gains")}
     rows = []
     cols = ("uncontrolled (cm)", "controlled (cm)", "reduction (%)",
@@ -1191,15 +1191,15 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     ('s_1 (N/m)', '8725', '8730')
     """
     from . import examples
-    from .ground_motion import GroundMotion, band_limited_white_noise
-    from .imsc import imsc
-    from .mimsc import mimsc
-    from .modal_analysis import modal_analysis
-    from .paper import table1_statistics
-    from .plots import (plot_ground_motion, plot_higher_mode_contributions,
+    from ..excitation.ground_motion import GroundMotion, band_limited_white_noise
+    from ..design.imsc import imsc
+    from ..design.mimsc import mimsc
+    from ..model.modal_analysis import modal_analysis
+    from .tables import table1_statistics
+    from ..analysis.plots import (plot_ground_motion, plot_higher_mode_contributions,
                         plot_time_histories)
-    from .records import read_record
-    from .simulate import compare
+    from ..excitation.records import read_record
+    from ..analysis.simulate import compare
 
     if isinstance(seeds, bool) or not isinstance(seeds, (int, np.integer)):
         raise TypeError(f"seeds must be an int, got {type(seeds).__name__}")
@@ -1402,7 +1402,7 @@ def _damping_ratio_figure():
     Drawn on a `matplotlib.figure.Figure` made here, without pyplot.
     """
     from . import examples
-    from .modal_analysis import modal_analysis
+    from ..model.modal_analysis import modal_analysis
     fig, ax = _canvas(1, 1, width=6.0, height=2.4)
     for xi in (0.01, 0.02, 0.05):
         mm = modal_analysis(examples.ucla_math_science(xi))
@@ -1420,8 +1420,8 @@ def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
 
     Also returns the design's closed-loop modal damping table (``damping``).
     """
-    from .closed_loop import closed_loop
-    from .frequency import modal_damping_table
+    from ..loop.closed_loop import closed_loop
+    from ..analysis.frequency import modal_damping_table
     res = cmp.controlled[0]
     u = np.asarray(res.control_forces)              # (floors, samples), N
     peaks = np.max(np.abs(u), axis=1)
@@ -1451,8 +1451,8 @@ def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
 def _summary(doc: _Document, st, freq, t2, substitute: bool,
              forces: dict) -> list[str]:
     """Key numbers, from the report's own tables and results."""
-    from .frequency import format_poles
-    from .paper import reduction_key
+    from ..analysis.frequency import format_poles
+    from .tables import reduction_key
 
     def tab(key):
         return next(t for t in doc.tables if t.key == key)
@@ -1542,8 +1542,8 @@ def design_report(design, out: str | Path, *,
     OutputConflictError, OutputLockedError, OSError
         As for `reproduce`.
     """
-    from .design_file import DesignFile, load_design_file
-    from .modal_analysis import modal_analysis
+    from ..io.design_file import DesignFile, load_design_file
+    from ..model.modal_analysis import modal_analysis
     if not isinstance(design, DesignFile):
         design = load_design_file(design)
     t0 = time.perf_counter()
@@ -1611,7 +1611,7 @@ def _gains_table(kind: str, c) -> ReportTable:
 
 def _stationary_only(spill):
     """`spill` that gives None (no report) where no stationary variance exists."""
-    from .design_file import _no_stationary_variance
+    from ..io.design_file import _no_stationary_variance
 
     def call(structure, controller, S0, f_max=F_MAX_PAPER):
         if _no_stationary_variance(controller) is not None:
@@ -1621,7 +1621,7 @@ def _stationary_only(spill):
 
 
 def _section_spillover_generic(doc: _Document, design, controllers, spill) -> None:
-    from .design_file import _no_stationary_variance
+    from ..io.design_file import _no_stationary_variance
     rows = []
     notes = []
     for kind, c in controllers.items():

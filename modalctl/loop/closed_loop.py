@@ -13,11 +13,11 @@ import control as ct
 import numpy as np
 import scipy.sparse as sps
 
-from .controller import ModalController
-from .damping import ModalDamping
-from .exceptions import StabilityWarning
+from ..design.controller import ModalController
+from ..model.damping import ModalDamping
+from .._core.exceptions import StabilityWarning
 from .plant import DENSE_PLANT_LIMIT, mass_solver, output_names, plant, signal_names
-from .structure import Structure
+from ..model.structure import Structure
 
 __all__ = ["closed_loop", "route_costs", "INTERCONNECT_LIMIT", "METHODS"]
 
@@ -263,7 +263,7 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
     dict
         ``{"dense": (seconds, bytes), "modal": (seconds, bytes)}``.
     """
-    from ._eigen import DENSE_LIMIT
+    from ..model.eigensolvers import DENSE_LIMIT
     from .modal_closed_loop import default_modes
     n, m = structure.n, structure.m
     R = controller.n_controlled if controller is not None else 0

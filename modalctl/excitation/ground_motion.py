@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.signal import resample_poly
 
-from .exceptions import ModalctlWarning
+from .._core.exceptions import ModalctlWarning
 
 __all__ = ["G", "GroundMotion", "band_limited_white_noise", "kanai_tajimi",
            "kanai_tajimi_psd", "jennings_envelope", "near_fault_substitute",

@@ -20,8 +20,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
 
-from .modal_analysis import ModalModel
-from .structure import Structure
+from ..model.modal_analysis import ModalModel
+from ..model.structure import Structure
 
 __all__ = ["plant", "modal_plant", "signal_names", "drift_matrix"]
 
@@ -192,7 +192,7 @@ def modal_plant(modal_model: ModalModel, modes: int | Sequence[int] | None = Non
     >>> modalctl.modal_plant(mm, 1).nstates
     2
     """
-    from .controller import resolve_modes  # shared mode-list check
+    from ..design.controller import resolve_modes  # shared mode-list check
     if not isinstance(modal_model, ModalModel):
         raise TypeError(f"modal_model must be a ModalModel (see modal_analysis), "
                         f"got {type(modal_model).__name__}")

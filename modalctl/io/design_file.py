@@ -53,9 +53,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-from .controller import ModalController
-from .damping import modal_damping, rayleigh_damping
-from .structure import (Structure, floor_actuators, interstory_actuators,
+from ..design.controller import ModalController
+from ..model.damping import modal_damping, rayleigh_damping
+from ..model.structure import (Structure, floor_actuators, interstory_actuators,
                         shear_building)
 
 __all__ = ["DesignFileError", "DesignFile", "load_design_file"]
@@ -147,8 +147,8 @@ class DesignFile:
             If a design is infeasible (e.g. fewer actuators than controlled
             modes); the message names the file and the method.
         """
-        from .imsc import imsc
-        from .mimsc import mimsc
+        from ..design.imsc import imsc
+        from ..design.mimsc import mimsc
         out = {}
         for kind in self.methods:
             try:

@@ -38,11 +38,11 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import linear_sum_assignment
 
-from . import _validation as val
-from .controller import ModalController
-from .modal_analysis import modal_analysis
-from .modal_closed_loop import ModalClosedLoop
-from .structure import Structure
+from .._core import validation as val
+from ..design.controller import ModalController
+from ..model.modal_analysis import modal_analysis
+from ..loop.modal_closed_loop import ModalClosedLoop
+from ..model.structure import Structure
 
 __all__ = ["bode_comparison", "singular_values_comparison",
            "pole_zero_comparison", "modal_damping_table", "ModalDampingTable",
@@ -993,17 +993,9 @@ def _modal_h2(sys: ModalClosedLoop, outputs: list[str]) -> float:
 
 
 def _shared_h2_norm():
-    """The package-wide `h2_norm` of the structured closed loops, if present."""
-    import importlib
-    for module in ("modal_closed_loop", "norms"):
-        try:
-            mod = importlib.import_module(f"{__package__}.{module}")
-        except ImportError:
-            continue
-        fun = getattr(mod, "h2_norm", None)
-        if callable(fun):
-            return fun
-    return None
+    """The structured `h2_norm` of the loop layer (a seam the tests replace)."""
+    from ..loop.modal_closed_loop import h2_norm
+    return h2_norm
 
 
 @dataclass(frozen=True, eq=False)
@@ -1267,7 +1259,7 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     >>> bool(chk.relative_difference.max() < 1e-6)
     True
     """
-    from .closed_loop import closed_loop
+    from ..loop.closed_loop import closed_loop
     from .spillover import spillover
     if not isinstance(structure, Structure):
         raise TypeError(f"structure must be a modalctl.Structure, got "

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .damping import modal_damping, rayleigh_damping
-from .identify import identify_masses
-from .structure import Structure, shear_building
+from ..model.damping import modal_damping, rayleigh_damping
+from ..model.identify import identify_masses
+from ..model.structure import Structure, shear_building
 
 __all__ = ["six_story", "ucla_math_science", "ucla_masses_from_gains",
            "UCLA_K", "UCLA_PERIODS", "UCLA_G1", "UCLA_R1_SI",

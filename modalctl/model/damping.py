@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import as_vector
+from .._core.validation import as_vector
 
 __all__ = ["ModalDamping", "RayleighDamping", "modal_damping", "rayleigh_damping"]
 

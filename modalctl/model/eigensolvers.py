@@ -15,8 +15,8 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 from scipy.linalg.lapack import dgtsv
 
-from ._validation import is_diagonal
-from .exceptions import IllConditioningWarning
+from .._core.validation import is_diagonal
+from .._core.exceptions import IllConditioningWarning
 
 __all__: list[str] = []
 

@@ -12,16 +12,16 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import _validation as val
+from .._core import validation as val
 from .controller import (ModalController, allocation_matrix, modal_model_for,
                          spillover_index)
-from .exceptions import DesignError, SpilloverWarning
+from .._core.exceptions import DesignError, SpilloverWarning
 from .imsc import (EXACT_TOL, METHODS, check_real, check_stable,
                    spillover_exceeds_threshold, warn_uncontrolled)
-from .modal_analysis import ModalModel
+from ..model.modal_analysis import ModalModel
 from .modal_lqr import (check_against_closed_form, lqr_checked, mimsc_mode_gains,
                         mode_system)
-from .structure import Structure
+from ..model.structure import Structure
 
 __all__ = ["mimsc"]
 

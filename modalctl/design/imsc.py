@@ -7,15 +7,15 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from . import _validation as val
-from . import config
+from .._core import validation as val
+from .._core import config
 from .controller import (ModalController, allocation_matrix, modal_model_for,
                          spillover_index)
-from .exceptions import DesignError, SpilloverWarning, StabilityWarning
-from .modal_analysis import ModalModel
+from .._core.exceptions import DesignError, SpilloverWarning, StabilityWarning
+from ..model.modal_analysis import ModalModel
 from .modal_lqr import (_imsc_gains, check_against_closed_form, imsc_mode_gains,
                         lqr_checked, mode_system)
-from .structure import Structure
+from ..model.structure import Structure
 
 __all__ = ["imsc"]
 

@@ -24,10 +24,10 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from ._validation import readonly as _readonly
-from .exceptions import DesignError
-from .modal_analysis import ModalModel, modal_analysis
-from .structure import Structure
+from .._core.validation import readonly as _readonly
+from .._core.exceptions import DesignError
+from ..model.modal_analysis import ModalModel, modal_analysis
+from ..model.structure import Structure
 
 __all__ = ["ModalController", "resolve_modes"]
 
@@ -325,7 +325,7 @@ class ModalController:
         sign is inside the block: connect it with `control.interconnect`
         (or as positive feedback).
         """
-        from .plant import signal_names
+        from ..loop.plant import signal_names
         n, m = self.structure.n, self.structure.m
         return ct.ss(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((m, 0)),
                      -self.K, inputs=signal_names("z", n) + signal_names("v", n),
@@ -337,7 +337,7 @@ class ModalController:
 
         Reload it with `modalctl.load_controller` (bit for bit).
         """
-        from .persistence import save_controller
+        from ..io.persistence import save_controller
         return save_controller(self, path)
 
     def table(self) -> list[dict]:

@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
-from .controller import ModalController
-from .ground_motion import G, GroundMotion
+from ..design.controller import ModalController
+from ..excitation.ground_motion import G, GroundMotion
 from .simulate import (SIGNAL_UNITS, TABLE_UNITS, Comparison, SimulationResult,
                        _check_controllers, _design_labels, higher_mode_response,
                        split_signal)

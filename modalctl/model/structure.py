@@ -20,8 +20,8 @@ from typing import Any, Sequence
 import numpy as np
 import scipy.sparse as sps
 
-from . import _validation as val
-from ._eigen import eigh_generalized, warn_ill_conditioned
+from .._core import validation as val
+from .eigensolvers import eigh_generalized, warn_ill_conditioned
 from .damping import ModalDamping, RayleighDamping
 
 __all__ = ["Structure", "shear_building", "floor_actuators",

@@ -25,13 +25,13 @@ from typing import Any, Mapping, Sequence
 import control as ct
 import numpy as np
 
-from ._validation import markdown_table, readonly
-from .closed_loop import closed_loop
-from .controller import ModalController, resolve_modes
-from .ground_motion import GroundMotion
-from .modal_analysis import modal_analysis
-from .plant import drift_matrix, signal_names
-from .structure import Structure
+from .._core.validation import markdown_table, readonly
+from ..loop.closed_loop import closed_loop
+from ..design.controller import ModalController, resolve_modes
+from ..excitation.ground_motion import GroundMotion
+from ..model.modal_analysis import modal_analysis
+from ..loop.plant import drift_matrix, signal_names
+from ..model.structure import Structure
 
 __all__ = ["SimulationResult", "simulate", "Comparison", "compare",
            "higher_mode_response", "SIGNAL_UNITS", "split_signal"]

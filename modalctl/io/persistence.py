@@ -50,12 +50,12 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 
-from ._validation import readonly as _readonly
-from .controller import ModalController
-from .damping import ModalDamping, RayleighDamping
-from .exceptions import SavedDesignError
-from .modal_analysis import NORMALIZATIONS, ModalModel
-from .structure import Structure
+from .._core.validation import readonly as _readonly
+from ..design.controller import ModalController
+from ..model.damping import ModalDamping, RayleighDamping
+from .._core.exceptions import SavedDesignError
+from ..model.modal_analysis import NORMALIZATIONS, ModalModel
+from ..model.structure import Structure
 
 __all__ = ["save_controller", "load_controller", "versions", "FORMAT_NAME",
            "FORMAT_VERSION"]
@@ -97,7 +97,7 @@ def versions() -> dict[str, str]:
     import control
     import scipy
 
-    from . import __version__
+    from .._core.version import __version__
     try:
         slycot = _dist_version("slycot")
     except PackageNotFoundError:
@@ -335,7 +335,7 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
     # allow_nan=False: every stored number is finite by construction, and
     # NaN is not JSON.
     text = json.dumps(meta, default=_json_default, allow_nan=False, indent=1)
-    from . import __version__
+    from .._core.version import __version__
     arrays.update({"format": np.array(FORMAT_NAME),
                    "format_version": np.array(FORMAT_VERSION, dtype=np.int64),
                    "modalctl_version": np.array(__version__),
@@ -949,10 +949,10 @@ def _redesign(c: ModalController) -> dict:
     The design steps of `imsc` / `mimsc` on the loaded modal model, without
     the warnings the original design already gave.
     """
-    from . import _validation as val
-    from .controller import allocation_matrix, spillover_index
-    from .imsc import METHODS, modal_gains, mode_weights
-    from .modal_lqr import lqr_checked, mimsc_mode_gains, mode_system
+    from .._core import validation as val
+    from ..design.controller import allocation_matrix, spillover_index
+    from ..design.imsc import METHODS, modal_gains, mode_weights
+    from ..design.modal_lqr import lqr_checked, mimsc_mode_gains, mode_system
 
     mm, idx, design = c.modal_model, tuple(c.modes), c.design
     method = design["method"]
@@ -993,8 +993,8 @@ def _redesign(c: ModalController) -> dict:
 
 def _verify(rd: _Reader, c: ModalController) -> None:
     """Recompute the modes' checks and the design; raise if they disagree."""
-    from ._eigen import eigh_generalized
-    from .modal_analysis import _modal_damping
+    from ..model.eigensolvers import eigh_generalized
+    from ..model.modal_analysis import _modal_damping
 
     mm = c.modal_model
     s = mm.structure

@@ -1,0 +1,3 @@
+"""Base layer: exceptions and warnings, the configuration registry, argument
+validation and the lock around python-control's solvers. Imports nothing of modalctl.
+"""

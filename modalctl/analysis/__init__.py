@@ -1,0 +1,3 @@
+"""Analysis layer: simulation, spillover, frequency-domain tables and norms,
+plots. Uses loop, design, model, excitation and base.
+"""

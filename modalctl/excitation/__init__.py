@@ -1,0 +1,3 @@
+"""Excitation: synthetic ground motions and record readers. Uses the base
+layer only.
+"""

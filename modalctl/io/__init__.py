@@ -1,0 +1,3 @@
+"""I/O: saved designs, design files, safe report folders. Uses model, design,
+loop, excitation and base.
+"""
