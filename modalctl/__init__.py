@@ -18,7 +18,9 @@ from .damping import ModalDamping, RayleighDamping, modal_damping, rayleigh_damp
 from .exceptions import (DampingCouplingWarning, DesignError, ModalctlWarning,
                          RecordFormatError, RepeatedFrequencyWarning,
                          SavedDesignError, SpilloverWarning, StabilityWarning)
-from .exceptions import IllConditioningWarning, OverdampedModeWarning
+from .exceptions import (IllConditioningWarning, ImplausibleRecordWarning,
+                         OutputConflictError, OutputLockedError,
+                         OverdampedModeWarning)
 from .persistence import load_controller, save_controller, versions
 from .ground_motion import (GroundMotion, band_limited_white_noise, kanai_tajimi,
                             kanai_tajimi_psd, near_fault_substitute)
@@ -66,6 +68,7 @@ __all__ = [
     "DampingCouplingWarning", "RepeatedFrequencyWarning", "__version__",
     "save_controller", "load_controller", "versions", "SavedDesignError",
     "StabilityWarning", "IllConditioningWarning", "OverdampedModeWarning",
+    "ImplausibleRecordWarning", "OutputConflictError", "OutputLockedError",
     "bode_comparison", "singular_values_comparison", "pole_zero_comparison",
     "modal_damping_table", "ModalDampingTable", "h2_table", "H2Table",
     "h2_variance_check", "H2VarianceCheck", "h2_norm_checked", "select_channels",

@@ -1,7 +1,7 @@
 """State-space plants of a structure as python-control `StateSpace` objects.
 
 Signals (zero-based indices as python-control names vector signals; index 0
-is the first DOF, floor 1 of a building):
+is the first DOF, the bottom floor (floor 0) of a building):
 
 - inputs ``u[j]``: actuator forces (N); ``ag``: ground acceleration (m/s^2);
 - states ``z[i]``, ``v[i]``: displacements (m) and velocities (m/s) relative

@@ -9,7 +9,8 @@ paper's Figs. 6-8.
 
 Signals keep the names of `modalctl.plant`: ``z[i]`` (m), ``v[i]`` (m/s)
 relative to the ground, ``a[i]`` absolute acceleration (m/s^2),
-``drift[i]`` (m) and ``u[j]`` actuator forces (N); index 0 is floor 1.
+``drift[i]`` (m) and ``u[j]`` actuator forces (N); index 0 is the bottom
+floor (floor 0).
 """
 
 from __future__ import annotations

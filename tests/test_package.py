@@ -22,6 +22,19 @@ def test_public_names_exist():
     assert not missing, f"names in modalctl.__all__ that do not exist: {missing}"
 
 
+def test_every_public_error_and_warning_is_exported():
+    """Each class of modalctl.exceptions is importable from modalctl and in __all__."""
+    mc = importlib.import_module("modalctl")
+    exc = importlib.import_module("modalctl.exceptions")
+    classes = [name for name, obj in vars(exc).items()
+               if isinstance(obj, type) and issubclass(obj, Exception)
+               and obj.__module__ == exc.__name__ and not name.startswith("_")]
+    assert "ImplausibleRecordWarning" in classes
+    missing = [name for name in classes
+               if getattr(mc, name, None) is not getattr(exc, name) or name not in mc.__all__]
+    assert not missing, f"not exported from modalctl: {missing}"
+
+
 def test_py_typed_is_shipped():
     assert (ROOT / "modalctl" / "py.typed").exists()
     assert "py.typed" in (ROOT / "pyproject.toml").read_text()

@@ -91,20 +91,42 @@ def _package_files():
     return sorted(root.glob("*.py"))
 
 
-# The design layer; the other modules are checked by their own tests.
-DESIGN_FILES = ("_pycontrol.py", "config.py", "modal_lqr.py", "imsc.py",
-                "mimsc.py", "controller.py", "spillover.py")
+def _warning_filter_uses(tree: ast.AST) -> list[int]:
+    """Lines that use a warnings-filter function, however it was imported.
+
+    Parsed with `ast`, so a docstring or comment naming the functions does not
+    count; ``import warnings as w`` and ``from warnings import simplefilter``
+    do.
+    """
+    aliases = {"warnings"}
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            aliases |= {a.asname or a.name for a in node.names if a.name == "warnings"}
+        elif isinstance(node, ast.ImportFrom) and node.module == "warnings":
+            found += [node.lineno for a in node.names if a.name in FILTER_CALLS | {"*"}]
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                and node.value.id in aliases and node.attr in FILTER_CALLS):
+            found.append(node.lineno)
+    return sorted(found)
 
 
-@pytest.mark.parametrize("name", DESIGN_FILES)
-def test_design_layer_never_touches_warning_filters(name):
-    """No design module calls catch_warnings / simplefilter / filterwarnings."""
-    path = Path(mc.__file__).parent / name
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    found = [node.lineno for node in ast.walk(tree)
-             if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
-             and node.value.id == "warnings" and node.attr in FILTER_CALLS]
-    assert not found, f"{name} touches the warning filters at lines {found}"
+def test_the_filter_check_sees_every_spelling():
+    source = ('"""warnings.simplefilter in a docstring does not count."""\n'
+              "# nor warnings.catch_warnings in a comment\n"
+              "import warnings as w\n"
+              "from warnings import filterwarnings\n"
+              "w.simplefilter('ignore')\n")
+    assert _warning_filter_uses(ast.parse(source)) == [4, 5]
+
+
+@pytest.mark.parametrize("path", _package_files(), ids=lambda p: p.name)
+def test_no_module_touches_warning_filters(path):
+    """No module of modalctl calls catch_warnings / simplefilter /
+    filterwarnings / resetwarnings (the CLI included)."""
+    found = _warning_filter_uses(ast.parse(path.read_text(encoding="utf-8")))
+    assert not found, f"{path.name} touches the warning filters at lines {found}"
 
 
 @pytest.mark.parametrize("path", _package_files(), ids=lambda p: p.name)
