@@ -241,27 +241,31 @@ def table1_statistics(n_seeds: int = 100, seed: int = 0,
 
     For seeds k = seed, ..., seed + n_seeds - 1 the six-story building is
     excited from rest by ``band_limited_white_noise(S0, f_max, duration,
-    dt, seed=k)`` and the roof's peak and RMS displacement, velocity and
-    absolute acceleration and the peak actuator forces are recorded, for the
-    uncontrolled structure and the designs of `table1_designs` (MIMSC, the
-    paper's "controlled"; IMSC with Example 1's weights; IMSC with the
-    MIMSC weights). Reductions are taken per realisation.
+    dt, seed=k)`` (with its default 1 s raised-cosine taper at each end,
+    so a_g starts and ends at 0) and the roof's peak and RMS displacement,
+    velocity and absolute acceleration and the peak actuator forces are
+    recorded, for the uncontrolled structure and the designs of
+    `table1_designs` (MIMSC, the paper's "controlled"; IMSC with Example 1's
+    weights; IMSC with the MIMSC weights). Reductions are taken per
+    realisation.
 
     The paper does not state its record length: Figs. 6-8 show "only 5 s"
     of longer runs. `duration` defaults to 20 s (`TABLE1_DURATION`). It
     matters for the uncontrolled structure: its 1 %-damped first mode needs
     about 1 / (xi_1 omega_1) = 13 s to approach stationarity, so its
-    statistics grow with the duration (mean roof RMS displacement over 100
-    seeds 4.9, 6.0, 7.2 cm for 5, 10, 20 s from rest; stationary 9.56 cm;
-    paper 5.20 cm). The controlled structure is near-stationary within a
-    few seconds, so its statistics hardly depend on the duration.
+    statistics grow with the duration (mean roof RMS displacement over
+    seeds 0-99: 4.30, 5.64, 7.05 cm for 5, 10, 20 s from rest with the
+    records' default 1 s tapers, 4.93, 6.00, 7.24 cm without them;
+    stationary 9.56 cm; paper 5.20 cm). The controlled structure is
+    near-stationary within a few seconds, so its statistics hardly depend
+    on the duration.
 
     Parameters
     ----------
     n_seeds : int, optional
         Number of realisations (default 100: seeds 0-99, the seeds of every
         Table 1 statistic in the report, the errata and the notebooks;
-        about 7 s).
+        about 10-40 s).
     seed : int, optional
         First seed (default 0).
     duration : float, optional
