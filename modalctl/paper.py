@@ -224,8 +224,9 @@ def table1_designs(structure=None) -> dict:
     ``"MIMSC"``: Q1 = Q2 = 1e5, R1 = 0.1 (Example 2); ``"IMSC (Ex. 1
     weights)"``: Q = diag(57.2, 1), R = 2 (Example 1); ``"IMSC (MIMSC
     weights)"``: Q = diag(1e5, 1e5), R = R1 m_1* (the modal weight MIMSC's
-    R = R1 M^-1 amounts to), minimum-norm allocation. All control mode 1
-    with unit-length mode shapes (the paper's normalisation).
+    R = R1 M^-1 amounts to), minimum-norm allocation. All control mode 0
+    (the paper's mode 1) with unit-length mode shapes (the paper's
+    normalisation).
     """
     b = examples.six_story() if structure is None else structure
     m1 = modal_analysis(b).m_star[0]
@@ -429,9 +430,12 @@ def table2(record: GroundMotion | None = None, xi1=(0.01, 0.02), *,
         Default: `near_fault_substitute`, a synthetic substitute, flagged
         as such in the result.
     xi1 : float or sequence of float, optional
-        Damping ratios of modes 1 and 2 (default the paper's 1 % and 2 %).
+        First-mode damping ratio(s), the paper's xi_1, one row each (default
+        the paper's 1 % and 2 %); Rayleigh damping gives modes 0 and 1 (the
+        paper's modes 1 and 2) this ratio.
     Q1, Q2 : float, optional
-        MIMSC weights on q_1 and q_1' (default 1e5).
+        MIMSC weights on mode 0's q and q' (the paper's q_1, q_1'; default
+        1e5).
     R1 : float, optional
         MIMSC control weight scale, SI (default 1e-4).
     masses : optional
