@@ -95,27 +95,54 @@ def _rel(path: Path) -> str:
     return path.relative_to(Path(mc.__file__).parent).as_posix()
 
 
+def _warning_filter_uses(tree: ast.AST) -> list[int]:
+    """Lines that use a warnings-filter function, however it was imported.
+
+    Parsed with `ast`, so a docstring or comment naming the functions does not
+    count; ``import warnings as w`` and ``from warnings import simplefilter``
+    do.
+    """
+    aliases = {"warnings"}
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            aliases |= {a.asname or a.name for a in node.names if a.name == "warnings"}
+        elif isinstance(node, ast.ImportFrom) and node.module == "warnings":
+            found += [node.lineno for a in node.names if a.name in FILTER_CALLS | {"*"}]
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                and node.value.id in aliases and node.attr in FILTER_CALLS):
+            found.append(node.lineno)
+    return sorted(found)
+
+
+def test_the_filter_check_sees_every_spelling():
+    source = ('"""warnings.simplefilter in a docstring does not count."""\n'
+              "# nor warnings.catch_warnings in a comment\n"
+              "import warnings as w\n"
+              "from warnings import filterwarnings\n"
+              "w.simplefilter('ignore')\n")
+    assert _warning_filter_uses(ast.parse(source)) == [4, 5]
+
+
 @pytest.mark.parametrize("path", _package_files(), ids=_rel)
 def test_no_module_touches_warning_filters(path):
-    """No module calls catch_warnings / simplefilter / filterwarnings (the
-    lock module only holds the lock around python-control's own calls)."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    found = [node.lineno for node in ast.walk(tree)
-             if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
-             and node.value.id == "warnings" and node.attr in FILTER_CALLS]
+    """No module of modalctl calls catch_warnings / simplefilter /
+    filterwarnings / resetwarnings (the CLI included)."""
+    found = _warning_filter_uses(ast.parse(path.read_text(encoding="utf-8")))
     assert not found, f"{_rel(path)} touches the warning filters at lines {found}"
 
 
 @pytest.mark.parametrize("path", _package_files(), ids=_rel)
 def test_riccati_solvers_only_through_the_wrappers(path):
-    """control.lqr and friends are called only in modalctl/_pycontrol.py."""
+    """control.lqr and friends are called only in modalctl/_core/pycontrol.py."""
     if _rel(path) == "_core/pycontrol.py":
         return
     tree = ast.parse(path.read_text(encoding="utf-8"))
     found = [node.lineno for node in ast.walk(tree)
              if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
              and node.value.id in ("ct", "control") and node.attr in RISKY]
-    assert not found, (f"{path.name} calls a python-control solver that uses "
+    assert not found, (f"{_rel(path)} calls a python-control solver that uses "
                        f"catch_warnings at lines {found}: use modalctl._core.pycontrol")
 
 
@@ -130,7 +157,7 @@ DIRECT_CALLS = ("ss", "StateSpace", "interconnect", "forced_response",
 def test_unlocked_python_control_calls_leave_the_filters_alone(name):
     """The modules of the python-control functions called without the lock do
     not use catch_warnings (a python-control upgrade that adds it fails here:
-    route the call through modalctl._pycontrol)."""
+    route the call through modalctl._core.pycontrol)."""
     import inspect
 
     import control as ct

@@ -224,8 +224,9 @@ def table1_designs(structure=None) -> dict:
     ``"MIMSC"``: Q1 = Q2 = 1e5, R1 = 0.1 (Example 2); ``"IMSC (Ex. 1
     weights)"``: Q = diag(57.2, 1), R = 2 (Example 1); ``"IMSC (MIMSC
     weights)"``: Q = diag(1e5, 1e5), R = R1 m_1* (the modal weight MIMSC's
-    R = R1 M^-1 amounts to), minimum-norm allocation. All control mode 1
-    with unit-length mode shapes (the paper's normalisation).
+    R = R1 M^-1 amounts to), minimum-norm allocation. All control mode 0
+    (the paper's mode 1) with unit-length mode shapes (the paper's
+    normalisation).
     """
     b = examples.six_story() if structure is None else structure
     m1 = modal_analysis(b).m_star[0]
@@ -241,27 +242,31 @@ def table1_statistics(n_seeds: int = 100, seed: int = 0,
 
     For seeds k = seed, ..., seed + n_seeds - 1 the six-story building is
     excited from rest by ``band_limited_white_noise(S0, f_max, duration,
-    dt, seed=k)`` and the roof's peak and RMS displacement, velocity and
-    absolute acceleration and the peak actuator forces are recorded, for the
-    uncontrolled structure and the designs of `table1_designs` (MIMSC, the
-    paper's "controlled"; IMSC with Example 1's weights; IMSC with the
-    MIMSC weights). Reductions are taken per realisation.
+    dt, seed=k)`` (with its default 1 s raised-cosine taper at each end,
+    so a_g starts and ends at 0) and the roof's peak and RMS displacement,
+    velocity and absolute acceleration and the peak actuator forces are
+    recorded, for the uncontrolled structure and the designs of
+    `table1_designs` (MIMSC, the paper's "controlled"; IMSC with Example 1's
+    weights; IMSC with the MIMSC weights). Reductions are taken per
+    realisation.
 
     The paper does not state its record length: Figs. 6-8 show "only 5 s"
     of longer runs. `duration` defaults to 20 s (`TABLE1_DURATION`). It
     matters for the uncontrolled structure: its 1 %-damped first mode needs
     about 1 / (xi_1 omega_1) = 13 s to approach stationarity, so its
-    statistics grow with the duration (mean roof RMS displacement over 100
-    seeds 4.9, 6.0, 7.2 cm for 5, 10, 20 s from rest; stationary 9.56 cm;
-    paper 5.20 cm). The controlled structure is near-stationary within a
-    few seconds, so its statistics hardly depend on the duration.
+    statistics grow with the duration (mean roof RMS displacement over
+    seeds 0-99: 4.30, 5.64, 7.05 cm for 5, 10, 20 s from rest with the
+    records' default 1 s tapers, 4.93, 6.00, 7.24 cm without them;
+    stationary 9.56 cm; paper 5.20 cm). The controlled structure is
+    near-stationary within a few seconds, so its statistics hardly depend
+    on the duration.
 
     Parameters
     ----------
     n_seeds : int, optional
         Number of realisations (default 100: seeds 0-99, the seeds of every
         Table 1 statistic in the report, the errata and the notebooks;
-        about 7 s).
+        about 10-40 s).
     seed : int, optional
         First seed (default 0).
     duration : float, optional
@@ -425,9 +430,12 @@ def table2(record: GroundMotion | None = None, xi1=(0.01, 0.02), *,
         Default: `near_fault_substitute`, a synthetic substitute, flagged
         as such in the result.
     xi1 : float or sequence of float, optional
-        Damping ratios of modes 1 and 2 (default the paper's 1 % and 2 %).
+        First-mode damping ratio(s), the paper's xi_1, one row each (default
+        the paper's 1 % and 2 %); Rayleigh damping gives modes 0 and 1 (the
+        paper's modes 1 and 2) this ratio.
     Q1, Q2 : float, optional
-        MIMSC weights on q_1 and q_1' (default 1e5).
+        MIMSC weights on mode 0's q and q' (the paper's q_1, q_1'; default
+        1e5).
     R1 : float, optional
         MIMSC control weight scale, SI (default 1e-4).
     masses : optional
