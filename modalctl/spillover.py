@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.integrate import quad, quad_vec
+from scipy.integrate import quad_vec
 
 from . import _validation as val
 from .controller import ModalController
@@ -398,34 +398,82 @@ def _psd_variances_general(A: np.ndarray, B: np.ndarray, unc, S0: float,
 
 def _psd_variances(mm: ModalModel, controller: ModalController, unc, S0: float,
                    omega_u: float, *, spill: bool, direct: bool):
-    """Variances of q, q' (whole line) and q'' (|omega| < omega_u) by quadrature."""
+    """Variances of q, q' (whole line) and q'' (|omega| < omega_u) by quadrature.
+
+    Every uncontrolled mode at once with scipy's vector quadrature (the
+    per-mode scalar quadrature this replaces cost O(N^2) integrals). Its
+    error test bounds the largest component's error, so each component is
+    divided by an estimate of its own integral first (`_psd_scales`): a
+    small component is then integrated to the same relative accuracy as a
+    large one.
+    """
     ctrl = list(controller.modes)
+    u = np.asarray(unc, dtype=int)
     w, cw, gam = mm.omega, mm.two_xi_omega, mm.participation
-    lam = (mm.Phi[:, list(unc)].T @ mm.structure.D
-           / mm.m_star[list(unc)][:, None]) @ controller.P if spill \
-        else np.zeros((len(unc), len(ctrl)))
+    lam = (mm.Phi[:, u].T @ mm.structure.D / mm.m_star[u][:, None]) @ controller.P \
+        if spill else np.zeros((len(u), len(ctrl)))
     g1, g2 = controller.g1, controller.g2
     wc2 = w[ctrl] ** 2 + g1
     cc = cw[ctrl] + g2
-    peaks = np.sort(np.concatenate([w[list(unc)], np.sqrt(wc2)]))
+    gc = g1 * gam[ctrl], g2 * gam[ctrl]
+    direct_force = -gam[u] if direct else np.zeros(len(u))
+    wu2, cwu = w[u] ** 2, cw[u]
+    # resonances and their half-power widths (2 xi omega), for the break
+    # points and the scales
+    peaks = np.concatenate([w[u], np.sqrt(wc2)])
+    widths = np.concatenate([cwu, cc])
+    order = np.argsort(peaks)
+    peaks, widths = peaks[order], widths[order]
 
-    def transfer(om: float, k: int) -> complex:
-        i = unc[k]
+    def mag2(om: float) -> np.ndarray:
+        """|T_i(omega)|^2 of every uncontrolled mode (Eq. 27 for R modes)."""
         hcl = 1.0 / (wc2 - om * om + 1j * om * cc)
-        force = (-gam[i] if direct else 0.0) \
-            + np.sum(lam[k] * (g1 + 1j * om * g2) * gam[ctrl] * hcl)
-        return force / (w[i] ** 2 - om * om + 1j * om * cw[i])
+        force = direct_force + lam @ ((gc[0] + 1j * om * gc[1]) * hcl)
+        return np.abs(force / (wu2 - om * om + 1j * om * cwu)) ** 2
+
+    def qdq(om: float) -> np.ndarray:   # q and q' share the whole line
+        m = mag2(om)
+        return np.concatenate([m, om * om * m])
+
+    def ddq(om: float) -> np.ndarray:
+        return om ** 4 * mag2(om)
 
     def integrate(fun, upper):
-        total = sum(quad(fun, a, b, limit=400, epsabs=0.0, epsrel=1e-11)[0]
-                    for a, b in _psd_edges(peaks, upper))
-        return 2.0 * S0 * total  # even integrand: twice the half line
+        inside = peaks < upper
+        scale = _psd_scales(fun, peaks[inside], widths[inside], upper)
+        total = 0.0
+        for a, b, pts in _psd_pieces(peaks, upper):
+            total = total + quad_vec(lambda om: fun(om) / scale, a, b, epsabs=0.0,
+                                     epsrel=1e-12, norm="max", points=pts,
+                                     limit=10000)[0]
+        return 2.0 * S0 * scale * total  # even integrand: twice the half line
 
-    out_q, out_dq, out_ddq = (np.empty(len(unc)) for _ in range(3))
-    for k in range(len(unc)):
-        def mag2(om, k=k):
-            return abs(transfer(om, k)) ** 2
-        out_q[k] = integrate(mag2, np.inf)
-        out_dq[k] = integrate(lambda om: om ** 2 * mag2(om), np.inf)
-        out_ddq[k] = integrate(lambda om: om ** 4 * mag2(om), omega_u)
-    return out_q, out_dq, out_ddq
+    n = len(u)
+    both = integrate(qdq, np.inf)
+    return both[:n], both[n:], integrate(ddq, omega_u)
+
+
+def _psd_scales(fun, peaks: np.ndarray, widths: np.ndarray, upper: float) -> np.ndarray:
+    """Rough integral of each component of `fun` over [0, upper): the scale to divide by.
+
+    A resonance at omega_r of half-power width c contributes about
+    (pi / 2) c times the integrand's value at omega_r (exact for a single
+    mode); a band edge `upper` below a resonance contributes about
+    upper / 5 times the value there (an integrand growing like omega^4).
+    Only the order of magnitude matters: it keeps every component O(1).
+    """
+    est = sum(np.pi / 2 * c * fun(p) for p, c in zip(peaks, widths))
+    if np.isfinite(upper):
+        est = est + upper / 5 * fun(upper)
+    est = np.asarray(est, dtype=float)
+    # a component that vanishes identically (no spillover) keeps scale 1
+    return np.where(np.isfinite(est) & (est > 0), est, 1.0)
+
+
+def _psd_pieces(peaks: np.ndarray, upper: float) -> list[tuple[float, float, tuple]]:
+    """[0, upper) as quad_vec pieces: a finite one broken at the resonances, a tail."""
+    pts = tuple(float(p) for p in peaks if p < upper)
+    if np.isfinite(upper):
+        return [(0.0, float(upper), pts)]
+    top = 20 * float(peaks[-1])
+    return [(0.0, top, pts), (top, np.inf, None)]

@@ -315,3 +315,83 @@ def test_non_classical_damping_psd_and_lyapunov_agree():
                                rtol=1e-6)
     ref = _modal_variances_of_true_loop(st, ctrl, rep.S0, rep.uncontrolled)
     np.testing.assert_allclose(rep.var_q["with"], ref, rtol=1e-8)
+
+
+def _reference_psd_variances(mm, controller, unc, S0, omega_u, *, spill, direct):
+    """Straightforward per-mode scalar quadrature of |T_i|^2 (Eq. 27 for R modes)."""
+    from scipy.integrate import quad
+    ctrl = list(controller.modes)
+    w, cw, gam = mm.omega, mm.two_xi_omega, mm.participation
+    lam = ((mm.Phi[:, list(unc)].T @ mm.structure.D / mm.m_star[list(unc)][:, None])
+           @ controller.P) if spill else np.zeros((len(unc), len(ctrl)))
+    g1, g2 = controller.g1, controller.g2
+    wc2, cc = w[ctrl] ** 2 + g1, mm.two_xi_omega[ctrl] + g2
+    peaks = np.sort(np.concatenate([w[list(unc)], np.sqrt(wc2)]))
+    out = np.empty((3, len(unc)))
+    for k, i in enumerate(unc):
+        def mag2(om, k=k, i=i):
+            hcl = 1.0 / (wc2 - om * om + 1j * om * cc)
+            force = (-gam[i] if direct else 0.0) + np.sum(
+                lam[k] * (g1 + 1j * om * g2) * gam[ctrl] * hcl)
+            return abs(force / (w[i] ** 2 - om * om + 1j * om * cw[i])) ** 2
+        for row, (p, upper) in enumerate(((0, np.inf), (2, np.inf), (4, omega_u))):
+            top = 20 * peaks[-1]
+            edges = [0.0] + [x for x in peaks if x < upper] + [min(upper, top)]
+            pieces = list(zip(edges[:-1], edges[1:])) + \
+                ([(top, np.inf)] if upper == np.inf else [])
+            out[row, k] = 2 * S0 * sum(
+                quad(lambda om: om ** p * mag2(om), a, b, limit=400, epsabs=0.0,
+                     epsrel=1e-12)[0] for a, b in pieces)
+    return out
+
+
+def _nonuniform_12():
+    """A 12-floor building with irregular masses and stiffnesses."""
+    m = 3e5 * (1 + 0.4 * np.sin(np.arange(12) * 1.7) ** 2)
+    k = 4e8 * (1 + 0.5 * np.cos(np.arange(12) * 0.9) ** 2)
+    return mc.shear_building(m, k, damping=mc.modal_damping([0.02] * 12),
+                             actuators=mc.floor_actuators(12, [0, 3, 7, 11]))
+
+
+@pytest.mark.parametrize("case", ["twelve_floors_imsc", "example_1"])
+def test_vector_psd_quadrature_matches_per_mode_quad(case):
+    """Every component of the vectorised quadrature agrees with a scalar per-mode quad."""
+    from modalctl.spillover import _psd_variances
+    if case == "example_1":
+        b = examples.six_story()
+        c = mc.imsc(b, 1, Q=[[57.2, 0], [0, 1]], R=2.0)
+    else:
+        b = _nonuniform_12()
+        c = mc.imsc(b, 3, Q=[1e4, 10.0], R=1e-2)
+    mm = c.modal_model
+    unc = tuple(int(i) for i in np.setdiff1d(np.arange(mm.n_modes), c.modes))
+    omega_u = 2 * np.pi * 10.0
+    for opts in (dict(spill=True, direct=True), dict(spill=False, direct=True),
+                 dict(spill=True, direct=False)):
+        got = np.array(_psd_variances(mm, c, unc, S0, omega_u, **opts))
+        ref = _reference_psd_variances(mm, c, unc, S0, omega_u, **opts)
+        if opts["direct"] is False:  # the control-only part is truly nonzero here
+            assert np.all(ref > 0)
+        np.testing.assert_allclose(got, ref, rtol=1e-8, atol=0, err_msg=str(opts))
+    # the values span many decades: each is checked relative to itself
+    assert ref.max() / ref.min() > 1e6
+
+
+def test_psd_quadrature_work_does_not_grow_with_the_modes(monkeypatch):
+    """Three vector quadratures per case, however many uncontrolled modes (was 3 N scalar)."""
+    import importlib
+    sp = importlib.import_module("modalctl.spillover")  # the module, not the function
+    calls = []
+    real = sp.quad_vec
+
+    def counting(f, a, b, **kw):
+        calls.append((a, b))
+        return real(f, a, b, **kw)
+    monkeypatch.setattr(sp, "quad_vec", counting)
+    b = _nonuniform_12()
+    c = mc.imsc(b, 3, Q=[1e4, 10.0], R=1e-2)
+    unc = tuple(range(3, 12))
+    q, dq, ddq = sp._psd_variances(c.modal_model, c, unc, S0, 20 * np.pi,
+                                   spill=True, direct=True)
+    assert q.shape == dq.shape == ddq.shape == (9,)
+    assert len(calls) == 3
