@@ -159,9 +159,17 @@ def _design(args) -> int:
     # normal mechanism: capturing them would change process-wide state.
     controllers = design.design()
     st = design.structure
+    # the analysis covers design.evaluation_modes modes ([evaluation] modes):
+    # all of them on a small model, the work bounded on a large one
+    N = design.evaluation_modes
+    few = N < st.n
+    loop_opts = {"n_modes": N} if few else {}
     print(f"{design.name}: {st!r}")
-    print(modal_analysis(st, normalization=design.normalization))
-    systems = {"uncontrolled": closed_loop(st)}
+    if few:
+        print(f"evaluation: the first {N} of {st.n} modes ([evaluation] modes; the "
+              f"closed loops add the static correction of the others)")
+    print(modal_analysis(st, N if few else None, normalization=design.normalization))
+    systems = {"uncontrolled": closed_loop(st, **loop_opts)}
     for kind, c in controllers.items():
         print()
         print(c)
@@ -173,8 +181,8 @@ def _design(args) -> int:
         if why is not None:
             print(f"spillover: cannot be computed: {why}")
         elif len(c.modes) < st.n:
-            print(spillover(st, c, design.S0, f_max=design.f_max))
-        cl = closed_loop(st, c)
+            print(spillover(st, c, design.S0, f_max=design.f_max, n_modes=N))
+        cl = closed_loop(st, c, **loop_opts)
         systems[kind] = cl
         print(modal_damping_table(cl, c))
     print()

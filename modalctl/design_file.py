@@ -76,17 +76,26 @@ MAX_DOFS = 2000
 SPARSE_ABOVE = 1000
 #: Largest design file or matrix file read, in bytes.
 MAX_FILE_BYTES = 128 * 2 ** 20
+#: Modes the spillover report, the closed-loop mode tables and the H2 table
+#: cover by default (``[evaluation] modes``): all of them up to this many
+#: DOFs, else the first this many (a modal closed loop with the static
+#: correction of the others).
+DEFAULT_EVALUATION_MODES = 200
+#: Most modes ``[evaluation] modes`` may ask for; on a larger model every
+#: controlled mode and an uncontrolled one must lie within them.
+MAX_EVALUATION_MODES = 500
 
 #: Keys allowed in each table of the file (anything else is a typo).
 KNOWN_KEYS = {
     "": {"format_version", "name", "description", "structure", "damping",
-         "actuators", "design", "analysis"},
+         "actuators", "design", "analysis", "evaluation"},
     "structure": {"masses", "stiffnesses", "floors", "M", "K", "r"},
     "damping": {"type", "ratios", "modes", "a0", "a1", "C"},
     "actuators": {"layout", "locations", "D", "names"},
     "design": {"method", "modes", "normalization", "Q", "R", "allocation",
                "Q1", "Q2", "R1", "solver"},
     "analysis": {"S0", "f_max"},
+    "evaluation": {"modes"},
 }
 
 METHODS = {"imsc": ("IMSC",), "mimsc": ("MIMSC",), "both": ("IMSC", "MIMSC")}
@@ -123,6 +132,11 @@ class DesignFile:
         and H2 analysis (m^2/s^3 per rad/s).
     f_max : float
         Band limit (Hz) of the spillover acceleration variances.
+    evaluation_modes : int
+        Number N of modes the analysis of the designs covers (spillover
+        report, closed-loop mode and H2 tables): ``[evaluation] modes``,
+        default all up to `DEFAULT_EVALUATION_MODES` DOFs, else the first
+        `DEFAULT_EVALUATION_MODES`; at most `MAX_EVALUATION_MODES`.
     """
 
     path: Path
@@ -137,6 +151,12 @@ class DesignFile:
     solver: str = "closed-form"
     S0: float = 0.0159
     f_max: float = 10.0
+    evaluation_modes: int | None = None
+
+    def __post_init__(self):
+        if self.evaluation_modes is None:
+            object.__setattr__(self, "evaluation_modes", _default_evaluation_modes(
+                self.structure.n, self.modes))
 
     def design(self) -> dict[str, ModalController]:
         """The controllers, ``{"IMSC": ..., "MIMSC": ...}`` as the file asks.
@@ -561,8 +581,11 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
     ana = _table(path, data, "analysis", required=False)
     S0 = ana.number("S0", positive=True, default=0.0159)
     f_max = ana.number("f_max", positive=True, default=10.0)
+    evaluation = _evaluation_modes(_table(path, data, "evaluation", required=False),
+                                   n, modes)
     return DesignFile(path, name, description, structure, methods, tuple(modes),
-                      normalization, imsc_opts, mimsc_opts, solver, S0, f_max)
+                      normalization, imsc_opts, mimsc_opts, solver, S0, f_max,
+                      evaluation)
 
 
 def _format_version(top: _Reader) -> int:
@@ -613,6 +636,45 @@ def _modes(des: _Reader, n: int) -> list[int]:
         raise des.error(f"must be a count or a list of mode indices (from 0), "
                         f"got {_show(value)}", "modes")
     return des.integers("modes", high=n - 1, what="mode")
+
+
+def _fewest_evaluation_modes(n: int, modes) -> int:
+    """Every controlled mode, and an uncontrolled one unless none lies above them."""
+    top = max(modes) + 1
+    return top if top == n or len(modes) < top else top + 1
+
+
+def _default_evaluation_modes(n: int, modes) -> int:
+    if n <= DEFAULT_EVALUATION_MODES:
+        return n
+    return max(DEFAULT_EVALUATION_MODES, _fewest_evaluation_modes(n, modes))
+
+
+def _evaluation_modes(ev: _Reader, n: int, modes) -> int:
+    """``[evaluation] modes``: the modes the analysis covers, bounded."""
+    low = _fewest_evaluation_modes(n, modes)
+    high = min(n, MAX_EVALUATION_MODES)
+    if low > high:
+        # only on a model of more than MAX_EVALUATION_MODES DOFs
+        raise DesignFileError(
+            f"{ev.path}: [design] modes: the analysis covers at most "
+            f"{MAX_EVALUATION_MODES} modes, so on this {n}-DOF model every "
+            f"controlled mode and an uncontrolled one must lie among modes "
+            f"0..{MAX_EVALUATION_MODES - 1}, got controlled modes up to "
+            f"{max(modes)} (needing {low})")
+    if not ev.has("modes"):
+        return _default_evaluation_modes(n, modes)
+    value = ev.get("modes")
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ev.error(f"must be an integer (a number of modes), got {_show(value)}",
+                       "modes")
+    if not low <= value <= high:
+        why = (f"at most {MAX_EVALUATION_MODES}, the largest analysis a design file "
+               f"may ask for" if value > MAX_EVALUATION_MODES and n > MAX_EVALUATION_MODES
+               else f"at most the {n} modes of the model" if value > n
+               else f"at least every controlled mode and an uncontrolled one")
+        raise ev.error(f"must be in {low}..{high} ({why}), got {value}", "modes")
+    return value
 
 
 def _imsc_Q(des: _Reader, R: int) -> np.ndarray:

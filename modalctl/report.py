@@ -644,14 +644,16 @@ def _versions() -> dict:
 class _SpilloverCache:
     """`spillover` reports computed once per controller (each integrates PSDs)."""
 
-    def __init__(self):
+    def __init__(self, n_modes: int | None = None):
         self._reports: dict = {}
+        self.n_modes = n_modes  # the modes each report covers (None: spillover's default)
 
     def __call__(self, structure, controller, S0: float, f_max: float = F_MAX_PAPER):
         from .spillover import spillover
         key = (id(structure), id(controller), S0, f_max)
         if key not in self._reports:
-            self._reports[key] = (spillover(structure, controller, S0, f_max=f_max),
+            self._reports[key] = (spillover(structure, controller, S0, f_max=f_max,
+                                            n_modes=self.n_modes),
                                   structure, controller)  # keep ids alive
         return self._reports[key][0]
 
@@ -915,11 +917,13 @@ def _section_table1(doc: _Document, st) -> tuple[ReportTable, ReportTable]:
 
 def _section_frequency(doc: _Document, b, designs: dict, S0: float,
                        prefix: str, roof_label: str, spill, f_max: float,
-                       figure=None, where: str = "") -> dict:
+                       figure=None, where: str = "", n_modes: int | None = None) -> dict:
     """Bode, poles and zeros, closed-loop damping and H2 tables.
 
     `figure` adds a figure (a `_Figures`); `where` names the structure in
-    the captions so that the figures of two structures are told apart.
+    the captions so that the figures of two structures are told apart;
+    `n_modes` truncates the closed loops to that many modes (modal route
+    with static correction) and skips the check against the full loop.
     """
     from .closed_loop import closed_loop
     from .frequency import (bode_comparison, format_poles, h2_table,
@@ -928,8 +932,9 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
     figure = _Figures(doc) if figure is None else figure
     where = where or (b.name or "structure")
     n = b.n
-    systems = {"uncontrolled": closed_loop(b)}
-    systems.update({k: closed_loop(b, c) for k, c in designs.items()})
+    loop_opts = {} if n_modes is None else {"n_modes": n_modes}
+    systems = {"uncontrolled": closed_loop(b, **loop_opts)}
+    systems.update({k: closed_loop(b, c, **loop_opts) for k, c in designs.items()})
     channels = [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]"]
     fig, axes = _canvas(3, 1, height=2.2, squeeze=False)
     bode_comparison(systems, channels, ax=axes,
@@ -943,8 +948,10 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
            f"{', '.join(systems)}")
     # Real-axis range of every pole and zero of the plotted channel: the
     # default equal scaling squeezes lightly damped poles onto the axis.
+    # (a truncated ModalClosedLoop plots its poles only, as pole_zero_comparison)
     re_parts = np.concatenate([np.concatenate([s.poles().real, s[[f"z[{n - 1}]"],
-                                               ["ag"]].zeros().real])
+                                               ["ag"]].zeros().real]
+                                              if n_modes is None else [s.poles().real])
                                for s in systems.values()])
     lo, hi = min(re_parts.min(), 0.0), max(re_parts.max(), 0.0)
     pad = 0.1 * (hi - lo)
@@ -1023,7 +1030,9 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
         "design."))
     check_rows = []
     for label, c in designs.items():
-        rep = spill(b, c, S0, f_max) if len(c.modes) < b.n else None
+        # the check solves the full 2n-state loop: not on a truncated analysis
+        rep = spill(b, c, S0, f_max) if len(c.modes) < b.n and n_modes is None \
+            else None
         if rep is None:
             continue
         chk = h2_variance_check(b, c, S0, spillover_report=rep)
@@ -1036,7 +1045,10 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
                               "against Lyapunov solutions (physical closed loop; "
                               "modal variances of the spillover report)",
         ("quantity", "from H2 norm", "from Lyapunov", "relative difference"),
-        tuple(check_rows)))
+        tuple(check_rows),
+        "" if n_modes is None else
+        f"Not computed: the check solves the full {2 * n}-state loop, and this "
+        f"analysis covers the first {n_modes} of the {n} modes."))
     return {"systems": systems, "h2": ht, "tables": tables}
 
 
@@ -1549,15 +1561,23 @@ def design_report(design, out: str | Path, *,
     t0 = time.perf_counter()
     out = Path(out)
     step = _Progress(progress, 5, "modalctl design")
-    spill = _SpilloverCache()
+    # the analysis covers design.evaluation_modes modes ([evaluation] modes)
+    N = design.evaluation_modes
+    few = N < design.structure.n
+    spill = _SpilloverCache(N)
     doc = _Document(f"modalctl design report: {design.name}", out)
     if design.description:
         doc.para(design.description)
     doc.para(f"Design file `{design.path.name}`; {design.structure!r}.")
     with _output_dir(out, force) as dest:
         step("modal analysis")
-        mm = modal_analysis(design.structure, normalization=design.normalization)
+        mm = modal_analysis(design.structure, N if few else None,
+                            normalization=design.normalization)
         doc.heading(2, "Modes")
+        if few:
+            doc.para(f"The analysis covers the first {N} of the {design.structure.n} "
+                     f"modes (`[evaluation] modes`); the closed loops add the static "
+                     f"correction of the others.")
         doc.table(ReportTable(
             "modes", f"Modes ({design.normalization} normalisation)",
             ("mode", "omega (rad/s)", "f (Hz)", "T (s)", "xi (%)", "m* (kg)",
@@ -1578,7 +1598,7 @@ def design_report(design, out: str | Path, *,
         doc.heading(2, "Frequency domain")
         _section_frequency(doc, design.structure, controllers, design.S0,
                            "design", "top DOF", _stationary_only(spill), design.f_max,
-                           None, design.name)
+                           None, design.name, n_modes=N if few else None)
         doc.heading(2, "Versions")
         vers = _versions()
         doc.table(ReportTable("versions", "Software", ("package", "version"),

@@ -444,7 +444,7 @@ def _psd_variances(mm: ModalModel, controller: ModalController, unc, S0: float,
         total = 0.0
         for a, b, pts in _psd_pieces(peaks, upper):
             total = total + quad_vec(lambda om: fun(om) / scale, a, b, epsabs=0.0,
-                                     epsrel=1e-12, norm="max", points=pts,
+                                     epsrel=1e-11, norm="max", points=pts,
                                      limit=10000)[0]
         return 2.0 * S0 * scale * total  # even integrand: twice the half line
 

@@ -181,3 +181,35 @@ def test_design_refuses_a_foreign_report_before_designing(tmp_path, capsys):
     assert captured.out == ""                      # nothing designed or printed
     assert f"{tmp_path / 'report.md'} exists and was not written by modalctl" in captured.err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["report.md"]
+
+
+def test_design_of_a_large_model_evaluates_the_bounded_number_of_modes(tmp_path, capsys):
+    """300 floors with [evaluation] modes = 12: every analysis covers 12 modes."""
+    text = SIX_STORY.read_text()
+    text = text.replace("floors = 6", "floors = 300").replace(
+        "ratios = [0.01, 0.015, 0.02, 0.025, 0.03, 0.035]", "ratios = [0.02]")
+    assert "floors = 300" in text and "ratios = [0.02]" in text
+    model = tmp_path / "tall.toml"
+    model.write_text(text + "\n[evaluation]\nmodes = 12\n")
+    assert cli.main(["design", str(model), "--out", str(tmp_path / "rep"),
+                     "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "evaluation: the first 12 of 300 modes" in out
+    assert "ModalModel(12 of 300 modes" in out
+    for kind in ("IMSC", "MIMSC"):
+        spill = out.split(f"SpilloverReport({kind}")[1].split("ModalController(")[0]
+        rows = re.findall(r"^\s+(\d+) ", spill.split("ModalDampingTable")[0], re.M)
+        assert [int(r) for r in rows] == list(range(1, 12))  # the uncontrolled ones
+        table = out.split(f"ModalDampingTable('{kind} closed loop')")[1]
+        table = table.split("ModalController(")[0].split("H2Table")[0]
+        modes = re.findall(r"^\s+(\d+)\s+(?:yes|no)\b", table, re.M)
+        assert [int(m) for m in modes] == list(range(12))
+    assert "H2Table" in out
+    # the report covers the same 12 modes
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "The analysis covers the first 12 of the 300 modes" in md
+    assert "Not computed: the check solves the full 600-state loop" in md
+    for kind in ("IMSC", "MIMSC"):
+        assert len(re.findall(rf"^\| {kind} \| \d+ \|", md, re.M)) == 11, kind
+        damping = md.split(f"closed-loop modes with {kind}")[1].split("\n\n")[1]
+        assert len(re.findall(r"^\| \d+ \| (?:yes|no) \|", damping, re.M)) == 12

@@ -472,3 +472,48 @@ def test_undamped_design_report_says_what_cannot_be_computed(tmp_path):
     assert "cannot be computed" in md
     assert "uncontrolled modes 1, 2 have no damping" in md
     assert "Frequency domain" in md
+
+
+def _floors(n, extra=""):
+    return replace(BASE, "masses = [2.0e5, 2.0e5, 1.5e5]\nstiffnesses = [3.0e8, 2.5e8, 2.0e8]",
+                   f"masses = 2.0e5\nstiffnesses = 3.0e8\nfloors = {n}") + extra
+
+
+def test_evaluation_modes_default_and_bounds(tmp_path):
+    from modalctl.design_file import DEFAULT_EVALUATION_MODES, MAX_EVALUATION_MODES
+    assert (DEFAULT_EVALUATION_MODES, MAX_EVALUATION_MODES) == (200, 500)
+    # small models: every mode; large ones: the first 200
+    assert load_design_file(write(tmp_path, BASE)).evaluation_modes == 3
+    assert load_design_file(write(tmp_path, _floors(300))).evaluation_modes == 200
+    d = load_design_file(write(tmp_path, _floors(300, "\n[evaluation]\nmodes = 12\n")))
+    assert d.evaluation_modes == 12
+    big = _floors(1200, "\n[evaluation]\nmodes = 500\n")
+    assert load_design_file(write(tmp_path, big)).evaluation_modes == 500
+    # controlled modes beyond the default are covered, with an uncontrolled one
+    d = load_design_file(write(tmp_path, replace(_floors(300), "modes = 1", "modes = [250]")))
+    assert d.evaluation_modes == 251
+
+
+@pytest.mark.parametrize("n, value, expected", [
+    (1200, "501", r"\[evaluation\] modes must be in 2\.\.500 \(at most 500, the largest"),
+    (1200, "2**63".replace("2**63", str(2 ** 63)), r"\[evaluation\] modes must be in 2\.\.500"),
+    (3, "4", r"\[evaluation\] modes must be in 2\.\.3 \(at most the 3 modes"),
+    (300, "1", r"\[evaluation\] modes must be in 2\.\.300 \(at least every controlled mode"),
+    (300, "12.0", r"\[evaluation\] modes must be an integer \(a number of modes\), got a number 12\.0"),
+    (300, "true", r"\[evaluation\] modes must be an integer"),
+])
+def test_evaluation_modes_refused(tmp_path, n, value, expected):
+    text = _floors(n, f"\n[evaluation]\nmodes = {value}\n")
+    assert re.search(expected, _error(tmp_path, text))
+
+
+def test_controlled_modes_beyond_the_evaluation_bound_refused(tmp_path):
+    for modes, top, low in (("[600]", 600, 601), ("500", 499, 501)):
+        text = replace(_floors(1200), "modes = 1", f"modes = {modes}")
+        msg = _error(tmp_path, text)
+        assert re.search(r"\[design\] modes: the analysis covers at most 500 modes, "
+                         r"so on this 1200-DOF model every controlled mode and an "
+                         r"uncontrolled one must lie among modes 0\.\.499, got "
+                         rf"controlled modes up to {top} \(needing {low}\)", msg), msg
+    text = replace(_floors(1200), "modes = 1", "modes = [499]")
+    assert load_design_file(write(tmp_path, text)).evaluation_modes == 500
