@@ -492,7 +492,9 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
         large, not valid TOML, of an unknown format_version, a version-1
         file that lists indices (counted from 1; the message says how to
         convert it), has an unknown key, a missing or ill-typed value,
-        describes more than `MAX_DOFS` DOFs or an invalid structure, or
+        describes more than `MAX_DOFS` DOFs or an invalid structure, asks
+        for an analysis of more than `MAX_EVALUATION_MODES` modes
+        (``[evaluation] modes``, or controlled modes it cannot cover), or
         names a matrix file that is missing, not regular, too large, complex
         or not numbers. The message names the file (the path as given), the
         table and the key, and never quotes a matrix file's contents.

@@ -1531,6 +1531,12 @@ def design_report(design, out: str | Path, *,
                   force: bool = False) -> Report:
     """Report of a user's design file: modes, gains, spillover, frequency domain.
 
+    The modes table, the spillover report, the closed-loop mode tables and
+    the H2 table cover the file's evaluation modes
+    (`DesignFile.evaluation_modes`, ``[evaluation] modes``: all of them up
+    to 200 DOFs, else the first 200, at most 500), which bounds the work a
+    file can ask for.
+
     Parameters
     ----------
     design : DesignFile, str or Path

@@ -686,6 +686,12 @@ TRIGGERS = {
         design_toml(t, version="")),
     "design-file-floors": lambda t: mc.load_design_file(
         design_toml(t, "masses = 1.0\nstiffnesses = 1.0\nfloors = 100000\n")),
+    "design-file-evaluation-modes": lambda t: mc.load_design_file(
+        design_toml(t, "masses = 1.0\nstiffnesses = 1.0\nfloors = 1200\n"
+                       "[evaluation]\nmodes = 501\n")),
+    "design-file-evaluation-controlled": lambda t: mc.load_design_file(
+        (lambda p: (p.write_text(p.read_text().replace("modes = [0]", "modes = [600]")),
+                    p)[1])(design_toml(t, "masses = 1.0\nstiffnesses = 1.0\nfloors = 1200\n"))),
     "design-file-stiffness-overflow": lambda t: mc.load_design_file(
         design_toml(t, "masses = 1.0\nstiffnesses = 1e308\nfloors = 3\n")),
     "design-file-matrix-not-regular": lambda t: mc.load_design_file(
