@@ -1023,11 +1023,16 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
         "(s^1.5 for displacement and drift, s^-0.5 for absolute acceleration, "
         "N s^1.5/m for a force). Whole-line white noise: the RMS of band-limited "
         f"(0-{f_max:g} Hz) noise is lower for channels with content above "
-        f"{f_max:g} Hz, chiefly acceleration. The absolute acceleration is finite "
-        "here because every mode is kept; a truncated modal model has a "
-        "feed-through from a_g to it (the truncated modes' share of the ground "
-        "motion), so its H2 norm is infinite. The u rows are the price of each "
-        "design."))
+        f"{f_max:g} Hz, chiefly acceleration. " + (
+            "The absolute acceleration is finite here because every mode is kept; a "
+            "truncated modal model has a feed-through from a_g to it (the truncated "
+            "modes' share of the ground motion), so its H2 norm is infinite."
+            if n_modes is None else
+            f"Only the first {n_modes} of the {n} modes are evaluated: the norms leave "
+            "out the feed-through terms of the truncated modes (the static correction "
+            "and their share of the absolute acceleration, under which the "
+            "acceleration's H2 norm would be infinite).") +
+        " The u rows are the price of each design."))
     check_rows = []
     for label, c in designs.items():
         # the check solves the full 2n-state loop: not on a truncated analysis

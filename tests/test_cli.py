@@ -209,6 +209,7 @@ def test_design_of_a_large_model_evaluates_the_bounded_number_of_modes(tmp_path,
     md = (tmp_path / "rep" / "report.md").read_text()
     assert "The analysis covers the first 12 of the 300 modes" in md
     assert "Not computed: the check solves the full 600-state loop" in md
+    assert "Only the first 12 of the 300 modes are evaluated: the norms leave out" in md
     for kind in ("IMSC", "MIMSC"):
         assert len(re.findall(rf"^\| {kind} \| \d+ \|", md, re.M)) == 11, kind
         damping = md.split(f"closed-loop modes with {kind}")[1].split("\n\n")[1]
