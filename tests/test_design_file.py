@@ -480,7 +480,7 @@ def _floors(n, extra=""):
 
 
 def test_evaluation_modes_default_and_bounds(tmp_path):
-    from modalctl.design_file import DEFAULT_EVALUATION_MODES, MAX_EVALUATION_MODES
+    from modalctl.io.design_file import DEFAULT_EVALUATION_MODES, MAX_EVALUATION_MODES
     assert (DEFAULT_EVALUATION_MODES, MAX_EVALUATION_MODES) == (200, 500)
     # small models: every mode; large ones: the first 200
     assert load_design_file(write(tmp_path, BASE)).evaluation_modes == 3

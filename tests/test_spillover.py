@@ -356,7 +356,7 @@ def _nonuniform_12():
 @pytest.mark.parametrize("case", ["twelve_floors_imsc", "example_1"])
 def test_vector_psd_quadrature_matches_per_mode_quad(case):
     """Every component of the vectorised quadrature agrees with a scalar per-mode quad."""
-    from modalctl.spillover import _psd_variances
+    from modalctl.analysis.spillover import _psd_variances
     if case == "example_1":
         b = examples.six_story()
         c = mc.imsc(b, 1, Q=[[57.2, 0], [0, 1]], R=2.0)
@@ -380,7 +380,7 @@ def test_vector_psd_quadrature_matches_per_mode_quad(case):
 def test_psd_quadrature_work_does_not_grow_with_the_modes(monkeypatch):
     """Three vector quadratures per case, however many uncontrolled modes (was 3 N scalar)."""
     import importlib
-    sp = importlib.import_module("modalctl.spillover")  # the module, not the function
+    sp = importlib.import_module("modalctl.analysis.spillover")
     calls = []
     real = sp.quad_vec
 
