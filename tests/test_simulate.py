@@ -1,7 +1,5 @@
 """Tests of modalctl.simulate: time histories, comparisons, higher-mode parts."""
 
-import dataclasses
-
 import control as ct
 import numpy as np
 import pytest
@@ -54,8 +52,9 @@ def test_simulate_matches_scipy_lsim(mimsc_loop, noise):
                                 X0=np.zeros(A.shape[0]))
     for k, label in enumerate(mimsc_loop.output_labels):
         scale = np.max(np.abs(y[:, k]))
-        assert np.max(np.abs(r[label] - y[:, k])) <= 1e-9 * scale, label
+        assert np.max(np.abs(r.outputs[label] - y[:, k])) <= 1e-9 * scale, label
     np.testing.assert_array_equal(r.time, noise.time)
+    np.testing.assert_array_equal(r.inputs["ag"], noise.acceleration)
 
 
 def test_simulate_starts_from_rest(mimsc_loop):
@@ -63,7 +62,7 @@ def test_simulate_starts_from_rest(mimsc_loop):
     # at t = 0 (the closed loop has no feed-through from a_g).
     gm = GroundMotion(0.01, np.full(101, 2.0))
     r = simulate(mimsc_loop, gm)
-    assert all(r[label][0] == 0.0 for label in r.labels)
+    assert all(r.signals[label][0] == 0.0 for label in r.labels)
     assert r.peak["z[5]"] > 0
 
 
@@ -72,15 +71,19 @@ def test_result_signals_and_units(mimsc_loop, noise):
     assert r.labels == tuple(mimsc_loop.output_labels)
     assert r.groups == ("z", "v", "a", "drift", "u")
     assert r.group("z").shape == (6, noise.n_samples)
-    np.testing.assert_array_equal(r.group("z")[5], r["z[5]"])
-    np.testing.assert_array_equal(r["z[-1]"], r["z[5]"])
+    np.testing.assert_array_equal(r.group("z")[5], r.signals["z[5]"])
+    np.testing.assert_array_equal(r.signals["z[-1]"], r.signals["z[5]"])
     np.testing.assert_array_equal(r.control_forces, r.group("u"))
     np.testing.assert_allclose(r.peak_of("z"), [r.peak[f"z[{i}]"] for i in range(6)])
     # drift[0] is the first-storey drift z[0] - 0, drift[5] = z[5] - z[4]
-    np.testing.assert_allclose(r["drift[5]"], r["z[5]"] - r["z[4]"], atol=1e-15)
+    np.testing.assert_allclose(r.signals["drift[5]"],
+                               r.signals["z[5]"] - r.signals["z[4]"], atol=1e-15)
     assert r.name == "MIMSC closed loop" and "seed=0" in r.motion_name
+    assert r.sysname == r.name
+    assert "z[5]" in r.signals and "z[-1]" not in r.signals
+    assert list(r.signals) == list(r.labels) and len(r.signals) == r.noutputs
     with pytest.raises(KeyError, match="z\\[6\\]"):
-        r["z[6]"]
+        r.signals["z[6]"]
     with pytest.raises(KeyError, match="groups"):
         r.group("q")
 
@@ -89,7 +92,7 @@ def test_peak_and_rms_definitions():
     t = np.arange(400) * 0.01                    # 4 s: two full periods
     x = 0.03 * np.sin(2 * np.pi * 0.5 * t) - 0.0  # amplitude 3 cm
     y = np.where(t < 1.0, -0.2, 0.1)
-    r = SimulationResult(t, {"z[0]": x, "u[0]": y})
+    r = SimulationResult(t, [x, y], output_labels=["z[0]", "u[0]"])
     assert r.peak["u[0]"] == 0.2                 # max |x|, not max x
     assert r.peak["z[0]"] == pytest.approx(0.03, rel=1e-4)
     # RMS about zero over the samples: A / sqrt(2) for a sine over full periods
@@ -98,14 +101,20 @@ def test_peak_and_rms_definitions():
     np.testing.assert_allclose(r.rms_of("z"), [r.rms["z[0]"]])
 
 
-def test_result_is_frozen_and_read_only(mimsc_loop, noise):
+def test_result_is_read_only(mimsc_loop, noise):
     r = simulate(mimsc_loop, noise)
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(AttributeError):
         r.time = None
     with pytest.raises(TypeError):
-        r.outputs["z[0]"] = np.zeros(3)
+        r.signals["z[0]"] = np.zeros(3)
     with pytest.raises(ValueError):
-        r["z[0]"][0] = 1.0
+        r.signals["z[0]"][0] = 1.0
+    with pytest.raises(ValueError):
+        r.outputs["z[0]"][0] = 1.0
+    with pytest.raises(ValueError):
+        r.time[0] = 1.0
+    with pytest.raises(ValueError):
+        r.inputs["ag"][0] = 1.0
     with pytest.raises(ValueError):
         r.group("z")[0, 0] = 1.0
     with pytest.raises(TypeError):
@@ -113,10 +122,67 @@ def test_result_is_frozen_and_read_only(mimsc_loop, noise):
 
 
 def test_result_checks_shapes():
-    with pytest.raises(ValueError, match="outputs\\['z\\[0\\]'\\]"):
-        SimulationResult(np.arange(3.0), {"z[0]": np.zeros(4)})
+    with pytest.raises(ValueError, match="signals\\['z\\[0\\]'\\]"):
+        SimulationResult.from_signals(np.arange(3.0), {"z[0]": np.zeros(4)})
     with pytest.raises(TypeError, match="mapping"):
-        SimulationResult(np.arange(3.0), [np.zeros(3)])
+        SimulationResult.from_signals(np.arange(3.0), [np.zeros(3)])
+    with pytest.raises(TypeError, match="from_signals"):
+        SimulationResult(np.arange(3.0), {"z[0]": np.zeros(3)})
+    with pytest.raises(ValueError, match="outputs must have shape"):
+        SimulationResult(np.arange(3.0), np.zeros((2, 4)))
+    with pytest.raises(ValueError, match="time"):
+        SimulationResult(np.zeros((2, 3)), np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="distinct"):
+        SimulationResult(np.arange(3.0), np.zeros((2, 3)),
+                         output_labels=["z[0]", "z[0]"])
+    with pytest.raises(TypeError, match="output_labels"):
+        SimulationResult(np.arange(3.0), np.zeros((1, 3)), output_labels="z[0]")
+
+
+def test_result_is_a_python_control_time_response(mimsc_loop, noise):
+    r = simulate(mimsc_loop, noise)
+    assert isinstance(r, ct.TimeResponseData)
+    # the same data as python-control's own forced_response
+    ref = ct.forced_response(mimsc_loop, noise.time, noise.acceleration)
+    assert list(r.output_labels) == list(ref.output_labels)
+    assert list(r.state_labels) == list(ref.state_labels)
+    assert r.input_labels == ["ag"] and not r.issiso and r.ntraces == 0
+    np.testing.assert_allclose(r.outputs["z[5]"], ref.outputs["z[5]"], rtol=1e-12)
+    np.testing.assert_allclose(r.states, ref.states, rtol=1e-12, atol=1e-20)
+    assert isinstance(r.outputs, ct.NamedSignal)
+    assert r.outputs[["z[5]", "u[0]"]].shape == (2, noise.n_samples)
+    # python-control's legacy tuple and index interface
+    t, y = r
+    assert t is r.time and y.shape == (r.noutputs, noise.n_samples)
+    np.testing.assert_array_equal(r[1], r.outputs)
+    with pytest.raises(TypeError, match="signals"):
+        r["z[5]"]
+    # calling a response changes its processing keywords, not its data
+    r2 = r(transpose=True)
+    assert isinstance(r2, SimulationResult)
+    assert r2.outputs.shape == (noise.n_samples, r.noutputs)
+    assert r2.peak == r.peak and r2.signals["z[5]"] is not None
+
+
+def test_result_plots_with_python_control(mimsc_loop, noise):
+    from matplotlib.figure import Figure
+    r = simulate(mimsc_loop[["z[5]", "u[5]"], :], noise)
+    fig = Figure()
+    cp = r.plot(ax=fig.subplots(3, 1, squeeze=False))
+    assert isinstance(cp, ct.ControlPlot) and cp.figure is fig
+    assert [a.get_ylabel() for a in cp.axes[:, 0]] == ["z[5]", "u[5]", "ag"]
+    np.testing.assert_array_equal(cp.lines[0, 0][0].get_ydata(), r.outputs["z[5]"])
+    np.testing.assert_array_equal(cp.lines[2, 0][0].get_ydata(), noise.acceleration)
+
+
+def test_result_to_pandas(mimsc_loop, noise):
+    pd = pytest.importorskip("pandas")
+    r = simulate(mimsc_loop, noise)
+    df = r.to_pandas()
+    assert isinstance(df, pd.DataFrame)
+    np.testing.assert_array_equal(df["time"], r.time)
+    np.testing.assert_array_equal(df["z[5]"], r.signals["z[5]"])
+    np.testing.assert_array_equal(df["ag"], noise.acceleration)
 
 
 def test_same_seed_same_numbers(mimsc_loop):

@@ -7,8 +7,12 @@
   (Figs. 6-8);
 - `plot_ground_motion`: the excitation (Figs. 2, 11).
 
-Every function returns the `matplotlib.figure.Figure`; axes are labelled
-with units. Each takes ``ax=`` (axes of a figure the caller owns, e.g. a
+Computing and drawing are separate, as in python-control: the data come
+from `simulate`, `compare` and `higher_mode_response` (results that are
+`control.TimeResponseData`) or are a `GroundMotion`, and these functions
+only draw them. Every function returns a `control.ControlPlot` (``.figure``,
+``.axes``, ``.lines``, ``.legend``); axes are labelled with units. Each
+takes ``ax=`` (axes of a figure the caller owns, e.g. a
 `matplotlib.figure.Figure` made without pyplot); only without it is
 `matplotlib.pyplot` imported, to make a new figure. By default responses
 are drawn in the units of the paper's tables (cm, cm/s, cm/s^2, kN);
@@ -17,8 +21,9 @@ are drawn in the units of the paper's tables (cm, cm/s, cm/s^2, kN);
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
+import control as ct
 import numpy as np
 
 from ..design.controller import ModalController
@@ -36,9 +41,6 @@ _QUANTITY = {"z": "displacement", "v": "velocity",
              "u": "control force"}
 
 _UNIT_SYSTEMS = ("table", "SI")
-
-if TYPE_CHECKING:       # pyplot is imported only when a new figure is made
-    from matplotlib.figure import Figure
 
 
 def _scale(group: str, units: str) -> tuple[float, str]:
@@ -81,6 +83,16 @@ def _axes(ax: Any, count: int, height: float = 2.6):
         raise ValueError(f"ax must provide one Axes per signal ({count}), got "
                          f"{len(axes)}")
     return axes[0].figure, axes
+
+
+def _control_plot(axes: list, legends: list) -> ct.ControlPlot:
+    """python-control's plot object of stacked `axes` (one column)."""
+    ax_array = np.empty((len(axes), 1), dtype=object)
+    lines = np.empty((len(axes), 1), dtype=object)
+    legend = np.empty((len(axes), 1), dtype=object)
+    for i, a in enumerate(axes):
+        ax_array[i, 0], lines[i, 0], legend[i, 0] = a, list(a.get_lines()), legends[i]
+    return ct.ControlPlot(lines, ax_array, axes[0].figure, legend=legend)
 
 
 def _window(time: np.ndarray, t_max: float | None) -> np.ndarray:
@@ -133,7 +145,7 @@ def plot_time_histories(results_or_comparison: Comparison | SimulationResult
                         signal: str | Sequence[str] = "z[5]", *,
                         labels: Sequence[str] | None = None,
                         t_max: float | None = None, units: str = "table",
-                        ax=None, title: str | None = None) -> Figure:
+                        ax=None, title: str | None = None) -> ct.ControlPlot:
     """Overlay the time histories of one or more simulations (Figs. 3-5, 12-13).
 
     Parameters
@@ -160,7 +172,9 @@ def plot_time_histories(results_or_comparison: Comparison | SimulationResult
 
     Returns
     -------
-    matplotlib.figure.Figure
+    control.ControlPlot
+        ``axes`` and ``lines`` of shape (n_signals, 1), one line per
+        response in each axes; ``figure``; ``legend`` per axes.
 
     Raises
     ------
@@ -175,23 +189,27 @@ def plot_time_histories(results_or_comparison: Comparison | SimulationResult
     --------
     >>> import modalctl                                      # doctest: +SKIP
     >>> cmp = modalctl.compare(b, design, motion)            # doctest: +SKIP
-    >>> fig = plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"])  # doctest: +SKIP
+    >>> cp = plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"])  # doctest: +SKIP
+    >>> cp.axes.shape                                         # doctest: +SKIP
+    (3, 1)
     """
     pairs = _named_results(results_or_comparison, labels)
     signals = _signals(signal)
-    fig, axes = _axes(ax, len(signals))
+    _, axes = _axes(ax, len(signals))
+    legends = []
     for a, sig in zip(axes, signals):
         factor, unit = _scale(split_signal(sig)[0], units)
         for k, (label, r) in enumerate(pairs):
             keep = _window(r.time, t_max)
-            a.plot(r.time[keep], factor * r[sig][keep], label=label, **_style(k))
+            a.plot(r.time[keep], factor * r.signals[sig][keep], label=label,
+                   **_style(k))
         a.set_ylabel(_ylabel(sig, unit))
         a.grid(True, linewidth=0.3)
-        a.legend(loc="upper right", fontsize="small")
+        legends.append(a.legend(loc="upper right", fontsize="small"))
     axes[-1].set_xlabel("time (s)")
     if title is not None:
         axes[0].set_title(title)
-    return fig
+    return _control_plot(axes, legends)
 
 
 def plot_higher_mode_contributions(structure, controllers: ModalController
@@ -202,7 +220,7 @@ def plot_higher_mode_contributions(structure, controllers: ModalController
                                    t_max: float | None = 5.0,
                                    include_uncontrolled: bool = True,
                                    units: str = "table", ax=None,
-                                   title: str | None = None) -> Figure:
+                                   title: str | None = None) -> ct.ControlPlot:
     """The contribution of the uncontrolled modes to a response (Figs. 6-8).
 
     For the uncontrolled structure and each design the response of the
@@ -241,7 +259,8 @@ def plot_higher_mode_contributions(structure, controllers: ModalController
 
     Returns
     -------
-    matplotlib.figure.Figure
+    control.ControlPlot
+        As `plot_time_histories`: one row of axes per signal.
 
     Raises
     ------
@@ -251,8 +270,8 @@ def plot_higher_mode_contributions(structure, controllers: ModalController
 
     Examples
     --------
-    >>> fig = plot_higher_mode_contributions(b, [imsc_design, mimsc_design],
-    ...                                      motion)          # doctest: +SKIP
+    >>> cp = plot_higher_mode_contributions(b, [imsc_design, mimsc_design],
+    ...                                     motion)           # doctest: +SKIP
     """
     items = _check_controllers(controllers)
     names = _design_labels(items, labels)
@@ -270,19 +289,19 @@ def plot_higher_mode_contributions(structure, controllers: ModalController
         results[label] = higher_mode_response(structure, c, motion, modes=modes)
     if title is None:
         title = f"contribution of modes {', '.join(str(k) for k in modes)}"
-    fig = plot_time_histories(results, signals, t_max=t_max, units=units, ax=ax,
-                              title=title)
+    cplt = plot_time_histories(results, signals, t_max=t_max, units=units, ax=ax,
+                               title=title)
     if not include_uncontrolled:
         # _style greys the first curve: recolour so every design is distinct
-        for a in fig.axes[:len(_signals(signals))]:
+        for i, a in enumerate(cplt.axes[:, 0]):
             for k, line in enumerate(a.get_lines()):
                 line.set_color(f"C{k % 10}")
-            a.legend(loc="upper right", fontsize="small")
-    return fig
+            cplt.legend[i, 0] = a.legend(loc="upper right", fontsize="small")
+    return cplt
 
 
 def plot_ground_motion(motion: GroundMotion, *, units: str = "m/s2", ax=None,
-                       title: str | None = None) -> Figure:
+                       title: str | None = None) -> ct.ControlPlot:
     """The ground acceleration against time (Figs. 2, 11).
 
     Parameters
@@ -298,7 +317,8 @@ def plot_ground_motion(motion: GroundMotion, *, units: str = "m/s2", ax=None,
 
     Returns
     -------
-    matplotlib.figure.Figure
+    control.ControlPlot
+        One axes (shape (1, 1)) with one line.
 
     Raises
     ------
@@ -310,8 +330,10 @@ def plot_ground_motion(motion: GroundMotion, *, units: str = "m/s2", ax=None,
     Examples
     --------
     >>> from modalctl.ground_motion import near_fault_substitute
-    >>> fig = plot_ground_motion(near_fault_substitute(), units="g")
-    >>> fig.axes[0].get_ylabel()
+    >>> from matplotlib.figure import Figure
+    >>> cp = plot_ground_motion(near_fault_substitute(), units="g",
+    ...                         ax=Figure().add_subplot())
+    >>> cp.axes[0, 0].get_ylabel()
     'ground acceleration (g)'
     """
     if not isinstance(motion, GroundMotion):
@@ -320,15 +342,15 @@ def plot_ground_motion(motion: GroundMotion, *, units: str = "m/s2", ax=None,
     if units not in factors:
         raise ValueError(f"units must be 'm/s2', 'g' or 'cm/s2', got {units!r}")
     factor, unit = factors[units]
-    fig, (a,) = _axes(ax, 1, height=2.8)
+    _, (a,) = _axes(ax, 1, height=2.8)
     a.plot(motion.time, factor * motion.acceleration, color="k", linewidth=0.7,
            label=motion.name or "ground acceleration")
     a.set_xlabel("time (s)")
     a.set_ylabel(f"ground acceleration ({unit})")
     a.grid(True, linewidth=0.3)
-    a.legend(loc="upper right", fontsize="small")
+    legend = a.legend(loc="upper right", fontsize="small")
     if title is None:
         title = (f"{motion.name or 'ground motion'}: PGA {motion.pga:.3g} m/s^2 "
                  f"({motion.pga_g:.3g} g)")
     a.set_title(title, fontsize="medium")
-    return fig
+    return _control_plot([a], [legend])

@@ -64,83 +64,226 @@ def split_signal(label: str) -> tuple[str, int | None]:
 # ---------------------------------------------------------------------------
 # a single simulation
 
-@dataclass(frozen=True, eq=False, repr=False)
-class SimulationResult:
+class _Signals(Mapping):
+    """Read-only mapping signal name -> time history of a `SimulationResult`.
+
+    ``signals["z[-1]"]`` counts from the end of the group (the roof); ``in``
+    and iteration see the exact names only, in output order.
+    """
+
+    __slots__ = ("_result",)
+
+    def __init__(self, result: "SimulationResult"):
+        self._result = result
+
+    def __getitem__(self, label: str) -> np.ndarray:
+        if not isinstance(label, str):
+            raise TypeError(f"signal name must be a str such as 'z[5]', got "
+                            f"{type(label).__name__}")
+        r = self._result
+        return r.y[r._index[r._resolve(label)]]
+
+    def __iter__(self):
+        return iter(self._result.output_labels)
+
+    def __len__(self) -> int:
+        return len(self._result.output_labels)
+
+    def __contains__(self, label: object) -> bool:
+        return isinstance(label, str) and label in self._result._index
+
+    def __repr__(self) -> str:
+        return f"<signals of {self._result._title()}: {_abbreviate(list(self))}>"
+
+
+class SimulationResult(ct.TimeResponseData):
     """The time histories of one simulation and their peaks and RMS values.
+
+    A `control.TimeResponseData` of a single trace, so it is used as
+    python-control's own responses are: ``result.outputs["z[5]"]`` (a
+    `control.NamedSignal`), ``result.inputs["ag"]``, ``result.time``,
+    ``result.to_pandas()`` (needs pandas) and ``result.plot()``
+    (`control.time_response_plot`). All data arrays are read-only.
 
     Parameters
     ----------
     time : (nt,) array_like
         Sample times (s).
-    outputs : mapping of str to (nt,) array_like
-        Signal name -> time history, in SI units (see `SIGNAL_UNITS`).
-        Stored as a read-only mapping of read-only copies.
-    name : str, optional
-        Name of the simulated system.
+    outputs : (noutputs, nt) array_like
+        Output time histories, in SI units (see `SIGNAL_UNITS`), one row per
+        name of `output_labels`. A single output may be given as (nt,).
+    states : (nstates, nt) array_like, optional
+        State time histories, if the system has them.
+    inputs : (ninputs, nt) array_like, optional
+        Input time histories, e.g. the ground acceleration ``ag`` (m/s^2).
+    output_labels, state_labels, input_labels : sequence of str, optional
+        Signal names (python-control's defaults ``y[i]``, ``x[i]``, ``u[i]``
+        if omitted); output names must be distinct.
+    sysname : str, optional
+        Name of the simulated system (also `name`).
     motion_name : str, optional
         Name of the excitation.
+    **kwargs
+        Passed to `control.TimeResponseData` (e.g. ``title``,
+        ``plot_inputs``); multi-trace data is not supported.
 
     Attributes
     ----------
+    signals : mapping of str to (nt,) ndarray
+        Read-only view output name -> time history (SI units); a negative
+        index counts from the end of a group (``"z[-1]"`` is the roof).
     labels : tuple of str
-        Signal names, in the system's output order.
+        Output names, in the system's output order.
     peak : mapping of str to float
-        max_t |x(t)| of every signal (SI units).
+        max_t |x(t)| of every output (SI units).
     rms : mapping of str to float
         sqrt(mean_t x(t)^2) over the samples, about zero (not the standard
-        deviation), of every signal (SI units).
+        deviation), of every output (SI units).
+
+    Raises
+    ------
+    TypeError
+        If `outputs` is a mapping (use `from_signals`), a label is not a
+        str, or `sysname` / `motion_name` is not a str.
+    ValueError
+        If `time` is not a non-empty 1-D array, the data do not match it, or
+        output names repeat.
+
+    See Also
+    --------
+    simulate, control.TimeResponseData, control.time_response_plot
 
     Examples
     --------
     >>> import numpy as np
-    >>> r = SimulationResult(np.arange(3) * 0.1, {"z[0]": [0.0, 0.02, -0.04]})
-    >>> r.peak["z[0]"], r["z[0]"].shape
-    (0.04, (3,))
+    >>> r = SimulationResult(np.arange(3) * 0.1, [[0.0, 0.02, -0.04]],
+    ...                      output_labels=["z[0]"])
+    >>> r.peak["z[0]"], r.signals["z[0]"].shape, r.outputs.shape
+    (0.04, (3,), (3,))
+    >>> r2 = SimulationResult.from_signals(r.time, {"z[0]": [0, 1, 0], "u[0]": [1, 0, 1]})
+    >>> r2.outputs["u[0]"].tolist(), r2.labels
+    ([1.0, 0.0, 1.0], ('z[0]', 'u[0]'))
     """
 
-    time: np.ndarray
-    outputs: Mapping[str, np.ndarray]
-    name: str = ""
-    motion_name: str = ""
-
-    def __post_init__(self):
-        time = readonly(self.time, float)
-        if time.ndim != 1 or time.size < 1:
+    def __init__(self, time, outputs, states=None, inputs=None, *,
+                 output_labels: Sequence[str] | None = None,
+                 state_labels: Sequence[str] | None = None,
+                 input_labels: Sequence[str] | None = None,
+                 sysname: str | None = None, motion_name: str = "", **kwargs):
+        if isinstance(outputs, Mapping):
+            raise TypeError("outputs must be an (n_outputs, n_samples) array; "
+                            "build a result from a mapping of signal names with "
+                            "SimulationResult.from_signals(time, signals)")
+        for attr, value in (("sysname", sysname), ("motion_name", motion_name)):
+            if value is not None and not isinstance(value, str):
+                raise TypeError(f"{attr} must be a str, got {type(value).__name__}")
+        t = np.asarray(time, dtype=float)
+        if t.ndim != 1 or t.size < 1:
             raise ValueError(f"time must be a non-empty 1-D array (s), got "
-                             f"shape {time.shape}")
-        if not isinstance(self.outputs, Mapping):
-            raise TypeError(f"outputs must be a mapping of signal names to "
-                            f"arrays, got {type(self.outputs).__name__}")
-        outputs = {}
-        for label, values in self.outputs.items():
+                             f"shape {t.shape}")
+        y = np.asarray(outputs, dtype=float)
+        if y.ndim not in (1, 2) or y.shape[-1] != t.size:
+            raise ValueError(f"outputs must have shape (n_outputs, {t.size}) like "
+                             f"time, got {y.shape}")
+        for what, labels in (("output", output_labels), ("state", state_labels),
+                             ("input", input_labels)):
+            if labels is not None and (isinstance(labels, str) or not all(
+                    isinstance(s, str) for s in labels)):
+                raise TypeError(f"{what}_labels must be a sequence of signal "
+                                f"names (str), got {labels!r}")
+        if kwargs.get("multi_trace"):
+            raise ValueError("SimulationResult holds a single trace")
+        self.motion_name = motion_name
+        super().__init__(t, y, states, inputs,
+                         issiso=None if inputs is not None else False,
+                         output_labels=output_labels, state_labels=state_labels,
+                         input_labels=input_labels, sysname=sysname or "",
+                         **kwargs)
+        if len(set(self.output_labels)) != len(self.output_labels):
+            raise ValueError("output names must be distinct")
+        if self.title is None:
+            self.title = self._title()
+        # Read-only copies: a result cannot be changed after the statistics
+        # (cached below) were taken from it.
+        self.t = readonly(self.t, float)
+        self.y = readonly(self.y, float)
+        if self.x is not None:
+            self.x = readonly(self.x, float)
+        if self.u is not None:
+            self.u = readonly(self.u, float)
+        self._index = MappingProxyType({k: i for i, k in
+                                        enumerate(self.output_labels)})
+
+    @classmethod
+    def from_signals(cls, time, signals: Mapping[str, Any], *, inputs=None,
+                     input_labels: Sequence[str] | None = None,
+                     sysname: str | None = None, motion_name: str = "",
+                     **kwargs) -> "SimulationResult":
+        """A result from a mapping signal name -> time history (the outputs).
+
+        Parameters
+        ----------
+        time : (nt,) array_like
+            Sample times (s).
+        signals : mapping of str to (nt,) array_like
+            Output name -> time history (SI units), in output order.
+        inputs, input_labels, sysname, motion_name, **kwargs
+            As for `SimulationResult`.
+
+        Returns
+        -------
+        SimulationResult
+
+        Raises
+        ------
+        TypeError
+            If `signals` is not a mapping of str keys.
+        ValueError
+            If a history does not have the shape of `time`.
+        """
+        if not isinstance(signals, Mapping):
+            raise TypeError(f"signals must be a mapping of signal names to "
+                            f"arrays, got {type(signals).__name__}")
+        t = np.asarray(time, dtype=float)
+        rows = []
+        for label, values in signals.items():
             if not isinstance(label, str):
-                raise TypeError(f"outputs keys must be signal names (str), got "
+                raise TypeError(f"signals keys must be signal names (str), got "
                                 f"{label!r}")
-            arr = readonly(values, float)
-            if arr.shape != time.shape:
-                raise ValueError(f"outputs[{label!r}] must have shape "
-                                 f"{time.shape} like time, got {arr.shape}")
-            outputs[label] = arr
-        for attr in ("name", "motion_name"):
-            if not isinstance(getattr(self, attr), str):
-                raise TypeError(f"{attr} must be a str")
-        object.__setattr__(self, "time", time)
-        object.__setattr__(self, "outputs", MappingProxyType(outputs))
+            arr = np.asarray(values, dtype=float)
+            if arr.shape != t.shape:
+                raise ValueError(f"signals[{label!r}] must have shape {t.shape} "
+                                 f"like time, got {arr.shape}")
+            rows.append(arr)
+        y = np.vstack(rows) if rows else np.zeros((0, t.size))
+        return cls(t, y, inputs=inputs, output_labels=list(signals),
+                   input_labels=input_labels, sysname=sysname,
+                   motion_name=motion_name, **kwargs)
 
     # -- access ------------------------------------------------------------
 
     @property
+    def name(self) -> str:
+        """Name of the simulated system (python-control's `sysname`)."""
+        return self.sysname or ""
+
+    @property
+    def signals(self) -> Mapping[str, np.ndarray]:
+        """Read-only mapping output name -> (nt,) time history (SI units)."""
+        return _Signals(self)
+
+    @property
     def labels(self) -> tuple[str, ...]:
-        """Signal names in output order."""
-        return tuple(self.outputs)
+        """Output names in output order."""
+        return tuple(self.output_labels)
 
     @property
     def n_samples(self) -> int:
         """Number of time samples nt."""
-        return int(self.time.size)
+        return int(self.t.size)
 
     def _resolve(self, label: str) -> str:
-        if label in self.outputs:
+        if label in self._index:
             return label
         group, index = split_signal(label)
         if index is not None and index < 0:
@@ -151,23 +294,22 @@ class SimulationResult:
         raise KeyError(f"no signal {label!r} in this result; signals are "
                        f"{_abbreviate(self.labels)}")
 
-    def __getitem__(self, label: str) -> np.ndarray:
-        """The time history of signal `label`, e.g. ``result["z[5]"]`` (SI units).
+    def __getitem__(self, index):
+        """python-control's legacy indexing: 0 time, 1 outputs, 2 states.
 
-        A negative index counts from the end of the group: ``"z[-1]"`` is the
-        roof displacement.
+        Signal names are not keys of the result itself: use
+        ``result.outputs["z[5]"]`` or ``result.signals["z[5]"]``.
         """
-        if not isinstance(label, str):
-            raise TypeError(f"signal name must be a str such as 'z[5]', got "
-                            f"{type(label).__name__}")
-        return self.outputs[self._resolve(label)]
-
-    def __contains__(self, label: object) -> bool:
-        return isinstance(label, str) and label in self.outputs
+        if isinstance(index, str):
+            raise TypeError(f"a SimulationResult is indexed as a "
+                            f"control.TimeResponseData (0: time, 1: outputs); "
+                            f"use result.outputs[{index!r}] or "
+                            f"result.signals[{index!r}]")
+        return super().__getitem__(index)
 
     def _group_labels(self, group: str) -> list[str]:
         found = {}
-        for label in self.outputs:
+        for label in self.output_labels:
             g, index = split_signal(label)
             if g == group and index is not None:
                 found[index] = label
@@ -177,7 +319,7 @@ class SimulationResult:
     def groups(self) -> tuple[str, ...]:
         """The signal groups present (``"z"``, ``"v"``, ``"a"``, ...), in order."""
         seen = []
-        for label in self.outputs:
+        for label in self.output_labels:
             g, index = split_signal(label)
             if index is not None and g not in seen:
                 seen.append(g)
@@ -195,30 +337,28 @@ class SimulationResult:
         if not labels:
             raise KeyError(f"no signal group {group!r} in this result; groups "
                            f"are {list(self.groups)}")
-        out = np.vstack([self.outputs[label] for label in labels])
-        out.flags.writeable = False
-        return out
+        return readonly(self.y[[self._index[k] for k in labels]], float)
 
     @property
     def control_forces(self) -> np.ndarray:
         """Actuator forces u[j] as an (m, nt) array (N); (0, nt) if none."""
         if "u" not in self.groups:
-            return np.zeros((0, self.n_samples))
+            return readonly(np.zeros((0, self.n_samples)), float)
         return self.group("u")
 
     # -- statistics ----------------------------------------------------------
 
     @cached_property
     def peak(self) -> Mapping[str, float]:
-        """max_t |x(t)| of every signal (SI units)."""
+        """max_t |x(t)| of every output (SI units)."""
         return MappingProxyType({k: float(np.max(np.abs(x)))
-                                 for k, x in self.outputs.items()})
+                                 for k, x in zip(self.output_labels, self.y)})
 
     @cached_property
     def rms(self) -> Mapping[str, float]:
-        """Root mean square sqrt(mean x^2) over the samples of every signal (SI)."""
+        """Root mean square sqrt(mean x^2) over the samples of every output (SI)."""
         return MappingProxyType({k: float(np.sqrt(np.mean(x * x)))
-                                 for k, x in self.outputs.items()})
+                                 for k, x in zip(self.output_labels, self.y)})
 
     def peak_of(self, group: str) -> np.ndarray:
         """Peaks max |x| of ``group[0]``, ``group[1]``, ... (e.g. per floor; SI)."""
@@ -254,9 +394,9 @@ class SimulationResult:
         return " under ".join(parts) if parts else "simulation"
 
     def __repr__(self) -> str:
-        dt = self.time[1] - self.time[0] if self.n_samples > 1 else 0.0
+        dt = self.t[1] - self.t[0] if self.n_samples > 1 else 0.0
         head = (f"SimulationResult({self._title()}: {self.n_samples} samples, "
-                f"dt={dt:g} s, {len(self.outputs)} signals; roof and "
+                f"dt={dt:g} s, {self.noutputs} signals; roof and "
                 f"control-force peaks / RMS)")
         return head + "\n" + self.summary()
 
@@ -303,7 +443,9 @@ def simulate(system: Any, motion: GroundMotion, *,
     Returns
     -------
     SimulationResult
-        Time (s) and every output, with their peaks and RMS values.
+        A `control.TimeResponseData`: time (s), every output
+        (``outputs["z[5]"]``), the input ``ag`` (``inputs["ag"]``) and,
+        for a StateSpace, its states; with their peaks and RMS values.
 
     Raises
     ------
@@ -323,8 +465,8 @@ def simulate(system: Any, motion: GroundMotion, *,
     >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
     >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
     >>> r = modalctl.simulate(cl, gm)
-    >>> r.group("z").shape
-    (6, 501)
+    >>> r.group("z").shape, r.outputs["z[5]"].shape, r.inputs["ag"].shape
+    ((6, 501), (501,), (501,))
     """
     if not isinstance(motion, GroundMotion):
         raise TypeError(f"motion must be a GroundMotion, got "
@@ -344,6 +486,8 @@ def simulate(system: Any, motion: GroundMotion, *,
                                       squeeze=False)
         Y = np.asarray(response.outputs).reshape(system.noutputs, t.size)
         labels = list(system.output_labels)
+        states = dict(states=np.asarray(response.states).reshape(-1, t.size),
+                      state_labels=list(system.state_labels))
         sys_name = system.name or ""
     elif hasattr(system, "forced_response"):
         Y, labels = system.forced_response(t, np.array(ag))
@@ -353,15 +497,17 @@ def simulate(system: Any, motion: GroundMotion, *,
                              f"shape (n_outputs, n_samples) = ({len(labels)}, "
                              f"{t.size}), got {Y.shape}")
         sys_name = str(getattr(system, "name", "") or "")
+        states = {}
     else:
         raise TypeError(f"system must be a control.StateSpace (e.g. from "
                         f"closed_loop) or have a forced_response(t, ag) method, "
                         f"got {type(system).__name__}")
     if len(set(labels)) != len(labels):
         raise ValueError("the system's output names must be unique")
-    return SimulationResult(t, dict(zip(labels, Y)),
-                            name=sys_name if name is None else name,
-                            motion_name=motion.name)
+    return SimulationResult(t, Y, inputs=ag[None, :], output_labels=labels,
+                            input_labels=["ag"],
+                            sysname=sys_name if name is None else name,
+                            motion_name=motion.name, **states)
 
 
 # ---------------------------------------------------------------------------
@@ -731,9 +877,9 @@ def higher_mode_response(structure: Structure, controller: ModalController | Non
     outputs = {}
     for g in ("z", "v", "a", "drift"):
         outputs.update(zip(signal_names(g, n), parts[g]))
-    return SimulationResult(full.time, outputs,
-                            name=f"modes {_mode_text(idx)} of {cl.name}",
-                            motion_name=motion.name)
+    return SimulationResult.from_signals(
+        full.time, outputs, inputs=full.u, input_labels=full.input_labels,
+        sysname=f"modes {_mode_text(idx)} of {cl.name}", motion_name=motion.name)
 
 
 def _mode_text(idx: list[int]) -> str:
