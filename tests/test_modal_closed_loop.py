@@ -415,7 +415,7 @@ class TestInterface:
         a = mc.simulate(ss, gm)
         b = mc.simulate(modal, gm)
         for name in ("z[47]", "drift[0]", "u[2]"):
-            assert rel_err(b[name], a[name]) < RTOL
+            assert rel_err(b.outputs[name], a.outputs[name]) < RTOL
 
 
 @pytest.fixture(scope="module")

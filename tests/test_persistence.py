@@ -276,7 +276,7 @@ def test_same_inputs_same_simulation():
             for _ in range(2)]
     assert runs[0].labels == runs[1].labels
     for label in runs[0].labels:
-        assert np.array_equal(runs[0][label], runs[1][label]), label
+        assert np.array_equal(runs[0].signals[label], runs[1].signals[label]), label
     assert np.array_equal(runs[0].time, runs[1].time)
 
 

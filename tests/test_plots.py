@@ -1,5 +1,6 @@
 """Tests of modalctl.plots (Agg backend, see conftest.py)."""
 
+import control as ct
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
@@ -29,23 +30,27 @@ def setup():
 
 def test_time_histories_of_a_comparison(setup):
     *_, cmp = setup
-    fig = plot_time_histories(cmp, "z[5]")
-    assert isinstance(fig, Figure) and len(fig.axes) == 1
-    ax = fig.axes[0]
+    cp = plot_time_histories(cmp, "z[5]")
+    assert isinstance(cp, ct.ControlPlot) and isinstance(cp.figure, Figure)
+    assert cp.axes.shape == cp.lines.shape == (1, 1) and len(cp.figure.axes) == 1
+    ax = cp.axes[0, 0]
+    assert cp.lines[0, 0] == ax.get_lines() and cp.legend[0, 0] is ax.get_legend()
     assert len(ax.get_lines()) == 3                  # uncontrolled, IMSC, MIMSC
     assert ax.get_xlabel() == "time (s)"
     assert ax.get_ylabel() == "displacement z[5] (cm)"
     assert [t.get_text() for t in ax.get_legend().get_texts()] == [
         "uncontrolled", "IMSC", "MIMSC"]
     np.testing.assert_allclose(ax.get_lines()[2].get_ydata(),
-                               100 * cmp.controlled[1]["z[5]"])
+                               100 * cmp.controlled[1].outputs["z[5]"])
 
 
 def test_time_histories_stacked_and_si(setup):
     *_, cmp = setup
-    fig = plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]", "u[5]"], units="SI",
-                              t_max=2.0, title="roof")
-    assert len(fig.axes) == 4
+    cp = plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]", "u[5]"], units="SI",
+                             t_max=2.0, title="roof")
+    fig = cp.figure
+    assert len(fig.axes) == 4 and cp.axes.shape == (4, 1)
+    assert list(cp.axes[:, 0]) == fig.axes
     assert [a.get_ylabel() for a in fig.axes] == [
         "absolute acceleration a[5] (m/s^2)", "velocity v[5] (m/s)",
         "displacement z[5] (m)", "control force u[5] (N)"]
@@ -56,13 +61,13 @@ def test_time_histories_stacked_and_si(setup):
 
 def test_time_histories_of_results(setup):
     *_, cmp = setup
-    fig = plot_time_histories([cmp.uncontrolled, cmp.controlled[1]], "v[-1]",
-                              labels=["without", "with"])
-    ax = fig.axes[0]
+    cp = plot_time_histories([cmp.uncontrolled, cmp.controlled[1]], "v[-1]",
+                             labels=["without", "with"])
+    ax = cp.axes[0, 0]
     assert len(ax.get_lines()) == 2 and ax.get_ylabel() == "velocity v[-1] (cm/s)"
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["without", "with"]
-    fig = plot_time_histories({"MIMSC": cmp.controlled[1]}, "u[0]")
-    assert fig.axes[0].get_ylabel() == "control force u[0] (kN)"
+    cp = plot_time_histories({"MIMSC": cmp.controlled[1]}, "u[0]")
+    assert cp.axes[0, 0].get_ylabel() == "control force u[0] (kN)"
 
 
 def test_time_histories_checks(setup):
@@ -79,7 +84,9 @@ def test_time_histories_checks(setup):
 
 def test_higher_mode_contributions(setup):
     b, designs, gm, _ = setup
-    fig = plot_higher_mode_contributions(b, designs, gm)
+    cp = plot_higher_mode_contributions(b, designs, gm)
+    assert isinstance(cp, ct.ControlPlot) and cp.axes.shape == (3, 1)
+    fig = cp.figure
     assert len(fig.axes) == 3
     for ax, unit in zip(fig.axes, ("cm/s^2", "cm/s", "cm")):
         assert len(ax.get_lines()) == 3              # uncontrolled, IMSC, MIMSC
@@ -94,25 +101,28 @@ def test_higher_mode_contributions(setup):
 
 def test_higher_mode_contributions_without_uncontrolled(setup):
     b, designs, gm, _ = setup
-    fig = plot_higher_mode_contributions(b, designs, gm, signals="z[5]",
-                                         include_uncontrolled=False, t_max=None)
-    lines = fig.axes[0].get_lines()
+    cp = plot_higher_mode_contributions(b, designs, gm, signals="z[5]",
+                                        include_uncontrolled=False, t_max=None)
+    lines = cp.lines[0, 0]
     assert len(lines) == 2 and lines[0].get_color() != lines[1].get_color()
+    # the legend returned is the one redrawn with the new colours
+    assert cp.legend[0, 0] is cp.axes[0, 0].get_legend()
     assert max(lines[0].get_xdata()) == pytest.approx(gm.duration)
 
 
 def test_ground_motion():
     gm = near_fault_substitute()
-    fig = plot_ground_motion(gm, units="g")
-    ax = fig.axes[0]
+    cp = plot_ground_motion(gm, units="g")
+    assert isinstance(cp, ct.ControlPlot) and cp.axes.shape == (1, 1)
+    ax = cp.axes[0, 0]
     assert len(ax.get_lines()) == 1
     assert ax.get_xlabel() == "time (s)" and ax.get_ylabel() == "ground acceleration (g)"
     assert np.max(np.abs(ax.get_lines()[0].get_ydata())) == pytest.approx(0.58)
     assert "0.58 g" in ax.get_title()
     assert "substitute" in ax.get_legend().get_texts()[0].get_text()
-    fig = plot_ground_motion(gm)
-    assert fig.axes[0].get_ylabel() == "ground acceleration (m/s^2)"
-    assert np.max(np.abs(fig.axes[0].get_lines()[0].get_ydata())) == pytest.approx(0.58 * G)
+    cp = plot_ground_motion(gm)
+    assert cp.axes[0, 0].get_ylabel() == "ground acceleration (m/s^2)"
+    assert np.max(np.abs(cp.lines[0, 0][0].get_ydata())) == pytest.approx(0.58 * G)
     with pytest.raises(ValueError, match="units"):
         plot_ground_motion(gm, units="ft/s2")
     with pytest.raises(TypeError, match="GroundMotion"):
@@ -123,7 +133,8 @@ def test_plot_into_given_axes(setup):
     *_, cmp = setup
     fig, axes = plt.subplots(1, 2)
     out = plot_time_histories(cmp, ["z[5]", "v[5]"], ax=axes)
-    assert out is fig and len(axes[1].get_lines()) == 3
+    assert out.figure is fig and len(axes[1].get_lines()) == 3
+    assert list(out.axes[:, 0]) == list(axes)
     with pytest.raises(ValueError, match="one Axes per signal"):
         plot_time_histories(cmp, ["z[5]", "v[5]"], ax=axes[0])
 
@@ -136,7 +147,8 @@ def test_import_modalctl_does_not_import_pyplot_itself():
     import sys
     code = ("import sys, control\n"
             "sys.modules.pop('matplotlib.pyplot', None)\n"
-            "import modalctl, modalctl.plots, modalctl.frequency, modalctl.report\n"
+            "import modalctl, modalctl.analysis.plots, modalctl.analysis.frequency\n"
+            "import modalctl.paper.report\n"
             "import modalctl.cli\n"
             "print('matplotlib.pyplot' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True,
@@ -149,12 +161,20 @@ def test_plots_draw_on_a_figure_without_pyplot(setup):
     plt.close("all")
     fig = Figure()
     axes = fig.subplots(3, 1, sharex=True)
-    assert plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"], ax=axes) is fig
+    cp = plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"], ax=axes)
+    assert isinstance(cp, ct.ControlPlot) and cp.figure is fig
+    assert list(cp.axes[:, 0]) == list(axes)
+    assert all(len(a.get_lines()) == 3 for a in axes)
     fig2 = Figure()
-    assert plot_ground_motion(gm, ax=fig2.add_subplot()) is fig2
+    ax2 = fig2.add_subplot()
+    cp = plot_ground_motion(gm, ax=ax2)
+    assert isinstance(cp, ct.ControlPlot) and cp.figure is fig2
+    assert cp.axes[0, 0] is ax2 and len(ax2.get_lines()) == 1
     fig3 = Figure()
-    out = plot_higher_mode_contributions(b, designs, gm, ax=fig3.subplots(3, 1))
-    assert out is fig3
+    axes3 = fig3.subplots(3, 1)
+    out = plot_higher_mode_contributions(b, designs, gm, ax=axes3)
+    assert isinstance(out, ct.ControlPlot) and out.figure is fig3
+    assert list(out.axes[:, 0]) == list(axes3)
     # zero-based mode indices, as the API takes them
-    assert out.axes[0].get_title() == "contribution of modes 1, 2, 3, 4, 5"
+    assert axes3[0].get_title() == "contribution of modes 1, 2, 3, 4, 5"
     assert plt.get_fignums() == [], "no pyplot figure was made"
