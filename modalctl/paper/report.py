@@ -931,10 +931,10 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
     systems = {"uncontrolled": closed_loop(b)}
     systems.update({k: closed_loop(b, c) for k, c in designs.items()})
     channels = [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]"]
-    fig, axes = _canvas(3, 1, height=2.2, squeeze=False)
-    bode_comparison(systems, channels, ax=axes,
-                    title=f"{where}: ground acceleration to response")
-    figure(fig, f"{prefix}_bode",
+    _, axes = _canvas(3, 1, height=2.2, squeeze=False)
+    cplt = bode_comparison(systems, channels, ax=axes,
+                           title=f"{where}: ground acceleration to response")
+    figure(cplt, f"{prefix}_bode",
            # no [ ] in a caption: it is also the image's Markdown alt text
            f"{where}: Bode magnitude from the ground acceleration a_g (m/s^2) to "
            f"the {roof_label} displacement (|G| in m per m/s^2 = s^2), the "
@@ -948,11 +948,11 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
                                for s in systems.values()])
     lo, hi = min(re_parts.min(), 0.0), max(re_parts.max(), 0.0)
     pad = 0.1 * (hi - lo)
-    fig, ax = _canvas(1, 1, height=4.2)
-    pole_zero_comparison(systems, f"z[{n - 1}]", ax=ax,
-                         title=f"{where}: poles and zeros, a_g to z[{n - 1}]",
-                         xlim=(lo - pad, hi + pad), scaling="auto")
-    figure(fig, f"{prefix}_pole_zero",
+    _, ax = _canvas(1, 1, height=4.2)
+    cplt = pole_zero_comparison(systems, f"z[{n - 1}]", ax=ax,
+                                title=f"{where}: poles and zeros, a_g to z[{n - 1}]",
+                                xlim=(lo - pad, hi + pad), scaling="auto")
+    figure(cplt, f"{prefix}_pole_zero",
            f"{where}: closed-loop poles (x) and zeros (o) of a_g to the "
            f"{roof_label} displacement (rad/s); {', '.join(systems)}")
     tables = {}
@@ -1256,22 +1256,21 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
         labels = ("MIMSC (Ex. 2)", "IMSC (Ex. 1)")
         cmp = compare(b, [c_mimsc, c_imsc], motion, labels=labels)
         figure = _Figures(doc)
-        fig, ax = _canvas(1, 1, height=2.8)
-        plot_ground_motion(motion, ax=ax)
-        figure(fig, "six_story_ground_motion",
+        _, ax = _canvas(1, 1, height=2.8)
+        figure(plot_ground_motion(motion, ax=ax), "six_story_ground_motion",
                f"six-story building (the paper's Fig. 2): band-limited white noise, "
                f"S0 = {S0_PAPER} m^2/s^3, 0-{F_MAX_PAPER:g} Hz (seed {st.seeds[0]})")
-        fig, axes = _canvas(3, 1)
-        plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"], ax=axes)
-        figure(fig, "six_story_time_histories",
+        _, axes = _canvas(3, 1)
+        figure(plot_time_histories(cmp, ["a[5]", "v[5]", "z[5]"], ax=axes),
+               "six_story_time_histories",
                "six-story building (the paper's Figs. 3-5): roof absolute "
                "acceleration, velocity and displacement, uncontrolled and "
                f"controlled (seed {st.seeds[0]})")
-        fig, axes = _canvas(3, 1)
+        _, axes = _canvas(3, 1)
         uncontrolled = [k for k in range(b.n) if k not in c_imsc.modes]
-        plot_higher_mode_contributions(b, [c_imsc, c_mimsc], motion,
-                                       labels=labels[::-1], ax=axes)
-        figure(fig, "six_story_higher_modes",
+        cplt = plot_higher_mode_contributions(b, [c_imsc, c_mimsc], motion,
+                                              labels=labels[::-1], ax=axes)
+        figure(cplt, "six_story_higher_modes",
                "six-story building (the paper's Figs. 6-8): contribution of the "
                f"uncontrolled modes {uncontrolled[0]}-{uncontrolled[-1]} (the "
                f"paper's modes {uncontrolled[0] + 1}-{uncontrolled[-1] + 1}) to the "
@@ -1301,15 +1300,14 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
              + ("substitute record" if substitute else "given record"))
         t2 = _section_table2(doc, record, substitute, models)
         rec = t2["periods"].record
-        fig, ax = _canvas(1, 1, height=2.8)
-        plot_ground_motion(rec, units="g", ax=ax)
-        figure(fig, "ucla_ground_motion",
+        _, ax = _canvas(1, 1, height=2.8)
+        figure(plot_ground_motion(rec, units="g", ax=ax), "ucla_ground_motion",
                "UCLA building (the paper's Fig. 11): excitation" + (
                    " (SUBSTITUTE, not the Rinaldi record)" if substitute else ""))
         for k, xi in enumerate((0.01, 0.02)):
-            fig, ax = _canvas(1, 1)
-            plot_time_histories(t2["periods"].comparisons[k], "z[4]", ax=ax)
-            figure(fig, f"ucla_roof_xi{round(100 * xi)}",
+            _, ax = _canvas(1, 1)
+            figure(plot_time_histories(t2["periods"].comparisons[k], "z[4]", ax=ax),
+                   f"ucla_roof_xi{round(100 * xi)}",
                    f"UCLA building (the paper's Fig. {12 + k}): roof displacement, "
                    f"xi1 = {100 * xi:g} % (masses=periods)")
         forces = _section_ucla_forces(doc, models["periods", 0.01][0],
