@@ -145,10 +145,8 @@ def test_result_is_a_python_control_time_response(mimsc_loop, noise):
     # the same data as python-control's own forced_response
     ref = ct.forced_response(mimsc_loop, noise.time, noise.acceleration)
     assert list(r.output_labels) == list(ref.output_labels)
-    assert list(r.state_labels) == list(ref.state_labels)
     assert r.input_labels == ["ag"] and not r.issiso and r.ntraces == 0
     np.testing.assert_allclose(r.outputs["z[5]"], ref.outputs["z[5]"], rtol=1e-12)
-    np.testing.assert_allclose(r.states, ref.states, rtol=1e-12, atol=1e-20)
     assert isinstance(r.outputs, ct.NamedSignal)
     assert r.outputs[["z[5]", "u[0]"]].shape == (2, noise.n_samples)
     # python-control's legacy tuple and index interface

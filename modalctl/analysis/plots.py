@@ -329,7 +329,7 @@ def plot_ground_motion(motion: GroundMotion, *, units: str = "m/s2", ax=None,
 
     Examples
     --------
-    >>> from modalctl.ground_motion import near_fault_substitute
+    >>> from modalctl import near_fault_substitute
     >>> from matplotlib.figure import Figure
     >>> cp = plot_ground_motion(near_fault_substitute(), units="g",
     ...                         ax=Figure().add_subplot())

@@ -159,7 +159,7 @@ class SimulationResult(ct.TimeResponseData):
     >>> r = SimulationResult(np.arange(3) * 0.1, [[0.0, 0.02, -0.04]],
     ...                      output_labels=["z[0]"])
     >>> r.peak["z[0]"], r.signals["z[0]"].shape, r.outputs.shape
-    (0.04, (3,), (3,))
+    (0.04, (3,), (1, 3))
     >>> r2 = SimulationResult.from_signals(r.time, {"z[0]": [0, 1, 0], "u[0]": [1, 0, 1]})
     >>> r2.outputs["u[0]"].tolist(), r2.labels
     ([1.0, 0.0, 1.0], ('z[0]', 'u[0]'))
@@ -444,8 +444,8 @@ def simulate(system: Any, motion: GroundMotion, *,
     -------
     SimulationResult
         A `control.TimeResponseData`: time (s), every output
-        (``outputs["z[5]"]``), the input ``ag`` (``inputs["ag"]``) and,
-        for a StateSpace, its states; with their peaks and RMS values.
+        (``outputs["z[5]"]``) and the input ``ag`` (``inputs["ag"]``), with
+        their peaks and RMS values.
 
     Raises
     ------
@@ -460,7 +460,7 @@ def simulate(system: Any, motion: GroundMotion, *,
     Examples
     --------
     >>> import modalctl
-    >>> from modalctl.ground_motion import band_limited_white_noise
+    >>> from modalctl import band_limited_white_noise
     >>> b = modalctl.examples.six_story()
     >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
     >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
@@ -486,8 +486,6 @@ def simulate(system: Any, motion: GroundMotion, *,
                                       squeeze=False)
         Y = np.asarray(response.outputs).reshape(system.noutputs, t.size)
         labels = list(system.output_labels)
-        states = dict(states=np.asarray(response.states).reshape(-1, t.size),
-                      state_labels=list(system.state_labels))
         sys_name = system.name or ""
     elif hasattr(system, "forced_response"):
         Y, labels = system.forced_response(t, np.array(ag))
@@ -497,7 +495,6 @@ def simulate(system: Any, motion: GroundMotion, *,
                              f"shape (n_outputs, n_samples) = ({len(labels)}, "
                              f"{t.size}), got {Y.shape}")
         sys_name = str(getattr(system, "name", "") or "")
-        states = {}
     else:
         raise TypeError(f"system must be a control.StateSpace (e.g. from "
                         f"closed_loop) or have a forced_response(t, ag) method, "
@@ -507,7 +504,7 @@ def simulate(system: Any, motion: GroundMotion, *,
     return SimulationResult(t, Y, inputs=ag[None, :], output_labels=labels,
                             input_labels=["ag"],
                             sysname=sys_name if name is None else name,
-                            motion_name=motion.name, **states)
+                            motion_name=motion.name)
 
 
 # ---------------------------------------------------------------------------
@@ -841,7 +838,7 @@ def higher_mode_response(structure: Structure, controller: ModalController | Non
     Examples
     --------
     >>> import modalctl
-    >>> from modalctl.ground_motion import band_limited_white_noise
+    >>> from modalctl import band_limited_white_noise
     >>> b = modalctl.examples.six_story()
     >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
     >>> h = modalctl.higher_mode_response(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), gm)
