@@ -4,6 +4,8 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import scipy.signal
 
 import modalctl
@@ -160,6 +162,50 @@ def test_result_is_a_python_control_time_response(mimsc_loop, noise):
     assert isinstance(r2, SimulationResult)
     assert r2.outputs.shape == (noise.n_samples, r.noutputs)
     assert r2.peak == r.peak and r2.signals["z[5]"] is not None
+    r3 = r(output_labels=[f"y{k}" for k in range(r.noutputs)])
+    assert r3.peak["y5"] == r.peak["z[5]"] and "z[5]" not in r3.signals
+    assert "z[5]" in r.signals                     # the original is unchanged
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 4), nt=st.integers(1, 40))
+def test_result_statistics_and_views_agree(seed, n, nt):
+    # whatever the data: 0 <= rms <= peak, the NamedSignal, the mapping view
+    # and the groups hold the same numbers, and from_signals is the constructor
+    rng = np.random.default_rng(seed)
+    t, y = np.arange(nt) * 0.01, rng.standard_normal((n, nt)) * 10.0 ** rng.integers(-6, 6)
+    labels = [f"z[{i}]" for i in range(n)]
+    r = SimulationResult(t, y, inputs=rng.standard_normal(nt), output_labels=labels,
+                         input_labels=["ag"])
+    r2 = SimulationResult.from_signals(t, dict(zip(labels, y)), inputs=r.u,
+                                       input_labels=["ag"])
+    for i, label in enumerate(labels):
+        assert 0.0 <= r.rms[label] <= r.peak[label]
+        assert r.peak[label] == np.max(np.abs(y[i])) == r2.peak[label]
+        np.testing.assert_array_equal(r.signals[label], y[i])
+        np.testing.assert_array_equal(np.atleast_2d(r.outputs)[i], y[i])
+    np.testing.assert_array_equal(r.group("z"), y)
+    np.testing.assert_array_equal(r.signals["z[-1]"], y[-1])
+    np.testing.assert_allclose(r.rms_of("z"), [r.rms[k] for k in labels], rtol=1e-15)
+
+
+def test_result_does_not_share_the_callers_arrays():
+    t, y = np.arange(4.0), np.ones((1, 4))
+    r = SimulationResult(t, y, output_labels=["z[0]"])
+    t[0], y[0, 0] = 9.0, 9.0
+    assert r.time[0] == 0.0 and r.signals["z[0]"][0] == 1.0
+
+
+def test_result_pickles(mimsc_loop, noise):
+    import pickle
+    r = simulate(mimsc_loop, noise)
+    r.peak                                         # the caches are rebuilt
+    r2 = pickle.loads(pickle.dumps(r))
+    assert isinstance(r2, SimulationResult) and r2.labels == r.labels
+    assert dict(r2.peak) == dict(r.peak) and r2.motion_name == r.motion_name
+    np.testing.assert_array_equal(r2.signals["z[-1]"], r.signals["z[5]"])
+    with pytest.raises(ValueError):
+        r2.outputs["z[0]"][0] = 1.0
 
 
 def test_result_plots_with_python_control(mimsc_loop, noise):

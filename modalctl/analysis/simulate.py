@@ -199,20 +199,56 @@ class SimulationResult(ct.TimeResponseData):
                          output_labels=output_labels, state_labels=state_labels,
                          input_labels=input_labels, sysname=sysname or "",
                          **kwargs)
-        if len(set(self.output_labels)) != len(self.output_labels):
-            raise ValueError("output names must be distinct")
         if self.title is None:
             self.title = self._title()
-        # Read-only copies: a result cannot be changed after the statistics
-        # (cached below) were taken from it.
-        self.t = readonly(self.t, float)
-        self.y = readonly(self.y, float)
-        if self.x is not None:
-            self.x = readonly(self.x, float)
-        if self.u is not None:
-            self.u = readonly(self.u, float)
-        self._index = MappingProxyType({k: i for i, k in
-                                        enumerate(self.output_labels)})
+        self._freeze()
+
+    def _freeze(self) -> None:
+        """Make the data read-only and index the output names.
+
+        Read-only copies: a result cannot be changed after the statistics
+        (cached in `peak` and `rms`) were taken from it.
+        """
+        if len(set(self.output_labels)) != len(self.output_labels):
+            raise ValueError("output names must be distinct")
+        for attr in ("t", "y", "x", "u"):
+            arr = getattr(self, attr)
+            if arr is None:
+                continue
+            arr = np.asarray(arr, dtype=float)
+            if arr.flags.writeable:
+                # TimeResponseData keeps the caller's time array but copies
+                # the data (np.array): time is copied, the data only locked,
+                # so that a large simulation is not held twice
+                if attr == "t":
+                    arr = arr.copy()
+                arr.flags.writeable = False
+            setattr(self, attr, arr)
+        self._index = {k: i for i, k in enumerate(self.output_labels)}
+
+    def __getstate__(self) -> dict:
+        # the caches are mapping proxies (not picklable) and are rebuilt
+        state = dict(self.__dict__)
+        for key in ("peak", "rms", "_index"):
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._freeze()
+
+    def __call__(self, **kwargs) -> "SimulationResult":
+        """A copy with other processing keywords or labels (python-control's).
+
+        See `control.TimeResponseData.__call__` (``squeeze``,
+        ``transpose``, ``return_x``, ``output_labels``, ...); new output
+        labels re-index `signals`, `peak` and `rms`.
+        """
+        response = super().__call__(**kwargs)
+        for key in ("peak", "rms"):
+            response.__dict__.pop(key, None)
+        response._freeze()
+        return response
 
     @classmethod
     def from_signals(cls, time, signals: Mapping[str, Any], *, inputs=None,
