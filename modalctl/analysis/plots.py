@@ -185,6 +185,11 @@ def plot_time_histories(results_or_comparison: Comparison | SimulationResult
     ValueError
         If `labels`, `ax` or `units` do not fit.
 
+    See Also
+    --------
+    simulate, compare : the data drawn here.
+    control.TimeResponseData.plot : python-control's own plot of one result.
+
     Examples
     --------
     >>> import modalctl                                      # doctest: +SKIP
@@ -267,6 +272,12 @@ def plot_higher_mode_contributions(structure, controllers: ModalController
     TypeError, ValueError
         As `higher_mode_response` and `plot_time_histories`; ValueError if
         the controllers leave no mode uncontrolled.
+
+    See Also
+    --------
+    higher_mode_response : the data; this function draws
+        ``{label: higher_mode_response(structure, c, motion, modes=modes)}``
+        (and the uncontrolled structure's) with `plot_time_histories`.
 
     Examples
     --------
