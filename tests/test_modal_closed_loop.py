@@ -20,6 +20,7 @@ import modalctl as mc
 
 # The function modalctl.modal_closed_loop shadows its module's name.
 mcl_mod = importlib.import_module("modalctl.loop.modal_closed_loop")
+from modalctl.loop import kernels, modal_assembly as assembly
 from modalctl.model.eigensolvers import eigh_generalized
 
 RTOL = 1e-8
@@ -176,7 +177,7 @@ class TestAgainstStateSpace:
         # Every uncontrolled mode moved into the dense core gives the same loop.
         s, c = cases["IMSC 5 actuators"]
         ss = mc.closed_loop(s, c, method="direct")
-        monkeypatch.setattr(mcl_mod, "SEPARATION_RTOL", 10.0)
+        monkeypatch.setattr(assembly, "SEPARATION_RTOL", 10.0)
         modal = mc.closed_loop(s, c, method="modal")
         assert modal.coupling == "triangular" and len(modal.core) == N_DOF
         assert rel_err(modal.forced_response(T, AG, FEW)[0],
@@ -514,3 +515,168 @@ def test_default_modes_by_cost(monkeypatch):
     few = mc.mimsc(mc.modal_analysis(b, 5), 3, 1e5, 1e5, 0.1)
     every = mc.mimsc(mc.modal_analysis(b), 3, 1e5, 1e5, 0.1)
     assert dm(b, few) == 20 and dm(b, every) == 100
+
+
+# ---------------------------------------------------------------------------
+# non-classical damping: one assembly with spillover, the full model kept
+
+def _nonclassical(kind):
+    """8 DOFs, dampers at every floor, with an explicit non-proportional C.
+
+    ``"damper"``: a viscous damper at the first floor (rank one: every mode
+    coupled); ``"pair"``: Phi^T C Phi couples modes 4 and 5 only, so the loop
+    has a dense core and independent 2x2 blocks.
+    """
+    base = mc.shear_building(MASSES[:8], STIFF[:8], damping=mc.modal_damping(0.02))
+    C = np.array(base.C)
+    if kind == "damper":
+        C[0, 0] += 3e6
+    else:
+        mm = mc.modal_analysis(base, normalization="mass")
+        Cm = mm.Phi.T @ C @ mm.Phi
+        Cm[4, 5] = Cm[5, 4] = 0.3 * np.sqrt(Cm[4, 4] * Cm[5, 5])
+        Mphi = np.asarray(base.M) @ mm.Phi
+        C = Mphi @ Cm @ Mphi.T
+    with pytest.warns(mc.DampingCouplingWarning):
+        s = mc.Structure(base.M, base.K, C=0.5 * (C + C.T), D=base.D)
+        c = mc.imsc(s, 2, (57.2, 1.0), 2.0)
+    return s, c
+
+
+@pytest.mark.parametrize("kind", ["damper", "pair"])
+def test_nonclassical_damping_equals_the_dense_model(kind):
+    """The coupling is kept: the modal loop is the full model, to 1e-8."""
+    s, c = _nonclassical(kind)
+    ss = mc.closed_loop(s, c, method="direct")
+    with pytest.warns(mc.DampingCouplingWarning, match="join its dense core"):
+        modal = mc.modal_closed_loop(s, c)
+    want = np.sort_complex(ss.poles())
+    got = np.sort_complex(modal.poles())
+    assert np.max(np.abs(got - want)) / np.max(np.abs(want)) < RTOL
+    assert rel_err(freq(modal, W), freq(ss, W)) < RTOL
+    few = ["z[7]", "a[7]", "drift[0]", "u[0]"]
+    assert rel_err(modal.forced_response(T, AG, few)[0],
+                   ct.forced_response(ss[few, :], T, AG).outputs) < RTOL
+    assert modal.h2_norm(few) == pytest.approx(mc.h2_norm(ss, few), rel=RTOL)
+    assert rel_err(freq(modal.to_statespace(), W), freq(ss, W)) < RTOL
+    if kind == "pair":    # controlled modes 0, 1 and the coupled pair 4, 5
+        assert sorted(modal.core) == [0, 1, 4, 5] and modal.driven == (2, 3, 6, 7)
+    else:
+        assert len(modal.core) == 8
+
+
+def test_nonclassical_damping_below_the_warning_level_is_kept_silently():
+    """Coupling between round-off and 1e-3: kept, no DampingCouplingWarning."""
+    base = mc.shear_building(MASSES[:8], STIFF[:8], damping=mc.modal_damping(0.02))
+    C = np.array(base.C)
+    C[0, 0] += 1.0                      # |c_ij| / sqrt(c_ii c_jj) ~ 1e-6
+    s = mc.Structure(base.M, base.K, C=C, D=base.D)
+    c = mc.imsc(s, 2, (57.2, 1.0), 2.0)
+    assert assembly.DAMPING_RTOL < c.modal_model.damping_coupling < 1e-3
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", mc.DampingCouplingWarning)
+        modal = mc.modal_closed_loop(s, c)
+    assert len(modal.core) == 8
+    ss = mc.closed_loop(s, c, method="direct")
+    assert rel_err(freq(modal, W), freq(ss, W)) < RTOL
+
+
+@pytest.mark.parametrize("key", ["IMSC 5 actuators", "MIMSC D=I", "IMSC Rayleigh, modes 1,3,5"])
+def test_one_assembly_for_spillover_and_the_loop(key, cases):
+    """spillover's matrices are the loop's StateSpace export, bit for bit."""
+    from modalctl.analysis.spillover import modal_closed_loop_matrices
+    s, c = cases[key]
+    modal = mc.closed_loop(s, c, method="modal")
+    A, B = modal_closed_loop_matrices(modal.modal_model, c)
+    sys = modal.to_statespace()
+    np.testing.assert_array_equal(np.asarray(sys.A), A)
+    np.testing.assert_array_equal(np.asarray(sys.B), B)
+
+
+def test_one_assembly_nonclassical():
+    from modalctl.analysis.spillover import modal_closed_loop_matrices
+    s, c = _nonclassical("pair")
+    with pytest.warns(mc.DampingCouplingWarning):
+        modal = mc.modal_closed_loop(s, c)
+    A, B = modal_closed_loop_matrices(c.modal_model, c)
+    np.testing.assert_array_equal(np.asarray(modal.to_statespace().A), A)
+    ss = mc.closed_loop(s, c, method="direct")
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(A)),
+                               np.sort_complex(ss.poles()), rtol=RTOL)
+
+
+# ---------------------------------------------------------------------------
+# the kernel cache: per loop and exact step
+
+@pytest.fixture
+def counted(monkeypatch):
+    """Counts the calls of the two discretisation kernels."""
+    calls = {"foh": 0, "foh_companion": 0}
+
+    def spy(name, fun):
+        def wrapper(*args, **kwargs):
+            calls[name] += 1
+            return fun(*args, **kwargs)
+        return wrapper
+
+    monkeypatch.setattr(mcl_mod, "_foh", spy("foh", kernels.foh))
+    monkeypatch.setattr(mcl_mod, "_foh_companion",
+                        spy("foh_companion", kernels.foh_companion))
+    return calls
+
+
+def test_kernel_cache_hit_is_bit_identical(cases, counted):
+    s, c = cases["IMSC 5 actuators"]
+    loop = mc.modal_closed_loop(s, c)
+    assert loop.core and loop.driven            # both kernels are used
+    first, _ = loop.forced_response(T, AG, FEW)
+    second, _ = loop.forced_response(T, AG, FEW)
+    assert counted == {"foh": 1, "foh_companion": 1}
+    np.testing.assert_equal(first, second)
+    assert np.array_equal(first, second)
+    # A new loop recomputes the kernels and gets the same bits.
+    fresh, _ = mc.modal_closed_loop(s, c).forced_response(T, AG, FEW)
+    assert counted == {"foh": 2, "foh_companion": 2}
+    assert np.array_equal(fresh, first)
+    # Other outputs, same step: still no recomputation.
+    loop.forced_response(T, AG, "z")
+    assert counted["foh"] == 2
+
+
+def test_kernel_cache_compares_dt_exactly_and_is_bounded(cases, counted, monkeypatch):
+    s, c = cases["MIMSC D=I"]
+    loop = mc.modal_closed_loop(s, c)
+    dt = 0.01
+    loop.forced_response(np.arange(100) * dt, AG[:100], "z[0]")
+    loop.forced_response(np.arange(100) * np.nextafter(dt, 1.0), AG[:100], "z[0]")
+    assert counted["foh"] == 2 and len(loop._kernel_cache) == 2   # one bit: a new step
+    monkeypatch.setattr(mcl_mod, "KERNEL_CACHE_SIZE", 3)
+    for k in range(1, 6):
+        loop.forced_response(np.arange(50) * k * 1e-3, AG[:50], "z[0]")
+    assert len(loop._kernel_cache) == 3
+    calls = counted["foh"]
+    loop.forced_response(np.arange(50) * 5e-3, AG[:50], "z[0]")   # most recent: a hit
+    assert counted["foh"] == calls
+    loop.forced_response(np.arange(50) * 1e-3, AG[:50], "z[0]")   # evicted: recomputed
+    assert counted["foh"] == calls + 1
+    # The cached arrays are read-only: no caller can corrupt them.
+    Ad, _, _ = loop._steps(5e-3)["core"]
+    assert not Ad.flags.writeable
+
+
+def test_kernel_cache_is_thread_safe(cases, counted):
+    from concurrent.futures import ThreadPoolExecutor
+    s, c = cases["IMSC 5 actuators"]
+    loop = mc.modal_closed_loop(s, c)
+    grids = [T, np.arange(0, 8, 0.02)]
+    want = [mc.modal_closed_loop(s, c).forced_response(t, AG[:t.size], FEW)[0]
+            for t in grids]
+    base = dict(counted)
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda k: (k % 2, loop.forced_response(
+            grids[k % 2], AG[:grids[k % 2].size], FEW)[0]), range(8)))
+    for which, Y in got:
+        assert np.array_equal(Y, want[which])
+    # each step computed exactly once, whatever the interleaving
+    assert counted["foh"] - base["foh"] == 2
+    assert counted["foh_companion"] - base["foh_companion"] == 2

@@ -20,7 +20,8 @@ from scipy.integrate import quad, quad_vec
 
 from .._core import validation as val
 from ..design.controller import ModalController
-from ..model.modal_analysis import ModalModel, modal_analysis
+from ..loop.modal_assembly import evaluation_modes, modal_loop_matrices, modal_loop_terms
+from ..model.modal_analysis import ModalModel
 from ..model.structure import Structure
 
 __all__ = ["SpilloverReport", "spillover", "modal_closed_loop_matrices"]
@@ -168,10 +169,7 @@ def _evaluation_modal_model(structure: Structure, controller: ModalController,
         raise ValueError(f"n_modes must be in {low}..{structure.n} (the controlled "
                          f"modes, up to mode {top - 1}, and an uncontrolled "
                          f"one), got {n_modes}")
-    mm = controller.modal_model
-    if mm.structure is structure and mm.n_modes == n_modes:
-        return mm
-    return modal_analysis(structure, int(n_modes), mm.normalization)
+    return evaluation_modes(structure, controller, int(n_modes))
 
 
 def modal_closed_loop_matrices(mm: ModalModel, controller: ModalController, *,
@@ -187,42 +185,38 @@ def modal_closed_loop_matrices(mm: ModalModel, controller: ModalController, *,
     in the modes of `mm` that is T q with T = F Phi, which is the selection
     of the controlled modes on the design model and a full R x N coupling
     on any other structure (observation spillover, and a possibly flipped
-    mode-shape sign, both kept).
+    mode-shape sign, both kept). Non-classical damping (off-diagonal
+    Phi^T C Phi) is kept. The assembly is the modal loop's
+    (`modalctl.loop.modal_assembly`), so both describe the same model.
     """
-    s = mm.structure
-    N = mm.n_modes
-    L = (mm.Phi.T @ s.D) / mm.m_star[:, None]          # N x m, Eq. (3d)
-    T = filter_coupling(mm, controller)                # R x N
-    LG1 = (L @ controller.G1) @ T                      # N x N
-    LG2 = (L @ controller.G2) @ T
+    return _case_matrices(modal_loop_terms(mm.structure, controller, mm),
+                          controller, spill=spill, direct=direct)
+
+
+def _case_matrices(terms: dict, controller: ModalController, *, spill: bool,
+                   direct: bool):
+    """(A, B) of one spillover case from the loop's terms."""
+    N = terms["a"].size
     unc = np.setdiff1d(np.arange(N), list(controller.modes))
+    terms = dict(terms)
     if not spill:
-        LG1[unc], LG2[unc] = 0.0, 0.0
-    Cm = mm.C_modal / mm.m_star[:, None]
-    A = np.zeros((2 * N, 2 * N))
-    A[:N, N:] = np.eye(N)
-    A[N:, :N] = -np.diag(mm.omega ** 2) - LG1
-    A[N:, N:] = -Cm - LG2
-    B = np.zeros((2 * N, 1))
-    B[N:, 0] = -mm.participation
+        terms["W"] = terms["W"].copy()
+        terms["W"][unc] = 0.0
     if not direct:
-        B[N + unc, 0] = 0.0
-    return A, B
+        terms["gamma"] = terms["gamma"].copy()
+        terms["gamma"][unc] = 0.0
+    A, b = modal_loop_matrices(terms)
+    return A, b[:, None]
 
 
-def filter_coupling(mm: ModalModel, controller: ModalController) -> np.ndarray:
-    """T = F Phi (R x N): the controller's modal coordinates in those of `mm`."""
-    return np.asarray(controller.modal_filter @ mm.Phi)
-
-
-def _is_design_case(mm: ModalModel, controller: ModalController, T: np.ndarray) -> bool:
+def _is_design_case(terms: dict, controller: ModalController) -> bool:
     """True when T selects the controlled modes and the damping is classical.
 
-    Only then does the closed form of Eq. (27) describe the loop.
+    Only then does the closed form of Eq. (27) describe the loop (the
+    tolerances are the modal loop's, see `modalctl.loop.modal_assembly`).
     """
-    sel = np.zeros_like(T)
-    sel[np.arange(len(controller.modes)), list(controller.modes)] = 1.0
-    return bool(np.max(np.abs(T - sel)) <= 1e-9 and mm.damping_coupling <= 1e-12)
+    return bool(terms["coupling"] == "triangular" and terms["Cd"] is None
+                and list(terms["picked"]) == list(controller.modes))
 
 
 def spillover(structure: Structure, controller: ModalController, S0: float = 0.0159,
@@ -322,14 +316,15 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
              "without": dict(spill=False, direct=True),
              "control_only": dict(spill=True, direct=False)}
     N = mm.n_modes
-    design_case = _is_design_case(mm, controller, filter_coupling(mm, controller))
+    terms = modal_loop_terms(structure, controller, mm)
+    design_case = _is_design_case(terms, controller)
     for key, opts in cases.items():
         if not unc:  # every mode is controlled: nothing spills over
             q = dq = ddq = np.zeros(0)
             var_q[key], var_dq[key] = q.copy(), dq.copy()
             psd_q[key], psd_dq[key], var_ddq[key] = q.copy(), dq.copy(), ddq.copy()
             continue
-        A, B = modal_closed_loop_matrices(mm, controller, **opts)
+        A, B = _case_matrices(terms, controller, **opts)
         eig = np.linalg.eigvals(A)
         if np.max(eig.real) >= 0:
             raise ValueError(f"the {controller.kind} closed loop is not "

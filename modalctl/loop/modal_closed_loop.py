@@ -42,7 +42,9 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field, replace
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Sequence
 
@@ -52,10 +54,17 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from .._core.validation import readonly as _readonly
 from .closed_loop import check_loop_arguments
 from ..design.controller import ModalController
-from ..model.modal_analysis import ModalModel, modal_analysis
+from ..model.modal_analysis import ModalModel
+from .kernels import (CompanionStep as _CompanionStep, DenseStep as _DenseStep,
+                      companion_roots as _companion_roots,
+                      companion_sylvester as _companion_sylvester,
+                      core_frequency as _core_frequency, foh as _foh,
+                      foh_companion as _foh_companion, pair_quadratic as _pair_quadratic,
+                      propagate as _simulate)
+from .modal_assembly import evaluation_modes as _evaluation_modes
+from .modal_assembly import modal_loop_matrices, modal_loop_terms, split_core
 from .plant import output_names, signal_names, system_name
 from ..model.structure import Structure
 
@@ -71,21 +80,11 @@ MODAL_LIMIT = 2000
 #: Default number of evaluation modes when not all are kept (`default_modes`).
 DEFAULT_MODES = 200
 
-# The controller's modal filter read on the evaluation modes, T = F Phi, is a
-# selection of the controlled modes (to round-off) when both come from the
-# same structure. Off-selection entries below this (relative) are dropped;
-# larger ones mean a perturbed structure and a fully coupled loop.
-SELECTION_RTOL = 1e-8
+# The tolerances of the assembly (SELECTION_RTOL, SEPARATION_RTOL) live in
+# modal_assembly, the one assembly shared with spillover.
 
-# An uncontrolled mode whose poles lie within this relative distance of a
-# pole of the dense core (the controlled modes) is moved into the core: the
-# Sylvester solution that decouples it would otherwise be ill-conditioned.
-SEPARATION_RTOL = 1e-3
-
-# The pairwise covariance terms use separable (matrix-product) forms when
-# every 2x2 mode has c^2 / a = 4 xi^2 at least this (xi >= 1e-3): their
-# cancellation then costs at most ~1e-10 relative.
-SEPARABLE_MIN_C2A = 4e-6
+# At most this many time steps dt keep their discretisation per loop (LRU).
+KERNEL_CACHE_SIZE = 8
 
 # to_statespace forms dense 2N x 2N matrices: refused above this many modes.
 STATESPACE_LIMIT = 2500
@@ -131,8 +130,9 @@ class ModalClosedLoop:
         controller).
     core : tuple of int
         Evaluation modes in the dense block: the controlled ones (and any
-        uncontrolled mode with a pole within 1e-3 of theirs, or all modes
-        for ``"full"``); every other mode is a 2x2 block.
+        uncontrolled mode with a pole within 1e-3 of theirs or coupled to
+        another by non-classical damping, or all modes for ``"full"``);
+        every other mode is a 2x2 block.
     selection_residual : float
         max |F Phi - S| of the controller's modal filter F on the evaluation
         modes against the selection S of the controlled modes (relative to
@@ -157,8 +157,26 @@ class ModalClosedLoop:
     use the N-mode dynamics alone (with all modes kept there is no such
     term and every result is exact).
 
-    Off-diagonal modal damping (non-classical C) is neglected, as modal
-    space control neglects it; ``closed_loop(method="direct")`` keeps it.
+    *Non-classical damping.* Off-diagonal modal damping (Phi^T C Phi) is
+    kept, not neglected (the full model judges a design): the coupled
+    modes join the dense `core`, so that with all modes kept the loop
+    equals ``closed_loop(method="direct")`` to round-off. A C coupling
+    every mode makes the core 2N dense states (O(N^3) to build). See
+    `modalctl.loop.modal_assembly`, the assembly shared with `spillover`
+    and `to_statespace`; `modal_closed_loop` warns
+    (`DampingCouplingWarning`) above a coupling of 1e-3.
+
+    *Kernel cache.* The exact discretisations of the core and the 2x2
+    blocks (`modalctl.loop.kernels.foh`, `foh_companion`) depend only on
+    the loop and the time step, so each loop keeps them for its last
+    `KERNEL_CACHE_SIZE` (8) steps, least recently used first out: a second
+    `forced_response` with the same step recomputes nothing. Steps are
+    compared exactly (float equality: a grid whose mean step differs in
+    the last bit is another step), so a hit returns the very arrays a
+    recomputation would give (bit-identical results). The cache is guarded
+    by a lock: threads may share a loop; a step is computed once, under
+    the lock. It is not part of the loop's value (not compared, not
+    copied by `dataclasses.replace`).
     """
 
     structure: Structure
@@ -172,6 +190,8 @@ class ModalClosedLoop:
     selection_residual: float
     name: str = ""
     _parts: dict = field(default_factory=dict, repr=False)
+    _kernel_cache: "_KernelCache" = field(default_factory=lambda: _KernelCache(),
+                                          init=False, repr=False, compare=False)
 
     # ------------------------------------------------------------------
     # basic properties
@@ -295,6 +315,8 @@ class ModalClosedLoop:
             ph = Phi[idx[sel]]
             Cq[sel] = -ph * a
             Cv[sel] = -ph * c
+            if p["Cd"] is not None:       # kept non-classical damping
+                Cv[sel] -= ph @ p["Cd"]
             if T is not None:
                 pw = ph @ p["W"]
                 Cq[sel] -= (pw * g1) @ T
@@ -390,20 +412,37 @@ class ModalClosedLoop:
         C_core, Cdq, Cdv, dg = self._split_rows(labels)
         p = self._parts
         Y = np.outer(dg, ag)
-        A_core, b_core = p["A_core"], p["b_core"]
         Yd, beta = self._decoupling
         nd = beta.shape[0]
         if nd:
-            drv = p["drv"]
-            Phi_d, G0, G1 = _foh_companion(p["a"][drv], p["c"][drv], beta, dt)
+            Phi_d, G0, G1 = self._steps(dt)["driven"]
             C_core = C_core + Cdq @ Yd[:, 0, :] + Cdv @ Yd[:, 1, :]
             Y += _simulate(_CompanionStep(Phi_d), G0.T.reshape(-1),
                            G1.T.reshape(-1), np.hstack([Cdq, Cdv]), ag)
-        if A_core.shape[0]:
-            # The dense core: one augmented exponential, as python-control.
-            Ad, B0, B1 = _foh(A_core, b_core, dt)
+        if p["A_core"].shape[0]:
+            Ad, B0, B1 = self._steps(dt)["core"]
             Y += _simulate(_DenseStep(Ad), B0, B1, C_core, ag)
         return Y, labels
+
+    def _steps(self, dt: float) -> dict:
+        """The exact FOH discretisation of the core and the 2x2 blocks for `dt`.
+
+        Cached per loop and step (see the class Notes): computed once per
+        exact float `dt`, read-only arrays.
+        """
+        return self._kernel_cache.get(dt, self._discretise)
+
+    def _discretise(self, dt: float) -> dict:
+        p = self._parts
+        out = {}
+        _, beta = self._decoupling
+        if beta.shape[0]:
+            drv = p["drv"]
+            out["driven"] = _foh_companion(p["a"][drv], p["c"][drv], beta, dt)
+        if p["A_core"].shape[0]:
+            # The dense core: one augmented exponential, as python-control.
+            out["core"] = _foh(p["A_core"], p["b_core"], dt)
+        return out
 
     # ------------------------------------------------------------------
     # frequency responses
@@ -621,14 +660,8 @@ class ModalClosedLoop:
         p = self._parts
         labels = self.resolve_outputs(outputs)
         Cq, Cv, dg = self._rows(labels)
-        Z, I = np.zeros((N, N)), np.eye(N)
-        lower_q, lower_v = -np.diag(p["a"]), -np.diag(p["c"])
-        if p["T"] is not None:
-            lower_q = lower_q - (p["W"] * p["g1"]) @ p["T"]
-            lower_v = lower_v - (p["W"] * p["g2"]) @ p["T"]
-        A = np.block([[Z, I], [lower_q, lower_v]])
-        B = np.concatenate([np.zeros(N), -p["gamma"]])[:, None]
-        return ct.ss(A, B, np.hstack([Cq, Cv]), dg[:, None], inputs=["ag"],
+        A, b = modal_loop_matrices(p)         # the one assembly (modal_assembly)
+        return ct.ss(A, b[:, None], np.hstack([Cq, Cv]), dg[:, None], inputs=["ag"],
                      outputs=list(labels),
                      states=signal_names("q", N) + signal_names("dq", N),
                      name=system_name(self.name or "modal closed loop"))
@@ -644,6 +677,43 @@ class ModalClosedLoop:
         return (f"ModalClosedLoop({kind}, n={st.n} DOFs, m={st.m} actuators, "
                 f"{modes}{ctrl}, {self.coupling} coupling, dense core "
                 f"{2 * len(self.core)} states, outputs {_summary(self.outputs)})")
+
+
+class _KernelCache:
+    """A small thread-safe LRU map from an exact time step to its kernels."""
+
+    def __init__(self, size: int | None = None):
+        self._size = size
+        self._entries: OrderedDict = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, dt: float, compute):
+        """compute(dt), cached under the exact float `dt` (read-only arrays)."""
+        key = float(dt)
+        with self._lock:
+            hit = self._entries.get(key)
+            if hit is not None:
+                self._entries.move_to_end(key)
+                return hit
+            value = compute(key)
+            for arrays in value.values():
+                for arr in arrays:
+                    arr.flags.writeable = False
+            self._entries[key] = value
+            size = KERNEL_CACHE_SIZE if self._size is None else self._size
+            while len(self._entries) > max(size, 0):
+                self._entries.popitem(last=False)
+            return value
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._entries)
+
+    def __getstate__(self):            # a lock cannot be pickled: start empty
+        return {"_size": self._size}
+
+    def __setstate__(self, state):
+        self.__init__(state["_size"])
 
 
 # ----------------------------------------------------------------------
@@ -768,95 +838,14 @@ def default_modes(structure: Structure, controller: ModalController | None) -> i
     return min(n, max(DEFAULT_MODES, top))
 
 
-def _evaluation_modes(structure: Structure, controller, N: int) -> ModalModel:
-    """The first N modes, reusing the controller's modal model when possible."""
-    if controller is not None:
-        mm = controller.modal_model
-        if mm.structure is structure and mm.n_modes >= N:
-            return mm if mm.n_modes == N else _first_modes(mm, N)
-        return modal_analysis(structure, N, mm.normalization)
-    return modal_analysis(structure, N, "unit")
-
-
-def _first_modes(mm: ModalModel, N: int) -> ModalModel:
-    arrays = {}
-    for name in ("omega", "xi", "m_star", "k_star", "c_star", "participation",
-                 "effective_mass"):
-        arrays[name] = _readonly(getattr(mm, name)[:N])
-    arrays["Phi"] = _readonly(mm.Phi[:, :N])
-    arrays["C_modal"] = _readonly(mm.C_modal[:N, :N])
-    return replace(mm, **arrays)
-
-
 def _assemble(structure: Structure, controller, mm: ModalModel):
-    """The modal closed loop split into a dense core and 2x2 blocks."""
-    N = mm.n_modes
-    a = np.asarray(mm.omega, dtype=float) ** 2
-    c = np.asarray(mm.two_xi_omega, dtype=float)
-    gamma = np.asarray(mm.participation, dtype=float)
-    parts: dict[str, Any] = dict(a=a, c=c, gamma=gamma, T=None, W=None, P=None,
-                                 g1=None, g2=None)
-    if controller is None:
-        core: list[int] = []
-        coupling, resid = "none", 0.0
-    else:
-        P = np.asarray(controller.P)
-        g1, g2 = np.asarray(controller.g1), np.asarray(controller.g2)
-        T = np.asarray(controller.modal_filter @ mm.Phi)          # R x N
-        DP = np.asarray(structure.D @ P)                          # n x R
-        W = (mm.Phi.T @ DP) / mm.m_star[:, None]                  # N x R = L P
-        picked = np.argmax(np.abs(T), axis=1)
-        S = np.zeros_like(T)
-        S[np.arange(T.shape[0]), picked] = 1.0
-        resid = float(np.max(np.abs(T - S)))
-        if resid <= SELECTION_RTOL and np.unique(picked).size == picked.size:
-            T, core, coupling = S, [int(j) for j in picked], "triangular"
-        else:
-            core, coupling = list(range(N)), "full"
-        parts.update(T=T, W=W, P=P, g1=g1, g2=g2)
-    # Move uncontrolled modes whose poles nearly coincide with a core pole
-    # into the core (their decoupling Sylvester equation is ill-conditioned).
-    while True:
-        A_core, b_core = _core_matrices(parts, core)
-        core_poles = np.linalg.eigvals(A_core) if A_core.size else np.zeros(0)
-        drv = np.setdiff1d(np.arange(N), core)
-        if not (core_poles.size and drv.size):
-            break
-        mu = _companion_roots(a[drv], c[drv])                   # nd x 2
-        gap = np.abs(mu[:, :, None] - core_poles[None, None, :])
-        scale = np.maximum(np.abs(mu)[:, :, None], np.abs(core_poles)[None, None, :])
-        close = np.flatnonzero(np.any(gap <= SEPARATION_RTOL * np.maximum(scale, 1e-300),
-                                      axis=(1, 2)))
-        if not close.size:
-            break
-        core = core + [int(j) for j in drv[close]]
-    parts.update(A_core=A_core, b_core=b_core, core_poles=core_poles,
-                 core_idx=np.array(core, dtype=int), drv=drv,
-                 driven=tuple(int(j) for j in drv))
-    if controller is not None and core:
-        # The R modal control forces read from the core: v = Gmap x_core, and
-        # the spillover force on driven mode i is -W_i v (Ed = -W_d Gmap).
-        Tk = parts["T"][:, core]
-        parts["Gmap"] = np.hstack([parts["g1"][:, None] * Tk, parts["g2"][:, None] * Tk])
-        parts["Ed"] = -parts["W"][drv] @ parts["Gmap"]
-    else:
-        parts["Gmap"] = np.zeros((0, 2 * len(core)))
-        parts["Ed"] = np.zeros((drv.size, 2 * len(core)))
-    return parts, coupling, tuple(core), resid
+    """The modal closed loop split into a dense core and 2x2 blocks.
 
-
-def _core_matrices(parts: dict, core: list):
-    """A (2nc x 2nc) and b (2nc) of the dense core, states [q_core; q_core']."""
-    nc = len(core)
-    a, c, gamma = parts["a"][core], parts["c"][core], parts["gamma"][core]
-    lower_q, lower_v = -np.diag(a), -np.diag(c)
-    if parts["T"] is not None and nc:
-        Tk, Wk = parts["T"][:, core], parts["W"][core]
-        lower_q = lower_q - (Wk * parts["g1"]) @ Tk
-        lower_v = lower_v - (Wk * parts["g2"]) @ Tk
-    A = np.block([[np.zeros((nc, nc)), np.eye(nc)], [lower_q, lower_v]])
-    b = np.concatenate([np.zeros(nc), -gamma])
-    return A, b
+    One assembly with spillover and `to_statespace`: see `modal_assembly`.
+    """
+    terms = modal_loop_terms(structure, controller, mm)
+    parts, core = split_core(terms, stacklevel=3)
+    return parts, terms["coupling"], core, terms["residual"]
 
 
 def _static_correction(structure: Structure, controller, mm: ModalModel) -> dict:
@@ -915,285 +904,6 @@ def _chain_from_sparse(K):
         return None
     return _chain_stiffnesses(np.asarray(Kc.diagonal(), dtype=float),
                               np.asarray(Kc.diagonal(1), dtype=float))
-
-
-# ----------------------------------------------------------------------
-# numerical kernels (vectorised over modes)
-# ----------------------------------------------------------------------
-def _companion_roots(a: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Roots (nd x 2) of s^2 + c s + a, the poles of each 2x2 mode."""
-    disc = np.sqrt((c * c / 4 - a).astype(complex))
-    return np.stack([-c / 2 + disc, -c / 2 - disc], axis=-1)
-
-
-def _companion_sylvester(a: np.ndarray, c: np.ndarray, B: np.ndarray,
-                         R: np.ndarray) -> np.ndarray:
-    """X_i (2 x p) with A_i X_i + X_i B = R_i, A_i = [[0, 1], [-a_i, -c_i]].
-
-    scipy's solve_sylvester would run one Bartels-Stewart per mode; here
-    the Schur form B = U T U^H is computed once and the triangular system
-    is solved column by column for every mode at once (a 2x2 solve each),
-    O(nd p^2). Solvable when no eigenvalue of -B is a pole of mode i.
-    """
-    nd, p = a.size, B.shape[0]
-    if nd == 0 or p == 0:
-        return np.zeros((nd, 2, p))
-    T, U = sla.schur(B.astype(complex), output="complex")
-    Rt = R.astype(complex) @ U
-    Xt = np.zeros((nd, 2, p), dtype=complex)
-    for k in range(p):
-        rhs = Rt[:, :, k] - (Xt[:, :, :k] @ T[:k, k] if k else 0.0)
-        t = T[k, k]
-        # (A_i + t I)^-1 = [[t - c, -1], [a, t]] / (t (t - c) + a)
-        det = t * (t - c) + a
-        Xt[:, 0, k] = ((t - c) * rhs[:, 0] - rhs[:, 1]) / det
-        Xt[:, 1, k] = (a * rhs[:, 0] + t * rhs[:, 1]) / det
-    return (Xt @ U.conj().T).real
-
-
-def _pair_quadratic(a, c, beta, intensity, Cq, Cv) -> np.ndarray:
-    """sum_ik C_i X_ik C_k^T over pairs of 2x2 modes, X_ik in closed form.
-
-    X_ik solves A_i X + X A_k^T + intensity beta_i beta_k^T = 0: the
-    stationary cross-covariance of modes i and k driven by the same white
-    noise. Eliminating x21 = -q11 - x12 and x22 = a_k x11 + c_k x12 - q12
-    leaves 2x2 equations in x11, x12 whose determinant
-
-        det_ik = alpha (alpha - gamma c_k) + gamma^2 a_k,
-        alpha = a_k - a_i,  gamma = c_i + c_k,
-
-    is the Sylvester operator's (non-zero for stable modes). Only x11 and
-    x12 are formed, in row blocks that bound the memory. The numerators
-    (and det) are sums of 10, 8 (and 7) separable terms f(i) g(k), so each
-    is one thin matrix product; that sum cancels where a_i ~ a_k by up to
-    ~1 / (2 xi^2), so for modes with xi < 1e-3 the elementwise formulas
-    are used instead.
-    """
-    nd = a.size
-    b0, b1 = beta[:, 0], beta[:, 1]
-    u, v, one = b1 + c * b0, c * b1 + a * b0, np.ones(nd)
-    separable = bool(np.min(c * c / a) >= SEPARABLE_MIN_C2A)
-    r1 = [(b0, b1), (-u, b0)]
-    r2 = [(-u, b1), (-b0, v)]
-    m22 = [(one, a - c * c), (-a, one), (-c, c)]
-    gam = [(c, one), (one, c)]
-    alpha = [(one, a), (-a, one)]
-    gam_a = [(c, a), (one, c * a)]
-
-    def mul(P, Q, sign=1.0):
-        return [(sign * f1 * f2, g1 * g2) for f1, g1 in P for f2, g2 in Q]
-
-    def stack(terms):
-        return tuple(np.stack([t[i] for t in terms], axis=1) for i in (0, 1))
-
-    F11, G11 = stack(mul(r1, m22) + mul(gam, r2, -1.0))
-    F12, G12 = stack(mul(alpha, r2) + mul(gam_a, r1))
-    Fd, Gd = stack([(one, a * a), (-2 * a, a), (a * a, one), (c, a * c), (a * c, c),
-                    (a, c * c), (c * c, a)])
-    k = Cq.shape[0]
-    out = np.zeros((k, k))
-    Cva, Cvc = Cv * a, Cv * c
-    step = max(1, int(2e6 // max(nd, 1)))
-    ak, ck = a[None, :], c[None, :]
-    for lo in range(0, nd, step):
-        hi = min(nd, lo + step)
-        if separable:
-            det = Fd[lo:hi] @ Gd.T
-            X11, X12 = F11[lo:hi] @ G11.T, F12[lo:hi] @ G12.T
-        else:
-            ai, ci = a[lo:hi, None], c[lo:hi, None]
-            al, ga = ak - ai, ci + ck
-            det = al * (al - ga * ck) + ga * ga * ak
-            q = [np.outer(x[lo:hi], y) for x, y in ((b0, b0), (b0, b1), (b1, b0), (b1, b1))]
-            s1 = q[1] - q[2] - ci * q[0]
-            s2 = -q[3] - ga * q[1] - ak * q[0]
-            X11 = s1 * (al - ga * ck) - ga * s2
-            X12 = al * s2 + ga * ak * s1
-        np.reciprocal(det, out=det)
-        det *= intensity
-        L = np.vstack([Cq[:, lo:hi], Cv[:, lo:hi]])
-        X11 *= det
-        LX = L @ X11
-        out += LX[:k] @ Cq.T + LX[k:] @ Cva.T
-        X12 *= det
-        LX = L @ X12
-        out += LX[:k] @ Cv.T - LX[k:] @ Cq.T + LX[k:] @ Cvc.T
-    # The separable parts: -Cv q11 Cq^T - Cv q12 Cv^T.
-    vb0 = Cv @ b0
-    out -= intensity * (np.outer(vb0, Cq @ b0) + np.outer(vb0, Cv @ b1))
-    return out
-
-
-def _foh(A: np.ndarray, b: np.ndarray, dt: float):
-    """(Ad, B0, B1): x[k+1] = Ad x[k] + B0 u[k] + B1 u[k+1], u linear in between.
-
-    The augmented exponential of `control.forced_response`.
-    """
-    n = A.shape[0]
-    Mx = np.zeros((n + 2, n + 2))
-    Mx[:n, :n] = A * dt
-    Mx[:n, n] = b * dt
-    Mx[n, n + 1] = 1.0
-    E = sla.expm(Mx)
-    B1 = E[:n, n + 1]
-    return E[:n, :n], E[:n, n] - B1, B1
-
-
-def _foh_companion(a, c, beta, dt):
-    """FOH discretisation of every 2x2 mode w' = A_i w + beta_i u at once.
-
-    Returns (Phi, G0, G1) of shapes (nd, 2, 2), (nd, 2), (nd, 2).
-    """
-    nd = a.size
-    Mx = np.zeros((nd, 4, 4))
-    Mx[:, 0, 1] = dt
-    Mx[:, 1, 0] = -a * dt
-    Mx[:, 1, 1] = -c * dt
-    Mx[:, :2, 2] = beta * dt
-    Mx[:, 2, 3] = 1.0
-    E = _expm_stack(Mx)
-    B1 = E[:, :2, 3]
-    return E[:, :2, :2], E[:, :2, 2] - B1, B1
-
-
-def _expm_stack(X: np.ndarray) -> np.ndarray:
-    """exp of every matrix of a stack (nd, p, p), vectorised over the stack.
-
-    scipy.linalg.expm accepts a stack but runs one Pade approximation per
-    matrix in a Python loop (0.2 s for 1000 4x4 matrices); here: scaling
-    so that each ||X / 2^s||_inf <= 1/4, a degree-16 Taylor polynomial
-    (truncation error below 1e-26) by Horner's rule, then squaring, all
-    as stacked matmuls.
-    """
-    nd, p, _ = X.shape
-    if nd == 0:
-        return np.zeros_like(X)
-    norm = np.abs(X).sum(axis=2).max(axis=1)
-    sq = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.25))).astype(int)
-    Xs = X / np.ldexp(1.0, sq)[:, None, None]
-    eye = np.broadcast_to(np.eye(p), X.shape)
-    E = eye.copy()
-    for k in range(16, 0, -1):
-        E = eye + (Xs @ E) / k
-    for r in range(int(sq.max(initial=0))):
-        more = sq > r
-        E[more] = E[more] @ E[more]
-    return E
-
-
-class _DenseStep:
-    """x -> Ad x for a stack of row states (the dense core)."""
-
-    def __init__(self, Ad: np.ndarray):
-        self.Ad = Ad
-
-    def apply(self, X):            # rows of (Ad x)^T
-        return X @ self.Ad.T
-
-    def rapply(self, R):           # rows of R Ad
-        return R @ self.Ad
-
-    def power(self, s: int) -> "_DenseStep":
-        return _DenseStep(np.linalg.matrix_power(self.Ad, s))
-
-
-class _CompanionStep:
-    """x -> Phi x for 2x2 blocks, states laid out as [q-parts, v-parts]."""
-
-    def __init__(self, Phi: np.ndarray):
-        self.Phi = Phi
-        self.p = Phi[:, 0, 0], Phi[:, 0, 1], Phi[:, 1, 0], Phi[:, 1, 1]
-        self.nd = Phi.shape[0]
-
-    def apply(self, X):
-        p00, p01, p10, p11 = self.p
-        x0, x1 = X[..., :self.nd], X[..., self.nd:]
-        return np.concatenate([p00 * x0 + p01 * x1, p10 * x0 + p11 * x1], axis=-1)
-
-    def rapply(self, R):
-        p00, p01, p10, p11 = self.p
-        r0, r1 = R[..., :self.nd], R[..., self.nd:]
-        return np.concatenate([r0 * p00 + r1 * p10, r0 * p01 + r1 * p11], axis=-1)
-
-    def power(self, s: int) -> "_CompanionStep":
-        result = np.broadcast_to(np.eye(2), self.Phi.shape).copy()
-        base, k = self.Phi.copy(), s
-        while k:                   # binary powering of every 2x2 block
-            if k & 1:
-                result = result @ base
-            base = base @ base
-            k >>= 1
-        return _CompanionStep(result)
-
-
-def _simulate(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
-              u: np.ndarray) -> np.ndarray:
-    """y = C x (k x nt) for x[j+1] = Phi x[j] + B0 u[j] + B1 u[j+1], x[0] = 0.
-
-    The time loop is blocked so that Python iterates ~2 sqrt(nt) times, not
-    nt: with blocks of s samples, the state at each block start follows
-    x_{b+1} = Phi^s x_b + g_b (g_b from the inputs of block b, one matrix
-    product for all blocks), and within a block the outputs are
-
-        y[bs + j] = C Phi^j x_b + sum_{l<j} C Phi^(j-1-l) (B0 u[bs+l] + B1 u[bs+l+1]),
-
-    a product with the Markov rows C Phi^j and a Toeplitz product with the
-    Markov parameters. With many outputs (s k > nt) the states of every
-    step are formed instead and y = C x. This is the same recursion as
-    `control.forced_response`'s, regrouped: the results agree to round-off.
-    """
-    nt, k, nx = u.size, C.shape[0], C.shape[1]
-    s = max(1, int(round(math.sqrt(nt))))
-    nb = -(-nt // s)
-    up = np.zeros(nb * s + 1)
-    up[:nt] = u
-    U0, U1 = up[:-1].reshape(nb, s), up[1:].reshape(nb, s)
-    # Phi^(s-1-l) B0, Phi^(s-1-l) B1: the inputs' effect at a block's end.
-    Q = np.empty((s, 2, nx))
-    Q[s - 1] = np.stack([B0, B1])
-    for l in range(s - 2, -1, -1):
-        Q[l] = step.apply(Q[l + 1])
-    g = U0 @ Q[:, 0, :] + U1 @ Q[:, 1, :]
-    X = np.zeros((nb, nx))
-    big = step.power(s)
-    for b in range(nb - 1):
-        X[b + 1] = big.apply(X[b]) + g[b]
-    if s * k <= nt:
-        Mc = np.empty((s, k, nx))
-        Mc[0] = C
-        for j in range(1, s):
-            Mc[j] = step.rapply(Mc[j - 1])
-        h0, h1 = Mc @ B0, Mc @ B1                               # s x k
-        Y = (X @ Mc.reshape(s * k, nx).T).reshape(nb, s, k)
-        # Toeplitz: T[j, l] = h[j - 1 - l] for l < j.
-        jj, ll = np.tril_indices(s, -1)
-        T0, T1 = np.zeros((s, s, k)), np.zeros((s, s, k))
-        T0[jj, ll], T1[jj, ll] = h0[jj - 1 - ll], h1[jj - 1 - ll]
-        Y += (U0 @ T0.transpose(1, 0, 2).reshape(s, s * k)
-              + U1 @ T1.transpose(1, 0, 2).reshape(s, s * k)).reshape(nb, s, k)
-        return Y.reshape(nb * s, k)[:nt].T
-    states = np.empty((nb, s, nx))
-    Z = X
-    for j in range(s):
-        states[:, j] = Z
-        Z = step.apply(Z) + np.outer(U0[:, j], B0) + np.outer(U1[:, j], B1)
-    return C @ states.reshape(nb * s, nx)[:nt].T
-
-
-def _core_frequency(A: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """(sI - A)^-1 b for every s (n_freq x n): batched solves, or eigenvectors."""
-    n = A.shape[0]
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) < 1e6:   # the usual case: distinct closed-loop poles
-        coef = np.linalg.solve(V, b.astype(complex))
-        return (coef[None, :] / (s[:, None] - lam[None, :])) @ V.T
-    if n <= 64:                    # near-defective: batched solves
-        M = s[:, None, None] * np.eye(n) - A
-        return np.linalg.solve(M, np.broadcast_to(b, (s.size, n))[..., None])[..., 0]
-    out = np.empty((s.size, n), dtype=complex)
-    for k, sk in enumerate(s):  # a defective core: one solve per frequency
-        out[k] = np.linalg.solve(sk * np.eye(n) - A, b)
-    return out
 
 
 # ----------------------------------------------------------------------

@@ -1,0 +1,365 @@
+r"""Numerical kernels of the modal closed loop, vectorised over modes.
+
+Pure functions of arrays (no modalctl objects): exact first-order-hold
+discretisation, stacked matrix exponentials, the discrete-time recursion,
+Sylvester and Lyapunov solutions for 2x2 companion blocks, and the
+resolvent of a dense block. `ModalClosedLoop` builds on them; they are
+kept here so that they can be tested, cached and reused on their own.
+
+Every 2x2 mode is the companion block
+
+.. math::
+
+    A_i = \begin{bmatrix} 0 & 1 \\ -a_i & -c_i \end{bmatrix},
+    \qquad a_i = \omega_i^2, \quad c_i = 2 \xi_i \omega_i,
+
+of :math:`q_i'' + c_i q_i' + a_i q_i = f_i`, states :math:`[q_i, q_i']`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["companion_roots", "companion_sylvester", "pair_quadratic", "foh",
+           "foh_companion", "expm_stack", "DenseStep", "CompanionStep", "propagate",
+           "core_frequency", "SEPARABLE_MIN_C2A"]
+
+# The pairwise covariance terms use separable (matrix-product) forms when
+# every 2x2 mode has c^2 / a = 4 xi^2 at least this (xi >= 1e-3): their
+# cancellation then costs at most ~1e-10 relative.
+SEPARABLE_MIN_C2A = 4e-6
+
+
+def companion_roots(a: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Roots (nd x 2) of s^2 + c s + a, the poles of each 2x2 mode.
+
+    s = -c/2 +- sqrt(c^2/4 - a) (complex; real for overdamped modes).
+    """
+    disc = np.sqrt((c * c / 4 - a).astype(complex))
+    return np.stack([-c / 2 + disc, -c / 2 - disc], axis=-1)
+
+
+def companion_sylvester(a: np.ndarray, c: np.ndarray, B: np.ndarray,
+                         R: np.ndarray) -> np.ndarray:
+    """X_i (2 x p) with A_i X_i + X_i B = R_i, A_i = [[0, 1], [-a_i, -c_i]].
+
+    scipy's solve_sylvester would run one Bartels-Stewart per mode; here
+    the Schur form B = U T U^H is computed once and the triangular system
+    is solved column by column for every mode at once (a 2x2 solve each),
+    O(nd p^2). Solvable when no eigenvalue of -B is a pole of mode i.
+    """
+    nd, p = a.size, B.shape[0]
+    if nd == 0 or p == 0:
+        return np.zeros((nd, 2, p))
+    T, U = sla.schur(B.astype(complex), output="complex")
+    Rt = R.astype(complex) @ U
+    Xt = np.zeros((nd, 2, p), dtype=complex)
+    for k in range(p):
+        rhs = Rt[:, :, k] - (Xt[:, :, :k] @ T[:k, k] if k else 0.0)
+        t = T[k, k]
+        # (A_i + t I)^-1 = [[t - c, -1], [a, t]] / (t (t - c) + a)
+        det = t * (t - c) + a
+        Xt[:, 0, k] = ((t - c) * rhs[:, 0] - rhs[:, 1]) / det
+        Xt[:, 1, k] = (a * rhs[:, 0] + t * rhs[:, 1]) / det
+    return (Xt @ U.conj().T).real
+
+
+def pair_quadratic(a, c, beta, intensity, Cq, Cv) -> np.ndarray:
+    """sum_ik C_i X_ik C_k^T over pairs of 2x2 modes, X_ik in closed form.
+
+    X_ik solves A_i X + X A_k^T + intensity beta_i beta_k^T = 0: the
+    stationary cross-covariance of modes i and k driven by the same white
+    noise. Eliminating x21 = -q11 - x12 and x22 = a_k x11 + c_k x12 - q12
+    leaves 2x2 equations in x11, x12 whose determinant
+
+        det_ik = alpha (alpha - gamma c_k) + gamma^2 a_k,
+        alpha = a_k - a_i,  gamma = c_i + c_k,
+
+    is the Sylvester operator's (non-zero for stable modes). Only x11 and
+    x12 are formed, in row blocks that bound the memory. The numerators
+    (and det) are sums of 10, 8 (and 7) separable terms f(i) g(k), so each
+    is one thin matrix product; that sum cancels where a_i ~ a_k by up to
+    ~1 / (2 xi^2), so for modes with xi < 1e-3 the elementwise formulas
+    are used instead.
+    """
+    nd = a.size
+    b0, b1 = beta[:, 0], beta[:, 1]
+    u, v, one = b1 + c * b0, c * b1 + a * b0, np.ones(nd)
+    separable = bool(np.min(c * c / a) >= SEPARABLE_MIN_C2A)
+    r1 = [(b0, b1), (-u, b0)]
+    r2 = [(-u, b1), (-b0, v)]
+    m22 = [(one, a - c * c), (-a, one), (-c, c)]
+    gam = [(c, one), (one, c)]
+    alpha = [(one, a), (-a, one)]
+    gam_a = [(c, a), (one, c * a)]
+
+    def mul(P, Q, sign=1.0):
+        return [(sign * f1 * f2, g1 * g2) for f1, g1 in P for f2, g2 in Q]
+
+    def stack(terms):
+        return tuple(np.stack([t[i] for t in terms], axis=1) for i in (0, 1))
+
+    F11, G11 = stack(mul(r1, m22) + mul(gam, r2, -1.0))
+    F12, G12 = stack(mul(alpha, r2) + mul(gam_a, r1))
+    Fd, Gd = stack([(one, a * a), (-2 * a, a), (a * a, one), (c, a * c), (a * c, c),
+                    (a, c * c), (c * c, a)])
+    k = Cq.shape[0]
+    out = np.zeros((k, k))
+    Cva, Cvc = Cv * a, Cv * c
+    step = max(1, int(2e6 // max(nd, 1)))
+    ak, ck = a[None, :], c[None, :]
+    for lo in range(0, nd, step):
+        hi = min(nd, lo + step)
+        if separable:
+            det = Fd[lo:hi] @ Gd.T
+            X11, X12 = F11[lo:hi] @ G11.T, F12[lo:hi] @ G12.T
+        else:
+            ai, ci = a[lo:hi, None], c[lo:hi, None]
+            al, ga = ak - ai, ci + ck
+            det = al * (al - ga * ck) + ga * ga * ak
+            q = [np.outer(x[lo:hi], y) for x, y in ((b0, b0), (b0, b1), (b1, b0), (b1, b1))]
+            s1 = q[1] - q[2] - ci * q[0]
+            s2 = -q[3] - ga * q[1] - ak * q[0]
+            X11 = s1 * (al - ga * ck) - ga * s2
+            X12 = al * s2 + ga * ak * s1
+        np.reciprocal(det, out=det)
+        det *= intensity
+        L = np.vstack([Cq[:, lo:hi], Cv[:, lo:hi]])
+        X11 *= det
+        LX = L @ X11
+        out += LX[:k] @ Cq.T + LX[k:] @ Cva.T
+        X12 *= det
+        LX = L @ X12
+        out += LX[:k] @ Cv.T - LX[k:] @ Cq.T + LX[k:] @ Cvc.T
+    # The separable parts: -Cv q11 Cq^T - Cv q12 Cv^T.
+    vb0 = Cv @ b0
+    out -= intensity * (np.outer(vb0, Cq @ b0) + np.outer(vb0, Cv @ b1))
+    return out
+
+
+def foh(A: np.ndarray, b: np.ndarray, dt: float):
+    r"""Exact first-order-hold discretisation of x' = A x + b u.
+
+    With u linear between the samples u[k] = u(k dt) (first-order hold),
+    the exact solution over one step is
+
+    .. math::
+
+        x_{k+1} = A_d x_k + B_0 u_k + B_1 u_{k+1},
+
+    read from one augmented exponential (as `control.forced_response` does):
+
+    .. math::
+
+        \exp\left(\begin{bmatrix} A\,dt & b\,dt & 0 \\ 0 & 0 & 1 \\
+        0 & 0 & 0 \end{bmatrix}\right) =
+        \begin{bmatrix} A_d & \Gamma_0 & \Gamma_1 \\ 0 & 1 & 1 \\
+        0 & 0 & 1 \end{bmatrix},
+        \qquad B_1 = \Gamma_1, \quad B_0 = \Gamma_0 - \Gamma_1.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+        State matrix (1/s).
+    b : (n,) ndarray
+        Input vector.
+    dt : float
+        Time step (s).
+
+    Returns
+    -------
+    Ad : (n, n) ndarray
+    B0, B1 : (n,) ndarray
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> Ad, B0, B1 = foh(np.array([[-1.0]]), np.array([1.0]), 0.1)
+    >>> bool(np.isclose(Ad[0, 0], np.exp(-0.1)))
+    True
+    """
+    n = A.shape[0]
+    Mx = np.zeros((n + 2, n + 2))
+    Mx[:n, :n] = A * dt
+    Mx[:n, n] = b * dt
+    Mx[n, n + 1] = 1.0
+    E = sla.expm(Mx)
+    B1 = E[:n, n + 1]
+    return E[:n, :n], E[:n, n] - B1, B1
+
+
+def foh_companion(a, c, beta, dt):
+    """Exact first-order-hold discretisation of every 2x2 mode at once.
+
+    For w_i' = A_i w_i + beta_i u with the companion block A_i (see the
+    module docstring) and u linear between samples, as `foh` does for one
+    system: w_i[k+1] = Phi_i w_i[k] + G0_i u[k] + G1_i u[k+1], every mode's
+    4x4 augmented exponential from one `expm_stack`.
+
+    Parameters
+    ----------
+    a, c : (nd,) ndarray
+        omega_i^2 (1/s^2) and 2 xi_i omega_i (1/s) of each mode.
+    beta : (nd, 2) ndarray
+        Input vector of each mode.
+    dt : float
+        Time step (s).
+
+    Returns
+    -------
+    Phi : (nd, 2, 2) ndarray
+    G0, G1 : (nd, 2) ndarray
+    """
+    nd = a.size
+    Mx = np.zeros((nd, 4, 4))
+    Mx[:, 0, 1] = dt
+    Mx[:, 1, 0] = -a * dt
+    Mx[:, 1, 1] = -c * dt
+    Mx[:, :2, 2] = beta * dt
+    Mx[:, 2, 3] = 1.0
+    E = expm_stack(Mx)
+    B1 = E[:, :2, 3]
+    return E[:, :2, :2], E[:, :2, 2] - B1, B1
+
+
+def expm_stack(X: np.ndarray) -> np.ndarray:
+    """exp of every matrix of a stack (nd, p, p), vectorised over the stack.
+
+    scipy.linalg.expm accepts a stack but runs one Pade approximation per
+    matrix in a Python loop (0.2 s for 1000 4x4 matrices); here: scaling
+    so that each ||X / 2^s||_inf <= 1/4, a degree-16 Taylor polynomial
+    (truncation error below 1e-26) by Horner's rule, then squaring, all
+    as stacked matmuls.
+    """
+    nd, p, _ = X.shape
+    if nd == 0:
+        return np.zeros_like(X)
+    norm = np.abs(X).sum(axis=2).max(axis=1)
+    sq = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.25))).astype(int)
+    Xs = X / np.ldexp(1.0, sq)[:, None, None]
+    eye = np.broadcast_to(np.eye(p), X.shape)
+    E = eye.copy()
+    for k in range(16, 0, -1):
+        E = eye + (Xs @ E) / k
+    for r in range(int(sq.max(initial=0))):
+        more = sq > r
+        E[more] = E[more] @ E[more]
+    return E
+
+
+class DenseStep:
+    """x -> Ad x for a stack of row states (the dense core)."""
+
+    def __init__(self, Ad: np.ndarray):
+        self.Ad = Ad
+
+    def apply(self, X):            # rows of (Ad x)^T
+        return X @ self.Ad.T
+
+    def rapply(self, R):           # rows of R Ad
+        return R @ self.Ad
+
+    def power(self, s: int) -> "DenseStep":
+        return DenseStep(np.linalg.matrix_power(self.Ad, s))
+
+
+class CompanionStep:
+    """x -> Phi x for 2x2 blocks, states laid out as [q-parts, v-parts]."""
+
+    def __init__(self, Phi: np.ndarray):
+        self.Phi = Phi
+        self.p = Phi[:, 0, 0], Phi[:, 0, 1], Phi[:, 1, 0], Phi[:, 1, 1]
+        self.nd = Phi.shape[0]
+
+    def apply(self, X):
+        p00, p01, p10, p11 = self.p
+        x0, x1 = X[..., :self.nd], X[..., self.nd:]
+        return np.concatenate([p00 * x0 + p01 * x1, p10 * x0 + p11 * x1], axis=-1)
+
+    def rapply(self, R):
+        p00, p01, p10, p11 = self.p
+        r0, r1 = R[..., :self.nd], R[..., self.nd:]
+        return np.concatenate([r0 * p00 + r1 * p10, r0 * p01 + r1 * p11], axis=-1)
+
+    def power(self, s: int) -> "CompanionStep":
+        result = np.broadcast_to(np.eye(2), self.Phi.shape).copy()
+        base, k = self.Phi.copy(), s
+        while k:                   # binary powering of every 2x2 block
+            if k & 1:
+                result = result @ base
+            base = base @ base
+            k >>= 1
+        return CompanionStep(result)
+
+
+def propagate(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
+              u: np.ndarray) -> np.ndarray:
+    """y = C x (k x nt) for x[j+1] = Phi x[j] + B0 u[j] + B1 u[j+1], x[0] = 0.
+
+    The time loop is blocked so that Python iterates ~2 sqrt(nt) times, not
+    nt: with blocks of s samples, the state at each block start follows
+    x_{b+1} = Phi^s x_b + g_b (g_b from the inputs of block b, one matrix
+    product for all blocks), and within a block the outputs are
+
+        y[bs + j] = C Phi^j x_b + sum_{l<j} C Phi^(j-1-l) (B0 u[bs+l] + B1 u[bs+l+1]),
+
+    a product with the Markov rows C Phi^j and a Toeplitz product with the
+    Markov parameters. With many outputs (s k > nt) the states of every
+    step are formed instead and y = C x. This is the same recursion as
+    `control.forced_response`'s, regrouped: the results agree to round-off.
+    """
+    nt, k, nx = u.size, C.shape[0], C.shape[1]
+    s = max(1, int(round(math.sqrt(nt))))
+    nb = -(-nt // s)
+    up = np.zeros(nb * s + 1)
+    up[:nt] = u
+    U0, U1 = up[:-1].reshape(nb, s), up[1:].reshape(nb, s)
+    # Phi^(s-1-l) B0, Phi^(s-1-l) B1: the inputs' effect at a block's end.
+    Q = np.empty((s, 2, nx))
+    Q[s - 1] = np.stack([B0, B1])
+    for l in range(s - 2, -1, -1):
+        Q[l] = step.apply(Q[l + 1])
+    g = U0 @ Q[:, 0, :] + U1 @ Q[:, 1, :]
+    X = np.zeros((nb, nx))
+    big = step.power(s)
+    for b in range(nb - 1):
+        X[b + 1] = big.apply(X[b]) + g[b]
+    if s * k <= nt:
+        Mc = np.empty((s, k, nx))
+        Mc[0] = C
+        for j in range(1, s):
+            Mc[j] = step.rapply(Mc[j - 1])
+        h0, h1 = Mc @ B0, Mc @ B1                               # s x k
+        Y = (X @ Mc.reshape(s * k, nx).T).reshape(nb, s, k)
+        # Toeplitz: T[j, l] = h[j - 1 - l] for l < j.
+        jj, ll = np.tril_indices(s, -1)
+        T0, T1 = np.zeros((s, s, k)), np.zeros((s, s, k))
+        T0[jj, ll], T1[jj, ll] = h0[jj - 1 - ll], h1[jj - 1 - ll]
+        Y += (U0 @ T0.transpose(1, 0, 2).reshape(s, s * k)
+              + U1 @ T1.transpose(1, 0, 2).reshape(s, s * k)).reshape(nb, s, k)
+        return Y.reshape(nb * s, k)[:nt].T
+    states = np.empty((nb, s, nx))
+    Z = X
+    for j in range(s):
+        states[:, j] = Z
+        Z = step.apply(Z) + np.outer(U0[:, j], B0) + np.outer(U1[:, j], B1)
+    return C @ states.reshape(nb * s, nx)[:nt].T
+
+
+def core_frequency(A: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(sI - A)^-1 b for every s (n_freq x n): batched solves, or eigenvectors."""
+    n = A.shape[0]
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) < 1e6:   # the usual case: distinct closed-loop poles
+        coef = np.linalg.solve(V, b.astype(complex))
+        return (coef[None, :] / (s[:, None] - lam[None, :])) @ V.T
+    if n <= 64:                    # near-defective: batched solves
+        M = s[:, None, None] * np.eye(n) - A
+        return np.linalg.solve(M, np.broadcast_to(b, (s.size, n))[..., None])[..., 0]
+    out = np.empty((s.size, n), dtype=complex)
+    for k, sk in enumerate(s):  # a defective core: one solve per frequency
+        out[k] = np.linalg.solve(sk * np.eye(n) - A, b)
+    return out
