@@ -315,3 +315,22 @@ def test_non_classical_damping_psd_and_lyapunov_agree():
                                rtol=1e-6)
     ref = _modal_variances_of_true_loop(st, ctrl, rep.S0, rep.uncontrolled)
     np.testing.assert_allclose(rep.var_q["with"], ref, rtol=1e-8)
+
+
+def test_report_modes_come_from_the_loops_assembly(monkeypatch):
+    """The report's first N modes are the controller's own (no new eigensolution),
+    as the modal loop's evaluation model: one assembly for both."""
+    from modalctl.loop import modal_assembly
+    masses = np.linspace(4e5, 2e5, 20)
+    small = mc.shear_building(masses, 3e8, damping=mc.modal_damping(0.02))
+    ctrl = mc.imsc(mc.modal_analysis(small), 2, Q=[1e5, 1e5], R=1.0)
+    full = mc.spillover(small, ctrl)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the controller's modal model holds these modes")
+
+    monkeypatch.setattr(modal_assembly, "modal_analysis", refuse)
+    part = mc.spillover(small, ctrl, n_modes=8)
+    np.testing.assert_allclose(part.var_q["with"], full.var_q["with"][:6], rtol=1e-9)
+    loop = mc.modal_closed_loop(small, ctrl, n_modes=8, static_correction=False)
+    np.testing.assert_array_equal(loop.modal_model.Phi, ctrl.modal_model.Phi[:, :8])
