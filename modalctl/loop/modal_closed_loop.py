@@ -25,13 +25,17 @@ result here is computed from that structure, exactly:
   and mode.
 
 The controlled modes (with any uncontrolled mode whose poles nearly
-coincide with theirs) form a small dense core; every other mode is a 2x2
-block driven by the core. The exact change of variables w_i = x_i -
+coincide with theirs, and any mode coupled to another by non-classical
+damping) form a small dense core; every other mode is a 2x2 block driven
+by the core. The exact change of variables w_i = x_i -
 Y_i x_core, Y_i from a Sylvester equation solved for all modes at once,
 leaves each w_i driven by a_g alone, so that time histories and
 covariances need no coupled recursion. The controller enters only through
 its factored gains (P, g1, g2 and the R x n modal filter): no n x n or
 m x 2n matrix is formed.
+
+The assembly (shared with `spillover`) is `modal_assembly`'s, the
+numerical kernels are `kernels`'.
 
 `ModalClosedLoop` is what `closed_loop(..., method="modal")` returns, and
 what ``method="auto"`` returns where `closed_loop.route_costs` estimates
