@@ -147,12 +147,12 @@ class TestClosedLoop:
 
     def test_auto_route_by_cost(self):
         """auto takes the route route_costs estimates cheaper; both agree."""
-        from modalctl.loop.closed_loop import DENSE_PREFERENCE, route_costs
+        from modalctl.loop.closed_loop import route_costs
         for n, kind in ((12, ct.StateSpace), (120, mc.ModalClosedLoop)):
             b = mc.shear_building(1e5, 1e8, n=n, damping=mc.modal_damping(0.02))
             c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
             cost = route_costs(b, c)
-            faster = cost["dense"][0] > DENSE_PREFERENCE * cost["modal"][0]
+            faster = cost["dense"][0] > mc.config.get("dense_preference") * cost["modal"][0]
             assert faster == (kind is mc.ModalClosedLoop)
             auto = mc.closed_loop(b, c)
             assert isinstance(auto, kind)

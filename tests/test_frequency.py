@@ -361,8 +361,8 @@ def test_modal_h2_summed_over_output_groups_is_the_joint_norm(forty, monkeypatch
     """Groups of 3 outputs (instead of 256) give the same vector norms."""
     _, _, ss, mo = forty
     whole = modalctl.h2_table(mo, ["drift", "u"])
-    monkeypatch.setattr(frequency, "MODAL_CHUNK", 3)
-    grouped = modalctl.h2_table(mo, ["drift", "u"])
+    with modalctl.config.override(modal_output_chunk=3):
+        grouped = modalctl.h2_table(mo, ["drift", "u"])
     np.testing.assert_allclose(grouped.h2, whole.h2, rtol=1e-10)
     drift = mo["MIMSC"].h2_norm([f"drift[{i}]" for i in range(N40)])
     np.testing.assert_allclose(grouped.value("MIMSC", "drift", "h2"), drift, rtol=1e-10)
@@ -451,8 +451,8 @@ def test_singular_values_modal_path_equals_statespace_path(forty, monkeypatch):
     w = np.logspace(0, 2, 60)
     mixed = {"uncontrolled": mo["uncontrolled"], "IMSC": ss["IMSC"],
              "MIMSC": mo["MIMSC"]}
-    monkeypatch.setattr(frequency, "MODAL_CHUNK", 7)   # several output groups
-    cp_mix = modalctl.singular_values_comparison(mixed, "drift", omega=w)
+    with modalctl.config.override(modal_output_chunk=7):   # several output groups
+        cp_mix = modalctl.singular_values_comparison(mixed, "drift", omega=w)
     cp_ss = modalctl.singular_values_comparison(ss, "drift", omega=w)
     l_mix, l_ss = cp_mix.axes[0, 0].get_lines(), cp_ss.axes[0, 0].get_lines()
     assert [x.get_label() for x in l_mix] == list(mixed)

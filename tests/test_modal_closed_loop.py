@@ -176,8 +176,8 @@ class TestAgainstStateSpace:
         # Every uncontrolled mode moved into the dense core gives the same loop.
         s, c = cases["IMSC 5 actuators"]
         ss = mc.closed_loop(s, c, method="direct")
-        monkeypatch.setattr(mcl_mod, "SEPARATION_RTOL", 10.0)
-        modal = mc.closed_loop(s, c, method="modal")
+        with mc.config.override(separation_rtol=10.0):
+            modal = mc.closed_loop(s, c, method="modal")
         assert modal.coupling == "triangular" and len(modal.core) == N_DOF
         assert rel_err(modal.forced_response(T, AG, FEW)[0],
                        ct.forced_response(ss[list(FEW), :], T, AG).outputs) < RTOL
@@ -498,8 +498,8 @@ def test_singular_sparse_stiffness(scale):
 
 
 def test_default_modes_by_cost(monkeypatch):
-    """All modes where they cost little (exact model), else DEFAULT_MODES."""
-    dm, N0 = mcl_mod.default_modes, mcl_mod.DEFAULT_MODES
+    """All modes where they cost little (exact model), else config "default_modes"."""
+    dm, N0 = mcl_mod.default_modes, mc.config.get("default_modes")
     sparse = lambda n: mc.shear_building(1e5, 1e8, n=n, sparse=True,
                                          damping=mc.modal_damping(0.02))
     assert dm(sparse(150), None) == 150
@@ -509,7 +509,7 @@ def test_default_modes_by_cost(monkeypatch):
     assert dm(mc.shear_building(1e5, 1e8, n=900), None) == 900     # dense matrices
     assert dm(sparse(3000), None) == N0
     # A controller's modal model holding every mode is reused: all modes, free.
-    monkeypatch.setattr(mcl_mod, "DEFAULT_MODES", 20)
+    monkeypatch.setitem(mc.config.defaults, "default_modes", 20)
     b = sparse(100)
     few = mc.mimsc(mc.modal_analysis(b, 5), 3, 1e5, 1e5, 0.1)
     every = mc.mimsc(mc.modal_analysis(b), 3, 1e5, 1e5, 0.1)

@@ -11,7 +11,7 @@ import pytest
 import modalctl as mc
 from modalctl import examples
 from modalctl._core.exceptions import DesignError
-from modalctl.design.modal_lqr import (CLOSED_FORM_RTOL, RICCATI_RTOL, _residual,
+from modalctl.design.modal_lqr import (_residual,
                                 check_against_closed_form, imsc_mode_gains, lqr_checked,
                                 mimsc_mode_gains, mode_system)
 
@@ -180,11 +180,11 @@ class TestLqrChecked:
         K, P, _ = ct.lqr(A, B1, Q, R, method="slycot")
         plain = np.asarray(K)[0] * ms
         res = _residual(A, B1, Q, R, np.asarray(P))
-        assert abs(plain[0] / exact[0] - 1) > 1e-6 and res > RICCATI_RTOL, (
+        assert abs(plain[0] / exact[0] - 1) > 1e-6 and res > mc.config.get("riccati_rtol"), (
             f"slycot now solves this accurately (s1 = {plain[0]:.8g}, exact "
             f"{exact[0]:.8g}, residual {res:.2g}); update this test")
         Kc, res_c = lqr_checked(A, B1, Q, R)
-        assert res_c <= RICCATI_RTOL
+        assert res_c <= mc.config.get("riccati_rtol")
         np.testing.assert_allclose(Kc[0] * ms, exact, rtol=1e-10)
         assert exact[0] == pytest.approx(8730.37, abs=0.01)
 
@@ -259,8 +259,8 @@ class TestLqrAgainstClosedForm:
             assert "method='closed-form'" in msg and "closed form gives" in msg, msg
         else:  # a platform whose solvers get it right
             w2 = cf.modal_model.omega[list(cf.modes)] ** 2
-            np.testing.assert_allclose(w2 + lq.g1, w2 + cf.g1, rtol=CLOSED_FORM_RTOL)
-            np.testing.assert_allclose(lq.g2, cf.g2, rtol=CLOSED_FORM_RTOL)
+            np.testing.assert_allclose(w2 + lq.g1, w2 + cf.g1, rtol=mc.config.get("closed_form_rtol"))
+            np.testing.assert_allclose(lq.g2, cf.g2, rtol=mc.config.get("closed_form_rtol"))
 
     @staticmethod
     def _corrupt(monkeypatch, module, call, factor):

@@ -12,11 +12,9 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 
-__all__: list[str] = []
+from . import config
 
-# Relative tolerance for symmetry checks: matrices assembled in floating point
-# (finite elements, identified models) are symmetric only to round-off.
-SYMMETRY_RTOL = 1e-8
+__all__: list[str] = []
 
 
 def as_matrix(value: Any, name: str, *, allow_sparse: bool = True):
@@ -98,8 +96,15 @@ def check_square(mat, name: str, n: int | None = None) -> int:
     return rows
 
 
-def check_symmetric(mat, name: str, rtol: float = SYMMETRY_RTOL) -> None:
-    """Check symmetry to a relative tolerance, naming the worst pair."""
+def check_symmetric(mat, name: str, rtol: float | None = None) -> None:
+    """Check symmetry to a relative tolerance, naming the worst pair.
+
+    Matrices assembled in floating point (finite elements, identified
+    models) are symmetric only to round-off: `rtol` defaults to the
+    configuration key ``symmetry_rtol`` (1e-8).
+    """
+    if rtol is None:
+        rtol = config.get("symmetry_rtol")
     diff = mat - mat.T
     scale = abs(mat).max() if mat.shape[0] else 0.0
     if sps.issparse(diff):

@@ -43,6 +43,7 @@ from ..design.controller import ModalController
 from ..model.modal_analysis import modal_analysis
 from ..loop.modal_closed_loop import ModalClosedLoop
 from ..model.structure import Structure
+from .._core import config
 
 __all__ = ["bode_comparison", "singular_values_comparison",
            "pole_zero_comparison", "modal_damping_table", "ModalDampingTable",
@@ -101,21 +102,6 @@ def gain_unit(signal: str, extra_s: float = 0.0) -> str:
 def h2_unit(signal: str) -> str:
     """SI unit of the H2 norm from ``ag`` to `signal` (|G| times s^-1/2)."""
     return gain_unit(signal, -0.5)
-
-# Number of log-spaced frequencies of the default grid; the damped natural
-# frequencies of all poles are added to it so that lightly damped peaks
-# (xi = 1 %: half-power width 2 %) are not cut off between grid points.
-DEFAULT_OMEGA_NUM = 800
-
-# h2_table lists each actuator force u[j] by default only up to this many
-# actuators (the force vector ``u`` always): a large model with an actuator
-# on every floor would otherwise get thousands of columns.
-DEFAULT_FORCE_CHANNELS = 10
-
-# A ModalClosedLoop's joint H2 norm or output-vector norm over many outputs
-# is summed over groups of this many: its covariance and frequency response
-# are formed per group (k x k and k x n_freq), bounding the memory.
-MODAL_CHUNK = 256
 
 
 # ---------------------------------------------------------------------------
@@ -231,7 +217,7 @@ def _roof_defaults(sys: ClosedLoop) -> tuple[str, ...]:
 
 
 def _force_defaults(sys: ClosedLoop) -> list[str]:
-    """Each actuator force u[j] (up to DEFAULT_FORCE_CHANNELS) and the vector u."""
+    """Each actuator force u[j] (up to config "force_channels") and the vector u."""
     if isinstance(sys, ModalClosedLoop):
         m = sys.structure.m
         forces = [f"u[{j}]" for j in range(m)]
@@ -239,7 +225,7 @@ def _force_defaults(sys: ClosedLoop) -> list[str]:
         forces = [s for s in sys.output_labels if s.startswith("u[")]
     if not forces:
         return []
-    return (forces if len(forces) <= DEFAULT_FORCE_CHANNELS else []) + ["u"]
+    return (forces if len(forces) <= config.get("force_channels") else []) + ["u"]
 
 
 def _systems(systems) -> dict[str, ClosedLoop]:
@@ -274,14 +260,14 @@ def _omega_grid(systems: Mapping[str, ClosedLoop], omega) -> np.ndarray:
     wn = np.abs(poles)
     wn = wn[wn > 0]
     if wn.size == 0:
-        return np.logspace(-1, 2, DEFAULT_OMEGA_NUM)
+        return np.logspace(-1, 2, config.get("frequency_points"))
     lo, hi = math.floor(np.log10(wn.min()) - 1), math.ceil(np.log10(wn.max()) + 1)
     peaks = np.sort(np.abs(poles.imag))
     peaks = peaks[(peaks > 10.0 ** lo) & (peaks < 10.0 ** hi)]
     # Conjugate poles from a dense eigensolver differ in the last digits:
     # keep one frequency per pair.
     keep = np.concatenate([[True], np.diff(peaks) > 1e-10 * peaks[1:]])[:peaks.size]
-    return np.unique(np.concatenate([np.logspace(lo, hi, DEFAULT_OMEGA_NUM),
+    return np.unique(np.concatenate([np.logspace(lo, hi, config.get("frequency_points")),
                                      peaks[keep]]))
 
 
@@ -442,8 +428,9 @@ def _norm_response(sys: ModalClosedLoop, outputs: list[str], w: np.ndarray,
     summed in groups and never held at once for all frequencies.
     """
     total = np.zeros(w.size)
-    for lo in range(0, len(outputs), MODAL_CHUNK):
-        part = sys.frequency_response(w, outputs[lo:lo + MODAL_CHUNK])
+    chunk = config.get("modal_output_chunk")
+    for lo in range(0, len(outputs), chunk):
+        part = sys.frequency_response(w, outputs[lo:lo + chunk])
         total += np.sum(np.abs(np.asarray(part.frdata)[:, 0, :]) ** 2, axis=0)
     return ct.frd(np.sqrt(total)[None, None, :], w, inputs=["ag"],
                   outputs=["|y|"], name=label)
@@ -987,8 +974,9 @@ def _modal_h2(sys: ModalClosedLoop, outputs: list[str]) -> float:
     if np.max(np.asarray(sys.poles()).real, initial=-math.inf) >= 0:
         return math.inf
     total = 0.0
-    for lo in range(0, len(outputs), MODAL_CHUNK):
-        total += sys.h2_norm(outputs[lo:lo + MODAL_CHUNK]) ** 2
+    chunk = config.get("modal_output_chunk")
+    for lo in range(0, len(outputs), chunk):
+        total += sys.h2_norm(outputs[lo:lo + chunk]) ** 2
     return math.sqrt(total)
 
 

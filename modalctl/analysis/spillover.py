@@ -22,6 +22,7 @@ from .._core import validation as val
 from ..design.controller import ModalController
 from ..model.modal_analysis import ModalModel, modal_analysis
 from ..model.structure import Structure
+from .._core import config
 
 __all__ = ["SpilloverReport", "spillover", "modal_closed_loop_matrices"]
 
@@ -146,17 +147,13 @@ class SpilloverReport:
                 f"</caption>{head}{body}</table>")
 
 
-# Above this many DOFs the report covers the first N modes only (default
-# 200), as the structured closed loop does; below, every mode.
-ALL_MODES_LIMIT = 2000
-
 
 def _evaluation_modal_model(structure: Structure, controller: ModalController,
                             n_modes: int | None) -> ModalModel:
     """The modes the report covers: all of them, or the first `n_modes`."""
     if n_modes is None:
-        n_modes = structure.n if structure.n <= ALL_MODES_LIMIT \
-            else min(structure.n, 200)
+        n_modes = structure.n if structure.n <= config.get("all_modes_limit") \
+            else min(structure.n, config.get("default_modes"))
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
         raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
     top = max(controller.modes) + 1
@@ -222,7 +219,8 @@ def _is_design_case(mm: ModalModel, controller: ModalController, T: np.ndarray) 
     """
     sel = np.zeros_like(T)
     sel[np.arange(len(controller.modes)), list(controller.modes)] = 1.0
-    return bool(np.max(np.abs(T - sel)) <= 1e-9 and mm.damping_coupling <= 1e-12)
+    return bool(np.max(np.abs(T - sel)) <= config.get("same_model_rtol")
+                and mm.damping_coupling <= 1e-12)
 
 
 def spillover(structure: Structure, controller: ModalController, S0: float = 0.0159,

@@ -28,12 +28,9 @@ from .._core.validation import readonly as _readonly
 from .._core.exceptions import DesignError
 from ..model.modal_analysis import ModalModel, modal_analysis
 from ..model.structure import Structure
+from .._core import config
 
 __all__ = ["ModalController", "resolve_modes"]
-
-# Models up to this size get all their modes computed at design time, so
-# that spillover into every uncontrolled mode can be reported.
-ALL_MODES_LIMIT = 2000
 
 
 def resolve_modes(modes, n_available: int, *, name: str = "modes") -> tuple[int, ...]:
@@ -79,7 +76,7 @@ def modal_model_for(structure, modes, normalization: str) -> tuple[ModalModel, t
         raise TypeError(f"structure must be a modalctl.Structure or ModalModel, "
                         f"got {type(structure).__name__}")
     idx = resolve_modes(modes, structure.n)
-    n_modes = structure.n if structure.n <= ALL_MODES_LIMIT else max(idx) + 1
+    n_modes = structure.n if structure.n <= config.get("all_modes_limit") else max(idx) + 1
     return modal_analysis(structure, n_modes, normalization or "unit"), idx
 
 

@@ -20,8 +20,6 @@ from ..model.structure import Structure
 __all__ = ["imsc"]
 
 METHODS = ("closed-form", "lqr")
-# Spillover index below which a design counts as spillover-free (round-off).
-EXACT_TOL = 1e-8
 
 
 def check_real(value: Any, name: str, expect: str = "real numbers") -> None:
@@ -75,7 +73,7 @@ def mode_weights(Q: Any, R: Any, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
         raise TypeError(f"Q must be a 2x2 matrix, a pair (its diagonal) or one "
                         f"of those per mode, got {Q!r}") from None
     if n_modes == 2 and Qa.shape == (2, 2) and np.all(np.isfinite(Qa)) \
-            and abs(Qa[0, 1] - Qa[1, 0]) > val.SYMMETRY_RTOL * np.abs(Qa).max():
+            and abs(Qa[0, 1] - Qa[1, 0]) > config.get("symmetry_rtol") * np.abs(Qa).max():
         # ambiguous: one 2x2 matrix for both modes, or one pair per mode?
         raise ValueError(f"Q of shape (2, 2) with 2 controlled modes is read "
                          f"as one 2x2 matrix for both modes, which must be "
@@ -183,7 +181,7 @@ def warn_uncontrolled(mm: ModalModel, idx: tuple, kind: str) -> None:
 def spillover_exceeds_threshold(index: float) -> tuple[bool, float]:
     """(warn?, threshold): the index against config "spillover_warning_index"."""
     threshold = config.get("spillover_warning_index")
-    return index > EXACT_TOL and index > threshold, threshold
+    return index > config.get("spillover_exact_index") and index > threshold, threshold
 
 
 def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,

@@ -16,12 +16,13 @@ from .._core import validation as val
 from .controller import (ModalController, allocation_matrix, modal_model_for,
                          spillover_index)
 from .._core.exceptions import DesignError, SpilloverWarning
-from .imsc import (EXACT_TOL, METHODS, check_real, check_stable,
+from .imsc import (METHODS, check_real, check_stable,
                    spillover_exceeds_threshold, warn_uncontrolled)
 from ..model.modal_analysis import ModalModel
 from .modal_lqr import (check_against_closed_form, lqr_checked, mimsc_mode_gains,
                         mode_system)
 from ..model.structure import Structure
+from .._core import config
 
 __all__ = ["mimsc"]
 
@@ -149,7 +150,7 @@ def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any
            f"least-squares design leaves a spillover index of {index:.3g} "
            f"(||D P - M Phi_c||_M^-1 / ||M Phi_c||_M^-1)")
     warn, threshold = spillover_exceeds_threshold(index)
-    if strict and index > EXACT_TOL:
+    if strict and index > config.get("spillover_exact_index"):
         raise DesignError(msg)
     if warn:
         warnings.warn(f"{msg}, above spillover_warning_index = {threshold:g}",

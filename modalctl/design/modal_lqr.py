@@ -18,18 +18,13 @@ import scipy.linalg as sla
 
 from .._core import pycontrol as _pycontrol
 from .._core.exceptions import DesignError
+from .._core import config
 
 __all__ = ["imsc_mode_gains", "mimsc_mode_gains", "lqr_checked",
-           "mode_system", "check_against_closed_form", "RICCATI_RTOL",
-           "CLOSED_FORM_RTOL"]
+           "mode_system", "check_against_closed_form"]
 
-# Relative Riccati residual above which a control.lqr solution is not trusted.
-RICCATI_RTOL = 1e-9
 # Residual at which a solution is accurate to round-off (no other solver tried).
 ROUNDOFF_RTOL = 1e-13
-# Agreement required between a control.lqr gain and the closed form, relative
-# to the closed-loop coefficient the gain adds to (omega^2 + g1, 2 xi omega + g2).
-CLOSED_FORM_RTOL = 1e-6
 
 
 def mode_system(omega: float, xi: float) -> np.ndarray:
@@ -139,7 +134,7 @@ def mimsc_mode_gains(m_star: float, k_star: float, c_star: float, Q1: float,
 def check_against_closed_form(kind: str, modes, plant: np.ndarray,
                               lqr_gains: np.ndarray, exact: np.ndarray,
                               names: tuple[str, str], *,
-                              rtol: float = CLOSED_FORM_RTOL) -> None:
+                              rtol: float | None = None) -> None:
     """Raise DesignError where a control.lqr gain differs from the closed form.
 
     A small Riccati residual does not make the gain right: on badly scaled
@@ -166,7 +161,8 @@ def check_against_closed_form(kind: str, modes, plant: np.ndarray,
     names : (str, str)
         The gains' names (``("g1", "g2")`` or ``("s", "d")``).
     rtol : float, optional
-        Relative tolerance (default `CLOSED_FORM_RTOL` = 1e-6).
+        Relative tolerance (default: the configuration key
+        ``closed_form_rtol``, 1e-6).
 
     Raises
     ------
@@ -174,6 +170,8 @@ def check_against_closed_form(kind: str, modes, plant: np.ndarray,
         Naming the mode with the largest disagreement, both values and
         ``method="closed-form"``.
     """
+    if rtol is None:
+        rtol = config.get("closed_form_rtol")
     lqr_gains, exact = np.asarray(lqr_gains, float), np.asarray(exact, float)
     scale = np.abs(np.asarray(plant, float) + exact)
     diff = np.abs(lqr_gains - exact)
@@ -202,7 +200,7 @@ _COEFFICIENT = {"g1": "omega^2 + g1", "g2": "2 xi omega + g2", "s": "k* + s",
 
 
 def lqr_checked(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
-                *, rtol: float = RICCATI_RTOL) -> tuple[np.ndarray, float]:
+                *, rtol: float | None = None) -> tuple[np.ndarray, float]:
     """control.lqr with a symmetrised Q and a checked Riccati residual.
 
     slycot's solver can return an inaccurate solution for badly scaled
@@ -218,11 +216,18 @@ def lqr_checked(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     residual : float
         Relative Riccati residual of the accepted solution.
 
+    Notes
+    -----
+    `rtol` defaults to the configuration key ``riccati_rtol`` (1e-9), the
+    relative residual above which a solution is not trusted.
+
     Raises
     ------
     DesignError
         If no accurate stabilising solution is found.
     """
+    if rtol is None:
+        rtol = config.get("riccati_rtol")
     Q = 0.5 * (Q + Q.T)
     R = np.atleast_2d(0.5 * (R + np.transpose(R)))
     # Inputs scaled so that B has unit columns (u = Su w); the solution P is

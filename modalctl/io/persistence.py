@@ -56,6 +56,7 @@ from ..model.damping import ModalDamping, RayleighDamping
 from .._core.exceptions import SavedDesignError
 from ..model.modal_analysis import NORMALIZATIONS, ModalModel
 from ..model.structure import Structure
+from .._core import config
 
 __all__ = ["save_controller", "load_controller", "versions", "FORMAT_NAME",
            "FORMAT_VERSION"]
@@ -68,9 +69,6 @@ FORMAT_VERSION = 1
 # A release number such as 0.1.0, 1.2, 2.0.0rc1 or 0.2.dev3+g1234 (PEP 440).
 _VERSION_RE = re.compile(r"\d+(\.\d+)+((a|b|rc)\d+)?(\.post\d+)?(\.dev\d+)?"
                          r"(\+[A-Za-z0-9.]+)?")
-
-# Relative agreement required of a recomputed design (load with verify=True).
-VERIFY_RTOL = 1e-10
 
 _MODAL_ARRAYS = ("omega", "xi", "Phi", "m_star", "k_star", "c_star", "C_modal",
                  "participation", "effective_mass")
@@ -1006,15 +1004,16 @@ def _verify(rd: _Reader, c: ModalController) -> None:
     nK, nM = _norm(K), _norm(M)
     backward = np.linalg.norm(res, axis=0) / (
         (nK + lam * nM) * np.linalg.norm(Phi, axis=0))
-    if np.max(backward) > VERIFY_RTOL:
+    rtol = config.get("verify_rtol")
+    if np.max(backward) > rtol:
         j = int(np.argmax(backward))
         raise rd.error(f"verification failed: stored mode {j} is not an "
                        f"eigenvector of the stored M, K (backward error "
-                       f"{backward[j]:.3g} > {VERIFY_RTOL:g})")
+                       f"{backward[j]:.3g} > {rtol:g})")
     fresh, _ = eigh_generalized(M, K, mm.n_modes)
     # Eigenvalues are accurate to round-off relative to the largest one
     # of the problem, which for a few modes of a large model is ~||K||/||M||.
-    tol = VERIFY_RTOL * max(float(np.max(np.abs(fresh))), 1e-300) \
+    tol = rtol * max(float(np.max(np.abs(fresh))), 1e-300) \
         + 1e3 * np.finfo(float).eps * nK / nM
     bad = np.flatnonzero(np.abs(fresh - lam) > tol)
     if bad.size:
@@ -1061,7 +1060,7 @@ def _verify(rd: _Reader, c: ModalController) -> None:
     for name, (a, b) in checks.items():
         diff = _rel_diff(a, b, 1.0 if name in ("spillover_index",
                                                "damping_coupling") else 1e-300)
-        if not diff <= VERIFY_RTOL:
+        if not diff <= config.get("verify_rtol"):
             raise rd.error(f"verification failed: {name} differs from its "
                            f"recomputation by {diff:.3g} (relative) > "
-                           f"{VERIFY_RTOL:g}")
+                           f"{config.get('verify_rtol'):g}")

@@ -16,17 +16,13 @@ import scipy.sparse as sps
 from ..design.controller import ModalController
 from ..model.damping import ModalDamping
 from .._core.exceptions import StabilityWarning
-from .plant import DENSE_PLANT_LIMIT, mass_solver, output_names, plant, signal_names
+from .plant import mass_solver, output_names, plant, signal_names
 from ..model.structure import Structure
+from .._core import config
 
-__all__ = ["closed_loop", "route_costs", "INTERCONNECT_LIMIT", "METHODS"]
+__all__ = ["closed_loop", "route_costs", "METHODS"]
 
 METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
-
-# control.interconnect builds the loop symbolically from the named signals;
-# it takes seconds at ~1000 states, so above this many DOFs the same
-# matrices are assembled directly (the tests check both routes agree).
-INTERCONNECT_LIMIT = 100
 
 
 def check_loop_arguments(structure, controller, name) -> None:
@@ -63,7 +59,7 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     uniform shear buildings of the benchmarks (an actuator at every floor)
     the switch lies at about 60 DOFs for a controlled loop. An explicit
     damping matrix not known to be classical keeps the dense (exact) route
-    up to 2000 DOFs (`MODAL_LIMIT`): the modal route neglects the coupling.
+    up to 2000 DOFs (configuration key ``all_modes_limit``): the modal route neglects the coupling.
 
     Parameters
     ----------
@@ -139,15 +135,15 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     if modal_options:
         raise ValueError("n_modes, outputs and static_correction apply to "
                          "method='modal' (or 'auto') only")
-    if n > DENSE_PLANT_LIMIT:
+    if n > config.get("dense_plant_limit"):
         raise ValueError(f"a dense closed loop of {n} DOFs would have {2 * n} "
-                         f"states; above {DENSE_PLANT_LIMIT} DOFs use "
+                         f"states; above {config.get('dense_plant_limit')} DOFs use "
                          f"method='modal' (or 'auto')")
     label = name or (f"{controller.kind} closed loop" if controller is not None
                      else "uncontrolled")
     outputs = output_names(n, m)
     if method == "statespace":
-        method = "interconnect" if n <= INTERCONNECT_LIMIT else "direct"
+        method = "interconnect" if n <= config.get("interconnect_limit") else "direct"
     if controller is not None and method == "interconnect":
         sys = ct.interconnect([plant(structure), controller.statespace], inplist=["ag"],
                               outlist=outputs, inputs=["ag"], outputs=outputs,
@@ -263,7 +259,6 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
     dict
         ``{"dense": (seconds, bytes), "modal": (seconds, bytes)}``.
     """
-    from ..model.eigensolvers import DENSE_LIMIT
     from .modal_closed_loop import default_modes
     n, m = structure.n, structure.m
     R = controller.n_controlled if controller is not None else 0
@@ -280,7 +275,7 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
         peak = max(peak, result + 8.0 * 5 * n * n)
     if not _diagonal(structure.M):
         flops += n ** 3 / 3 + 4.0 * n ** 3       # Cholesky, M^-1 K and M^-1 C
-    if controller is not None and n <= STABILITY_CHECK_LIMIT and not (
+    if controller is not None and n <= config.get("stability_check_limit") and not (
             same and controller.modal_model.damping_coupling == 0):
         flops += _EIG_FLOPS * (2 * n) ** 3
         peak = max(peak, result + 8.0 * 2 * (2 * n) ** 2)
@@ -295,7 +290,8 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
     fixed = _MODAL_FIXED + _CORE_MODE * nc
     if not reuse:
         sparse = sps.issparse(structure.M) or sps.issparse(structure.K)
-        if not sparse or n <= DENSE_LIMIT and N > n // 4 or n <= 200:
+        if not sparse or n <= config.get("dense_eigen_limit") and N > n // 4 \
+                or n <= config.get("dense_eigen_small"):
             flops += _EIGH_FLOPS * n ** 3
             work += _EIGH_BYTES * n * n
             fixed += _EIGH_FIXED
@@ -321,32 +317,23 @@ def _diagonal(M) -> bool:
     return np.count_nonzero(M) == np.count_nonzero(np.diag(M))
 
 
-# The dense StateSpace is python-control's own type: auto keeps it until the
-# modal route is estimated this much faster (a step of at most this size).
-DENSE_PREFERENCE = 1.25
-
 
 def _auto_route(structure: Structure, controller, n_modes) -> str:
     """'direct' or 'modal': the modal route once `route_costs` estimates it
-    `DENSE_PREFERENCE` times faster than the dense one.
+    ``config.get("dense_preference")`` (1.25) times faster than the dense one.
 
     The modal route neglects non-classical damping: with an explicit C that
     is not known to be classical the dense (exact) route is kept up to
-    `MODAL_LIMIT` DOFs.
+    ``all_modes_limit`` DOFs (see `modalctl.config`).
     """
-    from .modal_closed_loop import MODAL_LIMIT
-    if structure.C_given is not None and structure.n <= MODAL_LIMIT:
+    if structure.C_given is not None and structure.n <= config.get("all_modes_limit"):
         mm = controller.modal_model if controller is not None else None
         if mm is None or mm.structure is not structure or mm.damping_coupling > 0:
             return "direct"
     cost = route_costs(structure, controller, n_modes)
     (td, _), (tm, _) = cost["dense"], cost["modal"]
-    return "modal" if td > DENSE_PREFERENCE * tm else "direct"
+    return "modal" if td > config.get("dense_preference") * tm else "direct"
 
-
-# Largest model whose closed-loop poles are checked when a controller acts on
-# a structure other than its design model (an eigenvalue solve of 2n states).
-STABILITY_CHECK_LIMIT = 500
 
 
 def _warn_if_unstable(sys: ct.StateSpace, structure: Structure,
@@ -359,7 +346,7 @@ def _warn_if_unstable(sys: ct.StateSpace, structure: Structure,
     error, non-classical damping) observation and control spillover can
     destabilise it, which must not pass silently.
     """
-    if controller is None or structure.n > STABILITY_CHECK_LIMIT:
+    if controller is None or structure.n > config.get("stability_check_limit"):
         return
     same = controller.structure is structure \
         and controller.modal_model.damping_coupling == 0

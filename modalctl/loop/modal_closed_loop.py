@@ -58,37 +58,14 @@ from ..design.controller import ModalController
 from ..model.modal_analysis import ModalModel, modal_analysis
 from .plant import output_names, signal_names, system_name
 from ..model.structure import Structure
+from .._core import config
 
-__all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes",
-           "MODAL_LIMIT", "DEFAULT_MODES"]
-
-#: Up to this many DOFs all modes may be kept by default (see `default_modes`;
-#: the model is then exact), all outputs are the default ones, and
-#: `closed_loop(method="auto")` keeps the dense route for an explicit C not
-#: known to be classical.
-MODAL_LIMIT = 2000
-
-#: Default number of evaluation modes when not all are kept (`default_modes`).
-DEFAULT_MODES = 200
-
-# The controller's modal filter read on the evaluation modes, T = F Phi, is a
-# selection of the controlled modes (to round-off) when both come from the
-# same structure. Off-selection entries below this (relative) are dropped;
-# larger ones mean a perturbed structure and a fully coupled loop.
-SELECTION_RTOL = 1e-8
-
-# An uncontrolled mode whose poles lie within this relative distance of a
-# pole of the dense core (the controlled modes) is moved into the core: the
-# Sylvester solution that decouples it would otherwise be ill-conditioned.
-SEPARATION_RTOL = 1e-3
+__all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes"]
 
 # The pairwise covariance terms use separable (matrix-product) forms when
 # every 2x2 mode has c^2 / a = 4 xi^2 at least this (xi >= 1e-3): their
 # cancellation then costs at most ~1e-10 relative.
 SEPARABLE_MIN_C2A = 4e-6
-
-# to_statespace forms dense 2N x 2N matrices: refused above this many modes.
-STATESPACE_LIMIT = 2500
 
 _LABEL = re.compile(r"^(z|v|a|drift|u)(?:\[(\d+)\])?$")
 
@@ -615,9 +592,9 @@ class ModalClosedLoop:
             If N exceeds 2500 modes (the dense 2N x 2N matrix is not sensible).
         """
         N = self.n_modes
-        if N > STATESPACE_LIMIT:
+        if N > config.get("statespace_mode_limit"):
             raise ValueError(f"a StateSpace of {N} modes would have {2 * N} "
-                             f"dense states; at most {STATESPACE_LIMIT} modes")
+                             f"dense states; at most {config.get('statespace_mode_limit')} modes")
         p = self._parts
         labels = self.resolve_outputs(outputs)
         Cq, Cv, dg = self._rows(labels)
@@ -726,7 +703,7 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
                              f"{top - 1}: the evaluation model needs at least "
                              f"{top} modes")
     if outputs is None:
-        labels = tuple(output_names(n, m)) if n <= MODAL_LIMIT else \
+        labels = tuple(output_names(n, m)) if n <= config.get("all_modes_limit") else \
             (f"z[{n - 1}]", f"v[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]")
     else:
         labels = _resolve_outputs(outputs, n, m)
@@ -745,27 +722,28 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
 def default_modes(structure: Structure, controller: ModalController | None) -> int:
     """Default number N of evaluation modes, chosen by what they cost.
 
-    All n modes (the model is then exact) up to `DEFAULT_MODES` DOFs, when
+    All n modes (the model is then exact) up to ``default_modes`` DOFs, when
     the controller's modal model of this structure already holds them all,
-    or, up to `MODAL_LIMIT` DOFs, when the eigensolver would solve the dense
-    problem for `DEFAULT_MODES` modes anyway; else `DEFAULT_MODES` (never
+    or, up to ``all_modes_limit`` DOFs, when the eigensolver would solve the dense
+    problem for ``default_modes`` modes anyway; else ``default_modes`` (never
     fewer than the highest controlled mode plus one) with the static
-    correction.
+    correction. (Both are keys of `modalctl.config`, read at each call:
+    defaults 200 modes and 2000 DOFs.)
     """
-    from ..model.eigensolvers import DENSE_LIMIT
-    n = structure.n
-    if n <= DEFAULT_MODES:
+    n, n_default = structure.n, config.get("default_modes")
+    if n <= n_default:
         return n
     if controller is not None:
         mm = controller.modal_model
         if mm.structure is structure and mm.n_modes == n:
             return n
     sparse = structure.is_sparse
-    # The rule of _eigen.eigh_generalized(method="auto") for DEFAULT_MODES modes.
-    if n <= MODAL_LIMIT and (not sparse or n <= DENSE_LIMIT and DEFAULT_MODES > n // 4):
+    # The rule of _eigen.eigh_generalized(method="auto") for n_default modes.
+    if n <= config.get("all_modes_limit") and (
+            not sparse or n <= config.get("dense_eigen_limit") and n_default > n // 4):
         return n
     top = max(controller.modes) + 1 if controller is not None else 1
-    return min(n, max(DEFAULT_MODES, top))
+    return min(n, max(n_default, top))
 
 
 def _evaluation_modes(structure: Structure, controller, N: int) -> ModalModel:
@@ -809,7 +787,7 @@ def _assemble(structure: Structure, controller, mm: ModalModel):
         S = np.zeros_like(T)
         S[np.arange(T.shape[0]), picked] = 1.0
         resid = float(np.max(np.abs(T - S)))
-        if resid <= SELECTION_RTOL and np.unique(picked).size == picked.size:
+        if resid <= config.get("same_model_rtol") and np.unique(picked).size == picked.size:
             T, core, coupling = S, [int(j) for j in picked], "triangular"
         else:
             core, coupling = list(range(N)), "full"
@@ -825,7 +803,7 @@ def _assemble(structure: Structure, controller, mm: ModalModel):
         mu = _companion_roots(a[drv], c[drv])                   # nd x 2
         gap = np.abs(mu[:, :, None] - core_poles[None, None, :])
         scale = np.maximum(np.abs(mu)[:, :, None], np.abs(core_poles)[None, None, :])
-        close = np.flatnonzero(np.any(gap <= SEPARATION_RTOL * np.maximum(scale, 1e-300),
+        close = np.flatnonzero(np.any(gap <= config.get("separation_rtol") * np.maximum(scale, 1e-300),
                                       axis=(1, 2)))
         if not close.size:
             break

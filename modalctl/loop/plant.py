@@ -22,11 +22,9 @@ import scipy.sparse as sps
 
 from ..model.modal_analysis import ModalModel
 from ..model.structure import Structure
+from .._core import config
 
 __all__ = ["plant", "modal_plant", "signal_names", "drift_matrix"]
-
-# Above this many DOFs the dense 2n-state plant is refused: use the modal path.
-DENSE_PLANT_LIMIT = 5000
 
 
 def signal_names(prefix: str, count: int) -> list[str]:
@@ -129,9 +127,9 @@ def plant(structure: Structure, *, name: str | None = None) -> ct.StateSpace:
         raise TypeError(f"structure must be a modalctl.Structure, got "
                         f"{type(structure).__name__}")
     n, m = structure.n, structure.m
-    if n > DENSE_PLANT_LIMIT:
+    if n > config.get("dense_plant_limit"):
         raise ValueError(f"a dense state-space plant of {n} DOFs would have "
-                         f"{2 * n} states; above {DENSE_PLANT_LIMIT} DOFs use the "
+                         f"{2 * n} states; above {config.get('dense_plant_limit')} DOFs use the "
                          f"modal representation (modal_analysis, closed_loop "
                          f"with method='modal')")
     solve = mass_solver(structure.M)

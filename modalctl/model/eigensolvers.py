@@ -17,13 +17,9 @@ from scipy.linalg.lapack import dgtsv
 
 from .._core.validation import is_diagonal
 from .._core.exceptions import IllConditioningWarning
+from .._core import config
 
 __all__: list[str] = []
-
-# Above this size a sparse model is never densified: only the requested modes
-# are computed by shift-invert Lanczos (ARPACK) or the tridiagonal solver
-# (bisection, inverse iteration and Rayleigh-Ritz; see _tridiagonal_modes).
-DENSE_LIMIT = 2000
 
 EPS = np.finfo(float).eps
 
@@ -276,7 +272,8 @@ def eigh_generalized(M, K, n_modes: int, *, method: str = "auto",
     if method == "auto":
         if k_chain is not None:
             method = "tridiagonal"
-        elif not sparse or n <= DENSE_LIMIT and n_modes > n // 4 or n <= 200:
+        elif not sparse or n <= config.get("dense_eigen_limit") and n_modes > n // 4 \
+                or n <= config.get("dense_eigen_small"):
             method = "dense"
         elif _tridiagonal_parts(M, K) is not None:
             method = "tridiagonal"

@@ -17,6 +17,7 @@ from .damping import ModalDamping, RayleighDamping
 from .._core.exceptions import (DampingCouplingWarning, OverdampedModeWarning,
                          RepeatedFrequencyWarning)
 from .structure import Structure
+from .._core import config
 
 __all__ = ["ModalModel", "modal_analysis", "NORMALIZATIONS"]
 
@@ -28,10 +29,6 @@ NORMALIZATIONS = ("unit", "mass", "max")
 # chain; see _eigen.EigenInfo): then their order, and the basis of their
 # common eigenspace, are arbitrary. Distinct close frequencies are not warned.
 REPEATED_ERR_FACTOR = 4.0
-
-# Off-diagonal modal damping (relative to sqrt(c_ii c_jj)) above which the
-# damping counts as non-classical and a warning is issued.
-COUPLING_WARN = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -289,7 +286,7 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(diag > 0, np.abs(off) / np.where(diag > 0, diag, 1), 0.0)
     coupling = float(rel.max()) if rel.size else 0.0
-    if coupling > COUPLING_WARN:
+    if coupling > config.get("damping_coupling_warning"):
         # the first pair at the maximum: a rank-one C couples every pair
         # equally, and argmax alone would pick one by round-off
         first = int(np.flatnonzero(rel.ravel() >= coupling * (1 - 1e-9))[0])

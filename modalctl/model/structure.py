@@ -23,17 +23,10 @@ import scipy.sparse as sps
 from .._core import validation as val
 from .eigensolvers import eigh_generalized, warn_ill_conditioned
 from .damping import ModalDamping, RayleighDamping
+from .._core import config
 
 __all__ = ["Structure", "shear_building", "floor_actuators",
            "interstory_actuators"]
-
-# A modal damping specification needs all n modes to form C explicitly; above
-# this size that dense n x n matrix is refused (use the modal representation).
-DENSE_C_LIMIT = 5000
-
-# Above this size the default D = I (a force at every DOF) is held as a sparse
-# identity, so that a large model never carries a dense n x n location matrix.
-DENSE_D_LIMIT = 2000
 
 # Range of the eigenvalue problem's scale max_i K_ii / M_ii (rad^2/s^2, an
 # estimate of omega_max^2) accepted. Outside it omega^2 or omega^4 (which the
@@ -166,7 +159,7 @@ class Structure:
                              f"ratio for all)")
 
         if D is None:
-            D = sps.identity(n, format="csr") if n > DENSE_D_LIMIT else np.eye(n)
+            D = sps.identity(n, format="csr") if n > config.get("dense_influence_limit") else np.eye(n)
         else:
             D = val.as_matrix(D, "D", allow_sparse=False)
             if D.ndim == 2 and D.shape[0] != n:
@@ -247,11 +240,11 @@ class Structure:
             C = self.damping.a0 * self.M + self.damping.a1 * self.K
             return C if sps.issparse(C) else _readonly(np.asarray(C))
         # Modal damping: C = M Phi diag(2 xi omega) Phi^T M with Phi^T M Phi = I.
-        if self.n > DENSE_C_LIMIT:
+        if self.n > config.get("dense_damping_limit"):
             raise ValueError(f"forming the {self.n} x {self.n} damping matrix of "
                              f"a modal damping specification needs every mode; "
                              f"use the modal representation (modal_analysis) "
-                             f"for models above {DENSE_C_LIMIT} DOFs")
+                             f"for models above {config.get('dense_damping_limit')} DOFs")
         lam, phi, info = eigh_generalized(
             self.M, self.K, self.n, stiffnesses=self._story_stiffnesses,
             return_info=True)
