@@ -524,8 +524,8 @@ TRIGGERS = {
     "h2-norm-modal-type": lambda t: mc.h2_norm(np.eye(2)),
     "h2-norm-modal-output": lambda t: mc.h2_norm(lqr_sys(["u[0]"]), ["x"]),
     "spillover-S0": lambda t: mc.spillover(six(), ctrl6(), -1.0),
-    "spillover-f-max": lambda t: mc.spillover(six(), ctrl6(), f_max=0.0),
-    "spillover-n-modes": lambda t: mc.spillover(six(), ctrl6(), n_modes=1),
+    "spillover-f-max": lambda t: mc.spillover(six(), ctrl6(), 0.0159, f_max=0.0),
+    "spillover-n-modes": lambda t: mc.spillover(six(), ctrl6(), 0.0159, n_modes=1),
     # configuration
     "config-key-unknown": lambda t: mc.config.override(spillover_warning=1.0).__enter__(),
     "config-defaults-unknown": lambda t: mc.config.defaults["x"],
@@ -536,11 +536,11 @@ TRIGGERS = {
     "config-value-int-type": lambda t: mc.config.override(all_modes_limit=1.5).__enter__(),
     "config-value-int-range": lambda t: mc.config.override(default_modes=0).__enter__(),
     "config-value-positive": lambda t: mc.config.override(dense_preference=0.0).__enter__(),
-    "spillover-n-modes-type": lambda t: mc.spillover(six(), ctrl6(), n_modes=2.5),
-    "spillover-controller": lambda t: mc.spillover(six(), None),
-    "spillover-mismatch": lambda t: mc.spillover(undamped3(), ctrl6()),
+    "spillover-n-modes-type": lambda t: mc.spillover(six(), ctrl6(), 0.0159, n_modes=2.5),
+    "spillover-controller": lambda t: mc.spillover(six(), None, 0.0159),
+    "spillover-mismatch": lambda t: mc.spillover(undamped3(), ctrl6(), 0.0159),
     "spillover-not-stable": lambda t: mc.spillover(
-        undamped3(), mc.imsc(undamped3(), 1, [1.0, 1.0], 1.0)),
+        undamped3(), mc.imsc(undamped3(), 1, [1.0, 1.0], 1.0), 0.0159),
     # identified masses and the paper's examples
     "identify-K-not-symmetric": lambda t: mc.identify_masses([[1.0, 2.0], [0.0, 1.0]],
                                                              [1.0, 0.5]),
@@ -637,7 +637,7 @@ TRIGGERS = {
                                          damping=mc.modal_damping(0.02))), ctrl6()),
     "h2-norm-type": lambda t: mc.h2_norm_checked(np.eye(2)),
     "h2-table-S0": lambda t: mc.h2_table({"a": mc.closed_loop(six())}, S0=-1.0),
-    "h2-variance-type": lambda t: mc.h2_variance_check(np.eye(6), ctrl6()),
+    "h2-variance-type": lambda t: mc.h2_variance_check(np.eye(6), ctrl6(), 0.0159),
     "frequency-ax-type": lambda t: mc.pole_zero_comparison(
         {"a": mc.closed_loop(six())}, ax=3),
     "frequency-ax-count": lambda t: mc.bode_comparison(

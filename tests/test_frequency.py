@@ -240,7 +240,7 @@ def test_h2_norm_equals_the_frequency_integral(six):
     h2 = modalctl.h2_norm_checked(G)
     np.testing.assert_allclose(h2 ** 2, 2 * total / (2 * np.pi), rtol=1e-6)
     # the RMS of the roof under the paper's S0 (2.87 cm: roof of Example 2)
-    t = modalctl.h2_table({"MIMSC": six[3]["MIMSC"]}, ["z[5]"])
+    t = modalctl.h2_table({"MIMSC": six[3]["MIMSC"]}, ["z[5]"], S0=0.0159)
     assert abs(100 * t.value("MIMSC", "z[5]") - 2.868) < 0.01
 
 
@@ -271,8 +271,8 @@ def test_h2_table_rejects_bad_input(six):
     with pytest.raises(ValueError, match="S0 must be > 0"):
         modalctl.h2_table(six[3], S0=-1.0)
     with pytest.raises(ValueError, match="no signal named 'w'"):
-        modalctl.h2_table(six[3], ["w"])
-    t = modalctl.h2_table(six[3], ["z[5]"])
+        modalctl.h2_table(six[3], ["w"], S0=0.0159)
+    t = modalctl.h2_table(six[3], ["z[5]"], S0=0.0159)
     with pytest.raises(KeyError, match="no entry"):
         t.value("LQR", "z[5]")
     with pytest.raises(ValueError, match="kind"):
@@ -341,7 +341,7 @@ def test_forty_story_imsc_spills_over(forty):
 
 def test_h2_table_modal_path_equals_statespace_path(forty):
     _, _, ss, mo = forty
-    t_ss, t_mo = modalctl.h2_table(ss), modalctl.h2_table(mo)
+    t_ss, t_mo = modalctl.h2_table(ss, S0=0.0159), modalctl.h2_table(mo, S0=0.0159)
     assert t_mo.designs == t_ss.designs
     assert t_mo.channels == t_ss.channels == ("z[39]", "a[39]", "drift[0]") + tuple(
         f"u[{j}]" for j in range(5)) + ("u",)
@@ -352,17 +352,17 @@ def test_h2_table_modal_path_equals_statespace_path(forty):
     # both kinds in one call, and a prefix of many channels as one vector
     mixed = {"uncontrolled": ss["uncontrolled"], "IMSC": mo["IMSC"],
              "MIMSC": ss["MIMSC"]}
-    t_mix = modalctl.h2_table(mixed, ["z[39]", "drift", "u"])
-    t_ref = modalctl.h2_table(ss, ["z[39]", "drift", "u"])
+    t_mix = modalctl.h2_table(mixed, ["z[39]", "drift", "u"], S0=0.0159)
+    t_ref = modalctl.h2_table(ss, ["z[39]", "drift", "u"], S0=0.0159)
     np.testing.assert_allclose(t_mix.h2, t_ref.h2, rtol=RTOL)
 
 
 def test_modal_h2_summed_over_output_groups_is_the_joint_norm(forty, monkeypatch):
     """Groups of 3 outputs (instead of 256) give the same vector norms."""
     _, _, ss, mo = forty
-    whole = modalctl.h2_table(mo, ["drift", "u"])
+    whole = modalctl.h2_table(mo, ["drift", "u"], S0=0.0159)
     with modalctl.config.override(modal_output_chunk=3):
-        grouped = modalctl.h2_table(mo, ["drift", "u"])
+        grouped = modalctl.h2_table(mo, ["drift", "u"], S0=0.0159)
     np.testing.assert_allclose(grouped.h2, whole.h2, rtol=1e-10)
     drift = mo["MIMSC"].h2_norm([f"drift[{i}]" for i in range(N40)])
     np.testing.assert_allclose(grouped.value("MIMSC", "drift", "h2"), drift, rtol=1e-10)
@@ -377,7 +377,7 @@ def test_h2_norm_checked_takes_a_modal_closed_loop(forty):
     # an undamped structure has no H2 norm: inf, as for a StateSpace
     free = modalctl.closed_loop(modalctl.shear_building(1.0, 1.0, n=3), method="modal")
     assert math.isinf(modalctl.h2_norm_checked(free))
-    assert math.isinf(modalctl.h2_table({"undamped": free}, ["z[2]"]).h2[0, 0])
+    assert math.isinf(modalctl.h2_table({"undamped": free}, ["z[2]"], S0=0.0159).h2[0, 0])
 
 
 def test_select_channels_of_a_modal_closed_loop(forty):
@@ -501,10 +501,10 @@ def test_frequency_helpers_on_a_sparse_5000_dof_model():
     np.testing.assert_allclose(mag_roof, m * n * (n + 1) / (2 * k), rtol=1e-5)
     np.testing.assert_allclose(mag_drift, m * n / k, rtol=1e-5)
     _close(cp.figure)
-    t = modalctl.h2_table(loops, [f"z[{n - 1}]", "u"])
+    t = modalctl.h2_table(loops, [f"z[{n - 1}]", "u"], S0=0.0159)
     assert t.h2[0, 1] == 0.0 and t.h2[1, 1] > 0
     assert t.value("MIMSC", f"z[{n - 1}]") < t.value("uncontrolled", f"z[{n - 1}]")
-    assert modalctl.h2_table(loops).channels == (f"z[{n - 1}]", f"a[{n - 1}]",
+    assert modalctl.h2_table(loops, S0=0.0159).channels == (f"z[{n - 1}]", f"a[{n - 1}]",
                                                  "drift[0]", "u")
     d = modalctl.modal_damping_table(loops["MIMSC"], c)
     assert len(d.rows()) == 60 and d.controlled.tolist()[:3] == [True, True, False]
@@ -522,7 +522,7 @@ def test_h2_units_follow_from_the_signal_and_ag():
 
 
 def test_h2_table_states_the_unit_of_each_norm(six):
-    t = modalctl.h2_table(six[3], ["z[5]", "v[5]", "a[5]", "drift[0]", "u[0]", "u"])
+    t = modalctl.h2_table(six[3], ["z[5]", "v[5]", "a[5]", "drift[0]", "u[0]", "u"], S0=0.0159)
     assert t.h2_units == ("s^1.5", "s^0.5", "s^-0.5", "s^1.5", "N s^1.5/m", "N s^1.5/m")
     assert t.rows()[0]["h2_unit"] == "s^1.5"
     assert "N s^1.5/m" in t._repr_html_()

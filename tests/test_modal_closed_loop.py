@@ -281,7 +281,7 @@ class TestLargeSparse:
                 assert isinstance(cl, mc.ModalClosedLoop) and cl.n_modes == 40
                 Y, labels = cl.forced_response(T, AG)
                 assert Y.shape == (len(cl.outputs), T.size)
-                assert np.isfinite(cl.h2_norm()) and cl.rms(f"z[{n - 1}]")[0] > 0
+                assert np.isfinite(cl.h2_norm()) and cl.rms(f"z[{n - 1}]", S0=0.0159)[0] > 0
                 cl.frequency_response(W, ["z[4999]", "drift[0]"])
             _, peak = tracemalloc.get_traced_memory()
         finally:
@@ -459,7 +459,7 @@ class TestBadInput:
         with pytest.raises(TypeError, match=r"outputs must be .* \(str\), got b'z'"):
             loop.h2_norm(b"z")
         with pytest.raises(TypeError, match="outputs must be strings"):
-            loop.rms([3])
+            loop.rms([3], S0=0.0159)
 
 
 def _singular_sparse_chain(n=8, tiny=0.0):

@@ -137,7 +137,7 @@ class TestSpillover:
             c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
         with pytest.raises(DesignError, match="cannot eliminate spillover"):
             mc.mimsc(b, 2, 1e5, 1e5, 0.1, strict=True)
-        r = mc.spillover(b, c)
+        r = mc.spillover(b, c, 0.0159)
         assert r.spillover_index == pytest.approx(c.spillover_index)
         assert r.relative_G1 > 0.1
 
@@ -196,13 +196,13 @@ class TestEveryModeControlled:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SpilloverWarning)
             c = mc.imsc(b, [0, 2], [1.0, 1.0], 1.0)
-        r = mc.spillover(b, c)
+        r = mc.spillover(b, c, 0.0159)
         assert r.uncontrolled == (1,) and r.relative_G1 > 0.1
         np.testing.assert_allclose(r.psd_var_q["with"], r.var_q["with"], rtol=1e-7)
         with pytest.raises(ValueError, match=r"n_modes must be in 3\.\.3 \(the controlled "
                                              r"modes, up to mode 2, and an uncontrolled "
                                              r"one\), got 2"):
-            mc.spillover(b, c, n_modes=2)
+            mc.spillover(b, c, 0.0159, n_modes=2)
 
 
 class TestIMSCEqualsMIMSC:
@@ -221,7 +221,7 @@ class TestIMSCEqualsMIMSC:
         for a, x in ((ci.G1, cm.G1), (ci.G2, cm.G2), (ci.P, cm.P)):
             np.testing.assert_allclose(a, x, rtol=1e-10, atol=1e-10 * np.abs(x).max())
         assert ci.spillover_index == pytest.approx(cm.spillover_index, rel=1e-10)
-        ri, rm = mc.spillover(b, ci), mc.spillover(b, cm)
+        ri, rm = mc.spillover(b, ci, 0.0159), mc.spillover(b, cm, 0.0159)
         np.testing.assert_allclose(ri.var_q["with"], rm.var_q["with"], rtol=1e-9)
 
 
@@ -230,17 +230,17 @@ class TestErrors:
         c = mc.mimsc(six, 1, 1e5, 1e5, 0.1)
         with pytest.raises(ValueError, match=r"designed for n=6, m=6; the structure has "
                                              r"n=5, m=5"):
-            mc.spillover(mc.shear_building(1e5, 1e8, n=5), c)
+            mc.spillover(mc.shear_building(1e5, 1e8, n=5), c, 0.0159)
         with pytest.raises(ValueError, match=r"the structure has n=6, m=1"):
-            mc.spillover(examples.six_story(actuators=[0]), c)
+            mc.spillover(examples.six_story(actuators=[0]), c, 0.0159)
         with pytest.raises(TypeError, match="controller must be a ModalController"):
-            mc.spillover(six, c.K)
+            mc.spillover(six, c.K, 0.0159)
         with pytest.raises(TypeError, match="structure must be a modalctl.Structure"):
-            mc.spillover(c.modal_model, c)
+            mc.spillover(c.modal_model, c, 0.0159)
         with pytest.raises(ValueError, match="S0 must be > 0"):
             mc.spillover(six, c, 0.0)
         with pytest.raises(ValueError, match="f_max must be > 0"):
-            mc.spillover(six, c, f_max=-1.0)
+            mc.spillover(six, c, 0.0159, f_max=-1.0)
         with pytest.raises(ValueError, match="S0 must be finite"):
             mc.spillover(six, c, np.nan)
 
@@ -255,17 +255,17 @@ def test_large_sparse_model_covers_the_first_n_modes():
     masses = np.linspace(4e5, 2e5, 20)
     small = mc.shear_building(masses, 3e8, damping=mc.modal_damping(0.02))
     ctrl = mc.imsc(small, 2, Q=[1e5, 1e5], R=1.0)
-    full = mc.spillover(small, ctrl)
-    part = mc.spillover(small, ctrl, n_modes=8)
+    full = mc.spillover(small, ctrl, 0.0159)
+    part = mc.spillover(small, ctrl, 0.0159, n_modes=8)
     assert part.uncontrolled == tuple(range(2, 8))
     np.testing.assert_allclose(part.var_q["with"], full.var_q["with"][:6], rtol=1e-9)
     np.testing.assert_allclose(part.HrG1, full.HrG1[:6], rtol=1e-9, atol=1e-12)
     big = mc.shear_building(np.linspace(4e5, 2e5, 3000), 3e8,
                             damping=mc.modal_damping(0.02))
-    rep = mc.spillover(big, mc.imsc(big, 2, Q=[1e5, 1e5], R=1.0), n_modes=6)
+    rep = mc.spillover(big, mc.imsc(big, 2, Q=[1e5, 1e5], R=1.0), 0.0159, n_modes=6)
     assert rep.lam.shape == (4, 2) and np.all(np.isfinite(rep.var_q["with"]))
     with pytest.raises(ValueError, match="n_modes must be in 3..20"):
-        mc.spillover(small, ctrl, n_modes=2)
+        mc.spillover(small, ctrl, 0.0159, n_modes=2)
 
 
 def _modal_variances_of_true_loop(structure, ctrl, S0, modes):
@@ -294,7 +294,7 @@ def test_perturbed_structure_uses_the_nominal_modal_filter():
                                   damping=mc.modal_damping(0.02), actuators=[0, 3, 5])
     for R in (2.0, 0.05):
         ctrl = mc.imsc(nominal, [1, 2], Q=[[1000, 0], [0, 10]], R=R)
-        rep = mc.spillover(perturbed, ctrl)
+        rep = mc.spillover(perturbed, ctrl, 0.0159)
         ref = _modal_variances_of_true_loop(perturbed, ctrl, rep.S0, rep.uncontrolled)
         np.testing.assert_allclose(rep.var_q["with"], ref, rtol=1e-8)
         np.testing.assert_allclose(rep.psd_var_q["with"], rep.var_q["with"], rtol=1e-6)
@@ -309,9 +309,26 @@ def test_non_classical_damping_psd_and_lyapunov_agree():
     with pytest.warns(mc.DampingCouplingWarning):
         st = mc.Structure(base.M, base.K, C=C, D=base.D)
         ctrl = mc.imsc(st, 2, Q=[1e5, 1e5], R=0.05)
-        rep = mc.spillover(st, ctrl)
+        rep = mc.spillover(st, ctrl, 0.0159)
     np.testing.assert_allclose(rep.psd_var_q["with"], rep.var_q["with"], rtol=1e-6)
     np.testing.assert_allclose(rep.psd_var_dq["without"], rep.var_dq["without"],
                                rtol=1e-6)
     ref = _modal_variances_of_true_loop(st, ctrl, rep.S0, rep.uncontrolled)
     np.testing.assert_allclose(rep.var_q["with"], ref, rtol=1e-8)
+
+
+def test_S0_is_a_required_argument():
+    """Library functions take S0 explicitly; only the paper subpackage defaults it."""
+    six = examples.six_story()
+    c = mc.mimsc(six, 1, 1e5, 1e5, 0.1)
+    loop = mc.closed_loop(six, c, method="modal")
+    for call in (lambda: mc.spillover(six, c),
+                 lambda: mc.h2_variance_check(six, c),
+                 lambda: mc.h2_table({"MIMSC": loop}, ["z[5]"]),
+                 lambda: loop.covariance(["z[5]"]),
+                 lambda: loop.rms(["z[5]"])):
+        with pytest.raises(TypeError, match="S0"):
+            call()
+    assert mc.paper.PAPER_S0 == 0.0159
+    assert mc.spillover(six, c, mc.paper.PAPER_S0).S0 == 0.0159
+    assert mc.paper.tables.table1_statistics.__kwdefaults__["S0"] == mc.paper.PAPER_S0

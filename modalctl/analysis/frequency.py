@@ -44,6 +44,7 @@ from ..model.modal_analysis import modal_analysis
 from ..loop.modal_closed_loop import ModalClosedLoop
 from ..model.structure import Structure
 from .._core import config
+from .._core.signals import UNITS, signal_group
 
 __all__ = ["bode_comparison", "singular_values_comparison",
            "pole_zero_comparison", "modal_damping_table", "ModalDampingTable",
@@ -53,11 +54,6 @@ __all__ = ["bode_comparison", "singular_values_comparison",
 
 #: What every function here accepts as one closed loop.
 ClosedLoop = Union[ct.StateSpace, ModalClosedLoop]
-
-#: SI unit of each signal prefix of `plant` / `closed_loop` (and of `q`,
-#: `dq` for modal coordinates with dimensionless mode shapes).
-UNITS = {"z": "m", "v": "m/s", "a": "m/s^2", "drift": "m", "u": "N",
-         "q": "m", "dq": "m/s"}
 
 # The same units as exponents of the base units, from which the units of
 # |G| (output unit per m/s^2 of ground acceleration) and of ||G||_2 (|G|
@@ -89,7 +85,7 @@ def gain_unit(signal: str, extra_s: float = 0.0) -> str:
     ``"s^0.5"`` for velocity, ``"s^-0.5"`` for absolute acceleration and
     ``"N s^1.5/m"`` for a force. '' for an unknown signal prefix.
     """
-    unit = UNITS.get(signal.split("[")[0])
+    unit = UNITS.get(signal_group(signal))
     if unit is None:
         return ""
     exps: dict[str, float] = dict(_EXPONENTS[unit])
@@ -121,7 +117,7 @@ def _expand(names, available: Sequence[str], what: str) -> list[str]:
             continue
         group = [s for s in available if s.startswith(name + "[")]
         if not group:
-            known = sorted({s.split("[")[0] for s in available})
+            known = sorted({signal_group(s) for s in available})
             raise ValueError(f"{what}: no signal named {name!r}; the system has "
                              f"{len(available)} signals with prefixes {known} "
                              f"(e.g. {available[0]!r})")
@@ -489,7 +485,7 @@ def singular_values_comparison(systems, outputs="drift", omega=None, *,
     data = [_norm_response(s, outs[k], w, k) if isinstance(s, ModalClosedLoop)
             else s[outs[k], ["ag"]] for k, s in sysd.items()]
     names = outs[next(iter(outs))]
-    prefix = sorted({s.split("[")[0] for s in names})
+    prefix = sorted({signal_group(s) for s in names})
     # python-control evaluates StateSpace entries at w and reads an FRD's
     # data at the same points, so both kinds share one call.
     svd = ct.singular_values_response(data, omega=w)
@@ -1085,8 +1081,8 @@ class H2Table:
                 f"(two-sided)</caption>{head}{body}</table>")
 
 
-def h2_table(systems, outputs: Sequence[str] | None = None,
-             S0: float = 0.0159) -> H2Table:
+def h2_table(systems, outputs: Sequence[str] | None = None, *,
+             S0: float) -> H2Table:
     """H2 norms from ``ag`` and the white-noise RMS they imply, per design.
 
     sigma = sqrt(2 pi S0) ||G||_2 for ground acceleration of two-sided PSD
@@ -1109,9 +1105,10 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
         actuator force ``u[j]`` (when there are at most 10 actuators) and
         the force vector ``u``, so a design comparison always shows what
         the control costs.
-    S0 : float, optional
-        Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s);
-        default 0.0159, the paper's.
+    S0 : float
+        Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s),
+        required (keyword); the paper's is ``modalctl.paper.PAPER_S0`` =
+        0.0159.
 
     Returns
     -------
@@ -1128,7 +1125,7 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     >>> import modalctl
     >>> b = modalctl.examples.six_story()
     >>> c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
-    >>> t = modalctl.h2_table({"MIMSC": modalctl.closed_loop(b, c)}, ["z[5]"])
+    >>> t = modalctl.h2_table({"MIMSC": modalctl.closed_loop(b, c)}, ["z[5]"], S0=0.0159)
     >>> round(t.value("MIMSC", "z[5]") * 100, 2)  # RMS roof displacement, cm
     2.87
     """
@@ -1140,7 +1137,7 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     elif isinstance(outputs, str):
         outputs = [outputs]
     channels = [str(c) for c in outputs]
-    units = [UNITS.get(c.split("[")[0], "") for c in channels]
+    units = [UNITS.get(signal_group(c), "") for c in channels]
     h2 = np.empty((len(sysd), len(channels)))
     for i, (label, sys) in enumerate(sysd.items()):
         for j, c in enumerate(channels):
@@ -1209,7 +1206,7 @@ class H2VarianceCheck:
 
 
 def h2_variance_check(structure: Structure, controller: ModalController,
-                      S0: float = 0.0159, *,
+                      S0: float, *,
                       spillover_report=None) -> H2VarianceCheck:
     """Check sigma^2 = 2 pi S0 ||G||_2^2 against Lyapunov solutions.
 
@@ -1224,7 +1221,7 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     ----------
     structure : Structure
     controller : ModalController
-    S0 : float, optional
+    S0 : float
         Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s).
     spillover_report : SpilloverReport, optional
         `spillover(structure, controller, S0)` if already computed (it
@@ -1243,7 +1240,7 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     --------
     >>> import modalctl
     >>> b = modalctl.examples.six_story()
-    >>> chk = modalctl.h2_variance_check(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
+    >>> chk = modalctl.h2_variance_check(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), 0.0159)
     >>> bool(chk.relative_difference.max() < 1e-6)
     True
     """

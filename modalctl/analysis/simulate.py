@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import html
 import math
-import re
 from dataclasses import dataclass
 from functools import cached_property
 from types import MappingProxyType
@@ -26,6 +25,7 @@ from typing import Any, Mapping, Sequence
 import control as ct
 import numpy as np
 
+from .._core.signals import UNITS as SIGNAL_UNITS, split_signal
 from .._core.validation import markdown_table, readonly
 from ..loop.closed_loop import closed_loop
 from ..design.controller import ModalController, resolve_modes
@@ -37,26 +37,12 @@ from ..model.structure import Structure
 __all__ = ["SimulationResult", "simulate", "Comparison", "compare",
            "higher_mode_response", "SIGNAL_UNITS", "split_signal"]
 
-#: SI unit of each signal group.
-SIGNAL_UNITS = MappingProxyType({"z": "m", "v": "m/s", "a": "m/s^2",
-                                 "drift": "m", "u": "N"})
-
 # Units of the paper's tables: (factor from SI, unit, short name).
 TABLE_UNITS = MappingProxyType({"z": (100.0, "cm", "disp"),
                                 "v": (100.0, "cm/s", "vel"),
                                 "a": (100.0, "cm/s^2", "acc"),
                                 "drift": (100.0, "cm", "drift"),
                                 "u": (1e-3, "kN", "force")})
-
-_SIGNAL_RE = re.compile(r"^(?P<group>.+)\[(?P<index>-?\d+)\]$")
-
-
-def split_signal(label: str) -> tuple[str, int | None]:
-    """``"z[5]"`` -> ``("z", 5)``; a name without an index -> ``(name, None)``."""
-    match = _SIGNAL_RE.match(label)
-    if match is None:
-        return label, None
-    return match["group"], int(match["index"])
 
 
 

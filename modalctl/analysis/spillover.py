@@ -223,7 +223,7 @@ def _is_design_case(mm: ModalModel, controller: ModalController, T: np.ndarray) 
                 and mm.damping_coupling <= 1e-12)
 
 
-def spillover(structure: Structure, controller: ModalController, S0: float = 0.0159,
+def spillover(structure: Structure, controller: ModalController, S0: float,
               *, f_max: float = 10.0, n_modes: int | None = None) -> SpilloverReport:
     """Spillover matrices and uncontrolled-mode variances of a design.
 
@@ -236,9 +236,10 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
         its modes through its own nominal modal filter, so the report
         includes that observation spillover (exact when all modes are kept).
     controller : ModalController
-    S0 : float, optional
+    S0 : float
         Two-sided PSD of the white-noise ground acceleration (m^2/s^3 per
-        rad/s); default 0.0159, the paper's Example 1.
+        rad/s), required; the paper's Example 1 uses
+        ``modalctl.paper.PAPER_S0`` = 0.0159.
     f_max : float, optional
         Band limit (Hz) of the modal acceleration variances (default 10 Hz,
         the paper's band).
@@ -287,7 +288,7 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
     --------
     >>> import modalctl
     >>> b = modalctl.examples.six_story()
-    >>> rep = modalctl.spillover(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
+    >>> rep = modalctl.spillover(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), 0.0159)
     >>> float(abs(rep.HrG1).max()) < 1e-6
     True
     """

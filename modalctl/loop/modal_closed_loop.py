@@ -41,7 +41,6 @@ it cheaper than the dense StateSpace.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any, Sequence
@@ -59,6 +58,7 @@ from ..model.modal_analysis import ModalModel, modal_analysis
 from .plant import output_names, signal_names, system_name
 from ..model.structure import Structure
 from .._core import config
+from .._core.signals import parse_output, split_signal
 
 __all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes"]
 
@@ -66,9 +66,6 @@ __all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes"]
 # every 2x2 mode has c^2 / a = 4 xi^2 at least this (xi >= 1e-3): their
 # cancellation then costs at most ~1e-10 relative.
 SEPARABLE_MIN_C2A = 4e-6
-
-_LABEL = re.compile(r"^(z|v|a|drift|u)(?:\[(\d+)\])?$")
-
 
 @dataclass(frozen=True, eq=False)
 class ModalClosedLoop:
@@ -235,8 +232,8 @@ class ModalClosedLoop:
         a, c = p["a"], p["c"]
         k = len(labels)
         Cq, Cv, dg = np.zeros((k, N)), np.zeros((k, N)), np.zeros(k)
-        kind = np.array([_LABEL.match(s).group(1) for s in labels])
-        idx = np.array([int(_LABEL.match(s).group(2)) for s in labels], dtype=int)
+        kind = np.array([split_signal(s)[0] for s in labels])
+        idx = np.array([split_signal(s)[1] for s in labels], dtype=int)
         T, g1, g2 = p["T"], p["g1"], p["g2"]
         ru, sg = p.get("RU"), p.get("SG")
 
@@ -478,7 +475,7 @@ class ModalClosedLoop:
     # stationary covariances and H2 norms
     # ------------------------------------------------------------------
     def covariance(self, outputs: str | Sequence[str] | None = None, *,
-                   S0: float = 0.0159) -> np.ndarray:
+                   S0: float) -> np.ndarray:
         """Stationary covariance of outputs under white-noise ground acceleration.
 
         a_g has the two-sided PSD S0 on -inf < omega < inf, i.e.
@@ -491,8 +488,9 @@ class ModalClosedLoop:
         ----------
         outputs : str or sequence of str, optional
             Output names or prefixes (default `outputs`).
-        S0 : float, optional
-            Two-sided PSD of a_g (m^2/s^3), default 0.0159 (paper Example 1).
+        S0 : float
+            Two-sided PSD of a_g (m^2/s^3), required (keyword); the paper's
+            Example 1 uses ``modalctl.paper.PAPER_S0`` = 0.0159.
 
         Returns
         -------
@@ -516,7 +514,7 @@ class ModalClosedLoop:
         return self._covariance(labels, 2 * np.pi * S0)
 
     def rms(self, outputs: str | Sequence[str] | None = None, *,
-            S0: float = 0.0159) -> np.ndarray:
+            S0: float) -> np.ndarray:
         """Stationary RMS values (SI units) under white noise of two-sided PSD S0.
 
         See `covariance`.
@@ -1195,11 +1193,11 @@ def _resolve_outputs(outputs, n: int, m: int) -> tuple:
         if not isinstance(item, str):
             raise TypeError(f"outputs must be strings such as 'z[3]' or 'drift', "
                             f"got {item!r}")
-        mt = _LABEL.match(item.strip())
+        mt = parse_output(item.strip())
         if mt is None:
             raise ValueError(f"unknown output {item!r}: use z[i], v[i], a[i], "
                              f"drift[i] (i < {n}) or u[j] (j < {m}), or a prefix")
-        kind, index = mt.group(1), mt.group(2)
+        kind, index = mt
         size = m if kind == "u" else n
         if index is None:
             labels.extend(signal_names(kind, size))

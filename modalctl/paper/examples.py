@@ -14,7 +14,12 @@ from ..model.structure import Structure, shear_building
 
 __all__ = ["six_story", "ucla_math_science", "ucla_masses_from_gains",
            "UCLA_K", "UCLA_PERIODS", "UCLA_G1", "UCLA_R1_SI",
-           "SIX_STORY_MASS", "SIX_STORY_STIFFNESS", "SIX_STORY_DAMPING"]
+           "SIX_STORY_MASS", "SIX_STORY_STIFFNESS", "SIX_STORY_DAMPING", "PAPER_S0"]
+
+#: Two-sided PSD of the white-noise ground acceleration of Examples 1 and 2
+#: (m^2/s^3 per rad/s): the paper's S0, the default of the paper subpackage
+#: and of design files (library functions take S0 as a required argument).
+PAPER_S0 = 0.0159
 
 #: Floor mass of examples 1 and 2 (kg). The paper's text prints 3.456e3 kg;
 #: its Appendix A (m* = 3.456e5, omega_1^2 = 57.2) needs 3.456e5 kg.

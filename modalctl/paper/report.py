@@ -41,6 +41,8 @@ import numpy as np
 
 from ..io.output import OutputConflictError, OutputLockedError
 from .._core.validation import markdown_table
+from .._core.signals import signal_group
+from .examples import PAPER_S0
 
 __all__ = ["reproduce", "design_report", "Report", "ReportTable", "PAPER_VALUES",
            "OutputConflictError", "OutputLockedError"]
@@ -69,7 +71,7 @@ PAPER_VALUES = {
 }
 
 #: The paper's excitation of Examples 1 and 2 and its Rinaldi record.
-S0_PAPER = 0.0159
+S0_PAPER = PAPER_S0
 F_MAX_PAPER = 10.0
 RINALDI_PGA_G = 0.58
 RINALDI_DURATION = 15.0
@@ -995,12 +997,12 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
              "designed wn (rad/s)", "designed zeta (%)"),
             tuple(rows), note))
     outputs = [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]", f"u[{b.m - 1}]", "u"]
-    ht = h2_table(systems, outputs, S0)
+    ht = h2_table(systems, outputs, S0=S0)
     units = {"z": ("cm", 100), "a": ("cm/s^2", 100), "drift": ("cm", 100),
              "u": ("kN", 1e-3)}
     rows = []
     for j, ch in enumerate(ht.channels):
-        unit, f = units[ch.split("[")[0]]
+        unit, f = units[signal_group(ch)]
         name = "all forces (vector)" if ch == "u" else ch
         rows.append((f"{name} RMS ({unit})",) + tuple(
             _fmt(f * ht.rms[i, j]) for i in range(len(ht.designs))))

@@ -237,7 +237,7 @@ def table1_designs(structure=None) -> dict:
 
 def table1_statistics(n_seeds: int = 100, seed: int = 0,
                       duration: float = TABLE1_DURATION, dt: float = 0.01, *,
-                      S0: float = 0.0159, f_max: float = 10.0) -> Table1Statistics:
+                      S0: float = examples.PAPER_S0, f_max: float = 10.0) -> Table1Statistics:
     """Example 2's Table 1 reproduced statistically over seeded realisations.
 
     For seeds k = seed, ..., seed + n_seeds - 1 the six-story building is
@@ -274,7 +274,8 @@ def table1_statistics(n_seeds: int = 100, seed: int = 0,
     dt : float, optional
         Time step (s), default 0.01.
     S0 : float, optional
-        Two-sided PSD (m^2/s^3 per rad/s), default the paper's 0.0159.
+        Two-sided PSD (m^2/s^3 per rad/s), default the paper's
+        `PAPER_S0` = 0.0159.
     f_max : float, optional
         Band limit (Hz), default the paper's 10.
 

@@ -1,0 +1,53 @@
+"""The one signal-name parser and unit table (modalctl._core.signals).
+
+Reached through the public modules that re-export them (simulate,
+frequency); the strict output parser through ModalClosedLoop's outputs.
+"""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import modalctl as mc
+from modalctl.analysis import frequency, simulate
+
+GROUPS = ("z", "v", "a", "drift", "u")
+
+
+def test_one_unit_table():
+    assert simulate.SIGNAL_UNITS is frequency.UNITS
+    assert dict(simulate.SIGNAL_UNITS) == {"z": "m", "v": "m/s", "a": "m/s^2",
+                                           "drift": "m", "u": "N", "q": "m",
+                                           "dq": "m/s"}
+    with pytest.raises(TypeError):
+        frequency.UNITS["z"] = "cm"   # read-only: no process-wide changes
+    assert frequency.gain_unit("z[5]") == "s^2"
+    assert frequency.h2_unit("u[0]") == "N s^1.5/m"
+
+
+@given(st.sampled_from(GROUPS + ("q", "dq", "my signal")), st.integers(-5, 10 ** 6))
+def test_split_signal_round_trip(group, index):
+    assert simulate.split_signal(f"{group}[{index}]") == (group, index)
+    assert simulate.split_signal(group) == (group, None)
+
+
+@pytest.mark.parametrize("label, expected", [
+    ("ag", ("ag", None)), ("a[b][3]", ("a[b]", 3)), ("z[x]", ("z[x]", None)),
+    ("", ("", None)), ("[3]", ("[3]", None)), ("z[05]", ("z", 5))])
+def test_split_signal_odd_names(label, expected):
+    assert simulate.split_signal(label) == expected
+
+
+def test_modal_loop_outputs_use_the_strict_parser():
+    six = mc.examples.six_story()
+    loop = mc.closed_loop(six, mc.imsc(six, 1, [57.2, 1.0], 2.0), method="modal")
+    m = six.m
+    assert loop.resolve_outputs([" drift[1] ", "u"]) == ("drift[1]",) + tuple(
+        f"u[{j}]" for j in range(m))
+    for bad in ("z[-1]", "q[0]", "ag", "z [1]", "Z[1]"):
+        with pytest.raises(ValueError, match="unknown output"):
+            loop.resolve_outputs([bad])
+    with pytest.raises(ValueError, match="out of range"):
+        loop.resolve_outputs(["z[6]"])
