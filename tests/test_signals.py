@@ -51,3 +51,21 @@ def test_modal_loop_outputs_use_the_strict_parser():
             loop.resolve_outputs([bad])
     with pytest.raises(ValueError, match="out of range"):
         loop.resolve_outputs(["z[6]"])
+
+
+def test_comparison_takes_its_units_generically():
+    """compare(units=...) sets the table's units; the default is TABLE_UNITS (cm, kN)."""
+    from modalctl.excitation.ground_motion import band_limited_white_noise
+    six = mc.examples.six_story()
+    c = mc.mimsc(six, 1, 1e5, 1e5, 0.1)
+    gm = band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
+    si = {g: (1.0, u, g) for g, u in simulate.SIGNAL_UNITS.items()}
+    cmp_si = mc.compare(six, c, gm, units=si)
+    cmp_cm = mc.compare(six, c, gm)
+    assert cmp_cm.units is simulate.TABLE_UNITS
+    assert mc.paper.tables.PAPER_TABLE_UNITS is simulate.TABLE_UNITS
+    assert cmp_si.columns()[0] == "max z (m)" and cmp_cm.columns()[0] == "max disp (cm)"
+    assert cmp_si.columns()[-1] == "max u[5] (N)" and cmp_cm.columns()[-1] == "max u[5] (kN)"
+    row_si, row_cm = cmp_si.table()[1], cmp_cm.table()[1]
+    assert row_cm["max disp (cm)"] == pytest.approx(100 * row_si["max z (m)"], rel=1e-12)
+    assert row_cm["max u[5] (kN)"] == pytest.approx(1e-3 * row_si["max u[5] (N)"], rel=1e-12)

@@ -23,7 +23,7 @@ from __future__ import annotations
 import re
 from types import MappingProxyType
 
-__all__ = ["UNITS", "OUTPUT_GROUPS", "split_signal", "parse_output", "signal_group"]
+__all__ = ["UNITS", "TABLE_UNITS", "OUTPUT_GROUPS", "split_signal", "parse_output", "signal_group"]
 
 
 # ---------------------------------------------------------------------------
@@ -33,6 +33,15 @@ __all__ = ["UNITS", "OUTPUT_GROUPS", "split_signal", "parse_output", "signal_gro
 #: (``q``, ``dq``: modal coordinates of dimensionless mode shapes).
 UNITS = MappingProxyType({"z": "m", "v": "m/s", "a": "m/s^2", "drift": "m",
                           "u": "N", "q": "m", "dq": "m/s"})
+
+#: Scaled units for tables and plots, per group: (factor from SI, unit,
+#: short column name): cm, cm/s, cm/s^2 and kN (the paper subpackage's
+#: Tables 1 and 2 use them as ``paper.tables.PAPER_TABLE_UNITS``).
+TABLE_UNITS = MappingProxyType({"z": (100.0, "cm", "disp"),
+                                "v": (100.0, "cm/s", "vel"),
+                                "a": (100.0, "cm/s^2", "acc"),
+                                "drift": (100.0, "cm", "drift"),
+                                "u": (1e-3, "kN", "force")})
 
 #: The output groups of a closed loop, in their order of `output_names`.
 OUTPUT_GROUPS = ("z", "v", "a", "drift", "u")

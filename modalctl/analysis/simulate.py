@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import html
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
 from typing import Any, Mapping, Sequence
@@ -25,7 +25,7 @@ from typing import Any, Mapping, Sequence
 import control as ct
 import numpy as np
 
-from .._core.signals import UNITS as SIGNAL_UNITS, split_signal
+from .._core.signals import TABLE_UNITS, UNITS as SIGNAL_UNITS, split_signal
 from .._core.validation import markdown_table, readonly
 from ..loop.closed_loop import closed_loop
 from ..design.controller import ModalController, resolve_modes
@@ -36,13 +36,6 @@ from ..model.structure import Structure
 
 __all__ = ["SimulationResult", "simulate", "Comparison", "compare",
            "higher_mode_response", "SIGNAL_UNITS", "split_signal"]
-
-# Units of the paper's tables: (factor from SI, unit, short name).
-TABLE_UNITS = MappingProxyType({"z": (100.0, "cm", "disp"),
-                                "v": (100.0, "cm/s", "vel"),
-                                "a": (100.0, "cm/s^2", "acc"),
-                                "drift": (100.0, "cm", "drift"),
-                                "u": (1e-3, "kN", "force")})
 
 
 
@@ -358,8 +351,8 @@ def _reduction(unc: float, ctl: float) -> float:
     return float(100.0 * (unc - ctl) / unc) if unc != 0 else math.nan
 
 
-def _column(stat: str, group: str) -> str:
-    factor, unit, short = TABLE_UNITS[group]
+def _column(stat: str, group: str, units=TABLE_UNITS) -> str:
+    factor, unit, short = units[group]
     return f"{stat} {short} ({unit})"
 
 
@@ -383,12 +376,17 @@ class Comparison:
         The excitation.
     structure_name : str
         Name of the structure.
+    units : mapping, optional
+        Table units per signal group (``"z"``, ``"v"``, ``"a"``,
+        ``"drift"``, ``"u"``): ``(factor from SI, unit, short name)``;
+        default `TABLE_UNITS` (cm, cm/s, cm/s^2, kN).
 
     Notes
     -----
-    Table units are the paper's: displacements and drifts in cm, velocities
-    in cm/s, accelerations (absolute) in cm/s^2, forces in kN. Reduction
-    (%) = 100 (uncontrolled - controlled) / uncontrolled.
+    With the default units displacements and drifts are in cm, velocities
+    in cm/s, accelerations (absolute) in cm/s^2, forces in kN (the layout
+    of the paper's Tables 1 and 2). Reduction (%) = 100 (uncontrolled -
+    controlled) / uncontrolled.
     """
 
     uncontrolled: SimulationResult
@@ -398,6 +396,10 @@ class Comparison:
     floor: int
     motion: GroundMotion
     structure_name: str = ""
+    units: Mapping[str, tuple] = field(default_factory=lambda: TABLE_UNITS, repr=False)
+
+    def _force_column(self, j: int) -> str:
+        return f"max u[{j}] ({self.units['u'][1]})"
 
     @property
     def results(self) -> dict[str, SimulationResult]:
@@ -412,15 +414,16 @@ class Comparison:
 
     def columns(self) -> list[str]:
         """Column names of `table` after ``design`` and ``case``."""
-        cols = [_column(stat, g) for stat in ("max", "rms") for g in self.outputs]
-        return cols + [f"max u[{j}] (kN)" for j in range(self.n_actuators)]
+        cols = [_column(stat, g, self.units) for stat in ("max", "rms")
+                for g in self.outputs]
+        return cols + [self._force_column(j) for j in range(self.n_actuators)]
 
     def _values(self, result: SimulationResult) -> dict[str, float]:
         row = {}
         for stat, source in (("max", result.peak), ("rms", result.rms)):
             for g in self.outputs:
-                row[_column(stat, g)] = float(TABLE_UNITS[g][0]
-                                              * source[f"{g}[{self.floor}]"])
+                row[_column(stat, g, self.units)] = float(
+                    self.units[g][0] * source[f"{g}[{self.floor}]"])
         return row
 
     def table(self) -> list[dict]:
@@ -437,12 +440,13 @@ class Comparison:
             the column's unit (the displays write it with "%").
         """
         unc = self._values(self.uncontrolled)
-        forces0 = {f"max u[{j}] (kN)": None for j in range(self.n_actuators)}
+        forces0 = {self._force_column(j): None for j in range(self.n_actuators)}
         rows = []
         for label, result in zip(self.labels, self.controlled):
             ctl = self._values(result)
             peaks = result.peak_of("u") if self.n_actuators else []
-            forces = {f"max u[{j}] (kN)": 1e-3 * float(p) for j, p in enumerate(peaks)}
+            forces = {self._force_column(j): self.units["u"][0] * float(p)
+                      for j, p in enumerate(peaks)}
             rows.append({"design": label, "case": "uncontrolled", **unc, **forces0})
             rows.append({"design": label, "case": "controlled", **ctl, **forces})
             rows.append({"design": label, "case": "reduction (%)",
@@ -554,7 +558,7 @@ def _check_floor(floor: Any, n: int) -> int:
 def compare(structure: Structure, controllers: ModalController | Sequence[ModalController],
             motion: GroundMotion, *, labels: str | Sequence[str] | None = None,
             outputs: Sequence[str] = ("z", "v", "a"), floor: int = -1,
-            method: str = "auto") -> Comparison:
+            method: str = "auto", units: Mapping[str, tuple] | None = None) -> Comparison:
     """Simulate the uncontrolled structure and each design on one motion.
 
     Parameters
@@ -575,6 +579,9 @@ def compare(structure: Structure, controllers: ModalController | Sequence[ModalC
         Zero-based DOF index of the tabulated floor; default -1, the roof.
     method : str, optional
         Passed to `closed_loop`.
+    units : mapping, optional
+        Table units per group, ``(factor from SI, unit, short name)``
+        (see `Comparison`); default `TABLE_UNITS`.
 
     Returns
     -------
@@ -618,7 +625,8 @@ def compare(structure: Structure, controllers: ModalController | Sequence[ModalC
     ctl = tuple(simulate(closed_loop(structure, c, method=method), motion, name=label)
                 for c, label in zip(items, names))
     return Comparison(unc, ctl, names, outputs, floor, motion,
-                      structure_name=structure.name or "")
+                      structure_name=structure.name or "",
+                      units=TABLE_UNITS if units is None else MappingProxyType(dict(units)))
 
 
 # ---------------------------------------------------------------------------

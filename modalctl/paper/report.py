@@ -1197,7 +1197,7 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     from ..design.imsc import imsc
     from ..design.mimsc import mimsc
     from ..model.modal_analysis import modal_analysis
-    from .tables import table1_statistics
+    from .tables import PAPER_TABLE_UNITS, table1_statistics
     from ..analysis.plots import (plot_ground_motion, plot_higher_mode_contributions,
                         plot_time_histories)
     from ..excitation.records import read_record
@@ -1256,7 +1256,8 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
         motion = band_limited_white_noise(S0_PAPER, F_MAX_PAPER, st.duration,
                                           st.dt, seed=st.seeds[0])
         labels = ("MIMSC (Ex. 2)", "IMSC (Ex. 1)")
-        cmp = compare(b, [c_mimsc, c_imsc], motion, labels=labels)
+        cmp = compare(b, [c_mimsc, c_imsc], motion, labels=labels,
+                      units=PAPER_TABLE_UNITS)
         figure = _Figures(doc)
         fig, ax = _canvas(1, 1, height=2.8)
         plot_ground_motion(motion, ax=ax)

@@ -27,6 +27,7 @@ from ..excitation.ground_motion import GroundMotion, band_limited_white_noise, n
 from ..design.imsc import imsc
 from ..design.mimsc import mimsc
 from ..model.modal_analysis import modal_analysis
+from .._core.signals import TABLE_UNITS
 from ..analysis.simulate import Comparison, _fmt, compare, simulate
 
 __all__ = ["table1_statistics", "Table1Statistics", "table2", "Table2Result",
@@ -36,6 +37,10 @@ __all__ = ["table1_statistics", "Table1Statistics", "table2", "Table2Result",
 #: shows "only 5 s" of its responses in Figs. 6-8 "for clarity", so the runs
 #: were longer. 20 s is assumed (see `table1_statistics`).
 TABLE1_DURATION = 20.0
+
+#: The units of the paper's Tables 1 and 2 (cm, cm/s, cm/s^2, kN), per signal
+#: group: (factor from SI, unit, short column name), given to `Comparison`.
+PAPER_TABLE_UNITS = TABLE_UNITS
 
 _RESPONSE_COLUMNS = ("max disp (cm)", "max vel (cm/s)", "max acc (cm/s^2)",
                      "rms disp (cm)", "rms vel (cm/s)", "rms acc (cm/s^2)")
@@ -312,7 +317,8 @@ def table1_statistics(n_seeds: int = 100, seed: int = 0,
         cmp = Comparison(simulate(loop0, motion, name="uncontrolled"),
                          tuple(simulate(cl, motion, name=nm)
                                for cl, nm in zip(loops, names)),
-                         names, ("z", "v", "a"), b.n - 1, motion, b.name)
+                         names, ("z", "v", "a"), b.n - 1, motion, b.name,
+                         PAPER_TABLE_UNITS)
         for row in cmp.table():
             if row["case"] == "uncontrolled":
                 if row["design"] != names[0]:
@@ -477,7 +483,7 @@ def table2(record: GroundMotion | None = None, xi1=(0.01, 0.02), *,
             raise ValueError(f"xi1 must be damping ratios in (0, 1), got {xi}")
         b = examples.ucla_math_science(xi, masses=masses)
         cmp = compare(b, mimsc(b, 1, Q1, Q2, R1), record, labels="MIMSC",
-                      outputs=("z",))
+                      outputs=("z",), units=PAPER_TABLE_UNITS)
         unc, ctl, red = cmp.table()
         paper = PAPER_TABLE2.get(round(xi, 6), (None,) * 4)
         row = {"xi1": xi, "uncontrolled (cm)": float(unc["max disp (cm)"]),
