@@ -136,7 +136,8 @@ def test_import_modalctl_does_not_import_pyplot_itself():
     import sys
     code = ("import sys, control\n"
             "sys.modules.pop('matplotlib.pyplot', None)\n"
-            "import modalctl, modalctl.plots, modalctl.frequency, modalctl.report\n"
+            "import modalctl, modalctl.analysis.plots, modalctl.analysis.frequency\n"
+            "import modalctl.paper.report\n"
             "import modalctl.cli\n"
             "print('matplotlib.pyplot' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True,
