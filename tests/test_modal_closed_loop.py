@@ -177,8 +177,8 @@ class TestAgainstStateSpace:
         # Every uncontrolled mode moved into the dense core gives the same loop.
         s, c = cases["IMSC 5 actuators"]
         ss = mc.closed_loop(s, c, method="direct")
-        monkeypatch.setattr(assembly, "SEPARATION_RTOL", 10.0)
-        modal = mc.closed_loop(s, c, method="modal")
+        with mc.config.override(separation_rtol=10.0):
+            modal = mc.closed_loop(s, c, method="modal")
         assert modal.coupling == "triangular" and len(modal.core) == N_DOF
         assert rel_err(modal.forced_response(T, AG, FEW)[0],
                        ct.forced_response(ss[list(FEW), :], T, AG).outputs) < RTOL
@@ -282,7 +282,7 @@ class TestLargeSparse:
                 assert isinstance(cl, mc.ModalClosedLoop) and cl.n_modes == 40
                 Y, labels = cl.forced_response(T, AG)
                 assert Y.shape == (len(cl.outputs), T.size)
-                assert np.isfinite(cl.h2_norm()) and cl.rms(f"z[{n - 1}]")[0] > 0
+                assert np.isfinite(cl.h2_norm()) and cl.rms(f"z[{n - 1}]", S0=0.0159)[0] > 0
                 cl.frequency_response(W, ["z[4999]", "drift[0]"])
             _, peak = tracemalloc.get_traced_memory()
         finally:
@@ -460,7 +460,7 @@ class TestBadInput:
         with pytest.raises(TypeError, match=r"outputs must be .* \(str\), got b'z'"):
             loop.h2_norm(b"z")
         with pytest.raises(TypeError, match="outputs must be strings"):
-            loop.rms([3])
+            loop.rms([3], S0=0.0159)
 
 
 def _singular_sparse_chain(n=8, tiny=0.0):
@@ -499,8 +499,8 @@ def test_singular_sparse_stiffness(scale):
 
 
 def test_default_modes_by_cost(monkeypatch):
-    """All modes where they cost little (exact model), else DEFAULT_MODES."""
-    dm, N0 = mcl_mod.default_modes, mcl_mod.DEFAULT_MODES
+    """All modes where they cost little (exact model), else config "default_modes"."""
+    dm, N0 = mcl_mod.default_modes, mc.config.get("default_modes")
     sparse = lambda n: mc.shear_building(1e5, 1e8, n=n, sparse=True,
                                          damping=mc.modal_damping(0.02))
     assert dm(sparse(150), None) == 150
@@ -510,7 +510,7 @@ def test_default_modes_by_cost(monkeypatch):
     assert dm(mc.shear_building(1e5, 1e8, n=900), None) == 900     # dense matrices
     assert dm(sparse(3000), None) == N0
     # A controller's modal model holding every mode is reused: all modes, free.
-    monkeypatch.setattr(mcl_mod, "DEFAULT_MODES", 20)
+    monkeypatch.setitem(mc.config.defaults, "default_modes", 20)
     b = sparse(100)
     few = mc.mimsc(mc.modal_analysis(b, 5), 3, 1e5, 1e5, 0.1)
     every = mc.mimsc(mc.modal_analysis(b), 3, 1e5, 1e5, 0.1)

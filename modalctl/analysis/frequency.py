@@ -43,6 +43,8 @@ from ..design.controller import ModalController
 from ..model.modal_analysis import modal_analysis
 from ..loop.modal_closed_loop import ModalClosedLoop
 from ..model.structure import Structure
+from .._core import config
+from .._core.signals import UNITS, signal_group
 
 __all__ = ["bode_comparison", "singular_values_comparison",
            "pole_zero_comparison", "modal_damping_table", "ModalDampingTable",
@@ -52,11 +54,6 @@ __all__ = ["bode_comparison", "singular_values_comparison",
 
 #: What every function here accepts as one closed loop.
 ClosedLoop = Union[ct.StateSpace, ModalClosedLoop]
-
-#: SI unit of each signal prefix of `plant` / `closed_loop` (and of `q`,
-#: `dq` for modal coordinates with dimensionless mode shapes).
-UNITS = {"z": "m", "v": "m/s", "a": "m/s^2", "drift": "m", "u": "N",
-         "q": "m", "dq": "m/s"}
 
 # The same units as exponents of the base units, from which the units of
 # |G| (output unit per m/s^2 of ground acceleration) and of ||G||_2 (|G|
@@ -88,7 +85,7 @@ def gain_unit(signal: str, extra_s: float = 0.0) -> str:
     ``"s^0.5"`` for velocity, ``"s^-0.5"`` for absolute acceleration and
     ``"N s^1.5/m"`` for a force. '' for an unknown signal prefix.
     """
-    unit = UNITS.get(signal.split("[")[0])
+    unit = UNITS.get(signal_group(signal))
     if unit is None:
         return ""
     exps: dict[str, float] = dict(_EXPONENTS[unit])
@@ -101,21 +98,6 @@ def gain_unit(signal: str, extra_s: float = 0.0) -> str:
 def h2_unit(signal: str) -> str:
     """SI unit of the H2 norm from ``ag`` to `signal` (|G| times s^-1/2)."""
     return gain_unit(signal, -0.5)
-
-# Number of log-spaced frequencies of the default grid; the damped natural
-# frequencies of all poles are added to it so that lightly damped peaks
-# (xi = 1 %: half-power width 2 %) are not cut off between grid points.
-DEFAULT_OMEGA_NUM = 800
-
-# h2_table lists each actuator force u[j] by default only up to this many
-# actuators (the force vector ``u`` always): a large model with an actuator
-# on every floor would otherwise get thousands of columns.
-DEFAULT_FORCE_CHANNELS = 10
-
-# A ModalClosedLoop's joint H2 norm or output-vector norm over many outputs
-# is summed over groups of this many: its covariance and frequency response
-# are formed per group (k x k and k x n_freq), bounding the memory.
-MODAL_CHUNK = 256
 
 
 # ---------------------------------------------------------------------------
@@ -135,7 +117,7 @@ def _expand(names, available: Sequence[str], what: str) -> list[str]:
             continue
         group = [s for s in available if s.startswith(name + "[")]
         if not group:
-            known = sorted({s.split("[")[0] for s in available})
+            known = sorted({signal_group(s) for s in available})
             raise ValueError(f"{what}: no signal named {name!r}; the system has "
                              f"{len(available)} signals with prefixes {known} "
                              f"(e.g. {available[0]!r})")
@@ -231,7 +213,7 @@ def _roof_defaults(sys: ClosedLoop) -> tuple[str, ...]:
 
 
 def _force_defaults(sys: ClosedLoop) -> list[str]:
-    """Each actuator force u[j] (up to DEFAULT_FORCE_CHANNELS) and the vector u."""
+    """Each actuator force u[j] (up to config "force_channels") and the vector u."""
     if isinstance(sys, ModalClosedLoop):
         m = sys.structure.m
         forces = [f"u[{j}]" for j in range(m)]
@@ -239,7 +221,7 @@ def _force_defaults(sys: ClosedLoop) -> list[str]:
         forces = [s for s in sys.output_labels if s.startswith("u[")]
     if not forces:
         return []
-    return (forces if len(forces) <= DEFAULT_FORCE_CHANNELS else []) + ["u"]
+    return (forces if len(forces) <= config.get("force_channels") else []) + ["u"]
 
 
 def _systems(systems) -> dict[str, ClosedLoop]:
@@ -274,14 +256,14 @@ def _omega_grid(systems: Mapping[str, ClosedLoop], omega) -> np.ndarray:
     wn = np.abs(poles)
     wn = wn[wn > 0]
     if wn.size == 0:
-        return np.logspace(-1, 2, DEFAULT_OMEGA_NUM)
+        return np.logspace(-1, 2, config.get("frequency_points"))
     lo, hi = math.floor(np.log10(wn.min()) - 1), math.ceil(np.log10(wn.max()) + 1)
     peaks = np.sort(np.abs(poles.imag))
     peaks = peaks[(peaks > 10.0 ** lo) & (peaks < 10.0 ** hi)]
     # Conjugate poles from a dense eigensolver differ in the last digits:
     # keep one frequency per pair.
     keep = np.concatenate([[True], np.diff(peaks) > 1e-10 * peaks[1:]])[:peaks.size]
-    return np.unique(np.concatenate([np.logspace(lo, hi, DEFAULT_OMEGA_NUM),
+    return np.unique(np.concatenate([np.logspace(lo, hi, config.get("frequency_points")),
                                      peaks[keep]]))
 
 
@@ -442,8 +424,9 @@ def _norm_response(sys: ModalClosedLoop, outputs: list[str], w: np.ndarray,
     summed in groups and never held at once for all frequencies.
     """
     total = np.zeros(w.size)
-    for lo in range(0, len(outputs), MODAL_CHUNK):
-        part = sys.frequency_response(w, outputs[lo:lo + MODAL_CHUNK])
+    chunk = config.get("modal_output_chunk")
+    for lo in range(0, len(outputs), chunk):
+        part = sys.frequency_response(w, outputs[lo:lo + chunk])
         total += np.sum(np.abs(np.asarray(part.frdata)[:, 0, :]) ** 2, axis=0)
     return ct.frd(np.sqrt(total)[None, None, :], w, inputs=["ag"],
                   outputs=["|y|"], name=label)
@@ -502,7 +485,7 @@ def singular_values_comparison(systems, outputs="drift", omega=None, *,
     data = [_norm_response(s, outs[k], w, k) if isinstance(s, ModalClosedLoop)
             else s[outs[k], ["ag"]] for k, s in sysd.items()]
     names = outs[next(iter(outs))]
-    prefix = sorted({s.split("[")[0] for s in names})
+    prefix = sorted({signal_group(s) for s in names})
     # python-control evaluates StateSpace entries at w and reads an FRD's
     # data at the same points, so both kinds share one call.
     svd = ct.singular_values_response(data, omega=w)
@@ -987,8 +970,9 @@ def _modal_h2(sys: ModalClosedLoop, outputs: list[str]) -> float:
     if np.max(np.asarray(sys.poles()).real, initial=-math.inf) >= 0:
         return math.inf
     total = 0.0
-    for lo in range(0, len(outputs), MODAL_CHUNK):
-        total += sys.h2_norm(outputs[lo:lo + MODAL_CHUNK]) ** 2
+    chunk = config.get("modal_output_chunk")
+    for lo in range(0, len(outputs), chunk):
+        total += sys.h2_norm(outputs[lo:lo + chunk]) ** 2
     return math.sqrt(total)
 
 
@@ -1097,8 +1081,8 @@ class H2Table:
                 f"(two-sided)</caption>{head}{body}</table>")
 
 
-def h2_table(systems, outputs: Sequence[str] | None = None,
-             S0: float = 0.0159) -> H2Table:
+def h2_table(systems, outputs: Sequence[str] | None = None, *,
+             S0: float) -> H2Table:
     """H2 norms from ``ag`` and the white-noise RMS they imply, per design.
 
     sigma = sqrt(2 pi S0) ||G||_2 for ground acceleration of two-sided PSD
@@ -1121,9 +1105,10 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
         actuator force ``u[j]`` (when there are at most 10 actuators) and
         the force vector ``u``, so a design comparison always shows what
         the control costs.
-    S0 : float, optional
-        Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s);
-        default 0.0159, the paper's.
+    S0 : float
+        Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s),
+        required (keyword); the paper's is ``modalctl.paper.PAPER_S0`` =
+        0.0159.
 
     Returns
     -------
@@ -1140,7 +1125,7 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     >>> import modalctl
     >>> b = modalctl.examples.six_story()
     >>> c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
-    >>> t = modalctl.h2_table({"MIMSC": modalctl.closed_loop(b, c)}, ["z[5]"])
+    >>> t = modalctl.h2_table({"MIMSC": modalctl.closed_loop(b, c)}, ["z[5]"], S0=0.0159)
     >>> round(t.value("MIMSC", "z[5]") * 100, 2)  # RMS roof displacement, cm
     2.87
     """
@@ -1152,7 +1137,7 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     elif isinstance(outputs, str):
         outputs = [outputs]
     channels = [str(c) for c in outputs]
-    units = [UNITS.get(c.split("[")[0], "") for c in channels]
+    units = [UNITS.get(signal_group(c), "") for c in channels]
     h2 = np.empty((len(sysd), len(channels)))
     for i, (label, sys) in enumerate(sysd.items()):
         for j, c in enumerate(channels):
@@ -1221,7 +1206,7 @@ class H2VarianceCheck:
 
 
 def h2_variance_check(structure: Structure, controller: ModalController,
-                      S0: float = 0.0159, *,
+                      S0: float, *,
                       spillover_report=None) -> H2VarianceCheck:
     """Check sigma^2 = 2 pi S0 ||G||_2^2 against Lyapunov solutions.
 
@@ -1236,7 +1221,7 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     ----------
     structure : Structure
     controller : ModalController
-    S0 : float, optional
+    S0 : float
         Two-sided PSD of the ground acceleration (m^2/s^3 per rad/s).
     spillover_report : SpilloverReport, optional
         `spillover(structure, controller, S0)` if already computed (it
@@ -1255,7 +1240,7 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     --------
     >>> import modalctl
     >>> b = modalctl.examples.six_story()
-    >>> chk = modalctl.h2_variance_check(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
+    >>> chk = modalctl.h2_variance_check(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), 0.0159)
     >>> bool(chk.relative_difference.max() < 1e-6)
     True
     """

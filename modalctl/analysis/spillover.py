@@ -23,6 +23,7 @@ from ..design.controller import ModalController
 from ..loop.modal_assembly import evaluation_modes, modal_loop_matrices, modal_loop_terms
 from ..model.modal_analysis import ModalModel
 from ..model.structure import Structure
+from .._core import config
 
 __all__ = ["SpilloverReport", "spillover", "modal_closed_loop_matrices"]
 
@@ -147,17 +148,13 @@ class SpilloverReport:
                 f"</caption>{head}{body}</table>")
 
 
-# Above this many DOFs the report covers the first N modes only (default
-# 200), as the structured closed loop does; below, every mode.
-ALL_MODES_LIMIT = 2000
-
 
 def _evaluation_modal_model(structure: Structure, controller: ModalController,
                             n_modes: int | None) -> ModalModel:
     """The modes the report covers: all of them, or the first `n_modes`."""
     if n_modes is None:
-        n_modes = structure.n if structure.n <= ALL_MODES_LIMIT \
-            else min(structure.n, 200)
+        n_modes = structure.n if structure.n <= config.get("all_modes_limit") \
+            else min(structure.n, config.get("default_modes"))
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
         raise TypeError(f"n_modes must be an integer, got {n_modes!r}")
     top = max(controller.modes) + 1
@@ -219,7 +216,7 @@ def _is_design_case(terms: dict, controller: ModalController) -> bool:
                 and list(terms["picked"]) == list(controller.modes))
 
 
-def spillover(structure: Structure, controller: ModalController, S0: float = 0.0159,
+def spillover(structure: Structure, controller: ModalController, S0: float,
               *, f_max: float = 10.0, n_modes: int | None = None) -> SpilloverReport:
     """Spillover matrices and uncontrolled-mode variances of a design.
 
@@ -232,9 +229,10 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
         its modes through its own nominal modal filter, so the report
         includes that observation spillover (exact when all modes are kept).
     controller : ModalController
-    S0 : float, optional
+    S0 : float
         Two-sided PSD of the white-noise ground acceleration (m^2/s^3 per
-        rad/s); default 0.0159, the paper's Example 1.
+        rad/s), required; the paper's Example 1 uses
+        ``modalctl.paper.PAPER_S0`` = 0.0159.
     f_max : float, optional
         Band limit (Hz) of the modal acceleration variances (default 10 Hz,
         the paper's band).
@@ -283,7 +281,7 @@ def spillover(structure: Structure, controller: ModalController, S0: float = 0.0
     --------
     >>> import modalctl
     >>> b = modalctl.examples.six_story()
-    >>> rep = modalctl.spillover(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
+    >>> rep = modalctl.spillover(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), 0.0159)
     >>> float(abs(rep.HrG1).max()) < 1e-6
     True
     """

@@ -22,7 +22,7 @@ Every consumer builds on `modal_loop_terms` (the terms above) and
 `split_core`) with its `to_statespace`.
 
 Two tolerances decide what counts as round-off, one each for the filter
-and the damping, both relative: `SELECTION_RTOL` (T against the selection
+and the damping, both relative: config key ``same_model_rtol`` (T against the selection
 of the controlled modes) and `DAMPING_RTOL` (the coupling measure of
 `ModalModel.damping_coupling`, |c_ij| / sqrt(c_ii c_jj)).
 
@@ -35,7 +35,7 @@ at one floor, a rank-one C) makes nc = N: 2N dense states, as the
 StateSpace route. Coupling to truncated modes (k >= N) is neglected (they
 respond quasi-statically). `modal_closed_loop` warns
 (`DampingCouplingWarning`) when the coupling measure exceeds
-`modalctl.model.modal_analysis.COUPLING_WARN` (1e-3), the level at which
+the config key ``damping_coupling_warning`` (default 1e-3), the level at which
 `modal_analysis` calls the damping non-classical.
 """
 
@@ -47,31 +47,31 @@ from typing import Any
 
 import numpy as np
 
+from .._core import config
 from .._core.exceptions import DampingCouplingWarning
 from .._core.validation import readonly as _readonly
-from ..model.modal_analysis import COUPLING_WARN, ModalModel, modal_analysis
+from ..model.modal_analysis import ModalModel, modal_analysis
 from .kernels import companion_roots
 
-__all__ = ["SELECTION_RTOL", "DAMPING_RTOL", "SEPARATION_RTOL", "evaluation_modes", "filter_coupling",
+__all__ = ["DAMPING_RTOL", "evaluation_modes", "filter_coupling",
            "damping_coupling_matrix", "modal_loop_terms", "modal_loop_matrices",
            "split_core"]
 
 # The controller's modal filter read on the evaluation modes, T = F Phi, is a
 # selection of the controlled modes (to round-off) when both come from the
-# same structure. Off-selection entries below this (relative) are dropped;
-# larger ones mean a perturbed structure and a fully coupled loop. The one
-# "same model" tolerance of spillover and the modal loop.
-SELECTION_RTOL = 1e-8
+# same structure: off-selection entries below config "same_model_rtol"
+# (relative) are dropped; larger ones mean a perturbed structure and a fully
+# coupled loop. The one "same model" tolerance of spillover and the modal loop.
 
 # Off-diagonal modal damping below this (relative to sqrt(c_ii c_jj), the
 # measure of ModalModel.damping_coupling) is the round-off of a classical C
 # given as a matrix and is dropped; anything above is kept.
 DAMPING_RTOL = 1e-8
 
-# An uncontrolled mode whose poles lie within this relative distance of a
-# pole of the dense core (the controlled modes) is moved into the core: the
-# Sylvester solution that decouples it would otherwise be ill-conditioned.
-SEPARATION_RTOL = 1e-3
+# An uncontrolled mode whose poles lie within config "separation_rtol"
+# (relative) of a pole of the dense core (the controlled modes) is moved into
+# the core: the Sylvester solution that decouples it would otherwise be
+# ill-conditioned.
 
 
 def evaluation_modes(structure, controller, N: int) -> ModalModel:
@@ -152,7 +152,7 @@ def modal_loop_terms(structure, controller, mm: ModalModel) -> dict[str, Any]:
         ``a``, ``c``, ``gamma`` (N,); ``Cd`` (N x N or None, see
         `damping_coupling_matrix`) and ``damping_measure``; for a controller
         ``T`` (R x N, snapped to the selection when within
-        `SELECTION_RTOL`), ``W`` (N x R), ``P``, ``g1``, ``g2`` (else None);
+        config ``same_model_rtol``), ``W`` (N x R), ``P``, ``g1``, ``g2`` (else None);
         ``coupling`` (``"triangular"``, ``"full"`` or ``"none"``),
         ``picked`` (the modes T selects, or None) and ``residual``
         (max |T - S|).
@@ -174,7 +174,7 @@ def modal_loop_terms(structure, controller, mm: ModalModel) -> dict[str, Any]:
     S = np.zeros_like(T)
     S[np.arange(T.shape[0]), picked] = 1.0
     resid = float(np.max(np.abs(T - S)))
-    if resid <= SELECTION_RTOL and np.unique(picked).size == picked.size:
+    if resid <= config.get("same_model_rtol") and np.unique(picked).size == picked.size:
         T, coupling = S, "triangular"
     else:
         coupling, picked = "full", None
@@ -226,13 +226,13 @@ def split_core(terms: dict, *, stacklevel: int = 2) -> tuple[dict, tuple]:
     The core holds the modes the controller reads (the controlled ones for
     ``"triangular"`` coupling, every mode for ``"full"``), every mode with
     kept off-diagonal damping, and any other mode with a pole within
-    `SEPARATION_RTOL` of a core pole. Every other mode is a 2x2 block
+    config ``separation_rtol`` of a core pole. Every other mode is a 2x2 block
     driven by the core only (through the control forces).
 
     Warns
     -----
     DampingCouplingWarning
-        When the kept damping coupling exceeds ``COUPLING_WARN`` (1e-3).
+        When the kept damping coupling exceeds config ``damping_coupling_warning``.
 
     Returns
     -------
@@ -254,7 +254,7 @@ def split_core(terms: dict, *, stacklevel: int = 2) -> tuple[dict, tuple]:
         coupled = np.flatnonzero(np.any(parts["Cd"] != 0, axis=0)
                                  | np.any(parts["Cd"] != 0, axis=1))
         added = [int(j) for j in coupled if int(j) not in core]
-        if parts["damping_measure"] > COUPLING_WARN:
+        if parts["damping_measure"] > config.get("damping_coupling_warning"):
             nc = len(core) + len(added)
             warnings.warn(f"damping is non-classical (|c_ij| / sqrt(c_ii c_jj) up to "
                           f"{parts['damping_measure']:.3g}): the modal loop keeps "
@@ -273,7 +273,7 @@ def split_core(terms: dict, *, stacklevel: int = 2) -> tuple[dict, tuple]:
         mu = companion_roots(a[drv], c[drv])                    # nd x 2
         gap = np.abs(mu[:, :, None] - core_poles[None, None, :])
         scale = np.maximum(np.abs(mu)[:, :, None], np.abs(core_poles)[None, None, :])
-        close = np.flatnonzero(np.any(gap <= SEPARATION_RTOL * np.maximum(scale, 1e-300),
+        close = np.flatnonzero(np.any(gap <= config.get("separation_rtol") * np.maximum(scale, 1e-300),
                                       axis=(1, 2)))
         if not close.size:
             break

@@ -45,10 +45,9 @@ it cheaper than the dense StateSpace.
 from __future__ import annotations
 
 import math
-import re
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any, Sequence
 
@@ -71,30 +70,17 @@ from .modal_assembly import evaluation_modes as _evaluation_modes
 from .modal_assembly import modal_loop_matrices, modal_loop_terms, split_core
 from .plant import output_names, signal_names, system_name
 from ..model.structure import Structure
+from .._core import config
+from .._core.signals import parse_output, split_signal
 
-__all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes",
-           "MODAL_LIMIT", "DEFAULT_MODES"]
+__all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes"]
 
-#: Up to this many DOFs all modes may be kept by default (see `default_modes`;
-#: the model is then exact), all outputs are the default ones, and
-#: `closed_loop(method="auto")` keeps the dense route for an explicit C not
-#: known to be classical.
-MODAL_LIMIT = 2000
-
-#: Default number of evaluation modes when not all are kept (`default_modes`).
-DEFAULT_MODES = 200
-
-# The tolerances of the assembly (SELECTION_RTOL, SEPARATION_RTOL) live in
-# modal_assembly, the one assembly shared with spillover.
+# The tolerances of the assembly (same_model_rtol, separation_rtol in
+# modalctl.config) are read by modal_assembly, the one assembly shared with
+# spillover.
 
 # At most this many time steps dt keep their discretisation per loop (LRU).
 KERNEL_CACHE_SIZE = 8
-
-# to_statespace forms dense 2N x 2N matrices: refused above this many modes.
-STATESPACE_LIMIT = 2500
-
-_LABEL = re.compile(r"^(z|v|a|drift|u)(?:\[(\d+)\])?$")
-
 
 @dataclass(frozen=True, eq=False)
 class ModalClosedLoop:
@@ -282,8 +268,8 @@ class ModalClosedLoop:
         a, c = p["a"], p["c"]
         k = len(labels)
         Cq, Cv, dg = np.zeros((k, N)), np.zeros((k, N)), np.zeros(k)
-        kind = np.array([_LABEL.match(s).group(1) for s in labels])
-        idx = np.array([int(_LABEL.match(s).group(2)) for s in labels], dtype=int)
+        kind = np.array([split_signal(s)[0] for s in labels])
+        idx = np.array([split_signal(s)[1] for s in labels], dtype=int)
         T, g1, g2 = p["T"], p["g1"], p["g2"]
         ru, sg = p.get("RU"), p.get("SG")
 
@@ -544,7 +530,7 @@ class ModalClosedLoop:
     # stationary covariances and H2 norms
     # ------------------------------------------------------------------
     def covariance(self, outputs: str | Sequence[str] | None = None, *,
-                   S0: float = 0.0159) -> np.ndarray:
+                   S0: float) -> np.ndarray:
         """Stationary covariance of outputs under white-noise ground acceleration.
 
         a_g has the two-sided PSD S0 on -inf < omega < inf, i.e.
@@ -557,8 +543,9 @@ class ModalClosedLoop:
         ----------
         outputs : str or sequence of str, optional
             Output names or prefixes (default `outputs`).
-        S0 : float, optional
-            Two-sided PSD of a_g (m^2/s^3), default 0.0159 (paper Example 1).
+        S0 : float
+            Two-sided PSD of a_g (m^2/s^3), required (keyword); the paper's
+            Example 1 uses ``modalctl.paper.PAPER_S0`` = 0.0159.
 
         Returns
         -------
@@ -582,7 +569,7 @@ class ModalClosedLoop:
         return self._covariance(labels, 2 * np.pi * S0)
 
     def rms(self, outputs: str | Sequence[str] | None = None, *,
-            S0: float = 0.0159) -> np.ndarray:
+            S0: float) -> np.ndarray:
         """Stationary RMS values (SI units) under white noise of two-sided PSD S0.
 
         See `covariance`.
@@ -658,9 +645,9 @@ class ModalClosedLoop:
             If N exceeds 2500 modes (the dense 2N x 2N matrix is not sensible).
         """
         N = self.n_modes
-        if N > STATESPACE_LIMIT:
+        if N > config.get("statespace_mode_limit"):
             raise ValueError(f"a StateSpace of {N} modes would have {2 * N} "
-                             f"dense states; at most {STATESPACE_LIMIT} modes")
+                             f"dense states; at most {config.get('statespace_mode_limit')} modes")
         p = self._parts
         labels = self.resolve_outputs(outputs)
         Cq, Cv, dg = self._rows(labels)
@@ -800,7 +787,7 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
                              f"{top - 1}: the evaluation model needs at least "
                              f"{top} modes")
     if outputs is None:
-        labels = tuple(output_names(n, m)) if n <= MODAL_LIMIT else \
+        labels = tuple(output_names(n, m)) if n <= config.get("all_modes_limit") else \
             (f"z[{n - 1}]", f"v[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]")
     else:
         labels = _resolve_outputs(outputs, n, m)
@@ -819,27 +806,28 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
 def default_modes(structure: Structure, controller: ModalController | None) -> int:
     """Default number N of evaluation modes, chosen by what they cost.
 
-    All n modes (the model is then exact) up to `DEFAULT_MODES` DOFs, when
+    All n modes (the model is then exact) up to ``default_modes`` DOFs, when
     the controller's modal model of this structure already holds them all,
-    or, up to `MODAL_LIMIT` DOFs, when the eigensolver would solve the dense
-    problem for `DEFAULT_MODES` modes anyway; else `DEFAULT_MODES` (never
+    or, up to ``all_modes_limit`` DOFs, when the eigensolver would solve the dense
+    problem for ``default_modes`` modes anyway; else ``default_modes`` (never
     fewer than the highest controlled mode plus one) with the static
-    correction.
+    correction. (Both are keys of `modalctl.config`, read at each call:
+    defaults 200 modes and 2000 DOFs.)
     """
-    from ..model.eigensolvers import DENSE_LIMIT
-    n = structure.n
-    if n <= DEFAULT_MODES:
+    n, n_default = structure.n, config.get("default_modes")
+    if n <= n_default:
         return n
     if controller is not None:
         mm = controller.modal_model
         if mm.structure is structure and mm.n_modes == n:
             return n
     sparse = structure.is_sparse
-    # The rule of _eigen.eigh_generalized(method="auto") for DEFAULT_MODES modes.
-    if n <= MODAL_LIMIT and (not sparse or n <= DENSE_LIMIT and DEFAULT_MODES > n // 4):
+    # The rule of _eigen.eigh_generalized(method="auto") for n_default modes.
+    if n <= config.get("all_modes_limit") and (
+            not sparse or n <= config.get("dense_eigen_limit") and n_default > n // 4):
         return n
     top = max(controller.modes) + 1 if controller is not None else 1
-    return min(n, max(DEFAULT_MODES, top))
+    return min(n, max(n_default, top))
 
 
 def _assemble(structure: Structure, controller, mm: ModalModel):
@@ -931,11 +919,11 @@ def _resolve_outputs(outputs, n: int, m: int) -> tuple:
         if not isinstance(item, str):
             raise TypeError(f"outputs must be strings such as 'z[3]' or 'drift', "
                             f"got {item!r}")
-        mt = _LABEL.match(item.strip())
+        mt = parse_output(item.strip())
         if mt is None:
             raise ValueError(f"unknown output {item!r}: use z[i], v[i], a[i], "
                              f"drift[i] (i < {n}) or u[j] (j < {m}), or a prefix")
-        kind, index = mt.group(1), mt.group(2)
+        kind, index = mt
         size = m if kind == "u" else n
         if index is None:
             labels.extend(signal_names(kind, size))

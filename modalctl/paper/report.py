@@ -41,6 +41,8 @@ import numpy as np
 
 from ..io.output import OutputConflictError, OutputLockedError
 from .._core.validation import markdown_table
+from .._core.signals import signal_group
+from .examples import PAPER_S0
 
 __all__ = ["reproduce", "design_report", "Report", "ReportTable", "PAPER_VALUES",
            "OutputConflictError", "OutputLockedError"]
@@ -69,7 +71,7 @@ PAPER_VALUES = {
 }
 
 #: The paper's excitation of Examples 1 and 2 and its Rinaldi record.
-S0_PAPER = 0.0159
+S0_PAPER = PAPER_S0
 F_MAX_PAPER = 10.0
 RINALDI_PGA_G = 0.58
 RINALDI_DURATION = 15.0
@@ -1002,12 +1004,12 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
              "designed wn (rad/s)", "designed zeta (%)"),
             tuple(rows), note))
     outputs = [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]", f"u[{b.m - 1}]", "u"]
-    ht = h2_table(systems, outputs, S0)
+    ht = h2_table(systems, outputs, S0=S0)
     units = {"z": ("cm", 100), "a": ("cm/s^2", 100), "drift": ("cm", 100),
              "u": ("kN", 1e-3)}
     rows = []
     for j, ch in enumerate(ht.channels):
-        unit, f = units[ch.split("[")[0]]
+        unit, f = units[signal_group(ch)]
         name = "all forces (vector)" if ch == "u" else ch
         rows.append((f"{name} RMS ({unit})",) + tuple(
             _fmt(f * ht.rms[i, j]) for i in range(len(ht.designs))))
@@ -1212,7 +1214,7 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     from ..design.imsc import imsc
     from ..design.mimsc import mimsc
     from ..model.modal_analysis import modal_analysis
-    from .tables import table1_statistics
+    from .tables import PAPER_TABLE_UNITS, table1_statistics
     from ..analysis.plots import (plot_ground_motion, plot_higher_mode_contributions,
                         plot_time_histories)
     from ..excitation.records import read_record
@@ -1271,7 +1273,8 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
         motion = band_limited_white_noise(S0_PAPER, F_MAX_PAPER, st.duration,
                                           st.dt, seed=st.seeds[0])
         labels = ("MIMSC (Ex. 2)", "IMSC (Ex. 1)")
-        cmp = compare(b, [c_mimsc, c_imsc], motion, labels=labels)
+        cmp = compare(b, [c_mimsc, c_imsc], motion, labels=labels,
+                      units=PAPER_TABLE_UNITS)
         figure = _Figures(doc)
         _, ax = _canvas(1, 1, height=2.8)
         figure(plot_ground_motion(motion, ax=ax), "six_story_ground_motion",
