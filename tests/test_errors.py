@@ -160,7 +160,7 @@ def locked(out: Path) -> Path:
 
 
 def saved(tmp: Path) -> Path:
-    return ctrl6().save(tmp / "design.npz")
+    return mc.save_controller(ctrl6(), tmp / "design.npz")
 
 
 def tampered(tmp: Path, edit) -> Path:
@@ -699,7 +699,6 @@ TRIGGERS = {
     # saved designs
     "save-controller-type": lambda t: mc.save_controller(six(), t / "d.npz"),
     "save-path-type": lambda t: mc.save_controller(ctrl6(), 42),
-    "method-save-path-type": lambda t: ctrl6().save(None),
     "load-missing": lambda t: mc.load_controller(t / "nothing.npz"),
     "load-truncated": lambda t: mc.load_controller(truncated(t)),
     "load-not-npz": lambda t: mc.load_controller(text_file(t, "g1 = 0.25\n",
@@ -754,10 +753,11 @@ TRIGGERS = {
     "load-meta-not-finite": lambda t: mc.load_controller(tampered(
         t, lambda a: a.update({"meta": np.array(str(a["meta"]).replace(
             '"riccati_residual": ', '"riccati_residual": NaN, "x": '))}))),
-    "save-missing-folder": lambda t: ctrl6().save(t / "no" / "d.npz"),
-    "save-read-only": lambda t: ctrl6().save(
-        (saved(t).chmod(0o444), t / "design.npz")[1]),
-    "save-directory": lambda t: ctrl6().save(((t / "d.npz").mkdir(), t / "d.npz")[1]),
+    "save-missing-folder": lambda t: mc.save_controller(ctrl6(), t / "no" / "d.npz"),
+    "save-read-only": lambda t: mc.save_controller(
+        ctrl6(), (saved(t).chmod(0o444), t / "design.npz")[1]),
+    "save-directory": lambda t: mc.save_controller(
+        ctrl6(), ((t / "d.npz").mkdir(), t / "d.npz")[1]),
     # warnings: a design is returned, and the problem is said
     "warn-uncontrolled-undamped": lambda t: mc.imsc(undamped3(), 1, [1.0, 1.0], 1.0),
     "warn-uncontrolled-rigid": lambda t: mc.mimsc(

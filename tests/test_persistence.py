@@ -112,12 +112,12 @@ def assert_identical(c, c2):
 @pytest.mark.parametrize("name", sorted(DESIGNS))
 def test_round_trip_is_bit_for_bit(name, tmp_path):
     c = DESIGNS[name]()
-    path = c.save(tmp_path / "design.npz")
+    path = mc.save_controller(c, tmp_path / "design.npz")
     assert path == tmp_path / "design.npz" and path.is_file()
     c2 = mc.load_controller(path)
     assert_identical(c, c2)
     # the loaded design saves to the same arrays again
-    c2.save(tmp_path / "again.npz")
+    mc.save_controller(c2, tmp_path / "again.npz")
     with np.load(path) as a, np.load(tmp_path / "again.npz") as b:
         assert sorted(a.files) == sorted(b.files)
         for key in a.files:
@@ -135,7 +135,7 @@ def test_verify_accepts_a_good_file(name, tmp_path):
 
 def test_physical_gain_and_closed_loop_survive(tmp_path):
     c = six_mimsc()
-    c2 = mc.load_controller(c.save(tmp_path / "d.npz"))
+    c2 = mc.load_controller(mc.save_controller(c, tmp_path / "d.npz"))
     assert np.array_equal(c.K, c2.K)
     A = np.asarray(mc.closed_loop(c.structure, c).A)
     A2 = np.asarray(mc.closed_loop(c2.structure, c2).A)
@@ -146,7 +146,7 @@ def test_physical_gain_and_closed_loop_survive(tmp_path):
 
 
 def test_archive_is_open_and_unpickled(tmp_path):
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     with zipfile.ZipFile(path) as zf:
         names = zf.namelist()
         assert all(n.endswith(".npy") for n in names)
@@ -168,7 +168,7 @@ def test_archive_is_open_and_unpickled(tmp_path):
 
 def test_save_overwrites_and_leaves_no_temporary_file(tmp_path):
     path = tmp_path / "d.npz"
-    six_imsc().save(path)
+    mc.save_controller(six_imsc(), path)
     c = six_mimsc()
     mc.save_controller(c, str(path))
     assert mc.load_controller(path).kind == "MIMSC"
@@ -176,7 +176,7 @@ def test_save_overwrites_and_leaves_no_temporary_file(tmp_path):
 
 
 def test_save_does_not_add_a_suffix(tmp_path):
-    path = six_imsc().save(tmp_path / "design.modalctl")
+    path = mc.save_controller(six_imsc(), tmp_path / "design.modalctl")
     assert path.name == "design.modalctl"
     assert mc.load_controller(path).kind == "IMSC"
 
@@ -187,7 +187,7 @@ def test_identity_D_is_stored_compactly(tmp_path, n):
     b = mc.shear_building(1e5, 1e8, n=n, damping=mc.modal_damping(0.02),
                           sparse=True)
     c = mc.imsc(mc.modal_analysis(b, 2), 2, [1.0, 1.0], 1e-6)
-    path = c.save(tmp_path / "d.npz")
+    path = mc.save_controller(c, tmp_path / "d.npz")
     assert path.stat().st_size < 1e6
     D = mc.load_controller(path).structure.D
     assert sps.issparse(D) == sps.issparse(b.D) and same_matrix(D, b.D)
@@ -207,7 +207,7 @@ def tamper(path, edit):
     ("modal.m_star", lambda a: a * (1 + 1e-6), "m_star differs"),
 ])
 def test_verify_catches_a_design_that_does_not_reproduce(tmp_path, key, change, what):
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     tamper(path, lambda arrays: arrays.update({key: change(arrays[key])}))
     mc.load_controller(path)  # consistent checksum: loads without verify
     with pytest.raises(mc.SavedDesignError, match=what):
@@ -218,7 +218,7 @@ def test_verify_catches_modes_that_are_not_the_lowest(tmp_path):
     # store modes 1.. as if they were 0..: still eigenpairs, wrong frequencies
     b = mc.examples.six_story()
     c = mc.imsc(mc.modal_analysis(b, 3), [0], [1.0, 1.0], 1.0)
-    path = c.save(tmp_path / "d.npz")
+    path = mc.save_controller(c, tmp_path / "d.npz")
     full = mc.modal_analysis(b)
 
     def shift(arrays):
@@ -334,7 +334,7 @@ def _load_peak(path, **kwargs):
 
 def test_zip_bomb_member_is_refused_unread(tmp_path):
     # ~100 kB compressed inflating to 100 MB, under a name no design has
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     _with_member(path, "junk.npy", _zeros_npy(100 << 20))
     assert path.stat().st_size < 2 << 20
     err, peak = _load_peak(path)
@@ -343,7 +343,7 @@ def test_zip_bomb_member_is_refused_unread(tmp_path):
 
 
 def test_compressed_member_under_a_design_name_is_refused_unread(tmp_path):
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files if k != "controller.g1"}
     np.savez(path, **arrays)
@@ -355,7 +355,7 @@ def test_compressed_member_under_a_design_name_is_refused_unread(tmp_path):
 
 def test_forged_zip_sizes_are_refused(tmp_path):
     # the central directory claims 4 GB for a stored member of a few bytes
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     data = bytearray(path.read_bytes())
     with zipfile.ZipFile(path) as zf:
         info = zf.getinfo("controller.g1.npy")
@@ -375,7 +375,7 @@ def test_forged_zip_sizes_are_refused(tmp_path):
 
 def test_npy_header_larger_than_its_member_is_refused_unread(tmp_path):
     # a stored member whose .npy header claims 8 GB of data
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files if k != "modal.Phi"}
     np.savez(path, **arrays)
@@ -393,7 +393,7 @@ def test_npy_header_larger_than_its_member_is_refused_unread(tmp_path):
 def test_header_shape_is_checked_against_the_design_before_reading(tmp_path):
     # a consistent but oversized Phi (10000 modes for 6 DOFs): refused by its
     # header, before its 480 kB are read
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     tamper(path, lambda a: a.update({"modal.Phi": np.zeros((6, 10000))}))
     from modalctl.io import persistence
     read = []
@@ -414,7 +414,7 @@ def test_header_shape_is_checked_against_the_design_before_reading(tmp_path):
 
 
 def test_deeply_nested_metadata_is_a_saved_design_error(tmp_path):
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     tamper(path, lambda a: a.update({"meta": np.array("[" * 100000 + "]" * 100000)}))
     with pytest.raises(mc.SavedDesignError, match="entry 'meta' is not valid "
                                                   "JSON: nested too deeply"):
@@ -427,7 +427,7 @@ def test_deeply_nested_metadata_is_a_saved_design_error(tmp_path):
     ('"R1": 0.1', '"R1": Infinity'),
 ])
 def test_non_finite_metadata_is_refused(tmp_path, old, new):
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
 
     def edit(arrays):
         text = str(arrays["meta"]).replace(" ", "")
@@ -460,7 +460,7 @@ def _offdiag(a):
 ], ids=["damping_ratios", "r", "xi", "participation", "effective_mass", "c_star",
         "C_modal"])
 def test_verify_recomputes_every_stored_modal_quantity(tmp_path, edit, what):
-    path = six_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     tamper(path, edit)
     mc.load_controller(path)  # consistent checksum: loads without verify
     with pytest.raises(mc.SavedDesignError, match="verification failed: " + what):
@@ -468,14 +468,14 @@ def test_verify_recomputes_every_stored_modal_quantity(tmp_path, edit, what):
 
 
 def test_verify_recomputes_c_modal_of_an_explicit_c(tmp_path):
-    path = explicit_c_mass_normalized().save(tmp_path / "d.npz")
+    path = mc.save_controller(explicit_c_mass_normalized(), tmp_path / "d.npz")
     tamper(path, _scale("structure.C", 1.01))
     with pytest.raises(mc.SavedDesignError, match="verification failed: xi differs"):
         mc.load_controller(path, verify=True)
 
 
 def test_verify_gives_no_warning_again(tmp_path):
-    path = partial_mimsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(partial_mimsc(), tmp_path / "d.npz")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         mc.load_controller(path, verify=True)
@@ -490,7 +490,8 @@ def _umask_modes(tmp_path, umask):
     import os
     old = os.umask(umask)
     try:
-        return six_imsc().save(tmp_path / f"d{umask:o}.npz").stat().st_mode & 0o777
+        path = mc.save_controller(six_imsc(), tmp_path / f"d{umask:o}.npz")
+        return path.stat().st_mode & 0o777
     finally:
         os.umask(old)
 
@@ -501,27 +502,27 @@ def test_new_file_gets_the_umask_mode(tmp_path):
 
 
 def test_replaced_file_keeps_its_mode(tmp_path):
-    path = six_imsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_imsc(), tmp_path / "d.npz")
     path.chmod(0o640)
-    six_mimsc().save(path)
+    mc.save_controller(six_mimsc(), path)
     assert path.stat().st_mode & 0o777 == 0o640
     assert mc.load_controller(path).kind == "MIMSC"
 
 
 def test_read_only_file_is_not_replaced(tmp_path):
     # the mode bits decide, also for root (who may write anything)
-    path = six_imsc().save(tmp_path / "d.npz")
+    path = mc.save_controller(six_imsc(), tmp_path / "d.npz")
     path.chmod(0o444)
     before = path.read_bytes()
     with pytest.raises(PermissionError, match=r"d\.npz: the file is read-only "
                                               r"\(mode 444\)"):
-        six_mimsc().save(path)
+        mc.save_controller(six_mimsc(), path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.npz"]
 
 
 def test_symlink_is_written_through(tmp_path):
-    target = six_imsc().save(tmp_path / "real.npz")
+    target = mc.save_controller(six_imsc(), tmp_path / "real.npz")
     link = tmp_path / "link.npz"
     link.symlink_to("real.npz")
     assert mc.save_controller(six_mimsc(), link) == link
@@ -532,7 +533,7 @@ def test_symlink_is_written_through(tmp_path):
 
 def test_missing_folder_names_the_target(tmp_path):
     with pytest.raises(FileNotFoundError) as info:
-        six_imsc().save(tmp_path / "no" / "d.npz")
+        mc.save_controller(six_imsc(), tmp_path / "no" / "d.npz")
     msg = str(info.value)
     assert str(tmp_path / "no" / "d.npz") in msg and "does not exist" in msg
     assert ".tmp" not in msg
@@ -541,7 +542,7 @@ def test_missing_folder_names_the_target(tmp_path):
 def test_directory_target_is_refused(tmp_path):
     (tmp_path / "d.npz").mkdir()
     with pytest.raises(IsADirectoryError, match=r"d\.npz: it is a directory"):
-        six_imsc().save(tmp_path / "d.npz")
+        mc.save_controller(six_imsc(), tmp_path / "d.npz")
     assert list((tmp_path / "d.npz").iterdir()) == []
 
 

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl.loop.plant import drift_matrix, output_names, signal_names
+from modalctl._core.signals import signal_names
+from modalctl.loop.plant import drift_matrix, output_names
 
 W = np.logspace(-0.5, 2.5, 40)  # rad/s, around the six-story band (7.6-61 rad/s)
 

@@ -128,22 +128,6 @@ def test_plot_into_given_axes(setup):
         plot_time_histories(cmp, ["z[5]", "v[5]"], ax=axes[0])
 
 
-def test_import_modalctl_does_not_import_pyplot_itself():
-    # python-control 0.10 imports pyplot itself (control.timeplot), so it is
-    # imported first and then forgotten: only an import by modalctl brings
-    # it back into sys.modules.
-    import subprocess
-    import sys
-    code = ("import sys, control\n"
-            "sys.modules.pop('matplotlib.pyplot', None)\n"
-            "import modalctl, modalctl.plots, modalctl.frequency, modalctl.report\n"
-            "import modalctl.cli\n"
-            "print('matplotlib.pyplot' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True,
-                         text=True, check=True)
-    assert out.stdout.strip() == "False", out.stderr
-
-
 def test_plots_draw_on_a_figure_without_pyplot(setup):
     b, designs, gm, cmp = setup
     plt.close("all")

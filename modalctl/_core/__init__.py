@@ -1,3 +1,4 @@
-"""Base layer: exceptions and warnings, the configuration registry, argument
-validation and the lock around python-control's solvers. Imports nothing of modalctl.
+"""Base layer: exceptions and warnings, the configuration registry, signal names,
+argument validation and the lock around python-control's solvers. Imports nothing of
+modalctl.
 """

@@ -31,7 +31,8 @@ from ..loop.closed_loop import closed_loop
 from ..design.controller import ModalController, resolve_modes
 from ..excitation.ground_motion import GroundMotion
 from ..model.modal_analysis import modal_analysis
-from ..loop.plant import drift_matrix, signal_names
+from .._core.signals import signal_names
+from ..loop.plant import drift_matrix
 from ..model.structure import Structure
 
 __all__ = ["SimulationResult", "simulate", "Comparison", "compare",

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from pathlib import Path
 from typing import Any
 
 import control as ct
@@ -26,6 +25,7 @@ import scipy.sparse.linalg as spla
 
 from .._core.validation import readonly as _readonly
 from .._core.exceptions import DesignError
+from .._core.signals import signal_names
 from ..model.modal_analysis import ModalModel, modal_analysis
 from ..model.structure import Structure
 
@@ -230,6 +230,11 @@ class ModalController:
     riccati_residual : float
         Largest relative Riccati residual of the per-mode solutions (0 for
         the closed form).
+
+    See Also
+    --------
+    modalctl.save_controller, modalctl.load_controller : save a design to a file
+        and reload it (bit for bit).
     """
 
     kind: str
@@ -325,20 +330,11 @@ class ModalController:
         sign is inside the block: connect it with `control.interconnect`
         (or as positive feedback).
         """
-        from ..loop.plant import signal_names
         n, m = self.structure.n, self.structure.m
         return ct.ss(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((m, 0)),
                      -self.K, inputs=signal_names("z", n) + signal_names("v", n),
                      outputs=signal_names("u", m),
                      name=f"{self.kind} controller")
-
-    def save(self, path) -> "Path":
-        """Save the design to an ``.npz`` file; see `modalctl.save_controller`.
-
-        Reload it with `modalctl.load_controller` (bit for bit).
-        """
-        from ..io.persistence import save_controller
-        return save_controller(self, path)
 
     def table(self) -> list[dict]:
         """One dict per controlled mode: mode, omega, xi open / closed loop, gains.

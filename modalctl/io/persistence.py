@@ -272,7 +272,7 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
 
     See Also
     --------
-    load_controller, ModalController.save
+    load_controller
 
     Examples
     --------
@@ -580,7 +580,7 @@ class _Archive:
 
 
 def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalController:
-    """Load a design saved by `save_controller` (or `ModalController.save`).
+    """Load a design saved by `save_controller`.
 
     The structure, the modal model and the controller are rebuilt from the
     stored arrays without recomputing anything, so the gains are bit for bit
@@ -951,7 +951,8 @@ def _redesign(c: ModalController) -> dict:
     """
     from .._core import validation as val
     from ..design.controller import allocation_matrix, spillover_index
-    from ..design.imsc import METHODS, modal_gains, mode_weights
+    from ..design.checks import METHODS
+    from ..design.imsc import modal_gains, mode_weights
     from ..design.modal_lqr import lqr_checked, mimsc_mode_gains, mode_system
 
     mm, idx, design = c.modal_model, tuple(c.modes), c.design

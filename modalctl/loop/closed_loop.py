@@ -16,7 +16,9 @@ import scipy.sparse as sps
 from ..design.controller import ModalController
 from ..model.damping import ModalDamping
 from .._core.exceptions import StabilityWarning
-from .plant import DENSE_PLANT_LIMIT, mass_solver, output_names, plant, signal_names
+from .._core.signals import signal_names
+from .arguments import check_loop_arguments
+from .plant import DENSE_PLANT_LIMIT, mass_solver, output_names, plant
 from ..model.structure import Structure
 
 __all__ = ["closed_loop", "route_costs", "INTERCONNECT_LIMIT", "METHODS"]
@@ -27,18 +29,6 @@ METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
 # it takes seconds at ~1000 states, so above this many DOFs the same
 # matrices are assembled directly (the tests check both routes agree).
 INTERCONNECT_LIMIT = 100
-
-
-def check_loop_arguments(structure, controller, name) -> None:
-    """Type checks shared by `closed_loop` and `modal_closed_loop`."""
-    if not isinstance(structure, Structure):
-        raise TypeError(f"structure must be a modalctl.Structure, got "
-                        f"{type(structure).__name__}")
-    if controller is not None and not isinstance(controller, ModalController):
-        raise TypeError(f"controller must be a ModalController (from imsc or "
-                        f"mimsc) or None, got {type(controller).__name__}")
-    if name is not None and not isinstance(name, str):
-        raise TypeError(f"name must be a str, got {type(name).__name__}")
 
 
 def closed_loop(structure: Structure, controller: ModalController | None = None,

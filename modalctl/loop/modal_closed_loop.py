@@ -53,10 +53,11 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from .._core.validation import readonly as _readonly
-from .closed_loop import check_loop_arguments
+from .arguments import check_loop_arguments
 from ..design.controller import ModalController
 from ..model.modal_analysis import ModalModel, modal_analysis
-from .plant import output_names, signal_names, system_name
+from .._core.signals import signal_names, system_name
+from .plant import output_names
 from ..model.structure import Structure
 
 __all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes",

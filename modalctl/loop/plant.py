@@ -20,25 +20,14 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sps
 
+from .._core.signals import signal_names, system_name
 from ..model.modal_analysis import ModalModel
 from ..model.structure import Structure
 
-__all__ = ["plant", "modal_plant", "signal_names", "drift_matrix"]
+__all__ = ["plant", "modal_plant", "drift_matrix"]
 
 # Above this many DOFs the dense 2n-state plant is refused: use the modal path.
 DENSE_PLANT_LIMIT = 5000
-
-
-def signal_names(prefix: str, count: int) -> list[str]:
-    """``['prefix[0]', 'prefix[1]', ...]``, python-control's vector naming."""
-    return [f"{prefix}[{i}]" for i in range(count)]
-
-
-def system_name(text: str) -> str:
-    """A python-control system name (which may not contain '.') from text."""
-    if not isinstance(text, str):
-        raise TypeError(f"name must be a str, got {type(text).__name__}")
-    return text.replace(".", "")
 
 
 def drift_matrix(n: int) -> np.ndarray:
