@@ -264,13 +264,6 @@ def k_file(tmp: Path, name: str, content=None) -> Path:
     return design_toml(tmp, f'masses = 1.0\nK = "{name}"\n')
 
 
-def sparse_file(tmp: Path, name: str, size: int) -> Path:
-    path = tmp / name
-    with open(path, "wb") as fh:
-        fh.truncate(size)  # a hole: no disk space used
-    return path
-
-
 def set_version(arrays, key, value):
     arrays[key] = np.array(value)
 

@@ -398,25 +398,9 @@ def _fixed_fields(line: str, width: int, count: int | None, path: Path,
     return fields
 
 
-def _parse_smc(lines: list[str], path: Path):
-    match = re.fullmatch(r"\s*([0-9])\s+(.*?)\s*", lines[0])
-    if match is None:
-        raise RecordFormatError(f"{_where(path, 1)}: expected the SMC data "
-                                f"type line, e.g. '2 CORRECTED ACCELEROGRAM', "
-                                f"got {lines[0].strip()!r}")
-    if match.group(1) != _SMC_CORRECTED_ACC:
-        raise RecordFormatError(
-            f"{_where(path, 1)}: SMC data type {match.group(1)} "
-            f"({match.group(2)!r}) is not a corrected accelerogram (type 2)")
-
-    first_int = _SMC_TEXT_LINES + 1
-    first_real = first_int + _SMC_INT_LINES
-    first_comment = first_real + _SMC_REAL_LINES
-    if len(lines) < first_comment - 1:
-        raise RecordFormatError(
-            f"{_where(path, len(lines))}: file ends inside the SMC header "
-            f"(needs {first_comment - 1} lines: {_SMC_TEXT_LINES} text, "
-            f"{_SMC_INT_LINES} integer, {_SMC_REAL_LINES} real)")
+def _smc_header_numbers(lines: list[str], path: Path, first_int: int, first_real: int,
+                        first_comment: int) -> tuple[list[int], list[float]]:
+    """The integer and real header entries of an SMC file (1-based line numbers)."""
     ints: list[int] = []
     for lineno in range(first_int, first_comment):
         _require_text(lines, path, lineno)
@@ -436,6 +420,29 @@ def _parse_smc(lines: list[str], path: Path):
                                    "real header"):
             reals.append(_parse_float(field, path, lineno,
                                       "real header entry"))
+    return ints, reals
+
+
+def _parse_smc(lines: list[str], path: Path):
+    match = re.fullmatch(r"\s*([0-9])\s+(.*?)\s*", lines[0])
+    if match is None:
+        raise RecordFormatError(f"{_where(path, 1)}: expected the SMC data "
+                                f"type line, e.g. '2 CORRECTED ACCELEROGRAM', "
+                                f"got {lines[0].strip()!r}")
+    if match.group(1) != _SMC_CORRECTED_ACC:
+        raise RecordFormatError(
+            f"{_where(path, 1)}: SMC data type {match.group(1)} "
+            f"({match.group(2)!r}) is not a corrected accelerogram (type 2)")
+
+    first_int = _SMC_TEXT_LINES + 1
+    first_real = first_int + _SMC_INT_LINES
+    first_comment = first_real + _SMC_REAL_LINES
+    if len(lines) < first_comment - 1:
+        raise RecordFormatError(
+            f"{_where(path, len(lines))}: file ends inside the SMC header "
+            f"(needs {first_comment - 1} lines: {_SMC_TEXT_LINES} text, "
+            f"{_SMC_INT_LINES} integer, {_SMC_REAL_LINES} real)")
+    ints, reals = _smc_header_numbers(lines, path, first_int, first_real, first_comment)
 
     def int_line(index: int) -> int:
         return first_int + (index - 1) // _SMC_INTS_PER_LINE
@@ -547,6 +554,34 @@ def _parse_text(lines: list[str], path: Path, dt: float | None):
     return dt_file, table[:, 1], source + ")"
 
 
+def _check_read_arguments(path, format, dt, units, name) -> tuple[Path, float | None]:
+    """The argument checks of `read_record`: (path as a Path, dt as a float or None)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or os.PathLike, got "
+                        f"{type(path).__name__}")
+    path = Path(path)
+    if format is not None and format not in _FORMATS:
+        raise ValueError(f"format must be None, 'peer', 'smc' or 'text', got "
+                         f"{format!r}")
+    if dt is not None:
+        if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
+            raise TypeError(f"dt must be a real number (s), got "
+                            f"{type(dt).__name__}")
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite positive number of "
+                             f"seconds, got {dt}")
+    if units is not None and units not in _UNIT_FACTORS:
+        raise ValueError(f"units must be one of {', '.join(_UNIT_FACTORS)}, "
+                         f"got {units!r}")
+    if name is not None and not isinstance(name, str):
+        raise TypeError(f"name must be a str, got {type(name).__name__}")
+    if format == "text" and units is None:
+        raise ValueError("units is required for a text record: one of "
+                         + ", ".join(_UNIT_FACTORS))
+    return path, dt
+
+
 # ---------------------------------------------------------------------------
 # public functions
 
@@ -619,30 +654,7 @@ def read_record(path: str | os.PathLike, *, format: str | None = None,
     GroundMotion(name='RRS228', dt=0.01 s, n=1991, duration=19.90 s, PGA=8.09 m/s^2 (0.825 g))
     >>> read_record("motion.txt", units="g")                # doctest: +SKIP
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise TypeError(f"path must be a str or os.PathLike, got "
-                        f"{type(path).__name__}")
-    path = Path(path)
-    if format is not None and format not in _FORMATS:
-        raise ValueError(f"format must be None, 'peer', 'smc' or 'text', got "
-                         f"{format!r}")
-    if dt is not None:
-        if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
-            raise TypeError(f"dt must be a real number (s), got "
-                            f"{type(dt).__name__}")
-        dt = float(dt)
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a finite positive number of "
-                             f"seconds, got {dt}")
-    if units is not None and units not in _UNIT_FACTORS:
-        raise ValueError(f"units must be one of {', '.join(_UNIT_FACTORS)}, "
-                         f"got {units!r}")
-    if name is not None and not isinstance(name, str):
-        raise TypeError(f"name must be a str, got {type(name).__name__}")
-    if format == "text" and units is None:
-        raise ValueError("units is required for a text record: one of "
-                         + ", ".join(_UNIT_FACTORS))
-
+    path, dt = _check_read_arguments(path, format, dt, units, name)
     lines = _decode(_read_regular_file(path), path)
     if not any(line.strip() for line in lines):
         raise RecordFormatError(f"{path}: file is empty")

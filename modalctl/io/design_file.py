@@ -486,30 +486,7 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
     >>> d.structure.n, d.methods                          # doctest: +SKIP
     (6, ('IMSC', 'MIMSC'))
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise TypeError(f"path must be a str or os.PathLike, got "
-                        f"{type(path).__name__}")
-    path = Path(path)
-    try:
-        raw = _read_regular(path)
-    except FileNotFoundError:
-        raise DesignFileError(f"{path}: design file not found") from None
-    except _NotRegular as exc:
-        raise DesignFileError(f"{path}: not a design file: {exc}") from None
-    except OSError as exc:
-        raise DesignFileError(f"{path}: cannot be read "
-                              f"({exc.strerror or type(exc).__name__})") from None
-    try:
-        # utf-8-sig: a byte-order mark, as some editors write, is dropped
-        data = tomllib.loads(raw.decode("utf-8-sig"))
-    except tomllib.TOMLDecodeError as exc:
-        raise DesignFileError(f"{path}: not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise DesignFileError(f"{path}: not valid TOML (not UTF-8 text): "
-                              f"{exc.reason} at byte {exc.start}") from None
-    except RecursionError:
-        raise DesignFileError(f"{path}: not valid TOML: nested too deeply") \
-            from None
+    path, data = _read_toml(path)
     top = _Reader(path, "", data)
     version = _format_version(top)
     if version == 1:
@@ -563,6 +540,35 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
     f_max = ana.number("f_max", positive=True, default=10.0)
     return DesignFile(path, name, description, structure, methods, tuple(modes),
                       normalization, imsc_opts, mimsc_opts, solver, S0, f_max)
+
+
+def _read_toml(path) -> tuple[Path, dict]:
+    """(path as a Path, the parsed TOML) of a design file, or DesignFileError."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or os.PathLike, got "
+                        f"{type(path).__name__}")
+    path = Path(path)
+    try:
+        raw = _read_regular(path)
+    except FileNotFoundError:
+        raise DesignFileError(f"{path}: design file not found") from None
+    except _NotRegular as exc:
+        raise DesignFileError(f"{path}: not a design file: {exc}") from None
+    except OSError as exc:
+        raise DesignFileError(f"{path}: cannot be read "
+                              f"({exc.strerror or type(exc).__name__})") from None
+    try:
+        # utf-8-sig: a byte-order mark, as some editors write, is dropped
+        data = tomllib.loads(raw.decode("utf-8-sig"))
+    except tomllib.TOMLDecodeError as exc:
+        raise DesignFileError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise DesignFileError(f"{path}: not valid TOML (not UTF-8 text): "
+                              f"{exc.reason} at byte {exc.start}") from None
+    except RecursionError:
+        raise DesignFileError(f"{path}: not valid TOML: nested too deeply") \
+            from None
+    return path, data
 
 
 def _format_version(top: _Reader) -> int:
@@ -634,9 +640,8 @@ def _imsc_Q(des: _Reader, R: int) -> np.ndarray:
     return arr
 
 
-def _structure(path: Path, data: dict) -> Structure:
-    st = _table(path, data, "structure", required=True)
-    # Masses: M matrix or a list / scalar of floor masses.
+def _check_structure_keys(st: _Reader) -> None:
+    """Masses as M or masses, stiffnesses as K or stiffnesses: one of each."""
     if st.has("M") and st.has("masses"):
         raise st.error("give either masses or M, not both", key=None)
     if st.has("K") and st.has("stiffnesses"):
@@ -646,16 +651,25 @@ def _structure(path: Path, data: dict) -> Structure:
     if not (st.has("K") or st.has("stiffnesses")):
         raise st.error("stiffnesses (or a stiffness matrix K) is required", key=None)
 
-    n = None
-    if st.has("floors"):
-        floors = st.get("floors")
-        if isinstance(floors, bool) or not isinstance(floors, int) or floors < 1:
-            raise st.error(f"must be a positive integer, got {_show(floors)}",
-                           "floors")
-        if floors > MAX_DOFS:
-            raise st.error(f"must be at most {MAX_DOFS} (the largest model a "
-                           f"design file may describe), got {floors}", "floors")
-        n = floors
+
+def _floors(st: _Reader) -> int | None:
+    """The optional floor count of [structure], or None."""
+    if not st.has("floors"):
+        return None
+    floors = st.get("floors")
+    if isinstance(floors, bool) or not isinstance(floors, int) or floors < 1:
+        raise st.error(f"must be a positive integer, got {_show(floors)}",
+                       "floors")
+    if floors > MAX_DOFS:
+        raise st.error(f"must be at most {MAX_DOFS} (the largest model a "
+                       f"design file may describe), got {floors}", "floors")
+    return floors
+
+
+def _structure(path: Path, data: dict) -> Structure:
+    st = _table(path, data, "structure", required=True)
+    _check_structure_keys(st)
+    n = _floors(st)
     M = K = None
     masses = stiffnesses = None
     if st.has("M"):
@@ -744,17 +758,26 @@ def _damping(path: Path, data: dict, n: int):
         dm.require("C", " for damping type 'matrix'")
         return None, dm.matrix("C", (n, n), " to match the structure")
     if kind == "modal":
-        dm.require("ratios", " for damping type 'modal'")
-        ratios = dm.numbers("ratios", nonneg=True)
-        arr = np.atleast_1d(ratios)
-        if np.any(arr >= 1):
-            raise dm.error(f"must be damping ratios in [0, 1) (1 % = 0.01), got "
-                           f"{arr.max():g}", "ratios")
-        if arr.size not in (1, n):
-            raise dm.error(f"must be one ratio or one per mode ({n}), got "
-                           f"{arr.size}", "ratios")
-        return modal_damping(ratios), None
-    # Rayleigh: ratios at two modes, or coefficients a0, a1.
+        return _damping_modal(dm, n), None
+    return _damping_rayleigh(dm, n), None
+
+
+def _damping_modal(dm: _Reader, n: int):
+    """[damping] type 'modal': one ratio, or one per mode."""
+    dm.require("ratios", " for damping type 'modal'")
+    ratios = dm.numbers("ratios", nonneg=True)
+    arr = np.atleast_1d(ratios)
+    if np.any(arr >= 1):
+        raise dm.error(f"must be damping ratios in [0, 1) (1 % = 0.01), got "
+                       f"{arr.max():g}", "ratios")
+    if arr.size not in (1, n):
+        raise dm.error(f"must be one ratio or one per mode ({n}), got "
+                       f"{arr.size}", "ratios")
+    return modal_damping(ratios)
+
+
+def _damping_rayleigh(dm: _Reader, n: int):
+    """[damping] type 'rayleigh': ratios at two modes, or a0 and a1."""
     if dm.has("ratios"):
         if dm.has("a0") or dm.has("a1"):
             raise dm.error("give either ratios (and modes) or a0 and a1, not "
@@ -774,13 +797,13 @@ def _damping(path: Path, data: dict, n: int):
         elif n < 2:
             raise dm.error("Rayleigh damping from ratios needs two modes; give "
                            "a0 and a1 for a one-DOF structure", key=None)
-        return rayleigh_damping(ratios.tolist(), tuple(modes)), None
+        return rayleigh_damping(ratios.tolist(), tuple(modes))
     if not (dm.has("a0") or dm.has("a1")):
         raise dm.error("needs ratios (with modes) or coefficients a0 (1/s) and "
                        "a1 (s) for damping type 'rayleigh'", key=None)
     a0 = dm.number("a0", nonneg=True, default=0.0)
     a1 = dm.number("a1", nonneg=True, default=0.0)
-    return rayleigh_damping(a0=a0, a1=a1), None
+    return rayleigh_damping(a0=a0, a1=a1)
 
 
 def _actuators(path: Path, data: dict, n: int):

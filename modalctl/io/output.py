@@ -36,7 +36,6 @@ write and move files, so that tests can inject faults there.
 
 from __future__ import annotations
 
-import errno
 import hashlib
 import json
 import os

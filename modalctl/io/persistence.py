@@ -476,7 +476,7 @@ class _Archive:
         self.path, self.size = path, size
         try:
             self.zf = zipfile.ZipFile(fh)
-        except (zipfile.BadZipFile, OSError, ValueError) as exc:
+        except (zipfile.BadZipFile, OSError, ValueError):
             raise SavedDesignError(f"{path}: not a readable modalctl design file "
                                    f"(not a complete .npz archive: the file is "
                                    f"truncated or was not written by "

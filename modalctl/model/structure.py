@@ -165,27 +165,7 @@ class Structure:
                              f"give at most one ratio per mode (or a single "
                              f"ratio for all)")
 
-        if D is None:
-            D = sps.identity(n, format="csr") if n > DENSE_D_LIMIT else np.eye(n)
-        else:
-            D = val.as_matrix(D, "D", allow_sparse=False)
-            if D.ndim == 2 and D.shape[0] != n:
-                raise ValueError(f"D must have n = {n} rows (one per DOF), got "
-                                 f"shape {D.shape}")
-            if D.shape[1] == 0:
-                raise ValueError("D must have at least one column (actuator)")
-            # One nonzero per column, in distinct rows (floor actuators, D = I)
-            # is full rank by inspection: an SVD of a 3000 x 3000 D takes ~30 s.
-            nz = D != 0
-            rows = np.argmax(nz, axis=0)
-            if np.all(nz.sum(axis=0) == 1) and np.unique(rows).size == D.shape[1]:
-                rank = D.shape[1]
-            else:
-                rank = np.linalg.matrix_rank(D)
-            if rank < D.shape[1]:
-                raise ValueError(f"D must have full column rank: its {D.shape[1]} "
-                                 f"actuator columns have rank {rank} (two "
-                                 f"actuators act in the same pattern)")
+        D = _actuator_matrix(D, n)
         m = D.shape[1]
         r = np.ones(n) if r is None else val.as_vector(r, "r", length=n)
 
@@ -308,6 +288,31 @@ def _check_scale(M, K) -> None:
                          f"{kd[i]:.3g} / {md[i]:.3g} = {q[i]:.3g} rad^2/s^2 "
                          f"(about omega_max^2) must lie in [{lo:g}, {hi:g}]; "
                          f"rescale the units of masses and stiffnesses")
+
+
+def _actuator_matrix(D, n: int):
+    """The checked actuator matrix D (n x m, full column rank); identity if None."""
+    if D is None:
+        return sps.identity(n, format="csr") if n > DENSE_D_LIMIT else np.eye(n)
+    D = val.as_matrix(D, "D", allow_sparse=False)
+    if D.ndim == 2 and D.shape[0] != n:
+        raise ValueError(f"D must have n = {n} rows (one per DOF), got "
+                         f"shape {D.shape}")
+    if D.shape[1] == 0:
+        raise ValueError("D must have at least one column (actuator)")
+    # One nonzero per column, in distinct rows (floor actuators, D = I)
+    # is full rank by inspection: an SVD of a 3000 x 3000 D takes ~30 s.
+    nz = D != 0
+    rows = np.argmax(nz, axis=0)
+    if np.all(nz.sum(axis=0) == 1) and np.unique(rows).size == D.shape[1]:
+        rank = D.shape[1]
+    else:
+        rank = np.linalg.matrix_rank(D)
+    if rank < D.shape[1]:
+        raise ValueError(f"D must have full column rank: its {D.shape[1]} "
+                         f"actuator columns have rank {rank} (two "
+                         f"actuators act in the same pattern)")
+    return D
 
 
 def _names(names, count: int, prefix: str, argname: str) -> tuple:

@@ -827,7 +827,7 @@ def _example1_beta_hypotheses(mm) -> dict:
             (g_round, beta_of(g_round, w2, txo)),
         f"unrounded, the paper's omega_1^2 = {P['omega2'][0]} and 2 xi_1 omega_1 = "
         f"{P['two_xi_omega'][0]}": (gamma_of(w2_p), beta_of(gamma_of(w2_p), w2_p, txo_p)),
-        f"gamma rounded, the paper's omega_1^2 and 2 xi_1 omega_1":
+        "gamma rounded, the paper's omega_1^2 and 2 xi_1 omega_1":
             (g_round, beta_of(g_round, w2_p, txo_p)),
     }
     return {"beta": out, "g1 from rounded gamma": g_round * w2_p,
