@@ -147,7 +147,8 @@ def test_imports_follow_the_layer_table():
                        f"may import only {sorted(ALLOWED[src])}, not '{dst}'")
         elif imp.target not in MODULES:
             bad.append(f"{imp.where()}: {imp.source} imports {imp.target}, which does not exist")
-    assert not bad, "imports against the layer table:\n" + "\n".join(bad)
+    if bad:
+        pytest.fail("imports against the layer table:\n" + "\n".join(bad), pytrace=False)
 
 
 def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
@@ -202,7 +203,8 @@ def test_no_import_cycles():
         links = [f"  {where[(a, b)]}: {a} -> {b}"
                  for a in comp for b in sorted(edges[a]) if b in comp]
         messages.append(f"cycle between {comp}:\n" + "\n".join(links))
-    assert not messages, "import cycles:\n" + "\n".join(messages)
+    if messages:
+        pytest.fail("import cycles:\n" + "\n".join(messages), pytrace=False)
 
 
 def _bound_names(tree: ast.Module) -> dict[str, int]:
@@ -242,7 +244,8 @@ def test_no_package_attribute_is_both_a_submodule_and_an_object_statically():
             if not is_module:
                 bad.append(f"{path.relative_to(ROOT)}:{bound[short]}: {pkg}.{short} is a "
                            "submodule and the package binds another object to that name")
-    assert not bad, "\n".join(bad)
+    if bad:
+        pytest.fail("\n".join(bad), pytrace=False)
 
 
 def test_no_package_attribute_is_both_a_submodule_and_an_object_at_run_time():
@@ -256,7 +259,8 @@ def test_no_package_attribute_is_both_a_submodule_and_an_object_at_run_time():
         attr = getattr(sys.modules[parent], short, None)
         if attr is not sys.modules[sub]:
             bad.append(f"{parent}.{short} is {attr!r}, not the submodule {sub}")
-    assert not bad, "\n".join(bad)
+    if bad:
+        pytest.fail("\n".join(bad), pytrace=False)
 
 
 def _fresh_python(code: str) -> str:
@@ -284,3 +288,26 @@ def test_import_modalctl_does_not_import_pyplot_itself():
             f"import {modules}\n"
             "print('matplotlib.pyplot' in sys.modules)")
     assert _fresh_python(code) == "False"
+
+
+def test_lint_configuration_is_in_pyproject_the_test_extra_and_ci():
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    lint = project["tool"]["ruff"]["lint"]
+    assert {"F", "E9", "C90"} <= set(lint["select"])
+    assert lint["mccabe"]["max-complexity"] == 15
+    assert any(req.startswith("ruff") for req in project["project"]["optional-dependencies"]["test"])
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    assert ".venv/bin/ruff check modalctl tests benchmarks" in ci
+
+
+def test_the_code_passes_ruff():
+    ruff = pytest.importorskip("ruff", reason="ruff (of the test extra) is not installed")
+    from ruff.__main__ import find_ruff_bin
+    del ruff
+    out = subprocess.run([find_ruff_bin(), "check", "--no-cache", "modalctl", "tests",
+                          "benchmarks"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr

@@ -402,10 +402,11 @@ def bode_comparison(systems, outputs: Sequence[str] | None = None,
 
     Examples
     --------
-    >>> import matplotlib; matplotlib.use("Agg")
+    >>> from matplotlib.figure import Figure
     >>> import modalctl
     >>> b = modalctl.examples.six_story()
-    >>> cp = modalctl.bode_comparison({"uncontrolled": modalctl.closed_loop(b)})
+    >>> axes = Figure().subplots(3, 1, squeeze=False)     # drawn without pyplot
+    >>> cp = modalctl.bode_comparison({"uncontrolled": modalctl.closed_loop(b)}, ax=axes)
     >>> cp.axes.shape
     (3, 1)
     """
@@ -489,10 +490,11 @@ def singular_values_comparison(systems, outputs="drift", omega=None, *,
 
     Examples
     --------
-    >>> import matplotlib; matplotlib.use("Agg")
+    >>> from matplotlib.figure import Figure
     >>> import modalctl
     >>> b = modalctl.examples.six_story()
-    >>> cp = modalctl.singular_values_comparison([modalctl.closed_loop(b)])
+    >>> cp = modalctl.singular_values_comparison([modalctl.closed_loop(b)],
+    ...                                          ax=Figure().subplots())
     >>> cp.axes.shape
     (1, 1)
     """
@@ -557,10 +559,10 @@ def pole_zero_comparison(systems, output: str | None = None, *,
 
     Examples
     --------
-    >>> import matplotlib; matplotlib.use("Agg")
+    >>> from matplotlib.figure import Figure
     >>> import modalctl
     >>> b = modalctl.examples.six_story()
-    >>> cp = modalctl.pole_zero_comparison([modalctl.closed_loop(b)])
+    >>> cp = modalctl.pole_zero_comparison([modalctl.closed_loop(b)], ax=Figure().subplots())
     >>> cp.axes.shape
     (1, 1)
     """

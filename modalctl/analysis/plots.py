@@ -309,8 +309,9 @@ def plot_ground_motion(motion: GroundMotion, *, units: str = "m/s2", ax=None,
 
     Examples
     --------
-    >>> from modalctl.ground_motion import near_fault_substitute
-    >>> fig = plot_ground_motion(near_fault_substitute(), units="g")
+    >>> from matplotlib.figure import Figure
+    >>> from modalctl import near_fault_substitute
+    >>> fig = plot_ground_motion(near_fault_substitute(), units="g", ax=Figure().subplots())
     >>> fig.axes[0].get_ylabel()
     'ground acceleration (g)'
     """

@@ -319,7 +319,7 @@ def simulate(system: Any, motion: GroundMotion, *,
     Examples
     --------
     >>> import modalctl
-    >>> from modalctl.ground_motion import band_limited_white_noise
+    >>> from modalctl import band_limited_white_noise
     >>> b = modalctl.examples.six_story()
     >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
     >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
@@ -610,7 +610,7 @@ def compare(structure: Structure, controllers: ModalController | Sequence[ModalC
     Examples
     --------
     >>> import modalctl
-    >>> from modalctl.ground_motion import band_limited_white_noise
+    >>> from modalctl import band_limited_white_noise
     >>> b = modalctl.examples.six_story()
     >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
     >>> cmp = modalctl.compare(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), gm)
@@ -696,7 +696,7 @@ def higher_mode_response(structure: Structure, controller: ModalController | Non
     Examples
     --------
     >>> import modalctl
-    >>> from modalctl.ground_motion import band_limited_white_noise
+    >>> from modalctl import band_limited_white_noise
     >>> b = modalctl.examples.six_story()
     >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
     >>> h = modalctl.higher_mode_response(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), gm)

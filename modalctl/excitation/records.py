@@ -726,7 +726,7 @@ def write_text_record(motion: GroundMotion, path: str | os.PathLike) -> Path:
 
     Examples
     --------
-    >>> from modalctl.ground_motion import near_fault_substitute
+    >>> from modalctl import near_fault_substitute
     >>> write_text_record(near_fault_substitute(), "nf.txt")  # doctest: +SKIP
     PosixPath('nf.txt')
     """
