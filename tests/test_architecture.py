@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import re
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -133,6 +134,20 @@ def test_the_parser_sees_relative_absolute_and_function_level_imports():
 def test_every_module_has_a_layer():
     unknown = sorted(m for m in MODULES if layer(m) not in ALLOWED)
     assert not unknown, f"modules outside every layer of docs/architecture.md: {unknown}"
+
+
+def test_the_table_is_the_one_in_the_docs():
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    section = text.split("## Allowed imports", 1)[1].split("\n## ", 1)[0]
+    documented = {}
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 2 or not cells[0].startswith("`"):
+            continue
+        name = re.match(r"`([^`]+)`", cells[0]).group(1)
+        own = {name} if name != "facade" else set()   # a layer may import itself
+        documented[name] = set(re.findall(r"`([^`]+)`", cells[1])) | own
+    assert documented == ALLOWED
 
 
 def test_imports_follow_the_layer_table():
