@@ -326,3 +326,31 @@ def test_the_code_passes_ruff():
     out = subprocess.run([find_ruff_bin(), "check", "--no-cache", "modalctl", "tests",
                           "benchmarks"], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def _resolves(dotted: str) -> bool:
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+            break
+        except ImportError:
+            continue
+    for part in parts[i:]:
+        if not hasattr(obj, part):
+            return False
+        obj = getattr(obj, part)
+    return True
+
+
+def test_dotted_names_in_docstrings_and_docs_exist():
+    """A module move leaves no stale ``modalctl.x.y`` in the package's text or the docs
+    (CHANGELOG.md names the old paths on purpose)."""
+    pattern = re.compile(r"(?<![\w.])(modalctl(?:\.[A-Za-z_]\w*)+)")
+    texts = list(MODULES.values()) + sorted((ROOT / "docs").glob("*.md")) + [ROOT / "README.md"]
+    bad = [f"{path.relative_to(ROOT)}:{lineno}: {m.group(1)}"
+           for path in texts
+           for lineno, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
+           for m in pattern.finditer(line) if not _resolves(m.group(1))]
+    if bad:
+        pytest.fail("names that do not exist:\n" + "\n".join(bad), pytrace=False)

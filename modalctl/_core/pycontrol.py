@@ -13,7 +13,7 @@ into those functions goes through the wrappers here, which hold
 Limitation: the lock protects calls made by modalctl only. A user thread
 that calls these python-control functions directly while another thread
 runs a modalctl design can still corrupt the filters; hold `CONTROL_LOCK`
-around such calls (``with modalctl._pycontrol.CONTROL_LOCK: ...``).
+around such calls (``with modalctl._core.pycontrol.CONTROL_LOCK: ...``).
 
 Checked against python-control 0.10: `control.norm(sys, 2)` of a
 continuous-time system, `control.ss`, `control.interconnect`,

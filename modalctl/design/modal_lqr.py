@@ -7,7 +7,7 @@ MIMSC); `lqr_checked` computes the same gain with `control.lqr` and checks
 the Riccati residual, so every design can be computed both ways. A small
 residual does not prove the gain right, so `check_against_closed_form`
 compares the two per mode. control.lqr is called through
-`modalctl._pycontrol` (one lock: its solvers change the process-wide
+`modalctl._core.pycontrol` (one lock: its solvers change the process-wide
 warning filters).
 """
 

@@ -26,7 +26,7 @@ Table 1 by 0.1-2.6 % (100 seeds of 20 s, see `modalctl.paper`).
 All quantities are SI: time in s, acceleration in m/s^2, frequencies in Hz
 (``f_*``) or rad/s (``omega_*``), and power spectral densities two-sided in
 m^2/s^3 per rad/s (that is (m/s^2)^2 / (rad/s)). Records read from files are
-in `modalctl.records`.
+in `modalctl.excitation.records`.
 """
 
 from __future__ import annotations
@@ -981,7 +981,7 @@ def near_fault_substitute(pga: float = 0.58 * G, duration: float = 15.0,
       normalised to a peak of 1,
 
     and the sum is scaled so that its PGA is exactly `pga`. To use the real
-    record instead, read ``RRS228.AT2`` with `modalctl.records.read_record`
+    record instead, read ``RRS228.AT2`` with `modalctl.read_record`
     and apply ``scaled_to_pga(0.58, units="g").truncated(15.0)``.
 
     Parameters

@@ -13,7 +13,7 @@ drift vector: `singular_values_comparison` and notebook 02.)
 `design_report` writes the same kind of report for a user's design file
 (`load_design_file`).
 
-Both write their folder through `modalctl._output`: locked, staged and
+Both write their folder through `modalctl.io.output`: locked, staged and
 moved into place atomically, with a manifest of what they wrote; they never
 delete or overwrite a file modalctl did not write (``docs/errors.md``,
 "Command line and report folders").
@@ -1136,7 +1136,7 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     ``report.html`` (self-contained, figures as base64 PNG) and
     ``figures/<name>-<hash>.png`` into `out`.
 
-    The folder is written safely (`modalctl._output`): it is locked for the
+    The folder is written safely (`modalctl.io.output`): it is locked for the
     run (``out/.modalctl.lock``), every file is staged and moved into place
     atomically, ``out/.modalctl-manifest.json`` records what the run wrote
     with each file's SHA-256, and a rerun deletes or overwrites only files
