@@ -285,12 +285,11 @@ def _fresh_python(code: str) -> str:
     return out.stdout.strip()
 
 
-@pytest.mark.parametrize("heavy", ["dask", "pandas", "pyarrow"])
-def test_import_modalctl_does_not_import_heavy_dependencies(heavy):
+def test_import_modalctl_does_not_import_heavy_dependencies():
     code = ("import sys, modalctl\n"
-            f"print(sorted(m for m in sys.modules if m == {heavy!r} "
-            f"or m.startswith({heavy + '.'!r})))")
-    assert _fresh_python(code) == "[]", f"import modalctl imported {heavy}"
+            "heavy = ('dask', 'pandas', 'pyarrow')\n"
+            "print(sorted({m.split('.')[0] for m in sys.modules} & set(heavy)))")
+    assert _fresh_python(code) == "[]", "import modalctl imported these"
 
 
 def test_import_modalctl_does_not_import_pyplot_itself():
