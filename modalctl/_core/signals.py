@@ -16,6 +16,11 @@ Examples
 (('drift', None), None)
 >>> UNITS["a"]
 'm/s^2'
+
+Signal and system names follow python-control's conventions: vector signals are
+named ``prefix[i]`` with zero-based indices and a system name may not contain
+``'.'``. The design, loop and analysis layers all name signals, so the names
+live here, in the base layer, where each of them may import them.
 """
 
 from __future__ import annotations
@@ -23,7 +28,32 @@ from __future__ import annotations
 import re
 from types import MappingProxyType
 
-__all__ = ["UNITS", "TABLE_UNITS", "OUTPUT_GROUPS", "split_signal", "parse_output", "signal_group"]
+__all__ = ["UNITS", "TABLE_UNITS", "OUTPUT_GROUPS", "split_signal", "parse_output",
+           "signal_group", "signal_names", "system_name"]
+
+
+def signal_names(prefix: str, count: int) -> list[str]:
+    """``['prefix[0]', 'prefix[1]', ...]``, python-control's vector naming.
+
+    Examples
+    --------
+    >>> signal_names("z", 3)
+    ['z[0]', 'z[1]', 'z[2]']
+    """
+    return [f"{prefix}[{i}]" for i in range(count)]
+
+
+def system_name(text: str) -> str:
+    """A python-control system name (which may not contain '.') from text.
+
+    Examples
+    --------
+    >>> system_name("MIMSC v0.1")
+    'MIMSC v01'
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"name must be a str, got {type(text).__name__}")
+    return text.replace(".", "")
 
 
 # ---------------------------------------------------------------------------

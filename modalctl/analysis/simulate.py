@@ -31,7 +31,8 @@ from ..loop.closed_loop import closed_loop
 from ..design.controller import ModalController, resolve_modes
 from ..excitation.ground_motion import GroundMotion
 from ..model.modal_analysis import modal_analysis
-from ..loop.plant import drift_matrix, signal_names
+from .._core.signals import signal_names
+from ..loop.plant import drift_matrix
 from ..model.structure import Structure
 
 __all__ = ["SimulationResult", "simulate", "Comparison", "compare",
@@ -781,7 +782,7 @@ def compare(structure: Structure, controllers: ModalController | Sequence[ModalC
     Examples
     --------
     >>> import modalctl
-    >>> from modalctl.ground_motion import band_limited_white_noise
+    >>> from modalctl import band_limited_white_noise
     >>> b = modalctl.examples.six_story()
     >>> gm = band_limited_white_noise(0.0159, 10.0, 5.0, 0.01, seed=0)
     >>> cmp = modalctl.compare(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), gm)

@@ -270,7 +270,7 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
 
     See Also
     --------
-    load_controller, ModalController.save
+    load_controller
 
     Examples
     --------
@@ -474,7 +474,7 @@ class _Archive:
         self.path, self.size = path, size
         try:
             self.zf = zipfile.ZipFile(fh)
-        except (zipfile.BadZipFile, OSError, ValueError) as exc:
+        except (zipfile.BadZipFile, OSError, ValueError):
             raise SavedDesignError(f"{path}: not a readable modalctl design file "
                                    f"(not a complete .npz archive: the file is "
                                    f"truncated or was not written by "
@@ -578,7 +578,7 @@ class _Archive:
 
 
 def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalController:
-    """Load a design saved by `save_controller` (or `ModalController.save`).
+    """Load a design saved by `save_controller`.
 
     The structure, the modal model and the controller are rebuilt from the
     stored arrays without recomputing anything, so the gains are bit for bit
@@ -949,7 +949,8 @@ def _redesign(c: ModalController) -> dict:
     """
     from .._core import validation as val
     from ..design.controller import allocation_matrix, spillover_index
-    from ..design.imsc import METHODS, modal_gains, mode_weights
+    from ..design.checks import METHODS
+    from ..design.imsc import modal_gains, mode_weights
     from ..design.modal_lqr import lqr_checked, mimsc_mode_gains, mode_system
 
     mm, idx, design = c.modal_model, tuple(c.modes), c.design

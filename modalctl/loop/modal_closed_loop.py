@@ -47,7 +47,7 @@ from __future__ import annotations
 import math
 import threading
 from collections import OrderedDict
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Sequence
 
@@ -57,7 +57,8 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from .closed_loop import check_loop_arguments
+from .._core.signals import signal_names, system_name
+from .arguments import check_loop_arguments
 from ..design.controller import ModalController
 from ..model.modal_analysis import ModalModel
 from .kernels import (CompanionStep as _CompanionStep, DenseStep as _DenseStep,
@@ -68,7 +69,7 @@ from .kernels import (CompanionStep as _CompanionStep, DenseStep as _DenseStep,
                       propagate as _simulate)
 from .modal_assembly import evaluation_modes as _evaluation_modes
 from .modal_assembly import modal_loop_matrices, modal_loop_terms, split_core
-from .plant import output_names, signal_names, system_name
+from .plant import output_names
 from ..model.structure import Structure
 from .._core import config
 from .._core.signals import parse_output, split_signal

@@ -13,7 +13,7 @@ drift vector: `singular_values_comparison` and notebook 02.)
 `design_report` writes the same kind of report for a user's design file
 (`load_design_file`).
 
-Both write their folder through `modalctl._output`: locked, staged and
+Both write their folder through `modalctl.io.output`: locked, staged and
 moved into place atomically, with a manifest of what they wrote; they never
 delete or overwrite a file modalctl did not write (``docs/errors.md``,
 "Command line and report folders").
@@ -831,7 +831,7 @@ def _example1_beta_hypotheses(mm) -> dict:
             (g_round, beta_of(g_round, w2, txo)),
         f"unrounded, the paper's omega_1^2 = {P['omega2'][0]} and 2 xi_1 omega_1 = "
         f"{P['two_xi_omega'][0]}": (gamma_of(w2_p), beta_of(gamma_of(w2_p), w2_p, txo_p)),
-        f"gamma rounded, the paper's omega_1^2 and 2 xi_1 omega_1":
+        "gamma rounded, the paper's omega_1^2 and 2 xi_1 omega_1":
             (g_round, beta_of(g_round, w2_p, txo_p)),
     }
     return {"beta": out, "g1 from rounded gamma": g_round * w2_p,
@@ -1155,7 +1155,7 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     ``report.html`` (self-contained, figures as base64 PNG) and
     ``figures/<name>-<hash>.png`` into `out`.
 
-    The folder is written safely (`modalctl._output`): it is locked for the
+    The folder is written safely (`modalctl.io.output`): it is locked for the
     run (``out/.modalctl.lock``), every file is staged and moved into place
     atomically, ``out/.modalctl-manifest.json`` records what the run wrote
     with each file's SHA-256, and a rerun deletes or overwrites only files
