@@ -29,6 +29,7 @@ from .design.imsc import imsc
 from .design.mimsc import mimsc
 from .model.modal_analysis import ModalModel, modal_analysis
 from .loop.modal_closed_loop import ModalClosedLoop, h2_norm, modal_closed_loop
+from .loop.interface import ClosedLoop, StateSpaceLoop, as_closed_loop
 from .analysis.spillover import SpilloverReport, spillover
 from .loop.plant import modal_plant, plant
 from .excitation.records import read_record, write_text_record
@@ -69,4 +70,5 @@ __all__ = [
     "h2_variance_check", "H2VarianceCheck", "h2_norm_checked", "select_channels",
     "DesignFile", "DesignFileError", "load_design_file",
     "reproduce", "design_report", "Report", "ReportTable",
+    "ClosedLoop", "StateSpaceLoop", "as_closed_loop",
 ]

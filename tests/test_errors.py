@@ -520,9 +520,13 @@ TRIGGERS = {
     "modal-cl-S0": lambda t: mc.modal_closed_loop(six(), None).covariance(S0=-1.0),
     "modal-cl-S0-type": lambda t: mc.modal_closed_loop(six(), None).rms(S0="a"),
     "modal-cl-S0-bool": lambda t: mc.modal_closed_loop(six(), None).covariance(S0=True),
-    "modal-cl-not-stable": lambda t: mc.modal_closed_loop(undamped3(), None).h2_norm(),
+    "modal-cl-not-stable": lambda t: mc.modal_closed_loop(undamped3(), None).covariance(
+        S0=1.0),
     "h2-norm-modal-type": lambda t: mc.h2_norm(np.eye(2)),
     "h2-norm-modal-output": lambda t: mc.h2_norm(lqr_sys(["u[0]"]), ["x"]),
+    "as-closed-loop-type": lambda t: mc.as_closed_loop("loop"),
+    "h2-table-not-stable": lambda t: mc.h2_table(
+        {"free": mc.closed_loop(undamped3(), method="modal")}, ["z[0]"], S0=1.0),
     "spillover-S0": lambda t: mc.spillover(six(), ctrl6(), -1.0),
     "spillover-f-max": lambda t: mc.spillover(six(), ctrl6(), f_max=0.0),
     "spillover-n-modes": lambda t: mc.spillover(six(), ctrl6(), n_modes=1),
@@ -770,6 +774,8 @@ TRIGGERS = {
         [57.2, 1.0], 2.0),
     "warn-repeated-frequencies": lambda t: mc.modal_analysis(
         mc.Structure(np.eye(2), np.eye(2))),
+    "warn-simulate-unstable": lambda t: mc.simulate(
+        ct.ss([[0.1]], [[1.0]], [[1.0]], 0, inputs=["ag"]), gm()),
     "warn-closed-loop-unstable": lambda t: mc.closed_loop(
         mc.Structure(np.diag(np.full(6, 3.456e5)), mc.examples.six_story().K,
                      D=-np.eye(6)),
@@ -791,6 +797,8 @@ TRIGGERS = {
 # containers built only by modalctl itself; every other public function or
 # class must have at least one row.
 NO_ROW_NEEDED = {
+    "ClosedLoop": "protocol; its implementations' methods have rows",
+    "StateSpaceLoop": "result of closed_loop (a control.StateSpace)",
     "versions": "no arguments",
     "ModalModel": "result of modal_analysis",
     "ModalController": "result of imsc / mimsc (its save method has rows)",

@@ -11,6 +11,7 @@ from scipy.integrate import quad
 import modalctl
 from modalctl import examples
 from modalctl.analysis import frequency
+from modalctl.loop import interface
 
 
 @pytest.fixture(scope="module")
@@ -252,7 +253,6 @@ def test_h2_norm_checked_recovers_from_a_spurious_inf(monkeypatch):
     cl = modalctl.closed_loop(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1), method="direct")
     G = cl[["z[44]"], ["ag"]]
     reference = float(ct.norm(G, 2, method="slycot")) if ct.slycot_check() else None
-    monkeypatch.setattr(frequency, "_shared_h2_norm", lambda: None)
     monkeypatch.setattr(frequency.ct, "norm", lambda sys, p=2, **kw: math.inf)
     value = modalctl.h2_norm_checked(G)
     P = sla.solve_continuous_lyapunov(G.A, -G.B @ G.B.T)
@@ -361,7 +361,7 @@ def test_modal_h2_summed_over_output_groups_is_the_joint_norm(forty, monkeypatch
     """Groups of 3 outputs (instead of 256) give the same vector norms."""
     _, _, ss, mo = forty
     whole = modalctl.h2_table(mo, ["drift", "u"])
-    monkeypatch.setattr(frequency, "MODAL_CHUNK", 3)
+    monkeypatch.setattr(interface, "OUTPUT_CHUNK", 3)
     grouped = modalctl.h2_table(mo, ["drift", "u"])
     np.testing.assert_allclose(grouped.h2, whole.h2, rtol=1e-10)
     drift = mo["MIMSC"].h2_norm([f"drift[{i}]" for i in range(N40)])
@@ -377,7 +377,10 @@ def test_h2_norm_checked_takes_a_modal_closed_loop(forty):
     # an undamped structure has no H2 norm: inf, as for a StateSpace
     free = modalctl.closed_loop(modalctl.shear_building(1.0, 1.0, n=3), method="modal")
     assert math.isinf(modalctl.h2_norm_checked(free))
-    assert math.isinf(modalctl.h2_table({"undamped": free}, ["z[2]"]).h2[0, 0])
+    # the stability policy: a table of stationary quantities refuses it
+    with pytest.raises(ValueError, match=r"'undamped' is not asymptotically "
+                       r"stable \(pole at .* rad/s\)"):
+        modalctl.h2_table({"undamped": free}, ["z[2]"])
 
 
 def test_select_channels_of_a_modal_closed_loop(forty):

@@ -359,7 +359,7 @@ class TestH2Norm:
             pytest.approx(np.sqrt(4 / 3))
         with pytest.raises(TypeError, match="StateSpace or a ModalClosedLoop"):
             mc.h2_norm(np.eye(2))
-        with pytest.raises(ValueError, match="not an output"):
+        with pytest.raises(ValueError, match="no signal named 'x'"):
             mc.h2_norm(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0, outputs=["y"]), ["x"])
 
 
@@ -404,8 +404,11 @@ class TestInterface:
         with pytest.raises(ValueError, match="S0 must be positive"):
             modal.covariance(S0=-1.0)
         undamped = mc.shear_building(MASSES, STIFF)
+        # the stability policy: covariances raise, the H2 norm is inf
+        free = mc.closed_loop(undamped, None, method="modal")
         with pytest.raises(ValueError, match="not asymptotically stable"):
-            mc.closed_loop(undamped, None, method="modal").h2_norm("z[0]")
+            free.covariance("z[0]", S0=1.0)
+        assert free.h2_norm("z[0]") == np.inf
 
     def test_simulate_duck_typing(self, pairs):
         # modalctl.simulate calls forced_response(t, ag) on non-StateSpace systems.

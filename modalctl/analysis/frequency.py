@@ -9,10 +9,12 @@ acceleration ``ag`` (m/s^2), so magnitudes are in m per m/s^2 (displacement,
 drift), (m/s^2) per (m/s^2) (absolute acceleration) and N per m/s^2
 (actuator force).
 
-A closed loop is either a `control.StateSpace` or a `ModalClosedLoop`
-(``closed_loop(..., method="modal")``, the default where it is cheaper), and
-one call may mix both. A `ModalClosedLoop` is never converted to a
-StateSpace: its frequency responses, poles and H2 norms come from its own
+A closed loop is anything `as_closed_loop` accepts: a loop of
+`closed_loop` (a `control.StateSpace` subclass on the dense route, a
+`ModalClosedLoop` on the modal one, the default where it is cheaper), or a
+plain python-control system; one call may mix them. Every function here
+uses only the `ClosedLoop` interface (loop/interface.py). A
+`ModalClosedLoop` is never converted to a StateSpace: its frequency responses, poles and H2 norms come from its own
 modal closed forms, so a 20,000-DOF model costs what its N evaluation modes
 cost. Its output names are resolved by the loop itself, so any ``z[i]``,
 ``v[i]``, ``a[i]``, ``drift[i]`` or ``u[j]`` may be asked for, not only its
@@ -30,8 +32,8 @@ so the H2 norm is the RMS response per unit sqrt(2 pi S0).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from typing import Mapping, Sequence, Union
+from dataclasses import dataclass
+from typing import Mapping, Sequence
 
 import control as ct
 import numpy as np
@@ -41,7 +43,8 @@ from scipy.optimize import linear_sum_assignment
 from .._core import validation as val
 from ..design.controller import ModalController
 from ..model.modal_analysis import modal_analysis
-from ..loop.modal_closed_loop import ModalClosedLoop
+from ..loop.interface import ClosedLoop, as_closed_loop, expand_names, is_system
+from ..loop.interface import unstable_message
 from ..model.structure import Structure
 
 __all__ = ["bode_comparison", "singular_values_comparison",
@@ -49,9 +52,6 @@ __all__ = ["bode_comparison", "singular_values_comparison",
            "h2_table", "H2Table", "h2_variance_check", "H2VarianceCheck",
            "select_channels", "h2_norm_checked", "gain_unit", "h2_unit",
            "format_poles"]
-
-#: What every function here accepts as one closed loop.
-ClosedLoop = Union[ct.StateSpace, ModalClosedLoop]
 
 #: SI unit of each signal prefix of `plant` / `closed_loop` (and of `q`,
 #: `dq` for modal coordinates with dimensionless mode shapes).
@@ -112,9 +112,9 @@ DEFAULT_OMEGA_NUM = 800
 # on every floor would otherwise get thousands of columns.
 DEFAULT_FORCE_CHANNELS = 10
 
-# A ModalClosedLoop's joint H2 norm or output-vector norm over many outputs
-# is summed over groups of this many: its covariance and frequency response
-# are formed per group (k x k and k x n_freq), bounding the memory.
+# The norm of an output vector over many outputs is summed over groups of
+# this many: its frequency response is formed per group (k x n_freq),
+# bounding the memory (joint H2 norms: `interface.OUTPUT_CHUNK`).
 MODAL_CHUNK = 256
 
 
@@ -122,39 +122,16 @@ MODAL_CHUNK = 256
 # Channel selection
 # ---------------------------------------------------------------------------
 
-def _expand(names, available: Sequence[str], what: str) -> list[str]:
-    """Signal names from exact names or bare prefixes ("drift" -> drift[0..])."""
-    if isinstance(names, str):
-        names = [names]
-    out: list[str] = []
-    for name in names:
-        if not isinstance(name, str):
-            raise TypeError(f"{what} must be signal names (str), got {name!r}")
-        if name in available:
-            out.append(name)
-            continue
-        group = [s for s in available if s.startswith(name + "[")]
-        if not group:
-            known = sorted({s.split("[")[0] for s in available})
-            raise ValueError(f"{what}: no signal named {name!r}; the system has "
-                             f"{len(available)} signals with prefixes {known} "
-                             f"(e.g. {available[0]!r})")
-        out.extend(group)
-    if not out:
-        raise ValueError(f"{what} must name at least one signal")
-    return out
+# Signal names from exact names or bare prefixes ("drift" -> drift[0..]).
+_expand = expand_names
 
 
 def _check_system(sys, label: str) -> ClosedLoop:
-    if isinstance(sys, ModalClosedLoop):
-        return sys                      # continuous time by construction
-    if not isinstance(sys, ct.StateSpace):
-        raise TypeError(f"system {label!r} must be a control.StateSpace or a "
-                        f"ModalClosedLoop (from closed_loop), got "
-                        f"{type(sys).__name__}")
-    if not sys.isctime():
+    """`sys` as a continuous-time `ClosedLoop` (see `as_closed_loop`)."""
+    loop = as_closed_loop(sys, name=f"system {label!r}")
+    if loop.dt not in (0, None):
         raise ValueError(f"system {label!r} must be continuous time")
-    return sys
+    return loop
 
 
 def _outputs(sys: ClosedLoop, names) -> list[str]:
@@ -164,9 +141,7 @@ def _outputs(sys: ClosedLoop, names) -> list[str]:
     actuator), not only against its default outputs; listing every signal
     of a 20,000-DOF model to search it is avoided.
     """
-    if isinstance(sys, ModalClosedLoop):
-        return list(sys.resolve_outputs(names))
-    return _expand(names, list(sys.output_labels), "outputs")
+    return list(sys.resolve_outputs(names))
 
 
 def select_channels(sys: ClosedLoop, outputs, inputs="ag") -> ClosedLoop:
@@ -207,44 +182,42 @@ def select_channels(sys: ClosedLoop, outputs, inputs="ag") -> ClosedLoop:
     >>> modalctl.select_channels(cl, ["z[5]", "drift"]).output_labels[:2]
     ['z[5]', 'drift[0]']
     """
-    _check_system(sys, getattr(sys, "name", "sys"))
-    if isinstance(sys, ModalClosedLoop):
-        _expand(inputs, list(sys.input_labels), "inputs")
-        return replace(sys, outputs=tuple(_outputs(sys, outputs)))
-    outs = _expand(outputs, list(sys.output_labels), "outputs")
-    ins = _expand(inputs, list(sys.input_labels), "inputs")
-    return sys[outs, ins]
+    loop = _check_system(sys, getattr(sys, "name", "sys"))
+    return loop.select(outputs, inputs)
+
+
+def _has_output(sys: ClosedLoop, name: str) -> bool:
+    try:
+        sys.resolve_outputs([name])
+    except ValueError:
+        return False
+    return True
 
 
 def _roof_defaults(sys: ClosedLoop) -> tuple[str, ...]:
     """Roof displacement, roof absolute acceleration, first-story drift."""
-    if isinstance(sys, ModalClosedLoop):
-        roof = sys.structure.n - 1
-        return (f"z[{roof}]", f"a[{roof}]", "drift[0]")
-    z = [s for s in sys.output_labels if s.startswith("z[")]
-    if not z:
+    try:
+        z = sys.resolve_outputs("z")
+    except ValueError:
         raise ValueError("the system has no 'z[i]' outputs: give outputs "
-                         "explicitly")
+                         "explicitly") from None
     roof = len(z) - 1
     names = [f"z[{roof}]", f"a[{roof}]", "drift[0]"]
-    return tuple(s for s in names if s in sys.output_labels)
+    return tuple(s for s in names if _has_output(sys, s))
 
 
 def _force_defaults(sys: ClosedLoop) -> list[str]:
     """Each actuator force u[j] (up to DEFAULT_FORCE_CHANNELS) and the vector u."""
-    if isinstance(sys, ModalClosedLoop):
-        m = sys.structure.m
-        forces = [f"u[{j}]" for j in range(m)]
-    else:
-        forces = [s for s in sys.output_labels if s.startswith("u[")]
-    if not forces:
+    try:
+        forces = list(sys.resolve_outputs("u"))
+    except ValueError:
         return []
     return (forces if len(forces) <= DEFAULT_FORCE_CHANNELS else []) + ["u"]
 
 
 def _systems(systems) -> dict[str, ClosedLoop]:
     """``{label: closed loop}`` from a mapping or a sequence of systems."""
-    if isinstance(systems, (ct.StateSpace, ModalClosedLoop)):
+    if is_system(systems):
         systems = [systems]
     if isinstance(systems, Mapping):
         items = [(str(k), v) for k, v in systems.items()]
@@ -289,14 +262,11 @@ def _frequency_response(sys: ClosedLoop, outputs: list[str], w: np.ndarray,
                         label: str) -> ct.FrequencyResponseData:
     """Response from ``ag`` to `outputs` at `w`, named `label`.
 
-    A ModalClosedLoop evaluates its modal superposition (an FRD, which
-    python-control's plots take as response data); a StateSpace goes
-    through `control.frequency_response`.
+    `ClosedLoop.frequency_response`: a ModalClosedLoop evaluates its modal
+    superposition (an FRD, which python-control's plots take as response
+    data); a StateSpace goes through `control.frequency_response`.
     """
-    if isinstance(sys, ModalClosedLoop):
-        resp = sys.frequency_response(w, outputs)
-    else:
-        resp = ct.frequency_response(sys[outputs, ["ag"]], w)
+    resp = sys.frequency_response(w, outputs=outputs)
     resp.sysname = label
     return resp
 
@@ -433,9 +403,9 @@ def bode_comparison(systems, outputs: Sequence[str] | None = None,
     return cplt
 
 
-def _norm_response(sys: ModalClosedLoop, outputs: list[str], w: np.ndarray,
+def _norm_response(sys: ClosedLoop, outputs: list[str], w: np.ndarray,
                    label: str) -> ct.FrequencyResponseData:
-    """|G(i w)| of the output vector of a ModalClosedLoop, as a 1 x 1 FRD.
+    """|G(i w)| of the output vector of a closed loop, as a 1 x 1 FRD.
 
     With the single input ``ag`` the one singular value of the k x 1
     response is the Euclidean norm of the column, so the k outputs are
@@ -443,7 +413,7 @@ def _norm_response(sys: ModalClosedLoop, outputs: list[str], w: np.ndarray,
     """
     total = np.zeros(w.size)
     for lo in range(0, len(outputs), MODAL_CHUNK):
-        part = sys.frequency_response(w, outputs[lo:lo + MODAL_CHUNK])
+        part = sys.frequency_response(w, outputs=outputs[lo:lo + MODAL_CHUNK])
         total += np.sum(np.abs(np.asarray(part.frdata)[:, 0, :]) ** 2, axis=0)
     return ct.frd(np.sqrt(total)[None, None, :], w, inputs=["ag"],
                   outputs=["|y|"], name=label)
@@ -499,8 +469,7 @@ def singular_values_comparison(systems, outputs="drift", omega=None, *,
     sysd = _systems(systems)
     outs = {k: _outputs(s, outputs) for k, s in sysd.items()}
     w = _omega_grid(sysd, omega)
-    data = [_norm_response(s, outs[k], w, k) if isinstance(s, ModalClosedLoop)
-            else s[outs[k], ["ag"]] for k, s in sysd.items()]
+    data = [_norm_response(s, outs[k], w, k) for k, s in sysd.items()]
     names = outs[next(iter(outs))]
     prefix = sorted({s.split("[")[0] for s in names})
     # python-control evaluates StateSpace entries at w and reads an FRD's
@@ -575,13 +544,13 @@ def pole_zero_comparison(systems, output: str | None = None, *,
         if len(names) != 1:
             raise ValueError(f"output must be one signal name, got the prefix "
                             f"{out!r} ({len(names)} signals)")
-        if isinstance(sys, ModalClosedLoop):
+        if sys.modal_model is not None:     # its zeros need the dense model
             modal.append(label)
             data.append(ct.PoleZeroData(np.asarray(sys.poles(), dtype=complex),
                                         np.zeros(0, dtype=complex), dt=0,
                                         sysname=label))
         else:
-            pz = ct.pole_zero_map(sys[names, ["ag"]])
+            pz = ct.pole_zero_map(sys.to_statespace(names))
             pz.sysname = label
             data.append(pz)
     if title is None:
@@ -815,16 +784,14 @@ def modal_damping_table(sys: ClosedLoop,
     >>> bool(t.controlled[0]), round(float(t.zeta[0]), 4)
     (True, 0.1138)
     """
-    _check_system(sys, getattr(sys, "name", "sys"))
+    sys = _check_system(sys, getattr(sys, "name", "sys"))
     if controller is not None and not isinstance(controller, ModalController):
         raise TypeError(f"controller must be a ModalController or None, got "
                         f"{type(controller).__name__}")
-    modal = isinstance(sys, ModalClosedLoop)
-    if modal:
-        poles = np.asarray(sys.poles(), dtype=complex)
-    else:
-        _, _, poles = ct.damp(sys, doprint=False)
-        poles = np.asarray(poles, dtype=complex)
+    # the poles control.damp reports; a loop in modal form has those of its
+    # N evaluation modes (its `modal_model`)
+    poles = np.asarray(sys.poles(), dtype=complex)
+    evaluation = sys.modal_model
     name = getattr(sys, "name", "") or "closed loop"
     if controller is None:
         pairs = _pair_poles(poles)
@@ -834,13 +801,13 @@ def modal_damping_table(sys: ClosedLoop,
         return ModalDampingTable(name, np.arange(N), wn, zeta,
                                  np.zeros(N, bool), nan, nan, nan, nan, pairs)
     st = controller.structure
-    if modal:
-        if sys.structure.n != st.n:
+    if evaluation is not None:
+        if evaluation.structure.n != st.n:
             raise ValueError(f"sys is a ModalClosedLoop of a structure with "
-                             f"n = {sys.structure.n} DOFs but the controller's "
-                             f"structure has n = {st.n} DOFs")
-        N = sys.n_modes
-        wn_open, zeta_open = _design_modes(controller, N, sys)
+                             f"n = {evaluation.structure.n} DOFs but the "
+                             f"controller's structure has n = {st.n} DOFs")
+        N = evaluation.n_modes
+        wn_open, zeta_open = _design_modes(controller, N, evaluation)
     else:
         if poles.size != 2 * st.n:
             raise ValueError(f"sys has {poles.size} poles but the controller's "
@@ -868,7 +835,7 @@ def modal_damping_table(sys: ClosedLoop,
 
 
 def _design_modes(controller: ModalController, N: int,
-                  sys: ModalClosedLoop | None = None) -> tuple[np.ndarray, np.ndarray]:
+                  evaluation=None) -> tuple[np.ndarray, np.ndarray]:
     """Open-loop omega (rad/s) and xi of the first N modes of the design model.
 
     The controller's own modal model when it has them; else the evaluation
@@ -878,8 +845,9 @@ def _design_modes(controller: ModalController, N: int,
     mm = controller.modal_model
     st = controller.structure
     if mm.n_modes < N:
-        if sys is not None and sys.structure is st and sys.n_modes >= N:
-            mm = sys.modal_model
+        if evaluation is not None and evaluation.structure is st \
+                and evaluation.n_modes >= N:
+            mm = evaluation
         else:
             mm = modal_analysis(st, N, mm.normalization)
     return (np.array(mm.omega[:N], dtype=float), np.array(mm.xi[:N], dtype=float))
@@ -901,28 +869,15 @@ def _pair_wn_zeta(pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # H2 norms and white-noise RMS
 # ---------------------------------------------------------------------------
 
-def _lyapunov_h2(sys: ct.StateSpace) -> float:
-    """H2 norm from the controllability Gramian A P + P A^T + B B^T = 0.
-
-    python-control's scipy route (used without slycot) rejects the Gramian
-    of many stable models above ~100 states because round-off leaves tiny
-    negative eigenvalues in P; only the trace C P C^T is needed, which is
-    accurate, so it is formed here directly.
-    """
-    A, B, C = (np.asarray(x) for x in (sys.A, sys.B, sys.C))
-    P = sla.solve_continuous_lyapunov(A, -B @ B.T)
-    return float(np.sqrt(max(np.trace(C @ P @ C.T).real, 0.0)))
-
-
 def h2_norm_checked(sys: ClosedLoop) -> float:
-    """H2 norm of a stable continuous system (inf when it does not exist).
+    """H2 norm of a continuous closed loop (inf when it does not exist).
 
-    A StateSpace goes through `control.norm` (slycot's AB13BD when
-    installed). A stable system without feed-through has a finite H2 norm;
-    if python-control returns inf for one (its scipy fallback does for many
-    stable systems of about 100 states and more) the norm is recomputed: by
-    the package's structured `h2_norm` when it is available, otherwise from
-    the controllability Gramian.
+    ``as_closed_loop(sys).h2_norm()``, the one H2 norm of the package (see
+    `h2_norm`), for continuous-time systems. A StateSpace goes through
+    `control.norm` (slycot's AB13BD when installed); if python-control
+    returns inf for a system whose norm exists (its scipy fallback does for
+    many stable systems of about 100 states and more) the norm is
+    recomputed from the Gramian.
 
     A ModalClosedLoop uses its own closed forms (`ModalClosedLoop.h2_norm`)
     on its default `outputs` jointly, summed over groups of outputs when
@@ -932,22 +887,27 @@ def h2_norm_checked(sys: ClosedLoop) -> float:
 
     Parameters
     ----------
-    sys : StateSpace or ModalClosedLoop
+    sys : ClosedLoop, StateSpace or ModalClosedLoop
 
     Returns
     -------
     float
         ||G||_2 (output unit per input unit times s^-1/2, see `h2_unit`);
-        inf for an unstable system or a StateSpace with direct
-        feed-through D != 0 (e.g. the absolute acceleration of a
-        truncated modal model).
+        inf for a system that is not asymptotically stable (the stability
+        policy: a stationary quantity in a result is inf) or a StateSpace
+        with direct feed-through D != 0 (e.g. the absolute acceleration of
+        a truncated modal model).
 
     Raises
     ------
     TypeError
-        If `sys` is neither a StateSpace nor a ModalClosedLoop.
+        If `sys` is not a system (see `as_closed_loop`).
     ValueError
         If `sys` is discrete time.
+
+    See Also
+    --------
+    h2_norm, h2_table
 
     Examples
     --------
@@ -955,47 +915,7 @@ def h2_norm_checked(sys: ClosedLoop) -> float:
     >>> round(modalctl.h2_norm_checked(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0)), 6)
     0.707107
     """
-    _check_system(sys, getattr(sys, "name", "sys"))
-    if isinstance(sys, ModalClosedLoop):
-        return _modal_h2(sys, list(sys.outputs))
-    if sys.nstates == 0 or not np.any(np.asarray(sys.C)):
-        return 0.0 if not np.any(np.asarray(sys.D)) else math.inf
-    value = float(ct.norm(sys, 2, print_warning=False))
-    if math.isfinite(value):
-        return value
-    stable = np.max(np.linalg.eigvals(np.asarray(sys.A)).real) < 0
-    if not stable or np.any(np.asarray(sys.D)):
-        return math.inf
-    shared = _shared_h2_norm()
-    if shared is not None:
-        try:
-            value = float(shared(sys))
-        except (TypeError, ValueError, AttributeError):
-            value = math.nan      # a signature for other objects: use ours
-        if math.isfinite(value):
-            return value
-    return _lyapunov_h2(sys)
-
-
-def _modal_h2(sys: ModalClosedLoop, outputs: list[str]) -> float:
-    """Joint H2 norm of `outputs` of a ModalClosedLoop (inf if unstable).
-
-    ||G||_2^2 is the trace of the output covariance, so it is the sum of
-    the squared norms of groups of outputs; each group's covariance is
-    k x k, which bounds the memory for a vector such as every ``u[j]``.
-    """
-    if np.max(np.asarray(sys.poles()).real, initial=-math.inf) >= 0:
-        return math.inf
-    total = 0.0
-    for lo in range(0, len(outputs), MODAL_CHUNK):
-        total += sys.h2_norm(outputs[lo:lo + MODAL_CHUNK]) ** 2
-    return math.sqrt(total)
-
-
-def _shared_h2_norm():
-    """The structured `h2_norm` of the loop layer (a seam the tests replace)."""
-    from ..loop.modal_closed_loop import h2_norm
-    return h2_norm
+    return _check_system(sys, getattr(sys, "name", "sys")).h2_norm()
 
 
 @dataclass(frozen=True, eq=False)
@@ -1128,12 +1048,15 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     Returns
     -------
     H2Table
-        An unstable loop has inf entries. Norms in `H2Table.h2_units`.
+        Norms in `H2Table.h2_units`; a channel with feed-through (the
+        absolute acceleration of a truncated StateSpace) has an inf entry.
 
     Raises
     ------
     ValueError
-        If S0 is not positive or a channel does not exist.
+        If S0 is not positive, a channel does not exist, or a loop is not
+        asymptotically stable (the message names its unstable pole: no
+        stationary variance exists).
 
     Examples
     --------
@@ -1156,10 +1079,14 @@ def h2_table(systems, outputs: Sequence[str] | None = None,
     h2 = np.empty((len(sysd), len(channels)))
     for i, (label, sys) in enumerate(sysd.items()):
         for j, c in enumerate(channels):
-            if isinstance(sys, ModalClosedLoop):
-                h2[i, j] = _modal_h2(sys, _outputs(sys, [c]))
-            else:
-                h2[i, j] = h2_norm_checked(select_channels(sys, [c]))
+            h2[i, j] = sys.h2_norm(_outputs(sys, [c]))
+        if not np.all(np.isfinite(h2[i])):
+            # the stability policy: a table of stationary quantities refuses
+            # an unstable loop (a feed-through alone leaves inf entries)
+            pole = sys.unstable_pole()
+            if pole is not None:
+                raise ValueError(unstable_message(pole, f"the closed loop {label!r}")
+                                 + ": no stationary variance or H2 norm exists")
     rms = np.sqrt(2 * np.pi * S0) * h2
     return H2Table(tuple(sysd), tuple(channels), tuple(units), h2, rms, S0,
                    tuple(h2_unit(c) for c in channels))

@@ -28,6 +28,7 @@ import numpy as np
 
 from .._core.validation import markdown_table, readonly
 from ..loop.closed_loop import closed_loop
+from ..loop.interface import as_closed_loop, warn_if_unstable
 from ..design.controller import ModalController, resolve_modes
 from ..excitation.ground_motion import GroundMotion
 from ..model.modal_analysis import modal_analysis
@@ -332,31 +333,19 @@ def simulate(system: Any, motion: GroundMotion, *,
     if name is not None and not isinstance(name, str):
         raise TypeError(f"name must be a str, got {type(name).__name__}")
     t, ag = motion.time, motion.acceleration
-    if isinstance(system, ct.StateSpace):
-        if not system.isctime():
-            raise ValueError("system must be a continuous-time StateSpace "
-                             f"(dt = 0), got dt = {system.dt}")
-        if list(system.input_labels) != ["ag"]:
-            raise ValueError(f"system must have the single input 'ag' (ground "
-                             f"acceleration, m/s^2), got inputs "
-                             f"{list(system.input_labels)}")
-        response = ct.forced_response(system, t, ag, initial_state=0.0,
-                                      squeeze=False)
-        Y = np.asarray(response.outputs).reshape(system.noutputs, t.size)
-        labels = list(system.output_labels)
-        sys_name = system.name or ""
-    elif hasattr(system, "forced_response"):
-        Y, labels = system.forced_response(t, np.array(ag))
-        Y, labels = np.asarray(Y, dtype=float), list(labels)
-        if Y.shape != (len(labels), t.size):
-            raise ValueError(f"system.forced_response must return outputs of "
-                             f"shape (n_outputs, n_samples) = ({len(labels)}, "
-                             f"{t.size}), got {Y.shape}")
-        sys_name = str(getattr(system, "name", "") or "")
-    else:
-        raise TypeError(f"system must be a control.StateSpace (e.g. from "
-                        f"closed_loop) or have a forced_response(t, ag) method, "
-                        f"got {type(system).__name__}")
+    loop = as_closed_loop(system, name="system", legacy=True)
+    if loop.dt not in (0, None):
+        raise ValueError("system must be a continuous-time StateSpace "
+                         f"(dt = 0), got dt = {loop.dt}")
+    if list(loop.input_labels) != ["ag"]:
+        raise ValueError(f"system must have the single input 'ag' (ground "
+                         f"acceleration, m/s^2), got inputs "
+                         f"{list(loop.input_labels)}")
+    warn_if_unstable(loop)                  # the stability policy: warn, run
+    response = loop.time_response(t, np.array(ag))
+    labels = list(response.output_labels)
+    Y = np.asarray(response.y).reshape(len(labels), t.size)
+    sys_name = str(loop.name or "")
     if len(set(labels)) != len(labels):
         raise ValueError("the system's output names must be unique")
     return SimulationResult(t, dict(zip(labels, Y)),

@@ -16,6 +16,7 @@ import scipy.sparse as sps
 from ..design.controller import ModalController
 from ..model.damping import ModalDamping
 from .._core.exceptions import StabilityWarning
+from .interface import StateSpaceLoop
 from .plant import DENSE_PLANT_LIMIT, mass_solver, output_names, plant, signal_names
 from ..model.structure import Structure
 
@@ -149,10 +150,10 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     if method == "statespace":
         method = "interconnect" if n <= INTERCONNECT_LIMIT else "direct"
     if controller is not None and method == "interconnect":
-        sys = ct.interconnect([plant(structure), controller.statespace], inplist=["ag"],
-                              outlist=outputs, inputs=["ag"], outputs=outputs,
-                              states=signal_names("z", n) + signal_names("v", n),
-                              name=label)
+        sys = StateSpaceLoop(ct.interconnect(
+            [plant(structure), controller.statespace], inplist=["ag"],
+            outlist=outputs, inputs=["ag"], outputs=outputs,
+            states=signal_names("z", n) + signal_names("v", n), name=label))
         _warn_if_unstable(sys, structure, controller)
         return sys
     # python-control copies the matrices it is given: give it zero-strided
@@ -161,15 +162,18 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     B = np.zeros((2 * n, 1))
     B[n:, 0] = -np.asarray(structure.r, dtype=float)
     zA, zC = _zeros(2 * n, 2 * n), _zeros(4 * n + m, 2 * n)
-    sys = ct.ss(zA, B, zC, np.zeros((4 * n + m, 1)), inputs=["ag"], outputs=outputs,
-                states=signal_names("z", n) + signal_names("v", n), name=label)
+    sys = StateSpaceLoop(zA, B, zC, np.zeros((4 * n + m, 1)), inputs=["ag"],
+                         outputs=outputs, states=signal_names("z", n) + signal_names("v", n),
+                         name=label)
     A, C = sys.A, sys.C
     if not (A.flags.writeable and C.flags.writeable and not np.may_share_memory(A, zA)
             and not np.may_share_memory(C, zC)):   # a python-control keeping views
         A, C = np.zeros(A.shape), np.zeros(C.shape)
         _fill_direct(structure, controller, A, C)
-        sys = ct.ss(A, B, C, np.zeros((4 * n + m, 1)), inputs=["ag"], outputs=outputs,
-                    states=signal_names("z", n) + signal_names("v", n), name=label)
+        sys = StateSpaceLoop(A, B, C, np.zeros((4 * n + m, 1)), inputs=["ag"],
+                             outputs=outputs,
+                             states=signal_names("z", n) + signal_names("v", n),
+                             name=label)
     else:
         _fill_direct(structure, controller, A, C)
     _warn_if_unstable(sys, structure, controller)
@@ -349,26 +353,28 @@ def _auto_route(structure: Structure, controller, n_modes) -> str:
 STABILITY_CHECK_LIMIT = 500
 
 
-def _warn_if_unstable(sys: ct.StateSpace, structure: Structure,
-                      controller: ModalController | None) -> None:
+def _warn_if_unstable(loop, structure: Structure,
+                      controller: ModalController | None, stacklevel: int = 3) -> None:
     """Warn when a controller makes a structure other than its own unstable.
 
     On its design model a modal controller keeps the loop stable by
     construction (the controlled modes are checked at design time, the
     uncontrolled ones keep their own damping). On another structure (model
     error, non-classical damping) observation and control spillover can
-    destabilise it, which must not pass silently.
+    destabilise it, which must not pass silently. The stability policy
+    (docs/errors.md): a loop constructor warns, never raises. A dense loop
+    is checked up to `STABILITY_CHECK_LIMIT` DOFs (an eigenvalue solve of
+    2n states), a modal loop always (its poles come from its blocks).
     """
-    if controller is None or structure.n > STABILITY_CHECK_LIMIT:
+    if controller is None:
         return
     same = controller.structure is structure \
         and controller.modal_model.damping_coupling == 0
     if same:
         return
-    poles = np.linalg.eigvals(np.asarray(sys.A))
-    worst = poles[np.argmax(poles.real)]
-    if worst.real >= 0:
+    pole = loop.unstable_pole(2 * STABILITY_CHECK_LIMIT)
+    if pole is not None:
         warnings.warn(f"the {controller.kind} closed loop is not asymptotically "
-                      f"stable on this structure: pole at {worst:.4g} rad/s "
+                      f"stable on this structure: pole at {pole:.4g} rad/s "
                       f"(the controller was designed on another model)",
-                      StabilityWarning, stacklevel=3)
+                      StabilityWarning, stacklevel=stacklevel)

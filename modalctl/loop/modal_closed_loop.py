@@ -53,7 +53,9 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from .._core.validation import readonly as _readonly
-from .closed_loop import check_loop_arguments
+from .closed_loop import _warn_if_unstable, check_loop_arguments
+from . import interface
+from .interface import ClosedLoop, as_closed_loop, expand_names
 from ..design.controller import ModalController
 from ..model.modal_analysis import ModalModel, modal_analysis
 from .plant import output_names, signal_names, system_name
@@ -94,7 +96,7 @@ _LABEL = re.compile(r"^(z|v|a|drift|u)(?:\[(\d+)\])?$")
 
 
 @dataclass(frozen=True, eq=False)
-class ModalClosedLoop:
+class ModalClosedLoop(ClosedLoop):
     """A structure with a modal controller in feedback, in modal form.
 
     Build it with ``closed_loop(structure, controller, method="modal",
@@ -245,6 +247,74 @@ class ModalClosedLoop:
         p = self._parts
         roots = _companion_roots(p["a"][p["drv"]], p["c"][p["drv"]])
         return np.concatenate([p["core_poles"], roots.reshape(-1)])
+
+    # ------------------------------------------------------------------
+    # the ClosedLoop interface (see loop/interface.py)
+    # ------------------------------------------------------------------
+    def select(self, outputs: str | Sequence[str],
+               inputs: str | Sequence[str] | None = None) -> "ModalClosedLoop":
+        """The same loop with `outputs` (names or prefixes) as its default outputs.
+
+        Nothing is recomputed; `inputs` may only name ``ag``.
+        """
+        if inputs is not None:
+            expand_names(inputs, list(self.input_labels), "inputs")
+        return replace(self, outputs=tuple(self.resolve_outputs(outputs)))
+
+    @property
+    def dt(self) -> int:
+        """0: continuous time."""
+        return 0
+
+    @property
+    def is_linear(self) -> bool:
+        """True."""
+        return True
+
+    def unstable_pole(self, max_states: int | None = None) -> complex | None:
+        """The first pole (rad/s) with real part >= 0, or None when stable.
+
+        Read from the modal blocks (no eigenvalue solve of the whole loop),
+        so `max_states` (for the dense loop's cost) is ignored.
+        """
+        p = self._parts
+        drv = p["drv"]
+        bad_core = np.flatnonzero(p["core_poles"].real >= 0)
+        if bad_core.size:
+            return complex(p["core_poles"][bad_core[0]])
+        bad = np.flatnonzero((p["a"][drv] <= 0) | (p["c"][drv] <= 0))
+        if bad.size:
+            k = bad[0]
+            roots = _companion_roots(p["a"][drv][k:k + 1], p["c"][drv][k:k + 1])
+            roots = np.ravel(roots)
+            return complex(roots[np.argmax(roots.real)])
+        return None
+
+    def time_response(self, t: Any, inputs: Any,
+                      outputs: str | Sequence[str] | None = None
+                      ) -> ct.TimeResponseData:
+        """`forced_response` as a `control.TimeResponseData` (unsqueezed).
+
+        Parameters
+        ----------
+        t : (nt,) array_like
+            Equally spaced times (s).
+        inputs : (nt,) array_like
+            Ground acceleration a_g at those times (m/s^2).
+        outputs : str or sequence of str, optional
+            Output names or prefixes (default `outputs`).
+
+        Returns
+        -------
+        control.TimeResponseData
+            ``.y`` of shape (n_outputs, nt), ``.output_labels`` their names.
+        """
+        Y, labels = self.forced_response(t, inputs, outputs)
+        t = np.asarray(t, dtype=float)
+        return ct.TimeResponseData(
+            t, Y, inputs=np.asarray(inputs, dtype=float)[None],
+            output_labels=list(labels), input_labels=["ag"],
+            sysname=self.name, squeeze=False)
 
     # ------------------------------------------------------------------
     # output matrices in modal coordinates
@@ -550,11 +620,29 @@ class ModalClosedLoop:
         """H2 norm from ``ag`` to the outputs (jointly: root sum of squares).
 
         ||G||_2^2 = trace(C X C^T) with A X + X A^T + B B^T = 0, as
-        `control.norm(sys, 2)`; computed from the modal closed forms. With
+        `control.norm(sys, 2)`; computed from the modal closed forms, summed
+        over groups of 256 outputs (each group's covariance is k x k). With
         truncated modes the feed-through terms are left out (see
         `covariance`).
+
+        Returns
+        -------
+        float
+            ||G||_2 (output unit per m/s^2, times s^-1/2); inf when the loop
+            is not asymptotically stable (as `control.norm`).
         """
         labels = self.resolve_outputs(outputs)
+        if self.unstable_pole() is not None:
+            return math.inf
+        chunk = interface.OUTPUT_CHUNK          # read at call time
+        if len(labels) <= chunk:
+            return self._h2(labels)
+        total = 0.0
+        for lo in range(0, len(labels), chunk):
+            total += self._h2(labels[lo:lo + chunk]) ** 2
+        return math.sqrt(total)
+
+    def _h2(self, labels: tuple) -> float:
         return float(np.sqrt(max(np.trace(self._covariance(labels, 1.0)), 0.0)))
 
     def _covariance(self, labels: tuple, intensity: float) -> np.ndarray:
@@ -737,9 +825,11 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
     truncated = N < n
     if truncated and static_correction:
         parts.update(_static_correction(structure, controller, mm))
-    return ModalClosedLoop(structure, controller, mm, labels, truncated,
+    loop = ModalClosedLoop(structure, controller, mm, labels, truncated,
                            bool(static_correction) and truncated, coupling, core,
                            resid, label, parts)
+    _warn_if_unstable(loop, structure, controller)      # the stability policy
+    return loop
 
 
 def default_modes(structure: Structure, controller: ModalController | None) -> int:
@@ -1298,37 +1388,39 @@ def _summary(labels) -> str:
 # H2 norm of a StateSpace or a ModalClosedLoop
 # ----------------------------------------------------------------------
 def h2_norm(system: Any, outputs: str | Sequence[str] | None = None) -> float:
-    """H2 norm from Lyapunov equations (StateSpace) or modal closed forms.
+    """H2 norm of any closed loop or python-control system, to `outputs`.
 
-    python-control 0.10's scipy route of ``control.norm(sys, 2)`` tests the
-    eigenvalues of the Gramian and returns inf when round-off leaves one
-    slightly negative, which happens for many stable models of about 100
-    states and more. Only trace(C P C^T) is needed, which is accurate:
-    this solves A P + P A^T + B B^T = 0 (or the observability equation
-    when there are fewer outputs than inputs) with
-    `scipy.linalg.solve_continuous_lyapunov` and forms it directly.
+    ``as_closed_loop(system).h2_norm(outputs)``: the one H2 norm of the
+    package. A StateSpace (continuous or discrete time) goes through
+    `control.norm`, recomputed from the Gramian where python-control's
+    scipy route returns a spurious inf (a stable system of about 100 states
+    and more, whose Gramian round-off leaves slightly negative eigenvalues);
+    a `ModalClosedLoop` uses its closed forms (see `ModalClosedLoop.h2_norm`).
 
     Parameters
     ----------
-    system : control.StateSpace or ModalClosedLoop
-        A continuous- or discrete-time system; a `ModalClosedLoop` uses its
-        closed forms (see `ModalClosedLoop.h2_norm`).
+    system : ClosedLoop, control.StateSpace or control.TransferFunction
     outputs : str or sequence of str, optional
-        Output names (for a StateSpace, names in ``output_labels``; for a
-        ModalClosedLoop, also prefixes). Default all outputs.
+        Output names or bare prefixes (``"drift"``). Default all outputs
+        (a ModalClosedLoop's default `outputs`).
 
     Returns
     -------
     float
-        ||G||_2 (output unit per input unit, times s^-1/2); inf for an
-        unstable system or, in continuous time, one with feed-through D != 0.
+        ||G||_2 (output unit per input unit, times s^-1/2); inf for a
+        system that is not asymptotically stable or, in continuous time,
+        one with feed-through D != 0.
 
     Raises
     ------
     TypeError
-        If `system` is neither a StateSpace nor a ModalClosedLoop.
+        If `system` is not a system (see `as_closed_loop`).
     ValueError
         For an unknown output name.
+
+    See Also
+    --------
+    h2_norm_checked, h2_table, as_closed_loop
 
     Examples
     --------
@@ -1336,38 +1428,4 @@ def h2_norm(system: Any, outputs: str | Sequence[str] | None = None) -> float:
     >>> round(modalctl.h2_norm(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0)), 6)
     0.707107
     """
-    if isinstance(system, ModalClosedLoop):
-        return system.h2_norm(outputs)
-    if not isinstance(system, ct.StateSpace):
-        raise TypeError(f"system must be a control.StateSpace or a "
-                        f"ModalClosedLoop, got {type(system).__name__}")
-    A, B, C, D = (np.asarray(x, dtype=float) for x in
-                  (system.A, system.B, system.C, system.D))
-    if outputs is not None:
-        names = [outputs] if isinstance(outputs, str) else list(outputs)
-        labels = list(system.output_labels)
-        missing = [s for s in names if s not in labels]
-        if missing:
-            raise ValueError(f"{missing[0]!r} is not an output of the system")
-        rows = [labels.index(s) for s in names]
-        C, D = C[rows], D[rows]
-    if A.shape[0] == 0 or not np.any(C):
-        cont = system.isctime()
-        return math.inf if cont and np.any(D) else float(np.sqrt(np.sum(D * D))) \
-            if not cont else 0.0
-    poles = np.linalg.eigvals(A)
-    if system.isctime():
-        if np.any(D) or np.max(poles.real) >= 0:
-            return math.inf
-        if C.shape[0] < B.shape[1]:
-            Wo = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
-            value = np.trace(B.T @ Wo @ B)
-        else:
-            P = sla.solve_continuous_lyapunov(A, -B @ B.T)
-            value = np.trace(C @ P @ C.T)
-    else:
-        if np.max(np.abs(poles)) >= 1:
-            return math.inf
-        P = sla.solve_discrete_lyapunov(A, B @ B.T)
-        value = np.trace(C @ P @ C.T + D @ D.T)
-    return float(np.sqrt(max(float(value), 0.0)))
+    return as_closed_loop(system, name="system").h2_norm(outputs)
