@@ -178,7 +178,10 @@ def _design(args) -> int:
         systems[kind] = cl
         print(modal_damping_table(cl, c))
     print()
-    print(h2_table(systems, S0=design.S0))
+    try:
+        print(h2_table(systems, S0=design.S0))
+    except ValueError as exc:        # the stability policy: no stationary norm
+        print(f"H2 norms: cannot be computed: {exc}")
     if args.out:
         from .paper.report import design_report
         rep = design_report(design, args.out, progress=not args.quiet,

@@ -461,7 +461,9 @@ def test_undamped_design_prints_a_complete_result(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "spillover: cannot be computed: uncontrolled modes 1, 2 have no damping" in out
     assert "give the structure damping" in out
-    assert "H2Table" in out
+    # the stability policy: h2_table refuses a loop without stationary variance
+    assert "H2 norms: cannot be computed: the closed loop 'uncontrolled' is not " \
+        "asymptotically stable" in out
 
 
 def test_undamped_design_report_says_what_cannot_be_computed(tmp_path):

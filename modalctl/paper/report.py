@@ -995,7 +995,14 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
              "designed wn (rad/s)", "designed zeta (%)"),
             tuple(rows), note))
     outputs = [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]", f"u[{b.m - 1}]", "u"]
-    ht = h2_table(systems, outputs, S0)
+    try:
+        ht = h2_table(systems, outputs, S0)
+    except ValueError as exc:      # the stability policy: no stationary variance
+        tables["h2"] = doc.table(ReportTable(
+            f"{prefix}_h2", f"{where}: H2 norms from a_g and stationary RMS under "
+                            f"white noise", ("channel", "value"),
+            (("H2 norms and RMS", "cannot be computed"),), f"{exc}."))
+        return {"systems": systems, "h2": None, "tables": tables}
     units = {"z": ("cm", 100), "a": ("cm/s^2", 100), "drift": ("cm", 100),
              "u": ("kN", 1e-3)}
     rows = []
