@@ -255,3 +255,14 @@ def test_unstable_loop_on_another_structure_warns():
     with _w.catch_warnings():
         _w.simplefilter("error", StabilityWarning)
         mc.closed_loop(nominal, ctrl)
+
+
+def test_dense_routes_return_a_statespace_with_the_loop_interface():
+    b = mc.examples.six_story()
+    c = mc.mimsc(b, 1, 1e5, 1e5, 0.1)
+    for method in ("direct", "interconnect", "statespace"):
+        cl = mc.closed_loop(b, c, method=method)
+        assert isinstance(cl, mc.StateSpaceLoop) and isinstance(cl, mc.ClosedLoop)
+        assert isinstance(cl, ct.StateSpace) and cl.modal_model is None
+        assert isinstance(cl[["z[5]"], ["ag"]], mc.StateSpaceLoop)
+        assert cl.h2_norm("z[5]") == mc.h2_norm_checked(cl[["z[5]"], ["ag"]])

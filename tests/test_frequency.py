@@ -562,3 +562,12 @@ def test_frequency_plots_label_units_and_draw_on_a_given_figure(six):
     assert cp.axes[0, 0].get_ylabel() == "|z[5]/ag| (s^2)"
     assert cp.axes[-1, 0].get_xlabel() == "frequency (Hz)"
     plt.close("all")
+
+
+def test_singular_values_take_labels_that_are_not_system_names():
+    """A label with '.' (not allowed in a python-control name), dense route."""
+    from matplotlib.figure import Figure
+    ax = Figure().subplots()
+    cl = modalctl.closed_loop(examples.six_story(), method="direct")
+    cp = modalctl.singular_values_comparison({"IMSC (Ex. 1)": cl}, ax=ax)
+    assert [x.get_label() for x in cp.axes[0, 0].get_lines()] == ["IMSC (Ex. 1)"]

@@ -45,6 +45,7 @@ from ..design.controller import ModalController
 from ..model.modal_analysis import modal_analysis
 from ..loop.interface import ClosedLoop, as_closed_loop, expand_names, is_system
 from ..loop.interface import unstable_message
+from ..loop.plant import system_name
 from ..model.structure import Structure
 
 __all__ = ["bode_comparison", "singular_values_comparison",
@@ -416,7 +417,7 @@ def _norm_response(sys: ClosedLoop, outputs: list[str], w: np.ndarray,
         part = sys.frequency_response(w, outputs=outputs[lo:lo + MODAL_CHUNK])
         total += np.sum(np.abs(np.asarray(part.frdata)[:, 0, :]) ** 2, axis=0)
     return ct.frd(np.sqrt(total)[None, None, :], w, inputs=["ag"],
-                  outputs=["|y|"], name=label)
+                  outputs=["|y|"], name=system_name(label))
 
 
 def singular_values_comparison(systems, outputs="drift", omega=None, *,

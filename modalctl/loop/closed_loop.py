@@ -96,8 +96,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
 
     Returns
     -------
-    StateSpace or ModalClosedLoop
-        Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
+    StateSpaceLoop or ModalClosedLoop
+        Both implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
+        is a `control.StateSpace`. Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
         (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); for a StateSpace
         states ``z[i]``, ``v[i]``.
 
@@ -108,6 +109,12 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     ValueError
         If the controller's n or m differ from the structure's, the method
         is unknown, or a dense route is asked for above 5000 DOFs.
+
+    Warns
+    -----
+    StabilityWarning
+        If the controller makes a structure other than its design model
+        unstable (the stability policy: constructors warn, never raise).
 
     Examples
     --------
