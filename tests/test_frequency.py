@@ -252,7 +252,6 @@ def test_h2_norm_checked_recovers_from_a_spurious_inf(monkeypatch):
     cl = modalctl.closed_loop(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1), method="direct")
     G = cl[["z[44]"], ["ag"]]
     reference = float(ct.norm(G, 2, method="slycot")) if ct.slycot_check() else None
-    monkeypatch.setattr(frequency, "_shared_h2_norm", lambda: None)
     monkeypatch.setattr(frequency.ct, "norm", lambda sys, p=2, **kw: math.inf)
     value = modalctl.h2_norm_checked(G)
     P = sla.solve_continuous_lyapunov(G.A, -G.B @ G.B.T)
@@ -377,7 +376,10 @@ def test_h2_norm_checked_takes_a_modal_closed_loop(forty):
     # an undamped structure has no H2 norm: inf, as for a StateSpace
     free = modalctl.closed_loop(modalctl.shear_building(1.0, 1.0, n=3), method="modal")
     assert math.isinf(modalctl.h2_norm_checked(free))
-    assert math.isinf(modalctl.h2_table({"undamped": free}, ["z[2]"], S0=0.0159).h2[0, 0])
+    # the stability policy: a table of stationary quantities refuses it
+    with pytest.raises(ValueError, match=r"'undamped' is not asymptotically "
+                       r"stable \(pole at .* rad/s\)"):
+        modalctl.h2_table({"undamped": free}, ["z[2]"], S0=0.0159)
 
 
 def test_select_channels_of_a_modal_closed_loop(forty):
@@ -559,3 +561,12 @@ def test_frequency_plots_label_units_and_draw_on_a_given_figure(six):
     assert cp.axes[0, 0].get_ylabel() == "|z[5]/ag| (s^2)"
     assert cp.axes[-1, 0].get_xlabel() == "frequency (Hz)"
     plt.close("all")
+
+
+def test_singular_values_take_labels_that_are_not_system_names():
+    """A label with '.' (not allowed in a python-control name), dense route."""
+    from matplotlib.figure import Figure
+    ax = Figure().subplots()
+    cl = modalctl.closed_loop(examples.six_story(), method="direct")
+    cp = modalctl.singular_values_comparison({"IMSC (Ex. 1)": cl}, ax=ax)
+    assert [x.get_label() for x in cp.axes[0, 0].get_lines()] == ["IMSC (Ex. 1)"]

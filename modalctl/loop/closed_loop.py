@@ -7,7 +7,6 @@ part of every response computed from these systems.
 
 from __future__ import annotations
 
-import warnings
 
 import control as ct
 import numpy as np
@@ -15,9 +14,9 @@ import scipy.sparse as sps
 
 from ..design.controller import ModalController
 from ..model.damping import ModalDamping
-from .._core.exceptions import StabilityWarning
 from .._core.signals import signal_names
-from .arguments import check_loop_arguments
+from .arguments import check_loop_arguments, warn_if_unstable as _warn_if_unstable
+from .interface import StateSpaceLoop
 from .plant import mass_solver, output_names, plant
 from ..model.structure import Structure
 from .._core import config
@@ -81,8 +80,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
 
     Returns
     -------
-    StateSpace or ModalClosedLoop
-        Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
+    StateSpaceLoop or ModalClosedLoop
+        Both implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
+        is a `control.StateSpace`. Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
         (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); for a StateSpace
         states ``z[i]``, ``v[i]``.
 
@@ -93,6 +93,12 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     ValueError
         If the controller's n or m differ from the structure's, the method
         is unknown, or a dense route is asked for above 5000 DOFs.
+
+    Warns
+    -----
+    StabilityWarning
+        If the controller makes a structure other than its design model
+        unstable (the stability policy: constructors warn, never raise).
 
     Examples
     --------
@@ -135,10 +141,10 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     if method == "statespace":
         method = "interconnect" if n <= config.get("interconnect_limit") else "direct"
     if controller is not None and method == "interconnect":
-        sys = ct.interconnect([plant(structure), controller.statespace], inplist=["ag"],
-                              outlist=outputs, inputs=["ag"], outputs=outputs,
-                              states=signal_names("z", n) + signal_names("v", n),
-                              name=label)
+        sys = StateSpaceLoop(ct.interconnect(
+            [plant(structure), controller.statespace], inplist=["ag"],
+            outlist=outputs, inputs=["ag"], outputs=outputs,
+            states=signal_names("z", n) + signal_names("v", n), name=label))
         _warn_if_unstable(sys, structure, controller)
         return sys
     # python-control copies the matrices it is given: give it zero-strided
@@ -147,15 +153,18 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     B = np.zeros((2 * n, 1))
     B[n:, 0] = -np.asarray(structure.r, dtype=float)
     zA, zC = _zeros(2 * n, 2 * n), _zeros(4 * n + m, 2 * n)
-    sys = ct.ss(zA, B, zC, np.zeros((4 * n + m, 1)), inputs=["ag"], outputs=outputs,
-                states=signal_names("z", n) + signal_names("v", n), name=label)
+    sys = StateSpaceLoop(zA, B, zC, np.zeros((4 * n + m, 1)), inputs=["ag"],
+                         outputs=outputs, states=signal_names("z", n) + signal_names("v", n),
+                         name=label)
     A, C = sys.A, sys.C
     if not (A.flags.writeable and C.flags.writeable and not np.may_share_memory(A, zA)
             and not np.may_share_memory(C, zC)):   # a python-control keeping views
         A, C = np.zeros(A.shape), np.zeros(C.shape)
         _fill_direct(structure, controller, A, C)
-        sys = ct.ss(A, B, C, np.zeros((4 * n + m, 1)), inputs=["ag"], outputs=outputs,
-                    states=signal_names("z", n) + signal_names("v", n), name=label)
+        sys = StateSpaceLoop(A, B, C, np.zeros((4 * n + m, 1)), inputs=["ag"],
+                             outputs=outputs,
+                             states=signal_names("z", n) + signal_names("v", n),
+                             name=label)
     else:
         _fill_direct(structure, controller, A, C)
     _warn_if_unstable(sys, structure, controller)
@@ -323,29 +332,3 @@ def _auto_route(structure: Structure, controller, n_modes) -> str:
     cost = route_costs(structure, controller, n_modes)
     (td, _), (tm, _) = cost["dense"], cost["modal"]
     return "modal" if td > config.get("dense_preference") * tm else "direct"
-
-
-
-def _warn_if_unstable(sys: ct.StateSpace, structure: Structure,
-                      controller: ModalController | None) -> None:
-    """Warn when a controller makes a structure other than its own unstable.
-
-    On its design model a modal controller keeps the loop stable by
-    construction (the controlled modes are checked at design time, the
-    uncontrolled ones keep their own damping). On another structure (model
-    error, non-classical damping) observation and control spillover can
-    destabilise it, which must not pass silently.
-    """
-    if controller is None or structure.n > config.get("stability_check_limit"):
-        return
-    same = controller.structure is structure \
-        and controller.modal_model.damping_coupling == 0
-    if same:
-        return
-    poles = np.linalg.eigvals(np.asarray(sys.A))
-    worst = poles[np.argmax(poles.real)]
-    if worst.real >= 0:
-        warnings.warn(f"the {controller.kind} closed loop is not asymptotically "
-                      f"stable on this structure: pole at {worst:.4g} rad/s "
-                      f"(the controller was designed on another model)",
-                      StabilityWarning, stacklevel=3)
