@@ -22,6 +22,38 @@ def test_public_names_exist():
     assert not missing, f"names in modalctl.__all__ that do not exist: {missing}"
 
 
+# modalctl.__all__ before the package was split into layer subpackages (issue
+# "Architecture"): every one of these names must keep working from the facade.
+NAMES_BEFORE_THE_LAYERS = (
+    'Structure', 'shear_building', 'floor_actuators', 'interstory_actuators',
+    'ModalDamping', 'RayleighDamping', 'modal_damping', 'rayleigh_damping', 'ModalModel',
+    'modal_analysis', 'plant', 'modal_plant', 'identify_masses', 'ModalController', 'imsc',
+    'mimsc', 'closed_loop', 'examples', 'config', 'SpilloverReport', 'spillover',
+    'ModalClosedLoop', 'modal_closed_loop', 'GroundMotion', 'band_limited_white_noise',
+    'kanai_tajimi', 'kanai_tajimi_psd', 'near_fault_substitute', 'read_record',
+    'write_text_record', 'SimulationResult', 'simulate', 'Comparison', 'compare',
+    'higher_mode_response', 'plot_time_histories', 'plot_higher_mode_contributions',
+    'plot_ground_motion', 'DesignError', 'RecordFormatError', 'ModalctlWarning',
+    'SpilloverWarning', 'DampingCouplingWarning', 'RepeatedFrequencyWarning', '__version__',
+    'save_controller', 'load_controller', 'versions', 'SavedDesignError',
+    'StabilityWarning', 'IllConditioningWarning', 'OverdampedModeWarning',
+    'ImplausibleRecordWarning', 'OutputConflictError', 'OutputLockedError',
+    'bode_comparison', 'singular_values_comparison', 'pole_zero_comparison',
+    'modal_damping_table', 'ModalDampingTable', 'select_channels', 'DesignFile',
+    'DesignFileError', 'load_design_file', 'reproduce', 'design_report', 'Report',
+    'ReportTable',
+)
+
+
+def test_every_name_of_the_flat_package_still_works():
+    mc = importlib.import_module("modalctl")
+    assert len(NAMES_BEFORE_THE_LAYERS) == 68
+    missing = [name for name in NAMES_BEFORE_THE_LAYERS
+               if name not in mc.__all__ or not hasattr(mc, name)]
+    assert not missing, f"names of the flat package that no longer work: {missing}"
+    assert callable(mc.examples.six_story)      # modalctl.examples keeps working
+
+
 def test_every_public_error_and_warning_is_exported():
     """Each class of modalctl.exceptions is importable from modalctl and in __all__."""
     mc = importlib.import_module("modalctl")
