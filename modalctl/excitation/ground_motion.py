@@ -20,8 +20,9 @@ raised-cosine (half-cosine) ramp, w(t) = (1 - cos(pi t / T)) / 2 for
 0 <= t < T and its mirror image at the end (T at most half the record), so
 that a_g is 0 at both ends and rises smoothly; ``taper=`` sets T (s) and
 ``taper=0`` or ``None`` turns it off. Records with an envelope (which itself
-starts at 0) are not tapered by default. The taper lowers the statistics of
-Table 1 by 0.1-2.6 % (100 seeds of 20 s, see `modalctl.paper`).
+starts at 0) are not tapered by default. The taper lowers the mean responses
+of Table 1 by 0.6-2.6 % and its reductions by less than 0.9 percentage points
+(seeds 0-99 of 20 s; docs/errata.md has the table).
 
 All quantities are SI: time in s, acceleration in m/s^2, frequencies in Hz
 (``f_*``) or rad/s (``omega_*``), and power spectral densities two-sided in
