@@ -234,6 +234,18 @@ def check_positive_scalar(value: Any, name: str, *, allow_zero: bool = False) ->
     return x
 
 
+def nonempty_list(value: Any, type_message: str, empty_message: str) -> list:
+    """`value` as a list: TypeError(`type_message`) if it is not iterable,
+    ValueError(`empty_message`) if it is empty."""
+    try:
+        items = list(value)
+    except TypeError:
+        raise TypeError(type_message) from None
+    if not items:
+        raise ValueError(empty_message)
+    return items
+
+
 def readonly(values, dtype=None) -> np.ndarray:
     """A read-only copy of `values`, so frozen results cannot be mutated."""
     arr = np.array(values, dtype=dtype)

@@ -45,6 +45,7 @@ from ..design.controller import ModalController
 from ..model.modal_analysis import modal_analysis
 from ..loop.interface import ClosedLoop, as_closed_loop, expand_names, is_system
 from ..loop.interface import unstable_message
+from ..loop.arguments import check_structure_and_controller
 from ..loop.plant import system_name
 from ..model.structure import Structure
 from .._core import config
@@ -1176,12 +1177,7 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     """
     from ..loop.closed_loop import closed_loop
     from .spillover import spillover
-    if not isinstance(structure, Structure):
-        raise TypeError(f"structure must be a modalctl.Structure, got "
-                        f"{type(structure).__name__}")
-    if not isinstance(controller, ModalController):
-        raise TypeError(f"controller must be a ModalController, got "
-                        f"{type(controller).__name__}")
+    check_structure_and_controller(structure, controller)
     S0 = val.check_positive_scalar(S0, "S0")
     cl = closed_loop(structure, controller)
     n = structure.n

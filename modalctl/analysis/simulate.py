@@ -26,7 +26,7 @@ import control as ct
 import numpy as np
 
 from .._core.signals import TABLE_UNITS, UNITS as SIGNAL_UNITS, split_signal
-from .._core.validation import markdown_table, readonly
+from .._core.validation import markdown_table, nonempty_list, readonly
 from ..loop.closed_loop import closed_loop
 from ..loop.interface import as_closed_loop, warn_if_unstable
 from ..design.controller import ModalController, resolve_modes
@@ -684,13 +684,10 @@ def _check_structure(structure: Any) -> Structure:
 def _check_controllers(controllers: Any) -> list[ModalController]:
     if isinstance(controllers, ModalController):
         return [controllers]
-    try:
-        items = list(controllers)
-    except TypeError:
-        raise TypeError(f"controllers must be a ModalController or a sequence of "
-                        f"them, got {type(controllers).__name__}") from None
-    if not items:
-        raise ValueError("controllers must contain at least one ModalController")
+    items = nonempty_list(
+        controllers, f"controllers must be a ModalController or a sequence of "
+                     f"them, got {type(controllers).__name__}",
+        "controllers must contain at least one ModalController")
     for k, c in enumerate(items):
         if not isinstance(c, ModalController):
             raise TypeError(f"controllers[{k}] must be a ModalController, got "

@@ -20,6 +20,7 @@ from scipy.integrate import quad_vec
 
 from .._core import validation as val
 from ..design.controller import ModalController
+from ..loop.arguments import check_structure_and_controller
 from ..loop.modal_assembly import evaluation_modes, modal_loop_matrices, modal_loop_terms
 from ..model.modal_analysis import ModalModel
 from ..model.structure import Structure
@@ -285,12 +286,7 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     >>> float(abs(rep.HrG1).max()) < 1e-6
     True
     """
-    if not isinstance(structure, Structure):
-        raise TypeError(f"structure must be a modalctl.Structure, got "
-                        f"{type(structure).__name__}")
-    if not isinstance(controller, ModalController):
-        raise TypeError(f"controller must be a ModalController, got "
-                        f"{type(controller).__name__}")
+    check_structure_and_controller(structure, controller)
     S0 = val.check_positive_scalar(S0, "S0")
     f_max = val.check_positive_scalar(f_max, "f_max")
     cs = controller.structure

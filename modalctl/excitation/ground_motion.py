@@ -525,6 +525,15 @@ def _taper_window(n: int, dt: float, taper: float) -> np.ndarray | None:
     return np.minimum(w, w[::-1])  # the same ramp, mirrored, at the end
 
 
+def _apply_taper(acc: np.ndarray, n: int, dt: float, taper: float) -> np.ndarray | None:
+    """Multiply `acc` in place by `_taper_window`; return the window (None: none)."""
+    window = _taper_window(n, dt, taper)
+    if window is not None:
+        acc *= window
+        acc += 0.0  # -0.0 where w = 0 would print as "-0"
+    return window
+
+
 def _taper_text(window: np.ndarray | None, taper: float, n: int,
                 dt: float) -> str:
     if window is None:
@@ -693,10 +702,7 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
     n_freq = _n_frequencies(n_frequencies, duration, f_min, f_max)
     acc = _simulate(lambda w: np.full(w.shape, S0), 2 * np.pi * f_min,
                     2 * np.pi * f_max, n_freq, dt, n, seed)
-    window = _taper_window(n, dt, taper)
-    if window is not None:
-        acc *= window
-        acc += 0.0  # -0.0 where w = 0 would print as "-0"
+    window = _apply_taper(acc, n, dt, taper)
     band = f"{f_min:g}-{f_max:g} Hz"
     return GroundMotion(
         dt, acc,
@@ -916,10 +922,7 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
                     2 * np.pi * f_max, n_freq, dt, n, seed)
     if env is not None:
         acc *= env
-    window = _taper_window(n, dt, taper)
-    if window is not None:
-        acc *= window
-        acc += 0.0  # -0.0 where w = 0 would print as "-0"
+    window = _apply_taper(acc, n, dt, taper)
     params = f"S0={S0:.3g} m^2/s^3, omega_g={omega_g:g} rad/s, xi_g={xi_g:g}"
     return GroundMotion(
         dt, acc,

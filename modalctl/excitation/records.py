@@ -214,6 +214,13 @@ def _require_text(lines: _Lines, path: Path, lineno: int) -> None:
             f"comment lines may hold such bytes")
 
 
+def _require_lines(lines: list[str], path: Path, needed: int, inside: str) -> None:
+    """Refuse a file shorter than `needed` lines: it ends inside `inside`."""
+    if len(lines) < needed:
+        raise RecordFormatError(
+            f"{_where(path, len(lines))}: file ends inside {inside}")
+
+
 def _detect_format(lines: list[str]) -> str:
     first = lines[0].strip().upper()
     if first.startswith("PEER"):
@@ -437,11 +444,10 @@ def _parse_smc(lines: list[str], path: Path):
     first_int = _SMC_TEXT_LINES + 1
     first_real = first_int + _SMC_INT_LINES
     first_comment = first_real + _SMC_REAL_LINES
-    if len(lines) < first_comment - 1:
-        raise RecordFormatError(
-            f"{_where(path, len(lines))}: file ends inside the SMC header "
-            f"(needs {first_comment - 1} lines: {_SMC_TEXT_LINES} text, "
-            f"{_SMC_INT_LINES} integer, {_SMC_REAL_LINES} real)")
+    _require_lines(lines, path, first_comment - 1,
+                   f"the SMC header (needs {first_comment - 1} lines: "
+                   f"{_SMC_TEXT_LINES} text, {_SMC_INT_LINES} integer, "
+                   f"{_SMC_REAL_LINES} real)")
     ints, reals = _smc_header_numbers(lines, path, first_int, first_real, first_comment)
 
     def int_line(index: int) -> int:
@@ -472,11 +478,9 @@ def _parse_smc(lines: list[str], path: Path):
                                 f"{rate:g} samples/s gives an infinite DT")
 
     first_data = first_comment + n_comments
-    if len(lines) < first_data - 1:
-        raise RecordFormatError(
-            f"{_where(path, len(lines))}: file ends inside the {n_comments} "
-            f"comment lines announced by integer header entry "
-            f"{_SMC_INT_N_COMMENTS}")
+    _require_lines(lines, path, first_data - 1,
+                   f"the {n_comments} comment lines announced by integer "
+                   f"header entry {_SMC_INT_N_COMMENTS}")
     collector = _ValueCollector(
         path, n_samples, f"integer header entry {_SMC_INT_N_SAMPLES} "
                          f"(line {int_line(_SMC_INT_N_SAMPLES)})", shaped=True)

@@ -231,15 +231,23 @@ class _Reader:
             if key not in self.table:
                 return default
             value = self.table[key]
+        return self._checked(key, value, positive, nonneg)
+
+    def _checked(self, key: str, value: Any, positive: bool, nonneg: bool,
+                 entry: int | None = None) -> float:
+        """`value` (entry `entry` of the list at `key`, if given) as a checked float."""
+        where = "" if entry is None else f"entry {entry} "
+        got = ", got " if entry is None else f": entry {entry} is "
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(f"must be a number, got {_show(value)}", key)
+            kind = "a number" if entry is None else "a list of numbers"
+            raise self.error(f"must be {kind}{got}{_show(value)}", key)
         x = float(value)
         if not math.isfinite(x):
-            raise self.error(f"must be finite, got {value}", key)
+            raise self.error(f"{where}must be finite, got {value}", key)
         if positive and not x > 0:
-            raise self.error(f"must be > 0, got {_num(value)}", key)
+            raise self.error(f"must be > 0{got}{_num(value)}", key)
         if nonneg and x < 0:
-            raise self.error(f"must be >= 0, got {_num(value)}", key)
+            raise self.error(f"must be >= 0{got}{_num(value)}", key)
         return x
 
     def numbers(self, key: str, *, positive: bool = False, nonneg: bool = False,
@@ -249,20 +257,8 @@ class _Reader:
         if isinstance(value, list):
             if not value:
                 raise self.error("must not be an empty list", key)
-            out = []
-            for i, v in enumerate(value):
-                if isinstance(v, bool) or not isinstance(v, (int, float)):
-                    raise self.error(f"must be a list of numbers: entry {i} "
-                                     f"is {_show(v)}", key)
-                x = float(v)
-                if not math.isfinite(x):
-                    raise self.error(f"entry {i} must be finite, got {v}", key)
-                if positive and not x > 0:
-                    raise self.error(f"must be > 0: entry {i} is {_num(v)}", key)
-                if nonneg and x < 0:
-                    raise self.error(f"must be >= 0: entry {i} is {_num(v)}", key)
-                out.append(x)
-            return np.array(out)
+            return np.array([self._checked(key, v, positive, nonneg, i)
+                             for i, v in enumerate(value)])
         if not scalar_ok:
             raise self.error(f"must be a list of numbers, got {_show(value)}", key)
         return self.number(key, positive=positive, nonneg=nonneg)

@@ -14,7 +14,8 @@ from .._core.exceptions import StabilityWarning
 from ..design.controller import ModalController
 from ..model.structure import Structure
 
-__all__ = ["check_loop_arguments", "warn_if_unstable"]
+__all__ = ["check_loop_arguments", "check_controller_fits", "check_structure_and_controller",
+           "warn_if_unstable"]
 
 
 def check_loop_arguments(structure, controller, name) -> None:
@@ -27,6 +28,27 @@ def check_loop_arguments(structure, controller, name) -> None:
                         f"mimsc) or None, got {type(controller).__name__}")
     if name is not None and not isinstance(name, str):
         raise TypeError(f"name must be a str, got {type(name).__name__}")
+
+
+def check_controller_fits(structure: Structure, controller: ModalController | None) -> None:
+    """Raise ValueError unless `controller` was designed for `structure`'s n and m."""
+    if controller is None:
+        return
+    n, m = structure.n, structure.m
+    cs = controller.structure
+    if (cs.n, cs.m) != (n, m):
+        raise ValueError(f"the controller was designed for n={cs.n} DOFs and "
+                         f"m={cs.m} actuators, the structure has n={n}, m={m}")
+
+
+def check_structure_and_controller(structure, controller) -> None:
+    """Type checks of the analyses that need a structure and a controller."""
+    if not isinstance(structure, Structure):
+        raise TypeError(f"structure must be a modalctl.Structure, got "
+                        f"{type(structure).__name__}")
+    if not isinstance(controller, ModalController):
+        raise TypeError(f"controller must be a ModalController, got "
+                        f"{type(controller).__name__}")
 
 
 def warn_if_unstable(loop, structure: Structure,

@@ -15,7 +15,7 @@ import scipy.sparse as sps
 from ..design.controller import ModalController
 from ..model.damping import ModalDamping
 from .._core.signals import signal_names
-from .arguments import check_loop_arguments, warn_if_unstable as _warn_if_unstable
+from .arguments import check_controller_fits, check_loop_arguments, warn_if_unstable as _warn_if_unstable
 from .interface import StateSpaceLoop
 from .plant import mass_solver, output_names, plant
 from ..model.structure import Structure
@@ -112,12 +112,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     if method not in METHODS:
         raise ValueError(f"method must be one of 'auto', 'statespace', "
                          f"'interconnect', 'direct' or 'modal', got {method!r}")
+    check_controller_fits(structure, controller)
     n, m = structure.n, structure.m
-    if controller is not None:
-        cs = controller.structure
-        if (cs.n, cs.m) != (n, m):
-            raise ValueError(f"the controller was designed for n={cs.n} DOFs and "
-                             f"m={cs.m} actuators, the structure has n={n}, m={m}")
     from .modal_closed_loop import modal_closed_loop
     modal_options = n_modes is not None or outputs is not None \
         or static_correction is not True

@@ -58,7 +58,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from .._core.signals import signal_names, system_name
-from .arguments import check_loop_arguments, warn_if_unstable as _warn_if_unstable
+from .arguments import check_controller_fits, check_loop_arguments, warn_if_unstable as _warn_if_unstable
 from .interface import ClosedLoop, as_closed_loop, expand_names
 from ..design.controller import ModalController
 from ..model.modal_analysis import ModalModel
@@ -74,6 +74,7 @@ from .plant import output_names
 from ..model.structure import Structure
 from .._core import config
 from .._core.signals import parse_output, split_signal
+from .._core.validation import nonempty_list
 
 __all__ = ["ModalClosedLoop", "modal_closed_loop", "h2_norm", "default_modes"]
 
@@ -854,12 +855,8 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
     if not isinstance(static_correction, (bool, np.bool_)):
         raise TypeError(f"static_correction must be True or False, got "
                         f"{static_correction!r}")
+    check_controller_fits(structure, controller)
     n, m = structure.n, structure.m
-    if controller is not None:
-        cs = controller.structure
-        if (cs.n, cs.m) != (n, m):
-            raise ValueError(f"the controller was designed for n={cs.n} DOFs and "
-                             f"m={cs.m} actuators, the structure has n={n}, m={m}")
     top = max(controller.modes) + 1 if controller is not None else 1
     if n_modes is None:
         N = default_modes(structure, controller)
@@ -997,13 +994,9 @@ def _resolve_outputs(outputs, n: int, m: int) -> tuple:
                         f"them (str), got {outputs!r}")
     if isinstance(outputs, str):
         outputs = [outputs]
-    try:
-        items = list(outputs)
-    except TypeError:
-        raise TypeError(f"outputs must be a name, a prefix or a sequence of "
-                        f"them, got {outputs!r}") from None
-    if not items:
-        raise ValueError("outputs must name at least one output")
+    items = nonempty_list(outputs, f"outputs must be a name, a prefix or a sequence of "
+                                   f"them, got {outputs!r}",
+                          "outputs must name at least one output")
     labels = []
     for item in items:
         if not isinstance(item, str):

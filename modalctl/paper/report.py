@@ -1402,15 +1402,19 @@ def _section_effort(doc: _Document, st, ht, names: dict) -> None:
                      "norms (whole-line white noise of the same S0)."))
 
 
+def _spillover_rows(label: str, rep, controller) -> list[tuple]:
+    """The rows of a spillover table for one design: its modes, then its index."""
+    rows = [(label, str(r["mode"]), f"{r['var_q_without']:.4g}",
+             f"{r['var_q_with']:.4g}", f"{r['change_q']:+.2f}",
+             f"{r['change_ddq']:+.2f}") for r in rep.rows()]
+    rows.append((label, "index", f"{controller.spillover_index:.3g}", "", "", ""))
+    return rows
+
+
 def _section_spillover(doc: _Document, b, designs: dict, spill) -> None:
     rows = []
     for label, c in designs.items():
-        rep = spill(b, c, S0_PAPER)
-        for r in rep.rows():
-            rows.append((label, str(r["mode"]), f"{r['var_q_without']:.4g}",
-                         f"{r['var_q_with']:.4g}", f"{r['change_q']:+.2f}",
-                         f"{r['change_ddq']:+.2f}"))
-        rows.append((label, "index", f"{c.spillover_index:.3g}", "", "", ""))
+        rows += _spillover_rows(label, spill(b, c, S0_PAPER), c)
     doc.table(ReportTable(
         "ucla_spillover", "UCLA building (xi1 = 1 %): variances of the uncontrolled "
                           f"modes without and with the control forces (S0 = "
@@ -1673,12 +1677,7 @@ def _section_spillover_generic(doc: _Document, design, controllers, spill) -> No
             rows.append((kind, "–", "cannot be computed", "", "", ""))
             notes.append(f"{kind}: {why}.")
             continue
-        rep = spill(design.structure, c, design.S0, design.f_max)
-        for r in rep.rows():
-            rows.append((kind, str(r["mode"]), f"{r['var_q_without']:.4g}",
-                         f"{r['var_q_with']:.4g}", f"{r['change_q']:+.2f}",
-                         f"{r['change_ddq']:+.2f}"))
-        rows.append((kind, "index", f"{c.spillover_index:.3g}", "", "", ""))
+        rows += _spillover_rows(kind, spill(design.structure, c, design.S0, design.f_max), c)
     doc.table(ReportTable(
         "spillover", f"Variances of the uncontrolled modes without and with the "
                      f"control forces (S0 = {design.S0:g} m^2/s^3, acceleration "

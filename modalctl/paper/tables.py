@@ -90,8 +90,41 @@ def _mean_sd(x: np.ndarray) -> tuple[float, float]:
 # ---------------------------------------------------------------------------
 # Table 1
 
+class _PaperTable:
+    """The text, markdown and HTML forms shared by the paper's tables.
+
+    A subclass provides ``_cells()`` (header row, body rows of str) and
+    ``_caption()``; ``_FIRST_COLUMN_LEFT`` left-aligns the first column of
+    the text form (the others are right-aligned).
+    """
+
+    _FIRST_COLUMN_LEFT = False
+
+    def to_markdown(self) -> str:
+        """The table as GitHub markdown, the paper's values beside."""
+        head, body = self._cells()
+        return "\n".join([self._caption(), ""] + markdown_table(head, body))
+
+    def __repr__(self) -> str:
+        head, body = self._cells()
+        widths = [max(len(r[k]) for r in [head] + body) for k in range(len(head))]
+        left = self._FIRST_COLUMN_LEFT
+        lines = [f"{type(self).__name__}({self._caption()})"]
+        for r in [head] + body:
+            lines.append("  ".join(c.ljust(w) if left and not k else c.rjust(w)
+                                   for k, (c, w) in enumerate(zip(r, widths))))
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        head, body = self._cells()
+        h = "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in head) + "</tr>"
+        b = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r)
+                    + "</tr>" for r in body)
+        return f"<table><caption>{html.escape(self._caption())}</caption>{h}{b}</table>"
+
+
 @dataclass(frozen=True, eq=False, repr=False)
-class Table1Statistics:
+class Table1Statistics(_PaperTable):
     """Statistics of Example 2's roof responses over seeded realisations.
 
     Attributes
@@ -201,26 +234,8 @@ class Table1Statistics:
                 f"m^2/s^3, 0-{self.f_max:g} Hz, {self.duration:g} s at dt="
                 f"{self.dt:g} s, from rest; paper: one realisation")
 
-    def to_markdown(self) -> str:
-        """The table as GitHub markdown, mean ± sd beside the paper."""
-        head, body = self._cells()
-        return "\n".join([self._caption(), ""] + markdown_table(head, body))
-
-    def __repr__(self) -> str:
-        head, body = self._cells()
-        widths = [max(len(r[k]) for r in [head] + body) for k in range(len(head))]
-        lines = [f"Table1Statistics({self._caption()})"]
-        for r in [head] + body:
-            lines.append("  ".join(c.rjust(w) if k else c.ljust(w)
-                                   for k, (c, w) in enumerate(zip(r, widths))))
-        return "\n".join(lines)
-
-    def _repr_html_(self) -> str:
-        head, body = self._cells()
-        h = "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in head) + "</tr>"
-        b = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r)
-                    + "</tr>" for r in body)
-        return f"<table><caption>{html.escape(self._caption())}</caption>{h}{b}</table>"
+    # to_markdown, __repr__ and _repr_html_ come from _PaperTable
+    _FIRST_COLUMN_LEFT = True
 
 
 def table1_designs(structure=None) -> dict:
@@ -347,7 +362,7 @@ def table1_statistics(n_seeds: int = 100, seed: int = 0,
 # Table 2
 
 @dataclass(frozen=True, eq=False, repr=False)
-class Table2Result:
+class Table2Result(_PaperTable):
     """Table 2 recomputed: UCLA roof displacement with and without MIMSC.
 
     Attributes
@@ -397,24 +412,7 @@ class Table2Result:
             body.append(cells)
         return head, body
 
-    def to_markdown(self) -> str:
-        """The table as GitHub markdown, the paper's values beside."""
-        head, body = self._cells()
-        return "\n".join([self._caption(), ""] + markdown_table(head, body))
-
-    def __repr__(self) -> str:
-        head, body = self._cells()
-        widths = [max(len(r[k]) for r in [head] + body) for k in range(len(head))]
-        lines = [f"Table2Result({self._caption()})"]
-        lines += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in [head] + body]
-        return "\n".join(lines)
-
-    def _repr_html_(self) -> str:
-        head, body = self._cells()
-        h = "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in head) + "</tr>"
-        b = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r)
-                    + "</tr>" for r in body)
-        return f"<table><caption>{html.escape(self._caption())}</caption>{h}{b}</table>"
+    # to_markdown, __repr__ and _repr_html_ come from _PaperTable
 
 
 def table2(record: GroundMotion | None = None, xi1=(0.01, 0.02), *,
