@@ -89,7 +89,7 @@ def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
          R: Any, *, allocation: str = "pinv", weight: Any = None,
          normalization: str | None = None,
          method: str = "closed-form") -> ModalController:
-    """Design an independent modal space controller (IMSC), Eqs. (13)-(22).
+    r"""Design an independent modal space controller (IMSC), Eqs. (13)-(22).
 
     Each controlled mode j gets the LQR law V_j = -g1_j q_j - g2_j q_j'
     minimising the integral of Y_j^T Q_j Y_j + R_j V_j^2 (Eq. 15), with
@@ -159,6 +159,35 @@ def imsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q: Any,
     StabilityWarning
         When an undamped or rigid-body uncontrolled mode keeps the closed
         loop from being asymptotically stable.
+
+    See Also
+    --------
+    mimsc : the mass-weighted design that removes the spillover.
+    spillover : how much of the modal force reaches the uncontrolled modes.
+    closed_loop : the structure with the controller in the loop.
+
+    Notes
+    -----
+    For a diagonal :math:`Q_j = \mathrm{diag}(Q_{1j}, Q_{2j})` the Riccati
+    equation of each mode has the closed form of Eqs. (19)-(22) [1]_:
+
+    .. math::
+
+        g_{1j} = \gamma_j \omega_j^2 = \sqrt{\omega_j^4 + Q_{1j}/R_j} - \omega_j^2,
+        \qquad
+        g_{2j} = 2 \beta_j \xi_j \omega_j
+               = \sqrt{(2 \xi_j \omega_j)^2 + 2 g_{1j} + Q_{2j}/R_j} - 2 \xi_j \omega_j,
+
+    evaluated without cancellation, and ``method="lqr"`` is checked
+    against it mode by mode. The actuator forces are
+    :math:`u = P V_c` with :math:`P = L_c^+` (Eq. 6, the minimum-norm
+    right inverse that replaces the paper's Eq. 7).
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
 
     Examples
     --------

@@ -30,7 +30,7 @@ __all__ = ["mimsc"]
 def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any,
           Q2: Any, R1: float, *, normalization: str | None = None,
           method: str = "closed-form", strict: bool = False) -> ModalController:
-    """Design a modified independent modal space controller (MIMSC), Eqs. (31)-(51).
+    r"""Design a modified independent modal space controller (MIMSC), Eqs. (31)-(51).
 
     With the control weight R = R1 M^-1 (Eq. 48) the Riccati equation of
     the controlled modes decouples mode by mode, and the gains
@@ -95,6 +95,36 @@ def mimsc(structure: Structure | ModalModel, modes: int | Sequence[int], Q1: Any
         When the actuator layout leaves a spillover index above the
         configuration key ``spillover_warning_index`` (default 0.1, see
         `modalctl.config`; the same threshold as `imsc`'s).
+
+    See Also
+    --------
+    imsc : the minimum-norm allocation, which spills over.
+    spillover : the spillover report (zero for an exact MIMSC design).
+    closed_loop : the structure with the controller in the loop.
+
+    Notes
+    -----
+    With :math:`R = R_1 M^{-1}` (Eq. 48) the gains of Eq. (40) [1]_ are
+
+    .. math::
+
+        D G_1 = M \Phi_c M_c^{*-1} \mathrm{diag}(s_j), \qquad
+        D G_2 = M \Phi_c M_c^{*-1} \mathrm{diag}(d_j),
+
+    so that :math:`H_r G = 0` (Eq. 39), with the modal gains of Eqs.
+    (50)-(51), Eq. (51) corrected (see `modalctl.design.modal_lqr`):
+
+    .. math::
+
+        s_j = \sqrt{k_j^{*2} + Q_{1j} m_j^* / R_1} - k_j^*, \qquad
+        d_j = \sqrt{c_j^{*2} + L_j m_j^* / R_1} - c_j^*, \qquad
+        L_j = 2 R_1 s_j + Q_{2j}.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
 
     Examples
     --------

@@ -44,14 +44,18 @@ def _sqrt_minus(a: float, x: float) -> float:
 
 
 def imsc_mode_gains(omega: float, xi: float, Q: np.ndarray, R: float) -> tuple[float, float]:
-    """Closed-form IMSC gains (g1, g2) of one mode, Eqs. (19)-(22).
+    r"""Closed-form IMSC gains (g1, g2) of one mode, Eqs. (19)-(22).
 
     V_j = -g1 q_j - g2 q_j' minimises the integral of Y^T Q Y + R V^2 for a
-    diagonal Q = diag(Q1, Q2). In the paper's terms g1 = gamma omega^2 =
-    p2 / R and g2 = 2 beta xi omega = p3 / R:
+    diagonal Q = diag(Q1, Q2). In the paper's terms [1]_ g1 = gamma omega^2 =
+    p2 / R and g2 = 2 beta xi omega = p3 / R (Eqs. 19-22):
 
-        g1 = sqrt(omega^4 + Q1 / R) - omega^2,
-        g2 = sqrt((2 xi omega)^2 + 2 g1 + Q2 / R) - 2 xi omega.
+    .. math::
+
+        g_1 = \sqrt{\omega^4 + Q_1/R} - \omega^2, \qquad
+        g_2 = \sqrt{(2 \xi \omega)^2 + 2 g_1 + Q_2/R} - 2 \xi \omega,
+
+    each evaluated as :math:`x / (\sqrt{a^2 + x} + a)` (no cancellation).
 
     Parameters
     ----------
@@ -76,6 +80,12 @@ def imsc_mode_gains(omega: float, xi: float, Q: np.ndarray, R: float) -> tuple[f
     ValueError
         If Q is not diagonal (the closed form holds only then; use
         ``method="lqr"``).
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
     """
     if Q[0, 1] != 0 or Q[1, 0] != 0:
         raise ValueError("the closed form of Eqs. (19)-(22) needs a diagonal Q; "
@@ -98,11 +108,17 @@ def _imsc_gains(omega: float, xi: float, Q: np.ndarray, R: float) -> tuple[float
 
 def mimsc_mode_gains(m_star: float, k_star: float, c_star: float, Q1: float,
                      Q2: float, R1: float) -> tuple[float, float]:
-    """Closed-form MIMSC gains (s_j, d_j) of one mode, Eqs. (50) with Eq. (51) corrected.
+    r"""Closed-form MIMSC gains (s_j, d_j) of one mode, Eqs. (50) with Eq. (51) corrected.
 
-        s_j = k_j* (sqrt(1 + Q1j m_j* / (R1 k_j*^2)) - 1),            (50a)
-        d_j = c_j* (sqrt(1 + L_j m_j* / (R1 c_j*^2)) - 1),            (50b)
-        L_j = 2 m_j* Q1j / (2 k_j* + s_j) + Q2j = 2 R1 s_j + Q2j.
+    .. math::
+
+        s_j = k_j^* \left(\sqrt{1 + \frac{Q_{1j} m_j^*}{R_1 k_j^{*2}}} - 1\right),
+        \qquad
+        d_j = c_j^* \left(\sqrt{1 + \frac{L_j m_j^*}{R_1 c_j^{*2}}} - 1\right),
+
+        L_j = \frac{2 m_j^* Q_{1j}}{2 k_j^* + s_j} + Q_{2j} = 2 R_1 s_j + Q_{2j}
+
+    (Eqs. 50a, 50b and 51 of [1]_).
 
     The paper's Eq. (51) lacks the factor 2 in the first term of L_j; the
     value here solves the mode's Riccati equation (checked against
@@ -124,6 +140,12 @@ def mimsc_mode_gains(m_star: float, k_star: float, c_star: float, Q1: float,
         Modal stiffness gain (N/m per unit q).
     d : float
         Modal damping gain (N s/m per unit q).
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
     """
     s = _sqrt_minus(k_star, Q1 * m_star / R1)
     L = 2.0 * R1 * s + Q2
