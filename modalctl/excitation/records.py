@@ -56,12 +56,12 @@ import math
 import numbers
 import os
 import re
-import stat
 import warnings
 from pathlib import Path
 import numpy as np
 
 from .._core.exceptions import ImplausibleRecordWarning, RecordFormatError
+from .._core.files import NotRegularFileError, open_regular, read_capped
 from .ground_motion import G, GroundMotion
 
 __all__ = ["read_record", "write_text_record", "RecordFormatError",
@@ -125,46 +125,22 @@ def _parse_float(token: str, path: Path, lineno: int,
 
 
 def _read_regular_file(path: Path) -> bytes:
-    """Return the bytes of `path`, a regular file of at most MAX_RECORD_BYTES.
-
-    The file is opened non-blocking (opening a FIFO must not wait for a
-    writer) and checked with fstat on the open descriptor, so that what is
-    read is what was checked. Symbolic links to regular files are followed.
-    """
-    flags = (os.O_RDONLY | getattr(os, "O_NONBLOCK", 0)
-             | getattr(os, "O_BINARY", 0))
+    """Return the bytes of `path`, a regular file of at most MAX_RECORD_BYTES
+    (opened and checked by `modalctl._core.files.open_regular`)."""
     try:
-        fd = os.open(path, flags)
-    except IsADirectoryError:  # Windows; POSIX opens a directory read-only
-        raise RecordFormatError(f"{path}: not a regular file (a directory); "
-                                f"read_record reads regular files only"
-                                ) from None
+        fd, info = open_regular(path)
+    except NotRegularFileError as exc:
+        raise RecordFormatError(f"{path}: not a regular file ({exc.kind}); "
+                                f"read_record reads regular files only") from None
     try:
-        info = os.fstat(fd)
-        mode = info.st_mode
-        if not stat.S_ISREG(mode):
-            kind = ("a directory" if stat.S_ISDIR(mode)
-                    else "a FIFO" if stat.S_ISFIFO(mode)
-                    else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
-                    else "a socket" if stat.S_ISSOCK(mode)
-                    else "not a file")
-            raise RecordFormatError(f"{path}: not a regular file ({kind}); "
-                                    f"read_record reads regular files only")
         too_big = (f"{path}: larger than {MAX_RECORD_BYTES} bytes "
                    f"(MAX_RECORD_BYTES), the limit for a record file")
         if info.st_size > MAX_RECORD_BYTES:
             raise RecordFormatError(too_big)
-        # the size can change after fstat: read at most one byte past the cap
-        chunks, total = [], 0
-        while total <= MAX_RECORD_BYTES:
-            chunk = os.read(fd, min(1 << 20, MAX_RECORD_BYTES + 1 - total))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            total += len(chunk)
-        if total > MAX_RECORD_BYTES:
+        data = read_capped(fd, MAX_RECORD_BYTES)
+        if len(data) > MAX_RECORD_BYTES:
             raise RecordFormatError(too_big)
-        return b"".join(chunks)
+        return data
     finally:
         os.close(fd)
 

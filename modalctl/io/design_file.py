@@ -39,7 +39,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import stat
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,6 +52,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
+from .._core.files import NotRegularFileError, open_regular, read_capped
 from ..design.controller import ModalController
 from ..model.damping import modal_damping, rayleigh_damping
 from ..model.structure import (Structure, floor_actuators, interstory_actuators,
@@ -405,32 +405,23 @@ class _NotRegular(OSError):
 
 
 def _read_regular(file: Path, limit: int | None = None) -> bytes:
-    """The bytes of a regular file of at most `limit` bytes.
-
-    O_NONBLOCK: opening a FIFO must not wait for a writer; fstat then
-    refuses anything but a regular file (a device such as /dev/zero would
-    never end).
-    """
+    """The bytes of a regular file of at most `limit` bytes (opened and
+    checked by `modalctl._core.files.open_regular`: a FIFO does not block,
+    a device such as /dev/zero is refused)."""
     limit = MAX_FILE_BYTES if limit is None else limit
     try:
-        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except IsADirectoryError:
-        raise _NotRegular("a directory, not a file") from None
+        fd, st = open_regular(file)
+    except NotRegularFileError as exc:
+        raise _NotRegular("a directory, not a file" if exc.kind == "a directory"
+                          else "not a regular file") from None
     try:
-        st = os.fstat(fd)
-        if stat.S_ISDIR(st.st_mode):
-            raise _NotRegular("a directory, not a file")
-        if not stat.S_ISREG(st.st_mode):
-            raise _NotRegular("not a regular file")
-    except BaseException:
-        os.close(fd)
-        raise
-    with os.fdopen(fd, "rb") as fh:
         if st.st_size > limit:
             raise _NotRegular(f"{st.st_size} bytes, more than the "
                               f"{_bytes(limit)} a design file or matrix file "
                               f"may have")
-        data = fh.read(limit + 1)
+        data = read_capped(fd, limit)
+    finally:
+        os.close(fd)
     if len(data) > limit:  # grew while being read
         raise _NotRegular(f"more than the {_bytes(limit)} a design file or "
                           f"matrix file may have")

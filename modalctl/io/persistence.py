@@ -54,6 +54,7 @@ from .._core.validation import readonly as _readonly
 from ..design.controller import ModalController
 from ..model.damping import ModalDamping, RayleighDamping
 from .._core.exceptions import SavedDesignError
+from .._core.files import NotRegularFileError, open_regular
 from ..model.modal_analysis import NORMALIZATIONS, ModalModel
 from ..model.structure import Structure
 from .._core import config
@@ -677,20 +678,13 @@ class _open_archive:
     def __enter__(self) -> _Archive:
         path = self.path
         try:
-            # O_NONBLOCK: opening a FIFO must not wait for a writer.
-            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+            fd, st = open_regular(path)
         except FileNotFoundError:
             raise FileNotFoundError(f"{path}: no such design file") from None
-        except IsADirectoryError:
-            raise SavedDesignError(f"{path}: not a modalctl design file (a "
-                                   f"directory)") from None
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            os.close(fd)
-            what = "a directory" if stat.S_ISDIR(st.st_mode) else \
-                "not a regular file"
+        except NotRegularFileError as exc:
+            what = "a directory" if exc.kind == "a directory" else "not a regular file"
             raise SavedDesignError(f"{path}: not a modalctl design file "
-                                   f"({what})")
+                                   f"({what})") from None
         fh = os.fdopen(fd, "rb")
         try:
             if fh.read(6) == b"\x93NUMPY":
