@@ -64,6 +64,10 @@ def test_comparison_takes_its_units_generically():
     cmp_cm = mc.compare(six, c, gm)
     assert cmp_cm.units is simulate.TABLE_UNITS
     assert mc.paper.tables.PAPER_TABLE_UNITS is simulate.TABLE_UNITS
+    # one table of display units, in the base layer (an internal on purpose:
+    # the plots read it there, not from the paper subpackage)
+    from modalctl._core.signals import DISPLAY_UNITS
+    assert simulate.TABLE_UNITS is DISPLAY_UNITS
     assert cmp_si.columns()[0] == "max z (m)" and cmp_cm.columns()[0] == "max disp (cm)"
     assert cmp_si.columns()[-1] == "max u[5] (N)" and cmp_cm.columns()[-1] == "max u[5] (kN)"
     row_si, row_cm = cmp_si.table()[1], cmp_cm.table()[1]

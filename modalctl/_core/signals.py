@@ -5,7 +5,8 @@ Closed loops, plants and simulations name their signals ``z[i]``, ``v[i]``,
 (zero-based actuator j) and the input ``ag``; modal coordinates are ``q[i]``
 and ``dq[i]``. A bare prefix (``"drift"``) stands for every channel of its
 group. `split_signal` parses any name, `parse_output` only the outputs of
-the convention; `UNITS` is the SI unit of each group.
+the convention; `UNITS` is the SI unit of each group and `DISPLAY_UNITS`
+the engineering units (cm, kN) tables and plots show it in.
 
 Examples
 --------
@@ -28,7 +29,7 @@ from __future__ import annotations
 import re
 from types import MappingProxyType
 
-__all__ = ["UNITS", "TABLE_UNITS", "OUTPUT_GROUPS", "split_signal", "parse_output",
+__all__ = ["UNITS", "DISPLAY_UNITS", "OUTPUT_GROUPS", "split_signal", "parse_output",
            "signal_group", "signal_names", "system_name"]
 
 
@@ -64,14 +65,17 @@ def system_name(text: str) -> str:
 UNITS = MappingProxyType({"z": "m", "v": "m/s", "a": "m/s^2", "drift": "m",
                           "u": "N", "q": "m", "dq": "m/s"})
 
-#: Scaled units for tables and plots, per group: (factor from SI, unit,
-#: short column name): cm, cm/s, cm/s^2 and kN (the paper subpackage's
-#: Tables 1 and 2 use them as ``paper.tables.PAPER_TABLE_UNITS``).
-TABLE_UNITS = MappingProxyType({"z": (100.0, "cm", "disp"),
-                                "v": (100.0, "cm/s", "vel"),
-                                "a": (100.0, "cm/s^2", "acc"),
-                                "drift": (100.0, "cm", "drift"),
-                                "u": (1e-3, "kN", "force")})
+#: Engineering display units of each signal group, for tables and plots:
+#: (factor from SI, unit, short column name), i.e. cm, cm/s, cm/s^2 and kN.
+#: Generic, not the paper's: `compare` tabulates in them by default and
+#: ``plot_time_histories(units="table")`` plots in them; that the paper's
+#: Tables 1 and 2 use the same units is why ``paper.tables.PAPER_TABLE_UNITS``
+#: is this mapping. (``simulate.TABLE_UNITS`` is the same object.)
+DISPLAY_UNITS = MappingProxyType({"z": (100.0, "cm", "disp"),
+                                  "v": (100.0, "cm/s", "vel"),
+                                  "a": (100.0, "cm/s^2", "acc"),
+                                  "drift": (100.0, "cm", "drift"),
+                                  "u": (1e-3, "kN", "force")})
 
 #: The output groups of a closed loop, in their order of `output_names`.
 OUTPUT_GROUPS = ("z", "v", "a", "drift", "u")

@@ -15,7 +15,8 @@ only draw them. Every function returns a `control.ControlPlot` (``.figure``,
 takes ``ax=`` (axes of a figure the caller owns, e.g. a
 `matplotlib.figure.Figure` made without pyplot); only without it is
 `matplotlib.pyplot` imported, to make a new figure. By default responses
-are drawn in the units of the paper's tables (cm, cm/s, cm/s^2, kN);
+are drawn in the engineering display units of tables
+(``_core.signals.DISPLAY_UNITS``: cm, cm/s, cm/s^2, kN);
 ``units="SI"`` draws m, m/s, m/s^2, N.
 """
 
@@ -28,9 +29,9 @@ import numpy as np
 
 from ..design.controller import ModalController
 from ..excitation.ground_motion import G, GroundMotion
-from .simulate import (SIGNAL_UNITS, TABLE_UNITS, Comparison, SimulationResult,
-                       _check_controllers, _design_labels, higher_mode_response,
-                       split_signal)
+from .._core.signals import DISPLAY_UNITS, UNITS as SIGNAL_UNITS, split_signal
+from .simulate import (Comparison, SimulationResult, _check_controllers, _design_labels,
+                       higher_mode_response)
 
 __all__ = ["plot_time_histories", "plot_higher_mode_contributions",
            "plot_ground_motion"]
@@ -48,9 +49,9 @@ def _scale(group: str, units: str) -> tuple[float, str]:
     if units not in _UNIT_SYSTEMS:
         raise ValueError(f"units must be 'table' (cm, cm/s, cm/s^2, kN) or 'SI', "
                          f"got {units!r}")
-    if units == "SI" or group not in TABLE_UNITS:
+    if units == "SI" or group not in DISPLAY_UNITS:
         return 1.0, SIGNAL_UNITS.get(group, "")
-    factor, unit, _ = TABLE_UNITS[group]
+    factor, unit, _ = DISPLAY_UNITS[group]
     return factor, unit
 
 
@@ -163,8 +164,8 @@ def plot_time_histories(results_or_comparison: Comparison | SimulationResult
     t_max : float, optional
         Draw only t <= t_max (s).
     units : {"table", "SI"}, optional
-        ``"table"`` (default): cm, cm/s, cm/s^2, kN as in the paper;
-        ``"SI"``: m, m/s, m/s^2, N.
+        ``"table"`` (default): the display units of `compare`'s tables,
+        cm, cm/s, cm/s^2, kN; ``"SI"``: m, m/s, m/s^2, N.
     ax : matplotlib Axes or sequence of Axes, optional
         Axes to draw in (one per signal); default a new figure.
     title : str, optional

@@ -25,7 +25,8 @@ from typing import Any, Mapping, Sequence
 import control as ct
 import numpy as np
 
-from .._core.signals import TABLE_UNITS, UNITS as SIGNAL_UNITS, split_signal
+# TABLE_UNITS: compare()'s default table units under the name its users know
+from .._core.signals import DISPLAY_UNITS as TABLE_UNITS, UNITS as SIGNAL_UNITS, split_signal
 from .._core.validation import markdown_table, nonempty_list, readonly
 from ..loop.closed_loop import closed_loop
 from ..loop.interface import as_closed_loop, warn_if_unstable

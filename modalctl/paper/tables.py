@@ -27,7 +27,7 @@ from ..excitation.ground_motion import GroundMotion, band_limited_white_noise, n
 from ..design.imsc import imsc
 from ..design.mimsc import mimsc
 from ..model.modal_analysis import modal_analysis
-from .._core.signals import TABLE_UNITS
+from .._core.signals import DISPLAY_UNITS
 from ..analysis.simulate import Comparison, _fmt, compare, simulate
 
 __all__ = ["table1_statistics", "Table1Statistics", "table2", "Table2Result",
@@ -40,7 +40,9 @@ TABLE1_DURATION = 20.0
 
 #: The units of the paper's Tables 1 and 2 (cm, cm/s, cm/s^2, kN), per signal
 #: group: (factor from SI, unit, short column name), given to `Comparison`.
-PAPER_TABLE_UNITS = TABLE_UNITS
+#: They are the library's engineering display units (`_core.signals`), not a
+#: paper-specific table: the paper happens to print in cm and kN.
+PAPER_TABLE_UNITS = DISPLAY_UNITS
 
 _RESPONSE_COLUMNS = ("max disp (cm)", "max vel (cm/s)", "max acc (cm/s^2)",
                      "rms disp (cm)", "rms vel (cm/s)", "rms acc (cm/s^2)")
