@@ -7,6 +7,8 @@ surfaces as a numpy traceback from deep inside a computation.
 
 from __future__ import annotations
 
+import math
+import numbers
 from typing import Any
 
 import numpy as np
@@ -220,18 +222,97 @@ def check_weight(value: Any, name: str, size: int, *, definite: bool) -> np.ndar
     return arr
 
 
-def check_positive_scalar(value: Any, name: str, *, allow_zero: bool = False) -> float:
-    """A finite real scalar > 0 (or >= 0)."""
-    try:
+def check_real(value: Any, name: str, expect: str = "real numbers") -> None:
+    """TypeError for a bool, string or complex value (or entry of one).
+
+    numpy would read True as 1, "2" as 2 and drop an imaginary part with at
+    most a ComplexWarning, so these are refused before any conversion. For
+    weights and other array-like arguments; `expect` says what is wanted
+    ("a real number or one per controlled mode").
+    """
+    stack = [value]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, (list, tuple)):
+            stack.extend(x)
+            continue
+        if isinstance(x, np.ndarray):
+            kind = x.dtype.kind
+            if kind == "O":
+                stack.extend(x.ravel().tolist())
+                continue
+            what = {"b": "booleans", "U": "strings", "S": "strings",
+                    "c": "complex values"}.get(kind)
+        elif isinstance(x, (bool, np.bool_)):
+            what = "a boolean"
+        elif isinstance(x, (str, bytes)):
+            what = "a string"
+        elif isinstance(x, (complex, np.complexfloating)):
+            what = "a complex value"
+        else:
+            what = None
+        if what:
+            try:
+                small = np.size(value) <= 6
+            except ValueError:  # a ragged nesting
+                small = False
+            shown = repr(value) if small else f"a {type(value).__name__}"
+            raise TypeError(f"{name} must be {expect}, got {what} in {shown}")
+
+
+#: The bounds `check_scalar` knows, in the two wordings of the package's
+#: messages (both pinned in docs/errors.md): symbols (designers, analysis)
+#: and words (ground motions). Each is (lowest value allowed, zero allowed).
+_BOUNDS = {"> 0": False, ">= 0": True, "positive": False, "non-negative": True}
+
+
+def check_scalar(value: Any, name: str, unit: str = "", *, bound: str | None = None,
+                 strict: bool = False) -> float:
+    """A finite real scalar as a float, optionally bounded below by 0.
+
+    Parameters
+    ----------
+    value : Any
+        The argument.
+    name : str
+        Its name, for the messages.
+    unit : str, optional
+        Appended to the value in a worded bound's message (``" s"``).
+    bound : {None, "> 0", ">= 0", "positive", "non-negative"}, optional
+        The bound and its wording: ``"S0 must be > 0, got -1.0"`` or
+        ``"dt must be positive, got -0.01 s"``.
+    strict : bool, optional
+        Accept only a `numbers.Real` that is not a bool (TypeError naming
+        the type otherwise); default: anything `float` takes.
+
+    Raises
+    ------
+    TypeError
+        If `value` is not a real number.
+    ValueError
+        If it is NaN or infinite, or outside `bound`.
+    """
+    if strict:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise TypeError(f"{name} must be a real number, got "
+                            f"{type(value).__name__} {value!r}")
         x = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {value!r}") from None
-    if not np.isfinite(x):
+    else:
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise TypeError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(x):
         raise ValueError(f"{name} must be finite, got {x}")
-    if x < 0 or (x == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be {bound}, got {x}")
+    if bound is not None and (x < 0 or (x == 0 and not _BOUNDS[bound])):
+        got = f"{x:g}{unit}" if bound[0].isalpha() else f"{x}{unit}"
+        raise ValueError(f"{name} must be {bound}, got {got}")
     return x
+
+
+def check_positive_scalar(value: Any, name: str, *, allow_zero: bool = False) -> float:
+    """A finite real scalar > 0 (or >= 0): `check_scalar` with a symbolic bound."""
+    return check_scalar(value, name, bound=">= 0" if allow_zero else "> 0")
 
 
 def nonempty_list(value: Any, type_message: str, empty_message: str) -> list:

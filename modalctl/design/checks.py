@@ -1,14 +1,15 @@
 """Checks shared by the designers (`imsc`, `mimsc`) and the saved-design reader.
 
-The type check of weights, the stability of the designed and of the
-uncontrolled modes, and the spillover threshold: the same rules for every
-design, so they live here rather than in one designer imported by another.
+The stability of the designed and of the uncontrolled modes and the
+spillover threshold: the same rules for every design, so they live here
+rather than in one designer imported by another. (The type check of
+weights, `check_real`, is one of the package's argument checks in
+`_core.validation`.)
 """
 
 from __future__ import annotations
 
 import warnings
-from typing import Any
 
 import numpy as np
 
@@ -16,46 +17,9 @@ from .._core import config
 from .._core.exceptions import DesignError, StabilityWarning
 from ..model.modal_analysis import ModalModel
 
-__all__ = ["METHODS", "check_real", "check_stable", "warn_uncontrolled",
-           "spillover_exceeds_threshold"]
+__all__ = ["METHODS", "check_stable", "warn_uncontrolled", "spillover_exceeds_threshold"]
 
 METHODS = ("closed-form", "lqr")
-
-
-def check_real(value: Any, name: str, expect: str = "real numbers") -> None:
-    """TypeError for a bool, string or complex weight (or entry of one).
-
-    numpy would read True as 1, "2" as 2 and drop an imaginary part with at
-    most a ComplexWarning, so these are refused before any conversion.
-    """
-    stack = [value]
-    while stack:
-        x = stack.pop()
-        if isinstance(x, (list, tuple)):
-            stack.extend(x)
-            continue
-        if isinstance(x, np.ndarray):
-            kind = x.dtype.kind
-            if kind == "O":
-                stack.extend(x.ravel().tolist())
-                continue
-            what = {"b": "booleans", "U": "strings", "S": "strings",
-                    "c": "complex values"}.get(kind)
-        elif isinstance(x, (bool, np.bool_)):
-            what = "a boolean"
-        elif isinstance(x, (str, bytes)):
-            what = "a string"
-        elif isinstance(x, (complex, np.complexfloating)):
-            what = "a complex value"
-        else:
-            what = None
-        if what:
-            try:
-                small = np.size(value) <= 6
-            except ValueError:  # a ragged nesting
-                small = False
-            shown = repr(value) if small else f"a {type(value).__name__}"
-            raise TypeError(f"{name} must be {expect}, got {what} in {shown}")
 
 
 def check_stable(mm: ModalModel, idx: tuple, g1: np.ndarray, g2: np.ndarray,

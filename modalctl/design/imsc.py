@@ -8,8 +8,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from .._core import config, validation as val
-from .checks import (METHODS, check_real, check_stable, spillover_exceeds_threshold,
-                     warn_uncontrolled)
+from .checks import METHODS, check_stable, spillover_exceeds_threshold, warn_uncontrolled
+from .._core.validation import check_real
 from .controller import (ModalController, allocation_matrix, modal_model_for,
                          spillover_index)
 from .._core.exceptions import SpilloverWarning

@@ -16,8 +16,9 @@ from .._core import validation as val
 from .controller import (ModalController, allocation_matrix, modal_model_for,
                          spillover_index)
 from .._core.exceptions import DesignError, SpilloverWarning
-from .checks import (METHODS, check_real, check_stable,
+from .checks import (METHODS, check_stable,
                      spillover_exceeds_threshold, warn_uncontrolled)
+from .._core.validation import check_real
 from ..model.modal_analysis import ModalModel
 from .modal_lqr import (check_against_closed_form, lqr_checked, mimsc_mode_gains,
                         mode_system)

@@ -37,6 +37,7 @@ import numbers
 import warnings
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import partial
 from typing import Any, Callable
 
 import numpy as np
@@ -44,6 +45,7 @@ from numpy.typing import ArrayLike
 from scipy.signal import resample_poly
 
 from .._core.exceptions import ModalctlWarning
+from .._core.validation import check_scalar
 
 __all__ = ["G", "GroundMotion", "band_limited_white_noise", "kanai_tajimi",
            "kanai_tajimi_psd", "jennings_envelope", "near_fault_substitute",
@@ -75,29 +77,11 @@ _RATIO_RTOL = 1e-9
 # ---------------------------------------------------------------------------
 # argument checks
 
-def _check_real(value: Any, name: str) -> float:
-    """Return `value` as a finite float, or raise TypeError/ValueError."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number, got "
-                        f"{type(value).__name__} {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value}")
-    return value
-
-
-def _check_positive(value: Any, name: str, unit: str = "") -> float:
-    value = _check_real(value, name)
-    if value <= 0:
-        raise ValueError(f"{name} must be positive, got {value:g}{unit}")
-    return value
-
-
-def _check_nonnegative(value: Any, name: str, unit: str = "") -> float:
-    value = _check_real(value, name)
-    if value < 0:
-        raise ValueError(f"{name} must be non-negative, got {value:g}{unit}")
-    return value
+# The package's scalar checks (_core.validation), as ground motions word them:
+# numbers only (no bools, strings or 0-d arrays), bounds in words with units.
+_check_real = partial(check_scalar, strict=True)
+_check_positive = partial(check_scalar, bound="positive", strict=True)
+_check_nonnegative = partial(check_scalar, bound="non-negative", strict=True)
 
 
 def _check_str(value: Any, name: str) -> str:
