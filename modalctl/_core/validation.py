@@ -262,7 +262,7 @@ def check_real(value: Any, name: str, expect: str = "real numbers") -> None:
 
 #: The bounds `check_scalar` knows, in the two wordings of the package's
 #: messages (both pinned in docs/errors.md): symbols (designers, analysis)
-#: and words (ground motions). Each is (lowest value allowed, zero allowed).
+#: and words (ground motions); the value: whether 0 is allowed.
 _BOUNDS = {"> 0": False, ">= 0": True, "positive": False, "non-negative": True}
 
 

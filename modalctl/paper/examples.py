@@ -76,6 +76,17 @@ def ucla_masses_from_gains(G1=UCLA_G1, period: float = UCLA_PERIODS[0]) -> np.nd
     -------
     masses : (5,) ndarray
         Floor masses (kg), first floor first.
+
+    See Also
+    --------
+    ucla_math_science : the UCLA building, with these masses for ``masses="gains"``.
+    modalctl.identify_masses : masses from the stiffness and the periods.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
     """
     G1 = np.asarray(G1, dtype=float)
     x = np.linalg.solve(UCLA_K, G1)
@@ -100,6 +111,18 @@ def six_story(*, damping=SIX_STORY_DAMPING, actuators="floors") -> Structure:
     Returns
     -------
     Structure
+
+    See Also
+    --------
+    ucla_math_science : the building of the paper's Section 7.
+    modalctl.paper.tables.table1_statistics : Table 1 on this building.
+    modalctl.imsc, modalctl.mimsc : the designs of Examples 1 and 2.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
 
     Examples
     --------
@@ -138,6 +161,19 @@ def ucla_math_science(xi1: float = 0.01, *, masses="periods") -> Structure:
     Returns
     -------
     Structure
+
+    See Also
+    --------
+    six_story : the building of Examples 1 and 2.
+    ucla_masses_from_gains : the masses implied by the paper's gains.
+    modalctl.identify_masses : the masses from the periods.
+    modalctl.paper.tables.table2 : Table 2 on this building.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
 
     Examples
     --------

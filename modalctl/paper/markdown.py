@@ -113,6 +113,10 @@ def markdown_to_html(text: str, *, toc: list | None = None) -> str:
     -------
     str
         HTML fragment.
+
+    See Also
+    --------
+    modalctl.paper.document.ReportTable.to_html : a report table as HTML.
     """
     lines = text.splitlines()
     out: list[str] = []

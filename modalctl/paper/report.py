@@ -280,6 +280,18 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     OSError
         If writing fails; the previous report in `out` is left intact.
 
+    See Also
+    --------
+    design_report : the same kind of report for a user's design file.
+    modalctl.paper.tables.table1_statistics, modalctl.paper.tables.table2
+        The paper's Tables 1 and 2, which the report shows.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
+
     Examples
     --------
     >>> import modalctl, tempfile
@@ -453,6 +465,17 @@ def design_report(design, out: str | Path, *,
         If the file is invalid or a design is infeasible.
     OutputConflictError, OutputLockedError, OSError
         As for `reproduce`.
+
+    See Also
+    --------
+    reproduce : the report that reproduces the paper.
+    modalctl.load_design_file : reads the design file.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
     """
     from ..io.design_file import DesignFile, load_design_file
     from ..model.modal_analysis import modal_analysis

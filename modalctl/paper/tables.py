@@ -73,6 +73,16 @@ def reduction_key(column: str) -> str:
 
     ``"max disp (cm)"`` -> ``"reduction max disp (%)"``: a reduction is a
     percentage whatever the unit of the response.
+
+    See Also
+    --------
+    table1_statistics : the statistics whose reductions it names.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
     """
     return "reduction " + column.rsplit(" (", 1)[0] + " (%)"
 
@@ -249,6 +259,17 @@ def table1_designs(structure=None) -> dict:
     R = R1 M^-1 amounts to), minimum-norm allocation. All control mode 0
     (the paper's mode 1) with unit-length mode shapes (the paper's
     normalisation).
+
+    See Also
+    --------
+    table1_statistics : Table 1 over seeded realisations of these designs.
+    modalctl.imsc, modalctl.mimsc : the designers.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
     """
     b = examples.six_story() if structure is None else structure
     m1 = modal_analysis(b).m_star[0]
@@ -310,6 +331,19 @@ def table1_statistics(n_seeds: int = 100, seed: int = 0,
     TypeError, ValueError
         If `n_seeds` is not a positive int, or the noise parameters are
         invalid (see `band_limited_white_noise`).
+
+    See Also
+    --------
+    table1_designs : the designs compared.
+    table2 : the paper's Table 2 (UCLA building).
+    modalctl.band_limited_white_noise : the excitation of each realisation.
+    modalctl.compare : one realisation, uncontrolled and controlled.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
 
     Examples
     --------
@@ -460,6 +494,19 @@ def table2(record: GroundMotion | None = None, xi1=(0.01, 0.02), *,
         If `record` is not a GroundMotion.
     ValueError
         If a damping ratio is not in (0, 1).
+
+    See Also
+    --------
+    table1_statistics : the paper's Table 1 (six-story building).
+    modalctl.paper.examples.ucla_math_science : the building.
+    modalctl.near_fault_substitute : the default excitation.
+    modalctl.read_record : the Rinaldi record from a file.
+
+    References
+    ----------
+    .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
+       space control of m.d.o.f. systems", Journal of Sound and Vibration
+       261 (2003) 421-441.
 
     Examples
     --------
