@@ -80,7 +80,7 @@ def test_design_changes_no_process_state_and_lets_warnings_through(
         monkeypatch.setattr(warnings, "catch_warnings", real_cw)
         monkeypatch.setattr(warnings, "simplefilter", real_sf)
         assert warnings.filters == filters
-    assert not [c for c in callers if c in ("modalctl.cli", "modalctl.paper.report")]
+    assert not [c for c in callers if c == "modalctl.cli" or str(c).startswith("modalctl.paper.")]
     assert matplotlib.get_backend() == backend
 
 
