@@ -87,6 +87,7 @@ def ucla_masses_from_gains(G1=UCLA_G1, period: float = UCLA_PERIODS[0]) -> np.nd
     .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
        space control of m.d.o.f. systems", Journal of Sound and Vibration
        261 (2003) 421-441.
+       Section 7, Eq. (54): the gains these masses come from.
     """
     G1 = np.asarray(G1, dtype=float)
     x = np.linalg.solve(UCLA_K, G1)
@@ -123,6 +124,7 @@ def six_story(*, damping=SIX_STORY_DAMPING, actuators="floors") -> Structure:
     .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
        space control of m.d.o.f. systems", Journal of Sound and Vibration
        261 (2003) 421-441.
+       Numerical examples 1 and 2 and Appendix A: the six-story building.
 
     Examples
     --------
@@ -174,6 +176,7 @@ def ucla_math_science(xi1: float = 0.01, *, masses="periods") -> Structure:
     .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
        space control of m.d.o.f. systems", Journal of Sound and Vibration
        261 (2003) 421-441.
+       Section 7: the UCLA building, its K (Eq. 53) and periods.
 
     Examples
     --------

@@ -291,6 +291,7 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
        space control of m.d.o.f. systems", Journal of Sound and Vibration
        261 (2003) 421-441.
+       every table and example this report reproduces.
 
     Examples
     --------
@@ -476,6 +477,7 @@ def design_report(design, out: str | Path, *,
     .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
        space control of m.d.o.f. systems", Journal of Sound and Vibration
        261 (2003) 421-441.
+       IMSC and MIMSC, the designs the report evaluates.
     """
     from ..io.design_file import DesignFile, load_design_file
     from ..model.modal_analysis import modal_analysis

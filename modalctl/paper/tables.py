@@ -83,6 +83,7 @@ def reduction_key(column: str) -> str:
     .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
        space control of m.d.o.f. systems", Journal of Sound and Vibration
        261 (2003) 421-441.
+       Table 1: the reductions it names.
     """
     return "reduction " + column.rsplit(" (", 1)[0] + " (%)"
 
@@ -270,6 +271,7 @@ def table1_designs(structure=None) -> dict:
     .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
        space control of m.d.o.f. systems", Journal of Sound and Vibration
        261 (2003) 421-441.
+       Examples 1 and 2 (Eqs. 22, 50-52): the weights of the designs.
     """
     b = examples.six_story() if structure is None else structure
     m1 = modal_analysis(b).m_star[0]
@@ -344,6 +346,7 @@ def table1_statistics(n_seeds: int = 100, seed: int = 0,
     .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
        space control of m.d.o.f. systems", Journal of Sound and Vibration
        261 (2003) 421-441.
+       Example 2: Table 1 and Figs. 2-8.
 
     Examples
     --------
@@ -507,6 +510,7 @@ def table2(record: GroundMotion | None = None, xi1=(0.01, 0.02), *,
     .. [1] J. Q. Fang, Q. S. Li and A. P. Jeary, "Modified independent modal
        space control of m.d.o.f. systems", Journal of Sound and Vibration
        261 (2003) 421-441.
+       Section 7: Table 2 under the Rinaldi record (Figs. 11-13).
 
     Examples
     --------
