@@ -20,7 +20,7 @@ import numpy as np
 from .._core.signals import signal_group
 from .document import (ReportTable, _comparison_table, _diff, _Document, _fmt, _paper,
                        _pm, _seed_range, _slug)
-from .examples import PAPER_S0
+from .examples import PAPER_S0, SIX_STORY_DAMPING, SIX_STORY_MASS, SIX_STORY_STIFFNESS
 from .figures import _Figures, _frequency_figures
 
 __all__ = ["PAPER_VALUES"]
@@ -68,13 +68,16 @@ def _section_appendix_a(doc: _Document, mm) -> None:
                mm.two_xi_omega[j]) for j in range(6)]
     items.append(("m_j* (kg), every mode", P["m_star"], float(mm.m_star[0])))
     doc.heading(2, "Appendix A: modal properties of the six-story building")
-    doc.para("Floor mass 3.456e5 kg, story stiffness 3.405e8 N/m, modal damping "
-             "1-3.5 %, mode shapes of unit length (the paper's normalisation).")
+    doc.para(f"Floor mass {_fmt(SIX_STORY_MASS)} kg, story stiffness "
+             f"{_fmt(SIX_STORY_STIFFNESS)} N/m, modal damping "
+             f"{100 * SIX_STORY_DAMPING[0]:g}-{100 * SIX_STORY_DAMPING[-1]:g} %, mode "
+             "shapes of unit length (the paper's normalisation).")
     doc.table(_comparison_table(
         "appendix_a", "Appendix A: omega^2, k*, 2 xi omega, m*", items,
         "Appendix A was computed with k = 3.404e5 kN/m (Yang et al.), not the "
-        "stated 3.405e5, hence the +0.03 % (omega_1^2 is printed to 3 digits); "
-        "its 2 xi_6 omega_6 = 4.2261 is a misprint (see the errata)."))
+        f"stated {_fmt(SIX_STORY_STIFFNESS / 1e3)}, hence the +0.03 % (omega_1^2 is "
+        f"printed to 3 digits); its 2 xi_6 omega_6 = {P['two_xi_omega'][5]} is a "
+        "misprint (see the errata)."))
 
 
 def _section_example1(doc: _Document, b, c_imsc, mm, S0: float, spill) -> Any:
@@ -434,7 +437,7 @@ def _section_table2(doc: _Document, record, substitute: bool, models) -> dict:
         ("quantity", "paper", "computed (masses=periods)", "difference",
          "computed (masses=gains)", "difference"), tuple(rows),
         "The paper's record is the Northridge 1994 Rinaldi accelerogram (PGA "
-        "0.58 g, 15 s), which cannot be shipped; pass it with "
+        f"{RINALDI_PGA_G:g} g, {RINALDI_DURATION:g} s), which cannot be shipped; pass it with "
         "`modalctl reproduce --record FILE`. A different record gives different "
         "peaks: only the reduction is comparable in kind."))
     return results
@@ -491,6 +494,7 @@ def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
     """
     from ..loop.closed_loop import closed_loop
     from ..analysis.frequency import modal_damping_table
+    from .tables import PAPER_TABLE2
     res = cmp.controlled[0]
     u = np.asarray(res.control_forces)              # (floors, samples), N
     peaks = np.max(np.abs(u), axis=1)
@@ -511,7 +515,8 @@ def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
         f"building's weight ({_fmt(1e-6 * weight, 3)} MN). The weight uses the "
         "masses identified from the periods: the paper prints no masses and "
         "they are not unique (see the errata), so the percentage is indicative. "
-        "Forces of this size are far beyond the paper's 139.6 kN roof force: "
+        f"Forces of this size are far beyond the paper's {PAPER_TABLE2[0.01][3]:g} kN "
+        "roof force: "
         "the Eq. (54) design overdamps mode 0."))
     return {"peaks": peaks, "total": total, "weight": weight,
             "damping": modal_damping_table(closed_loop(b, c), c)}
@@ -521,7 +526,7 @@ def _summary(doc: _Document, st, freq, t2, substitute: bool,
              forces: dict) -> list[str]:
     """Key numbers, from the report's own tables and results."""
     from ..analysis.frequency import format_poles
-    from .tables import reduction_key
+    from .tables import PAPER_TABLE1, reduction_key
 
     def tab(key):
         return next(t for t in doc.tables if t.key == key)
@@ -553,7 +558,8 @@ def _summary(doc: _Document, st, freq, t2, substitute: bool,
         f"{d1[1]}: Eq. 51 misses a factor 2).",
         f"Table 1: MIMSC reduces the peak roof displacement by {red:.1f} % on "
         f"average over {_seed_range(st.seeds)} ({st.n_seeds} realisations; "
-        f"paper, one realisation: 62.2 %).",
+        f"paper, one realisation: "
+        f"{PAPER_TABLE1['reduction (%)']['max disp (cm)']:.1f} %).",
         f"Stationary RMS roof displacement under white noise S0 = {S0_PAPER} "
         f"m^2/s^3: {r0:.2f} cm uncontrolled, {r1:.2f} cm {ht.designs[1]}, "
         f"{r2:.2f} cm {ht.designs[2]} (H2 norms, checked against Lyapunov).",
@@ -565,7 +571,9 @@ def _summary(doc: _Document, st, freq, t2, substitute: bool,
         f"Table 2 (xi1 = 1 %, {'SUBSTITUTE record' if substitute else 'given record'}"
         f"): peak roof displacement {t2r['uncontrolled (cm)']:.2f} -> "
         f"{t2r['controlled (cm)']:.2f} cm ({t2r['reduction (%)']:.1f} % reduction; "
-        f"paper 23.39 -> 12.28 cm, 47.5 %). {mode0}",
+        f"paper {t2r['paper uncontrolled (cm)']:.2f} -> "
+        f"{t2r['paper controlled (cm)']:.2f} cm, {t2r['paper reduction (%)']:.1f} %). "
+        f"{mode0}",
     ]
     p = forces["peaks"]
     out.append(
