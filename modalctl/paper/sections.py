@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .._core.signals import signal_group
+from ..excitation.ground_motion import G
 from .document import (ReportTable, _comparison_table, _diff, _Document, _fmt, _paper,
                        _pm, _seed_range, _slug)
 from .examples import PAPER_S0, SIX_STORY_DAMPING, SIX_STORY_MASS, SIX_STORY_STIFFNESS
@@ -53,9 +54,6 @@ S0_PAPER = PAPER_S0
 F_MAX_PAPER = 10.0
 RINALDI_PGA_G = 0.58
 RINALDI_DURATION = 15.0
-
-# Standard gravity (m/s^2), for the UCLA building's weight.
-_G = 9.80665
 
 
 def _section_appendix_a(doc: _Document, mm) -> None:
@@ -499,7 +497,7 @@ def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
     u = np.asarray(res.control_forces)              # (floors, samples), N
     peaks = np.max(np.abs(u), axis=1)
     total = float(np.max(np.abs(u.sum(axis=0))))
-    weight = float(np.sum(np.diag(np.asarray(b.M)))) * _G
+    weight = float(np.sum(np.diag(np.asarray(b.M)))) * G
     record = ("the SUBSTITUTE record" if substitute
               else f"the record {cmp.motion.name!r}")
     rows = [(f"u[{j}]", _fmt(1e-3 * p)) for j, p in enumerate(peaks)]
