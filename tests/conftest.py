@@ -1,5 +1,6 @@
 """Shared test configuration: a non-interactive matplotlib backend and the records dir."""
 
+import os
 from pathlib import Path
 
 import matplotlib
@@ -7,8 +8,11 @@ import pytest
 
 matplotlib.use("Agg")
 
-#: The shared ground-motion records (outside the package, which never reads them).
-RECORDS_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "records"
+#: The shared ground-motion records (outside the package, which never reads them);
+#: MODALCTL_TEST_RECORDS points elsewhere, e.g. from a git worktree.
+RECORDS_DIR = Path(os.environ.get(
+    "MODALCTL_TEST_RECORDS",
+    Path(__file__).resolve().parents[1].parent / "shared" / "data" / "records"))
 
 
 @pytest.fixture(scope="session")

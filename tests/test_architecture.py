@@ -353,3 +353,66 @@ def test_dotted_names_in_docstrings_and_docs_exist():
            for m in pattern.finditer(line) if not _resolves(m.group(1))]
     if bad:
         pytest.fail("names that do not exist:\n" + "\n".join(bad), pytrace=False)
+
+
+# Tests use the public facade (`modalctl.x`). A test that reaches a private
+# name on purpose (a `_`-prefixed module such as modalctl._core, or a
+# `_`-prefixed object) says why with this marker, on the import's line or
+# the line above it.
+INTERNAL_MARKER = "# internal:"
+
+
+def _is_private(dotted: str) -> bool:
+    return any(part.startswith("_") and not (part.startswith("__") and part.endswith("__"))
+               for part in dotted.split("."))
+
+
+def unmarked_private_imports(source: str) -> list[tuple[int, str]]:
+    """(line, dotted name) of each private modalctl name `source` imports
+    without INTERNAL_MARKER on the statement's lines or the line above."""
+    lines = source.splitlines()
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        elif (isinstance(node, ast.Call) and node.args
+              and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)
+              and (getattr(node.func, "attr", None) == "import_module"
+                   or getattr(node.func, "id", None) == "import_module")):
+            names = [node.args[0].value]
+        else:
+            continue
+        private = [n for n in names if (n == "modalctl" or n.startswith("modalctl."))
+                   and _is_private(n)]
+        span = lines[max(node.lineno - 2, 0):node.end_lineno]
+        if private and not any(INTERNAL_MARKER in line for line in span):
+            found.append((node.lineno, private[-1]))
+    return sorted(set(found))
+
+
+def test_the_private_import_finder_sees_every_form():
+    src = ("from modalctl._core.exceptions import DesignError\n"
+           "import modalctl._core.signals\n"
+           "from modalctl.io.persistence import (FORMAT_NAME,\n    _write_archive)\n"
+           "def f():\n    importlib.import_module('modalctl._core.config')\n"
+           "# internal: marked on the line above\nfrom modalctl._core import signals\n"
+           "from modalctl.analysis.spillover import _psd  # internal: marked on the line\n"
+           "from modalctl import __version__, imsc\nfrom modalctl.loop import kernels\n"
+           "from control._x import y\n")
+    assert unmarked_private_imports(src) == [
+        (1, "modalctl._core.exceptions.DesignError"), (2, "modalctl._core.signals"),
+        (3, "modalctl.io.persistence._write_archive"), (6, "modalctl._core.config")]
+
+
+def test_tests_import_private_names_only_with_a_reason():
+    """A test file imports a private modalctl name only with an `# internal:`
+    comment saying why (the public facade is the default)."""
+    bad = [f"tests/{path.name}:{line}: {name}"
+           for path in sorted((ROOT / "tests").glob("*.py"))
+           for line, name in unmarked_private_imports(path.read_text(encoding="utf-8"))]
+    if bad:
+        pytest.fail(f"private modalctl names imported without a {INTERNAL_MARKER!r} comment "
+                    "(use the facade, or say why on the line or the line above):\n"
+                    + "\n".join(bad), pytrace=False)

@@ -14,8 +14,7 @@ import control
 import matplotlib
 import pytest
 
-from modalctl import cli
-from modalctl._core.exceptions import SpilloverWarning
+from modalctl import SpilloverWarning, cli
 
 ROOT = Path(__file__).resolve().parents[1]
 SIX_STORY = ROOT / "docs" / "six_story.toml"
@@ -135,6 +134,7 @@ def test_a_foreign_report_in_the_folder_exits_2_naming_it(tmp_path, capsys):
 
 
 def test_a_locked_folder_exits_2_naming_the_holder(tmp_path, capsys):
+    # internal: OutputDir's lock is held here to make the CLI meet a locked folder
     from modalctl.io.output import OutputDir
     with OutputDir(tmp_path):
         assert cli.main(["reproduce", "--out", str(tmp_path), "--seeds", "1",
@@ -144,6 +144,7 @@ def test_a_locked_folder_exits_2_naming_the_holder(tmp_path, capsys):
 
 
 def test_ctrl_c_prints_one_line_and_exits_130(tmp_path, capsys, monkeypatch):
+    # internal: report.reproduce is patched to interrupt the CLI's run
     from modalctl.paper import report
 
     def interrupted(*args, **kwargs):

@@ -6,6 +6,7 @@ import pytest
 
 import modalctl as mc
 from modalctl import examples
+# internal: pins the closed loop's outputs to the plant's one naming function
 from modalctl.loop.plant import output_names
 
 W = np.logspace(0, 2.3, 30)  # rad/s
@@ -147,6 +148,7 @@ class TestClosedLoop:
 
     def test_auto_route_by_cost(self):
         """auto takes the route route_costs estimates cheaper; both agree."""
+        # internal: the route chooser's cost model is what this test checks
         from modalctl.loop.closed_loop import route_costs
         for n, kind in ((12, ct.StateSpace), (120, mc.ModalClosedLoop)):
             b = mc.shear_building(1e5, 1e8, n=n, damping=mc.modal_damping(0.02))
@@ -243,7 +245,7 @@ class TestClosedLoop:
 def test_unstable_loop_on_another_structure_warns():
     """A design applied to a model where it destabilises the loop must say so."""
     import warnings as _w
-    from modalctl._core.exceptions import StabilityWarning
+    from modalctl import StabilityWarning
     nominal = mc.examples.six_story()
     ctrl = mc.mimsc(nominal, 1, 1e5, 1e5, 0.1)
     # The same building with every actuator wired the wrong way round.

@@ -203,6 +203,7 @@ def test_sample_keys_are_read_at_call_time():
     assert len(mc.closed_loop(six, c, method="modal").output_labels) > 5
     # default_modes: the modal loop's evaluation modes
     big = mc.shear_building(1e5, 1e8, n=40, sparse=True, damping=mc.modal_damping(0.02))
+    # internal: the registry's default_modes is read only by this helper
     from modalctl.loop.modal_closed_loop import default_modes
     assert default_modes(big, None) == 40
     with config.override(default_modes=10, all_modes_limit=20):
@@ -217,6 +218,7 @@ def test_sample_keys_are_read_at_call_time():
         with pytest.raises(ValueError, match="at most 3 modes"):
             loop.to_statespace()
     # frequency_points: the default grid of the frequency tables
+    # internal: frequency_points is read only by the tables' default grid
     from modalctl.analysis.frequency import _omega_grid
     n800 = _omega_grid({"a": direct}, None).size
     with config.override(frequency_points=50):

@@ -482,6 +482,7 @@ def _floors(n, extra=""):
 
 
 def test_evaluation_modes_default_and_bounds(tmp_path):
+    # internal: the documented bounds of [evaluation] modes
     from modalctl.io.design_file import DEFAULT_EVALUATION_MODES, MAX_EVALUATION_MODES
     assert (DEFAULT_EVALUATION_MODES, MAX_EVALUATION_MODES) == (200, 500)
     # small models: every mode; large ones: the first 200

@@ -165,6 +165,7 @@ def saved(tmp: Path) -> Path:
 
 def tampered(tmp: Path, edit) -> Path:
     """A saved design whose arrays are edited and re-written with a valid checksum."""
+    # internal: re-writes a tampered archive with a valid checksum
     from modalctl.io.persistence import _write_archive
     path = saved(tmp)
     with np.load(path, allow_pickle=False) as z:

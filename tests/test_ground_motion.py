@@ -8,10 +8,10 @@ import pytest
 from scipy.integrate import quad
 from scipy.signal import welch
 
-from modalctl._core.exceptions import ModalctlWarning
-from modalctl.excitation.ground_motion import (G, GroundMotion, band_limited_white_noise,
-                                    jennings_envelope, kanai_tajimi,
-                                    kanai_tajimi_psd, near_fault_substitute)
+from modalctl import (GroundMotion, ModalctlWarning, band_limited_white_noise, kanai_tajimi,
+                      kanai_tajimi_psd, near_fault_substitute)
+# internal: g and the Jennings envelope are module-level helpers the facade does not export
+from modalctl.excitation.ground_motion import G, jennings_envelope
 
 
 def sine_record(freq=1.0, dt=0.01, duration=10.0, name="sine"):

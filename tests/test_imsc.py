@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl import examples
-from modalctl._core.exceptions import DesignError, StabilityWarning
+from modalctl import DesignError, StabilityWarning, examples
 
 Q_EX1 = [[57.2, 0.0], [0.0, 1.0]]
 R_EX1 = 2.0

@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import modalctl
-from modalctl.excitation.ground_motion import band_limited_white_noise
+from modalctl import band_limited_white_noise
 
 MEMBERS = ("name", "input_labels", "output_labels", "dt", "is_linear", "modal_model",
            "poles", "unstable_pole", "resolve_outputs", "select", "time_response",
@@ -114,8 +114,7 @@ def test_adapter_wraps_user_systems():
             return np.asarray(ag)[None], ["z[0]"]
     with pytest.raises(TypeError):
         modalctl.as_closed_loop(Legacy())
-    from modalctl.loop.interface import as_closed_loop
-    resp = as_closed_loop(Legacy(), legacy=True).time_response([0.0, 1.0], [2.0, 3.0])
+    resp = modalctl.as_closed_loop(Legacy(), legacy=True).time_response([0.0, 1.0], [2.0, 3.0])
     np.testing.assert_array_equal(resp.y, [[2.0, 3.0]])
 
 

@@ -13,6 +13,7 @@ import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+# internal: the discretisation kernels and their cache are internals tested directly
 from modalctl.loop import kernels as k
 
 

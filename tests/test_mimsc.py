@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl import examples
-from modalctl._core.exceptions import DesignError, SpilloverWarning
+from modalctl import DesignError, SpilloverWarning, examples
+# internal: control.lqr with a residual check, the reference for the closed form
 from modalctl.design.modal_lqr import lqr_checked
 
 # Paper, Example 2 (Q1 = Q2 = 1e5, R1 = 0.1, first mode, D = I).

@@ -7,8 +7,7 @@ import pytest
 import scipy.sparse as sps
 
 import modalctl as mc
-from modalctl import examples
-from modalctl._core.exceptions import DampingCouplingWarning, RepeatedFrequencyWarning
+from modalctl import DampingCouplingWarning, RepeatedFrequencyWarning, examples
 
 # Paper, Appendix A (six-story building, unit-length mode shapes).
 PAPER_OMEGA2 = np.array([57.2, 495.4, 1271.4, 2207.4, 3088.9, 3714.2])    # 1/s^2
@@ -414,6 +413,7 @@ class TestNearlyAMechanism:
             mc.modal_analysis(b, 2, solver=solver)
 
     def test_chains_always_take_the_tridiagonal_path(self):
+        # internal: the path the eigensolver takes is only visible in its info
         from modalctl.model.eigensolvers import eigh_generalized
         for b in (examples.six_story(), mc.shear_building(1.0, 1.0, n=50),
                   mc.shear_building(1.0, 1.0, n=50, sparse=True)):

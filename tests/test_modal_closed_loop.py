@@ -20,7 +20,9 @@ import modalctl as mc
 
 # The function modalctl.modal_closed_loop shadows its module's name.
 mcl_mod = importlib.import_module("modalctl.loop.modal_closed_loop")
+# internal: the kernels and the one modal assembly are checked directly
 from modalctl.loop import kernels, modal_assembly as assembly
+# internal: reference eigensolutions of the evaluation model
 from modalctl.model.eigensolvers import eigh_generalized
 
 RTOL = 1e-8
@@ -413,7 +415,7 @@ class TestInterface:
 
     def test_simulate_duck_typing(self, pairs):
         # modalctl.simulate calls forced_response(t, ag) on non-StateSpace systems.
-        from modalctl.excitation.ground_motion import band_limited_white_noise
+        from modalctl import band_limited_white_noise
         ss, modal = pairs["MIMSC 5 actuators"]
         gm = band_limited_white_noise(0.0159, 10.0, 4.0, 0.01, seed=1)
         a = mc.simulate(ss, gm)
@@ -478,6 +480,7 @@ def _singular_sparse_chain(n=8, tiny=0.0):
 def test_loop_modules_never_touch_warnings_filters():
     """catch_warnings / simplefilter are not thread-safe: the loop layer avoids them."""
     import inspect
+    # internal: inspects the loop modules' source
     from modalctl.loop import closed_loop as cl_mod
     from modalctl.loop import plant as plant_mod
     for module in (mcl_mod, cl_mod, plant_mod):
@@ -587,6 +590,7 @@ def test_nonclassical_damping_below_the_warning_level_is_kept_silently():
 @pytest.mark.parametrize("key", ["IMSC 5 actuators", "MIMSC D=I", "IMSC Rayleigh, modes 1,3,5"])
 def test_one_assembly_for_spillover_and_the_loop(key, cases):
     """spillover's matrices are the loop's StateSpace export, bit for bit."""
+    # internal: spillover's own matrices, compared with the loop's
     from modalctl.analysis.spillover import modal_closed_loop_matrices
     s, c = cases[key]
     modal = mc.closed_loop(s, c, method="modal")
@@ -597,6 +601,7 @@ def test_one_assembly_for_spillover_and_the_loop(key, cases):
 
 
 def test_one_assembly_nonclassical():
+    # internal: spillover's own matrices, compared with the loop's
     from modalctl.analysis.spillover import modal_closed_loop_matrices
     s, c = _nonclassical("pair")
     with pytest.warns(mc.DampingCouplingWarning):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl import examples
-from modalctl._core.exceptions import DesignError
+from modalctl import DesignError, examples
+# internal: the per-mode LQR kernels and the Riccati residual are tested directly
 from modalctl.design.modal_lqr import (_residual,
                                 check_against_closed_form, imsc_mode_gains, lqr_checked,
                                 mimsc_mode_gains, mode_system)

@@ -18,6 +18,7 @@ import pytest
 import scipy.sparse as sps
 
 import modalctl as mc
+# internal: spillover's closed-loop matrices, checked for accuracy
 from modalctl.analysis.spillover import modal_closed_loop_matrices
 
 # Relative accuracy of closed-loop poles and of closed form against lqr.

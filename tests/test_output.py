@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+# internal: OutputDir (manifest, lock, atomic commit) is internal to the report
 from modalctl.io import output as _output
 from modalctl.io.output import (LOCK_NAME, MANIFEST_NAME, OutputConflictError, OutputDir,
                               OutputLockedError, sha256)

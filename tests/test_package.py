@@ -57,6 +57,7 @@ def test_every_name_of_the_flat_package_still_works():
 def test_every_public_error_and_warning_is_exported():
     """Each class of modalctl.exceptions is importable from modalctl and in __all__."""
     mc = importlib.import_module("modalctl")
+    # internal: the classes the facade must export are those its home module defines
     exc = importlib.import_module("modalctl._core.exceptions")
     classes = [name for name, obj in vars(exc).items()
                if isinstance(obj, type) and issubclass(obj, Exception)

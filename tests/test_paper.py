@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 import modalctl
-from modalctl import examples
-from modalctl.paper.tables import (PAPER_TABLE1, PAPER_TABLE2, Table1Statistics,
-                            Table2Result, table1_designs, table1_statistics, table2)
-from modalctl.excitation.records import read_record
+from modalctl import (Table1Statistics, Table2Result, examples, read_record,
+                      table1_statistics, table2)
+# internal: the paper's printed tables and Table 1's designs are not in the facade
+from modalctl.paper.tables import PAPER_TABLE1, PAPER_TABLE2, table1_designs
 
 
 @pytest.fixture(scope="module")

@@ -19,6 +19,7 @@ import pytest
 import scipy.sparse as sps
 
 import modalctl as mc
+# internal: the archive format and its writer, to build saved files by hand
 from modalctl.io.persistence import FORMAT_NAME, FORMAT_VERSION, _write_archive
 
 
@@ -395,6 +396,7 @@ def test_header_shape_is_checked_against_the_design_before_reading(tmp_path):
     # header, before its 480 kB are read
     path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
     tamper(path, lambda a: a.update({"modal.Phi": np.zeros((6, 10000))}))
+    # internal: the archive reader is patched or its source inspected
     from modalctl.io import persistence
     read = []
     orig = persistence._Archive.read
@@ -548,6 +550,7 @@ def test_directory_target_is_refused(tmp_path):
 
 def test_persistence_never_changes_warning_filters():
     import inspect
+    # internal: the archive reader is patched or its source inspected
     from modalctl.io import persistence
     src = inspect.getsource(persistence)
     assert "catch_warnings" not in src and "simplefilter" not in src

@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 import modalctl as mc
+# internal: the one signal-name builder the plant's labels follow
 from modalctl._core.signals import signal_names
+# internal: the plant's output map and names are tested directly
 from modalctl.loop.plant import drift_matrix, output_names
 
 W = np.logspace(-0.5, 2.5, 40)  # rad/s, around the six-story band (7.6-61 rad/s)

@@ -17,6 +17,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import modalctl as mc
+# internal: properties of the per-mode LQR kernels
 from modalctl.design.modal_lqr import imsc_mode_gains, lqr_checked, mimsc_mode_gains, mode_system
 
 SETTINGS = settings(max_examples=30, deadline=None,

@@ -9,22 +9,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from modalctl import (GroundMotion, ImplausibleRecordWarning, RecordFormatError,
+                      near_fault_substitute, read_record, write_text_record)
+# internal: the size cap MAX_RECORD_BYTES is patched to test the capped read
 from modalctl.excitation import records as records_module
-from modalctl._core.exceptions import ImplausibleRecordWarning, RecordFormatError
-from modalctl.excitation.ground_motion import G, GroundMotion, near_fault_substitute
-from modalctl.excitation.records import read_record, write_text_record
-
-# MODALCTL_TEST_RECORDS points elsewhere, e.g. from a git worktree
-RECORDS = Path(os.environ.get(
-    "MODALCTL_TEST_RECORDS",
-    Path(__file__).resolve().parents[1].parent / "shared" / "data" / "records"))
-
-
-@pytest.fixture(scope="module")
-def records_dir():
-    if not RECORDS.is_dir():
-        pytest.skip(f"recorded ground motions not found in {RECORDS}")
-    return RECORDS
+# internal: g is a module constant the facade does not export
+from modalctl.excitation.ground_motion import G
 
 
 def write(tmp_path, text, name="rec.AT2"):

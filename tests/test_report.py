@@ -17,6 +17,7 @@ import pytest
 
 import modalctl
 from modalctl import cli
+# internal: the report's sections and helpers are tested below the facade
 from modalctl.paper import report
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -293,6 +294,7 @@ def test_a_rerun_that_fails_leaves_the_previous_report_intact(designed, tmp_path
     """ENOSPC while staging, then Ctrl-C between moving report.md and
     report.html (new figures already in place): the CLI exits 1 and 130, and
     the folder is byte for byte the previous report."""
+    # internal: staging is patched to fail mid-commit
     from modalctl.io import output as _output
     model, out, _ = designed
     work = tmp_path / "out"
@@ -336,6 +338,7 @@ def test_a_foreign_report_is_refused_before_the_work(tmp_path):
 
 
 def test_a_locked_folder_is_refused_naming_the_holder(tmp_path):
+    # internal: OutputDir's lock is held to meet a locked folder
     from modalctl.io.output import OutputDir
     with OutputDir(tmp_path):
         with pytest.raises(report.OutputLockedError, match=f"pid {os.getpid()}"):
@@ -376,6 +379,7 @@ def test_a_report_without_the_marker_is_not_adopted(tmp_path):
 def test_figures_are_saved_without_pyplot_and_embedded_from_memory(tmp_path,
                                                                     monkeypatch):
     from matplotlib.figure import Figure
+    # internal: OutputDir's lock is held to meet a locked folder
     from modalctl.io.output import OutputDir
     monkeypatch.setitem(sys.modules, "matplotlib.pyplot", None)   # import fails
     doc = report._Document("t", tmp_path)

@@ -11,6 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import modalctl as mc
+# internal: checks that these modules use the one parser
 from modalctl.analysis import frequency, simulate
 
 GROUPS = ("z", "v", "a", "drift", "u")

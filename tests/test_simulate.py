@@ -9,10 +9,10 @@ from hypothesis import strategies as st
 import scipy.signal
 
 import modalctl
-from modalctl import examples
-from modalctl.excitation.ground_motion import GroundMotion, band_limited_white_noise
-from modalctl.analysis.simulate import (Comparison, SimulationResult, compare,
-                               higher_mode_response, simulate, split_signal)
+from modalctl import (Comparison, GroundMotion, SimulationResult, band_limited_white_noise,
+                      compare, examples, higher_mode_response, simulate)
+# internal: split_signal is the simulation's own parser of signal names, pinned here
+from modalctl.analysis.simulate import split_signal
 
 
 @pytest.fixture(scope="module")

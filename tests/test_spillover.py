@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl import examples
-from modalctl._core.exceptions import DesignError, SpilloverWarning
+from modalctl import DesignError, SpilloverWarning, examples
 
 S0 = 0.0159  # m^2/s^3, the paper's Example 1
 
@@ -356,6 +355,7 @@ def _nonuniform_12():
 @pytest.mark.parametrize("case", ["twelve_floors_imsc", "example_1"])
 def test_vector_psd_quadrature_matches_per_mode_quad(case):
     """Every component of the vectorised quadrature agrees with a scalar per-mode quad."""
+    # internal: the vectorised quadrature, against a scalar quad
     from modalctl.analysis.spillover import _psd_variances
     if case == "example_1":
         b = examples.six_story()
@@ -400,6 +400,7 @@ def test_psd_quadrature_work_does_not_grow_with_the_modes(monkeypatch):
 def test_report_modes_come_from_the_loops_assembly(monkeypatch):
     """The report's first N modes are the controller's own (no new eigensolution),
     as the modal loop's evaluation model: one assembly for both."""
+    # internal: the one modal assembly, shared with the loop
     from modalctl.loop import modal_assembly
     masses = np.linspace(4e5, 2e5, 20)
     small = mc.shear_building(masses, 3e8, damping=mc.modal_damping(0.02))

@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 import modalctl as mc
+# internal: the python-control lock is what these tests exercise
 from modalctl._core import pycontrol as _pycontrol
 
 N_THREADS = 8
