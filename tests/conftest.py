@@ -28,3 +28,36 @@ def six():
     """The six-story building of the paper's examples 1 and 2 (immutable)."""
     from modalctl import examples
     return examples.six_story()
+
+
+@pytest.fixture(scope="session")
+def six_modal(six):
+    """Modal analysis of `six`: all six modes (a ModalModel, read-only)."""
+    import modalctl
+    return modalctl.modal_analysis(six)
+
+
+@pytest.fixture(scope="session")
+def example1(six):
+    """The paper's example 1: IMSC of mode 0 of `six`, Q = diag(57.2, 1), R = 2
+    (a ModalController, read-only)."""
+    import modalctl
+    return modalctl.imsc(six, 1, [57.2, 1.0], 2.0)
+
+
+@pytest.fixture(scope="session")
+def example2(six):
+    """The paper's example 2: MIMSC of mode 0 of `six`, Q1 = Q2 = 1e5, R1 = 0.1
+    (a ModalController, read-only)."""
+    import modalctl
+    return modalctl.mimsc(six, 1, 1e5, 1e5, 0.1)
+
+
+@pytest.fixture(scope="session")
+def irregular():
+    """A five-story shear building with unequal masses (kg) and stiffnesses
+    (N/m), a force at every floor and 2 % modal damping (read-only)."""
+    import modalctl
+    return modalctl.shear_building([3e5, 2.5e5, 2e5, 1.8e5, 1.5e5],
+                                   [5e8, 4e8, 3e8, 2e8, 1e8],
+                                   damping=modalctl.modal_damping(0.02))

@@ -15,6 +15,7 @@ W = np.logspace(0, 2.3, 30)  # rad/s
 
 @pytest.fixture(scope="module")
 def irregular():
+    """conftest's five-story building, with damping 1-5 % rising by mode."""
     return mc.shear_building([3e5, 2.5e5, 2e5, 1.8e5, 1.5e5], [5e8, 4e8, 3e8, 2e8, 1e8],
                              damping=mc.modal_damping([0.01, 0.02, 0.03, 0.04, 0.05]))
 
@@ -146,7 +147,7 @@ class TestClosedLoop:
                                    atol=1e-12 * np.abs(P.A).max())
         assert np.all(ct.poles(cl).real < 0)
 
-    def test_auto_route_by_cost(self):
+    def test_auto_route_by_cost(self, six):
         """auto takes the route route_costs estimates cheaper; both agree."""
         # internal: the route chooser's cost model is what this test checks
         from modalctl.loop.closed_loop import route_costs
@@ -170,7 +171,7 @@ class TestClosedLoop:
         assert cost["dense"][1] > 50 * cost["modal"][1]
         assert isinstance(mc.closed_loop(b, c), mc.ModalClosedLoop)
         # The paper's buildings keep python-control's StateSpace.
-        for s in (examples.six_story(), examples.ucla_math_science()):
+        for s in (six, examples.ucla_math_science()):
             for c in (None, mc.imsc(s, 2, (57.2, 1.0), 2.0), mc.mimsc(s, s.n, 1e5, 1e5, 0.1)):
                 assert isinstance(mc.closed_loop(s, c), ct.StateSpace)
 
@@ -242,11 +243,11 @@ class TestClosedLoop:
             mc.closed_loop(six, c, method="lyapunov")
 
 
-def test_unstable_loop_on_another_structure_warns():
+def test_unstable_loop_on_another_structure_warns(six):
     """A design applied to a model where it destabilises the loop must say so."""
     import warnings as _w
     from modalctl import StabilityWarning
-    nominal = mc.examples.six_story()
+    nominal = six
     ctrl = mc.mimsc(nominal, 1, 1e5, 1e5, 0.1)
     # The same building with every actuator wired the wrong way round.
     reversed_ = mc.Structure(nominal.M, nominal.K, C=nominal.C, D=-np.eye(6))
@@ -259,9 +260,8 @@ def test_unstable_loop_on_another_structure_warns():
         mc.closed_loop(nominal, ctrl)
 
 
-def test_dense_routes_return_a_statespace_with_the_loop_interface():
-    b = mc.examples.six_story()
-    c = mc.mimsc(b, 1, 1e5, 1e5, 0.1)
+def test_dense_routes_return_a_statespace_with_the_loop_interface(six, example2):
+    b, c = six, example2
     for method in ("direct", "interconnect", "statespace"):
         cl = mc.closed_loop(b, c, method=method)
         assert isinstance(cl, mc.StateSpaceLoop) and isinstance(cl, mc.ClosedLoop)

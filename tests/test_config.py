@@ -114,7 +114,7 @@ def test_values_are_read_at_call_time(monkeypatch):
         assert spillover_warnings(lambda: mc.imsc(b, 3, [57.2, 1.0], 2.0))
 
 
-def test_zero_warns_on_any_spillover_but_not_on_round_off():
+def test_zero_warns_on_any_spillover_but_not_on_round_off(six):
     nonuniform = mc.shear_building([3e5, 3.2e5, 3.4e5, 3.6e5, 3.8e5, 4e5], 3.405e8,
                                    damping=mc.modal_damping(0.02))
     c = mc.imsc(nonuniform, 1, [57.2, 1.0], 2.0)
@@ -122,7 +122,7 @@ def test_zero_warns_on_any_spillover_but_not_on_round_off():
     assert not spillover_warnings(lambda: mc.imsc(nonuniform, 1, [57.2, 1.0], 2.0))
     with config.override(spillover_warning_index=0):
         assert spillover_warnings(lambda: mc.imsc(nonuniform, 1, [57.2, 1.0], 2.0))
-        six = mc.examples.six_story()  # equal masses: index at round-off, 1e-16
+        # six: equal masses, so the index is at round-off, 1e-16
         assert not spillover_warnings(lambda: mc.imsc(six, 1, [57.2, 1.0], 2.0))
 
 
@@ -149,10 +149,10 @@ def test_values_are_checked():
     assert config.get(KEY) == 0.1
 
 
-def test_control_config_is_never_changed():
+def test_control_config_is_never_changed(six):
     before = dict(ct.config.defaults)
     with config.override(spillover_warning_index=3.0):
-        mc.imsc(mc.examples.six_story(), 1, [57.2, 1.0], 2.0)
+        mc.imsc(six, 1, [57.2, 1.0], 2.0)
     assert dict(ct.config.defaults) == before
 
 
@@ -186,10 +186,9 @@ def test_integer_keys_are_checked():
     assert dict(config.defaults) == DEFAULTS
 
 
-def test_sample_keys_are_read_at_call_time():
+def test_sample_keys_are_read_at_call_time(six, example1):
     """An override changes what the next call does, for a sample of keys."""
-    six = mc.examples.six_story()
-    c = mc.imsc(six, 1, [57.2, 1.0], 2.0)
+    c = example1
     # interconnect_limit: the StateSpace route taken
     with config.override(interconnect_limit=0):
         direct = mc.closed_loop(six, c, method="statespace")

@@ -45,12 +45,12 @@ def replace(text, old, new):
     return text.replace(old, new)
 
 
-def test_shipped_six_story_file_reproduces_examples_1_and_2():
+def test_shipped_six_story_file_reproduces_examples_1_and_2(example2):
     d = load_design_file(SIX_STORY)
     assert d.structure.n == 6 and d.structure.m == 6
     assert d.methods == ("IMSC", "MIMSC") and d.modes == (0,)
     c = d.design()
-    ref = modalctl.mimsc(examples.six_story(), 1, 1e5, 1e5, 0.1)
+    ref = example2
     np.testing.assert_allclose(c["MIMSC"].G1, ref.G1, rtol=1e-12)
     s1 = float(c["MIMSC"].s[0])
     assert abs(s1 - 8725) / 8725 < 1e-3, f"s1: paper 8725, computed {s1:.1f}"

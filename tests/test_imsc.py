@@ -14,12 +14,6 @@ R_EX1 = 2.0
 
 
 
-@pytest.fixture(scope="module")
-def irregular():
-    return mc.shear_building([3e5, 2.5e5, 2e5, 1.8e5, 1.5e5], [5e8, 4e8, 3e8, 2e8, 1e8],
-                             damping=mc.modal_damping(0.02))
-
-
 def modal_L(c):
     """L_c = M_c*^-1 Phi_c^T D of a controller's design model."""
     mm, idx = c.modal_model, list(c.modes)

@@ -23,8 +23,8 @@ MEMBERS = ("name", "input_labels", "output_labels", "dt", "is_linear", "modal_mo
 
 
 @pytest.fixture(scope="module")
-def loops(six):
-    c = modalctl.mimsc(six, 1, 1e5, 1e5, 0.1)
+def loops(six, example2):
+    c = example2
     return (modalctl.closed_loop(six, c, method="direct"),
             modalctl.closed_loop(six, c, method="modal"))
 
@@ -174,8 +174,8 @@ def test_stability_policy(noise):
         modalctl.simulate(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0, inputs=["ag"]), noise)
 
 
-def test_modal_constructor_warns_on_an_unstable_foreign_structure(six):
-    c = modalctl.mimsc(six, 1, 1e5, 1e5, 0.1)
+def test_modal_constructor_warns_on_an_unstable_foreign_structure(six, example2):
+    c = example2
     bad = modalctl.Structure(np.diag(np.full(6, 3.456e5)), six.K, D=-np.eye(6))
     for method in ("direct", "modal"):
         with pytest.warns(modalctl.StabilityWarning, match="on this structure: pole at"):

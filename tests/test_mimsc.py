@@ -21,17 +21,6 @@ PAPER_PHI1 = np.array([0.1327, 0.2578, 0.3678, 0.4565, 0.5187, 0.5507])
 
 
 
-@pytest.fixture(scope="module")
-def example2(six):
-    return mc.mimsc(six, 1, Q1=1e5, Q2=1e5, R1=0.1)
-
-
-@pytest.fixture(scope="module")
-def irregular():
-    return mc.shear_building([3e5, 2.5e5, 2e5, 1.8e5, 1.5e5], [5e8, 4e8, 3e8, 2e8, 1e8],
-                             damping=mc.modal_damping(0.02))
-
-
 class TestExample2:
     def test_modal_gains(self, example2):
         """s1 = 8730 (paper 8725, 0.06 %), d1 = 5.430e5 (paper 5.396e5).

@@ -31,11 +31,6 @@ def uniform_omega2(k, m, n, j=None):
     return 4 * k / m * np.sin((2 * j - 1) * np.pi / (2 * (2 * n + 1))) ** 2
 
 
-@pytest.fixture(scope="module")
-def six():
-    return mc.modal_analysis(examples.six_story())
-
-
 def assert_paper(computed, paper, rtol, what, atol=0.0):
     """Compare with the paper's value printed beside the computed one."""
     computed, paper = np.atleast_1d(computed), np.atleast_1d(paper)
@@ -48,48 +43,49 @@ def assert_paper(computed, paper, rtol, what, atol=0.0):
 class TestAppendixA:
     """Six-story building, m = 3.456e5 kg, k = 3.405e8 N/m, unit-length modes."""
 
-    def test_omega2_closed_form(self, six):
+    def test_omega2_closed_form(self, six_modal):
         exact = uniform_omega2(examples.SIX_STORY_STIFFNESS, examples.SIX_STORY_MASS, 6)
-        np.testing.assert_allclose(six.omega ** 2, exact, rtol=1e-10)
-        np.testing.assert_allclose(six.omega ** 2, [57.2587, 495.556, 1271.74,
+        np.testing.assert_allclose(six_modal.omega ** 2, exact, rtol=1e-10)
+        np.testing.assert_allclose(six_modal.omega ** 2, [57.2587, 495.556, 1271.74,
                                                     2208.00, 3089.85, 3715.26],
                                    rtol=2e-6)
 
-    def test_omega2_against_paper(self, six):
+    def test_omega2_against_paper(self, six_modal):
         """omega^2 to 0.05 % plus half a unit in the paper's last printed digit.
 
         The paper prints omega_1^2 = 57.2 (three figures: 57.26 truncated),
         so its resolution alone is 0.09 %; modes 2-6 agree to 0.032 %. The
         systematic 0.03 % offset is explained by `test_paper_used_k_3404`.
         """
-        assert_paper(six.omega ** 2, PAPER_OMEGA2, 5e-4, "omega^2 (1/s^2)",
+        assert_paper(six_modal.omega ** 2, PAPER_OMEGA2, 5e-4, "omega^2 (1/s^2)",
                      atol=0.5 * PAPER_OMEGA2_UNIT)
         # Without the print-resolution allowance, modes 2-6 still pass 0.05 %.
-        assert_paper(six.omega[1:] ** 2, PAPER_OMEGA2[1:], 5e-4, "omega^2 modes 2-6")
+        assert_paper(six_modal.omega[1:] ** 2, PAPER_OMEGA2[1:], 5e-4, "omega^2 modes 2-6")
 
-    def test_modal_mass(self, six):
-        np.testing.assert_allclose(six.m_star, PAPER_MSTAR, rtol=1e-12,
+    def test_modal_mass(self, six_modal):
+        np.testing.assert_allclose(six_modal.m_star, PAPER_MSTAR, rtol=1e-12,
                                    err_msg=f"m* vs paper {PAPER_MSTAR:g} kg")
 
-    def test_modal_stiffness(self, six):
+    def test_modal_stiffness(self, six_modal):
         """k_j* to 0.1 %: the paper's k* are its omega^2 times m*, printed to
         4 decimals of 1e9 N/m; k_1* = 0.0198e9 has three figures (resolution
         0.25 %), and all inherit the paper's 0.03 % low omega^2."""
-        np.testing.assert_allclose(six.k_star, six.m_star * six.omega ** 2, rtol=1e-14)
-        assert_paper(six.k_star / 1e9, PAPER_KSTAR_1E9, 1e-3, "k* (1e9 N/m)")
+        np.testing.assert_allclose(six_modal.k_star, six_modal.m_star * six_modal.omega ** 2,
+                                   rtol=1e-14)
+        assert_paper(six_modal.k_star / 1e9, PAPER_KSTAR_1E9, 1e-3, "k* (1e9 N/m)")
 
-    def test_two_xi_omega(self, six):
+    def test_two_xi_omega(self, six_modal):
         """2 xi_j omega_j: modes 1-5 to 0.05 %; the sixth is a paper erratum.
 
         The paper prints 2 xi_6 omega_6 = 4.2261; 2 x 0.035 x sqrt(3715.26)
         = 4.2667 (4.2661 with the paper's own omega_6^2 = 3714.2): the
         printed value has a wrong digit (4.2261 for 4.2661), 1 % off.
         """
-        assert_paper(six.two_xi_omega[:5], PAPER_2XIW[:5], 5e-4, "2 xi omega (1/s)")
-        np.testing.assert_allclose(six.two_xi_omega,
-                                   2 * np.array(examples.SIX_STORY_DAMPING) * six.omega,
+        assert_paper(six_modal.two_xi_omega[:5], PAPER_2XIW[:5], 5e-4, "2 xi omega (1/s)")
+        np.testing.assert_allclose(six_modal.two_xi_omega,
+                                   2 * np.array(examples.SIX_STORY_DAMPING) * six_modal.omega,
                                    rtol=1e-14)
-        c6 = six.two_xi_omega[5]
+        c6 = six_modal.two_xi_omega[5]
         assert c6 == pytest.approx(4.2667, abs=1e-4)
         assert abs(c6 / PAPER_2XIW[5] - 1) > 0.009, (
             f"2 xi_6 omega_6: computed {c6:.5g}, paper {PAPER_2XIW[5]} (erratum)")
@@ -97,7 +93,7 @@ class TestAppendixA:
         assert from_paper_omega == pytest.approx(4.2661, abs=5e-5), (
             f"paper's own omega_6^2 gives {from_paper_omega:.5g}, printed 4.2261")
 
-    def test_paper_used_k_3404(self):
+    def test_paper_used_k_3404(self, six_modal):
         """Appendix A was computed with k = 3.404e5 kN/m, not the 3.405e5 stated.
 
         With the eight-story building's k = 3.404e5 kN/m of Yang et al.
@@ -112,12 +108,12 @@ class TestAppendixA:
         assert_paper(mm.k_star / 1e9, PAPER_KSTAR_1E9, 0.0, "k* (k=3.404e8)", atol=5e-5)
         assert_paper(mm.two_xi_omega[:5], PAPER_2XIW[:5], 0.0, "2 xi omega (k=3.404e8)",
                      atol=5e-5)
-        stated = mc.modal_analysis(examples.six_story())
+        stated = six_modal
         with pytest.raises(AssertionError):
             assert_paper(stated.omega[1:] ** 2, PAPER_OMEGA2[1:], 0.0, "omega^2",
                          atol=0.05)
 
-    def test_mode_shapes(self, six):
+    def test_mode_shapes(self, six_modal):
         """Phi up to column signs, to 1e-4 (the paper prints 4 decimals).
 
         Appendix A has misprints: every 0.5178 should be 0.5187 (the uniform
@@ -126,8 +122,8 @@ class TestAppendixA:
         0.5187 and no 0.5178), and the entry 0.1372 (floor 2, mode 4) should
         be 0.1327.
         """
-        signs = np.sign(np.sum(six.Phi * PAPER_PHI, axis=0))
-        computed = six.Phi * signs
+        signs = np.sign(np.sum(six_modal.Phi * PAPER_PHI, axis=0))
+        computed = six_modal.Phi * signs
         corrected = np.where(PAPER_PHI == 0.5178, 0.5187, PAPER_PHI)
         corrected = np.where(np.abs(corrected) == 0.5178, -0.5187, corrected)
         corrected[1, 3] = 0.1327
@@ -141,30 +137,30 @@ class TestAppendixA:
         np.testing.assert_array_equal(bad, expected)
         assert len(bad) == 7
 
-    def test_mode_shapes_closed_form(self, six):
+    def test_mode_shapes_closed_form(self, six_modal):
         i = np.arange(1, 7)[:, None]
         j = np.arange(1, 7)[None, :]
         phi = np.sin((2 * j - 1) * i * np.pi / 13)
         phi = phi / np.linalg.norm(phi, axis=0)
-        signs = np.sign(np.sum(six.Phi * phi, axis=0))
-        np.testing.assert_allclose(six.Phi * signs, phi, atol=1e-12)
+        signs = np.sign(np.sum(six_modal.Phi * phi, axis=0))
+        np.testing.assert_allclose(six_modal.Phi * signs, phi, atol=1e-12)
 
-    def test_table_and_repr(self, six):
-        rows = six.table()
+    def test_table_and_repr(self, six_modal):
+        rows = six_modal.table()
         # zero-based, as the API takes them (mode 0 is the paper's "mode 1")
         assert [r["mode"] for r in rows] == [0, 1, 2, 3, 4, 5]
         assert rows[0]["omega2"] == pytest.approx(57.2587, rel=1e-5)
         # plain numbers, not np.float64(...) in a printed table
         assert all(type(v) in (int, float) for r in rows for v in r.values())
         assert "np.float64" not in repr(rows)
-        lines = repr(six).splitlines()
+        lines = repr(six_modal).splitlines()
         assert lines[2].split()[0] == "0" and lines[-1].split()[0] == "5"
-        assert "<tr><td>0</td>" in six._repr_html_()
-        assert "<td>6</td>" not in six._repr_html_()
-        assert "6 of 6 modes" in repr(six) and "<table>" in six._repr_html_()
-        np.testing.assert_allclose(six.periods, 2 * np.pi / six.omega)
-        np.testing.assert_allclose(six.frequencies_hz, six.omega / (2 * np.pi))
-        assert six.is_complete and six.n_modes == 6
+        assert "<tr><td>0</td>" in six_modal._repr_html_()
+        assert "<td>6</td>" not in six_modal._repr_html_()
+        assert "6 of 6 modes" in repr(six_modal) and "<table>" in six_modal._repr_html_()
+        np.testing.assert_allclose(six_modal.periods, 2 * np.pi / six_modal.omega)
+        np.testing.assert_allclose(six_modal.frequencies_hz, six_modal.omega / (2 * np.pi))
+        assert six_modal.is_complete and six_modal.n_modes == 6
 
 
 @pytest.fixture(scope="module")
@@ -175,13 +171,13 @@ def building():
 
 
 class TestNormalization:
-    def test_unit(self, building, six):
+    def test_unit(self, building, six_modal):
         mm = mc.modal_analysis(building, normalization="unit")
         np.testing.assert_allclose(np.linalg.norm(mm.Phi, axis=0), 1.0, rtol=1e-14)
         Mstar = mm.Phi.T @ building.M @ mm.Phi
         np.testing.assert_allclose(Mstar, np.diag(mm.m_star), atol=1e-10 * mm.m_star.max())
         # Phi^T Phi = I holds for M a multiple of I (the paper's case) ...
-        np.testing.assert_allclose(six.Phi.T @ six.Phi, np.eye(6), atol=1e-14)
+        np.testing.assert_allclose(six_modal.Phi.T @ six_modal.Phi, np.eye(6), atol=1e-14)
         # ... but not for non-uniform masses.
         assert np.abs(mm.Phi.T @ mm.Phi - np.eye(4)).max() > 1e-2
 
@@ -275,10 +271,10 @@ class TestSpecialCases:
         np.testing.assert_allclose(mm.Phi.T @ s.M @ mm.Phi, np.eye(2), atol=1e-14)
         np.testing.assert_allclose(s.K @ mm.Phi, s.M @ mm.Phi * mm.omega ** 2, atol=1e-13)
 
-    def test_distinct_frequencies_do_not_warn(self):
+    def test_distinct_frequencies_do_not_warn(self, six):
         with warnings.catch_warnings():
             warnings.simplefilter("error")
-            mc.modal_analysis(examples.six_story())
+            mc.modal_analysis(six)
 
     def test_non_classical_damping(self):
         b0 = mc.shear_building(1e5, 1e8, n=3)
@@ -321,7 +317,7 @@ class TestSpecialCases:
 
 class TestErrors:
     def test_arguments(self, six):
-        b = examples.six_story()
+        b = six
         with pytest.raises(TypeError, match="structure must be a modalctl.Structure"):
             mc.modal_analysis(np.eye(2))
         with pytest.raises(ValueError, match=r"n_modes must be in 1..6"):
@@ -337,11 +333,11 @@ class TestErrors:
         with pytest.raises(ValueError, match="unknown eigensolver method 'qr'"):
             mc.modal_analysis(b, solver="qr")
 
-    def test_results_read_only(self, six):
+    def test_results_read_only(self, six_modal):
         with pytest.raises(ValueError, match="read-only"):
-            six.omega[0] = 1.0
+            six_modal.omega[0] = 1.0
         with pytest.raises(ValueError, match="read-only"):
-            six.Phi[0, 0] = 1.0
+            six_modal.Phi[0, 0] = 1.0
 
 
 # ---------------------------------------------------------------------------
@@ -412,10 +408,10 @@ class TestNearlyAMechanism:
         with pytest.warns(mc.IllConditioningWarning, match=f"the {solver} eigensolver"):
             mc.modal_analysis(b, 2, solver=solver)
 
-    def test_chains_always_take_the_tridiagonal_path(self):
+    def test_chains_always_take_the_tridiagonal_path(self, six):
         # internal: the path the eigensolver takes is only visible in its info
         from modalctl.model.eigensolvers import eigh_generalized
-        for b in (examples.six_story(), mc.shear_building(1.0, 1.0, n=50),
+        for b in (six, mc.shear_building(1.0, 1.0, n=50),
                   mc.shear_building(1.0, 1.0, n=50, sparse=True)):
             *_, info = eigh_generalized(b.M, b.K, b.n, return_info=True)
             assert info.method == "tridiagonal" and info.chain

@@ -425,8 +425,8 @@ class TestInterface:
 
 
 @pytest.fixture(scope="module")
-def loop():
-    return mc.modal_closed_loop(mc.examples.six_story())
+def loop(six):
+    return mc.modal_closed_loop(six)
 
 
 class TestBadInput:

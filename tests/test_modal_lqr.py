@@ -9,18 +9,13 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl import DesignError, examples
+from modalctl import DesignError
 # internal: the per-mode LQR kernels and the Riccati residual are tested directly
 from modalctl.design.modal_lqr import (_residual,
                                 check_against_closed_form, imsc_mode_gains, lqr_checked,
                                 mimsc_mode_gains, mode_system)
 
 B1 = np.array([[0.0], [1.0]])
-
-
-@pytest.fixture(scope="module")
-def six():
-    return mc.modal_analysis(examples.six_story())
 
 
 def riccati_gain(A, B, Q, R):
@@ -31,7 +26,7 @@ def riccati_gain(A, B, Q, R):
 
 
 class TestIMSCClosedForm:
-    def test_example_1(self, six):
+    def test_example_1(self, six_modal):
         """Example 1 (Q = diag(57.2, 1), R = 2): gamma = 0.004352, beta = 5.6777.
 
         The paper prints gamma = 0.0044, beta = 5.6881 and
@@ -41,7 +36,7 @@ class TestIMSCClosedForm:
         g1 = 0.2492 (1 % lower). The paper's beta (0.18 % above the value of
         Eq. 22) is not reproduced by any rounding tried.
         """
-        w, xi = six.omega[0], six.xi[0]
+        w, xi = six_modal.omega[0], six_modal.xi[0]
         g1, g2 = imsc_mode_gains(w, xi, np.diag([57.2, 1.0]), 2.0)
         gamma, beta = g1 / w ** 2, g2 / (2 * xi * w)
         assert gamma == pytest.approx(0.004352, abs=5e-7), f"gamma {gamma:.6g}, paper 0.0044"
@@ -102,15 +97,16 @@ class TestIMSCClosedForm:
 
 
 class TestMIMSCClosedForm:
-    def test_example_2(self, six):
+    def test_example_2(self, six_modal):
         """Q1 = Q2 = 1e5, R1 = 0.1: s1 = 8730.4 (paper 8725), d1 = 5.4299e5 (paper 5.396e5)."""
-        s, d = mimsc_mode_gains(six.m_star[0], six.k_star[0], six.c_star[0], 1e5, 1e5, 0.1)
+        s, d = mimsc_mode_gains(six_modal.m_star[0], six_modal.k_star[0], six_modal.c_star[0],
+                                1e5, 1e5, 0.1)
         assert s == pytest.approx(8730.365, rel=1e-6)
         assert abs(s / 8725 - 1) < 7e-4, f"s1 {s:.6g}, paper 8725 (0.06 %)"
         assert d == pytest.approx(5.42987e5, rel=1e-5), f"d1 {d:.6g}, paper 5.396e5"
         assert abs(d / 5.396e5 - 1) < 7e-3, f"d1 {d:.6g}, paper 5.396e5 (0.63 %)"
 
-    def test_eq51_corrected(self, six):
+    def test_eq51_corrected(self, six_modal):
         """Eq. (51) misses a factor 2; control.lqr agrees with the corrected form.
 
         The paper's L_j = m* Q1 / (2 k* + s) + Q2 gives d1 = 5.404e5 (and the
@@ -118,7 +114,7 @@ class TestMIMSCClosedForm:
         gives 5.430e5 = the corrected L_j = 2 m* Q1 / (2 k* + s) + Q2
         = 2 R1 s + Q2.
         """
-        ms, ks, cs = six.m_star[0], six.k_star[0], six.c_star[0]
+        ms, ks, cs = six_modal.m_star[0], six_modal.k_star[0], six_modal.c_star[0]
         Q1 = Q2 = 1e5
         R1 = 0.1
         s, d = mimsc_mode_gains(ms, ks, cs, Q1, Q2, R1)
@@ -127,7 +123,8 @@ class TestMIMSCClosedForm:
         assert d_paper_form == pytest.approx(5.404e5, rel=1e-3), \
             f"paper's Eq. 51 gives {d_paper_form:.5g}, paper prints 5.396e5"
         # The mode with input the generalised force h (N): B = [0; 1/m*], R = R1 / m*.
-        K = riccati_gain(mode_system(six.omega[0], six.xi[0]), np.array([[0.0], [1 / ms]]),
+        K = riccati_gain(mode_system(six_modal.omega[0], six_modal.xi[0]),
+                         np.array([[0.0], [1 / ms]]),
                          np.diag([Q1, Q2]), np.array([[R1 / ms]]))
         np.testing.assert_allclose(K[0], [s, d], rtol=1e-9)
         assert abs(K[0, 1] / d_paper_form - 1) > 4e-3, \
@@ -156,16 +153,17 @@ class TestMIMSCClosedForm:
         s_eps, d_eps = mimsc_mode_gains(ms, ks, 1e-6, Q1, Q2, R1)
         assert d_eps == pytest.approx(d, rel=1e-10)
 
-    def test_relation_to_imsc(self, six):
+    def test_relation_to_imsc(self, six_modal):
         """MIMSC's mode problem is IMSC's with R = R1 m*: g = (s, d) / m*."""
-        ms = six.m_star[2]
-        s, d = mimsc_mode_gains(ms, six.k_star[2], six.c_star[2], 3e4, 2e3, 0.05)
-        g1, g2 = imsc_mode_gains(six.omega[2], six.xi[2], np.diag([3e4, 2e3]), 0.05 * ms)
+        ms = six_modal.m_star[2]
+        s, d = mimsc_mode_gains(ms, six_modal.k_star[2], six_modal.c_star[2], 3e4, 2e3, 0.05)
+        g1, g2 = imsc_mode_gains(six_modal.omega[2], six_modal.xi[2], np.diag([3e4, 2e3]),
+                                 0.05 * ms)
         np.testing.assert_allclose([g1, g2], [s / ms, d / ms], rtol=1e-12)
 
 
 class TestLqrChecked:
-    def test_slycot_inaccurate_case(self, six):
+    def test_slycot_inaccurate_case(self, six_modal):
         """The MIMSC mode 1 of Example 2 as B = [0; 1], R = R1 m*.
 
         slycot's Riccati solver (control.lqr's default) returns s1 = 8731.6
@@ -173,10 +171,11 @@ class TestLqrChecked:
         near 1e-6; lqr_checked sees the residual and re-solves.
         """
         pytest.importorskip("slycot")
-        ms = six.m_star[0]
-        A = mode_system(six.omega[0], six.xi[0])
+        ms = six_modal.m_star[0]
+        A = mode_system(six_modal.omega[0], six_modal.xi[0])
         Q, R = np.diag([1e5, 1e5]), np.array([[0.1 * ms]])
-        exact = np.array(mimsc_mode_gains(ms, six.k_star[0], six.c_star[0], 1e5, 1e5, 0.1))
+        exact = np.array(mimsc_mode_gains(ms, six_modal.k_star[0], six_modal.c_star[0],
+                                          1e5, 1e5, 0.1))
         K, P, _ = ct.lqr(A, B1, Q, R, method="slycot")
         plain = np.asarray(K)[0] * ms
         res = _residual(A, B1, Q, R, np.asarray(P))
@@ -274,9 +273,9 @@ class TestLqrAgainstClosedForm:
 
         monkeypatch.setattr(module, "lqr_checked", fake)
 
-    def test_imsc_disagreement_names_mode_and_values(self, monkeypatch):
+    def test_imsc_disagreement_names_mode_and_values(self, monkeypatch, six):
         imsc_module = importlib.import_module("modalctl.design.imsc")
-        b = examples.six_story()
+        b = six
         cf = mc.imsc(b, [0, 3], [57.2, 1.0], 2.0)
         self._corrupt(monkeypatch, imsc_module, 2, 1 + 1e-4)  # second mode: 3
         with pytest.raises(DesignError) as info:
@@ -292,26 +291,26 @@ class TestLqrAgainstClosedForm:
         assert f"{name} = {exact * (1 + 1e-4):.10g} where the closed form gives " \
                f"{exact:.10g}" in msg, msg
 
-    def test_imsc_agreement_within_tolerance_passes(self, monkeypatch):
+    def test_imsc_agreement_within_tolerance_passes(self, monkeypatch, six):
         imsc_module = importlib.import_module("modalctl.design.imsc")
-        b = examples.six_story()
+        b = six
         self._corrupt(monkeypatch, imsc_module, 1, 1 + 1e-8)
         c = mc.imsc(b, [0, 3], [57.2, 1.0], 2.0, method="lqr")
         assert c.design["method"] == "lqr"
 
-    def test_mimsc_disagreement_is_refused(self, monkeypatch):
+    def test_mimsc_disagreement_is_refused(self, monkeypatch, six):
         mimsc_module = importlib.import_module("modalctl.design.mimsc")
-        b = examples.six_story()
+        b = six
         self._corrupt(monkeypatch, mimsc_module, 1, -1.0)  # a wrong sign
         with pytest.raises(DesignError, match=r"MIMSC method='lqr'.*controlled mode 0: "
                                               r"[sd] = -.* where the closed form gives "
                                               r".*method='closed-form'"):
             mc.mimsc(b, 2, 1e5, 1e5, 0.1, method="lqr")
 
-    def test_non_diagonal_Q_gain_ignores_Q12(self, six):
+    def test_non_diagonal_Q_gain_ignores_Q12(self, six_modal):
         """The cost of 2 Q12 q q' is the constant Q12 q(0)^2: the gain of any
         symmetric Q is the closed form of its diagonal (what lqr is checked against)."""
-        w, xi = six.omega[0], six.xi[0]
+        w, xi = six_modal.omega[0], six_modal.xi[0]
         Q = np.array([[57.2, 3.0], [3.0, 1.0]])
         K = riccati_gain(mode_system(w, xi), B1, Q, np.array([[2.0]]))
         np.testing.assert_allclose(K[0], imsc_mode_gains(w, xi, np.diag(np.diag(Q)), 2.0),

@@ -320,8 +320,8 @@ def test_single_dof(xi):
     assert imsc.closed_loop_omega[0] == pytest.approx(2 ** 0.25 * w, rel=1e-12)
 
 
-def test_all_modes_controlled():
-    b = mc.examples.six_story()
+def test_all_modes_controlled(six):
+    b = six
     imsc, mimsc = check_designs(b, 6)
     for c in (imsc, mimsc):
         poles = physical_poles(b, c)
@@ -330,9 +330,9 @@ def test_all_modes_controlled():
         assert_poles_designed(c, poles)
 
 
-def test_all_modes_controlled_paper_weights():
+def test_all_modes_controlled_paper_weights(six):
     """Example 2's weights on all six modes: closed form == lqr and stable."""
-    b = mc.examples.six_story()
+    b = six
     cf = mc.mimsc(b, 6, 1e5, 1e5, 0.1)
     lq = mc.mimsc(b, 6, 1e5, 1e5, 0.1, method="lqr")
     assert_same_design(cf, lq)

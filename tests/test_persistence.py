@@ -215,9 +215,9 @@ def test_verify_catches_a_design_that_does_not_reproduce(tmp_path, key, change, 
         mc.load_controller(path, verify=True)
 
 
-def test_verify_catches_modes_that_are_not_the_lowest(tmp_path):
+def test_verify_catches_modes_that_are_not_the_lowest(tmp_path, six):
     # store modes 1.. as if they were 0..: still eigenpairs, wrong frequencies
-    b = mc.examples.six_story()
+    b = six
     c = mc.imsc(mc.modal_analysis(b, 3), [0], [1.0, 1.0], 1.0)
     path = mc.save_controller(c, tmp_path / "d.npz")
     full = mc.modal_analysis(b)
@@ -268,9 +268,8 @@ def test_same_seed_same_kanai_tajimi_and_near_fault():
                           mc.near_fault_substitute().acceleration)
 
 
-def test_same_inputs_same_simulation():
-    b = mc.examples.six_story()
-    c = mc.mimsc(b, 1, 1e5, 1e5, 0.1)
+def test_same_inputs_same_simulation(six, example2):
+    b, c = six, example2
     cl = mc.closed_loop(b, c)
     runs = [mc.simulate(cl, mc.band_limited_white_noise(0.0159, 10.0, 5.0, 0.01,
                                                         seed=11))

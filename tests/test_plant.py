@@ -16,7 +16,7 @@ W = np.logspace(-0.5, 2.5, 40)  # rad/s, around the six-story band (7.6-61 rad/s
 
 @pytest.fixture(scope="module")
 def irregular():
-    """Non-uniform masses and stiffnesses, three actuators, Rayleigh damping."""
+    """conftest's five-story building, with three actuators and Rayleigh damping."""
     return mc.shear_building([3e5, 2.5e5, 2e5, 1.8e5, 1.5e5], [5e8, 4e8, 3e8, 2e8, 1e8],
                              damping=mc.rayleigh_damping(0.03), actuators=[0, 2, 4])
 

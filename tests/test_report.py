@@ -522,14 +522,13 @@ class _RecordingDoc:
 
 
 @pytest.mark.filterwarnings("error::FutureWarning")
-def test_report_figures_are_drawn_without_pyplot():
+def test_report_figures_are_drawn_without_pyplot(six, example2):
     import matplotlib.pyplot as plt
     from matplotlib.figure import Figure
     before = plt.get_fignums()
     fig = report._damping_ratio_figure()
     assert isinstance(fig, Figure) and fig.canvas.manager is None
-    b = modalctl.examples.six_story()
-    c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
+    b, c = six, example2
     doc = _RecordingDoc()
     report._section_frequency(doc, b, {"MIMSC": c}, 0.0159, "t", "roof",
                               report._SpilloverCache(), 10.0, None, "test building")
@@ -545,10 +544,10 @@ def test_report_sets_no_warning_filters():
     assert "catch_warnings" not in source and "simplefilter" not in source
 
 
-def test_errata_beta_and_overdamped_mode_are_the_computed_ones():
+def test_errata_beta_and_overdamped_mode_are_the_computed_ones(six):
     import numpy as np
     errata = (ROOT / "docs" / "errata.md").read_text(encoding="utf-8")
-    b = modalctl.examples.six_story()
+    b = six
     hyp = report._example1_beta_hypotheses(modalctl.modal_analysis(b))
     for label, (_, beta) in list(hyp["beta"].items())[:3]:
         assert f"| {label} | {beta:.4f} |" in errata, label

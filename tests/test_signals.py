@@ -41,9 +41,8 @@ def test_split_signal_odd_names(label, expected):
     assert simulate.split_signal(label) == expected
 
 
-def test_modal_loop_outputs_use_the_strict_parser():
-    six = mc.examples.six_story()
-    loop = mc.closed_loop(six, mc.imsc(six, 1, [57.2, 1.0], 2.0), method="modal")
+def test_modal_loop_outputs_use_the_strict_parser(six, example1):
+    loop = mc.closed_loop(six, example1, method="modal")
     m = six.m
     assert loop.resolve_outputs([" drift[1] ", "u"]) == ("drift[1]",) + tuple(
         f"u[{j}]" for j in range(m))
@@ -54,11 +53,10 @@ def test_modal_loop_outputs_use_the_strict_parser():
         loop.resolve_outputs(["z[6]"])
 
 
-def test_comparison_takes_its_units_generically():
+def test_comparison_takes_its_units_generically(six, example2):
     """compare(units=...) sets the table's units; the default is TABLE_UNITS (cm, kN)."""
     from modalctl.excitation.ground_motion import band_limited_white_noise
-    six = mc.examples.six_story()
-    c = mc.mimsc(six, 1, 1e5, 1e5, 0.1)
+    c = example2
     gm = band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
     si = {g: (1.0, u, g) for g, u in simulate.SIGNAL_UNITS.items()}
     cmp_si = mc.compare(six, c, gm, units=si)

@@ -10,14 +10,14 @@ import scipy.signal
 
 import modalctl
 from modalctl import (Comparison, GroundMotion, SimulationResult, band_limited_white_noise,
-                      compare, examples, higher_mode_response, simulate)
+                      compare, higher_mode_response, simulate)
 # internal: split_signal is the simulation's own parser of signal names, pinned here
 from modalctl.analysis.simulate import split_signal
 
 
 @pytest.fixture(scope="module")
-def building():
-    return examples.six_story()
+def building(six):
+    return six
 
 
 @pytest.fixture(scope="module")

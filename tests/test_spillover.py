@@ -23,8 +23,8 @@ def nonuniform():
 
 
 @pytest.fixture(scope="module")
-def report_mimsc(six):
-    return mc.spillover(six, mc.mimsc(six, 1, 1e5, 1e5, 0.1), S0)
+def report_mimsc(six, example2):
+    return mc.spillover(six, example2, S0)
 
 
 @pytest.fixture(scope="module")
@@ -225,8 +225,8 @@ class TestIMSCEqualsMIMSC:
 
 
 class TestErrors:
-    def test_arguments(self, six):
-        c = mc.mimsc(six, 1, 1e5, 1e5, 0.1)
+    def test_arguments(self, six, example2):
+        c = example2
         with pytest.raises(ValueError, match=r"designed for n=6, m=6; the structure has "
                                              r"n=5, m=5"):
             mc.spillover(mc.shear_building(1e5, 1e8, n=5), c, 0.0159)
@@ -353,12 +353,12 @@ def _nonuniform_12():
 
 
 @pytest.mark.parametrize("case", ["twelve_floors_imsc", "example_1"])
-def test_vector_psd_quadrature_matches_per_mode_quad(case):
+def test_vector_psd_quadrature_matches_per_mode_quad(case, six):
     """Every component of the vectorised quadrature agrees with a scalar per-mode quad."""
     # internal: the vectorised quadrature, against a scalar quad
     from modalctl.analysis.spillover import _psd_variances
     if case == "example_1":
-        b = examples.six_story()
+        b = six
         c = mc.imsc(b, 1, Q=[[57.2, 0], [0, 1]], R=2.0)
     else:
         b = _nonuniform_12()
@@ -417,10 +417,9 @@ def test_report_modes_come_from_the_loops_assembly(monkeypatch):
     np.testing.assert_array_equal(loop.modal_model.Phi, ctrl.modal_model.Phi[:, :8])
 
 
-def test_S0_is_a_required_argument():
+def test_S0_is_a_required_argument(six, example2):
     """Library functions take S0 explicitly; only the paper subpackage defaults it."""
-    six = examples.six_story()
-    c = mc.mimsc(six, 1, 1e5, 1e5, 0.1)
+    c = example2
     loop = mc.closed_loop(six, c, method="modal")
     for call in (lambda: mc.spillover(six, c),
                  lambda: mc.h2_variance_check(six, c),

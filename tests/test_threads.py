@@ -50,8 +50,8 @@ def _design_in_threads(target) -> list[BaseException]:
     return errors
 
 
-def test_threaded_lqr_designs_keep_warning_filters():
-    b = mc.examples.six_story()
+def test_threaded_lqr_designs_keep_warning_filters(six):
+    b = six
     mm = mc.modal_analysis(b)
     before = list(warnings.filters)
     errors = _design_in_threads(
@@ -66,7 +66,7 @@ def test_threaded_lqr_designs_keep_warning_filters():
     assert any(issubclass(w.category, mc.SpilloverWarning) for w in caught)
 
 
-def test_lqr_goes_through_the_lock(monkeypatch):
+def test_lqr_goes_through_the_lock(monkeypatch, six):
     """The lqr wrapper holds CONTROL_LOCK while control.lqr runs."""
     held = []
     real = _pycontrol.ct.lqr
@@ -78,8 +78,8 @@ def test_lqr_goes_through_the_lock(monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(_pycontrol.ct, "lqr", spy)
-    mc.imsc(mc.examples.six_story(), 2, [57.2, 1.0], 2.0, method="lqr")
-    mc.mimsc(mc.examples.six_story(), 2, 1e5, 1e5, 0.1, method="lqr")
+    mc.imsc(six, 2, [57.2, 1.0], 2.0, method="lqr")
+    mc.mimsc(six, 2, 1e5, 1e5, 0.1, method="lqr")
     assert held and all(held)
 
 
