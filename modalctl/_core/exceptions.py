@@ -83,6 +83,17 @@ class OutputConflictError(_FolderError):
     manifest does not vouch for; ``force=True`` (``--force``) overwrites a
     foreign *file* at one of the run's own paths, never a folder and never
     anything else. ``filename`` is the path in question.
+
+    Parameters
+    ----------
+    message : str
+        The whole text of the error (``str(error)``).
+    filename : str or path-like
+        The path that holds the foreign file.
+
+    See Also
+    --------
+    OutputLockedError
     """
 
 
@@ -90,6 +101,17 @@ class OutputLockedError(_FolderError):
     """Another run holds the lock ``DIR/.modalctl.lock`` of the output folder.
 
     ``filename`` is the lock file.
+
+    Parameters
+    ----------
+    message : str
+        The whole text of the error (``str(error)``), naming the holder.
+    filename : str or path-like
+        The lock file.
+
+    See Also
+    --------
+    OutputConflictError
     """
 
 

@@ -474,6 +474,12 @@ def simulate(system: Any, motion: GroundMotion, *,
         ``ag``, or a ``forced_response`` method returns outputs of the wrong
         shape.
 
+    See Also
+    --------
+    compare : the same motion with several designs, tabulated.
+    higher_mode_response : the part of the response in chosen modes.
+    closed_loop : the loop to simulate.
+
     Examples
     --------
     >>> import modalctl
@@ -549,6 +555,10 @@ class Comparison:
         Table units per signal group (``"z"``, ``"v"``, ``"a"``,
         ``"drift"``, ``"u"``): ``(factor from SI, unit, short name)``;
         default `TABLE_UNITS` (cm, cm/s, cm/s^2, kN).
+
+    See Also
+    --------
+    compare : builds one.
 
     Notes
     -----
@@ -765,6 +775,11 @@ def compare(structure: Structure, controllers: ModalController | Sequence[ModalC
         labels do not match the controllers, or a controller does not fit
         the structure.
 
+    See Also
+    --------
+    simulate : one loop's response.
+    Comparison : the result.
+
     Examples
     --------
     >>> import modalctl
@@ -851,6 +866,11 @@ def higher_mode_response(structure: Structure, controller: ModalController | Non
     ValueError
         If `modes` is missing for the uncontrolled structure, empty, out of
         range or repeated, or the controller controls every mode.
+
+    See Also
+    --------
+    simulate
+    plot_higher_mode_contributions : draws the result.
 
     Examples
     --------

@@ -66,6 +66,10 @@ class SpilloverReport:
         q and dq from the Lyapunov equation, ddq from the PSD integral.
     psd_var_q, psd_var_dq : dict
         The same displacement and velocity variances by PSD integration.
+
+    See Also
+    --------
+    spillover : builds one.
     """
 
     kind: str
@@ -257,6 +261,12 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     ValueError
         If S0 or f_max is not positive, the controller does not fit the
         structure, or the closed loop is unstable (no stationary variance).
+
+    See Also
+    --------
+    imsc, mimsc : the designs it judges.
+    SpilloverReport : the result.
+    h2_variance_check : the same variances from the H2 norm.
 
     Notes
     -----

@@ -164,6 +164,11 @@ class GroundMotion:
         overflows), or `acceleration` is not 1-D, has fewer than 2 samples
         or contains NaN or inf.
 
+    See Also
+    --------
+    read_record : a recorded motion from a file.
+    band_limited_white_noise, kanai_tajimi, near_fault_substitute : synthetic motions.
+
     Examples
     --------
     >>> import numpy as np
@@ -677,6 +682,11 @@ def band_limited_white_noise(S0: float, f_max: float, duration: float,
         samples, the band is empty, `f_max` is not below the Nyquist
         frequency or `taper` is negative or not finite.
 
+    See Also
+    --------
+    kanai_tajimi : filtered (coloured) noise.
+    near_fault_substitute : a pulse-like motion.
+
     Notes
     -----
     The generator ``numpy.random.default_rng(seed)`` first draws the N phases
@@ -746,6 +756,10 @@ def kanai_tajimi_psd(omega: ArrayLike, S0: float, omega_g: float,
     ------
     ValueError
         If a parameter is not positive and finite or `omega` is not finite.
+
+    See Also
+    --------
+    kanai_tajimi : a motion with this spectral density.
 
     Examples
     --------
@@ -894,6 +908,11 @@ def kanai_tajimi(S0: float, duration: float, dt: float, *,
         longer than `duration`, more than `MAX_SAMPLES` samples, `taper`
         negative) or `f_max` is not below Nyquist.
 
+    See Also
+    --------
+    kanai_tajimi_psd : its spectral density.
+    band_limited_white_noise : white noise.
+
     Examples
     --------
     >>> gm = kanai_tajimi(0.01, 20.0, 0.01, seed=3, envelope=(2.0, 8.0, 0.3))
@@ -1010,6 +1029,11 @@ def near_fault_substitute(pga: float = 0.58 * G, duration: float = 15.0,
     ------
     ValueError
         If `pga`, `duration` or `dt` are not positive and finite.
+
+    See Also
+    --------
+    read_record : the recorded motion it substitutes.
+    band_limited_white_noise, kanai_tajimi
 
     Examples
     --------

@@ -627,6 +627,11 @@ def read_record(path: str | os.PathLike, *, format: str | None = None,
         If the record's PGA exceeds `PLAUSIBLE_PGA_G` (10 g): the values are
         most likely in other units than assumed.
 
+    See Also
+    --------
+    write_text_record : the reverse, as text.
+    GroundMotion : the result.
+
     Examples
     --------
     >>> gm = read_record("RRS228.AT2")                      # doctest: +SKIP
@@ -703,6 +708,10 @@ def write_text_record(motion: GroundMotion, path: str | os.PathLike) -> Path:
     ------
     TypeError
         If `motion` is not a `GroundMotion` or `path` is not a path.
+
+    See Also
+    --------
+    read_record : reads the file back.
 
     Examples
     --------

@@ -137,6 +137,10 @@ class DesignFile:
         report, closed-loop mode and H2 tables): ``[evaluation] modes``,
         default all up to `DEFAULT_EVALUATION_MODES` DOFs, else the first
         `DEFAULT_EVALUATION_MODES`; at most `MAX_EVALUATION_MODES`.
+
+    See Also
+    --------
+    load_design_file : reads one.
     """
 
     path: Path
@@ -485,6 +489,11 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
         names a matrix file that is missing, not regular, too large, complex
         or not numbers. The message names the file (the path as given), the
         table and the key, and never quotes a matrix file's contents.
+
+    See Also
+    --------
+    DesignFile : the result.
+    design_report : a report from the file.
 
     Examples
     --------

@@ -87,6 +87,10 @@ def versions() -> dict[str, str]:
         uses scipy), ``"numpy"`` and ``"scipy"``. Printed beside results so
         that they can be reproduced.
 
+    See Also
+    --------
+    save_controller, load_controller
+
     Examples
     --------
     >>> import modalctl
@@ -624,6 +628,11 @@ def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalCo
         read beyond the sizes the design needs.
     TypeError
         If `path` is not a path.
+
+    See Also
+    --------
+    save_controller
+    versions : the library versions a file records.
 
     Examples
     --------

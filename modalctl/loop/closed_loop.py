@@ -100,6 +100,13 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         If the controller makes a structure other than its design model
         unstable (the stability policy: constructors warn, never raise).
 
+    See Also
+    --------
+    imsc, mimsc : the controllers it closes the loop with.
+    modal_closed_loop : the modal route directly.
+    as_closed_loop : the same interface for a user's system.
+    simulate : its time response to a ground motion.
+
     Examples
     --------
     >>> import modalctl

@@ -71,6 +71,11 @@ class ClosedLoop(Protocol):
         The evaluation modes of a loop held in modal form; None for a
         dense one.
 
+    See Also
+    --------
+    as_closed_loop : adapts a python-control system to it.
+    StateSpaceLoop, ModalClosedLoop : the loops that implement it.
+
     Notes
     -----
     `frequency_response` takes `outputs` by keyword: the dense loop keeps
@@ -228,6 +233,20 @@ class StateSpaceLoop(ct.StateSpace, ClosedLoop):
     ``control.feedback``, ``control.interconnect``); indexing returns a
     StateSpaceLoop again, python-control's operations (feedback, products,
     `control.c2d`) plain StateSpace objects, which `as_closed_loop` accepts.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        As for `control.StateSpace`: the matrices ``A, B, C, D`` (SI units
+        of the signals), optionally ``dt`` (s), and the keywords ``inputs``,
+        ``outputs``, ``states`` and ``name``.
+
+    See Also
+    --------
+    closed_loop : builds one from a structure and a controller.
+    as_closed_loop : wraps a user's python-control system.
+    ClosedLoop : the interface it implements.
+    ModalClosedLoop : the modal route's loop.
 
     Examples
     --------
@@ -406,6 +425,11 @@ def as_closed_loop(system: Any, *, name: str = "system",
     ------
     TypeError
         For anything else.
+
+    See Also
+    --------
+    ClosedLoop : the interface it gives.
+    closed_loop : builds a loop from a structure and a controller.
 
     Examples
     --------

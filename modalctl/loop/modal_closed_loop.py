@@ -132,6 +132,11 @@ class ModalClosedLoop(ClosedLoop):
         1); terms below 1e-8 are dropped.
     name : str
 
+    See Also
+    --------
+    modal_closed_loop, closed_loop : build one.
+    StateSpaceLoop : the dense route's loop.
+
     Notes
     -----
     *Static correction.* For truncated modes k > N, which respond
@@ -840,6 +845,12 @@ def modal_closed_loop(structure: Structure, controller: ModalController | None =
         If the controller does not fit the structure, `n_modes` is not in
         1..n or does not include every controlled mode, or the static
         correction is asked for with a singular K.
+
+    See Also
+    --------
+    closed_loop : chooses this route or a dense one.
+    ModalClosedLoop : the result.
+    h2_norm
 
     Examples
     --------

@@ -105,6 +105,11 @@ def plant(structure: Structure, *, name: str | None = None) -> ct.StateSpace:
         If n exceeds 5000 DOFs (the dense 2n x 2n matrix would not be
         sensible; use the modal representation).
 
+    See Also
+    --------
+    modal_plant : the same plant in modal coordinates.
+    closed_loop : the plant with a controller in the loop.
+
     Examples
     --------
     >>> import modalctl
@@ -171,6 +176,11 @@ def modal_plant(modal_model: ModalModel, modes: int | Sequence[int] | None = Non
     ------
     ValueError
         If a mode index is out of range or repeated.
+
+    See Also
+    --------
+    plant : the plant in physical coordinates.
+    modal_analysis
 
     Examples
     --------

@@ -27,6 +27,11 @@ class ModalDamping:
     ratios : ndarray
         Critical damping ratios xi_j (dimensionless, in [0, 1)), mode 0
         first. A single value applies to every mode.
+
+    See Also
+    --------
+    modal_damping : builds one.
+    RayleighDamping
     """
 
     ratios: np.ndarray
@@ -77,6 +82,11 @@ class RayleighDamping:
     ValueError
         For a negative or non-finite coefficient, an anchor ratio outside
         [0, 1), or two equal anchor modes.
+
+    See Also
+    --------
+    rayleigh_damping : builds one.
+    ModalDamping
     """
 
     a0: float | None = None
@@ -205,6 +215,11 @@ def modal_damping(ratios) -> ModalDamping:
     ValueError
         If a ratio is outside [0, 1) or not finite.
 
+    See Also
+    --------
+    rayleigh_damping : damping proportional to M and K.
+    shear_building
+
     Examples
     --------
     >>> import modalctl
@@ -241,6 +256,11 @@ def rayleigh_damping(ratios=None, modes=(0, 1), *, a0=None, a1=None) -> Rayleigh
         outside [0, 1), a coefficient is negative, or the two modes are equal.
     TypeError
         If `modes` is not a pair of integer indices (``(0, 2.5)``, ``True``).
+
+    See Also
+    --------
+    modal_damping : a ratio per mode.
+    shear_building
 
     Examples
     --------

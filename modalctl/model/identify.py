@@ -54,6 +54,11 @@ def identify_masses(K, periods, *, initial=None, rtol: float = 1e-10) -> np.ndar
         not n, a period is not positive, two periods are equal, or no
         positive masses reproduce the periods to `rtol`.
 
+    See Also
+    --------
+    modal_analysis : the frequencies of a known structure.
+    shear_building
+
     Examples
     --------
     >>> import numpy as np, modalctl

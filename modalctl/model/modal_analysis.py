@@ -66,6 +66,11 @@ class ModalModel:
         multiple of I, the paper's Appendix A), ``"mass"``
         (Phi^T M Phi = I) or ``"max"`` (largest |component| = 1).
 
+    See Also
+    --------
+    modal_analysis : builds one.
+    modal_plant : its state-space form.
+
     Notes
     -----
     Sign convention: each mode shape's component of largest magnitude
@@ -224,6 +229,12 @@ def modal_analysis(structure: Structure, n_modes: int | None = None,
         xi >= 1 (the message names the modes and their xi).
     DampingCouplingWarning
         When Phi^T C Phi has off-diagonal terms above 1e-3 of its diagonal.
+
+    See Also
+    --------
+    ModalModel : the result.
+    imsc, mimsc : the designs that take it (or the structure).
+    identify_masses : masses from measured frequencies.
 
     Examples
     --------

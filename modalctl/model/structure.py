@@ -95,6 +95,11 @@ class Structure:
         For arguments that are not arrays of numbers, or an unknown damping
         specification.
 
+    See Also
+    --------
+    shear_building : a chain of floors built from masses and stiffnesses.
+    modal_analysis : its modes, the model the designs use.
+
     Examples
     --------
     >>> import numpy as np, modalctl
@@ -344,6 +349,11 @@ def floor_actuators(n: int, floors: Sequence[int] | None = None) -> np.ndarray:
         If `n` or a floor index is not an integer (``0.5``, or a bool:
         ``[True]`` is not floor 1).
 
+    See Also
+    --------
+    interstory_actuators : forces between neighbouring floors.
+    shear_building
+
     Examples
     --------
     >>> from modalctl import floor_actuators
@@ -379,6 +389,11 @@ def interstory_actuators(n: int, stories: Sequence[int] | None = None) -> np.nda
     ------
     ValueError
         If a story index is out of range or repeated.
+
+    See Also
+    --------
+    floor_actuators : forces between each floor and the ground.
+    shear_building
 
     Examples
     --------
@@ -464,6 +479,12 @@ def shear_building(masses, stiffnesses, n: int | None = None, *, damping=None,
         input, or the scale is out of range (see `Structure`).
     TypeError
         If `masses` or `stiffnesses` are not numbers.
+
+    See Also
+    --------
+    Structure : any M, K, C, D model.
+    floor_actuators, interstory_actuators : actuator layouts.
+    modal_damping, rayleigh_damping : damping specifications.
 
     Examples
     --------
