@@ -61,3 +61,11 @@ def irregular():
     return modalctl.shear_building([3e5, 2.5e5, 2e5, 1.8e5, 1.5e5],
                                    [5e8, 4e8, 3e8, 2e8, 1e8],
                                    damping=modalctl.modal_damping(0.02))
+
+
+@pytest.fixture(scope="session")
+def undamped3():
+    """A three-story shear building without damping: 1e5 kg floors, 1e8 N/m
+    stories, a force at every floor (read-only)."""
+    import modalctl
+    return modalctl.shear_building(1e5, 1e8, n=3)

@@ -212,10 +212,10 @@ class TestClosedLoop:
         assert isinstance(mc.closed_loop(s, None), ct.StateSpace)
         assert isinstance(mc.closed_loop(s, c), ct.StateSpace)
 
-    def test_direct_with_consistent_mass(self):
+    def test_direct_with_consistent_mass(self, undamped3):
         """A non-diagonal M takes the Cholesky route; same loop as A - B_u K."""
         M = np.array([[2.0, 0.5, 0.0], [0.5, 2.0, 0.5], [0.0, 0.5, 1.5]]) * 1e5
-        base = mc.shear_building(1e5, 1e8, n=3)
+        base = undamped3
         s = mc.Structure(M, base.K, C=1e-3 * np.asarray(base.K))   # classical
         c = mc.mimsc(s, 1, 1e5, 1e5, 0.1)
         cl = mc.closed_loop(s, c, method="direct")

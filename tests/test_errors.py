@@ -84,6 +84,9 @@ K_FIXED = np.array([[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]])
 K_FREE = np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
 
 
+# The triggers build their objects afresh rather than take conftest's fixtures:
+# each is called with tmp_path alone, and a warning it checks must be issued
+# inside the call.
 def six():
     return mc.examples.six_story()
 

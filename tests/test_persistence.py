@@ -23,6 +23,8 @@ import modalctl as mc
 from modalctl.io.persistence import FORMAT_NAME, FORMAT_VERSION, _write_archive
 
 
+# Fresh designs per call, for DESIGNS and the determinism test; the other tests
+# take conftest's example2 (the same MIMSC design as six_mimsc).
 def six_imsc():
     return mc.imsc(mc.examples.six_story(), 2, [57.2, 1.0], 2.0)
 
@@ -134,8 +136,8 @@ def test_verify_accepts_a_good_file(name, tmp_path):
     assert np.array_equal(c.g1, c2.g1)
 
 
-def test_physical_gain_and_closed_loop_survive(tmp_path):
-    c = six_mimsc()
+def test_physical_gain_and_closed_loop_survive(tmp_path, example2):
+    c = example2
     c2 = mc.load_controller(mc.save_controller(c, tmp_path / "d.npz"))
     assert np.array_equal(c.K, c2.K)
     A = np.asarray(mc.closed_loop(c.structure, c).A)
@@ -146,8 +148,8 @@ def test_physical_gain_and_closed_loop_survive(tmp_path):
         f"s1 = {c2.s[0]:.6g}, expected 8730.37 (paper 8.725e3)"
 
 
-def test_archive_is_open_and_unpickled(tmp_path):
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+def test_archive_is_open_and_unpickled(tmp_path, example2):
+    path = mc.save_controller(example2, tmp_path / "d.npz")
     with zipfile.ZipFile(path) as zf:
         names = zf.namelist()
         assert all(n.endswith(".npy") for n in names)
@@ -167,10 +169,10 @@ def test_archive_is_open_and_unpickled(tmp_path):
         assert key in design, key
 
 
-def test_save_overwrites_and_leaves_no_temporary_file(tmp_path):
+def test_save_overwrites_and_leaves_no_temporary_file(tmp_path, example2):
     path = tmp_path / "d.npz"
     mc.save_controller(six_imsc(), path)
-    c = six_mimsc()
+    c = example2
     mc.save_controller(c, str(path))
     assert mc.load_controller(path).kind == "MIMSC"
     assert [p.name for p in tmp_path.iterdir()] == ["d.npz"]
@@ -207,8 +209,8 @@ def tamper(path, edit):
     ("modal.omega", lambda a: a * (1 + 1e-6), "not an eigenvector"),
     ("modal.m_star", lambda a: a * (1 + 1e-6), "m_star differs"),
 ])
-def test_verify_catches_a_design_that_does_not_reproduce(tmp_path, key, change, what):
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+def test_verify_catches_a_design_that_does_not_reproduce(tmp_path, key, change, what, example2):
+    path = mc.save_controller(example2, tmp_path / "d.npz")
     tamper(path, lambda arrays: arrays.update({key: change(arrays[key])}))
     mc.load_controller(path)  # consistent checksum: loads without verify
     with pytest.raises(mc.SavedDesignError, match=what):
@@ -332,9 +334,9 @@ def _load_peak(path, **kwargs):
         tracemalloc.stop()
 
 
-def test_zip_bomb_member_is_refused_unread(tmp_path):
+def test_zip_bomb_member_is_refused_unread(tmp_path, example2):
     # ~100 kB compressed inflating to 100 MB, under a name no design has
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+    path = mc.save_controller(example2, tmp_path / "d.npz")
     _with_member(path, "junk.npy", _zeros_npy(100 << 20))
     assert path.stat().st_size < 2 << 20
     err, peak = _load_peak(path)
@@ -342,8 +344,8 @@ def test_zip_bomb_member_is_refused_unread(tmp_path):
     assert peak < 50 << 20, f"peak {peak / 2**20:.0f} MB while refusing"
 
 
-def test_compressed_member_under_a_design_name_is_refused_unread(tmp_path):
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+def test_compressed_member_under_a_design_name_is_refused_unread(tmp_path, example2):
+    path = mc.save_controller(example2, tmp_path / "d.npz")
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files if k != "controller.g1"}
     np.savez(path, **arrays)
@@ -353,9 +355,9 @@ def test_compressed_member_under_a_design_name_is_refused_unread(tmp_path):
     assert peak < 50 << 20, f"peak {peak / 2**20:.0f} MB while refusing"
 
 
-def test_forged_zip_sizes_are_refused(tmp_path):
+def test_forged_zip_sizes_are_refused(tmp_path, example2):
     # the central directory claims 4 GB for a stored member of a few bytes
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+    path = mc.save_controller(example2, tmp_path / "d.npz")
     data = bytearray(path.read_bytes())
     with zipfile.ZipFile(path) as zf:
         info = zf.getinfo("controller.g1.npy")
@@ -373,9 +375,9 @@ def test_forged_zip_sizes_are_refused(tmp_path):
     assert info.file_size < 1000 and peak < 50 << 20
 
 
-def test_npy_header_larger_than_its_member_is_refused_unread(tmp_path):
+def test_npy_header_larger_than_its_member_is_refused_unread(tmp_path, example2):
     # a stored member whose .npy header claims 8 GB of data
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+    path = mc.save_controller(example2, tmp_path / "d.npz")
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files if k != "modal.Phi"}
     np.savez(path, **arrays)
@@ -390,10 +392,10 @@ def test_npy_header_larger_than_its_member_is_refused_unread(tmp_path):
     assert peak < 50 << 20
 
 
-def test_header_shape_is_checked_against_the_design_before_reading(tmp_path):
+def test_header_shape_is_checked_against_the_design_before_reading(tmp_path, example2):
     # a consistent but oversized Phi (10000 modes for 6 DOFs): refused by its
     # header, before its 480 kB are read
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+    path = mc.save_controller(example2, tmp_path / "d.npz")
     tamper(path, lambda a: a.update({"modal.Phi": np.zeros((6, 10000))}))
     # internal: the archive reader is patched or its source inspected
     from modalctl.io import persistence
@@ -414,8 +416,8 @@ def test_header_shape_is_checked_against_the_design_before_reading(tmp_path):
     assert "modal.Phi" not in read
 
 
-def test_deeply_nested_metadata_is_a_saved_design_error(tmp_path):
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+def test_deeply_nested_metadata_is_a_saved_design_error(tmp_path, example2):
+    path = mc.save_controller(example2, tmp_path / "d.npz")
     tamper(path, lambda a: a.update({"meta": np.array("[" * 100000 + "]" * 100000)}))
     with pytest.raises(mc.SavedDesignError, match="entry 'meta' is not valid "
                                                   "JSON: nested too deeply"):
@@ -427,8 +429,8 @@ def test_deeply_nested_metadata_is_a_saved_design_error(tmp_path):
     ('"spillover_index": 0.0', '"spillover_index": 1e999'),
     ('"R1": 0.1', '"R1": Infinity'),
 ])
-def test_non_finite_metadata_is_refused(tmp_path, old, new):
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+def test_non_finite_metadata_is_refused(tmp_path, old, new, example2):
+    path = mc.save_controller(example2, tmp_path / "d.npz")
 
     def edit(arrays):
         text = str(arrays["meta"]).replace(" ", "")
@@ -460,8 +462,8 @@ def _offdiag(a):
     (_offdiag, "C_modal differs"),
 ], ids=["damping_ratios", "r", "xi", "participation", "effective_mass", "c_star",
         "C_modal"])
-def test_verify_recomputes_every_stored_modal_quantity(tmp_path, edit, what):
-    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+def test_verify_recomputes_every_stored_modal_quantity(tmp_path, edit, what, example2):
+    path = mc.save_controller(example2, tmp_path / "d.npz")
     tamper(path, edit)
     mc.load_controller(path)  # consistent checksum: loads without verify
     with pytest.raises(mc.SavedDesignError, match="verification failed: " + what):
@@ -502,31 +504,31 @@ def test_new_file_gets_the_umask_mode(tmp_path):
     assert _umask_modes(tmp_path, 0o077) == 0o600
 
 
-def test_replaced_file_keeps_its_mode(tmp_path):
+def test_replaced_file_keeps_its_mode(tmp_path, example2):
     path = mc.save_controller(six_imsc(), tmp_path / "d.npz")
     path.chmod(0o640)
-    mc.save_controller(six_mimsc(), path)
+    mc.save_controller(example2, path)
     assert path.stat().st_mode & 0o777 == 0o640
     assert mc.load_controller(path).kind == "MIMSC"
 
 
-def test_read_only_file_is_not_replaced(tmp_path):
+def test_read_only_file_is_not_replaced(tmp_path, example2):
     # the mode bits decide, also for root (who may write anything)
     path = mc.save_controller(six_imsc(), tmp_path / "d.npz")
     path.chmod(0o444)
     before = path.read_bytes()
     with pytest.raises(PermissionError, match=r"d\.npz: the file is read-only "
                                               r"\(mode 444\)"):
-        mc.save_controller(six_mimsc(), path)
+        mc.save_controller(example2, path)
     assert path.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.npz"]
 
 
-def test_symlink_is_written_through(tmp_path):
+def test_symlink_is_written_through(tmp_path, example2):
     target = mc.save_controller(six_imsc(), tmp_path / "real.npz")
     link = tmp_path / "link.npz"
     link.symlink_to("real.npz")
-    assert mc.save_controller(six_mimsc(), link) == link
+    assert mc.save_controller(example2, link) == link
     assert link.is_symlink() and link.resolve() == target
     assert mc.load_controller(target).kind == "MIMSC"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link.npz", "real.npz"]
