@@ -1,12 +1,13 @@
 """Every callable of the facade (`modalctl.__all__`) has a numpydoc docstring.
 
 A function needs a summary line, a Parameters section naming each of its
-parameters (when it takes any) and a Returns section. A class needs a summary
-line and, when its constructor takes parameters, a Parameters section, or for
-a record built by modalctl (a dataclass) an Attributes section, naming each of
-them. numpydoc's parser reads the sections when it is installed; otherwise a
-heading check (a title underlined with dashes) does. The failure lists every
-offender at once.
+parameters (when it takes any), a Returns section and an Examples section
+(unless NO_EXAMPLES says why not). A class needs a summary line and, when its
+constructor takes parameters, a Parameters section, or for a record built by
+modalctl (a dataclass) an Attributes section, naming each of them. See Also
+entries must name existing objects. Sections are found by their headings (a
+title underlined with dashes; numpydoc is not a dependency). Failures list
+every offender at once.
 """
 
 from __future__ import annotations
@@ -20,11 +21,6 @@ import pytest
 
 import modalctl
 
-try:
-    from numpydoc.docscrape import NumpyDocString
-except ImportError:  # numpydoc is optional: the heading check below stands in
-    NumpyDocString = None
-
 # Skip-list for names whose docstrings are being rewritten on other branches
 # (the split of analysis/frequency.py and analysis/plots.py, and modalctl/paper):
 # when a merge brings in a name that fails, it may wait here until its branch
@@ -32,20 +28,19 @@ except ImportError:  # numpydoc is optional: the heading check below stands in
 # An entry must still fail the check, so the list cannot outlive the fix.
 PENDING: set[str] = set()
 
+# Functions whose docstrings have no Examples section, each with the reason.
+NO_EXAMPLES = {
+    # modalctl/paper (excluded from this branch): the paper helper or the lead
+    # adds an example writing to a temporary folder, then removes this entry.
+    "design_report": "writes a report folder; no example yet",
+}
+
 _HEADING = re.compile(r"^([A-Z][A-Za-z ]+)\n-{3,}\s*$", re.M)
 _ENTRY = re.compile(r"^(\*{0,2}[A-Za-z_][\w, *]*?)\s*(?::.*)?$")
 
 
 def _sections(doc: str) -> dict[str, list[str]]:
     """Section title -> the names its entries document (numpydoc layout)."""
-    if NumpyDocString is not None:
-        parsed = NumpyDocString(doc)
-        out = {}
-        for title in ("Parameters", "Attributes", "Other Parameters", "Returns", "Yields"):
-            if parsed[title]:
-                out[title] = [name for entry in parsed[title]
-                              for name in re.split(r"\s*,\s*", entry.name or entry.type)]
-        return out
     out: dict[str, list[str]] = {}
     heads = list(_HEADING.finditer(doc))
     for i, head in enumerate(heads):
@@ -193,6 +188,16 @@ def test_see_also_entries_name_existing_objects():
     bad = [f"{name}: {entry}" for name, obj in _callables().items()
            for entry in _see_also(inspect.cleandoc(obj.__doc__ or "")) if not _resolves(entry)]
     assert not bad, f"See Also entries that name nothing: {bad}"
+
+
+def test_every_public_function_has_examples():
+    functions = {name: obj for name, obj in _callables().items() if not inspect.isclass(obj)}
+    missing = sorted(name for name, obj in functions.items() if name not in NO_EXAMPLES
+                     and "Examples" not in _sections(inspect.getdoc(obj) or ""))
+    assert not missing, f"public functions without an Examples section: {missing}"
+    stale = sorted(name for name in NO_EXAMPLES if name not in functions
+                   or "Examples" in _sections(inspect.getdoc(functions[name]) or ""))
+    assert not stale, f"remove from NO_EXAMPLES (they have examples now or are gone): {stale}"
 
 
 def test_the_pending_list_holds_only_names_that_still_fail():
