@@ -1,4 +1,6 @@
-"""Shared test configuration: a non-interactive matplotlib backend and the records dir."""
+"""Shared test configuration: a non-interactive matplotlib backend, the records
+dir and the objects many tests use. Session-scoped fixtures hold only objects
+modalctl makes read-only (frozen dataclasses with read-only arrays)."""
 
 import os
 from pathlib import Path
@@ -40,7 +42,7 @@ def six_modal(six):
 @pytest.fixture(scope="session")
 def example1(six):
     """The paper's example 1: IMSC of mode 0 of `six`, Q = diag(57.2, 1), R = 2
-    (a ModalController, read-only)."""
+    (a ModalController: its arrays are read-only; leave its `design` dict alone)."""
     import modalctl
     return modalctl.imsc(six, 1, [57.2, 1.0], 2.0)
 
@@ -48,7 +50,7 @@ def example1(six):
 @pytest.fixture(scope="session")
 def example2(six):
     """The paper's example 2: MIMSC of mode 0 of `six`, Q1 = Q2 = 1e5, R1 = 0.1
-    (a ModalController, read-only)."""
+    (a ModalController: its arrays are read-only; leave its `design` dict alone)."""
     import modalctl
     return modalctl.mimsc(six, 1, 1e5, 1e5, 0.1)
 
