@@ -66,7 +66,7 @@ def irregular():
 
 
 @pytest.fixture(scope="session")
-def undamped3():
+def three_story():
     """A three-story shear building without damping: 1e5 kg floors, 1e8 N/m
     stories, a force at every floor (read-only)."""
     import modalctl

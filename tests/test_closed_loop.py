@@ -212,10 +212,10 @@ class TestClosedLoop:
         assert isinstance(mc.closed_loop(s, None), ct.StateSpace)
         assert isinstance(mc.closed_loop(s, c), ct.StateSpace)
 
-    def test_direct_with_consistent_mass(self, undamped3):
+    def test_direct_with_consistent_mass(self, three_story):
         """A non-diagonal M takes the Cholesky route; same loop as A - B_u K."""
         M = np.array([[2.0, 0.5, 0.0], [0.5, 2.0, 0.5], [0.0, 0.5, 1.5]]) * 1e5
-        base = undamped3
+        base = three_story
         s = mc.Structure(M, base.K, C=1e-3 * np.asarray(base.K))   # classical
         c = mc.mimsc(s, 1, 1e5, 1e5, 0.1)
         cl = mc.closed_loop(s, c, method="direct")

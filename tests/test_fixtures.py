@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sps
 
-SHARED = ("six", "six_modal", "example1", "example2", "irregular", "undamped3")
+SHARED = ("six", "six_modal", "example1", "example2", "irregular", "three_story")
 
 
 def writeable_fields(obj, prefix: str = "") -> list[str]:

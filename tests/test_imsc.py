@@ -249,15 +249,15 @@ class TestWeightsAndOptions:
                                              "ModalModel's 'max'"):
             mc.imsc(mm, 1, Q=[1e3, 1.0], R=1.0, normalization="unit")
 
-    def test_zero_damping(self, undamped3):
+    def test_zero_damping(self, three_story):
         """An undamped structure: g2 = sqrt(2 g1 + Q2 / R) is finite."""
-        b = undamped3
+        b = three_story
         c = mc.imsc(b, 3, Q=[1.0, 1.0], R=1.0)
         assert np.all(np.isfinite(c.g2)) and np.all(c.g2 > 0)
         np.testing.assert_allclose(c.g2, np.sqrt(2 * c.g1 + 1.0), rtol=1e-14)
 
-    def test_uncontrolled_undamped_mode_warns(self, undamped3):
-        b = undamped3
+    def test_uncontrolled_undamped_mode_warns(self, three_story):
+        b = three_story
         with pytest.warns(StabilityWarning, match="uncontrolled mode 1"):
             mc.imsc(b, 1, Q=[1.0, 1.0], R=1.0)
 
@@ -382,8 +382,8 @@ class TestErrors:
             mc.imsc(s, [1], [1.0, 1.0], 1.0)
         mc.imsc(s, [0], [1.0, 1.0], 1.0)
 
-    def test_zero_weight_on_undamped_mode_is_unstable(self, undamped3):
-        b = undamped3
+    def test_zero_weight_on_undamped_mode_is_unstable(self, three_story):
+        b = three_story
         with pytest.raises(DesignError, match="leaves controlled mode 0 unstable or "
                                               "marginally stable"):
             mc.imsc(b, 3, [0.0, 0.0], 1.0)

@@ -183,9 +183,9 @@ class TestSpilloverThreshold:
 
 
 class TestSpecialCases:
-    def test_zero_damping(self, undamped3):
+    def test_zero_damping(self, three_story):
         """c* = 0: d_j = sqrt((2 R1 s_j + Q2) m_j* / R1), the limit of Eq. (50b)."""
-        b = undamped3
+        b = three_story
         c = mc.mimsc(b, 3, 1e5, 1e5, 0.1)
         ms = c.modal_model.m_star
         np.testing.assert_allclose(c.d, np.sqrt((2 * 0.1 * c.s + 1e5) * ms / 0.1),
@@ -193,8 +193,8 @@ class TestSpecialCases:
         lq = mc.mimsc(b, 3, 1e5, 1e5, 0.1, method="lqr")
         np.testing.assert_allclose(lq.d, c.d, rtol=1e-9)
 
-    def test_zero_weight_on_undamped_mode_is_unstable(self, undamped3):
-        b = undamped3
+    def test_zero_weight_on_undamped_mode_is_unstable(self, three_story):
+        b = three_story
         with pytest.raises(DesignError, match="MIMSC design leaves controlled mode 0 "
                                               "unstable"):
             mc.mimsc(b, 3, 0.0, 0.0, 0.1)

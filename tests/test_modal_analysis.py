@@ -276,8 +276,8 @@ class TestSpecialCases:
             warnings.simplefilter("error")
             mc.modal_analysis(six)
 
-    def test_non_classical_damping(self, undamped3):
-        b0 = undamped3
+    def test_non_classical_damping(self, three_story):
+        b0 = three_story
         C = np.diag([2e5, 0.0, 0.0])  # one damper at the first floor
         b = mc.shear_building(1e5, 1e8, n=3, damping=C)
         with pytest.warns(DampingCouplingWarning, match="non-classical"):
@@ -290,8 +290,8 @@ class TestSpecialCases:
         np.testing.assert_allclose(mm.c_star, np.diag(mm.C_modal))
         np.testing.assert_allclose(mm.xi, mm.c_star / (2 * mm.m_star * mm.omega))
 
-    def test_classical_explicit_damping_does_not_warn(self, undamped3):
-        b = undamped3
+    def test_classical_explicit_damping_does_not_warn(self, three_story):
+        b = three_story
         C = 0.3 * b.M + 1e-3 * b.K
         with warnings.catch_warnings():
             warnings.simplefilter("error")
@@ -300,8 +300,8 @@ class TestSpecialCases:
         np.testing.assert_allclose(mm.xi, 0.3 / (2 * mm.omega) + 1e-3 * mm.omega / 2,
                                    rtol=1e-12)
 
-    def test_zero_damping(self, undamped3):
-        mm = mc.modal_analysis(undamped3)
+    def test_zero_damping(self, three_story):
+        mm = mc.modal_analysis(three_story)
         np.testing.assert_array_equal(mm.xi, 0.0)
         np.testing.assert_array_equal(mm.C_modal, 0.0)
         assert mm.damping_coupling == 0.0
