@@ -12,6 +12,7 @@ import pytest
 
 # internal: OutputDir (manifest, lock, atomic commit) is internal to the report
 from modalctl.io import output as _output
+# internal: OutputDir and its file names are not in the facade
 from modalctl.io.output import (LOCK_NAME, MANIFEST_NAME, OutputConflictError, OutputDir,
                               OutputLockedError, sha256)
 

@@ -55,7 +55,7 @@ def test_modal_loop_outputs_use_the_strict_parser(six, example1):
 
 def test_comparison_takes_its_units_generically(six, example2):
     """compare(units=...) sets the table's units; the default is TABLE_UNITS (cm, kN)."""
-    from modalctl.excitation.ground_motion import band_limited_white_noise
+    from modalctl import band_limited_white_noise
     c = example2
     gm = band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
     si = {g: (1.0, u, g) for g, u in simulate.SIGNAL_UNITS.items()}
