@@ -6,6 +6,7 @@ import pytest
 
 import modalctl as mc
 from modalctl import examples
+# internal: pins the closed loop's outputs to the plant's one naming function
 from modalctl.loop.plant import output_names
 
 W = np.logspace(0, 2.3, 30)  # rad/s
@@ -14,6 +15,7 @@ W = np.logspace(0, 2.3, 30)  # rad/s
 
 @pytest.fixture(scope="module")
 def irregular():
+    """conftest's five-story building, with damping 1-5 % rising by mode."""
     return mc.shear_building([3e5, 2.5e5, 2e5, 1.8e5, 1.5e5], [5e8, 4e8, 3e8, 2e8, 1e8],
                              damping=mc.modal_damping([0.01, 0.02, 0.03, 0.04, 0.05]))
 
@@ -145,8 +147,9 @@ class TestClosedLoop:
                                    atol=1e-12 * np.abs(P.A).max())
         assert np.all(ct.poles(cl).real < 0)
 
-    def test_auto_route_by_cost(self):
+    def test_auto_route_by_cost(self, six):
         """auto takes the route route_costs estimates cheaper; both agree."""
+        # internal: the route chooser's cost model is what this test checks
         from modalctl.loop.closed_loop import route_costs
         for n, kind in ((12, ct.StateSpace), (120, mc.ModalClosedLoop)):
             b = mc.shear_building(1e5, 1e8, n=n, damping=mc.modal_damping(0.02))
@@ -168,7 +171,7 @@ class TestClosedLoop:
         assert cost["dense"][1] > 50 * cost["modal"][1]
         assert isinstance(mc.closed_loop(b, c), mc.ModalClosedLoop)
         # The paper's buildings keep python-control's StateSpace.
-        for s in (examples.six_story(), examples.ucla_math_science()):
+        for s in (six, examples.ucla_math_science()):
             for c in (None, mc.imsc(s, 2, (57.2, 1.0), 2.0), mc.mimsc(s, s.n, 1e5, 1e5, 0.1)):
                 assert isinstance(mc.closed_loop(s, c), ct.StateSpace)
 
@@ -209,10 +212,10 @@ class TestClosedLoop:
         assert isinstance(mc.closed_loop(s, None), ct.StateSpace)
         assert isinstance(mc.closed_loop(s, c), ct.StateSpace)
 
-    def test_direct_with_consistent_mass(self):
+    def test_direct_with_consistent_mass(self, three_story):
         """A non-diagonal M takes the Cholesky route; same loop as A - B_u K."""
         M = np.array([[2.0, 0.5, 0.0], [0.5, 2.0, 0.5], [0.0, 0.5, 1.5]]) * 1e5
-        base = mc.shear_building(1e5, 1e8, n=3)
+        base = three_story
         s = mc.Structure(M, base.K, C=1e-3 * np.asarray(base.K))   # classical
         c = mc.mimsc(s, 1, 1e5, 1e5, 0.1)
         cl = mc.closed_loop(s, c, method="direct")
@@ -240,11 +243,11 @@ class TestClosedLoop:
             mc.closed_loop(six, c, method="lyapunov")
 
 
-def test_unstable_loop_on_another_structure_warns():
+def test_unstable_loop_on_another_structure_warns(six):
     """A design applied to a model where it destabilises the loop must say so."""
     import warnings as _w
-    from modalctl._core.exceptions import StabilityWarning
-    nominal = mc.examples.six_story()
+    from modalctl import StabilityWarning
+    nominal = six
     ctrl = mc.mimsc(nominal, 1, 1e5, 1e5, 0.1)
     # The same building with every actuator wired the wrong way round.
     reversed_ = mc.Structure(nominal.M, nominal.K, C=nominal.C, D=-np.eye(6))
@@ -257,9 +260,8 @@ def test_unstable_loop_on_another_structure_warns():
         mc.closed_loop(nominal, ctrl)
 
 
-def test_dense_routes_return_a_statespace_with_the_loop_interface():
-    b = mc.examples.six_story()
-    c = mc.mimsc(b, 1, 1e5, 1e5, 0.1)
+def test_dense_routes_return_a_statespace_with_the_loop_interface(six, example2):
+    b, c = six, example2
     for method in ("direct", "interconnect", "statespace"):
         cl = mc.closed_loop(b, c, method=method)
         assert isinstance(cl, mc.StateSpaceLoop) and isinstance(cl, mc.ClosedLoop)

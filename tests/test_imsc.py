@@ -7,18 +7,11 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl import examples
-from modalctl._core.exceptions import DesignError, StabilityWarning
+from modalctl import DesignError, StabilityWarning, examples
 
 Q_EX1 = [[57.2, 0.0], [0.0, 1.0]]
 R_EX1 = 2.0
 
-
-
-@pytest.fixture(scope="module")
-def irregular():
-    return mc.shear_building([3e5, 2.5e5, 2e5, 1.8e5, 1.5e5], [5e8, 4e8, 3e8, 2e8, 1e8],
-                             damping=mc.modal_damping(0.02))
 
 
 def modal_L(c):
@@ -256,15 +249,15 @@ class TestWeightsAndOptions:
                                              "ModalModel's 'max'"):
             mc.imsc(mm, 1, Q=[1e3, 1.0], R=1.0, normalization="unit")
 
-    def test_zero_damping(self):
+    def test_zero_damping(self, three_story):
         """An undamped structure: g2 = sqrt(2 g1 + Q2 / R) is finite."""
-        b = mc.shear_building(1e5, 1e8, n=3)
+        b = three_story
         c = mc.imsc(b, 3, Q=[1.0, 1.0], R=1.0)
         assert np.all(np.isfinite(c.g2)) and np.all(c.g2 > 0)
         np.testing.assert_allclose(c.g2, np.sqrt(2 * c.g1 + 1.0), rtol=1e-14)
 
-    def test_uncontrolled_undamped_mode_warns(self):
-        b = mc.shear_building(1e5, 1e8, n=3)
+    def test_uncontrolled_undamped_mode_warns(self, three_story):
+        b = three_story
         with pytest.warns(StabilityWarning, match="uncontrolled mode 1"):
             mc.imsc(b, 1, Q=[1.0, 1.0], R=1.0)
 
@@ -389,8 +382,8 @@ class TestErrors:
             mc.imsc(s, [1], [1.0, 1.0], 1.0)
         mc.imsc(s, [0], [1.0, 1.0], 1.0)
 
-    def test_zero_weight_on_undamped_mode_is_unstable(self):
-        b = mc.shear_building(1e5, 1e8, n=3)
+    def test_zero_weight_on_undamped_mode_is_unstable(self, three_story):
+        b = three_story
         with pytest.raises(DesignError, match="leaves controlled mode 0 unstable or "
                                               "marginally stable"):
             mc.imsc(b, 3, [0.0, 0.0], 1.0)

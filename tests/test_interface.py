@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import modalctl
-from modalctl.excitation.ground_motion import band_limited_white_noise
+from modalctl import band_limited_white_noise
 
 MEMBERS = ("name", "input_labels", "output_labels", "dt", "is_linear", "modal_model",
            "poles", "unstable_pole", "resolve_outputs", "select", "time_response",
@@ -23,8 +23,8 @@ MEMBERS = ("name", "input_labels", "output_labels", "dt", "is_linear", "modal_mo
 
 
 @pytest.fixture(scope="module")
-def loops(six):
-    c = modalctl.mimsc(six, 1, 1e5, 1e5, 0.1)
+def loops(six, example2):
+    c = example2
     return (modalctl.closed_loop(six, c, method="direct"),
             modalctl.closed_loop(six, c, method="modal"))
 
@@ -114,8 +114,7 @@ def test_adapter_wraps_user_systems():
             return np.asarray(ag)[None], ["z[0]"]
     with pytest.raises(TypeError):
         modalctl.as_closed_loop(Legacy())
-    from modalctl.loop.interface import as_closed_loop
-    resp = as_closed_loop(Legacy(), legacy=True).time_response([0.0, 1.0], [2.0, 3.0])
+    resp = modalctl.as_closed_loop(Legacy(), legacy=True).time_response([0.0, 1.0], [2.0, 3.0])
     np.testing.assert_array_equal(resp.y, [[2.0, 3.0]])
 
 
@@ -175,8 +174,8 @@ def test_stability_policy(noise):
         modalctl.simulate(ct.ss([[-1.0]], [[1.0]], [[1.0]], 0, inputs=["ag"]), noise)
 
 
-def test_modal_constructor_warns_on_an_unstable_foreign_structure(six):
-    c = modalctl.mimsc(six, 1, 1e5, 1e5, 0.1)
+def test_modal_constructor_warns_on_an_unstable_foreign_structure(six, example2):
+    c = example2
     bad = modalctl.Structure(np.diag(np.full(6, 3.456e5)), six.K, D=-np.eye(6))
     for method in ("direct", "modal"):
         with pytest.warns(modalctl.StabilityWarning, match="on this structure: pole at"):

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl import examples
-from modalctl._core.exceptions import DesignError, SpilloverWarning
+from modalctl import DesignError, SpilloverWarning, examples
+# internal: control.lqr with a residual check, the reference for the closed form
 from modalctl.design.modal_lqr import lqr_checked
 
 # Paper, Example 2 (Q1 = Q2 = 1e5, R1 = 0.1, first mode, D = I).
@@ -19,17 +19,6 @@ PAPER_G2 = np.array([71610, 13912, 19848, 24634, 27991, 29717], dtype=float)
 # Appendix A's first mode shape (no misprints in this column).
 PAPER_PHI1 = np.array([0.1327, 0.2578, 0.3678, 0.4565, 0.5187, 0.5507])
 
-
-
-@pytest.fixture(scope="module")
-def example2(six):
-    return mc.mimsc(six, 1, Q1=1e5, Q2=1e5, R1=0.1)
-
-
-@pytest.fixture(scope="module")
-def irregular():
-    return mc.shear_building([3e5, 2.5e5, 2e5, 1.8e5, 1.5e5], [5e8, 4e8, 3e8, 2e8, 1e8],
-                             damping=mc.modal_damping(0.02))
 
 
 class TestExample2:
@@ -194,9 +183,9 @@ class TestSpilloverThreshold:
 
 
 class TestSpecialCases:
-    def test_zero_damping(self):
+    def test_zero_damping(self, three_story):
         """c* = 0: d_j = sqrt((2 R1 s_j + Q2) m_j* / R1), the limit of Eq. (50b)."""
-        b = mc.shear_building(1e5, 1e8, n=3)
+        b = three_story
         c = mc.mimsc(b, 3, 1e5, 1e5, 0.1)
         ms = c.modal_model.m_star
         np.testing.assert_allclose(c.d, np.sqrt((2 * 0.1 * c.s + 1e5) * ms / 0.1),
@@ -204,8 +193,8 @@ class TestSpecialCases:
         lq = mc.mimsc(b, 3, 1e5, 1e5, 0.1, method="lqr")
         np.testing.assert_allclose(lq.d, c.d, rtol=1e-9)
 
-    def test_zero_weight_on_undamped_mode_is_unstable(self):
-        b = mc.shear_building(1e5, 1e8, n=3)
+    def test_zero_weight_on_undamped_mode_is_unstable(self, three_story):
+        b = three_story
         with pytest.raises(DesignError, match="MIMSC design leaves controlled mode 0 "
                                               "unstable"):
             mc.mimsc(b, 3, 0.0, 0.0, 0.1)

@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+# internal: the shared argument checks are tested below the public functions using them
 from modalctl._core.validation import check_positive_scalar, check_real, check_scalar
 
 FINITE = st.floats(allow_nan=False, allow_infinity=False)

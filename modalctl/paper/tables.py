@@ -336,7 +336,7 @@ def table1_statistics(n_seeds: int = 100, seed: int = 0,
 
     See Also
     --------
-    table1_designs : the designs compared.
+    modalctl.paper.tables.table1_designs : the designs compared.
     table2 : the paper's Table 2 (UCLA building).
     modalctl.band_limited_white_noise : the excitation of each realisation.
     modalctl.compare : one realisation, uncontrolled and controlled.
