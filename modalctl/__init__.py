@@ -47,6 +47,9 @@ from .analysis.frequency import (H2Table, H2VarianceCheck, ModalDampingTable,
                         singular_values_comparison)
 from .io.design_file import DesignFile, DesignFileError, load_design_file
 from .paper.report import Report, ReportTable, design_report, reproduce
+from .loop.sensors import Sensors, psd_from_datasheet, sensors
+from .loop.estimators import KalmanFilter, ModalFilter, kalman_filter, modal_filter
+from .loop.compensator import output_feedback
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -71,4 +74,7 @@ __all__ = [
     "DesignFile", "DesignFileError", "load_design_file",
     "reproduce", "design_report", "Report", "ReportTable",
     "ClosedLoop", "StateSpaceLoop", "as_closed_loop",
+    # output feedback
+    "Sensors", "sensors", "psd_from_datasheet", "KalmanFilter", "kalman_filter",
+    "ModalFilter", "modal_filter", "output_feedback",
 ]

@@ -27,7 +27,7 @@ import threading
 
 import control as ct
 
-__all__ = ["CONTROL_LOCK", "lqr"]
+__all__ = ["CONTROL_LOCK", "lqr", "care", "lqe"]
 
 # Re-entrant: a wrapper may call another wrapped function.
 CONTROL_LOCK = threading.RLock()
@@ -37,3 +37,15 @@ def lqr(*args, **kwargs):
     """`control.lqr` under `CONTROL_LOCK`; same arguments and return value."""
     with CONTROL_LOCK:
         return ct.lqr(*args, **kwargs)
+
+
+def care(*args, **kwargs):
+    """`control.care` under `CONTROL_LOCK`; same arguments and return value."""
+    with CONTROL_LOCK:
+        return ct.care(*args, **kwargs)
+
+
+def lqe(*args, **kwargs):
+    """`control.lqe` under `CONTROL_LOCK`; same arguments and return value."""
+    with CONTROL_LOCK:
+        return ct.lqe(*args, **kwargs)

@@ -13,6 +13,7 @@ is formed only when asked for.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -30,7 +31,17 @@ from ..model.modal_analysis import ModalModel, modal_analysis
 from ..model.structure import Structure
 from .._core import config
 
-__all__ = ["ModalController", "resolve_modes"]
+__all__ = ["ModalController", "resolve_modes", "check_prefix"]
+
+_PREFIX = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def check_prefix(prefix: Any, name: str = "outputs") -> str:
+    """A signal-name prefix such as ``"u"`` or ``"u_cmd"`` (an identifier)."""
+    if not isinstance(prefix, str) or not _PREFIX.match(prefix):
+        raise ValueError(f"{name} must be a signal-name prefix such as 'u' or "
+                         f"'u_cmd' (letters, digits, '_'), got {prefix!r}")
+    return prefix
 
 
 def resolve_modes(modes, n_available: int, *, name: str = "modes") -> tuple[int, ...]:
@@ -327,10 +338,46 @@ class ModalController:
         sign is inside the block: connect it with `control.interconnect`
         (or as positive feedback).
         """
+        return self.feedback_block()
+
+    def feedback_block(self, *, outputs: str = "u") -> ct.StateSpace:
+        """The static full-state block u = -K [z; v] with outputs named by `outputs`.
+
+        Parameters
+        ----------
+        outputs : str, optional
+            Prefix of the output names (default ``"u"``); e.g. ``"u_cmd"``
+            when an actuator or a saturation sits between the controller
+            and the plant's inputs ``u[j]``.
+
+        Returns
+        -------
+        control.StateSpace
+            Inputs ``z[i]``, ``v[i]`` (m, m/s); outputs ``<outputs>[j]``
+            (N); no states.
+
+        Raises
+        ------
+        ValueError
+            If `outputs` is not a valid signal prefix.
+
+        See Also
+        --------
+        modalctl.output_feedback : the block from sensor outputs ``y[k]``.
+
+        Examples
+        --------
+        >>> import modalctl
+        >>> b = modalctl.examples.six_story()
+        >>> c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
+        >>> c.feedback_block(outputs="u_cmd").output_labels[:2]
+        ['u_cmd[0]', 'u_cmd[1]']
+        """
+        prefix = check_prefix(outputs)
         n, m = self.structure.n, self.structure.m
         return ct.ss(np.zeros((0, 0)), np.zeros((0, 2 * n)), np.zeros((m, 0)),
                      -self.K, inputs=signal_names("z", n) + signal_names("v", n),
-                     outputs=signal_names("u", m),
+                     outputs=signal_names(prefix, m),
                      name=f"{self.kind} controller")
 
     def table(self) -> list[dict]:

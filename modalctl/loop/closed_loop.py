@@ -8,9 +8,16 @@ part of every response computed from these systems.
 from __future__ import annotations
 
 
+import warnings
+
 import control as ct
 import numpy as np
 import scipy.sparse as sps
+
+from .._core.exceptions import StabilityWarning
+from .compensator import output_feedback
+from .estimators import check_estimator, estimator_labels
+from .sensors import check_sensors
 
 from ..design.controller import ModalController
 from ..model.damping import ModalDamping
@@ -27,7 +34,7 @@ METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
 
 
 def closed_loop(structure: Structure, controller: ModalController | None = None,
-                *, method: str = "auto", name: str | None = None,
+                *, estimator=None, method: str = "auto", name: str | None = None,
                 n_modes: int | None = None, outputs=None,
                 static_correction: bool = True):
     """The structure with the controller in feedback.
@@ -57,6 +64,13 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     controller : ModalController, optional
         The controller; None gives the uncontrolled structure with the same
         signals (``u[j]`` identically zero) so the two compare directly.
+    estimator : KalmanFilter or ModalFilter, optional
+        Output feedback: the controller acts on the estimate of
+        `output_feedback` from the estimator's sensors instead of the
+        exact full state. The loop then has the inputs ``ag`` and
+        ``noise[k]`` (the sensors' noise, in their units) and the outputs
+        ``y[k]`` after ``u[j]``, states ``z``, ``v`` and the estimator's
+        ``qhat[j]``, ``dqhat[j]``; it is always checked for stability.
     method : {"auto", "statespace", "interconnect", "direct", "modal"}, optional
         ``"interconnect"``: `control.interconnect` of `plant` and
         ``controller.statespace`` by signal name; ``"direct"``: the same
@@ -114,6 +128,11 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
                          f"'interconnect', 'direct' or 'modal', got {method!r}")
     check_controller_fits(structure, controller)
     n, m = structure.n, structure.m
+    if estimator is not None:
+        if controller is None:
+            raise ValueError("an estimator needs a controller (got controller=None)")
+        return _estimator_loop(structure, controller, estimator, method, name,
+                               n_modes, outputs, static_correction)
     from .modal_closed_loop import modal_closed_loop
     modal_options = n_modes is not None or outputs is not None \
         or static_correction is not True
@@ -165,6 +184,75 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         _fill_direct(structure, controller, A, C)
     _warn_if_unstable(sys, structure, controller)
     return sys
+
+
+def _estimator_loop(structure, controller, estimator, method, name, n_modes, outputs,
+                    static_correction):
+    """The dense loop of the structure with an output-feedback compensator."""
+    check_estimator(controller, estimator)
+    check_sensors(estimator.sensors, structure.n)
+    if method == "modal" or n_modes is not None or outputs is not None \
+            or static_correction is not True:
+        raise NotImplementedError("the modal route of a loop with an estimator is "
+                                  "not available yet: use method='direct'")
+    n, m = structure.n, structure.m
+    if n > config.get("dense_plant_limit"):
+        raise ValueError(f"a dense closed loop of {n} DOFs would have {2 * n} "
+                         f"states; above {config.get('dense_plant_limit')} DOFs use "
+                         f"method='modal' (or 'auto')")
+    label = name or f"{controller.kind} closed loop with {estimator.kind}"
+    P = plant(structure, sensors=estimator.sensors)
+    K = output_feedback(controller, estimator)
+    outputs = output_names(n, m) + estimator.sensors.labels
+    inputs = ["ag"] + estimator.sensors.noise_labels
+    states = signal_names("z", n) + signal_names("v", n) + estimator_labels(estimator)
+    if method == "interconnect" or (method == "statespace"
+                                    and n <= config.get("interconnect_limit")):
+        sys = StateSpaceLoop(ct.interconnect([P, K], inputs=inputs, outputs=outputs,
+                                             states=states, name=label,
+                                             check_unused=False))
+    else:
+        A, B, C, D = close_output_feedback(P, K, m)
+        sys = StateSpaceLoop(A, B, C, D, inputs=inputs, outputs=outputs,
+                             states=states, name=label)
+    # The separation principle holds on the design model only: always check.
+    pole = sys.unstable_pole()
+    if pole is not None:
+        warnings.warn(f"the {controller.kind} closed loop with the {estimator.kind} "
+                      f"is not asymptotically stable: pole at {pole:.4g} rad/s "
+                      f"(observation and control spillover, see spillover)",
+                      StabilityWarning, stacklevel=3)
+    return sys
+
+
+def close_output_feedback(P: ct.StateSpace, K: ct.StateSpace, m: int) -> tuple:
+    """(A, B, C, D) of plant P (inputs [u; w], outputs [o; y]) with u = K(y).
+
+    The last ``K.ninputs`` outputs of P are the measurements y, its first m
+    inputs the forces u; the closed loop keeps the inputs w and has the
+    outputs [o; u; y]. u = Cc xc + Dc y with y = Cy x + Dyu u + Dyw w is
+    solved for u (I - Dc Dyu must be invertible; it is I when either the
+    compensator or the sensors have no feed-through).
+    """
+    p = K.ninputs
+    Ap, Bp, Cp, Dp = (np.asarray(x, dtype=float) for x in (P.A, P.B, P.C, P.D))
+    Ac, Bc, Cc, Dc = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
+    Bu, Bw = Bp[:, :m], Bp[:, m:]
+    Cy, Dyu, Dyw = Cp[-p:], Dp[-p:, :m], Dp[-p:, m:]
+    E = np.eye(m) - Dc @ Dyu
+    # u = Kx x + Kc xc + Kw w
+    Kx = np.linalg.solve(E, Dc @ Cy)
+    Kc = np.linalg.solve(E, Cc)
+    Kw = np.linalg.solve(E, Dc @ Dyw)
+    A = np.block([[Ap + Bu @ Kx, Bu @ Kc],
+                  [Bc @ (Cy + Dyu @ Kx), Ac + Bc @ Dyu @ Kc]])
+    B = np.vstack([Bw + Bu @ Kw, Bc @ (Dyw + Dyu @ Kw)])
+    Cpl = np.hstack([Cp + Dp[:, :m] @ Kx, Dp[:, :m] @ Kc])
+    Dpl = Dp[:, m:] + Dp[:, :m] @ Kw
+    no = Cp.shape[0] - p
+    C = np.vstack([Cpl[:no], np.hstack([Kx, Kc]), Cpl[no:]])
+    D = np.vstack([Dpl[:no], Kw, Dpl[no:]])
+    return A, B, C, D
 
 
 def _zeros(rows: int, cols: int) -> np.ndarray:

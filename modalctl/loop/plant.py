@@ -24,6 +24,7 @@ from .._core.signals import signal_names, system_name
 from ..model.modal_analysis import ModalModel
 from ..model.structure import Structure
 from .._core import config
+from .sensors import Sensors, check_sensors, modal_sensor_matrices, plant_rows
 
 __all__ = ["plant", "modal_plant", "drift_matrix"]
 
@@ -76,7 +77,8 @@ def output_names(n: int, m: int | None = None) -> list[str]:
     return names + (signal_names("u", m) if m else [])
 
 
-def plant(structure: Structure, *, name: str | None = None) -> ct.StateSpace:
+def plant(structure: Structure, *, sensors: Sensors | None = None,
+          name: str | None = None) -> ct.StateSpace:
     """The structure as a python-control `StateSpace` with named signals.
 
     With x = [z; v] (relative displacement, m; relative velocity, m/s):
@@ -84,18 +86,23 @@ def plant(structure: Structure, *, name: str | None = None) -> ct.StateSpace:
         x' = [[0, I], [-M^-1 K, -M^-1 C]] x + [[0, 0], [M^-1 D, -r]] [u; a_g]
 
     Outputs are z, v, the absolute accelerations a = M^-1 (D u - K z - C v)
-    (m/s^2; no direct feed-through from a_g) and the drifts.
+    (m/s^2; no direct feed-through from a_g) and the drifts. With
+    `sensors`, inputs ``noise[k]`` follow ``ag`` and outputs ``y[k]``
+    follow the drifts: y_k = (channel k) + noise_k, in the order given.
 
     Parameters
     ----------
     structure : Structure
+    sensors : Sensors, optional
+        Measured channels (see `sensors`).
     name : str, optional
         System name (default the structure's name or ``"plant"``).
 
     Returns
     -------
     StateSpace
-        2n states, m + 1 inputs (``u[0]`` ... ``u[m-1]``, ``ag``), 4n outputs.
+        2n states, m + 1 (+ p) inputs (``u[0]`` ... ``u[m-1]``, ``ag``,
+        ``noise[k]``), 4n (+ p) outputs.
 
     Raises
     ------
@@ -111,11 +118,17 @@ def plant(structure: Structure, *, name: str | None = None) -> ct.StateSpace:
     >>> P = modalctl.plant(modalctl.shear_building(1e5, 1e8, n=3))
     >>> P.ninputs, P.noutputs, P.nstates
     (4, 12, 6)
+    >>> S = modalctl.sensors(modalctl.shear_building(1e5, 1e8, n=3), ["a[2]"], 1e-4)
+    >>> P = modalctl.plant(modalctl.shear_building(1e5, 1e8, n=3), sensors=S)
+    >>> P.input_labels[-2:], P.output_labels[-1]
+    (['ag', 'noise[0]'], 'y[0]')
     """
     if not isinstance(structure, Structure):
         raise TypeError(f"structure must be a modalctl.Structure, got "
                         f"{type(structure).__name__}")
     n, m = structure.n, structure.m
+    if sensors is not None:
+        check_sensors(sensors, n)
     if n > config.get("dense_plant_limit"):
         raise ValueError(f"a dense state-space plant of {n} DOFs would have "
                          f"{2 * n} states; above {config.get('dense_plant_limit')} DOFs use the "
@@ -131,14 +144,27 @@ def plant(structure: Structure, *, name: str | None = None) -> ct.StateSpace:
     Dm = np.block([[np.zeros((2 * n, m + 1))],
                    [MiD, np.zeros((n, 1))],
                    [np.zeros((n, m + 1))]])
-    return ct.ss(A, B, C, Dm, inputs=signal_names("u", m) + ["ag"],
-                 outputs=output_names(n),
+    inputs, outputs = signal_names("u", m) + ["ag"], output_names(n)
+    if sensors is not None:
+        B, C, Dm = _with_sensors(B, C, Dm, C[plant_rows(sensors)],
+                                 Dm[plant_rows(sensors)], sensors.p)
+        inputs, outputs = inputs + sensors.noise_labels, outputs + sensors.labels
+    return ct.ss(A, B, C, Dm, inputs=inputs, outputs=outputs,
                  states=signal_names("z", n) + signal_names("v", n),
                  name=system_name(name or structure.name or "plant"))
 
 
+def _with_sensors(B, C, D, Cy, Dy, p: int):
+    """Append noise inputs and y = Cy x + Dy [u; ag] + noise outputs."""
+    B = np.hstack([B, np.zeros((B.shape[0], p))])
+    C = np.vstack([C, Cy])
+    D = np.block([[D, np.zeros((D.shape[0], p))], [Dy, np.eye(p)]])
+    return B, C, D
+
+
 def modal_plant(modal_model: ModalModel, modes: int | Sequence[int] | None = None,
-                *, name: str | None = None) -> ct.StateSpace:
+                *, sensors: Sensors | None = None,
+                name: str | None = None) -> ct.StateSpace:
     """The structure in modal coordinates, keeping the chosen modes.
 
     States q[k], dq[k] of the kept modes obey (Eq. 2)
@@ -158,14 +184,19 @@ def modal_plant(modal_model: ModalModel, modes: int | Sequence[int] | None = Non
     modes : int or sequence of int, optional
         A count R (the first R modes) or zero-based mode indices; default all
         modes of `modal_model`.
+    sensors : Sensors, optional
+        Adds inputs ``noise[k]`` and outputs ``y[k]`` as in `plant`; on a
+        truncated model an accelerometer also has a feed-through from
+        ``ag`` (the part of r a_g the kept modes do not carry): this is
+        the design model of `kalman_filter`.
     name : str, optional
 
     Returns
     -------
     StateSpace
-        Inputs ``u[j]``, ``ag``; states and first outputs ``q[k]``, ``dq[k]``
-        (k indexes the kept modes in order), then ``z``, ``v``, ``a``,
-        ``drift`` (m, m/s, m/s^2, m).
+        Inputs ``u[j]``, ``ag`` (, ``noise[k]``); states and first outputs
+        ``q[k]``, ``dq[k]`` (k indexes the kept modes in order), then
+        ``z``, ``v``, ``a``, ``drift`` (m, m/s, m/s^2, m) (, ``y[k]``).
 
     Raises
     ------
@@ -205,8 +236,14 @@ def modal_plant(modal_model: ModalModel, modes: int | Sequence[int] | None = Non
     # Phi L u - Phi Gamma a_g, the truncated ones leave (r - Phi Gamma) a_g.
     Dm[2 * k + 2 * n:2 * k + 3 * n, :m] = phi @ L
     Dm[2 * k + 2 * n:2 * k + 3 * n, m] = s.r - phi @ gamma
-    return ct.ss(A, B, C, Dm, inputs=signal_names("u", m) + ["ag"],
-                 outputs=signal_names("q", k) + signal_names("dq", k)
-                 + output_names(n),
+    inputs = signal_names("u", m) + ["ag"]
+    outputs = signal_names("q", k) + signal_names("dq", k) + output_names(n)
+    if sensors is not None:
+        check_sensors(sensors, n)
+        Cy, Du, Dg = modal_sensor_matrices(phi, w2, cw, L, gamma, s.r, sensors)
+        B, C, Dm = _with_sensors(B, C, Dm, Cy, np.hstack([Du, Dg[:, None]]), sensors.p)
+        inputs, outputs = inputs + sensors.noise_labels, outputs + sensors.labels
+    return ct.ss(A, B, C, Dm, inputs=inputs,
+                 outputs=outputs,
                  states=signal_names("q", k) + signal_names("dq", k),
                  name=system_name(name or f"{s.name or 'structure'} (modal)"))
