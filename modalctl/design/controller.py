@@ -35,12 +35,21 @@ __all__ = ["ModalController", "resolve_modes", "check_prefix"]
 
 _PREFIX = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
+#: Signal groups of the plants (other than the forces u): a controller output
+#: of one of these names would be connected to the wrong signals, or to its
+#: own inputs, by `control.interconnect`.
+RESERVED_PREFIXES = ("z", "v", "a", "drift", "y", "ag", "noise", "q", "dq")
+
 
 def check_prefix(prefix: Any, name: str = "outputs") -> str:
     """A signal-name prefix such as ``"u"`` or ``"u_cmd"`` (an identifier)."""
     if not isinstance(prefix, str) or not _PREFIX.match(prefix):
         raise ValueError(f"{name} must be a signal-name prefix such as 'u' or "
                          f"'u_cmd' (letters, digits, '_'), got {prefix!r}")
+    if prefix in RESERVED_PREFIXES:
+        raise ValueError(f"{name}: {prefix!r} names signals of the plant "
+                         f"({', '.join(RESERVED_PREFIXES)}); choose another prefix "
+                         f"such as 'u' or 'u_cmd'")
     return prefix
 
 
@@ -359,7 +368,9 @@ class ModalController:
         Raises
         ------
         ValueError
-            If `outputs` is not a valid signal prefix.
+            If `outputs` is not a valid signal prefix or names signals of
+            the plant (``z``, ``v``, ``a``, ``drift``, ``y``, ``ag``,
+            ``noise``, ``q``, ``dq``).
 
         See Also
         --------

@@ -73,7 +73,8 @@ def output_feedback(controller: ModalController, estimator: KalmanFilter | Modal
         If the arguments are of the wrong type.
     ValueError
         If the estimator was built for another controller or `outputs` is
-        not a valid signal prefix.
+        not a valid signal prefix or names signals of the plant (such as
+        ``y``, the compensator's own inputs).
 
     See Also
     --------

@@ -123,8 +123,13 @@ class KalmanFilter:
     A, B, G, C, D, H : ndarray
         The design model (B for u, G and H for a_g).
     QN, RN, NN : ndarray
-        Process-noise (a_g, then fictitious modal forces), measurement-noise
-        and cross covariance intensities, python-control's meaning.
+        QN ((1 + k) x (1 + k)): intensity of the process noise w = [a_g;
+        fictitious modal forces], 2 pi diag(S0, process_noise), which enters
+        as x' = ... + [G, [0; I]] w; RN (p x p): the sensor noise's
+        2 pi diag(S); NN (2k x p): the cross intensity of [G, [0; I]] w and
+        the whole measurement noise v = H a_g + n (whose intensity is
+        H W H^T + RN), the N of the Riccati equation (`control.care`'s
+        ``S`` on the dual); zero without accelerometers.
     S0 : float
         Ground-acceleration PSD ((m/s^2)^2 s), W = 2 pi S0.
     process_noise : (k,) ndarray
@@ -177,11 +182,12 @@ class KalmanFilter:
         return self.L @ Cu
 
     def __repr__(self) -> str:
-        wn = np.abs(self.error_poles)
-        zeta = -self.error_poles.real / np.where(wn > 0, wn, 1.0)
-        order = np.argsort(wn)
+        # one pole of each complex pair, and every real pole
+        shown = self.error_poles[self.error_poles.imag >= 0]
+        wn = np.abs(shown)
+        zeta = -shown.real / np.where(wn > 0, wn, 1.0)
         poles = ", ".join(f"{wn[i]:.4g} rad/s ({100 * zeta[i]:.2f} %)"
-                          for i in order[::2]) if self.n_states else ""
+                          for i in np.argsort(wn))
         return (f"KalmanFilter(modes {list(self.modes)} of the "
                 f"{self.controller.kind} design, {self.sensors.p} sensors "
                 f"{list(self.sensors.channels)}, S0={self.S0:.4g}; error poles "
@@ -225,7 +231,8 @@ def kalman_filter(controller: ModalController, sensors: Sensors, *, S0: float,
         is rank one, so modes it hardly excites get little gain; a small
         value makes the filter robust to the forces it does not model.
     extra_modes : int or sequence of int, optional
-        Uncontrolled modes to estimate as well (zero-based), e.g. to
+        Uncontrolled modes to estimate as well: a zero-based mode index or
+        a sequence of them (an int is one index, not a count), e.g. to
         account for a mode that would otherwise spill into the estimate.
 
     Returns
@@ -240,9 +247,10 @@ def kalman_filter(controller: ModalController, sensors: Sensors, *, S0: float,
         If the sensors were made for another size of structure, a sensor
         has zero noise (the measurement covariance is then not positive
         definite), every sensor sits at a node of an estimated mode (the
-        pair is not detectable), an extra mode is controlled already or
-        outside the modal model, S0 or a process noise is negative, or
-        there is no process noise at all.
+        pair is not detectable), an undamped mode is excited by no process
+        noise (the error would not decay), an extra mode is controlled
+        already or outside the modal model, S0 or a process noise is
+        negative, or there is no process noise at all.
 
     See Also
     --------
@@ -271,6 +279,8 @@ def kalman_filter(controller: ModalController, sensors: Sensors, *, S0: float,
     mm = controller.modal_model
     modes = list(controller.modes)
     if extra_modes is not None:
+        if isinstance(extra_modes, (int, np.integer)) and not isinstance(extra_modes, bool):
+            extra_modes = [extra_modes]    # one mode index, not a count as for modes
         extra = resolve_modes(extra_modes, mm.n_modes, name="extra_modes")
         both = sorted(set(extra) & set(modes))
         if both:
@@ -309,6 +319,15 @@ def kalman_filter(controller: ModalController, sensors: Sensors, *, S0: float,
                          f"{list(sensors.channels)}?): {exc}") from None
     L = np.asarray(Lt).T
     poles = np.linalg.eigvals(A - L @ C)
+    # care may return a solution that is not stabilising without raising:
+    # an undamped mode that no process noise excites keeps its open-loop
+    # poles on the imaginary axis.
+    worst = poles[np.argmax(poles.real)]
+    if worst.real >= -1e-10 * max(abs(worst), 1.0):
+        raise ValueError(f"the Kalman filter does not stabilise the estimation error: "
+                         f"error pole at {complex(worst):.4g} rad/s; an undamped mode "
+                         f"that neither the ground acceleration nor process_noise "
+                         f"excites cannot be estimated: give process_noise > 0")
     return KalmanFilter(controller, sensors, tuple(int(j) for j in modes), readonly(L),
                         readonly(0.5 * (P + P.T)), readonly(poles), readonly(A),
                         readonly(dm["B"]), readonly(G), readonly(C), readonly(dm["D"]),

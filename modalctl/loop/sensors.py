@@ -118,6 +118,14 @@ class Sensors:
         (p, n_samples) ndarray
             In the units of the channels.
 
+        Raises
+        ------
+        TypeError
+            If `dt` is not a number.
+        ValueError
+            If `n_samples` is not a non-negative integer or `dt` is not a
+            finite time step > 0.
+
         Examples
         --------
         >>> import modalctl
@@ -129,7 +137,10 @@ class Sensors:
         if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) \
                 or n_samples < 0:
             raise ValueError(f"n_samples must be a non-negative integer, got {n_samples!r}")
-        dt = float(dt)
+        try:
+            dt = float(dt)
+        except (TypeError, ValueError):
+            raise TypeError(f"dt must be a time step in s, got {dt!r}") from None
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a finite time step > 0 s, got {dt}")
         rng = np.random.default_rng(seed)
@@ -282,6 +293,8 @@ def psd_from_datasheet(value: float | Sequence[float], *,
 
     Raises
     ------
+    TypeError
+        If a value is not a real number.
     ValueError
         If `density` is unknown or a value is negative or not finite.
 
@@ -295,9 +308,13 @@ def psd_from_datasheet(value: float | Sequence[float], *,
     if density not in ("psd", "asd"):
         raise ValueError(f"density must be 'psd' (unit^2/Hz) or 'asd' "
                          f"(unit/sqrt(Hz)), got {density!r}")
-    if isinstance(value, (bool, str)):
+    if isinstance(value, (bool, str)) or np.iscomplexobj(value):
         raise TypeError(f"value must be a real number, got {value!r}")
-    G = np.array(value, dtype=float)
+    try:
+        G = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"value must be a real number or a sequence of them, got "
+                        f"{value!r}") from None
     if not np.all(np.isfinite(G)) or np.any(G < 0):
         raise ValueError(f"datasheet noise values must be finite and >= 0, got {value!r}")
     if density == "asd":
