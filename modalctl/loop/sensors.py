@@ -245,7 +245,7 @@ def sensors(structure: Structure, channels: str | Sequence[str],
 
 
 def _noise(noise: Any, p: int, channels: list) -> np.ndarray:
-    if isinstance(noise, (bool, str)) or np.iscomplexobj(noise):
+    if noise is None or isinstance(noise, (bool, str)) or np.iscomplexobj(noise):
         raise TypeError(f"noise must be real PSD values, got {noise!r}")
     try:
         S = np.array(noise, dtype=float)
@@ -308,7 +308,7 @@ def psd_from_datasheet(value: float | Sequence[float], *,
     if density not in ("psd", "asd"):
         raise ValueError(f"density must be 'psd' (unit^2/Hz) or 'asd' "
                          f"(unit/sqrt(Hz)), got {density!r}")
-    if isinstance(value, (bool, str)) or np.iscomplexobj(value):
+    if value is None or isinstance(value, (bool, str)) or np.iscomplexobj(value):
         raise TypeError(f"value must be a real number, got {value!r}")
     try:
         G = np.array(value, dtype=float)
