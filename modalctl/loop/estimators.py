@@ -303,16 +303,21 @@ def kalman_filter(controller: ModalController, sensors: Sensors, *, S0: float,
                          "Kalman gain is zero; give S0 > 0 or process_noise")
     dm = design_model(controller, modes, sensors)
     _node_check(dm["phi"], sensors, modes)
+    _excitation_check(mm, modes, S0, Wf)
     A, C, G, H = dm["A"], dm["C"], dm["G"], dm["H"]
     Gt = np.hstack([G[:, None], np.vstack([np.zeros((k, k)), np.eye(k)])])
     Ht = np.hstack([H[:, None], np.zeros((sensors.p, k))])
     QN = 2.0 * math.pi * np.diag(np.concatenate([[S0], Wf]))
     RN = sensors.noise_covariance
-    Rt = Ht @ QN @ Ht.T + RN
+    # symmetric to the last bit: care's scipy route refuses anything else
+    Rt = _symmetric(Ht @ QN @ Ht.T + RN)
     NN = Gt @ QN @ Ht.T
-    Q = Gt @ QN @ Gt.T
+    Q = _symmetric(Gt @ QN @ Gt.T)
     try:
-        P, poles, Lt = care(A.T, C.T, Q, Rt, NN)
+        # scipy's solver: residuals about 100 times smaller than slycot's
+        # (python-control's default when installed) on these badly scaled
+        # modal models (q in mm, q' in cm/s), with the cross term as well
+        P, poles, Lt = care(A.T, C.T, Q, Rt, NN, method="scipy")
     except Exception as exc:    # python-control's ControlArgument, slycot errors
         raise ValueError(f"the Kalman filter Riccati equation has no stabilising "
                          f"solution (is (A, C) detectable from the sensors "
@@ -326,13 +331,38 @@ def kalman_filter(controller: ModalController, sensors: Sensors, *, S0: float,
     if worst.real >= -1e-10 * max(abs(worst), 1.0):
         raise ValueError(f"the Kalman filter does not stabilise the estimation error: "
                          f"error pole at {complex(worst):.4g} rad/s; an undamped mode "
-                         f"that neither the ground acceleration nor process_noise "
-                         f"excites cannot be estimated: give process_noise > 0")
+                         f"that no process noise excites cannot be estimated: give "
+                         f"process_noise > 0")
     return KalmanFilter(controller, sensors, tuple(int(j) for j in modes), readonly(L),
                         readonly(0.5 * (P + P.T)), readonly(poles), readonly(A),
                         readonly(dm["B"]), readonly(G), readonly(C), readonly(dm["D"]),
                         readonly(H), readonly(QN), readonly(RN), readonly(NN), S0,
                         readonly(Wf))
+
+
+def _symmetric(X: np.ndarray) -> np.ndarray:
+    return 0.5 * (X + X.T)
+
+
+def _excitation_check(mm, modes: Sequence[int], S0: float, Wf: np.ndarray) -> None:
+    """ValueError if an undamped mode is excited by no process noise.
+
+    Its estimation error would keep its open-loop poles on the imaginary
+    axis (the Riccati equation has no stabilising solution, and the solver
+    returns one that is stabilising only to round-off).
+    """
+    gamma = np.abs(mm.participation)
+    scale = max(float(gamma.max()), 1e-300)
+    for col, j in enumerate(modes):
+        if mm.two_xi_omega[j] > 1e-9 * mm.omega[j]:
+            continue
+        if Wf[col] > 0 or (S0 > 0 and gamma[j] > NODE_TOLERANCE * scale):
+            continue
+        raise ValueError(f"the Kalman filter does not stabilise the estimation error "
+                         f"of mode {j}: it is undamped and neither the ground "
+                         f"acceleration (participation factor {mm.participation[j]:.3g}"
+                         f"{'' if S0 > 0 else ', S0 = 0'}) nor process_noise excites "
+                         f"it; give process_noise > 0")
 
 
 def _psd_vector(value: Any, k: int, name: str) -> np.ndarray:
@@ -436,7 +466,8 @@ def modal_filter(controller: ModalController, sensors: Sensors) -> ModalFilter:
     ValueError
         If a sensor is an accelerometer, there are fewer than R
         displacement or velocity sensors, or they cannot separate the R
-        controlled modes (rank-deficient C Phi_c).
+        controlled modes (rank-deficient C Phi_c, e.g. the only sensor of
+        a kind at a node of a controlled mode).
 
     See Also
     --------
@@ -471,13 +502,21 @@ def modal_filter(controller: ModalController, sensors: Sensors) -> ModalFilter:
     Cz, Cv = C[disp, :R], C[vel, R:]
     F = np.zeros((2 * R, sensors.p))
     conds = []
+    # each mode shape's largest value: the condition number alone is blind
+    # to sensors that all sit (nearly) at a node, e.g. one sensor for R = 1
+    shape_scale = np.maximum(np.abs(controller.modal_model.Phi[:, modes]).max(axis=0),
+                             1e-300)
     for rows, block, out in ((disp, Cz, slice(0, R)), (vel, Cv, slice(R, 2 * R))):
         sv = np.linalg.svd(block, compute_uv=False)
         cond = sv[0] / sv[-1] if sv[-1] > 0 else math.inf
-        if not cond < 1e12:
+        seen = np.linalg.svd(block / shape_scale, compute_uv=False)[-1]
+        if not (cond < 1e12 and seen > NODE_TOLERANCE):
             raise ValueError(f"the sensors {[sensors.channels[k] for k in rows]} "
                              f"cannot separate the controlled modes {modes} "
-                             f"(condition number {cond:.3g})")
+                             f"(condition number {cond:.3g}, smallest singular value "
+                             f"{seen:.3g} of the mode shapes at the sensors, each "
+                             f"shape scaled to 1: a sensor at a node, or too few "
+                             f"independent sensors)")
         conds.append(cond)
         F[out, rows] = np.linalg.pinv(block)
     mm = controller.modal_model
