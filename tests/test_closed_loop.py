@@ -266,3 +266,156 @@ def test_dense_routes_return_a_statespace_with_the_loop_interface():
         assert isinstance(cl, ct.StateSpace) and cl.modal_model is None
         assert isinstance(cl[["z[5]"], ["ag"]], mc.StateSpaceLoop)
         assert cl.h2_norm("z[5]") == mc.h2_norm_checked(cl[["z[5]"], ["ag"]])
+
+
+# ---------------------------------------------------------------------------
+# output feedback: closed_loop(..., estimator=...)
+
+S0 = 0.0159
+
+
+def by_hand(structure, controller, estimator):
+    """The loop built by hand with control.interconnect, its states named
+    P_z[i], P_v[i] (plant) and K_qhat[j], K_dqhat[j] (compensator)."""
+    S = estimator.sensors
+    n, m = structure.n, structure.m
+    outputs = output_names(n, m) + S.labels
+    return ct.interconnect([mc.plant(structure, sensors=S, name="P"),
+                            mc.output_feedback(controller, estimator, name="K")],
+                           inputs=["ag"] + S.noise_labels, outputs=outputs,
+                           check_unused=False)
+
+
+def assert_same_loop(cl, hand):
+    """A, B, C, D equal after ordering the hand-built loop's states like cl's."""
+    assert cl.input_labels == hand.input_labels and cl.output_labels == hand.output_labels
+    names = [label.split("_", 1)[1] for label in hand.state_labels]
+    order = [names.index(label) for label in cl.state_labels]
+    A = np.asarray(hand.A)[np.ix_(order, order)]
+    B, C = np.asarray(hand.B)[order], np.asarray(hand.C)[:, order]
+    for x, y, what in ((cl.A, A, "A"), (cl.B, B, "B"), (cl.C, C, "C"), (cl.D, hand.D, "D")):
+        y = np.asarray(y)
+        np.testing.assert_allclose(x, y, rtol=1e-10, atol=1e-10 * max(np.abs(y).max(), 1e-300),
+                                   err_msg=what)
+
+
+def assert_same_poles(poles, reference, rtol=1e-8):
+    """Each reference pole matched one to one, within rtol of the spectral
+    radius scaled by 1 / separation for near-repeated poles (a pole at
+    distance d from its neighbour is only determined to about eps |A| / d)."""
+    poles, reference = np.asarray(poles), np.asarray(reference)
+    assert poles.size == reference.size
+    radius = np.abs(reference).max()
+    unused = list(range(poles.size))
+    for i, p in enumerate(reference):
+        others = np.delete(reference, i)
+        sep = np.min(np.abs(others - p)) if others.size else radius
+        tol = rtol * radius * max(1.0, radius * 1e-4 / max(sep, 1e-300))
+        k = min(unused, key=lambda j: abs(poles[j] - p))
+        assert abs(poles[k] - p) <= tol, f"pole {p} missing (nearest {poles[k]})"
+        unused.remove(k)
+
+
+@pytest.fixture(scope="module")
+def estimators(six, irregular, designs):
+    c = designs["MIMSC"]
+    ci = designs["IMSC irregular"]
+    return {
+        "MIMSC Kalman a": (six, c, mc.kalman_filter(
+            c, mc.sensors(six, ["a[2]", "a[5]"], 1e-5), S0=S0, process_noise=1e-3)),
+        "MIMSC Kalman mixed": (six, c, mc.kalman_filter(
+            c, mc.sensors(six, ["z[5]", "v[3]", "a[0]"], [1e-8, 1e-7, 1e-5]), S0=S0,
+            process_noise=1e-3, extra_modes=[2])),
+        "MIMSC modal filter": (six, c, mc.modal_filter(
+            c, mc.sensors(six, ["z[5]", "z[2]", "v[5]", "v[2]"], 1e-8))),
+        "IMSC Kalman": (irregular, ci, mc.kalman_filter(
+            ci, mc.sensors(irregular, ["a[1]", "a[3]", "a[4]"], 1e-5), S0=S0,
+            process_noise=1e-3)),
+    }
+
+
+class TestClosedLoopWithEstimator:
+    @pytest.mark.parametrize("key", ["MIMSC Kalman a", "MIMSC Kalman mixed",
+                                     "MIMSC modal filter", "IMSC Kalman"])
+    def test_equals_the_loop_built_by_hand(self, key, estimators):
+        s, c, est = estimators[key]
+        hand = by_hand(s, c, est)
+        for method in ("direct", "interconnect", "statespace", "auto"):
+            cl = mc.closed_loop(s, c, estimator=est, method=method)
+            assert isinstance(cl, mc.StateSpaceLoop)
+            assert_same_loop(cl, hand)
+        assert_same_poles(np.linalg.eigvals(np.asarray(cl.A)),
+                          np.linalg.eigvals(np.asarray(hand.A)))
+
+    def test_signals(self, estimators):
+        s, c, kf = estimators["MIMSC Kalman mixed"]
+        cl = mc.closed_loop(s, c, estimator=kf, method="direct")
+        assert cl.input_labels == ["ag", "noise[0]", "noise[1]", "noise[2]"]
+        assert cl.output_labels == output_names(6, 6) + ["y[0]", "y[1]", "y[2]"]
+        assert cl.state_labels == ([f"z[{i}]" for i in range(6)] + [f"v[{i}]" for i in range(6)]
+                                   + ["qhat[0]", "qhat[1]", "qhat[2]", "dqhat[0]",
+                                      "dqhat[1]", "dqhat[2]"])
+        assert cl.name == "MIMSC closed loop with Kalman filter"
+        assert mc.closed_loop(s, c, estimator=kf, name="x").name == "x"
+        s, c, mf = estimators["MIMSC modal filter"]
+        cl = mc.closed_loop(s, c, estimator=mf)
+        assert cl.nstates == 12 and cl.input_labels[1:] == ["noise[0]", "noise[1]",
+                                                            "noise[2]", "noise[3]"]
+
+    def test_mimsc_loop_is_block_triangular(self, estimators, six):
+        """MIMSC (no control spillover), classical damping, the estimator fed the
+        applied force: the poles are the designed ones, the error poles and
+        the uncontrolled modes' open-loop poles."""
+        _, c, kf = estimators["MIMSC Kalman a"]
+        cl = mc.closed_loop(six, c, estimator=kf, method="direct")
+        mm = c.modal_model
+        designed = []
+        for j in range(2):
+            a = np.array([[0.0, 1.0], [-mm.omega[j] ** 2 - c.g1[j], -mm.two_xi_omega[j] - c.g2[j]]])
+            designed += list(np.linalg.eigvals(a))
+        expected = np.concatenate([designed, kf.error_poles, open_loop_poles(mm, [2, 3, 4, 5])])
+        assert_same_poles(np.linalg.eigvals(np.asarray(cl.A)), expected)
+
+    def test_y_outputs_are_the_sensors(self, estimators):
+        s, c, kf = estimators["MIMSC Kalman mixed"]
+        cl = mc.closed_loop(s, c, estimator=kf, method="direct")
+        for k, channel in enumerate(kf.sensors.channels):
+            np.testing.assert_allclose(cl[f"y[{k}]", "ag"].C, cl[channel, "ag"].C, rtol=1e-14)
+            np.testing.assert_array_equal(np.ravel(cl[f"y[{k}]", kf.sensors.noise_labels].D)
+                                          - np.ravel(cl[channel, kf.sensors.noise_labels].D),
+                                          np.eye(3)[k])
+
+    def test_the_loop_implements_the_interface(self, estimators):
+        s, c, kf = estimators["MIMSC Kalman a"]
+        cl = mc.closed_loop(s, c, estimator=kf)
+        assert isinstance(cl, mc.ClosedLoop) and mc.as_closed_loop(cl) is cl
+        assert cl.unstable_pole() is None
+        sub = cl.select("z[5]", inputs="ag")
+        assert sub.input_labels == ["ag"] and sub.output_labels == ["z[5]"]
+        assert np.isfinite(cl.h2_norm("z[5]"))
+
+    def test_perturbed_structure(self, six, estimators):
+        """The design evaluated on another building of the same size."""
+        _, c, kf = estimators["MIMSC Kalman a"]
+        stiffer = mc.Structure(six.M, 1.2 * np.asarray(six.K), damping=six.damping, D=six.D)
+        cl = mc.closed_loop(stiffer, c, estimator=kf, method="direct")
+        assert_same_loop(cl, by_hand(stiffer, c, kf))
+
+    def test_unstable_loop_warns(self, six, estimators):
+        _, c, kf = estimators["MIMSC Kalman a"]
+        reversed_ = mc.Structure(six.M, six.K, C=six.C, D=-np.eye(6))
+        with pytest.warns(mc.StabilityWarning, match=r"the MIMSC closed loop with the Kalman "
+                                                     r"filter is not asymptotically stable: "
+                                                     r"pole at .* rad/s"):
+            cl = mc.closed_loop(reversed_, c, estimator=kf, method="direct")
+        assert np.max(np.linalg.eigvals(np.asarray(cl.A)).real) > 0
+
+    def test_errors(self, six, designs, estimators):
+        _, c, kf = estimators["MIMSC Kalman a"]
+        with pytest.raises(ValueError, match=r"an estimator needs a controller "
+                                             r"\(got controller=None\)"):
+            mc.closed_loop(six, None, estimator=kf)
+        with pytest.raises(ValueError, match="the estimator was built for another controller"):
+            mc.closed_loop(six, designs["IMSC"], estimator=kf)
+        with pytest.raises(TypeError, match="estimator must be a KalmanFilter or ModalFilter"):
+            mc.closed_loop(six, c, estimator=kf.L)

@@ -165,3 +165,103 @@ class TestModalPlant:
             mc.modal_plant(mm, [6])
         with pytest.raises(ValueError, match="must not repeat a mode"):
             mc.modal_plant(mm, [1, 1])
+
+
+class TestPlantWithSensors:
+    CHANNELS = ["a[4]", "z[0]", "v[2]", "drift[3]", "a[1]"]
+
+    def sensors(self, s):
+        return mc.sensors(s, self.CHANNELS, [1e-5, 1e-8, 1e-7, 1e-8, 2e-5])
+
+    def test_y_rows_are_the_channels_plus_noise(self, irregular):
+        S = self.sensors(irregular)
+        P0, P = mc.plant(irregular), mc.plant(irregular, sensors=S)
+        n, m, p = 5, 3, 5
+        assert P.input_labels == P0.input_labels + ["noise[0]", "noise[1]", "noise[2]",
+                                                    "noise[3]", "noise[4]"]
+        assert P.output_labels == P0.output_labels + S.labels
+        assert P.state_labels == P0.state_labels
+        np.testing.assert_array_equal(P.A, P0.A)
+        rows = [P0.output_labels.index(c) for c in self.CHANNELS]
+        np.testing.assert_array_equal(P.C[:4 * n], P0.C)
+        np.testing.assert_array_equal(P.C[4 * n:], P0.C[rows])
+        np.testing.assert_array_equal(P.D[4 * n:, :m + 1], P0.D[rows])
+        np.testing.assert_array_equal(P.D[4 * n:, m + 1:], np.eye(p))
+        np.testing.assert_array_equal(P.D[:4 * n, :m + 1], P0.D)
+        assert not np.any(P.D[:4 * n, m + 1:]) and not np.any(P.B[:, m + 1:])
+        np.testing.assert_array_equal(P.B[:, :m + 1], P0.B)
+
+    def test_y_in_a_simulation(self, irregular):
+        """y[k] is the channel's output plus noise[k], sample by sample."""
+        S = self.sensors(irregular)
+        P = mc.plant(irregular, sensors=S)
+        t = np.linspace(0.0, 0.5, 101)
+        U = np.zeros((P.ninputs, t.size))
+        U[P.input_labels.index("ag")] = np.sin(15 * t)
+        U[P.input_labels.index("u[1]")] = 1e4 * np.cos(9 * t)
+        noise = S.noise_samples(t.size, t[1] - t[0], seed=4)
+        U[-5:] = noise
+        out = ct.forced_response(P, t, U).outputs
+        for k, c in enumerate(self.CHANNELS):
+            np.testing.assert_allclose(out[P.output_labels.index(f"y[{k}]")],
+                                       out[P.output_labels.index(c)] + noise[k],
+                                       rtol=1e-12, atol=1e-12 * np.abs(out).max())
+
+    def test_accelerometer_feeds_through_u_only(self, irregular):
+        P = mc.plant(irregular, sensors=self.sensors(irregular))
+        D = P[["y[0]", "y[4]"], ["u[0]", "u[1]", "u[2]", "ag"]].D
+        np.testing.assert_allclose(D[:, :3], np.linalg.solve(irregular.M, irregular.D)[[4, 1]],
+                                   rtol=1e-14)
+        assert not np.any(D[:, 3])
+        assert not np.any(P[["y[1]", "y[2]", "y[3]"], ["u[0]", "ag"]].D)
+
+    @pytest.mark.parametrize("norm", ["unit", "mass"])
+    def test_modal_plant_with_all_modes_equals_the_plant(self, irregular, norm):
+        """Classical damping: the same transfer from u, ag and noise to every y."""
+        S = self.sensors(irregular)
+        mm = mc.modal_analysis(irregular, normalization=norm)
+        Pm = mc.modal_plant(mm, sensors=S)
+        assert Pm.input_labels[-5:] == S.noise_labels and Pm.output_labels[-5:] == S.labels
+        assert_same_response(mc.plant(irregular, sensors=S)[S.labels, :], Pm[S.labels, :],
+                             rtol=1e-9)
+
+    def test_truncated_modal_plant_accelerometer_ag_feedthrough(self, six):
+        S = mc.sensors(six, ["a[5]", "z[5]", "a[0]", "v[3]"], 1e-5)
+        mm = mc.modal_analysis(six)
+        for modes in ([0], [0, 2]):
+            Pm = mc.modal_plant(mm, modes, sensors=S)
+            phi = mm.Phi[:, modes]
+            M = np.asarray(six.M)
+            mstar = np.diag(phi.T @ M @ phi)
+            gamma = phi.T @ M @ six.r / mstar
+            expected = six.r - phi @ gamma
+            D = np.ravel(Pm[S.labels, "ag"].D)
+            np.testing.assert_allclose(D[[0, 2]], expected[[5, 0]], rtol=1e-12)
+            assert D[1] == 0 and D[3] == 0
+            assert abs(D[0]) > 0.1       # not negligible with one or two modes
+            # from u: the kept modes' part phi (M*^-1 phi^T D) of M^-1 D
+            Du = Pm["y[0]", [f"u[{j}]" for j in range(6)]].D
+            np.testing.assert_allclose(np.ravel(Du), phi[5] @ ((phi.T @ six.D) / mstar[:, None]),
+                                       rtol=1e-12)
+
+    def test_truncated_modal_plant_tends_to_the_plant_at_low_frequency(self, six):
+        """With the ag feed-through the truncated model's accelerometer keeps
+        the rigid-body part, so below the first mode it matches the plant."""
+        S = mc.sensors(six, ["a[3]"], 1e-5)
+        Pm = mc.modal_plant(mc.modal_analysis(six), 2, sensors=S)["y[0]", "ag"]
+        P = mc.plant(six, sensors=S)["y[0]", "ag"]
+        w = np.array([0.05, 0.2])
+        np.testing.assert_allclose(Pm.frequency_response(w).complex.ravel(),
+                                   P.frequency_response(w).complex.ravel(), rtol=1e-3)
+
+    def test_errors(self, six, irregular):
+        S = self.sensors(irregular)
+        for make in (lambda s: mc.plant(s, sensors=S),
+                     lambda s: mc.modal_plant(mc.modal_analysis(s), sensors=S)):
+            with pytest.raises(ValueError, match="sensors were made for a 5-DOF structure, "
+                                                 "this one has 6 DOFs"):
+                make(six)
+        with pytest.raises(TypeError, match="sensors must be a modalctl.Sensors"):
+            mc.plant(six, sensors=["a[0]"])
+        with pytest.raises(TypeError, match="sensors must be a modalctl.Sensors"):
+            mc.modal_plant(mc.modal_analysis(six), sensors="a[0]")
