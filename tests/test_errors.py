@@ -96,6 +96,29 @@ def ctrl6():
     return mc.imsc(six(), 1, [57.2, 1.0], 2.0)
 
 
+def of_ctrl():
+    return mc.mimsc(six(), 2, 1e5, 1e5, 0.1)
+
+
+def of_sensors():
+    return mc.sensors(six(), ["a[2]", "a[5]"], 1e-5)
+
+
+def of_kf():
+    return mc.kalman_filter(of_ctrl(), of_sensors(), S0=0.0159, process_noise=1e-3)
+
+
+def sensors3():
+    return mc.sensors(undamped3(), ["a[2]"], 1e-5)
+
+
+def chain3(damped=True):
+    """Unit masses, fixed at both ends: mode 1 is antisymmetric, with a node at
+    DOF 1 and no participation in a uniform ground acceleration."""
+    return mc.Structure(np.eye(3), K_FIXED,
+                        damping=mc.modal_damping(0.02) if damped else None)
+
+
 def nonsym(n=3):
     A = np.eye(n)
     A[0, 2], A[2, 0] = 1.0, 3.0
@@ -389,6 +412,80 @@ TRIGGERS = {
     "plant-name": lambda t: mc.plant(six(), name=3),
     "modal-plant-type": lambda t: mc.modal_plant(six()),
     "modal-plant-modes": lambda t: mc.modal_plant(mc.modal_analysis(six()), [9]),
+    # output feedback
+    "sensors-structure": lambda t: mc.sensors(np.eye(3), ["a[0]"], 1e-4),
+    "sensors-channel-type": lambda t: mc.sensors(six(), [0], 1e-4),
+    "sensors-channels-empty": lambda t: mc.sensors(six(), [], 1e-4),
+    "sensors-channel-group": lambda t: mc.sensors(six(), ["u[0]"], 1e-4),
+    "sensors-channel-bare": lambda t: mc.sensors(six(), ["a"], 1e-4),
+    "sensors-channel-range": lambda t: mc.sensors(six(), ["a[6]"], 1e-4),
+    "sensors-noise-negative": lambda t: mc.sensors(six(), ["a[0]"], -1e-4),
+    "sensors-noise-nan": lambda t: mc.sensors(six(), ["a[0]", "a[5]"], [1e-4, np.nan]),
+    "sensors-noise-count": lambda t: mc.sensors(six(), ["a[0]", "a[5]"], [1e-4] * 3),
+    "sensors-noise-type": lambda t: mc.sensors(six(), ["a[0]"], "1e-4"),
+    "noise-samples-count": lambda t: of_sensors().noise_samples(-1, 0.01),
+    "noise-samples-dt": lambda t: of_sensors().noise_samples(10, 0.0),
+    "noise-samples-dt-type": lambda t: of_sensors().noise_samples(10, "x"),
+    "psd-density": lambda t: mc.psd_from_datasheet(1.0, density="one-sided"),
+    "psd-negative": lambda t: mc.psd_from_datasheet(-1.0),
+    "psd-type": lambda t: mc.psd_from_datasheet("1e-4"),
+    "plant-sensors-type": lambda t: mc.plant(six(), sensors=["a[0]"]),
+    "plant-sensors-size": lambda t: mc.plant(six(), sensors=sensors3()),
+    "modal-plant-sensors-size": lambda t: mc.modal_plant(mc.modal_analysis(six()),
+                                                         sensors=sensors3()),
+    "kalman-controller": lambda t: mc.kalman_filter("c", of_sensors(), S0=0.0159),
+    "kalman-sensors-type": lambda t: mc.kalman_filter(of_ctrl(), ["a[5]"], S0=0.0159),
+    "kalman-sensors-size": lambda t: mc.kalman_filter(of_ctrl(), sensors3(), S0=0.0159),
+    "kalman-zero-noise": lambda t: mc.kalman_filter(
+        of_ctrl(), mc.sensors(six(), ["a[2]", "a[5]"], [1e-5, 0.0]), S0=0.0159),
+    "kalman-node": lambda t: mc.kalman_filter(
+        mc.mimsc(chain3(), [0, 1], 1.0, 1.0, 0.1), mc.sensors(chain3(), ["a[1]"], 1e-4),
+        S0=0.0159, process_noise=1e-3),
+    "kalman-undamped-unexcited": lambda t: mc.kalman_filter(
+        mc.mimsc(chain3(damped=False), [0, 1], 1.0, 1.0, 0.1),
+        mc.sensors(chain3(damped=False), ["a[0]"], 1e-4), S0=0.0159),
+    "kalman-S0-negative": lambda t: mc.kalman_filter(of_ctrl(), of_sensors(), S0=-1.0),
+    "kalman-S0-type": lambda t: mc.kalman_filter(of_ctrl(), of_sensors(), S0="x"),
+    "kalman-no-process-noise": lambda t: mc.kalman_filter(of_ctrl(), of_sensors(), S0=0.0),
+    "kalman-process-noise-negative": lambda t: mc.kalman_filter(
+        of_ctrl(), of_sensors(), S0=0.0159, process_noise=-1e-3),
+    "kalman-process-noise-count": lambda t: mc.kalman_filter(
+        of_ctrl(), of_sensors(), S0=0.0159, process_noise=[1e-3] * 3),
+    "kalman-process-noise-type": lambda t: mc.kalman_filter(
+        of_ctrl(), of_sensors(), S0=0.0159, process_noise="x"),
+    "kalman-extra-controlled": lambda t: mc.kalman_filter(
+        of_ctrl(), of_sensors(), S0=0.0159, extra_modes=[1]),
+    "kalman-extra-range": lambda t: mc.kalman_filter(
+        of_ctrl(), of_sensors(), S0=0.0159, extra_modes=[6]),
+    "modal-filter-controller": lambda t: mc.modal_filter(None, of_sensors()),
+    "modal-filter-sensors-size": lambda t: mc.modal_filter(of_ctrl(), sensors3()),
+    "modal-filter-acceleration": lambda t: mc.modal_filter(
+        of_ctrl(), mc.sensors(six(), ["z[5]", "z[3]", "v[5]", "v[3]", "a[5]"], 0.0)),
+    "modal-filter-too-few": lambda t: mc.modal_filter(
+        of_ctrl(), mc.sensors(six(), ["z[5]", "v[5]", "v[3]"], 0.0)),
+    "modal-filter-too-few-velocity": lambda t: mc.modal_filter(
+        of_ctrl(), mc.sensors(six(), ["z[5]", "drift[2]", "v[5]"], 0.0)),
+    "modal-filter-rank": lambda t: mc.modal_filter(
+        of_ctrl(), mc.sensors(six(), ["z[5]", "z[5]", "v[5]", "v[3]"], 0.0)),
+    "modal-filter-node": lambda t: mc.modal_filter(
+        mc.mimsc(chain3(), [1], 1.0, 1.0, 0.1), mc.sensors(chain3(), ["z[1]", "v[0]"], 0.0)),
+    "output-feedback-controller": lambda t: mc.output_feedback(of_kf(), of_kf()),
+    "output-feedback-estimator": lambda t: mc.output_feedback(of_ctrl(), None),
+    "output-feedback-other-controller": lambda t: mc.output_feedback(
+        mc.mimsc(six(), 2, 1e5, 1e5, 0.2), of_kf()),
+    "output-feedback-prefix": lambda t: mc.output_feedback(of_ctrl(), of_kf(), outputs="u[0]"),
+    "output-feedback-prefix-plant": lambda t: mc.output_feedback(of_ctrl(), of_kf(),
+                                                                 outputs="y"),
+    "feedback-block-prefix": lambda t: of_ctrl().feedback_block(outputs=""),
+    "feedback-block-prefix-plant": lambda t: of_ctrl().feedback_block(outputs="z"),
+    "closed-loop-estimator-no-controller": lambda t: mc.closed_loop(six(), None,
+                                                                    estimator=of_kf()),
+    "closed-loop-estimator-other": lambda t: mc.closed_loop(six(), ctrl6(), estimator=of_kf()),
+    "closed-loop-estimator-type": lambda t: mc.closed_loop(six(), of_ctrl(),
+                                                           estimator=np.eye(2)),
+    "warn-closed-loop-estimator-unstable": lambda t: mc.closed_loop(
+        mc.Structure(six().M, six().K, C=six().C, D=-np.eye(6)), of_ctrl(),
+        estimator=of_kf(), method="direct"),
     # controlled modes
     "modes-range": lambda t: mc.imsc(six(), [6], [1.0, 1.0], 1.0),
     "modes-negative": lambda t: mc.imsc(six(), [-1], [1.0, 1.0], 1.0),
@@ -816,6 +913,8 @@ NO_ROW_NEEDED = {
     "DesignFile": "result of load_design_file",
     "Report": "result of reproduce / design_report",
     "ReportTable": "part of a Report",
+    "KalmanFilter": "result of kalman_filter",
+    "ModalFilter": "result of modal_filter",
 }
 
 
