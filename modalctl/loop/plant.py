@@ -107,10 +107,11 @@ def plant(structure: Structure, *, sensors: Sensors | None = None,
     Raises
     ------
     TypeError
-        If `structure` is not a `Structure`.
+        If `structure` is not a `Structure` or `sensors` not a `Sensors`.
     ValueError
         If n exceeds 5000 DOFs (the dense 2n x 2n matrix would not be
-        sensible; use the modal representation).
+        sensible; use the modal representation) or the sensors were made
+        for a structure of another size.
 
     Examples
     --------
@@ -200,8 +201,11 @@ def modal_plant(modal_model: ModalModel, modes: int | Sequence[int] | None = Non
 
     Raises
     ------
+    TypeError
+        If `modal_model` is not a `ModalModel` or `sensors` not a `Sensors`.
     ValueError
-        If a mode index is out of range or repeated.
+        If a mode index is out of range or repeated, or the sensors were
+        made for a structure of another size.
 
     Examples
     --------
