@@ -538,3 +538,55 @@ def test_kalman_filter_invariants(case):
     R_ = Hw @ kf.QN @ Hw.T + kf.RN
     np.testing.assert_allclose(kf.L, np.linalg.solve(R_, X.T).T, rtol=1e-8,
                                atol=1e-10 * np.abs(kf.L).max())
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(building_and_sensors())
+def test_kalman_P_is_the_error_covariance(case):
+    b, S, R, s0, pn = case
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mc.RepeatedFrequencyWarning)
+        c = mc.mimsc(b, R, 1e5, 1e5, 0.1)
+    try:
+        kf = mc.kalman_filter(c, S, S0=s0, process_noise=pn)
+    except ValueError as err:
+        assert "cannot be estimated" in str(err)
+        return
+    Gw, Hw = noise_inputs(kf)
+    Q, N = Gw @ kf.QN @ Gw.T, Gw @ kf.QN @ Hw.T
+    Pe = error_covariance(kf.A, kf.C, kf.L, Q, N, Hw @ kf.QN @ Hw.T + kf.RN)
+    np.testing.assert_allclose(kf.P, Pe, rtol=1e-5, atol=1e-7 * np.abs(Pe).max())
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(3, 7), st.integers(0, 2 ** 32 - 1))
+def test_modal_filter_is_a_left_inverse(n, seed):
+    """F recovers the controlled modes exactly from their own sensor readings,
+    and F y = [q_c; q_c'] + (observation spillover) [q_u; q_u'] for any state."""
+    rng = np.random.default_rng(seed)
+    b = mc.shear_building(1e4 * 10 ** rng.uniform(0, 2, n), 1e7 * 10 ** rng.uniform(0, 2, n),
+                          damping=mc.modal_damping(rng.uniform(0.005, 0.1, n)))
+    R = int(rng.integers(1, n))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mc.RepeatedFrequencyWarning)
+        c = mc.mimsc(b, R, 1e5, 1e5, 0.1)
+    disp = [f"{g}[{i}]" for g, i in zip(rng.choice(["z", "drift"], n), rng.permutation(n))]
+    vel = [f"v[{i}]" for i in rng.permutation(n)]
+    p_d, p_v = int(rng.integers(R, n + 1)), int(rng.integers(R, n + 1))
+    S = mc.sensors(b, disp[:p_d] + vel[:p_v], 0.0)
+    try:
+        mf = mc.modal_filter(c, S)
+    except ValueError as err:      # a sensor set at a node: documented
+        assert "cannot separate" in str(err)
+        return
+    mm = c.modal_model
+    C = np.asarray(mc.plant(b, sensors=S).C)[-S.p:]
+    Z = np.zeros((n, n))
+    T = np.block([[mm.Phi, Z], [Z, mm.Phi]])      # x = T [q; q']
+    FCT = mf.F @ C @ T
+    ctrl_cols = list(range(R)) + list(range(n, n + R))
+    unc_cols = list(range(R, n)) + list(range(n + R, 2 * n))
+    scale = max(1.0, mf.condition_number)
+    np.testing.assert_allclose(FCT[:, ctrl_cols], np.eye(2 * R), atol=1e-10 * scale)
+    np.testing.assert_allclose(FCT[:, unc_cols], mf.observation_spillover,
+                               atol=1e-10 * scale * max(1.0, np.abs(FCT).max()))
