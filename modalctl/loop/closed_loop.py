@@ -106,13 +106,16 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         If the arguments are not a Structure and a ModalController.
     ValueError
         If the controller's n or m differ from the structure's, the method
-        is unknown, or a dense route is asked for above 5000 DOFs.
+        is unknown, a dense route is asked for above 5000 DOFs, or an
+        estimator is given without a controller or was built for another
+        controller.
 
     Warns
     -----
     StabilityWarning
         If the controller makes a structure other than its design model
-        unstable (the stability policy: constructors warn, never raise).
+        unstable, or a loop with an estimator is not asymptotically stable
+        (the stability policy: constructors warn, never raise).
 
     Examples
     --------
