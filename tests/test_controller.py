@@ -6,7 +6,10 @@ import numpy as np
 import pytest
 
 import modalctl as mc
-from modalctl._core.signals import signal_names
+
+
+def signal_names(prefix, count):
+    return [f"{prefix}[{i}]" for i in range(count)]
 
 
 @pytest.fixture(scope="module")
