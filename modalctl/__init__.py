@@ -40,11 +40,13 @@ from .analysis.plots import (plot_ground_motion, plot_higher_mode_contributions,
 from .paper.tables import Table1Statistics, Table2Result, table1_statistics, table2
 from .model.structure import (Structure, floor_actuators, interstory_actuators,
                         shear_building)
-from .analysis.frequency import (H2Table, H2VarianceCheck, ModalDampingTable,
-                        bode_comparison, h2_norm_checked, h2_table,
-                        h2_variance_check, modal_damping_table,
-                        pole_zero_comparison, select_channels,
-                        singular_values_comparison)
+from .analysis.frequency import select_channels
+from .analysis.bode import bode_comparison
+from .analysis.singular_values import singular_values_comparison
+from .analysis.pole_zero import pole_zero_comparison
+from .analysis.damping_table import ModalDampingTable, modal_damping_table
+from .analysis.h2 import (H2Table, H2VarianceCheck, h2_norm_checked, h2_table,
+                          h2_variance_check)
 from .io.design_file import DesignFile, DesignFileError, load_design_file
 from .paper.report import Report, ReportTable, design_report, reproduce
 

@@ -144,7 +144,8 @@ def _reproduce(args) -> int:
 def _design(args) -> int:
     from .loop.closed_loop import closed_loop
     from .io.design_file import _no_stationary_variance, load_design_file
-    from .analysis.frequency import h2_table, modal_damping_table
+    from .analysis.damping_table import modal_damping_table
+    from .analysis.h2 import h2_table
     from .model.modal_analysis import modal_analysis
     from .analysis.spillover import spillover
 

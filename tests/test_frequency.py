@@ -10,7 +10,7 @@ from scipy.integrate import quad
 
 import modalctl
 from modalctl import examples
-from modalctl.analysis import frequency
+from modalctl.analysis import damping_table, units
 
 
 @pytest.fixture(scope="module")
@@ -176,7 +176,7 @@ def test_damping_table_shows_an_overdamped_mode_as_its_real_poles(ucla):
     assert "overdamped: real poles -1.336, -96.66 rad/s" in text
     assert "431" not in text and "1.809" not in text      # no fictitious f, zeta
     assert "overdamped" in t._repr_html_() and "1.809" not in t._repr_html_()
-    assert frequency.format_poles(t.poles[1]).startswith("-0.2859 ± 28.58")
+    assert damping_table.format_poles(t.poles[1]).startswith("-0.2859 ± 28.58")
 
 
 def test_damping_table_shows_model_error_moving_uncontrolled_poles(six):
@@ -252,7 +252,7 @@ def test_h2_norm_checked_recovers_from_a_spurious_inf(monkeypatch):
     cl = modalctl.closed_loop(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1), method="direct")
     G = cl[["z[44]"], ["ag"]]
     reference = float(ct.norm(G, 2, method="slycot")) if ct.slycot_check() else None
-    monkeypatch.setattr(frequency.ct, "norm", lambda sys, p=2, **kw: math.inf)
+    monkeypatch.setattr(ct, "norm", lambda sys, p=2, **kw: math.inf)
     value = modalctl.h2_norm_checked(G)
     P = sla.solve_continuous_lyapunov(G.A, -G.B @ G.B.T)
     np.testing.assert_allclose(value, np.sqrt((G.C @ P @ G.C.T)[0, 0]), rtol=1e-10)
@@ -517,9 +517,9 @@ def test_frequency_helpers_on_a_sparse_5000_dof_model():
 
 def test_h2_units_follow_from_the_signal_and_ag():
     # |G| in output unit per m/s^2; ||G||_2 in that times s^-1/2
-    assert [frequency.gain_unit(s) for s in ("z[0]", "drift[2]", "v[1]", "a[5]", "u[0]")] \
+    assert [units.gain_unit(s) for s in ("z[0]", "drift[2]", "v[1]", "a[5]", "u[0]")] \
         == ["s^2", "s^2", "s", "1", "N s^2/m"]
-    assert [frequency.h2_unit(s) for s in ("z[0]", "drift[2]", "v[1]", "a[5]", "u[0]", "u")] \
+    assert [units.h2_unit(s) for s in ("z[0]", "drift[2]", "v[1]", "a[5]", "u[0]", "u")] \
         == ["s^1.5", "s^1.5", "s^0.5", "s^-0.5", "N s^1.5/m", "N s^1.5/m"]
 
 
@@ -530,7 +530,7 @@ def test_h2_table_states_the_unit_of_each_norm(six):
     assert "N s^1.5/m" in t._repr_html_()
     # a StateSpace with feed-through from ag (e.g. the absolute acceleration
     # of a truncated modal model) has an infinite H2 norm
-    assert "feed-through" in frequency.H2Table.__doc__
+    assert "feed-through" in modalctl.H2Table.__doc__
     assert math.isinf(modalctl.h2_norm_checked(ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.5]])))
 
 

@@ -185,9 +185,10 @@ def test_modal_constructor_warns_on_an_unstable_foreign_structure(six):
 
 
 def test_no_type_dispatch_in_the_analysis_layer():
-    """frequency.py and simulate.py use the interface, never the loop's type."""
+    """The frequency-domain modules and simulate.py use the interface, never the loop's type."""
     root = Path(modalctl.__file__).parent / "analysis"
-    for name in ("frequency.py", "simulate.py"):
+    for name in ("frequency.py", "bode.py", "singular_values.py", "pole_zero.py",
+                 "damping_table.py", "h2.py", "simulate.py"):
         tree = ast.parse((root / name).read_text())
         for node in ast.walk(tree):
             if isinstance(node, ast.Call) and getattr(node.func, "id", "") in \

@@ -1,7 +1,7 @@
 """The one signal-name parser and unit table (modalctl._core.signals).
 
 Reached through the public modules that re-export them (simulate,
-frequency); the strict output parser through ModalClosedLoop's outputs.
+units); the strict output parser through ModalClosedLoop's outputs.
 """
 
 from __future__ import annotations
@@ -11,20 +11,20 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import modalctl as mc
-from modalctl.analysis import frequency, simulate
+from modalctl.analysis import simulate, units
 
 GROUPS = ("z", "v", "a", "drift", "u")
 
 
 def test_one_unit_table():
-    assert simulate.SIGNAL_UNITS is frequency.UNITS
+    assert simulate.SIGNAL_UNITS is units.UNITS
     assert dict(simulate.SIGNAL_UNITS) == {"z": "m", "v": "m/s", "a": "m/s^2",
                                            "drift": "m", "u": "N", "q": "m",
                                            "dq": "m/s"}
     with pytest.raises(TypeError):
-        frequency.UNITS["z"] = "cm"   # read-only: no process-wide changes
-    assert frequency.gain_unit("z[5]") == "s^2"
-    assert frequency.h2_unit("u[0]") == "N s^1.5/m"
+        units.UNITS["z"] = "cm"   # read-only: no process-wide changes
+    assert units.gain_unit("z[5]") == "s^2"
+    assert units.h2_unit("u[0]") == "N s^1.5/m"
 
 
 @given(st.sampled_from(GROUPS + ("q", "dq", "my signal")), st.integers(-5, 10 ** 6))

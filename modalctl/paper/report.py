@@ -928,9 +928,10 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
     with static correction) and skips the check against the full loop.
     """
     from ..loop.closed_loop import closed_loop
-    from ..analysis.frequency import (bode_comparison, format_poles, h2_table,
-                            h2_variance_check, modal_damping_table,
-                            pole_zero_comparison)
+    from ..analysis.bode import bode_comparison
+    from ..analysis.damping_table import format_poles, modal_damping_table
+    from ..analysis.h2 import h2_table, h2_variance_check
+    from ..analysis.pole_zero import pole_zero_comparison
     figure = _Figures(doc) if figure is None else figure
     where = where or (b.name or "structure")
     n = b.n
@@ -1450,7 +1451,7 @@ def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
     Also returns the design's closed-loop modal damping table (``damping``).
     """
     from ..loop.closed_loop import closed_loop
-    from ..analysis.frequency import modal_damping_table
+    from ..analysis.damping_table import modal_damping_table
     res = cmp.controlled[0]
     u = np.asarray(res.control_forces)              # (floors, samples), N
     peaks = np.max(np.abs(u), axis=1)
@@ -1480,7 +1481,7 @@ def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
 def _summary(doc: _Document, st, freq, t2, substitute: bool,
              forces: dict) -> list[str]:
     """Key numbers, from the report's own tables and results."""
-    from ..analysis.frequency import format_poles
+    from ..analysis.damping_table import format_poles
     from .tables import reduction_key
 
     def tab(key):
