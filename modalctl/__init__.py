@@ -35,15 +35,20 @@ from .loop.plant import modal_plant, plant
 from .excitation.records import read_record, write_text_record
 from .analysis.simulate import (Comparison, SimulationResult, compare,
                        higher_mode_response, simulate)
-from .analysis.plots import (plot_ground_motion, plot_higher_mode_contributions,
-                    plot_time_histories)
+from .analysis.plots import (HigherModeContributionsResponse,
+                             higher_mode_contributions_response, plot_ground_motion,
+                             plot_higher_mode_contributions, plot_time_histories)
 from .paper.tables import Table1Statistics, Table2Result, table1_statistics, table2
 from .model.structure import (Structure, floor_actuators, interstory_actuators,
                         shear_building)
 from .analysis.frequency import select_channels
-from .analysis.bode import bode_comparison
-from .analysis.singular_values import singular_values_comparison
-from .analysis.pole_zero import pole_zero_comparison
+from .analysis.bode import (BodeComparisonResponse, bode_comparison,
+                            bode_comparison_response)
+from .analysis.singular_values import (SingularValuesComparisonResponse,
+                                       singular_values_comparison,
+                                       singular_values_comparison_response)
+from .analysis.pole_zero import (PoleZeroComparisonResponse, pole_zero_comparison,
+                                 pole_zero_comparison_response)
 from .analysis.damping_table import ModalDampingTable, modal_damping_table
 from .analysis.h2 import (H2Table, H2VarianceCheck, h2_norm_checked, h2_table,
                           h2_variance_check)
@@ -73,4 +78,8 @@ __all__ = [
     "DesignFile", "DesignFileError", "load_design_file",
     "reproduce", "design_report", "Report", "ReportTable",
     "ClosedLoop", "StateSpaceLoop", "as_closed_loop",
+    "bode_comparison_response", "BodeComparisonResponse",
+    "singular_values_comparison_response", "SingularValuesComparisonResponse",
+    "pole_zero_comparison_response", "PoleZeroComparisonResponse",
+    "higher_mode_contributions_response", "HigherModeContributionsResponse",
 ]

@@ -27,7 +27,7 @@ channels, the frequency grid, the axes); the units are in `units`.
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import control as ct
 import numpy as np
@@ -234,3 +234,37 @@ def _magnitude_label(signal: str, kwargs: Mapping) -> str:
     if kwargs.get("dB"):
         return f"|{signal}/ag| (dB re 1 {unit})"
     return f"|{signal}/ag| ({unit})"
+
+
+# ---------------------------------------------------------------------------
+# Response data (compute once, draw many times)
+# ---------------------------------------------------------------------------
+
+def _freeze(obj, fields: Sequence[str], dtype=None) -> None:
+    """Replace the array `fields` of a frozen dataclass by read-only copies."""
+    for f in fields:
+        arr = np.array(getattr(obj, f), dtype=dtype)
+        arr.flags.writeable = False
+        object.__setattr__(obj, f, arr)
+
+
+def _grid_text(omega: np.ndarray) -> str:
+    """'800 frequencies 0.1..1000 rad/s' for a repr."""
+    if omega.size == 0:
+        return "no frequencies"
+    return f"{omega.size} frequencies {omega.min():.4g}..{omega.max():.4g} rad/s"
+
+
+def _data_or_compute(systems, cls: type, compute, **given):
+    """`systems` itself when it is already the data `cls`, else ``compute()``.
+
+    The arguments in `given` choose what is computed, so with data they
+    must be left out: the data's own are drawn.
+    """
+    if not isinstance(systems, cls):
+        return compute()
+    passed = [k for k, v in given.items() if v is not None]
+    if passed:
+        raise TypeError(f"{', '.join(passed)} cannot be given with a {cls.__name__}: "
+                        f"the data's own are drawn")
+    return systems

@@ -8,9 +8,11 @@
 - `plot_ground_motion`: the excitation (Figs. 2, 11).
 
 Computing and drawing are separate, as in python-control: the data come
-from `simulate`, `compare` and `higher_mode_response` (results that are
+from `simulate`, `compare`, `higher_mode_response` and
+`higher_mode_contributions_response` (results that are
 `control.TimeResponseData`) or are a `GroundMotion`, and these functions
-only draw them. Every function returns a `control.ControlPlot` (``.figure``,
+only draw them (`plot_higher_mode_contributions` computes its data first
+when it is given the structure). Every function returns a `control.ControlPlot` (``.figure``,
 ``.axes``, ``.lines``, ``.legend``); axes are labelled with units. Each
 takes ``ax=`` (axes of a figure the caller owns, e.g. a
 `matplotlib.figure.Figure` made without pyplot); only without it is
@@ -21,6 +23,8 @@ are drawn in the units of the paper's tables (cm, cm/s, cm/s^2, kN);
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any, Mapping, Sequence
 
 import control as ct
@@ -28,12 +32,14 @@ import numpy as np
 
 from ..design.controller import ModalController
 from ..excitation.ground_motion import G, GroundMotion
+from .frequency import _data_or_compute
 from .simulate import (SIGNAL_UNITS, TABLE_UNITS, Comparison, SimulationResult,
                        _check_controllers, _design_labels, higher_mode_response,
                        split_signal)
 
 __all__ = ["plot_time_histories", "plot_higher_mode_contributions",
-           "plot_ground_motion"]
+           "plot_ground_motion", "higher_mode_contributions_response",
+           "HigherModeContributionsResponse"]
 
 # Words for the y-axis labels of each signal group.
 _QUANTITY = {"z": "displacement", "v": "velocity",
@@ -217,13 +223,120 @@ def plot_time_histories(results_or_comparison: Comparison | SimulationResult
     return _control_plot(axes, legends)
 
 
+@dataclass(frozen=True, eq=False)
+class HigherModeContributionsResponse:
+    """The responses of the uncontrolled modes per design: what
+    `plot_higher_mode_contributions` draws.
+
+    Attributes
+    ----------
+    modes : tuple of int
+        Zero-based indices of the modes kept (by default those no
+        controller controls).
+    results : mapping {label: SimulationResult}
+        Read-only; the uncontrolled structure's first (``"uncontrolled"``)
+        when included, then each design's `higher_mode_response`: signals
+        in SI units (m, m/s, m/s^2 absolute, N), time in s.
+    include_uncontrolled : bool
+        Whether `results` starts with the uncontrolled structure.
+
+    See Also
+    --------
+    higher_mode_contributions_response : computes it.
+    plot_higher_mode_contributions : draws it.
+    """
+
+    modes: tuple
+    results: Mapping[str, SimulationResult]
+    include_uncontrolled: bool = True
+
+    def __post_init__(self):
+        object.__setattr__(self, "modes", tuple(int(k) for k in self.modes))
+        object.__setattr__(self, "results", MappingProxyType(dict(self.results)))
+
+    def __repr__(self) -> str:
+        return (f"HigherModeContributionsResponse(modes={list(self.modes)}, "
+                f"results={list(self.results)})")
+
+
+def higher_mode_contributions_response(structure, controllers: ModalController
+                                       | Sequence[ModalController], motion: GroundMotion,
+                                       *, modes: Sequence[int] | None = None,
+                                       labels: Sequence[str] | None = None,
+                                       include_uncontrolled: bool = True
+                                       ) -> HigherModeContributionsResponse:
+    """The contribution of the uncontrolled modes to the response, per design
+    (the data of `plot_higher_mode_contributions`, Figs. 6-8).
+
+    ``{label: higher_mode_response(structure, c, motion, modes=modes)}``
+    for each design, after the uncontrolled structure's.
+
+    Parameters
+    ----------
+    structure : Structure
+        The structure.
+    controllers : ModalController or sequence of ModalController
+        The designs (e.g. IMSC and MIMSC).
+    motion : GroundMotion
+        Ground acceleration (m/s^2).
+    modes : sequence of int, optional
+        Zero-based indices of the modes to keep; default every mode that no
+        controller controls.
+    labels : sequence of str, optional
+        Names of the designs (default their kind).
+    include_uncontrolled : bool, optional
+        Also compute the uncontrolled structure's higher-mode response
+        (default True).
+
+    Returns
+    -------
+    HigherModeContributionsResponse
+
+    Raises
+    ------
+    TypeError, ValueError
+        As `higher_mode_response`; ValueError if the controllers leave no
+        mode uncontrolled.
+
+    See Also
+    --------
+    plot_higher_mode_contributions : draws the result.
+    higher_mode_response : the response of one design.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
+    >>> motion = modalctl.near_fault_substitute()
+    >>> modalctl.higher_mode_contributions_response(b, c, motion, labels=["MIMSC"])
+    HigherModeContributionsResponse(modes=[1, 2, 3, 4, 5], results=['uncontrolled', 'MIMSC'])
+    """
+    items = _check_controllers(controllers)
+    names = _design_labels(items, labels)
+    if modes is None:
+        controlled = set().union(*(set(c.modes) for c in items))
+        modes = [k for k in range(structure.n) if k not in controlled]
+        if not modes:
+            raise ValueError("the controllers leave no mode uncontrolled; pass "
+                             "modes=...")
+    results: dict[str, SimulationResult] = {}
+    if include_uncontrolled:
+        results["uncontrolled"] = higher_mode_response(structure, None, motion,
+                                                       modes=modes)
+    for c, label in zip(items, names):
+        results[label] = higher_mode_response(structure, c, motion, modes=modes)
+    return HigherModeContributionsResponse(tuple(modes), results, include_uncontrolled)
+
+
 def plot_higher_mode_contributions(structure, controllers: ModalController
-                                   | Sequence[ModalController], motion: GroundMotion,
+                                   | Sequence[ModalController] | None = None,
+                                   motion: GroundMotion | None = None,
                                    *, signals: str | Sequence[str] = ("a[-1]", "v[-1]", "z[-1]"),
                                    modes: Sequence[int] | None = None,
                                    labels: Sequence[str] | None = None,
                                    t_max: float | None = 5.0,
-                                   include_uncontrolled: bool = True,
+                                   include_uncontrolled: bool | None = None,
                                    units: str = "table", ax=None,
                                    title: str | None = None) -> ct.ControlPlot:
     """The contribution of the uncontrolled modes to a response (Figs. 6-8).
@@ -236,12 +349,15 @@ def plot_higher_mode_contributions(structure, controllers: ModalController
 
     Parameters
     ----------
-    structure : Structure
-        The structure.
+    structure : Structure or HigherModeContributionsResponse
+        The structure; or the data of `higher_mode_contributions_response`,
+        drawn as it is (compute once, draw many times): `controllers`,
+        `motion`, `modes`, `labels` and `include_uncontrolled` are then
+        those of the data and left out.
     controllers : ModalController or sequence of ModalController
-        The designs (e.g. IMSC and MIMSC).
+        The designs (e.g. IMSC and MIMSC); required with a structure.
     motion : GroundMotion
-        Ground acceleration (m/s^2).
+        Ground acceleration (m/s^2); required with a structure.
     signals : str or sequence of str, optional
         Signals, one stacked axes each; default roof acceleration (absolute,
         see `higher_mode_response`), velocity and displacement.
@@ -271,11 +387,13 @@ def plot_higher_mode_contributions(structure, controllers: ModalController
     ------
     TypeError, ValueError
         As `higher_mode_response` and `plot_time_histories`; ValueError if
-        the controllers leave no mode uncontrolled.
+        the controllers leave no mode uncontrolled; TypeError for data
+        given with arguments that choose what is computed, or a structure
+        without controllers and motion.
 
     See Also
     --------
-    higher_mode_response : the data; this function draws
+    higher_mode_contributions_response : the data; this function draws
         ``{label: higher_mode_response(structure, c, motion, modes=modes)}``
         (and the uncontrolled structure's) with `plot_time_histories`.
 
@@ -284,25 +402,24 @@ def plot_higher_mode_contributions(structure, controllers: ModalController
     >>> cp = plot_higher_mode_contributions(b, [imsc_design, mimsc_design],
     ...                                     motion)           # doctest: +SKIP
     """
-    items = _check_controllers(controllers)
-    names = _design_labels(items, labels)
-    if modes is None:
-        controlled = set().union(*(set(c.modes) for c in items))
-        modes = [k for k in range(structure.n) if k not in controlled]
-        if not modes:
-            raise ValueError("the controllers leave no mode uncontrolled; pass "
-                             "modes=...")
-    results: dict[str, SimulationResult] = {}
-    if include_uncontrolled:
-        results["uncontrolled"] = higher_mode_response(structure, None, motion,
-                                                       modes=modes)
-    for c, label in zip(items, names):
-        results[label] = higher_mode_response(structure, c, motion, modes=modes)
+    def compute() -> HigherModeContributionsResponse:
+        if controllers is None or motion is None:
+            raise TypeError("controllers and motion are required with a structure "
+                            "(or pass a HigherModeContributionsResponse)")
+        return higher_mode_contributions_response(
+            structure, controllers, motion, modes=modes, labels=labels,
+            include_uncontrolled=True if include_uncontrolled is None
+            else include_uncontrolled)
+
+    data = _data_or_compute(structure, HigherModeContributionsResponse, compute,
+                            controllers=controllers, motion=motion, modes=modes,
+                            labels=labels, include_uncontrolled=include_uncontrolled)
+    modes, results = data.modes, dict(data.results)
     if title is None:
         title = f"contribution of modes {', '.join(str(k) for k in modes)}"
     cplt = plot_time_histories(results, signals, t_max=t_max, units=units, ax=ax,
                                title=title)
-    if not include_uncontrolled:
+    if not data.include_uncontrolled:
         # _style greys the first curve: recolour so every design is distinct
         for i, a in enumerate(cplt.axes[:, 0]):
             for k, line in enumerate(a.get_lines()):
