@@ -637,6 +637,15 @@ TRIGGERS = {
     "h2-variance-type": lambda t: mc.h2_variance_check(np.eye(6), ctrl6(), 0.0159),
     "frequency-ax-type": lambda t: mc.pole_zero_comparison(
         {"a": mc.closed_loop(six())}, ax=3),
+    "frequency-data-arguments": lambda t: mc.bode_comparison(
+        mc.bode_comparison_response({"a": mc.closed_loop(six())}, omega=[1.0]),
+        omega=[2.0]),
+    "bode-response-channels": lambda t: mc.bode_comparison_response(
+        {"a": mc.closed_loop(undamped3()), "b": mc.closed_loop(six())}, ["drift"]),
+    "singular-values-response-omega": lambda t: mc.singular_values_comparison_response(
+        {"a": mc.closed_loop(six())}, omega=[0.0, 1.0]),
+    "pole-zero-response-prefix": lambda t: mc.pole_zero_comparison_response(
+        {"a": mc.closed_loop(six())}, output="drift"),
     "frequency-ax-count": lambda t: mc.bode_comparison(
         {"a": mc.closed_loop(six())},
         ax=__import__("matplotlib.figure", fromlist=["Figure"]).Figure().subplots(2, 1)),
@@ -648,6 +657,11 @@ TRIGGERS = {
     "plot-t-max": lambda t: mc.plot_time_histories(sim(), t_max=-1.0),
     "plot-higher-none-left": lambda t: mc.plot_higher_mode_contributions(
         six(), mc.imsc(six(), 6, [1.0, 1.0], 1.0), gm()),
+    "higher-contributions-none-left": lambda t: mc.higher_mode_contributions_response(
+        six(), mc.imsc(six(), 6, [1.0, 1.0], 1.0), gm()),
+    "plot-higher-data-arguments": lambda t: mc.plot_higher_mode_contributions(
+        mc.HigherModeContributionsResponse((1,), {}), modes=[2]),
+    "plot-higher-required": lambda t: mc.plot_higher_mode_contributions(six(), ctrl6()),
     # more ground motions and records
     "kanai-tajimi-S0": lambda t: mc.kanai_tajimi(-1.0, 5.0, 0.01, seed=0),
     "kanai-tajimi-envelope": lambda t: mc.kanai_tajimi(1.0, 5.0, 0.01, seed=0,
@@ -811,6 +825,10 @@ NO_ROW_NEEDED = {
     "ModalDampingTable": "result of modal_damping_table",
     "H2Table": "result of h2_table",
     "H2VarianceCheck": "result of h2_variance_check",
+    "BodeComparisonResponse": "result of bode_comparison_response",
+    "SingularValuesComparisonResponse": "result of singular_values_comparison_response",
+    "PoleZeroComparisonResponse": "result of pole_zero_comparison_response",
+    "HigherModeContributionsResponse": "result of higher_mode_contributions_response",
     "Table1Statistics": "result of table1_statistics",
     "Table2Result": "result of table2",
     "DesignFile": "result of load_design_file",

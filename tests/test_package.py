@@ -54,6 +54,21 @@ def test_every_name_of_the_flat_package_still_works():
     assert callable(mc.examples.six_story)      # modalctl.examples keeps working
 
 
+# The data functions of the plots (compute/draw separation) and their results.
+RESPONSE_NAMES = (
+    "bode_comparison_response", "BodeComparisonResponse",
+    "singular_values_comparison_response", "SingularValuesComparisonResponse",
+    "pole_zero_comparison_response", "PoleZeroComparisonResponse",
+    "higher_mode_contributions_response", "HigherModeContributionsResponse",
+)
+
+
+def test_the_response_data_names_are_exported():
+    mc = importlib.import_module("modalctl")
+    missing = [name for name in RESPONSE_NAMES if name not in mc.__all__ or not hasattr(mc, name)]
+    assert not missing, f"response names missing from the facade: {missing}"
+
+
 def test_every_public_error_and_warning_is_exported():
     """Each class of modalctl.exceptions is importable from modalctl and in __all__."""
     mc = importlib.import_module("modalctl")

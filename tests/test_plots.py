@@ -161,3 +161,39 @@ def test_plots_draw_on_a_figure_without_pyplot(setup):
     # zero-based mode indices, as the API takes them
     assert axes3[0].get_title() == "contribution of modes 1, 2, 3, 4, 5"
     assert plt.get_fignums() == [], "no pyplot figure was made"
+
+
+def test_higher_mode_contributions_response_holds_each_designs_result(setup):
+    b, designs, gm, _ = setup
+    data = modalctl.higher_mode_contributions_response(b, designs, gm, modes=[1, 2])
+    assert data.modes == (1, 2) and data.include_uncontrolled
+    assert list(data.results) == ["uncontrolled", "IMSC", "MIMSC"]
+    ref = modalctl.higher_mode_response(b, designs[0], gm, modes=[1, 2])
+    np.testing.assert_array_equal(data.results["IMSC"].outputs["z[5]"], ref.outputs["z[5]"])
+    with pytest.raises(TypeError):
+        data.results["x"] = ref                     # read-only
+    assert repr(data) == ("HigherModeContributionsResponse(modes=[1, 2], "
+                          "results=['uncontrolled', 'IMSC', 'MIMSC'])")
+
+
+@pytest.mark.parametrize("include_uncontrolled", [True, False])
+def test_higher_mode_contributions_from_data_draw_the_same(setup, include_uncontrolled):
+    b, designs, gm, _ = setup
+    direct = plot_higher_mode_contributions(b, designs, gm, signals=["z[5]", "a[5]"],
+                                            include_uncontrolled=include_uncontrolled,
+                                            ax=Figure().subplots(2, 1))
+    data = modalctl.higher_mode_contributions_response(
+        b, designs, gm, include_uncontrolled=include_uncontrolled)
+    from_data = plot_higher_mode_contributions(data, signals=["z[5]", "a[5]"],
+                                               ax=Figure().subplots(2, 1))
+    assert isinstance(from_data, ct.ControlPlot) and from_data.axes.shape == (2, 1)
+    for a, c in zip(direct.axes[:, 0], from_data.axes[:, 0]):
+        assert a.get_title() == c.get_title() and a.get_ylabel() == c.get_ylabel()
+        assert len(a.get_lines()) == len(c.get_lines()) == 2 + include_uncontrolled
+        for la, lc in zip(a.get_lines(), c.get_lines()):
+            np.testing.assert_array_equal(la.get_xydata(), lc.get_xydata())
+            assert la.get_color() == lc.get_color()
+    with pytest.raises(TypeError, match="labels cannot be given"):
+        plot_higher_mode_contributions(data, labels=["a", "b"])
+    with pytest.raises(TypeError, match="controllers and motion are required"):
+        plot_higher_mode_contributions(b, designs)
