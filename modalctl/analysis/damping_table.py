@@ -181,7 +181,14 @@ def _pair_poles(poles: np.ndarray) -> np.ndarray:
 
 def modal_damping_table(sys: ClosedLoop,
                         controller: ModalController | None = None) -> ModalDampingTable:
-    """Closed-loop frequency and damping of every mode, marking controlled ones.
+    r"""Closed-loop frequency and damping of every mode, marking controlled ones.
+
+    Each mode's two poles :math:`p_1, p_2` are read as those of
+    :math:`\ddot q + 2 \zeta \omega_n \dot q + \omega_n^2 q = 0`:
+
+    .. math::
+
+        \omega_n = \sqrt{p_1 p_2}, \qquad \zeta = -\frac{p_1 + p_2}{2 \omega_n}.
 
     The poles come from `control.damp` (a StateSpace) or
     `ModalClosedLoop.poles` (a ModalClosedLoop: the poles of its N
@@ -221,6 +228,13 @@ def modal_damping_table(sys: ClosedLoop,
         If the number of states is not twice the controller's number of
         DOFs (StateSpace), or the ModalClosedLoop's structure has another
         number of DOFs than the controller's.
+
+    See Also
+    --------
+    pole_zero_comparison_response : the same poles, with zeros.
+    bode_comparison_response : the resonances these frequencies make.
+    h2_table
+    control.damp : python-control's own (for a StateSpace; no mode matching).
 
     Examples
     --------

@@ -71,6 +71,7 @@ def h2_norm_checked(sys: ClosedLoop) -> float:
     See Also
     --------
     h2_norm, h2_table
+    control.norm : python-control's own, used for a StateSpace.
 
     Examples
     --------
@@ -182,12 +183,27 @@ class H2Table:
 
 def h2_table(systems, outputs: Sequence[str] | None = None, *,
              S0: float) -> H2Table:
-    """H2 norms from ``ag`` and the white-noise RMS they imply, per design.
+    r"""H2 norms from ``ag`` and the white-noise RMS they imply, per design.
 
-    sigma = sqrt(2 pi S0) ||G||_2 for ground acceleration of two-sided PSD
-    S0 on the whole real frequency line (the RMS of the paper's
-    band-limited 0-10 Hz noise is slightly lower for channels with content
-    above 10 Hz, chiefly acceleration).
+    The H2 norm of the channel G from ``ag`` (the vector of channels for a
+    bare prefix) is the RMS of G over all frequencies, computed from the
+    controllability Gramian P of a StateSpace [1]_,
+
+    .. math::
+
+        \|G\|_2^2 = \frac{1}{2\pi} \int_{-\infty}^{\infty}
+        \operatorname{tr}\big(G(i\omega)^H G(i\omega)\big)\, d\omega
+        = \operatorname{tr}(C P C^T), \qquad A P + P A^T + B B^T = 0,
+
+    and the RMS response to ground acceleration of two-sided PSD S0 on the
+    whole real frequency line is
+
+    .. math::
+
+        \sigma = \sqrt{2 \pi S_0}\, \|G\|_2
+
+    (the RMS of the paper's band-limited 0-10 Hz noise is slightly lower
+    for channels with content above 10 Hz, chiefly acceleration).
 
     Parameters
     ----------
@@ -221,6 +237,21 @@ def h2_table(systems, outputs: Sequence[str] | None = None, *,
         If S0 is not positive, a channel does not exist, or a loop is not
         asymptotically stable (the message names its unstable pole: no
         stationary variance exists).
+
+    See Also
+    --------
+    h2_norm_checked : the norm of one loop.
+    h2_variance_check : the same variances from Lyapunov solutions.
+    bode_comparison_response : |G(i omega)|, whose mean square this is.
+    singular_values_comparison_response : the same for a vector of outputs.
+    pole_zero_comparison_response : the poles (the norm is finite only when
+        all are in the left half-plane).
+    spillover : the modal variances.
+
+    References
+    ----------
+    .. [1] S. Skogestad, I. Postlethwaite, Multivariable Feedback Control:
+       Analysis and Design, 2nd ed., Wiley, 2005, Sec. 4.10.1.
 
     Examples
     --------
@@ -314,7 +345,15 @@ class H2VarianceCheck:
 def h2_variance_check(structure: Structure, controller: ModalController,
                       S0: float, *,
                       spillover_report=None) -> H2VarianceCheck:
-    """Check sigma^2 = 2 pi S0 ||G||_2^2 against Lyapunov solutions.
+    r"""Check sigma^2 = 2 pi S0 ||G||_2^2 against Lyapunov solutions.
+
+    For a channel y = C x of the loop x' = A x + B ag under white noise of
+    two-sided PSD S0 the stationary variance is, two ways,
+
+    .. math::
+
+        \sigma^2 = 2 \pi S_0 \|G\|_2^2 = C X C^T, \qquad
+        A X + X A^T + 2 \pi S_0 B B^T = 0.
 
     Rows: the roof displacement (physical closed loop, Lyapunov solve of
     its 2n states) and the modal coordinate q_i of every uncontrolled mode
@@ -341,6 +380,10 @@ def h2_variance_check(structure: Structure, controller: ModalController,
     ------
     ValueError
         If `spillover_report` is for another controller kind or S0.
+
+    See Also
+    --------
+    h2_table, h2_norm_checked, spillover
 
     Examples
     --------
