@@ -1,6 +1,7 @@
 """modalctl.analysis.bode: the data of the Bode comparison and its plot."""
 
 import control as ct
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -9,6 +10,10 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 import modalctl
+
+# modal closed forms against the dense StateSpace route
+RTOL = 1e-8
+
 
 
 @pytest.fixture(scope="module")
@@ -101,3 +106,53 @@ def test_a_modal_loop_gives_the_dense_loops_numbers(six):
     a = modalctl.bode_comparison_response([dense], ["z[5]", "u[0]"], omega=w)
     b = modalctl.bode_comparison_response([modal], ["z[5]", "u[0]"], omega=w)
     np.testing.assert_allclose(b.response, a.response, rtol=1e-8)
+
+
+def test_bode_comparison_overlays_every_design(six_designs):
+    systems = six_designs[3]
+    cp = modalctl.bode_comparison(systems)
+    assert isinstance(cp, ct.ControlPlot)
+    assert cp.axes.shape == (3, 1)
+    for k, ax in enumerate(cp.axes[:, 0]):
+        lines = ax.get_lines()
+        labels = [ln.get_label() for ln in lines]
+        assert labels == list(systems), f"axes {k}: legend labels {labels}"
+    # the plotted magnitude is |G(i w)| of the roof displacement channel
+    ln = cp.axes[0, 0].get_lines()[2]
+    w, mag = ln.get_xdata(), ln.get_ydata()
+    G = systems["MIMSC"][["z[5]"], ["ag"]]
+    np.testing.assert_allclose(mag[::97], np.abs(G(1j * w[::97])).ravel(), rtol=1e-9)
+    import matplotlib.pyplot as plt
+    plt.close(cp.figure)
+
+
+def test_bode_comparison_rejects_bad_input(six_designs):
+    with pytest.raises(TypeError, match="control.StateSpace"):
+        modalctl.bode_comparison({"x": "not a system"})
+    with pytest.raises(ValueError, match="omega must be positive"):
+        modalctl.bode_comparison(six_designs[3], omega=[-1.0, 1.0])
+    with pytest.raises(ValueError, match="at least one system"):
+        modalctl.bode_comparison({})
+
+
+def test_bode_modal_path_draws_the_same_lines(forty_designs):
+    _, _, ss, mo = forty_designs
+    w = np.logspace(0, 2, 150)
+    cp_ss = modalctl.bode_comparison(ss, omega=w, phase=True)
+    cp_mo = modalctl.bode_comparison(mo, omega=w, phase=True)
+    assert cp_mo.axes.shape == cp_ss.axes.shape == (6, 1)
+    for ax_ss, ax_mo in zip(cp_ss.axes.ravel(), cp_mo.axes.ravel()):
+        l_ss, l_mo = ax_ss.get_lines(), ax_mo.get_lines()
+        assert len(l_mo) == len(l_ss) == 3
+        assert [x.get_label() for x in l_mo] == [x.get_label() for x in l_ss]
+    for k in (0, 2, 4):     # magnitude rows: |G| of z[39], a[39], drift[0]
+        for a, b in zip(cp_ss.axes[k, 0].get_lines(), cp_mo.axes[k, 0].get_lines()):
+            np.testing.assert_allclose(b.get_ydata(), a.get_ydata(), rtol=RTOL)
+    plt.close(cp_ss.figure)
+    plt.close(cp_mo.figure)
+    # default grid and defaults, both kinds in one call
+    mixed = {"uncontrolled": ss["uncontrolled"], "MIMSC": mo["MIMSC"]}
+    cp = modalctl.bode_comparison(mixed)
+    assert cp.axes.shape == (3, 1)
+    assert [ln.get_label() for ln in cp.axes[0, 0].get_lines()] == list(mixed)
+    plt.close(cp.figure)

@@ -1,11 +1,16 @@
 """modalctl.analysis.pole_zero: the data of the pole-zero comparison and its plot."""
 
 import control as ct
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
 import modalctl
+
+# modal closed forms against the dense StateSpace route
+RTOL = 1e-8
+
 
 
 @pytest.fixture(scope="module")
@@ -44,3 +49,34 @@ def test_plotting_the_data_draws_what_plotting_the_systems_draws(loops, six):
         np.testing.assert_array_equal(la.get_xydata(), lb.get_xydata())
     with pytest.raises(TypeError, match="output cannot be given"):
         modalctl.pole_zero_comparison(data, "z[5]")
+
+
+def test_pole_zero_comparison_draws_the_closed_loop_poles(six_designs):
+    systems = six_designs[3]
+    cp = modalctl.pole_zero_comparison(systems)
+    assert cp.axes.shape == (1, 1)
+    # python-control's lines: one row per system, [poles, zeros]
+    assert cp.lines.shape == (3, 2)
+    poles = cp.lines[2, 0][0]   # MIMSC poles
+    drawn = np.sort_complex(poles.get_xdata() + 1j * poles.get_ydata())
+    np.testing.assert_allclose(drawn, np.sort_complex(systems["MIMSC"].poles()),
+                               rtol=1e-9)
+    import matplotlib.pyplot as plt
+    plt.close(cp.figure)
+
+
+def test_pole_zero_of_a_modal_loop_has_poles_only(forty_designs):
+    _, _, ss, mo = forty_designs
+    mixed = {"uncontrolled": ss["uncontrolled"], "IMSC": mo["IMSC"],
+             "MIMSC": ss["MIMSC"]}
+    cp = modalctl.pole_zero_comparison(mixed)
+    assert cp.lines.shape == (3, 2)
+    assert cp.lines[1, 1] == [] and len(cp.lines[0, 1]) == 1     # no zeros drawn
+    pts = cp.lines[1, 0][0]
+    drawn = np.sort_complex(pts.get_xdata() + 1j * pts.get_ydata())
+    np.testing.assert_allclose(drawn, np.sort_complex(ss["IMSC"].poles()), rtol=RTOL)
+    title = cp.figure._suptitle.get_text()
+    assert "poles only: IMSC" in title and "z[39]" in title
+    plt.close(cp.figure)
+    with pytest.raises(ValueError, match="got the prefix 'drift'"):
+        modalctl.pole_zero_comparison(mo, output="drift")
