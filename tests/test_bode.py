@@ -81,6 +81,14 @@ def test_plotting_the_data_draws_what_plotting_the_systems_draws(loops):
     np.testing.assert_allclose(b[0][1], data.magnitude[0, 0])
 
 
+def test_labels_need_not_be_system_names(loops):
+    label = "IMSC (Ex. 1)"          # '.' is refused in a python-control system name
+    data = modalctl.bode_comparison_response({label: loops["MIMSC"]}, ["z[5]"], omega=[1.0])
+    assert [f.sysname for f in data.frequency_responses()] == [label]
+    cp = modalctl.bode_comparison(data, ax=Figure().subplots(1, 1, squeeze=False))
+    assert [x.get_label() for x in cp.axes[0, 0].get_lines()] == [label]
+
+
 def test_data_are_drawn_as_they_are(loops):
     data = modalctl.bode_comparison_response(loops, ["z[5]"], omega=[1.0, 2.0])
     with pytest.raises(TypeError, match="outputs, omega cannot be given with a "

@@ -14,6 +14,7 @@ from typing import Sequence
 import control as ct
 import numpy as np
 
+from ..loop.plant import system_name
 from .frequency import (_data_or_compute, _freeze, _frequency_label, _frequency_response,
                         _grid_text, _magnitude_label, _omega_grid, _outputs, _plot,
                         _roof_defaults, _systems)
@@ -70,9 +71,16 @@ class BodeComparisonResponse:
         return np.unwrap(np.angle(self.response), axis=-1)
 
     def frequency_responses(self) -> list[ct.FrequencyResponseData]:
-        """One python-control `FrequencyResponseData` per design, named by its label."""
-        return [ct.frd(r[:, None, :], self.omega, inputs=["ag"], outputs=list(self.outputs),
-                       name=label) for label, r in zip(self.designs, self.response)]
+        """One python-control `FrequencyResponseData` per design, labelled by its design."""
+        out = []
+        for label, r in zip(self.designs, self.response):
+            frd = ct.frd(r[:, None, :], self.omega, inputs=["ag"],
+                         outputs=list(self.outputs), name=system_name(label))
+            # the legend shows the label as given ("IMSC (Ex. 1)"), which
+            # python-control would refuse as a system name
+            frd.sysname = label
+            out.append(frd)
+        return out
 
     def __repr__(self) -> str:
         return (f"BodeComparisonResponse(designs={list(self.designs)}, "
