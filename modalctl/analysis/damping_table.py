@@ -1,4 +1,9 @@
 """Closed-loop natural frequencies and damping ratios, one row per mode.
+
+`modal_damping_table` matches the poles of a closed loop to the modes of
+the structure (designed poles for the controlled modes, open-loop ones for
+the others) and returns a `ModalDampingTable`; `format_poles` writes a
+mode's two poles as text.
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ from ..loop.interface import ClosedLoop
 from ..model.modal_analysis import modal_analysis
 from .frequency import _check_system
 
-__all__ = ['modal_damping_table', 'ModalDampingTable', 'format_poles']
+__all__ = ["modal_damping_table", "ModalDampingTable", "format_poles"]
 
 
 @dataclass(frozen=True, eq=False)

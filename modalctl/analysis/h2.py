@@ -29,7 +29,7 @@ from .frequency import (_check_system, _force_defaults, _outputs, _roof_defaults
                         _systems, select_channels)
 from .units import h2_unit
 
-__all__ = ['h2_table', 'H2Table', 'h2_variance_check', 'H2VarianceCheck', 'h2_norm_checked']
+__all__ = ["h2_table", "H2Table", "h2_variance_check", "H2VarianceCheck", "h2_norm_checked"]
 
 
 def h2_norm_checked(sys: ClosedLoop) -> float:
