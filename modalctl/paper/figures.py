@@ -60,7 +60,8 @@ def _frequency_figures(figure: _Figures, systems: dict, n: int, where: str,
     `n` is the number of DOFs (the roof is DOF n - 1); `n_modes` (truncated
     loops) plots the poles only.
     """
-    from ..analysis.frequency import bode_comparison, pole_zero_comparison
+    from ..analysis.bode import bode_comparison
+    from ..analysis.pole_zero import pole_zero_comparison
     channels = [f"z[{n - 1}]", f"a[{n - 1}]", "drift[0]"]
     _, axes = _canvas(3, 1, height=2.2, squeeze=False)
     cplt = bode_comparison(systems, channels, ax=axes,

@@ -255,8 +255,8 @@ def _section_frequency(doc: _Document, b, designs: dict, S0: float,
     with static correction) and skips the check against the full loop.
     """
     from ..loop.closed_loop import closed_loop
-    from ..analysis.frequency import (format_poles, h2_table, h2_variance_check,
-                                      modal_damping_table)
+    from ..analysis.damping_table import format_poles, modal_damping_table
+    from ..analysis.h2 import h2_table, h2_variance_check
     figure = _Figures(doc) if figure is None else figure
     where = where or (b.name or "structure")
     n = b.n
@@ -491,7 +491,7 @@ def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
     Also returns the design's closed-loop modal damping table (``damping``).
     """
     from ..loop.closed_loop import closed_loop
-    from ..analysis.frequency import modal_damping_table
+    from ..analysis.damping_table import modal_damping_table
     from .tables import PAPER_TABLE2
     res = cmp.controlled[0]
     u = np.asarray(res.control_forces)              # (floors, samples), N
@@ -523,7 +523,7 @@ def _section_ucla_forces(doc: _Document, b, c, cmp, substitute: bool) -> dict:
 def _summary(doc: _Document, st, freq, t2, substitute: bool,
              forces: dict) -> list[str]:
     """Key numbers, from the report's own tables and results."""
-    from ..analysis.frequency import format_poles
+    from ..analysis.damping_table import format_poles
     from .tables import PAPER_TABLE1, reduction_key
 
     def tab(key):
