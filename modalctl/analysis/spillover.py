@@ -8,11 +8,19 @@ ways: exactly from the Lyapunov equation of the modal closed loop, and by
 integrating the PSD of Eq. (27), generalised to R controlled modes, over
 frequency. The modal acceleration variance is band-limited to |omega| <
 omega_u (it is infinite for ideal white noise).
+
+With an estimator (`kalman_filter`, `modal_filter`) the report adds the
+output-feedback loop of the same modes: the observation spillover (what
+the modes the estimator does not model put into the sensors and the
+estimate), the closed-loop poles labelled by modal energy, the stationary
+variances with the sensor noise, and a stability verdict (see
+docs/output-feedback.md for the theory).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import html
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -21,6 +29,10 @@ from scipy.integrate import quad_vec
 from .._core import validation as val
 from ..design.controller import ModalController
 from ..loop.arguments import check_structure_and_controller
+from ..loop.closed_loop import close_output_feedback
+from ..loop.compensator import compensator_matrices
+from ..loop.estimators import KalmanFilter, check_estimator
+from ..loop.sensors import check_sensors, modal_sensor_matrices
 from ..loop.modal_assembly import evaluation_modes, modal_loop_matrices, modal_loop_terms
 from ..model.modal_analysis import ModalModel
 from ..model.structure import Structure
@@ -66,6 +78,61 @@ class SpilloverReport:
         q and dq from the Lyapunov equation, ddq from the PSD integral.
     psd_var_q, psd_var_dq : dict
         The same displacement and velocity variances by PSD integration.
+
+    The fields below are set only for ``spillover(..., estimator=...)``
+    (None or empty otherwise); the ones above always describe the
+    full-state loop through the exact modal filter.
+
+    estimator_kind : str or None
+        ``"Kalman filter"`` or ``"modal filter"``.
+    sensor_channels : tuple of str
+        The measured channels, in the order of ``y[k]``.
+    estimated, unestimated : tuple of int
+        The evaluation modes the estimator models, and the others (the
+        uncontrolled ones unless it was given ``extra_modes``).
+    sensor_spillover : (p, 2 Nu) ndarray
+        What the unestimated modes put into the sensors: the rows C_u of y
+        per unit of their [q; q'] (sensor unit per m, per m/s).
+    feedthrough_spillover : (p, R) ndarray
+        The sensors' reading per unit modal control force V_c through the
+        unestimated modes' accelerations, Phi_u W_u (only accelerometers
+        have it; zero for an exact MIMSC design, which puts no force into
+        those modes).
+    estimate_spillover : (2k, 2Nu) ndarray
+        What the unestimated modes put into the estimate: L C_u (into its
+        derivative, 1/s and 1/s^2) for a Kalman filter, F C_u (into the
+        estimate itself, dimensionless) for a modal filter.
+    estimate_feedthrough : (2k, R) ndarray
+        L or F times `feedthrough_spillover`.
+    relative_observation : float
+        ||estimate_spillover|| / ||the same for the estimated modes||
+        (Frobenius): observation spillover relative to what the estimator
+        is meant to see.
+    poles : (2N + 2k,) ndarray
+        Poles of the output-feedback loop (rad/s), largest real part first.
+    pole_modes : tuple
+        For each pole the structural mode (int) or ``"estimator"`` holding
+        the largest share of it (`pole_shares`; see `spillover`, Notes).
+    pole_shares : (2N + 2k, N + 1) ndarray
+        Each pole's share per evaluation mode, the last column the
+        estimator error's: the modal energy of its eigenvector weighted by
+        the left eigenvector (rows sum to 1).
+    pole_energy : (2N + 2k, N + 1) ndarray
+        The right eigenvector's modal energy shares alone.
+    stable : bool or None
+        Whether every pole has a negative real part.
+    worst_pole : complex or None
+        The pole of largest real part (rad/s), and `worst_mode` its label.
+    worst_mode : int, str or None
+    of_var_q, of_var_dq : dict of str to (N,) ndarray
+        Stationary variances of every evaluation mode's q (m^2 for
+        dimensionless Phi) and q' (m^2/s^2) in the output-feedback loop,
+        under ``"total"``, ``"ag"`` (ground acceleration of PSD S0 alone)
+        and ``"noise"`` (sensor noise of PSD S alone); inf when the loop
+        is unstable.
+    of_var_u : dict of str to (m,) ndarray
+        The same for the actuator forces (N^2; inf also for a modal filter
+        with noisy sensors, whose forces carry white noise).
     """
 
     kind: str
@@ -86,6 +153,25 @@ class SpilloverReport:
     var_ddq: dict = field(repr=False)
     psd_var_q: dict = field(repr=False)
     psd_var_dq: dict = field(repr=False)
+    estimator_kind: str | None = None
+    sensor_channels: tuple = ()
+    estimated: tuple = ()
+    unestimated: tuple = ()
+    sensor_spillover: np.ndarray | None = field(default=None, repr=False)
+    feedthrough_spillover: np.ndarray | None = field(default=None, repr=False)
+    estimate_spillover: np.ndarray | None = field(default=None, repr=False)
+    estimate_feedthrough: np.ndarray | None = field(default=None, repr=False)
+    relative_observation: float | None = None
+    poles: np.ndarray | None = field(default=None, repr=False)
+    pole_modes: tuple = field(default=(), repr=False)
+    pole_shares: np.ndarray | None = field(default=None, repr=False)
+    pole_energy: np.ndarray | None = field(default=None, repr=False)
+    stable: bool | None = None
+    worst_pole: complex | None = None
+    worst_mode: int | str | None = None
+    of_var_q: dict | None = field(default=None, repr=False)
+    of_var_dq: dict | None = field(default=None, repr=False)
+    of_var_u: dict | None = field(default=None, repr=False)
 
     @property
     def change_pct(self) -> dict:
@@ -112,6 +198,59 @@ class SpilloverReport:
                      change_ddq=float(ch["ddq"][k]))
                 for k, i in enumerate(self.uncontrolled)]
 
+    @property
+    def verdict(self) -> str | None:
+        """The output-feedback loop's stability in words (None without an estimator)."""
+        if self.stable is None:
+            return None
+        if self.stable:
+            return (f"stable (largest real part: pole {_fmt_pole(self.worst_pole)} "
+                    f"of {_fmt_label(self.worst_mode)})")
+        return (f"unstable: pole {_fmt_pole(self.worst_pole)} of "
+                f"{_fmt_label(self.worst_mode)}")
+
+    def pole_rows(self) -> list[dict]:
+        """One dict per pole of the output-feedback loop with Im >= 0 (worst first).
+
+        Keys ``pole`` (complex, rad/s), ``omega_n`` (rad/s), ``xi``
+        (damping ratio), ``mode`` (int or ``"estimator"``) and ``share``
+        (the label's share of the pole). Empty without an estimator.
+        """
+        if self.poles is None:
+            return []
+        rows = []
+        for lam, label, share in zip(self.poles, self.pole_modes, self.pole_shares):
+            if lam.imag < 0:
+                continue
+            wn = abs(lam)
+            col = -1 if label == "estimator" else int(label)
+            rows.append(dict(pole=complex(lam), omega_n=float(wn),
+                             xi=float(-lam.real / wn) if wn > 0 else 1.0,
+                             mode=label, share=float(share[col])))
+        return rows
+
+    def _of_lines(self) -> list[str]:
+        obs = (f" Output feedback, {self.estimator_kind} of modes "
+               f"{list(self.estimated)} from {list(self.sensor_channels)}: "
+               f"observation spillover {self.relative_observation:.3g} (relative), "
+               f"feed-through {float(np.abs(self.feedthrough_spillover).max(initial=0)):.3g}"
+               f" (m/s^2 per unit modal force); {self.verdict}")
+        lines = [obs, "     pole (rad/s)              omega_n    xi %    mode  share %"
+                      "     var q (total)   var q (noise)"]
+        rows = self.pole_rows()
+        for r in rows[:_REPR_POLES]:
+            mode = r["mode"]
+            vq = vn = ""
+            if mode != "estimator":
+                vq = f"{self.of_var_q['total'][mode]:15.6g}"
+                vn = f"{self.of_var_q['noise'][mode]:15.6g}"
+            lines.append(f" {_fmt_pole(r['pole']):>26} {r['omega_n']:10.4g} "
+                         f"{100 * r['xi']:7.3g} {str(mode):>9} {100 * r['share']:7.3g}  "
+                         f"{vq} {vn}".rstrip())
+        if len(rows) > _REPR_POLES:
+            lines.append(f" ... {len(rows) - _REPR_POLES} more poles (pole_rows())")
+        return lines
+
     def __repr__(self) -> str:
         lines = [f"SpilloverReport({self.kind}, controlled modes "
                  f"{[int(j) for j in self.controlled]}, ||HrG1||/||HcG1|| = "
@@ -126,6 +265,8 @@ class SpilloverReport:
                          f"{r['change_dq']:17.4g} {r['change_ddq']:17.4g}")
         if not self.uncontrolled:
             lines.append(" (every mode is controlled: no spillover)")
+        if self.estimator_kind is not None:
+            lines.extend(self._of_lines())
         return "\n".join(lines)
 
     def _repr_html_(self) -> str:
@@ -142,11 +283,47 @@ class SpilloverReport:
             f"<td>{r['change_dq']:.3g}</td><td>{r['var_ddq_without']:.5g}</td>"
             f"<td>{r['var_ddq_with']:.5g}</td><td>{r['change_ddq']:.3g}</td></tr>"
             for r in self.rows())
-        return (f"<table><caption>{self.kind} spillover: ||H<sub>r</sub>G<sub>1</sub>"
-                f"||/||H<sub>c</sub>G<sub>1</sub>|| = {self.relative_G1:.3g}, "
-                f"index {self.spillover_index:.3g}, S<sub>0</sub> = {self.S0:g} "
-                f"m&sup2;/s&sup3;, acceleration band {self.omega_u:.4g} rad/s"
-                f"</caption>{head}{body}</table>")
+        table = (f"<table><caption>{self.kind} spillover: ||H<sub>r</sub>G<sub>1</sub>"
+                 f"||/||H<sub>c</sub>G<sub>1</sub>|| = {self.relative_G1:.3g}, "
+                 f"index {self.spillover_index:.3g}, S<sub>0</sub> = {self.S0:g} "
+                 f"m&sup2;/s&sup3;, acceleration band {self.omega_u:.4g} rad/s"
+                 f"</caption>{head}{body}</table>")
+        if self.estimator_kind is None:
+            return table
+        return table + self._of_html()
+
+    def _of_html(self) -> str:
+        head = ("<tr><th>pole (rad/s)</th><th>&omega;<sub>n</sub> (rad/s)</th>"
+                "<th>&xi; (%)</th><th>mode</th><th>share (%)</th>"
+                "<th>&sigma;&sup2;<sub>q</sub> total</th>"
+                "<th>&sigma;&sup2;<sub>q</sub> from noise</th></tr>")
+        body = []
+        for r in self.pole_rows()[:_HTML_POLES]:
+            mode = r["mode"]
+            var = ("<td></td><td></td>" if mode == "estimator" else
+                   f"<td>{self.of_var_q['total'][mode]:.5g}</td>"
+                   f"<td>{self.of_var_q['noise'][mode]:.5g}</td>")
+            body.append(f"<tr><td>{_fmt_pole(r['pole'])}</td><td>{r['omega_n']:.4g}</td>"
+                        f"<td>{100 * r['xi']:.3g}</td><td>{mode}</td>"
+                        f"<td>{100 * r['share']:.3g}</td>{var}</tr>")
+        verdict = html.escape(self.verdict)
+        return (f"<table><caption>Output feedback, {self.estimator_kind} of modes "
+                f"{list(self.estimated)} from {html.escape(str(list(self.sensor_channels)))}:"
+                f" observation spillover {self.relative_observation:.3g} (relative); "
+                f"<b>{verdict}</b></caption>{head}{''.join(body)}</table>")
+
+
+#: Poles shown by the report's text and HTML tables (all are in `pole_rows`).
+_REPR_POLES = 30
+_HTML_POLES = 200
+
+
+def _fmt_pole(lam: complex) -> str:
+    return f"{lam.real:.4g} {'+' if lam.imag >= 0 else '-'} {abs(lam.imag):.4g}j"
+
+
+def _fmt_label(label) -> str:
+    return "the estimator" if label == "estimator" else f"mode {label}"
 
 
 
@@ -218,7 +395,8 @@ def _is_design_case(terms: dict, controller: ModalController) -> bool:
 
 
 def spillover(structure: Structure, controller: ModalController, S0: float,
-              *, f_max: float = 10.0, n_modes: int | None = None) -> SpilloverReport:
+              *, estimator=None, f_max: float = 10.0,
+              n_modes: int | None = None) -> SpilloverReport:
     """Spillover matrices and uncontrolled-mode variances of a design.
 
     Parameters
@@ -287,6 +465,9 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     True
     """
     check_structure_and_controller(structure, controller)
+    if estimator is not None:
+        check_estimator(controller, estimator)
+        check_sensors(estimator.sensors, structure.n, "the estimator's sensors")
     S0 = val.check_positive_scalar(S0, "S0")
     f_max = val.check_positive_scalar(f_max, "f_max")
     cs = controller.structure
@@ -335,9 +516,151 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     for d in (var_q, var_dq, var_ddq, psd_q, psd_dq):
         for arr in d.values():
             arr.flags.writeable = False
-    return SpilloverReport(controller.kind, ctrl, unc, HcG1, HcG2, HrG1, HrG2,
-                           rel1, rel2, lam, controller.spillover_index, S0,
-                           omega_u, var_q, var_dq, var_ddq, psd_q, psd_dq)
+    report = SpilloverReport(controller.kind, ctrl, unc, HcG1, HcG2, HrG1, HrG2,
+                             rel1, rel2, lam, controller.spillover_index, S0,
+                             omega_u, var_q, var_dq, var_ddq, psd_q, psd_dq)
+    if estimator is None:
+        return report
+    return replace(report, **_output_feedback(structure, controller, estimator, mm,
+                                              terms, S0))
+
+
+def _output_feedback(structure: Structure, controller: ModalController, estimator,
+                     mm: ModalModel, terms: dict, S0: float) -> dict:
+    """The report's output-feedback fields (see `SpilloverReport`).
+
+    The loop is assembled in the modal coordinates of the N evaluation
+    modes (every mode of a structure up to ``all_modes_limit`` DOFs, so
+    then it is the dense loop of ``closed_loop(..., estimator=...)`` in
+    other coordinates), with the estimator's states replaced by its errors
+    e = S x - x_hat on the modes it estimates.
+    """
+    N = mm.n_modes
+    modes = [int(j) for j in estimator.modes]
+    if max(modes) >= N:
+        raise ValueError(f"the estimator models mode {max(modes)}, but the report "
+                         f"covers modes 0..{N - 1}: give n_modes > {max(modes)}")
+    sens = estimator.sensors
+    p, m = sens.p, structure.m
+    a, c, gamma, Cd = terms["a"], terms["c"], terms["gamma"], terms["Cd"]
+    Phi = np.asarray(mm.Phi)
+    Lm = np.asarray(structure.D.T @ Phi).T / mm.m_star[:, None]      # N x m
+    Cy, Du, Dg = modal_sensor_matrices(Phi, a, c, Lm, gamma,
+                                       np.asarray(structure.r, dtype=float), sens)
+    lower_v = -np.diag(c)
+    if Cd is not None:
+        lower_v = lower_v - Cd
+        acc = [row for row, g in enumerate(sens.groups) if g == "a"]
+        # the accelerometer rows read q'' = ... - Cd q' too
+        Cy[acc, N:] -= Phi[[sens.indices[row] for row in acc]] @ Cd
+    plant_A = np.block([[np.zeros((N, N)), np.eye(N)], [-np.diag(a), lower_v]])
+    plant_B = np.zeros((2 * N, m + 1 + p))
+    plant_B[N:, :m] = Lm
+    plant_B[N:, m] = -gamma
+    plant_D = np.hstack([Du, Dg[:, None], np.eye(p)])
+    Ac, Bc, Cc, Dc = compensator_matrices(controller, estimator)
+    A, B, C, D = close_output_feedback(
+        _Matrices(plant_A, plant_B, Cy, plant_D, m + 1 + p),
+        _Matrices(Ac, Bc, Cc, Dc, p), m)
+    k = len(modes) if isinstance(estimator, KalmanFilter) else 0
+    if k:       # states [x; x_hat] -> [x; e], e = S x - x_hat (an involution)
+        Tr = np.eye(2 * N + 2 * k)
+        Tr[2 * N:, 2 * N:] = -np.eye(2 * k)
+        Tr[2 * N + np.arange(k), modes] = 1.0
+        Tr[2 * N + k + np.arange(k), N + np.asarray(modes)] = 1.0
+        A, B, C = Tr @ A @ Tr, Tr @ B, C @ Tr
+    lam, V = np.linalg.eig(A)
+    shares, energy = _energy_shares(V, mm, modes, N, k)
+    order = np.lexsort((-lam.imag, -lam.real))
+    lam, shares, energy = lam[order], shares[order], energy[order]
+    labels = tuple(int(i) if i < N else "estimator" for i in np.argmax(shares, axis=1))
+    stable = bool(lam.real.max() < 0)
+    # what the modes the estimator does not model put into y and the estimate
+    unest = [j for j in range(N) if j not in modes]
+    both = lambda idx: np.hstack([Cy[:, idx], Cy[:, [N + j for j in idx]]])  # noqa: E731
+    C_u, C_e = both(unest), both(modes)
+    feed = np.zeros((p, controller.n_controlled))
+    for row, (g, i) in enumerate(zip(sens.groups, sens.indices)):
+        if g == "a" and unest:
+            feed[row] = Phi[i, unest] @ terms["W"][unest]
+    gain = np.asarray(estimator.L if k else estimator.F)
+    est_spill = gain @ C_u
+    var = _of_variances(A, B, C[:m], D[:m], S0, sens, N, stable)
+    return dict(estimator_kind=estimator.kind, sensor_channels=tuple(sens.channels),
+                estimated=tuple(modes), unestimated=tuple(unest),
+                sensor_spillover=_readonly(C_u), feedthrough_spillover=_readonly(feed),
+                estimate_spillover=_readonly(est_spill),
+                estimate_feedthrough=_readonly(gain @ feed),
+                relative_observation=_ratio(est_spill, gain @ C_e),
+                poles=_readonly(lam), pole_modes=labels, pole_shares=_readonly(shares),
+                pole_energy=_readonly(energy),
+                stable=stable, worst_pole=complex(lam[0]), worst_mode=labels[0], **var)
+
+
+class _Matrices:
+    """(A, B, C, D) with the attributes `close_output_feedback` reads."""
+
+    def __init__(self, A, B, C, D, ninputs):
+        self.A, self.B, self.C, self.D, self.ninputs = A, B, C, D, ninputs
+
+
+def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
+                   k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each eigenvector's share per mode and for the estimator error.
+
+    Returns ``(shares, energy)``, both (npoles, N + 1) with rows summing
+    to 1: `energy` the right eigenvector's modal energy E_i = m*_i
+    (omega_i^2 |q_i|^2 + |q_i'|^2) / 2 per evaluation mode i and the same
+    sum over the estimated modes' error components (e_j, e_j'); `shares`
+    that energy weighted by the left eigenvector, the participation
+    sum_s |l_s r_s| over each group's states (l^T r = 1).
+    """
+    ms, w2 = np.asarray(mm.m_star), np.asarray(mm.omega) ** 2
+    idx = np.asarray(modes, dtype=int)
+    weight = np.concatenate([ms * w2, ms, ms[idx] * w2[idx], ms[idx]])[:V.shape[0]] / 2
+    group = np.concatenate([np.arange(N), np.arange(N), np.full(2 * k, N)])
+    E = np.zeros((V.shape[1], N + 1))
+    Pt = np.zeros((V.shape[1], N + 1))
+    np.add.at(E.T, group, weight[:, None] * np.abs(V) ** 2)
+    left = np.linalg.solve(V, np.eye(V.shape[0]))        # rows: l_i with l_i r_i = 1
+    np.add.at(Pt.T, group, np.abs(left.T * V))
+    return tuple(X / np.where(X.sum(axis=1, keepdims=True) > 0,
+                              X.sum(axis=1, keepdims=True), 1.0) for X in (Pt, E))
+
+
+def _of_variances(A, B, Cu, Du, S0: float, sens, N: int, stable: bool) -> dict:
+    """Stationary variances of the loop's q, q' and u: total, ag and noise parts.
+
+    A X + X A^T + B W B^T = 0 with W = 2 pi diag(S0, S) (two-sided PSDs
+    per rad/s), one solve for the ground acceleration, one for the noise.
+    """
+    m = Cu.shape[0]
+    out = {name: {} for name in ("of_var_q", "of_var_dq", "of_var_u")}
+    parts = {"ag": (B[:, :1], Du[:, :1], np.array([S0])),
+             "noise": (B[:, 1:], Du[:, 1:], np.asarray(sens.noise, dtype=float))}
+    for key, (Bk, Dk, psd) in parts.items():
+        if not stable:
+            q, dq, u = np.full(N, np.inf), np.full(N, np.inf), np.full(m, np.inf)
+        else:
+            W = 2 * np.pi * psd
+            X = sla.solve_continuous_lyapunov(A, -(Bk * W) @ Bk.T)
+            d = np.maximum(np.diag(X), 0.0)     # round-off below zero
+            q, dq = d[:N].copy(), d[N:2 * N].copy()
+            u = np.maximum(np.einsum("ij,jk,ik->i", Cu, X, Cu), 0.0)
+            # a white-noise feed-through into a force: infinite variance
+            u = np.where(np.any((Dk != 0) & (W > 0), axis=1), np.inf, u)
+        out["of_var_q"][key], out["of_var_dq"][key], out["of_var_u"][key] = q, dq, u
+    for name in out:
+        out[name]["total"] = out[name]["ag"] + out[name]["noise"]
+        for arr in out[name].values():
+            arr.flags.writeable = False
+    return out
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr = np.array(arr)
+    arr.flags.writeable = False
+    return arr
 
 
 def _ratio(a: np.ndarray, b: np.ndarray) -> float:
