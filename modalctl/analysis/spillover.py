@@ -412,6 +412,15 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
         Two-sided PSD of the white-noise ground acceleration (m^2/s^3 per
         rad/s), required; the paper's Example 1 uses
         ``modalctl.paper.PAPER_S0`` = 0.0159.
+    estimator : KalmanFilter or ModalFilter, optional
+        Output feedback: the report then also describes the loop of
+        ``closed_loop(structure, controller, estimator=estimator)`` (the
+        structure's N evaluation modes, the controller acting on the
+        estimate, the estimator fed the force it commands): observation
+        spillover, its poles labelled by mode, the stationary variances
+        with the sensors' noise (PSDs S, as given to `sensors`), and a
+        stability verdict (`SpilloverReport.verdict`). An unstable loop
+        is reported (``stable=False``, infinite variances), not refused.
     f_max : float, optional
         Band limit (Hz) of the modal acceleration variances (default 10 Hz,
         the paper's band).
@@ -431,10 +440,12 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     Raises
     ------
     TypeError
-        If the arguments are of the wrong types.
+        If the arguments are of the wrong types, or the estimator is not a KalmanFilter or ModalFilter.
     ValueError
         If S0 or f_max is not positive, the controller does not fit the
-        structure, or the closed loop is unstable (no stationary variance).
+        structure, the full-state closed loop is unstable (no stationary
+        variance), the estimator was built for another controller, or it
+        models a mode beyond the first `n_modes`.
 
     Notes
     -----
@@ -456,6 +467,28 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     here the modal excitation is -Gamma_i a_g and the parts are added
     coherently (see docs/errata.md).
 
+    With an estimator the loop's states are [q; q'] of the N evaluation
+    modes and the estimator's errors e = [q_j - q_hat_j; q_j' - q_hat_j']
+    on the modes j it estimates (the same poles as the dense loop of
+    `closed_loop`: a change of coordinates, exact when all modes are
+    kept). Each pole is labelled with the group of states holding the
+    largest share of it: a structural mode i (states q_i, q_i') or the
+    estimator (every error state). The share is the eigenvector's modal
+    energy weighted by the left eigenvector: with the right eigenvector
+    r, scaled to energy coordinates (sqrt(m*_i / 2) omega_i q_i,
+    sqrt(m*_i / 2) q_i', and the same with the estimated mode's m*_j,
+    omega_j for e_j), and the left eigenvector l (l^T r = 1), the group's
+    share is sum |l_s r_s| over its states, normalised (the modal
+    participation factor; it does not depend on how the states are
+    scaled). The right eigenvector's energy alone (E_i = m*_i
+    (omega_i^2 |q_i|^2 + |q_i'|^2) / 2, `SpilloverReport.pole_energy`)
+    would credit an uncontrolled mode's pole to the estimator error it
+    drives through the observation spillover; the weighted share puts
+    every pole of a block-triangular loop (see docs/output-feedback.md)
+    entirely in its own block. The variances solve A X + X A^T + B W
+    B^T = 0 with W = 2 pi diag(S0, S_0, ..., S_{p-1}), once for the
+    ground acceleration and once for the noise.
+
     Examples
     --------
     >>> import modalctl
@@ -463,6 +496,15 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     >>> rep = modalctl.spillover(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), 0.0159)
     >>> float(abs(rep.HrG1).max()) < 1e-6
     True
+
+    With a Kalman filter on two accelerometers:
+
+    >>> c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    >>> S = modalctl.sensors(b, ["a[2]", "a[5]"], 1e-5)
+    >>> kf = modalctl.kalman_filter(c, S, S0=0.0159, process_noise=1e-3)
+    >>> rep = modalctl.spillover(b, c, 0.0159, estimator=kf)
+    >>> rep.stable, rep.pole_modes[:6]
+    (True, (2, 2, 0, 0, 1, 1))
     """
     check_structure_and_controller(structure, controller)
     if estimator is not None:
