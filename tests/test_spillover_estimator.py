@@ -11,6 +11,8 @@ import warnings
 import control as ct
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 from scipy.optimize import linear_sum_assignment
 
 import modalctl as mc
@@ -292,3 +294,48 @@ def test_bad_estimators(ten_story, high):
     with pytest.raises(ValueError, match="the estimator was built for another controller"):
         mc.spillover(ten_story, high["imsc"], S0, estimator=kalman(
             mc.imsc(ten_story, 3, [[1e6, 0], [0, 1e4]], 3e5), ten_story))
+
+
+# ----------------------------------------------------------------------
+# the block-triangular theorem (docs/output-feedback.md)
+# ----------------------------------------------------------------------
+
+@st.composite
+def mimsc_output_feedback(draw):
+    """A random shear building (n = 3..8, D = I, classical modal damping), an
+    MIMSC design of random modes and weights, random accelerometers and
+    displacement sensors and the Kalman filter of the controlled modes."""
+    n = draw(st.integers(3, 8))
+    rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
+    s = mc.shear_building(1e4 * 10 ** rng.uniform(0, 2, n), 1e7 * 10 ** rng.uniform(0, 2, n),
+                          damping=mc.modal_damping(rng.uniform(0.005, 0.1, n)))
+    R = draw(st.integers(1, n - 1))
+    modes = sorted(rng.choice(n, size=R, replace=False).tolist())
+    c = mc.mimsc(s, modes, 10 ** rng.uniform(2, 8, R), 10 ** rng.uniform(0, 5, R),
+                 10 ** rng.uniform(-3, 0))
+    p = draw(st.integers(1, n))
+    floors = rng.choice(n, size=p, replace=False)
+    kinds = rng.choice(["a", "z"], size=p)
+    noise = np.where(kinds == "a", 10 ** rng.uniform(-8, -4, p), 10 ** rng.uniform(-12, -8, p))
+    S = mc.sensors(s, [f"{g}[{i}]" for g, i in zip(kinds, floors)], noise)
+    try:
+        kf = mc.kalman_filter(c, S, S0=S0, process_noise=10 ** rng.uniform(-5, -1))
+    except ValueError:      # a sensor layout that cannot see a controlled mode
+        assume(False)
+    return s, c, kf
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mimsc_output_feedback())
+def test_mimsc_output_feedback_loop_is_block_triangular(case):
+    s, c, kf = case
+    mm = c.modal_model
+    unc = [j for j in range(s.n) if j not in c.modes]
+    # first: MIMSC with D = I puts no force into the uncontrolled modes
+    H = mm.Phi.T @ np.asarray(s.D)
+    for G in (c.G1, c.G2):
+        assert np.linalg.norm(H[unc] @ G) <= 1e-12 * np.linalg.norm(H[list(c.modes)] @ G)
+    open_loop = np.concatenate([np.roots([1.0, mm.two_xi_omega[j], mm.omega[j] ** 2])
+                                for j in unc])
+    union = np.concatenate([c.closed_loop_poles, kf.error_poles, open_loop])
+    match_poles(union, ct.poles(dense_loop(s, c, kf)))
