@@ -538,6 +538,15 @@ TRIGGERS = {
     "spillover-mismatch": lambda t: mc.spillover(undamped3(), ctrl6(), 0.0159),
     "spillover-not-stable": lambda t: mc.spillover(
         undamped3(), mc.imsc(undamped3(), 1, [1.0, 1.0], 1.0), 0.0159),
+    "spillover-estimator-type": lambda t: mc.spillover(six(), ctrl6(), 0.0159,
+                                                       estimator="kalman"),
+    "spillover-estimator-controller": lambda t: mc.spillover(
+        six(), ctrl6(), 0.0159, estimator=mc.kalman_filter(
+            mc.imsc(six(), 2, [57.2, 1.0], 2.0), mc.sensors(six(), ["a[5]"], 1e-6),
+            S0=0.0159)),
+    "spillover-estimator-modes": lambda t: mc.spillover(
+        six(), ctrl6(), 0.0159, n_modes=2, estimator=mc.kalman_filter(
+            ctrl6(), mc.sensors(six(), ["a[5]"], 1e-6), S0=0.0159, extra_modes=[3])),
     # identified masses and the paper's examples
     "identify-K-not-symmetric": lambda t: mc.identify_masses([[1.0, 2.0], [0.0, 1.0]],
                                                              [1.0, 0.5]),

@@ -98,7 +98,7 @@ def test_imsc_goes_unstable_and_the_verdict_names_the_mode(ten_story, high):
     assert rep.stable is False
     assert rep.worst_pole.real > 0.5
     assert rep.worst_mode == 7            # a high uncontrolled mode
-    assert rep.verdict.startswith("unstable: pole") and "of mode 7" in rep.verdict
+    assert rep.verdict == "unstable: pole 1.236 + 57.39j of mode 7"   # as in the docs
     assert np.all(np.isinf(rep.of_var_q["total"]))
     # the dense loop agrees and its constructor warns
     with pytest.warns(mc.StabilityWarning, match="not asymptotically stable"):
@@ -128,6 +128,18 @@ def test_mimsc_stays_stable_and_block_triangular(ten_story, high):
     assert rep.pole_modes.count("estimator") == kf.n_states
     assert sorted(j for j in rep.pole_modes if j != "estimator") == \
         sorted(2 * list(range(10)))
+
+
+def test_mimsc_with_a_modal_filter_keeps_designed_and_open_loop_poles(ten_story, high):
+    """The theorem's static case: u = -K F y with F C_c = I."""
+    c = high["mimsc"]
+    mf = mc.modal_filter(c, mc.sensors(ten_story, ["z[4]", "z[9]", "v[4]", "v[9]"], 1e-10))
+    mm = c.modal_model
+    open_loop = np.concatenate([np.roots([1.0, mm.two_xi_omega[j], mm.omega[j] ** 2])
+                                for j in range(2, 10)])
+    union = np.concatenate([c.closed_loop_poles, open_loop])
+    match_poles(union, ct.poles(dense_loop(ten_story, c, mf)))
+    match_poles(union, mc.spillover(ten_story, c, S0, estimator=mf).poles)
 
 
 def test_lower_weights_keep_both_stable(ten_story):
