@@ -33,10 +33,11 @@ def kernel_path(tmp_path_factory):
     return root
 
 
-def test_the_four_notebooks_exist():
+def test_the_five_notebooks_exist():
     names = [p.name for p in NOTEBOOKS]
     assert names == ["01_paper_examples.ipynb", "02_imsc_vs_mimsc_frequency.ipynb",
-                     "03_ucla_building.ipynb", "04_fewer_actuators_and_spillover.ipynb"]
+                     "03_ucla_building.ipynb", "04_fewer_actuators_and_spillover.ipynb",
+                     "05_output_feedback.ipynb"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
