@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import html
 from dataclasses import dataclass, field, replace
+from types import SimpleNamespace
 
 import numpy as np
 import scipy.linalg as sla
@@ -601,9 +602,10 @@ def _output_feedback(structure: Structure, controller: ModalController, estimato
     plant_B[N:, m] = -gamma
     plant_D = np.hstack([Du, Dg[:, None], np.eye(p)])
     Ac, Bc, Cc, Dc = compensator_matrices(controller, estimator)
+    # close_output_feedback reads only A, B, C, D (and the compensator's ninputs)
     A, B, C, D = close_output_feedback(
-        _Matrices(plant_A, plant_B, Cy, plant_D, m + 1 + p),
-        _Matrices(Ac, Bc, Cc, Dc, p), m)
+        SimpleNamespace(A=plant_A, B=plant_B, C=Cy, D=plant_D),
+        SimpleNamespace(A=Ac, B=Bc, C=Cc, D=Dc, ninputs=p), m)
     k = len(modes) if isinstance(estimator, KalmanFilter) else 0
     if k:       # states [x; x_hat] -> [x; e], e = S x - x_hat (an involution)
         Tr = np.eye(2 * N + 2 * k)
@@ -639,13 +641,6 @@ def _output_feedback(structure: Structure, controller: ModalController, estimato
                 stable=stable, worst_pole=complex(lam[0]), worst_mode=labels[0], **var)
 
 
-class _Matrices:
-    """(A, B, C, D) with the attributes `close_output_feedback` reads."""
-
-    def __init__(self, A, B, C, D, ninputs):
-        self.A, self.B, self.C, self.D, self.ninputs = A, B, C, D, ninputs
-
-
 def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
                    k: int) -> tuple[np.ndarray, np.ndarray]:
     """Each eigenvector's share per mode and for the estimator error.
@@ -664,7 +659,10 @@ def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
     E = np.zeros((V.shape[1], N + 1))
     Pt = np.zeros((V.shape[1], N + 1))
     np.add.at(E.T, group, weight[:, None] * np.abs(V) ** 2)
-    left = np.linalg.solve(V, np.eye(V.shape[0]))        # rows: l_i with l_i r_i = 1
+    try:
+        left = np.linalg.solve(V, np.eye(V.shape[0]))    # rows: l_i with l_i r_i = 1
+    except np.linalg.LinAlgError:   # a defective eigenbasis: least-squares left vectors
+        left = np.linalg.pinv(V)
     np.add.at(Pt.T, group, np.abs(left.T * V))
     return tuple(X / np.where(X.sum(axis=1, keepdims=True) > 0,
                               X.sum(axis=1, keepdims=True), 1.0) for X in (Pt, E))
