@@ -106,6 +106,9 @@ def test_imsc_goes_unstable_and_the_verdict_names_the_mode(ten_story, high):
                             method="direct")
     pole = cl.unstable_pole()
     assert pole is not None and abs(pole - rep.worst_pole) < 1e-6 * abs(pole)
+    # Balas: control spillover alone (full state, exact modal filter) cannot do it
+    full_state = mc.closed_loop(ten_story, high["imsc"], method="direct")
+    assert full_state.unstable_pole() is None
 
 
 def test_mimsc_stays_stable_and_block_triangular(ten_story, high):
