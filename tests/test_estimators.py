@@ -590,3 +590,21 @@ def test_modal_filter_is_a_left_inverse(n, seed):
     np.testing.assert_allclose(FCT[:, ctrl_cols], np.eye(2 * R), atol=1e-10 * scale)
     np.testing.assert_allclose(FCT[:, unc_cols], mf.observation_spillover,
                                atol=1e-10 * scale * max(1.0, np.abs(FCT).max()))
+
+
+def test_badly_scaled_model_is_solved_on_the_balanced_problem(six):
+    # All six modes from accelerometers and one displacement sensor: the
+    # unscaled modal problem made both Riccati solvers' Schur reordering fail.
+    c = mc.mimsc(six, 6, 1e5, 1e5, 0.1)
+    S = mc.sensors(six, ["a[1]", "a[3]", "a[5]", "z[5]"], 1e-5)
+    kf = mc.kalman_filter(c, S, S0=0.0159, process_noise=1e-3)
+    A, C, L, P = kf.A, kf.C, kf.L, kf.P
+    Gt = np.hstack([kf.G[:, None], np.vstack([np.zeros((6, 6)), np.eye(6)])])
+    Ht = np.hstack([kf.H[:, None], np.zeros((4, 6))])
+    Rt = Ht @ kf.QN @ Ht.T + kf.RN
+    N = Gt @ kf.QN @ Ht.T
+    res = A @ P + P @ A.T - (P @ C.T + N) @ np.linalg.solve(Rt, (C @ P + N.T)) \
+        + Gt @ kf.QN @ Gt.T
+    assert np.abs(res).max() <= 1e-8 * np.abs(Gt @ kf.QN @ Gt.T).max()
+    assert np.allclose(L, (P @ C.T + N) @ np.linalg.inv(Rt), rtol=1e-8, atol=0)
+    assert np.all(kf.error_poles.real < 0)

@@ -313,16 +313,7 @@ def kalman_filter(controller: ModalController, sensors: Sensors, *, S0: float,
     Rt = _symmetric(Ht @ QN @ Ht.T + RN)
     NN = Gt @ QN @ Ht.T
     Q = _symmetric(Gt @ QN @ Gt.T)
-    try:
-        # scipy's solver: residuals about 100 times smaller than slycot's
-        # (python-control's default when installed) on these badly scaled
-        # modal models (q in mm, q' in cm/s), with the cross term as well
-        P, poles, Lt = care(A.T, C.T, Q, Rt, NN, method="scipy")
-    except Exception as exc:    # python-control's ControlArgument, slycot errors
-        raise ValueError(f"the Kalman filter Riccati equation has no stabilising "
-                         f"solution (is (A, C) detectable from the sensors "
-                         f"{list(sensors.channels)}?): {exc}") from None
-    L = np.asarray(Lt).T
+    P, L = _solve_filter_riccati(A, C, Q, Rt, NN, mm.omega[modes], sensors)
     poles = np.linalg.eigvals(A - L @ C)
     # care may return a solution that is not stabilising without raising:
     # an undamped mode that no process noise excites keeps its open-loop
@@ -363,6 +354,44 @@ def _excitation_check(mm, modes: Sequence[int], S0: float, Wf: np.ndarray) -> No
                          f"acceleration (participation factor {mm.participation[j]:.3g}"
                          f"{'' if S0 > 0 else ', S0 = 0'}) nor process_noise excites "
                          f"it; give process_noise > 0")
+
+
+def _solve_filter_riccati(A, C, Q, Rt, NN, omega, sensors):
+    """P and L of the filter Riccati equation, solved on a balanced problem.
+
+    Modal models are badly scaled (q in mm, q' in cm/s, accelerometer rows
+    of order omega^2), enough for the Schur reordering inside the solvers
+    to fail on a well-posed problem. The equation is solved for the scaled
+    state x~ = T^-1 x, T = diag(1/omega, 1) per mode (so each block is
+    [[0, omega], [-omega, -2 xi omega]]), and measurements normalised by
+    their total noise, then transformed back (P = T P~ T^T, L = T L~ W):
+    the solution is the same, only its conditioning changes. scipy's
+    solver first (residuals about 100 times smaller than slycot's on these
+    models), slycot's as the fallback.
+    """
+    k = A.shape[0] // 2
+    t = np.concatenate([1.0 / np.where(omega > 0, omega, 1.0), np.ones(k)])
+    w = 1.0 / np.sqrt(np.diag(Rt))
+    As = A * (t[None, :] / t[:, None])
+    Cs = (w[:, None] * C) * t[None, :]
+    Qs = Q / np.outer(t, t)
+    Ns = NN * (w[None, :] / t[:, None])
+    Rs = _symmetric(Rt * np.outer(w, w))
+    Qs = _symmetric(Qs)
+    errors = []
+    for method in ("scipy", "slycot"):
+        try:
+            Ps, _, Lt = care(As.T, Cs.T, Qs, Rs, Ns, method=method)
+            break
+        except Exception as exc:    # python-control's ControlArgument, slycot errors
+            errors.append(f"{method}: {exc}")
+    else:
+        raise ValueError(f"the Kalman filter Riccati equation has no stabilising "
+                         f"solution (is (A, C) detectable from the sensors "
+                         f"{list(sensors.channels)}?): {'; '.join(errors)}")
+    P = np.asarray(Ps) * np.outer(t, t)
+    L = (t[:, None] * np.asarray(Lt).T) * w[None, :]
+    return P, L
 
 
 def _psd_vector(value: Any, k: int, name: str) -> np.ndarray:
