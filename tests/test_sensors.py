@@ -171,12 +171,12 @@ class TestPsdFromDatasheet:
     def test_errors(self):
         with pytest.raises(ValueError, match=r"density must be 'psd' \(unit\^2/Hz\) or 'asd'"):
             mc.psd_from_datasheet(1.0, density="one-sided")
-        with pytest.raises(ValueError, match="finite and >= 0"):
+        with pytest.raises(ValueError, match="finite PSDs >= 0"):
             mc.psd_from_datasheet(-1.0)
-        with pytest.raises(ValueError, match="finite and >= 0"):
+        with pytest.raises(ValueError, match="finite PSDs >= 0"):
             mc.psd_from_datasheet([1.0, np.nan])
         for bad in ("1.0", True, 1j, ["a"], None):
-            with pytest.raises(TypeError, match="value must be a real number"):
+            with pytest.raises(TypeError, match="value must be (real PSD values|a number)"):
                 mc.psd_from_datasheet(bad)
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from .._core.pycontrol import care
 from .._core.validation import check_positive_scalar, readonly
 from ..design.controller import ModalController, resolve_modes
-from .sensors import Sensors, check_sensors, modal_sensor_matrices
+from .sensors import Sensors, check_sensors, modal_sensor_matrices, psd_values
 
 __all__ = ["KalmanFilter", "kalman_filter", "ModalFilter", "modal_filter",
            "design_model", "check_estimator"]
@@ -395,21 +395,7 @@ def _solve_filter_riccati(A, C, Q, Rt, NN, omega, sensors):
 
 
 def _psd_vector(value: Any, k: int, name: str) -> np.ndarray:
-    if isinstance(value, (bool, str)):
-        raise TypeError(f"{name} must be PSD values, got {value!r}")
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a number or one per estimated mode, got "
-                        f"{value!r}") from None
-    if arr.ndim == 0:
-        arr = np.full(k, float(arr))
-    if arr.shape != (k,):
-        raise ValueError(f"{name} must be one value or one per estimated mode ({k}), "
-                         f"got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ValueError(f"{name} must be finite PSDs >= 0, got {value!r}")
-    return arr
+    return psd_values(value, name, count=k, each="estimated mode")
 
 
 @dataclass(frozen=True, eq=False)

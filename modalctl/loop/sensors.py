@@ -245,24 +245,35 @@ def sensors(structure: Structure, channels: str | Sequence[str],
 
 
 def _noise(noise: Any, p: int, channels: list) -> np.ndarray:
-    if noise is None or isinstance(noise, (bool, str)) or np.iscomplexobj(noise):
-        raise TypeError(f"noise must be real PSD values, got {noise!r}")
+    return psd_values(noise, "noise", count=p, each="sensor", labels=channels)
+
+
+def psd_values(value: Any, name: str, *, count: int | None = None, each: str = "entry",
+               labels: Sequence[str] | None = None) -> np.ndarray:
+    """`value` as finite PSDs >= 0: one per `each` (`count` of them, a scalar
+    broadcast), or any shape when `count` is None; errors name `name`, and
+    the offending `each` with its label where `labels` are given."""
+    if value is None or isinstance(value, (bool, str)) or np.iscomplexobj(value):
+        raise TypeError(f"{name} must be real PSD values, got {value!r}")
     try:
-        S = np.array(noise, dtype=float)
+        arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise TypeError(f"noise must be a number or one number per sensor, got "
-                        f"{noise!r}") from None
-    if S.ndim == 0:
-        S = np.full(p, float(S))
-    if S.shape != (p,):
-        raise ValueError(f"noise must be one value or one per sensor ({p}), got "
-                         f"shape {S.shape}")
-    bad = np.flatnonzero(~np.isfinite(S) | (S < 0))
+        raise TypeError(f"{name} must be a number or one number per {each}, got "
+                        f"{value!r}") from None
+    if count is not None:
+        if arr.ndim == 0:
+            arr = np.full(count, float(arr))
+        if arr.shape != (count,):
+            raise ValueError(f"{name} must be one value or one per {each} ({count}), "
+                             f"got shape {arr.shape}")
+    bad = np.flatnonzero(~np.isfinite(arr) | (arr < 0))
     if bad.size:
-        k = int(bad[0])
-        raise ValueError(f"noise of sensor {k} ({channels[k]}) must be a finite PSD "
-                         f">= 0, got {S[k]}")
-    return S
+        if labels is not None:
+            k = int(bad[0])
+            raise ValueError(f"{name} of {each} {k} ({labels[k]}) must be a finite PSD "
+                             f">= 0, got {arr[k]}")
+        raise ValueError(f"{name} must be finite PSDs >= 0, got {value!r}")
+    return arr
 
 
 def psd_from_datasheet(value: float | Sequence[float], *,
@@ -308,15 +319,7 @@ def psd_from_datasheet(value: float | Sequence[float], *,
     if density not in ("psd", "asd"):
         raise ValueError(f"density must be 'psd' (unit^2/Hz) or 'asd' "
                          f"(unit/sqrt(Hz)), got {density!r}")
-    if value is None or isinstance(value, (bool, str)) or np.iscomplexobj(value):
-        raise TypeError(f"value must be a real number, got {value!r}")
-    try:
-        G = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"value must be a real number or a sequence of them, got "
-                        f"{value!r}") from None
-    if not np.all(np.isfinite(G)) or np.any(G < 0):
-        raise ValueError(f"datasheet noise values must be finite and >= 0, got {value!r}")
+    G = psd_values(value, "value")
     if density == "asd":
         G = G * G
     S = G / (4.0 * math.pi)
