@@ -4,7 +4,9 @@
 writes ``DIR/report.md`` and ``DIR/report.html`` (see `modalctl.reproduce`).
 ``modalctl design MODEL.toml`` designs the controllers a design file asks
 for and prints the gains, the spillover report and the closed-loop modes
-(format: ``docs/design-file.md``); ``--out DIR`` also writes a report.
+(format: ``docs/design-file.md``), and with ``[sensors]`` the output-feedback
+verdict of each design (estimator error poles, observation spillover,
+stability of the loop with the estimator); ``--out DIR`` also writes a report.
 
 Exit status: 0 success; 1 invalid input (a bad record, design file or
 option value; the message is printed); 2 usage error, or the output folder
@@ -143,7 +145,8 @@ def _reproduce(args) -> int:
 
 def _design(args) -> int:
     from .loop.closed_loop import closed_loop
-    from .io.design_file import _no_stationary_variance, load_design_file
+    from .io.design_file import (_no_stationary_variance, load_design_file,
+                                 output_feedback_check)
     from .analysis.frequency import h2_table, modal_damping_table
     from .model.modal_analysis import modal_analysis
     from .analysis.spillover import spillover
@@ -158,6 +161,7 @@ def _design(args) -> int:
     # Warnings (spillover, stability, ...) reach stderr through Python's
     # normal mechanism: capturing them would change process-wide state.
     controllers = design.design()
+    estimators = design.estimators(controllers)
     st = design.structure
     # the analysis covers design.evaluation_modes modes ([evaluation] modes):
     # all of them on a small model, the work bounded on a large one
@@ -185,6 +189,11 @@ def _design(args) -> int:
         cl = closed_loop(st, c, **loop_opts)
         systems[kind] = cl
         print(modal_damping_table(cl, c))
+        if kind in estimators:
+            # the loop with the estimator: on the full structure when the
+            # evaluation covers every mode, else on the N evaluation modes
+            print(output_feedback_check(st, c, estimators[kind],
+                                        N if few else None))
     print()
     try:
         print(h2_table(systems, S0=design.S0))

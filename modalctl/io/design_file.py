@@ -27,6 +27,14 @@ The format is documented, with a complete example, in ``docs/design-file.md``
     Q2 = 1e5
     R1 = 0.1
 
+    [sensors]              # optional: output feedback from a few sensors
+    channels = ["a[2]", "a[5]"]   # plant outputs, zero-based
+    noise = 1e-5           # two-sided PSD per rad/s (or noise_asd, datasheet)
+
+    [estimator]
+    kind = "kalman"        # "kalman" | "modal-filter"
+    process_noise = 1e-3
+
 Floors, stories and modes are zero-based indices in the file, as in the
 Python API (mode 0 is the paper's "mode 1", floor 0 the bottom floor);
 version-1 files, which counted from 1, are refused when they list indices.
@@ -54,6 +62,7 @@ else:  # pragma: no cover - exercised on Python 3.10 only
 
 from .._core.files import NotRegularFileError, open_regular, read_capped
 from ..design.controller import ModalController
+from ..loop.sensors import Sensors, psd_from_datasheet, sensors as make_sensors
 from ..model.damping import modal_damping, rayleigh_damping
 from ..model.structure import (Structure, floor_actuators, interstory_actuators,
                         shear_building)
@@ -85,10 +94,20 @@ DEFAULT_EVALUATION_MODES = 200
 #: controlled mode and an uncontrolled one must lie within them.
 MAX_EVALUATION_MODES = 500
 
+#: Most sensors ``[sensors] channels`` may list.
+MAX_SENSORS = 1000
+#: Most modes a Kalman filter of a design file may estimate (the controlled
+#: modes plus ``[estimator] extra_modes``): its Riccati equation has twice
+#: as many states.
+MAX_ESTIMATED_MODES = 200
+#: Estimators ``[estimator] kind`` may name.
+ESTIMATOR_KINDS = ("kalman", "modal-filter")
+
 #: Keys allowed in each table of the file (anything else is a typo).
 KNOWN_KEYS = {
     "": {"format_version", "name", "description", "structure", "damping",
-         "actuators", "design", "analysis", "evaluation"},
+         "actuators", "design", "analysis", "evaluation", "sensors",
+         "estimator"},
     "structure": {"masses", "stiffnesses", "floors", "M", "K", "r"},
     "damping": {"type", "ratios", "modes", "a0", "a1", "C"},
     "actuators": {"layout", "locations", "D", "names"},
@@ -96,6 +115,8 @@ KNOWN_KEYS = {
                "Q1", "Q2", "R1", "solver"},
     "analysis": {"S0", "f_max"},
     "evaluation": {"modes"},
+    "sensors": {"channels", "noise", "noise_asd"},
+    "estimator": {"kind", "process_noise", "extra_modes"},
 }
 
 METHODS = {"imsc": ("IMSC",), "mimsc": ("MIMSC",), "both": ("IMSC", "MIMSC")}
@@ -137,6 +158,16 @@ class DesignFile:
         report, closed-loop mode and H2 tables): ``[evaluation] modes``,
         default all up to `DEFAULT_EVALUATION_MODES` DOFs, else the first
         `DEFAULT_EVALUATION_MODES`; at most `MAX_EVALUATION_MODES`.
+    sensors : Sensors or None
+        The measured channels and their noise (``[sensors]``), or None: the
+        designs are full-state feedback only.
+    estimator : dict or None
+        The estimator specification (``[estimator]``, defaults filled in)
+        when `sensors` is given: ``kind`` (``"kalman"`` or
+        ``"modal-filter"``), ``process_noise`` (None, a float or an
+        array, PSD per rad/s) and ``extra_modes`` (tuple of zero-based mode
+        indices); the Kalman filter's ground-motion intensity is `S0`.
+        `estimators` builds them.
     """
 
     path: Path
@@ -152,6 +183,8 @@ class DesignFile:
     S0: float = 0.0159
     f_max: float = 10.0
     evaluation_modes: int | None = None
+    sensors: Sensors | None = None
+    estimator: dict | None = field(default=None, repr=False)
 
     def __post_init__(self):
         if self.evaluation_modes is None:
@@ -182,6 +215,50 @@ class DesignFile:
                                       method=self.solver, **self.mimsc_options)
             except (ValueError, TypeError) as exc:
                 raise DesignFileError(f"{self.path}: [design] the {kind} "
+                                      f"design failed: {exc}") from exc
+        return out
+
+    def estimators(self, controllers: dict[str, ModalController] | None = None
+                   ) -> dict:
+        """The estimator of each design, as ``[estimator]`` asks.
+
+        Parameters
+        ----------
+        controllers : dict of str to ModalController, optional
+            The designs (default ``self.design()``).
+
+        Returns
+        -------
+        dict of str to KalmanFilter or ModalFilter
+            One per design, ``{"IMSC": ..., "MIMSC": ...}``; empty when the
+            file has no ``[sensors]``.
+
+        Raises
+        ------
+        DesignFileError
+            If an estimator cannot be built for a design (e.g. every
+            sensor sits at a node of an estimated mode); the message names
+            the file, ``[estimator]`` and the method.
+        """
+        from ..loop.estimators import kalman_filter, modal_filter
+        if self.sensors is None:
+            return {}
+        if controllers is None:
+            controllers = self.design()
+        spec = self.estimator
+        out = {}
+        for kind, c in controllers.items():
+            try:
+                if spec["kind"] == "kalman":
+                    out[kind] = kalman_filter(
+                        c, self.sensors, S0=self.S0,
+                        process_noise=spec["process_noise"],
+                        extra_modes=list(spec["extra_modes"]) or None)
+                else:
+                    out[kind] = modal_filter(c, self.sensors)
+            except (ValueError, TypeError) as exc:
+                raise DesignFileError(f"{self.path}: [estimator] the "
+                                      f"{spec['kind']} estimator of the {kind} "
                                       f"design failed: {exc}") from exc
         return out
 
@@ -549,9 +626,10 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
     f_max = ana.number("f_max", positive=True, default=10.0)
     evaluation = _evaluation_modes(_table(path, data, "evaluation", required=False),
                                    n, modes)
+    sens, spec = _sensors_and_estimator(path, data, structure, modes)
     return DesignFile(path, name, description, structure, methods, tuple(modes),
                       normalization, imsc_opts, mimsc_opts, solver, S0, f_max,
-                      evaluation)
+                      evaluation, sens, spec)
 
 
 def _read_toml(path) -> tuple[Path, dict]:
@@ -604,8 +682,15 @@ def _refuse_v1_indices(path: Path, data: dict) -> None:
     """Version 1 numbered from 1: refuse the index lists it holds, unread.
 
     A version-1 file without index lists means the same in both versions
-    and is read (a count ``modes = 2`` is a count in both).
+    and is read (a count ``modes = 2`` is a count in both). Sensors and
+    estimators came after version 1: a file with them must say version 2.
     """
+    for table in ("sensors", "estimator"):
+        if table in data:
+            raise DesignFileError(
+                f"{path}: [{table}] needs format_version = 2 (zero-based "
+                f"indices) at the top of the file; a file without "
+                f"format_version is read as version 1, which counted from 1")
     for table, key, what in _INDEX_KEYS:
         value = data.get(table)
         value = value.get(key) if isinstance(value, dict) else None
@@ -617,6 +702,116 @@ def _refuse_v1_indices(path: Path, data: dict) -> None:
                 f"To convert the file, subtract 1 from each index in "
                 f"[design] modes, [damping] modes and [actuators] locations "
                 f"and add format_version = 2 at the top of the file")
+
+
+def _sensors_and_estimator(path: Path, data: dict, structure: Structure,
+                           modes: list[int]) -> tuple[Sensors | None, dict | None]:
+    """``[sensors]`` and ``[estimator]``: the Sensors and the estimator spec."""
+    se = _table(path, data, "sensors", required=False)
+    es = _table(path, data, "estimator", required=False)
+    if "sensors" not in data:
+        if "estimator" in data:
+            raise es.error("needs a [sensors] table (the channels it "
+                           "estimates from)", key=None)
+        return None, None
+    kind = es.string("kind", choices=ESTIMATOR_KINDS, default="kalman")
+    channels = _channels(se, structure)
+    noise = _sensor_noise(se, len(channels))
+    if kind == "kalman":
+        zero = np.flatnonzero(np.atleast_1d(noise) <= 0)
+        if zero.size:
+            k = int(zero[0]) if np.ndim(noise) else 0
+            key = "noise" if se.has("noise") else "noise_asd"
+            raise se.error(f"must be > 0 for a Kalman filter ([estimator] kind "
+                           f"'kalman'): the measurement noise covariance must be "
+                           f"positive definite, got 0 for sensor {k} "
+                           f"({channels[k]})", key)
+    sens = make_sensors(structure, channels, noise)
+    spec = {"kind": kind, "process_noise": None, "extra_modes": ()}
+    if kind == "modal-filter":
+        extra = sorted(set(es.table) & {"process_noise", "extra_modes"})
+        if extra:
+            raise es.error("is not used by kind 'modal-filter' (a static "
+                           "filter of the controlled modes)", extra[0])
+        _modal_filter_sensors(se, sens, len(modes))
+        return sens, spec
+    if es.has("extra_modes"):
+        extra = es.integers("extra_modes", high=structure.n - 1, what="mode")
+        both = sorted(set(extra) & set(modes))
+        if both:
+            raise es.error(f"must list uncontrolled modes; mode {both[0]} is "
+                           f"controlled already ([design] modes {modes})",
+                           "extra_modes")
+        spec["extra_modes"] = tuple(extra)
+    k = len(modes) + len(spec["extra_modes"])
+    if k > MAX_ESTIMATED_MODES:
+        raise es.error(f"a Kalman filter of a design file estimates at most "
+                       f"{MAX_ESTIMATED_MODES} modes (controlled plus "
+                       f"extra_modes), got {k}", key=None)
+    if es.has("process_noise"):
+        pn = es.numbers("process_noise", nonneg=True)
+        if isinstance(pn, np.ndarray) and pn.size != k:
+            raise es.error(f"must be one number or one per estimated mode ({k}: "
+                           f"the controlled modes, then extra_modes), got "
+                           f"{pn.size}", "process_noise")
+        spec["process_noise"] = pn
+    return sens, spec
+
+
+def _channels(se: _Reader, structure: Structure) -> list[str]:
+    """``[sensors] channels``: plant output names, each checked."""
+    value = se.require("channels")
+    if not isinstance(value, list) or not value:
+        raise se.error(f"must be a non-empty list of plant outputs such as "
+                       f"\"a[2]\", got {_show(value)}", "channels")
+    if len(value) > MAX_SENSORS:
+        raise se.error(f"lists {len(value)} sensors; a design file may have at "
+                       f"most {MAX_SENSORS}", "channels")
+    for i, c in enumerate(value):
+        if not isinstance(c, str):
+            raise se.error(f"entry {i} must be a plant output name such as "
+                           f"\"a[2]\", got {_show(c)}", "channels")
+        try:
+            make_sensors(structure, [c], 0.0)
+        except ValueError as exc:
+            raise se.error(f"entry {i}: {exc}", "channels") from None
+    return list(value)
+
+
+def _sensor_noise(se: _Reader, p: int) -> float | np.ndarray:
+    """``noise`` (two-sided PSD per rad/s) or ``noise_asd`` (datasheet)."""
+    if se.has("noise") and se.has("noise_asd"):
+        raise se.error("give either noise (two-sided PSD per rad/s) or "
+                       "noise_asd (datasheet density per sqrt(Hz)), not both",
+                       key=None)
+    if not (se.has("noise") or se.has("noise_asd")):
+        raise se.error("noise (two-sided PSD per rad/s) or noise_asd (one-sided "
+                       "datasheet density per sqrt(Hz)) is required", key=None)
+    key = "noise" if se.has("noise") else "noise_asd"
+    value = se.numbers(key, nonneg=True)
+    if isinstance(value, np.ndarray) and value.size != p:
+        raise se.error(f"must be one number or one per sensor ({p}), got "
+                       f"{value.size}", key)
+    if key == "noise_asd":
+        value = psd_from_datasheet(value, density="asd")
+    return value
+
+
+def _modal_filter_sensors(se: _Reader, sens: Sensors, R: int) -> None:
+    """What `modal_filter` needs of the sensors, checked up front."""
+    acc = [c for c, g in zip(sens.channels, sens.groups) if g == "a"]
+    if acc:
+        raise se.error(f"must be displacement, drift and velocity sensors for "
+                       f"[estimator] kind 'modal-filter', got accelerometer "
+                       f"{acc[0]!r}; use kind 'kalman' for accelerometers",
+                       "channels")
+    for groups, what in ((("z", "drift"), "displacement (or drift)"),
+                         (("v",), "velocity")):
+        count = sum(g in groups for g in sens.groups)
+        if count < R:
+            raise se.error(f"must hold at least {R} {what} sensors for a modal "
+                           f"filter of {R} controlled modes ([estimator] kind "
+                           f"'modal-filter'), got {count}", "channels")
 
 
 def _modes(des: _Reader, n: int) -> list[int]:
@@ -907,3 +1102,120 @@ def _no_stationary_variance(controller: ModalController) -> str | None:
             f"never becomes stationary, so the variances (and the spillover they "
             f"would show) cannot be computed; give the structure damping "
             f"([damping] in the design file)")
+
+
+@dataclass(frozen=True, eq=False)
+class OutputFeedbackCheck:
+    """The output-feedback verdict of one design (`output_feedback_check`).
+
+    Attributes
+    ----------
+    kind : str
+        The design, ``"IMSC"`` or ``"MIMSC"``.
+    estimator : KalmanFilter or ModalFilter
+    loop : str
+        Which loop was checked: the full structure (dense, exact) or its
+        first N modes.
+    n_states : int
+        States of that loop.
+    poles : ndarray
+        Its poles (rad/s).
+    unstable_pole : complex or None
+        The pole of largest real part if it is >= 0, else None (stable).
+    observation_spillover : float
+        ||L C_u||_2 of a Kalman filter (what the modes it does not estimate
+        put into the estimate's derivative, 1/s and 1/s^2 mixed) or
+        ||F C_u||_2 of a modal filter (dimensionless).
+    """
+
+    kind: str
+    estimator: Any
+    loop: str
+    n_states: int
+    poles: np.ndarray = field(repr=False)
+    unstable_pole: complex | None
+    observation_spillover: float
+
+    @property
+    def stable(self) -> bool:
+        """True if every pole of the checked loop has a negative real part."""
+        return self.unstable_pole is None
+
+    def __str__(self) -> str:
+        est = self.estimator
+        sens = est.sensors
+        lines = [f"output feedback ({self.kind} with a {est.kind} of modes "
+                 f"{list(est.modes)} from {sens.p} sensors "
+                 f"{', '.join(sens.channels)}):"]
+        if est.n_states:
+            wn = np.abs(est.error_poles)
+            zeta = -est.error_poles.real / np.where(wn > 0, wn, 1.0)
+            keep = [i for i in np.argsort(wn, kind="stable")
+                    if est.error_poles[i].imag >= 0]
+            lines.append("  estimator error poles: " + ", ".join(
+                f"{est.error_poles[i]:.4g} ({wn[i]:.4g} rad/s, "
+                f"{100 * zeta[i]:.2f} %)" for i in keep))
+            lines.append(f"  observation spillover ||L C_u|| = "
+                         f"{self.observation_spillover:.4g} (Kalman gain times "
+                         f"what the modes not estimated put into the sensors)")
+        else:
+            lines.append(f"  estimator: static (no error poles), condition "
+                         f"number {est.condition_number:.4g}")
+            lines.append(f"  observation spillover ||F C_u|| = "
+                         f"{self.observation_spillover:.4g} (estimated controlled "
+                         f"coordinates per unit of the uncontrolled ones)")
+        worst = self.poles[np.argmax(self.poles.real)] if self.poles.size else None
+        if self.unstable_pole is not None:
+            lines.append(f"  closed loop on {self.loop} ({self.n_states} states): "
+                         f"UNSTABLE, pole at {self.unstable_pole:.4g} rad/s "
+                         f"(control and observation spillover)")
+        else:
+            margin = "" if worst is None else \
+                f", largest real part {worst.real:.4g} 1/s"
+            lines.append(f"  closed loop on {self.loop} ({self.n_states} states): "
+                         f"stable{margin}")
+        return "\n".join(lines)
+
+
+def output_feedback_check(structure: Structure, controller: ModalController,
+                          estimator, n_modes: int | None = None) -> OutputFeedbackCheck:
+    """Stability and observation spillover of a design with its estimator.
+
+    With ``n_modes`` None (or the structure's n) the loop checked is
+    ``closed_loop(structure, controller, estimator=..., method="direct")``:
+    the full structure, exact. With fewer modes (large models, the
+    ``[evaluation] modes`` of the file) the loop is the first `n_modes`
+    modes of the controller's modal model with the compensator: the
+    truncated modes and any modal damping coupling are neglected, which
+    the verdict's `loop` says.
+    """
+    from ..loop.closed_loop import closed_loop
+    from ..loop.compensator import compensator_matrices
+    from ..loop.estimators import KalmanFilter, design_model
+    mm = controller.modal_model
+    n = structure.n
+    if n_modes is None or n_modes >= n or n_modes >= mm.n_modes:
+        cl = closed_loop(structure, controller, estimator=estimator, method="direct")
+        A = np.asarray(cl.A)
+        loop = f"the full {n}-DOF structure"
+    else:
+        dm = design_model(controller, list(range(n_modes)), estimator.sensors)
+        Ac, Bc, Cc, Dc = compensator_matrices(controller, estimator)
+        Ap, Bp, Cy, Dy = dm["A"], dm["B"], dm["C"], dm["D"]
+        E = np.eye(structure.m) - Dc @ Dy
+        Kx = np.linalg.solve(E, Dc @ Cy)
+        Kc = np.linalg.solve(E, Cc)
+        A = np.block([[Ap + Bp @ Kx, Bp @ Kc],
+                      [Bc @ (Cy + Dy @ Kx), Ac + Bc @ Dy @ Kc]])
+        loop = (f"the first {n_modes} of {n} modes (modal model; the other modes "
+                f"and modal damping coupling neglected)")
+    poles = np.linalg.eigvals(A) if A.size else np.zeros(0, complex)
+    worst = poles[np.argmax(poles.real)] if poles.size else None
+    unstable = complex(worst) if worst is not None and worst.real >= 0 else None
+    if isinstance(estimator, KalmanFilter):
+        O = estimator.observation_spillover
+        spill = float(np.linalg.norm(O, 2)) if O.size else 0.0
+    else:
+        spill = estimator.observation_spillover_norm
+    return OutputFeedbackCheck(controller.kind, estimator, loop, A.shape[0], poles,
+                               unstable, spill)
