@@ -13,6 +13,7 @@ import json
 import re
 import warnings
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -155,7 +156,9 @@ def test_archive_is_open_and_unpickled(tmp_path):
             assert "'descr': '|O'" not in header, f"{n} holds Python objects"
     with np.load(path, allow_pickle=False) as z:
         assert str(z["format"]) == FORMAT_NAME
-        assert int(z["format_version"]) == FORMAT_VERSION
+        # without an estimator a file keeps format version 1 (older modalctl
+        # read it); FORMAT_VERSION (2) is for files with an estimator
+        assert int(z["format_version"]) == 1 < FORMAT_VERSION
         assert str(z["modalctl_version"]) == mc.__version__
         assert re.fullmatch(r"[0-9a-f]{64}", str(z["checksum"]))
         meta = json.loads(str(z["meta"]))
@@ -551,3 +554,240 @@ def test_persistence_never_changes_warning_filters():
     from modalctl.io import persistence
     src = inspect.getsource(persistence)
     assert "catch_warnings" not in src and "simplefilter" not in src
+
+
+# ---------------------------------------------------------------------------
+# estimators saved with the design (format version 2)
+
+DATA = Path(__file__).resolve().parent / "data"
+
+
+def six_kalman():
+    b = mc.examples.six_story()
+    c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+    S = mc.sensors(b, ["a[2]", "a[5]", "a[2]"], [1e-5, 2e-5, 3e-5])
+    return c, mc.kalman_filter(c, S, S0=0.0159, process_noise=[1e-3, 2e-3, 5e-4],
+                               extra_modes=[3])
+
+
+def six_modal_filter():
+    b = mc.examples.six_story()
+    c = mc.imsc(b, 2, [57.2, 1.0], 2.0)
+    S = mc.sensors(b, ["z[5]", "drift[1]", "v[5]", "v[2]"], 0.0)
+    return c, mc.modal_filter(c, S)
+
+
+def ucla_kalman_no_cross_term():
+    # displacement and velocity sensors: no ground-motion feed-through
+    b = mc.examples.ucla_math_science()
+    c = mc.mimsc(b, 1, 1e5, 1e5, 1e-4)
+    S = mc.sensors(b, ["z[4]", "v[4]"], 1e-8)
+    return c, mc.kalman_filter(c, S, S0=0.0159)
+
+
+ESTIMATED = {f.__name__: f for f in (six_kalman, six_modal_filter,
+                                     ucla_kalman_no_cross_term)}
+
+
+def assert_same_estimator(est, est2):
+    assert type(est) is type(est2)
+    assert est2.sensors.channels == est.sensors.channels
+    assert est2.sensors.noise.dtype == est.sensors.noise.dtype
+    assert np.array_equal(est2.sensors.noise, est.sensors.noise)
+    assert (est2.sensors.groups, est2.sensors.indices) == \
+        (est.sensors.groups, est.sensors.indices)
+    assert est2.modes == est.modes and est2.kind == est.kind
+    if isinstance(est, mc.KalmanFilter):
+        for name in ("L", "P", "error_poles", "A", "B", "G", "C", "D", "H", "QN", "RN",
+                     "NN", "process_noise"):
+            assert np.array_equal(getattr(est, name), getattr(est2, name)), name
+        assert est2.S0 == est.S0
+        assert np.array_equal(est.observation_spillover, est2.observation_spillover)
+    else:
+        for name in ("F", "observation_spillover"):
+            assert np.array_equal(getattr(est, name), getattr(est2, name)), name
+        assert est2.condition_number == est.condition_number
+        assert est2.uncontrolled_modes == est.uncontrolled_modes
+
+
+@pytest.mark.parametrize("name", sorted(ESTIMATED))
+def test_estimator_round_trip_is_bit_for_bit(name, tmp_path):
+    c, est = ESTIMATED[name]()
+    path = mc.save_controller(c, tmp_path / "d.npz", estimator=est)
+    with np.load(path) as z:
+        assert int(z["format_version"]) == FORMAT_VERSION == 2
+    est2 = mc.load_estimator(path, verify=True)
+    assert_same_estimator(est, est2)
+    c2 = mc.load_controller(path)
+    assert_identical(c, c2)
+    # the loaded pair closes the same loop as the original
+    A = np.asarray(mc.closed_loop(c.structure, c, estimator=est, method="direct").A)
+    A2 = np.asarray(mc.closed_loop(c2.structure, c2, estimator=est2,
+                                   method="direct").A)
+    assert np.array_equal(A, A2)
+    # saved again, the same arrays
+    mc.save_controller(c2, tmp_path / "again.npz", estimator=est2)
+    with np.load(path) as a, np.load(tmp_path / "again.npz") as b:
+        assert sorted(a.files) == sorted(b.files)
+        for key in a.files:
+            if key != "meta":
+                assert np.array_equal(a[key], b[key]), key
+        assert json.loads(str(a["meta"])) == json.loads(str(b["meta"]))
+
+
+def test_file_without_estimator_gives_none(tmp_path):
+    path = mc.save_controller(six_mimsc(), tmp_path / "d.npz")
+    assert mc.load_estimator(path) is None
+
+
+def test_a_file_of_the_previous_release_loads():
+    # written by modalctl at commit 0e60c24 (format version 1, before
+    # estimators): tests/data/saved_design_v1.npz
+    path = DATA / "saved_design_v1.npz"
+    with np.load(path) as z:
+        assert int(z["format_version"]) == 1 and "sensors.noise" not in z.files
+    c = mc.load_controller(path, verify=True)
+    # the same design recomputed here (to round-off: another machine's
+    # eigensolver may differ in the last bits)
+    fresh = mc.mimsc(mc.examples.six_story(), 2, 1e5, 1e5, 0.1)
+    assert (c.kind, c.modes, c.design) == (fresh.kind, fresh.modes, fresh.design)
+    for name in ("G1", "G2", "s", "d"):
+        np.testing.assert_allclose(getattr(c, name), getattr(fresh, name), rtol=1e-9,
+                                   atol=1e-12 * np.abs(getattr(fresh, name)).max())
+    assert mc.load_estimator(path, verify=True) is None
+
+
+def test_estimator_for_another_controller_is_not_saved(tmp_path):
+    c, kf = six_kalman()
+    with pytest.raises(ValueError, match="built for another controller"):
+        mc.save_controller(six_imsc(), tmp_path / "d.npz", estimator=kf)
+    with pytest.raises(TypeError, match="KalmanFilter or ModalFilter"):
+        mc.save_controller(c, tmp_path / "d.npz", estimator=kf.sensors)
+    assert not (tmp_path / "d.npz").exists()
+
+
+def _scale_entry(key, factor):
+    return lambda a: a.update({key: a[key] * factor})
+
+
+def _set_meta(edit):
+    def change(arrays):
+        meta = json.loads(str(arrays["meta"]))
+        edit(meta)
+        arrays["meta"] = np.array(json.dumps(meta))
+    return change
+
+
+@pytest.mark.parametrize("maker, edit, what", [
+    (six_kalman, _scale_entry("estimator.L", 1 + 1e-6),
+     r"the stored estimator's L differs from the one recomputed from its sensors "
+     r"and specification by 1e-06 \(relative\) > 1e-08"),
+    (six_kalman, _scale_entry("estimator.P", 1 + 1e-6), r"estimator's P differs"),
+    (six_kalman, _scale_entry("sensors.noise", 2.0), r"estimator's L differs"),
+    (six_kalman, _scale_entry("estimator.process_noise", 2.0), r"estimator's L differs"),
+    (six_kalman, _set_meta(lambda m: m["estimator"].update(S0=0.03)),
+     r"estimator's L differs"),
+    (six_modal_filter, _scale_entry("estimator.F", 1 + 1e-6), r"estimator's F differs"),
+    (six_kalman, _set_meta(lambda m: m["estimator"].update(channels=["a[2]", "a[9]",
+                                                                     "a[2]"])),
+     r"the stored sensors are invalid: sensor channel 'a\[9\]': index 9 is out of range"),
+    (six_kalman, _set_meta(lambda m: m["estimator"].update(extra_modes=[1])),
+     r"the stored Kalman filter cannot be rebuilt .*mode 1 is controlled already"),
+    (six_kalman, _set_meta(lambda m: m["estimator"].update(extra_modes=[9])),
+     r"cannot be rebuilt .*extra_modes: mode index 9 is out of range"),
+    (six_kalman, lambda a: a.update({"sensors.noise": np.zeros(3)}),
+     r"cannot be rebuilt .*sensor 0 \(a\[2\]\) has zero noise"),
+])
+def test_inconsistent_estimator_is_refused(tmp_path, maker, edit, what):
+    c, est = maker()
+    path = mc.save_controller(c, tmp_path / "d.npz", estimator=est)
+    tamper(path, edit)
+    mc.load_controller(path)     # the controller alone is fine
+    with pytest.raises(mc.SavedDesignError, match=what) as info:
+        mc.load_estimator(path)
+    assert str(info.value).startswith(f"{path}: ")
+
+
+@pytest.mark.parametrize("edit, what", [
+    (lambda a: a.update({"estimator.L": np.zeros((6, 2))}),
+     r"entry 'estimator\.L' has shape \(6, 2\), expected \(6, 3\)"),
+    (lambda a: a.update({"sensors.noise": np.zeros(4)}),
+     r"entry 'sensors\.noise' has shape \(4,\), expected \(3,\)"),
+    (lambda a: a.update({"estimator.P": a["estimator.P"].astype(np.float32)}),
+     r"entry 'estimator\.P' has dtype float32, expected float64"),
+    (lambda a: a.update({"estimator.L": np.full((6, 3), np.nan)}),
+     r"entry 'estimator\.L' contains NaN or inf"),
+    (lambda a: a.pop("estimator.P"), r"missing entry 'estimator\.P'"),
+    (lambda a: a.update({"estimator.F": np.zeros((4, 3))}),
+     r"entry 'estimator\.F' is not part of a design with a Kalman filter"),
+    (_set_meta(lambda m: m["estimator"].update(kind="particle filter")),
+     r"unknown estimator kind 'particle filter'"),
+    (_set_meta(lambda m: m["estimator"].update(channels="a[2]")),
+     r"metadata entry 'estimator\.channels' has the wrong type \(str\)"),
+    (_set_meta(lambda m: m["estimator"].update(channels=[2])),
+     r"'estimator\.channels' must be a non-empty list of plant output names"),
+    (_set_meta(lambda m: m["estimator"].update(extra_modes=[3, 3])),
+     r"'estimator\.extra_modes' must be distinct mode indices"),
+    (_set_meta(lambda m: m["estimator"].update(S0=-1.0)),
+     r"'estimator\.S0' must be a PSD >= 0, got -1\.0"),
+    (_set_meta(lambda m: m["estimator"].pop("S0")), r"missing entry 'estimator\.S0'"),
+    (_set_meta(lambda m: m.pop("estimator")),
+     r"entry 'estimator\.L' is not part of a design with no estimator"),
+    (lambda a: a.update({"format_version": np.array(1, dtype=np.int64)}),
+     r"holds an estimator but is of format version 1"),
+], ids=["L-shape", "noise-shape", "P-dtype", "L-nan", "P-missing", "F-in-kalman",
+        "kind", "channels-type", "channels-entries", "extra-repeated", "S0-negative",
+        "S0-missing", "no-estimator-meta", "version-1"])
+def test_malformed_estimator_entries_are_refused(tmp_path, edit, what):
+    c, kf = six_kalman()
+    path = mc.save_controller(c, tmp_path / "d.npz", estimator=kf)
+    tamper(path, edit)
+    # malformed entries are refused by load_controller too: the file is
+    # checked as a whole before anything is built
+    for load in (mc.load_controller, mc.load_estimator):
+        with pytest.raises(mc.SavedDesignError, match=what):
+            load(path)
+
+
+def test_estimator_header_shape_is_checked_before_reading(tmp_path):
+    c, kf = six_kalman()
+    path = mc.save_controller(c, tmp_path / "d.npz", estimator=kf)
+    tamper(path, lambda a: a.update({"estimator.P": np.zeros((6, 10000))}))
+    from modalctl.io import persistence
+    read = []
+    orig = persistence._Archive.read
+
+    def spy(self, key):
+        read.append(key)
+        return orig(self, key)
+    try:
+        persistence._Archive.read = spy
+        with pytest.raises(mc.SavedDesignError,
+                           match=r"entry 'estimator\.P' has shape \(6, 10000\), "
+                                 r"expected \(6, 6\)"):
+            mc.load_estimator(path)
+    finally:
+        persistence._Archive.read = orig
+    assert "estimator.P" not in read
+
+
+def test_corrupted_estimator_fails_the_checksum(tmp_path):
+    c, kf = six_kalman()
+    path = mc.save_controller(c, tmp_path / "d.npz", estimator=kf)
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["estimator.L"] = arrays["estimator.L"] * (1 + 1e-15)
+    np.savez(path, **arrays)
+    with pytest.raises(mc.SavedDesignError, match="checksum mismatch"):
+        mc.load_estimator(path)
+
+
+def test_newer_format_is_refused(tmp_path):
+    c, kf = six_kalman()
+    path = mc.save_controller(c, tmp_path / "d.npz", estimator=kf)
+    tamper(path, lambda a: a.update({"format_version": np.array(3, dtype=np.int64)}))
+    with pytest.raises(mc.SavedDesignError, match=r"format version 3 is not supported "
+                                                  r"\(this modalctl reads versions 1 "
+                                                  r"and 2\); the file was written by a "
+                                                  r"newer modalctl"):
+        mc.load_estimator(path)

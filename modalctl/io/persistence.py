@@ -12,6 +12,11 @@ holds every design input and every result:
   eigen-decomposition and the controller is rebuilt bit for bit;
 - the controller: g1, g2, P, Q, R, s, d and the design inputs (kind,
   modes, weights, allocation, normalisation, method, strict);
+- optionally its estimator (``save_controller(..., estimator=...)``): the
+  sensors (channels and noise), the estimator's specification (Kalman
+  filter: S0, process noise, extra modes) and its result (the Kalman gain L
+  and error covariance P, or the modal filter F), read back by
+  `load_estimator`;
 - the modalctl version, the format version, the library versions it was
   written with, and a SHA-256 checksum over all the arrays.
 
@@ -59,13 +64,21 @@ from ..model.modal_analysis import NORMALIZATIONS, ModalModel
 from ..model.structure import Structure
 from .._core import config
 
-__all__ = ["save_controller", "load_controller", "versions", "FORMAT_NAME",
-           "FORMAT_VERSION"]
+__all__ = ["save_controller", "load_controller", "load_estimator", "versions",
+           "FORMAT_NAME", "FORMAT_VERSION", "ESTIMATOR_RTOL"]
 
 #: Value of the ``format`` entry that marks a modalctl design archive.
 FORMAT_NAME = "modalctl saved design"
-#: Layout version of the archive; files of a newer layout are refused.
-FORMAT_VERSION = 1
+#: Newest layout version of the archive; files of a newer layout are
+#: refused. Version 2 adds the estimator (sensors, L, P or F); a design
+#: saved without one is written as version 1, which older modalctl reads.
+FORMAT_VERSION = 2
+#: `load_estimator` rebuilds the estimator from the stored sensors and
+#: specification and refuses the file when the stored gain (L and P, or F)
+#: differs from the recomputed one by more than this, relative to its
+#: largest entry (a Riccati solution of another machine's LAPACK differs
+#: by far less; an edited gain by far more).
+ESTIMATOR_RTOL = 1e-8
 
 # A release number such as 0.1.0, 1.2, 2.0.0rc1 or 0.2.dev3+g1234 (PEP 440).
 _VERSION_RE = re.compile(r"\d+(\.\d+)+((a|b|rc)\d+)?(\.post\d+)?(\.dev\d+)?"
@@ -74,6 +87,10 @@ _VERSION_RE = re.compile(r"\d+(\.\d+)+((a|b|rc)\d+)?(\.post\d+)?(\.dev\d+)?"
 _MODAL_ARRAYS = ("omega", "xi", "Phi", "m_star", "k_star", "c_star", "C_modal",
                  "participation", "effective_mass")
 _CONTROLLER_ARRAYS = ("g1", "g2", "P", "Q", "R")
+# The estimator's arrays: the sensors' noise, then per kind.
+_ESTIMATOR_ARRAYS = {"Kalman filter": ("estimator.L", "estimator.P",
+                                       "estimator.process_noise"),
+                     "modal filter": ("estimator.F",)}
 
 
 def versions() -> dict[str, str]:
@@ -226,7 +243,8 @@ def _check_path(path: Any) -> Path:
     return Path(path)
 
 
-def save_controller(controller: ModalController, path: str | os.PathLike) -> Path:
+def save_controller(controller: ModalController, path: str | os.PathLike, *,
+                    estimator=None) -> Path:
     """Save a design, with its structure and modal model, to an ``.npz`` file.
 
     Parameters
@@ -239,6 +257,12 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
         keeps its permission bits; a new file gets mode 0o666 minus the
         process umask, like any file the process creates. A symbolic link is
         written through: the file it points to is replaced, the link stays.
+    estimator : KalmanFilter or ModalFilter, optional
+        The design's estimator (`kalman_filter`, `modal_filter`), saved with
+        its sensors (channels, noise), its specification (S0, process
+        noise, extra modes) and its gain (L and P, or F); `load_estimator`
+        reads it back. The file is then of format version 2 (without an
+        estimator, version 1: older modalctl read it).
 
     Returns
     -------
@@ -248,8 +272,11 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
     Raises
     ------
     TypeError
-        If `controller` is not a ModalController, `path` is not a path, or
-        the design dict holds a value that cannot be stored as JSON.
+        If `controller` is not a ModalController, `path` is not a path,
+        `estimator` is not a KalmanFilter or ModalFilter, or the design dict
+        holds a value that cannot be stored as JSON.
+    ValueError
+        If `estimator` was built for another controller.
     FileNotFoundError
         If the folder of `path` (or of a link's target) does not exist; the
         message names the file to be written.
@@ -271,7 +298,7 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
 
     See Also
     --------
-    load_controller
+    load_controller, load_estimator
 
     Examples
     --------
@@ -280,11 +307,22 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
     >>> c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
     >>> p = modalctl.save_controller(c, "design.npz")        # doctest: +SKIP
     >>> c2 = modalctl.load_controller(p)                    # doctest: +SKIP
+    >>> kf = modalctl.kalman_filter(c, modalctl.sensors(b, ["a[5]"], 1e-5),
+    ...                             S0=0.0159)
+    >>> p = modalctl.save_controller(c, "design.npz", estimator=kf)  # doctest: +SKIP
+    >>> modalctl.load_estimator(p).L.shape                  # doctest: +SKIP
+    (2, 1)
     """
     if not isinstance(controller, ModalController):
         raise TypeError(f"controller must be a ModalController (from imsc or "
                         f"mimsc), got {type(controller).__name__}")
     path = _check_path(path)
+    if estimator is not None:
+        from ..loop.estimators import check_estimator
+        from ..loop.sensors import check_sensors
+        check_estimator(controller, estimator)
+        check_sensors(estimator.sensors, controller.structure.n,
+                      "the estimator's sensors")
     mm = controller.modal_model
     s = mm.structure
     arrays: dict[str, np.ndarray] = {}
@@ -331,16 +369,37 @@ def save_controller(controller: ModalController, path: str | os.PathLike) -> Pat
                   "damping_coupling": float(mm.damping_coupling)},
         "written_with": versions(),
     }
+    if estimator is not None:
+        meta["estimator"] = _put_estimator(arrays, estimator)
     # allow_nan=False: every stored number is finite by construction, and
     # NaN is not JSON.
     text = json.dumps(meta, default=_json_default, allow_nan=False, indent=1)
     from .._core.version import __version__
     arrays.update({"format": np.array(FORMAT_NAME),
-                   "format_version": np.array(FORMAT_VERSION, dtype=np.int64),
+                   "format_version": np.array(1 if estimator is None
+                                              else FORMAT_VERSION, dtype=np.int64),
                    "modalctl_version": np.array(__version__),
                    "meta": np.array(text)})
     _write_archive(path, arrays)
     return path
+
+
+def _put_estimator(arrays: dict, estimator) -> dict:
+    """Store the estimator's arrays; return its metadata."""
+    sens = estimator.sensors
+    arrays["sensors.noise"] = np.asarray(sens.noise, dtype=float)
+    R = estimator.controller.n_controlled
+    meta = {"kind": estimator.kind, "channels": list(sens.channels),
+            "extra_modes": [int(j) for j in estimator.modes[R:]]}
+    if estimator.kind == "Kalman filter":
+        meta["S0"] = float(estimator.S0)
+        arrays["estimator.L"] = np.asarray(estimator.L, dtype=float)
+        arrays["estimator.P"] = np.asarray(estimator.P, dtype=float)
+        arrays["estimator.process_noise"] = np.asarray(estimator.process_noise,
+                                                       dtype=float)
+    else:
+        arrays["estimator.F"] = np.asarray(estimator.F, dtype=float)
+    return meta
 
 
 # ---------------------------------------------------------------------------
@@ -353,7 +412,8 @@ _MEMBERS = frozenset(
     | {f"structure.{name}{part}" for name in "MKCD"
        for part in ("", ".data", ".indices", ".indptr", ".shape")}
     | {f"modal.{name}" for name in _MODAL_ARRAYS}
-    | {f"controller.{name}" for name in _CONTROLLER_ARRAYS + ("s", "d")})
+    | {f"controller.{name}" for name in _CONTROLLER_ARRAYS + ("s", "d")}
+    | {"sensors.noise"} | {k for keys in _ESTIMATOR_ARRAYS.values() for k in keys})
 # dtype kind each member must have: float64 unless listed here.
 _KINDS = {"format": "U", "modalctl_version": "U", "meta": "U", "checksum": "U",
           "format_version": "i",
@@ -631,6 +691,11 @@ def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalCo
     >>> c = modalctl.load_controller("design.npz")           # doctest: +SKIP
     >>> c.g1                                                # doctest: +SKIP
     """
+    return _load(path, verify)[2]
+
+
+def _load(path: Any, verify: Any) -> tuple:
+    """(reader, metadata, controller) of a saved design, checked."""
     path = _check_path(path)
     if not isinstance(verify, (bool, np.bool_)):
         raise TypeError(f"verify must be True or False, got {verify!r}")
@@ -648,12 +713,14 @@ def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalCo
             why = ("the file was written by a newer modalctl"
                    if int(fver) > FORMAT_VERSION else "no such version exists")
             raise rd.error(f"format version {int(fver)} is not supported (this "
-                           f"modalctl reads version {FORMAT_VERSION}); {why}")
+                           f"modalctl reads versions 1 and {FORMAT_VERSION}); "
+                           f"{why}")
         written = rd.text("modalctl_version")
         if not _VERSION_RE.fullmatch(written):
             raise rd.error(f"modalctl_version {_short(written)!r} is not a "
                            f"version number such as '0.1.0'")
         meta = _parse_meta(rd)
+        _check_estimator_meta(rd, meta, int(fver))
         for key in _required_keys(rd, meta):
             if not rd.has(key):
                 rd.require(key)  # raises: missing entry
@@ -664,9 +731,125 @@ def load_controller(path: str | os.PathLike, *, verify: bool = False) -> ModalCo
                            "SHA-256 checksum was computed over when the file "
                            "was written (corrupted or edited file)")
     controller = _rebuild(rd, meta)
+    if "estimator" in meta:
+        # dtypes, shapes and finiteness, also when only the controller is loaded
+        _estimator_arrays(rd, meta["estimator"], controller.n_controlled)
     if verify:
         _verify(rd, controller)
-    return controller
+    return rd, meta, controller
+
+
+def load_estimator(path: str | os.PathLike, *, verify: bool = False):
+    """Load the estimator saved with a design (``save_controller(..., estimator=)``).
+
+    The controller is loaded as by `load_controller`; the estimator is
+    rebuilt from the stored sensors (channels and noise) and specification
+    (Kalman filter: S0, process noise, extra modes) with that controller
+    (`kalman_filter` / `modal_filter`), and the stored gain is compared with
+    the recomputed one: L and P (or F) must agree to `ESTIMATOR_RTOL`
+    (1e-8) relative to their largest entry. The estimator returned holds
+    the stored L and P (or F) bit for bit, the error poles computed from
+    them.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.npz`` file.
+    verify : bool, optional
+        Also verify the controller, as ``load_controller(path, verify=True)``.
+
+    Returns
+    -------
+    KalmanFilter, ModalFilter or None
+        None if the file holds no estimator (every version-1 file). Its
+        ``controller`` is the loaded design: `closed_loop` and
+        `output_feedback` accept it with ``load_controller(path)``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    SavedDesignError
+        For every problem `load_controller` reports, and if the stored
+        estimator's metadata or arrays are malformed (unknown kind, a
+        channel that names no plant output, arrays of the wrong shape), it
+        cannot be rebuilt from its stored specification, or the stored gain
+        differs from the recomputed one by more than `ESTIMATOR_RTOL`.
+    TypeError
+        If `path` is not a path or `verify` not a bool.
+
+    See Also
+    --------
+    save_controller, load_controller, kalman_filter, modal_filter
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> kf = modalctl.load_estimator("design.npz")           # doctest: +SKIP
+    >>> kf.L                                                # doctest: +SKIP
+    """
+    rd, meta, controller = _load(path, verify)
+    spec = meta.get("estimator")
+    if spec is None:
+        return None
+    return _rebuild_estimator(rd, spec, controller)
+
+
+def _estimator_arrays(rd: _Reader, spec: dict, R: int) -> dict:
+    """The stored estimator's arrays, each of its checked shape and finite."""
+    p = len(spec["channels"])
+    k = R + len(spec["extra_modes"])
+    shapes = {"sensors.noise": (p,), "estimator.L": (2 * k, p),
+              "estimator.P": (2 * k, 2 * k), "estimator.process_noise": (k,),
+              "estimator.F": (2 * R, p)}
+    return {key: rd.real(key, shapes[key])
+            for key in ("sensors.noise", *_ESTIMATOR_ARRAYS[spec["kind"]])}
+
+
+def _rebuild_estimator(rd: _Reader, spec: dict, controller: ModalController):
+    """The stored estimator, rebuilt and compared with its stored gain."""
+    import dataclasses
+
+    from ..loop.estimators import design_model, kalman_filter, modal_filter
+    from ..loop.sensors import sensors
+    R = controller.n_controlled
+    stored = _estimator_arrays(rd, spec, R)
+    try:
+        sens = sensors(controller.structure, spec["channels"], stored["sensors.noise"])
+    except (TypeError, ValueError) as exc:
+        raise rd.error(f"the stored sensors are invalid: {exc}") from None
+    extra = spec["extra_modes"]
+    try:
+        if spec["kind"] == "Kalman filter":
+            fresh = kalman_filter(controller, sens, S0=spec["S0"],
+                                  process_noise=stored["estimator.process_noise"],
+                                  extra_modes=extra or None)
+        else:
+            fresh = modal_filter(controller, sens)
+    except (TypeError, ValueError) as exc:
+        raise rd.error(f"the stored {spec['kind']} cannot be rebuilt from its "
+                       f"stored sensors and specification: {exc}") from None
+    if spec["kind"] == "Kalman filter":
+        L, P = stored["estimator.L"], stored["estimator.P"]
+        _same_gain(rd, "L", L, fresh.L)
+        _same_gain(rd, "P", P, fresh.P)
+        poles = np.linalg.eigvals(fresh.A - L @ fresh.C)
+        return dataclasses.replace(fresh, L=_readonly(L), P=_readonly(P),
+                                   error_poles=_readonly(poles))
+    F = stored["estimator.F"]
+    _same_gain(rd, "F", F, fresh.F)
+    spill = fresh.observation_spillover
+    if fresh.uncontrolled_modes:
+        spill = F @ design_model(controller, list(fresh.uncontrolled_modes), sens)["C"]
+    return dataclasses.replace(fresh, F=_readonly(F), observation_spillover=_readonly(spill))
+
+
+def _same_gain(rd: _Reader, name: str, stored: np.ndarray, fresh: np.ndarray) -> None:
+    diff = _rel_diff(fresh, stored)
+    if not diff <= ESTIMATOR_RTOL:
+        raise rd.error(f"the stored estimator's {name} differs from the one "
+                       f"recomputed from its sensors and specification by "
+                       f"{diff:.3g} (relative) > {ESTIMATOR_RTOL:g}")
 
 
 class _open_archive:
@@ -762,6 +945,13 @@ def _check_shapes(rd: _Reader, meta: dict) -> None:
     want.update({f"modal.{k}": (N,) for k in _MODAL_ARRAYS
                  if k not in ("Phi", "C_modal")})
     want.update({f"controller.{k}": (R,) for k in ("g1", "g2", "R", "s", "d")})
+    spec = meta.get("estimator")
+    if spec is not None and R is not None:
+        p = len(spec["channels"])
+        k = R + len(spec["extra_modes"])
+        want.update({"sensors.noise": (p,), "estimator.L": (2 * k, p),
+                     "estimator.P": (2 * k, 2 * k), "estimator.process_noise": (k,),
+                     "estimator.F": (2 * R, p)})
     for name in "MKCD":
         base = f"structure.{name}"
         if storage.get(name) == "csr":
@@ -795,6 +985,45 @@ def _meta(rd: _Reader, meta: dict, *keys, kind=None):
     return value
 
 
+def _check_estimator_meta(rd: _Reader, meta: dict, version: int) -> None:
+    """The estimator's metadata, and only its entries, or SavedDesignError."""
+    spec = meta.get("estimator")
+    allowed: set = set()
+    if spec is not None:
+        if version < 2:
+            raise rd.error("holds an estimator but is of format version 1 "
+                           "(estimators came with version 2)")
+        if not isinstance(spec, dict):
+            raise rd.error(f"metadata entry 'estimator' has the wrong type "
+                           f"({type(spec).__name__})")
+        kind = spec.get("kind")
+        if kind not in _ESTIMATOR_ARRAYS:
+            raise rd.error(f"unknown estimator kind {_short(repr(kind))} (known: "
+                           f"{', '.join(map(repr, _ESTIMATOR_ARRAYS))})")
+        channels = _meta(rd, meta, "estimator", "channels", kind=list)
+        if not channels or not all(isinstance(c, str) for c in channels):
+            raise rd.error("metadata entry 'estimator.channels' must be a "
+                           "non-empty list of plant output names")
+        extra = _meta(rd, meta, "estimator", "extra_modes", kind=list)
+        if not all(isinstance(j, int) and not isinstance(j, bool) and j >= 0
+                   for j in extra) or len(set(extra)) != len(extra):
+            raise rd.error(f"metadata entry 'estimator.extra_modes' must be "
+                           f"distinct mode indices, got {_short(repr(extra))}")
+        if kind == "Kalman filter":
+            S0 = _meta(rd, meta, "estimator", "S0", kind=(int, float))
+            if isinstance(S0, bool) or S0 < 0:
+                raise rd.error(f"metadata entry 'estimator.S0' must be a PSD "
+                               f">= 0, got {S0!r}")
+        elif extra:
+            raise rd.error("a modal filter estimates no extra modes, but "
+                           "'estimator.extra_modes' lists some")
+        allowed = {"sensors.noise", *_ESTIMATOR_ARRAYS[kind]}
+    for key in sorted({"sensors.noise"}.union(*_ESTIMATOR_ARRAYS.values())):
+        if rd.has(key) and key not in allowed:
+            what = "no estimator" if spec is None else f"a {spec['kind']}"
+            raise rd.error(f"entry {key!r} is not part of a design with {what}")
+
+
 def _required_keys(rd: _Reader, meta: dict) -> list[str]:
     keys = ["checksum", "structure.r"]
     storage = _meta(rd, meta, "structure", "storage", kind=dict)
@@ -810,6 +1039,9 @@ def _required_keys(rd: _Reader, meta: dict) -> list[str]:
     keys += [f"controller.{name}" for name in _CONTROLLER_ARRAYS]
     if _meta(rd, meta, "kind") == "MIMSC":
         keys += ["controller.s", "controller.d"]
+    spec = meta.get("estimator")
+    if spec is not None:
+        keys += ["sensors.noise", *_ESTIMATOR_ARRAYS[spec["kind"]]]
     return keys
 
 
