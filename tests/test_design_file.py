@@ -519,3 +519,239 @@ def test_controlled_modes_beyond_the_evaluation_bound_refused(tmp_path):
                          rf"controlled modes up to {top} \(needing {low}\)", msg), msg
     text = replace(_floors(1200), "modes = 1", "modes = [499]")
     assert load_design_file(write(tmp_path, text)).evaluation_modes == 500
+
+
+# ---------------------------------------------------------------------------
+# [sensors] and [estimator]: output feedback
+
+SENSED = BASE + """
+[sensors]
+channels = ["a[0]", "a[2]"]
+noise = [1e-5, 2e-5]
+
+[estimator]
+kind = "kalman"
+process_noise = [1e-3, 2e-3]
+extra_modes = [1]
+"""
+
+
+def test_sensors_and_kalman_filter(tmp_path):
+    d = load_design_file(write(tmp_path, SENSED))
+    assert d.sensors.channels == ("a[0]", "a[2]")
+    assert d.sensors.noise.tolist() == [1e-5, 2e-5]
+    assert d.estimator["kind"] == "kalman" and d.estimator["extra_modes"] == (1,)
+    controllers = d.design()
+    est = d.estimators(controllers)
+    kf = est["MIMSC"]
+    assert isinstance(kf, modalctl.KalmanFilter) and kf.modes == (0, 1)
+    # the same filter as the Python API builds, with S0 of [analysis]
+    ref = modalctl.kalman_filter(controllers["MIMSC"],
+                                 modalctl.sensors(d.structure, ["a[0]", "a[2]"],
+                                                  [1e-5, 2e-5]),
+                                 S0=d.S0, process_noise=[1e-3, 2e-3], extra_modes=[1])
+    assert np.array_equal(kf.L, ref.L) and np.array_equal(kf.P, ref.P)
+    assert kf.S0 == 0.0159
+    # without controllers given, design() is run
+    assert np.array_equal(d.estimators()["MIMSC"].L, kf.L)
+
+
+def test_defaults_kalman_and_no_sensors(tmp_path):
+    d = load_design_file(write(tmp_path, BASE + '[sensors]\nchannels = ["v[2]"]\n'
+                                              'noise = 1e-6\n'))
+    assert d.estimator == {"kind": "kalman", "process_noise": None, "extra_modes": ()}
+    kf = d.estimators()["MIMSC"]
+    assert kf.modes == (0,) and np.all(kf.error_poles.real < 0)
+    plain = load_design_file(write(tmp_path, BASE, "plain.toml"))
+    assert plain.sensors is None and plain.estimator is None
+    assert plain.estimators() == {}
+
+
+def test_noise_asd_is_the_datasheet_density(tmp_path):
+    text = BASE + '[sensors]\nchannels = ["a[0]", "a[2]"]\nnoise_asd = [1e-4, 3e-4]\n'
+    d = load_design_file(write(tmp_path, text))
+    expected = modalctl.psd_from_datasheet([1e-4, 3e-4], density="asd")
+    assert np.array_equal(d.sensors.noise, expected)
+    # S = G / (4 pi), G the square of the density
+    np.testing.assert_allclose(d.sensors.noise, np.array([1e-8, 9e-8]) / (4 * np.pi),
+                               rtol=1e-15)
+
+
+def test_modal_filter(tmp_path):
+    text = BASE + ('[sensors]\nchannels = ["z[2]", "v[2]", "drift[0]"]\nnoise = 0.0\n'
+                   '[estimator]\nkind = "modal-filter"\n')
+    d = load_design_file(write(tmp_path, text))
+    mf = d.estimators()["MIMSC"]
+    assert isinstance(mf, modalctl.ModalFilter) and mf.F.shape == (2, 3)
+
+
+def test_shipped_six_story_file_has_accelerometers_and_a_kalman_filter():
+    d = load_design_file(SIX_STORY)
+    assert d.sensors.channels == ("a[1]", "a[3]", "a[5]")
+    assert np.array_equal(d.sensors.noise, np.full(3, modalctl.psd_from_datasheet(
+        1e-4, density="asd")))
+    est = d.estimators()
+    assert set(est) == {"IMSC", "MIMSC"}
+    assert all(isinstance(e, modalctl.KalmanFilter) for e in est.values())
+
+
+SENSOR_ERRORS = [
+    ("unknown sensors key", ("noise = [1e-5, 2e-5]", "noise = [1e-5, 2e-5]\ngain = 1"),
+     "[sensors] unknown key 'gain'"),
+    ("unknown estimator key", ('kind = "kalman"', 'kind = "kalman"\nQN = 1'),
+     "[estimator] unknown key 'QN'"),
+    ("channels missing", ('channels = ["a[0]", "a[2]"]\n', ""),
+     "[sensors] channels is required"),
+    ("channels not a list", ('channels = ["a[0]", "a[2]"]', 'channels = "a[0]"'),
+     "[sensors] channels must be a non-empty list of plant outputs such as \"a[2]\", "
+     "got a string 'a[0]'"),
+    ("channels empty", ('channels = ["a[0]", "a[2]"]', "channels = []"),
+     "[sensors] channels must be a non-empty list"),
+    ("channel not a string", ('channels = ["a[0]", "a[2]"]', 'channels = ["a[0]", 2]'),
+     "[sensors] channels entry 1 must be a plant output name such as \"a[2]\", got "
+     "an integer 2"),
+    ("channel out of range", ('channels = ["a[0]", "a[2]"]', 'channels = ["a[0]", "a[3]"]'),
+     "[sensors] channels entry 1: sensor channel 'a[3]': index 3 is out of range 0..2 "
+     "for a 3-DOF structure"),
+    ("channel negative", ('channels = ["a[0]", "a[2]"]', 'channels = ["a[-1]", "a[2]"]'),
+     "[sensors] channels entry 0: sensor channel 'a[-1]' is not a plant output"),
+    ("channel not a sensor", ('channels = ["a[0]", "a[2]"]', 'channels = ["u[0]", "a[2]"]'),
+     "[sensors] channels entry 0: sensor channel 'u[0]' is not a plant output"),
+    ("noise missing", ("noise = [1e-5, 2e-5]\n", ""),
+     "[sensors] noise (two-sided PSD per rad/s) or noise_asd (one-sided datasheet "
+     "density per sqrt(Hz)) is required"),
+    ("noise twice", ("noise = [1e-5, 2e-5]", "noise = [1e-5, 2e-5]\nnoise_asd = 1e-4"),
+     "[sensors] give either noise (two-sided PSD per rad/s) or noise_asd"),
+    ("noise negative", ("noise = [1e-5, 2e-5]", "noise = [1e-5, -2e-5]"),
+     "[sensors] noise must be >= 0: entry 1 is -2e-05"),
+    ("noise wrong count", ("noise = [1e-5, 2e-5]", "noise = [1e-5, 2e-5, 3e-5]"),
+     "[sensors] noise must be one number or one per sensor (2), got 3"),
+    ("noise wrong type", ("noise = [1e-5, 2e-5]", 'noise = "low"'),
+     "[sensors] noise must be a number, got a string 'low'"),
+    ("noise zero for kalman", ("noise = [1e-5, 2e-5]", "noise = [1e-5, 0.0]"),
+     "[sensors] noise must be > 0 for a Kalman filter ([estimator] kind 'kalman'): the "
+     "measurement noise covariance must be positive definite, got 0 for sensor 1 (a[2])"),
+    ("asd zero for kalman", ("noise = [1e-5, 2e-5]", "noise_asd = 0.0"),
+     "[sensors] noise_asd must be > 0 for a Kalman filter"),
+    ("unknown kind", ('kind = "kalman"', 'kind = "luenberger"'),
+     "[estimator] kind must be one of 'kalman', 'modal-filter', got 'luenberger'"),
+    ("extra mode controlled", ("extra_modes = [1]", "extra_modes = [0]"),
+     "[estimator] extra_modes must list uncontrolled modes; mode 0 is controlled "
+     "already ([design] modes [0])"),
+    ("extra mode out of range", ("extra_modes = [1]", "extra_modes = [3]"),
+     "[estimator] extra_modes must be mode indices in 0..2, got 3"),
+    ("extra mode not an integer", ("extra_modes = [1]", "extra_modes = [1.5]"),
+     "[estimator] extra_modes must be mode indices (integers from 0), got a number 1.5"),
+    ("process noise count", ("process_noise = [1e-3, 2e-3]", "process_noise = [1e-3]"),
+     "[estimator] process_noise must be one number or one per estimated mode (2: the "
+     "controlled modes, then extra_modes), got 1"),
+    ("process noise negative", ("process_noise = [1e-3, 2e-3]", "process_noise = -1.0"),
+     "[estimator] process_noise must be >= 0, got -1"),
+    ("process noise for a modal filter", ('kind = "kalman"', 'kind = "modal-filter"'),
+     "[estimator] extra_modes is not used by kind 'modal-filter'"),
+]
+
+
+@pytest.mark.parametrize("what, edit, expected", SENSOR_ERRORS,
+                         ids=[e[0] for e in SENSOR_ERRORS])
+def test_sensor_and_estimator_errors_name_table_and_key(tmp_path, what, edit, expected):
+    msg = _error(tmp_path, replace(SENSED, *edit))
+    assert expected in msg, f"{what}: got {msg!r}"
+
+
+@pytest.mark.parametrize("tables, expected", [
+    ('[estimator]\nkind = "kalman"\n', "[estimator] needs a [sensors] table"),
+    ('sensors = 3\n', "sensors must be a table [sensors], got an integer 3"),
+    ('[sensors]\nchannels = ["z[2]", "a[1]"]\nnoise = 0.0\n[estimator]\n'
+     'kind = "modal-filter"\n',
+     "[sensors] channels must be displacement, drift and velocity sensors for "
+     "[estimator] kind 'modal-filter', got accelerometer 'a[1]'; use kind 'kalman'"),
+    ('[sensors]\nchannels = ["v[2]", "v[1]"]\nnoise = 0.0\n[estimator]\n'
+     'kind = "modal-filter"\n',
+     "[sensors] channels must hold at least 1 displacement (or drift) sensor for a "
+     "modal filter of 1 controlled mode ([estimator] kind 'modal-filter'), got 0"),
+    ('[sensors]\nchannels = ["z[2]", "v[1]"]\nnoise = 0.0\n[estimator]\n'
+     'kind = "modal-filter"\nprocess_noise = 1.0\n',
+     "[estimator] process_noise is not used by kind 'modal-filter'"),
+])
+def test_sensor_table_errors(tmp_path, tables, expected):
+    # a top-level key ("sensors = 3") must precede the tables
+    text = tables + BASE if tables.startswith("sensors =") else BASE + tables
+    msg = _error(tmp_path, text)
+    assert expected in msg, msg
+
+
+def test_sensors_need_format_version_2(tmp_path):
+    text = SENSED.replace("format_version = 2\n", "")
+    msg = _error(tmp_path, text)
+    assert "[sensors] needs format_version = 2 (zero-based indices)" in msg
+
+
+def test_sensor_and_estimated_mode_counts_are_bounded(tmp_path, monkeypatch):
+    n = modalctl.io.design_file.MAX_SENSORS + 1
+    text = replace(SENSED, 'channels = ["a[0]", "a[2]"]',
+                   "channels = [" + ", ".join(['"a[0]"'] * n) + "]")
+    text = replace(text, "noise = [1e-5, 2e-5]", "noise = 1e-5")
+    msg = _error(tmp_path, text)
+    assert f"[sensors] channels lists {n} sensors; a design file may have at most " \
+           f"{n - 1}" in msg
+    monkeypatch.setattr(modalctl.io.design_file, "MAX_ESTIMATED_MODES", 1)
+    msg = _error(tmp_path, SENSED)
+    assert "[estimator] a Kalman filter of a design file estimates at most 1 modes " \
+           "(controlled plus extra_modes), got 2" in msg
+
+
+def test_estimator_that_cannot_be_built_names_the_design(tmp_path):
+    # a fixed-fixed chain: mode 1 is [1, 0, -1], its node at the only sensor
+    text = """
+    format_version = 2
+    [structure]
+    masses = 1.0
+    K = [[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]]
+    [damping]
+    ratios = 0.02
+    [design]
+    method = "both"
+    modes = [1]
+    Q = [1.0, 1.0]
+    R = 1.0
+    Q1 = 1.0
+    Q2 = 1.0
+    R1 = 1.0
+    [sensors]
+    channels = ["a[1]"]
+    noise = 1e-5
+    """
+    d = load_design_file(write(tmp_path, text))
+    with pytest.raises(DesignFileError, match=r"MODEL\.toml: \[estimator\] the kalman "
+                                              r"estimator of the IMSC design failed: "
+                                              r"mode 1 cannot be estimated"):
+        d.estimators()
+
+
+def test_output_feedback_check_on_fewer_modes_matches_interconnect():
+    # output_feedback_check is internal (the CLI's verdict); its truncated
+    # modal loop is checked against control.interconnect of modal_plant and
+    # output_feedback built independently
+    import control as ct
+    from modalctl.io.design_file import output_feedback_check
+    b = examples.six_story()
+    c = modalctl.imsc(b, 2, [57.2, 1.0], 2.0)
+    kf = modalctl.kalman_filter(c, modalctl.sensors(b, ["a[1]", "a[4]", "z[5]"], 1e-5),
+                                S0=0.0159, process_noise=1e-3)
+    check = output_feedback_check(b, c, kf, 4)
+    assert check.loop.startswith("the first 4 of 6 modes") and check.n_states == 12
+    P = modalctl.modal_plant(c.modal_model, 4, sensors=kf.sensors)
+    K = modalctl.output_feedback(c, kf)
+    ref = ct.interconnect([P, K], inputs=["ag"], outputs=["y[0]"], check_unused=False)
+    np.testing.assert_allclose(np.sort_complex(check.poles),
+                               np.sort_complex(np.linalg.eigvals(ref.A)), rtol=1e-8)
+    assert check.stable and "stable" in str(check)
+    # all modes: the full structure's dense loop
+    full = output_feedback_check(b, c, kf)
+    cl = modalctl.closed_loop(b, c, estimator=kf, method="direct")
+    assert full.n_states == cl.nstates == 16 and full.loop == "the full 6-DOF structure"
+    np.testing.assert_allclose(np.sort_complex(full.poles),
+                               np.sort_complex(np.linalg.eigvals(cl.A)), rtol=1e-10)
+    np.testing.assert_allclose(full.observation_spillover,
+                               np.linalg.norm(kf.observation_spillover, 2))

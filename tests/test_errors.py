@@ -264,6 +264,48 @@ def k_file(tmp: Path, name: str, content=None) -> Path:
     return design_toml(tmp, f'masses = 1.0\nK = "{name}"\n')
 
 
+def saved_kf(tmp: Path) -> Path:
+    """A saved design with its Kalman filter (format version 2)."""
+    c = ctrl6()
+    kf = mc.kalman_filter(c, mc.sensors(six(), ["a[2]", "a[5]"], 1e-5), S0=0.0159)
+    return mc.save_controller(c, tmp / "design.npz", estimator=kf)
+
+
+def tampered_kf(tmp: Path, edit) -> Path:
+    """`saved_kf` with its arrays edited and a valid checksum."""
+    from modalctl.io.persistence import _write_archive
+    path = saved_kf(tmp)
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files if k != "checksum"}
+    edit(arrays)
+    _write_archive(path, arrays)
+    return path
+
+
+def kf_meta(arrays, **change):
+    import json
+    meta = json.loads(str(arrays["meta"]))
+    meta["estimator"].update(change)
+    arrays["meta"] = np.array(json.dumps(meta))
+
+
+def sensors_toml(tmp: Path, tables: str, struct: str = "") -> Path:
+    """`design_toml` with [sensors] / [estimator] tables appended."""
+    path = design_toml(tmp, struct)
+    path.write_text(path.read_text() + tables)
+    return path
+
+
+def node_toml(tmp: Path) -> Path:
+    """A fixed-fixed 3-DOF chain whose controlled mode 1, [1, 0, -1], has its
+    node at the only sensor."""
+    path = sensors_toml(tmp, '[sensors]\nchannels = ["a[1]"]\nnoise = 1e-5\n',
+                        "masses = 1.0\nK = [[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], "
+                        "[0.0, -1.0, 2.0]]\n")
+    path.write_text(path.read_text().replace("modes = [0]", "modes = [1]"))
+    return path
+
+
 def set_version(arrays, key, value):
     arrays[key] = np.array(value)
 
@@ -717,7 +759,7 @@ TRIGGERS = {
     "load-not-design": lambda t: mc.load_controller(
         (np.savez(t / "x.npz", g1=np.zeros(1)), t / "x.npz")[1]),
     "load-format-version": lambda t: mc.load_controller(tampered(
-        t, lambda a: set_version(a, "format_version", np.int64(2)))),
+        t, lambda a: set_version(a, "format_version", np.int64(3)))),
     "load-version-string": lambda t: mc.load_controller(tampered(
         t, lambda a: set_version(a, "modalctl_version", "banana"))),
     "load-missing-entry": lambda t: mc.load_controller(tampered(
@@ -764,6 +806,41 @@ TRIGGERS = {
         ctrl6(), (saved(t).chmod(0o444), t / "design.npz")[1]),
     "save-directory": lambda t: mc.save_controller(
         ctrl6(), ((t / "d.npz").mkdir(), t / "d.npz")[1]),
+    # saved estimators
+    "save-estimator-controller": lambda t: mc.save_controller(
+        mc.mimsc(six(), 1, 1e5, 1e5, 0.1), t / "d.npz", estimator=mc.kalman_filter(
+            ctrl6(), mc.sensors(six(), ["a[5]"], 1e-5), S0=0.0159)),
+    "save-estimator-type": lambda t: mc.save_controller(ctrl6(), t / "d.npz",
+                                                        estimator="kalman"),
+    "load-estimator-gain": lambda t: mc.load_estimator(tampered_kf(
+        t, lambda a: a.update({"estimator.L": a["estimator.L"] * 1.001}))),
+    "load-estimator-sensors": lambda t: mc.load_estimator(tampered_kf(
+        t, lambda a: kf_meta(a, channels=["a[2]", "a[9]"]))),
+    "load-estimator-rebuild": lambda t: mc.load_estimator(tampered_kf(
+        t, lambda a: a.update({"sensors.noise": np.zeros(2)}))),
+    "load-estimator-version": lambda t: mc.load_controller(tampered_kf(
+        t, lambda a: set_version(a, "format_version", np.int64(1)))),
+    "load-estimator-entry": lambda t: mc.load_controller(tampered_kf(
+        t, lambda a: a.update({"estimator.F": np.zeros((2, 2))}))),
+    "load-estimator-meta": lambda t: mc.load_estimator(tampered_kf(
+        t, lambda a: kf_meta(a, kind="particle filter"))),
+    # design files with sensors and an estimator
+    "design-file-sensor-channel": lambda t: mc.load_design_file(sensors_toml(
+        t, '[sensors]\nchannels = ["a[0]", "a[3]"]\nnoise = 1e-5\n')),
+    "design-file-sensor-noise": lambda t: mc.load_design_file(sensors_toml(
+        t, '[sensors]\nchannels = ["a[0]", "a[2]"]\nnoise = [1e-5, 0.0]\n')),
+    "design-file-modal-filter-accelerometer": lambda t: mc.load_design_file(sensors_toml(
+        t, '[sensors]\nchannels = ["z[2]", "a[2]"]\nnoise = 0.0\n'
+           '[estimator]\nkind = "modal-filter"\n')),
+    "design-file-modal-filter-count": lambda t: mc.load_design_file(sensors_toml(
+        t, '[sensors]\nchannels = ["z[2]"]\nnoise = 0.0\n'
+           '[estimator]\nkind = "modal-filter"\n')),
+    "design-file-sensors-v1": lambda t: mc.load_design_file((lambda p: (
+        p.write_text(p.read_text().replace("format_version = 2\n", "")), p)[1])(
+        sensors_toml(t, '[sensors]\nchannels = ["a[2]"]\nnoise = 1e-5\n'))),
+    "design-file-estimator-without-sensors": lambda t: mc.load_design_file(sensors_toml(
+        t, '[estimator]\nkind = "kalman"\n')),
+    "design-file-estimator-failed": lambda t: mc.load_design_file(node_toml(t)).estimators(),
     # warnings: a design is returned, and the problem is said
     "warn-uncontrolled-undamped": lambda t: mc.imsc(undamped3(), 1, [1.0, 1.0], 1.0),
     "warn-uncontrolled-rigid": lambda t: mc.mimsc(

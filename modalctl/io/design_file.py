@@ -809,9 +809,10 @@ def _modal_filter_sensors(se: _Reader, sens: Sensors, R: int) -> None:
                          (("v",), "velocity")):
         count = sum(g in groups for g in sens.groups)
         if count < R:
-            raise se.error(f"must hold at least {R} {what} sensors for a modal "
-                           f"filter of {R} controlled modes ([estimator] kind "
-                           f"'modal-filter'), got {count}", "channels")
+            raise se.error(f"must hold at least {R} {what} sensor"
+                           f"{'s' if R > 1 else ''} for a modal filter of {R} "
+                           f"controlled mode{'s' if R > 1 else ''} ([estimator] "
+                           f"kind 'modal-filter'), got {count}", "channels")
 
 
 def _modes(des: _Reader, n: int) -> list[int]:
