@@ -15,7 +15,7 @@ import matplotlib
 import pytest
 
 from modalctl import cli
-from modalctl._core.exceptions import SpilloverWarning
+from modalctl._core.exceptions import SpilloverWarning, StabilityWarning
 
 ROOT = Path(__file__).resolve().parents[1]
 SIX_STORY = ROOT / "docs" / "six_story.toml"
@@ -214,3 +214,93 @@ def test_design_of_a_large_model_evaluates_the_bounded_number_of_modes(tmp_path,
         assert len(re.findall(rf"^\| {kind} \| \d+ \|", md, re.M)) == 11, kind
         damping = md.split(f"closed-loop modes with {kind}")[1].split("\n\n")[1]
         assert len(re.findall(r"^\| \d+ \| (?:yes|no) \|", damping, re.M)) == 12
+
+
+# ---------------------------------------------------------------------------
+# output feedback: [sensors] and [estimator]
+
+def _verdict(out: str, kind: str) -> str:
+    """The output-feedback verdict block of one design."""
+    block = out.split(f"output feedback ({kind} with a ")[1]
+    return block.split("\n\n")[0]
+
+
+def test_design_prints_the_output_feedback_verdict(capsys):
+    assert cli.main(["design", str(SIX_STORY)]) == 0
+    out = capsys.readouterr().out
+    for kind in ("IMSC", "MIMSC"):
+        v = _verdict(out, kind)
+        assert v.startswith("Kalman filter of modes [0] from 3 sensors a[1], a[3], a[5]")
+        assert re.search(r"estimator error poles: -\S+\+\S+j \(\S+ rad/s, \S+ %\)", v), v
+        assert re.search(r"observation spillover \|\|L C_u\|\| = \S+", v), v
+        assert re.search(r"closed loop on the full 6-DOF structure \(14 states\): "
+                         r"stable, largest real part -\S+ 1/s", v), v
+        # printed after the design's closed-loop modes, before the next design
+        assert out.index(f"ModalDampingTable('{kind} closed loop')") < \
+            out.index(f"output feedback ({kind} with")
+
+
+def _ten_story(tmp_path, body: str) -> Path:
+    masses = [4.0e5, 4.6e5, 3.6e5, 2.7e5, 2.6e5, 3.0e5, 2.9e5, 2.0e5, 1.5e5, 1.7e5]
+    path = tmp_path / "ten.toml"
+    path.write_text(f"""format_version = 2
+[structure]
+masses = {masses}
+stiffnesses = 3e8
+[damping]
+ratios = 0.02
+[design]
+method = "both"
+modes = 2
+Q = [100.0, 1.0]
+R = 1e-6
+Q1 = 100.0
+Q2 = 100.0
+R1 = 0.1
+{body}""")
+    return path
+
+
+def test_imsc_destabilised_by_spillover_is_reported_unstable(tmp_path, capsys):
+    # non-uniform masses, a force at every floor, accelerometers at three
+    # floors: IMSC's control spillover with the filter's observation
+    # spillover destabilises the loop; MIMSC (no control spillover) does not
+    model = _ten_story(tmp_path, '[sensors]\nchannels = ["a[3]", "a[6]", "a[9]"]\n'
+                                 'noise = 1e-6\n[estimator]\nprocess_noise = 1e-3\n')
+    with pytest.warns(StabilityWarning, match="IMSC closed loop with the Kalman filter "
+                                              "is not asymptotically stable"):
+        assert cli.main(["design", str(model)]) == 0
+    out = capsys.readouterr().out
+    imsc = _verdict(out, "IMSC")
+    assert re.search(r"closed loop on the full 10-DOF structure \(24 states\): UNSTABLE, "
+                     r"pole at \S+ rad/s \(control and observation spillover\)", imsc), imsc
+    assert "stable, largest real part -" in _verdict(out, "MIMSC")
+
+
+def test_modal_filter_verdict(tmp_path, capsys):
+    model = _ten_story(tmp_path, '[sensors]\nchannels = ["z[9]", "z[4]", "v[9]", "v[4]"]\n'
+                                 'noise = 0.0\n[estimator]\nkind = "modal-filter"\n')
+    assert cli.main(["design", str(model)]) == 0
+    v = _verdict(capsys.readouterr().out, "MIMSC")
+    assert v.startswith("modal filter of modes [0, 1] from 4 sensors")
+    assert re.search(r"estimator: static \(no error poles\), condition number \S+", v), v
+    assert re.search(r"observation spillover \|\|F C_u\|\| = \S+", v), v
+    assert "closed loop on the full 10-DOF structure (20 states): " in v
+
+
+def test_verdict_on_fewer_evaluation_modes_says_so(tmp_path, capsys):
+    model = tmp_path / "six.toml"
+    model.write_text(SIX_STORY.read_text() + "\n[evaluation]\nmodes = 3\n")
+    assert cli.main(["design", str(model)]) == 0
+    v = _verdict(capsys.readouterr().out, "MIMSC")
+    assert "closed loop on the first 3 of 6 modes (modal model; the other modes and " \
+           "modal damping coupling neglected) (8 states): stable" in v, v
+
+
+def test_invalid_sensors_exit_1_naming_table_and_key(tmp_path, capsys):
+    model = tmp_path / "MODEL.toml"
+    model.write_text(SIX_STORY.read_text().replace('"a[5]"]', '"a[6]"]'))
+    assert cli.main(["design", str(model)]) == 1
+    err = capsys.readouterr().err
+    assert f"modalctl design: error: {model}: [sensors] channels entry 2: sensor " \
+           f"channel 'a[6]': index 6 is out of range 0..5" in err
