@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.sparse as sps
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 import modalctl as mc
 from modalctl.io.persistence import FORMAT_NAME, FORMAT_VERSION, _write_archive
@@ -791,3 +793,26 @@ def test_newer_format_is_refused(tmp_path):
                                                   r"and 2\); the file was written by a "
                                                   r"newer modalctl"):
         mc.load_estimator(path)
+
+
+_CHANNEL = st.tuples(st.sampled_from(["a", "z", "v", "drift"]), st.integers(0, 5)).map(
+    lambda gi: f"{gi[0]}[{gi[1]}]")
+
+
+@settings(max_examples=15, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(channels=st.lists(_CHANNEL, min_size=1, max_size=5),
+       noise=st.lists(st.floats(1e-9, 1e-3), min_size=5, max_size=5),
+       process_noise=st.floats(0.0, 1e-2), extra=st.booleans())
+def test_any_kalman_filter_round_trips_bit_for_bit(tmp_path, channels, noise,
+                                                   process_noise, extra):
+    b = mc.examples.six_story()
+    c = six_mimsc()
+    S = mc.sensors(b, channels, noise[:len(channels)])
+    try:
+        kf = mc.kalman_filter(c, S, S0=0.0159, process_noise=process_noise,
+                              extra_modes=[2] if extra else None)
+    except ValueError:       # a sensor set that cannot see an estimated mode
+        assume(False)
+    path = mc.save_controller(c, tmp_path / "d.npz", estimator=kf)
+    assert_same_estimator(kf, mc.load_estimator(path))
