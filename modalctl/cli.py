@@ -65,7 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     des = sub.add_parser(
         "design", help="design controllers from a TOML design file",
         description="Read a design file (docs/design-file.md), print the gains, "
-                    "the spillover report and the closed-loop modes.")
+                    "the spillover report and the closed-loop modes, and with "
+                    "[sensors] the output-feedback verdict of each design.")
     des.add_argument("model", metavar="MODEL.toml", help="the design file")
     des.add_argument("--out", metavar="DIR",
                      help="also write report.md and report.html to DIR")
