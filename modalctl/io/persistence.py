@@ -795,13 +795,18 @@ def load_estimator(path: str | os.PathLike, *, verify: bool = False):
     return _rebuild_estimator(rd, spec, controller)
 
 
-def _estimator_arrays(rd: _Reader, spec: dict, R: int) -> dict:
-    """The stored estimator's arrays, each of its checked shape and finite."""
+def _estimator_shapes(spec: dict, R: int) -> dict:
+    """Shape of each estimator array: p sensors, k = R + extra estimated modes."""
     p = len(spec["channels"])
     k = R + len(spec["extra_modes"])
-    shapes = {"sensors.noise": (p,), "estimator.L": (2 * k, p),
-              "estimator.P": (2 * k, 2 * k), "estimator.process_noise": (k,),
-              "estimator.F": (2 * R, p)}
+    return {"sensors.noise": (p,), "estimator.L": (2 * k, p),
+            "estimator.P": (2 * k, 2 * k), "estimator.process_noise": (k,),
+            "estimator.F": (2 * R, p)}
+
+
+def _estimator_arrays(rd: _Reader, spec: dict, R: int) -> dict:
+    """The stored estimator's arrays, each of its checked shape and finite."""
+    shapes = _estimator_shapes(spec, R)
     return {key: rd.real(key, shapes[key])
             for key in ("sensors.noise", *_ESTIMATOR_ARRAYS[spec["kind"]])}
 
@@ -947,11 +952,7 @@ def _check_shapes(rd: _Reader, meta: dict) -> None:
     want.update({f"controller.{k}": (R,) for k in ("g1", "g2", "R", "s", "d")})
     spec = meta.get("estimator")
     if spec is not None and R is not None:
-        p = len(spec["channels"])
-        k = R + len(spec["extra_modes"])
-        want.update({"sensors.noise": (p,), "estimator.L": (2 * k, p),
-                     "estimator.P": (2 * k, 2 * k), "estimator.process_noise": (k,),
-                     "estimator.F": (2 * R, p)})
+        want.update(_estimator_shapes(spec, R))
     for name in "MKCD":
         base = f"structure.{name}"
         if storage.get(name) == "csr":
