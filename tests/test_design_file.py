@@ -729,18 +729,25 @@ def test_estimator_that_cannot_be_built_names_the_design(tmp_path):
         d.estimators()
 
 
-def test_output_feedback_check_on_fewer_modes_matches_interconnect():
+@pytest.mark.parametrize("kind", ["kalman", "modal-filter"])
+def test_output_feedback_check_on_fewer_modes_matches_interconnect(kind):
     # output_feedback_check is internal (the CLI's verdict); its truncated
     # modal loop is checked against control.interconnect of modal_plant and
-    # output_feedback built independently
+    # output_feedback built independently (a Kalman filter: sensor
+    # feed-through from u; a modal filter: compensator feed-through)
     import control as ct
     from modalctl.io.design_file import output_feedback_check
     b = examples.six_story()
     c = modalctl.imsc(b, 2, [57.2, 1.0], 2.0)
-    kf = modalctl.kalman_filter(c, modalctl.sensors(b, ["a[1]", "a[4]", "z[5]"], 1e-5),
-                                S0=0.0159, process_noise=1e-3)
+    if kind == "kalman":
+        kf = modalctl.kalman_filter(c, modalctl.sensors(b, ["a[1]", "a[4]", "z[5]"], 1e-5),
+                                    S0=0.0159, process_noise=1e-3)
+    else:
+        kf = modalctl.modal_filter(c, modalctl.sensors(b, ["z[5]", "z[2]", "v[5]", "v[2]"],
+                                                       0.0))
     check = output_feedback_check(b, c, kf, 4)
-    assert check.loop.startswith("the first 4 of 6 modes") and check.n_states == 12
+    assert check.loop.startswith("the first 4 of 6 modes")
+    assert check.n_states == 8 + kf.n_states
     P = modalctl.modal_plant(c.modal_model, 4, sensors=kf.sensors)
     K = modalctl.output_feedback(c, kf)
     ref = ct.interconnect([P, K], inputs=["ag"], outputs=["y[0]"], check_unused=False)
@@ -750,7 +757,8 @@ def test_output_feedback_check_on_fewer_modes_matches_interconnect():
     # all modes: the full structure's dense loop
     full = output_feedback_check(b, c, kf)
     cl = modalctl.closed_loop(b, c, estimator=kf, method="direct")
-    assert full.n_states == cl.nstates == 16 and full.loop == "the full 6-DOF structure"
+    assert full.n_states == cl.nstates == 12 + kf.n_states
+    assert full.loop == "the full 6-DOF structure"
     np.testing.assert_allclose(np.sort_complex(full.poles),
                                np.sort_complex(np.linalg.eigvals(cl.A)), rtol=1e-10)
     np.testing.assert_allclose(full.observation_spillover,

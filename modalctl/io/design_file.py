@@ -1203,9 +1203,11 @@ def output_feedback_check(structure: Structure, controller: ModalController,
         dm = design_model(controller, list(range(n_modes)), estimator.sensors)
         Ac, Bc, Cc, Dc = compensator_matrices(controller, estimator)
         Ap, Bp, Cy, Dy = dm["A"], dm["B"], dm["C"], dm["D"]
-        E = np.eye(structure.m) - Dc @ Dy
-        Kx = np.linalg.solve(E, Dc @ Cy)
-        Kc = np.linalg.solve(E, Cc)
+        # u = Kx x + Kc xc solves u = Cc xc + Dc (Cy x + Dy u); with
+        # (I - Dc Dy)^-1 Dc = Dc (I - Dy Dc)^-1 the solve is p x p, not m x m
+        W = np.linalg.solve(np.eye(Dy.shape[0]) - Dy @ Dc, np.hstack([Cy, Dy @ Cc]))
+        Kx = Dc @ W[:, :Cy.shape[1]]
+        Kc = Cc + Dc @ W[:, Cy.shape[1]:]
         A = np.block([[Ap + Bp @ Kx, Bp @ Kc],
                       [Bc @ (Cy + Dy @ Kx), Ac + Bc @ Dy @ Kc]])
         loop = (f"the first {n_modes} of {n} modes (modal model; the other modes "
