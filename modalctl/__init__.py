@@ -57,6 +57,7 @@ from .paper.report import Report, ReportTable, design_report, reproduce
 from .loop.sensors import Sensors, psd_from_datasheet, sensors
 from .loop.estimators import KalmanFilter, ModalFilter, kalman_filter, modal_filter
 from .loop.compensator import output_feedback
+from .loop.actuators import ActuatorGainWarning, first_order_actuator
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -84,6 +85,8 @@ __all__ = [
     # output feedback
     "Sensors", "sensors", "psd_from_datasheet", "KalmanFilter", "kalman_filter",
     "ModalFilter", "modal_filter", "output_feedback",
+    # implementation effects
+    "first_order_actuator", "ActuatorGainWarning",
     "bode_comparison_response", "BodeComparisonResponse",
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",

@@ -476,6 +476,9 @@ TRIGGERS = {
     "psd-density": lambda t: mc.psd_from_datasheet(1.0, density="one-sided"),
     "psd-negative": lambda t: mc.psd_from_datasheet(-1.0),
     "psd-type": lambda t: mc.psd_from_datasheet("1e-4"),
+    "actuator-tau": lambda t: mc.first_order_actuator(0.0),
+    "actuator-tau-type": lambda t: mc.first_order_actuator("0.01"),
+    "actuator-tau-shape": lambda t: mc.first_order_actuator([[0.01, 0.02]]),
     "plant-sensors-type": lambda t: mc.plant(six(), sensors=["a[0]"]),
     "plant-sensors-size": lambda t: mc.plant(six(), sensors=sensors3()),
     "modal-plant-sensors-size": lambda t: mc.modal_plant(mc.modal_analysis(six()),
@@ -1001,6 +1004,7 @@ TRIGGERS = {
 # containers built only by modalctl itself; every other public function or
 # class must have at least one row.
 NO_ROW_NEEDED = {
+    "ActuatorGainWarning": "a warning class",
     "ClosedLoop": "protocol; its implementations' methods have rows",
     "StateSpaceLoop": "result of closed_loop (a control.StateSpace)",
     "versions": "no arguments",

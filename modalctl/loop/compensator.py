@@ -21,22 +21,36 @@ __all__ = ["output_feedback", "compensator_matrices"]
 
 
 def compensator_matrices(controller: ModalController,
-                         estimator: KalmanFilter | ModalFilter) -> tuple:
-    """(A, B, C, D) of the compensator y -> u (see `output_feedback`)."""
+                         estimator: KalmanFilter | ModalFilter, *,
+                         applied: bool = False) -> tuple:
+    """(A, B, C, D) of the compensator y -> u (see `output_feedback`).
+
+    With `applied` the inputs are [y; u_a], the force actually applied,
+    which the estimator is fed instead of its own command.
+    """
+    m = controller.structure.m
     if isinstance(estimator, ModalFilter):
         Kc = np.hstack([controller.G1, controller.G2])      # u = -[G1 G2] F y
         D = -Kc @ estimator.F
-        m, p = D.shape
-        return np.zeros((0, 0)), np.zeros((0, p)), np.zeros((m, 0)), D
+        p = D.shape[1]
+        if applied:
+            D = np.hstack([D, np.zeros((m, m))])
+        return np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((m, 0)), D
     k = len(estimator.modes)
     K = gain_matrix(controller, k)
     L = np.asarray(estimator.L)
+    p = L.shape[1]
+    if applied:
+        A = estimator.A - L @ estimator.C
+        B = np.hstack([L, estimator.B - L @ estimator.D])
+        return A, B, -K, np.zeros((m, p + m))
     A = estimator.A - estimator.B @ K - L @ (estimator.C - estimator.D @ K)
-    return A, L.copy(), -K, np.zeros((K.shape[0], L.shape[1]))
+    return A, L.copy(), -K, np.zeros((m, p))
 
 
 def output_feedback(controller: ModalController, estimator: KalmanFilter | ModalFilter,
-                    *, outputs: str = "u", name: str | None = None) -> ct.StateSpace:
+                    *, outputs: str = "u", applied: str | None = None,
+                    name: str | None = None) -> ct.StateSpace:
     """The controller with its estimator as a dynamic output-feedback block.
 
     With a Kalman filter the compensator is
@@ -58,6 +72,11 @@ def output_feedback(controller: ModalController, estimator: KalmanFilter | Modal
         Built for this controller (`kalman_filter`, `modal_filter`).
     outputs : str, optional
         Prefix of the output names (default ``"u"``: ``u[j]``, N).
+    applied : str, optional
+        Prefix of extra inputs carrying the force actually applied (e.g.
+        ``"u"`` with ``outputs="u_cmd"`` when actuators lag or saturate):
+        the estimator is then fed those, x' = (A - L C) x + (B - L D) u_a
+        + L y, instead of its own command. Default None (no such inputs).
     name : str, optional
 
     Returns
@@ -100,9 +119,14 @@ def output_feedback(controller: ModalController, estimator: KalmanFilter | Modal
                         f"got {type(controller).__name__}")
     check_estimator(controller, estimator)
     prefix = check_prefix(outputs)
-    A, B, C, D = compensator_matrices(controller, estimator)
     m = controller.structure.m
+    inputs = list(estimator.sensors.labels)
+    if applied is not None:
+        if check_prefix(applied, "applied") == prefix:
+            raise ValueError(f"applied must differ from outputs, both are {prefix!r}")
+        inputs += signal_names(applied, m)
+    A, B, C, D = compensator_matrices(controller, estimator, applied=applied is not None)
     states = list(estimator.state_labels) if estimator.n_states else None
-    return ct.ss(A, B, C, D, inputs=estimator.sensors.labels,
+    return ct.ss(A, B, C, D, inputs=inputs,
                  outputs=signal_names(prefix, m), states=states,
                  name=system_name(name or f"{controller.kind} with {estimator.kind}"))
