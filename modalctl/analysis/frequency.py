@@ -797,7 +797,7 @@ def modal_damping_table(sys: ClosedLoop,
         N = evaluation.n_modes
         wn_open, zeta_open = _design_modes(controller, N, evaluation)
     else:
-        if poles.size != 2 * st.n:
+        if poles.size < 2 * st.n:        # an estimator adds its error poles
             raise ValueError(f"sys has {poles.size} poles but the controller's "
                              f"structure has n = {st.n} DOFs (2n = {2 * st.n} "
                              f"expected)")

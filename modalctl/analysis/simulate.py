@@ -435,7 +435,7 @@ def _abbreviate(labels: Sequence[str], limit: int = 8) -> str:
 
 
 def simulate(system: Any, motion: GroundMotion, *,
-             name: str | None = None) -> SimulationResult:
+             name: str | None = None, noise_seed: Any = 0) -> SimulationResult:
     """Response of a closed loop to a ground motion, from rest.
 
     The system is driven by the ground acceleration as its input ``ag`` on
@@ -445,6 +445,14 @@ def simulate(system: Any, motion: GroundMotion, *,
     samples (first-order hold, as `scipy.signal.lsim`). Any other object
     with a method ``forced_response(t, ag) -> (Y, output_labels)`` (the
     modal closed loops) is simulated by that method.
+
+    A loop with an estimator (``closed_loop(..., estimator=...)``, dense or
+    modal) also has the sensor-noise inputs ``noise[k]``: they are driven
+    by seeded white noise, ``loop.sensors.noise_samples(nt, dt,
+    noise_seed)`` on the motion's grid (Gaussian, variance 2 pi S_k / dt:
+    the sensors' two-sided PSD S_k up to the Nyquist frequency), so the
+    same seed gives the same numbers on every machine; the measurements
+    ``y[k]`` are among the outputs.
 
     Parameters
     ----------
@@ -456,13 +464,18 @@ def simulate(system: Any, motion: GroundMotion, *,
         The ground acceleration a_g(t) (m/s^2).
     name : str, optional
         Name of the result (default the system's name).
+    noise_seed : int, numpy.random.SeedSequence or None, optional
+        Seed of the sensor noise of a loop with ``noise[k]`` inputs
+        (`numpy.random.default_rng`; default 0); None runs it without
+        noise. Ignored for a loop without noise inputs.
 
     Returns
     -------
     SimulationResult
         A `control.TimeResponseData`: time (s), every output
-        (``outputs["z[5]"]``) and the input ``ag`` (``inputs["ag"]``), with
-        their peaks and RMS values.
+        (``outputs["z[5]"]``) and the input ``ag`` (``inputs["ag"]``, and
+        the noise samples ``inputs["noise[k]"]`` of a loop with sensors),
+        with their peaks and RMS values.
 
     Raises
     ------
@@ -470,9 +483,11 @@ def simulate(system: Any, motion: GroundMotion, *,
         If `system` is neither a StateSpace nor has ``forced_response``, or
         `motion` is not a GroundMotion.
     ValueError
-        If the StateSpace is discrete-time or does not have the single input
-        ``ag``, or a ``forced_response`` method returns outputs of the wrong
-        shape.
+        If the StateSpace is discrete-time or does not have the input
+        ``ag`` (followed only by ``noise[k]`` inputs), a loop with noise
+        inputs has no sensors to draw the noise from (give
+        ``noise_seed=None``), or a ``forced_response`` method returns
+        outputs of the wrong shape.
 
     Examples
     --------
@@ -495,21 +510,41 @@ def simulate(system: Any, motion: GroundMotion, *,
     if loop.dt not in (0, None):
         raise ValueError("system must be a continuous-time StateSpace "
                          f"(dt = 0), got dt = {loop.dt}")
-    if list(loop.input_labels) != ["ag"]:
+    inputs = list(loop.input_labels)
+    noisy = inputs[1:] and all(split_signal(s)[0] == "noise" for s in inputs[1:])
+    if inputs[:1] != ["ag"] or (len(inputs) > 1 and not noisy):
         raise ValueError(f"system must have the single input 'ag' (ground "
-                         f"acceleration, m/s^2), got inputs "
-                         f"{list(loop.input_labels)}")
+                         f"acceleration, m/s^2), or 'ag' and sensor noise "
+                         f"'noise[k]' (closed_loop with an estimator), got "
+                         f"inputs {inputs}")
+    U = np.array(ag)
+    if len(inputs) > 1:
+        U = np.vstack([U, _noise_inputs(loop, inputs[1:], t, noise_seed)])
     warn_if_unstable(loop)                  # the stability policy: warn, run
-    response = loop.time_response(t, np.array(ag))
+    response = loop.time_response(t, U)
     labels = list(response.output_labels)
     Y = np.asarray(response.y).reshape(len(labels), t.size)
     sys_name = str(loop.name or "")
     if len(set(labels)) != len(labels):
         raise ValueError("the system's output names must be unique")
-    return SimulationResult(t, Y, inputs=ag[None, :], output_labels=labels,
-                            input_labels=["ag"],
+    return SimulationResult(t, Y, inputs=np.atleast_2d(U), output_labels=labels,
+                            input_labels=inputs,
                             sysname=sys_name if name is None else name,
                             motion_name=motion.name)
+
+
+def _noise_inputs(loop, labels: list, t: np.ndarray, seed: Any) -> np.ndarray:
+    """Samples of the loop's noise inputs `labels` (zeros for seed None)."""
+    if seed is None:
+        return np.zeros((len(labels), t.size))
+    sensors = getattr(loop, "sensors", None)
+    if sensors is None:
+        raise ValueError("the system has sensor-noise inputs but no sensors to draw "
+                         "the noise from (a loop of closed_loop with an estimator "
+                         "has them); pass noise_seed=None to run without noise")
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    samples = sensors.noise_samples(t.size, dt, seed)
+    return samples[[split_signal(s)[1] for s in labels]]
 
 
 # ---------------------------------------------------------------------------

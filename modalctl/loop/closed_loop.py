@@ -16,7 +16,8 @@ import scipy.sparse as sps
 
 from .._core.exceptions import StabilityWarning
 from .compensator import output_feedback
-from .estimators import check_estimator, estimator_labels
+from .estimators import KalmanFilter, check_estimator, estimator_labels
+from .modal_estimator_loop import build_modal_estimator_loop, estimator_unstable_message
 from .sensors import check_sensors
 
 from ..design.controller import ModalController
@@ -191,10 +192,21 @@ def _estimator_loop(structure, controller, estimator, method, name, n_modes, out
     """The dense loop of the structure with an output-feedback compensator."""
     check_estimator(controller, estimator)
     check_sensors(estimator.sensors, structure.n)
-    if method == "modal" or n_modes is not None or outputs is not None \
-            or static_correction is not True:
-        raise NotImplementedError("the modal route of a loop with an estimator is "
-                                  "not available yet: use method='direct'")
+    modal_options = n_modes is not None or outputs is not None \
+        or static_correction is not True
+    if method == "auto" and isinstance(estimator, KalmanFilter):
+        # Options of the modal route ask for it; else the cheaper route.
+        cost = route_costs(structure, controller, n_modes, estimator=estimator)
+        faster = cost["dense"][0] > config.get("dense_preference") * cost["modal"][0]
+        method = "modal" if modal_options or faster else "direct"
+    if method == "modal":
+        return build_modal_estimator_loop(structure, controller, estimator,
+                                          n_modes=n_modes, outputs=outputs,
+                                          static_correction=static_correction,
+                                          name=name, stacklevel=4)
+    if modal_options:
+        raise ValueError("n_modes, outputs and static_correction apply to "
+                         "method='modal' (or 'auto') only")
     n, m = structure.n, structure.m
     if n > config.get("dense_plant_limit"):
         raise ValueError(f"a dense closed loop of {n} DOFs would have {2 * n} "
@@ -218,10 +230,9 @@ def _estimator_loop(structure, controller, estimator, method, name, n_modes, out
     # The separation principle holds on the design model only: always check.
     pole = sys.unstable_pole()
     if pole is not None:
-        warnings.warn(f"the {controller.kind} closed loop with the {estimator.kind} "
-                      f"is not asymptotically stable: pole at {pole:.4g} rad/s "
-                      f"(observation and control spillover, see spillover)",
+        warnings.warn(estimator_unstable_message(controller, estimator, pole),
                       StabilityWarning, stacklevel=3)
+    sys.sensors = estimator.sensors         # for simulate's seeded noise
     return sys
 
 
@@ -319,7 +330,7 @@ def _nnz(mat) -> int:
 
 
 def route_costs(structure: Structure, controller: ModalController | None = None,
-                n_modes: int | None = None) -> dict:
+                n_modes: int | None = None, *, estimator=None) -> dict:
     """Estimated time (s) and peak memory (bytes) of the dense and modal routes.
 
     The model `closed_loop(method="auto")` chooses by: it counts the
@@ -336,6 +347,14 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
     controller : ModalController, optional
     n_modes : int, optional
         Evaluation modes of the modal route (its default otherwise).
+    estimator : KalmanFilter, optional
+        A loop with an estimator: the dense route builds the plant with
+        its sensors and the compensator (2n + 2k states, every product
+        with the m actuator columns) and always checks the poles; the
+        modal route's core holds the estimator's 2k states beside the
+        controlled modes (an MIMSC design with an actuator at every DOF)
+        or beside every evaluation mode (any other design, whose control
+        spillover couples them).
 
     Returns
     -------
@@ -389,7 +408,33 @@ def route_costs(structure: Structure, controller: ModalController | None = None,
         flops += 50.0 * n * (R + 1)
         peak += 8.0 * 3 * n * (R + 1)
     modal = (fixed + flops * _FLOP + (peak + work) * _BYTE, peak)
+    if estimator is not None:
+        dense, modal = _estimator_costs(structure, controller, estimator, N, dense, modal)
     return {"dense": dense, "modal": modal}
+
+
+def _estimator_costs(structure, controller, estimator, N: int, dense, modal) -> tuple:
+    """`route_costs` of a loop with an estimator (see there)."""
+    n, m = structure.n, structure.m
+    k2, p = estimator.n_states, estimator.sensors.p
+    ns = 2 * n + k2
+    # dense: the plant with sensors (A, B, C, D), the closed loop (A, B, C,
+    # D) from products with the m force columns, and the pole check.
+    plant_bytes = 8.0 * (4 * n * n + 2 * n * (m + 1 + p) + (4 * n + p) * (2 * n + m + 1 + p))
+    loop_bytes = 8.0 * (ns * ns + ns * (1 + p) + (4 * n + m + p) * (ns + 1 + p))
+    flops = 24.0 * n * n * m + _EIG_FLOPS * ns ** 3
+    names = ns + 4 * n + m + 2 * p + 1
+    dense = (dense[0] + flops * _FLOP + 2 * (plant_bytes + loop_bytes) * _BYTE
+             + names * _NAME, max(dense[1], plant_bytes + 2 * loop_bytes))
+    # modal: the observation rows (p x N), the core's eigenvalues and the
+    # blocks' Sylvester solutions.
+    R = controller.n_controlled
+    decoupled = controller.kind == "MIMSC" and m == n
+    nc = 2 * (R if decoupled else N) + k2
+    flops = _EIG_FLOPS * nc ** 3 + 8.0 * N * nc * nc + 4.0 * n * N * p
+    peak = 8.0 * (N * nc * 4 + 3 * nc * nc)
+    modal = (modal[0] + _MODAL_FIXED + flops * _FLOP + peak * _BYTE, modal[1] + peak)
+    return dense, modal
 
 
 def _diagonal(M) -> bool:

@@ -301,6 +301,9 @@ def kalman_filter(controller: ModalController, sensors: Sensors, *, S0: float,
     Rt = Ht @ QN @ Ht.T + RN
     NN = Gt @ QN @ Ht.T
     Q = Gt @ QN @ Gt.T
+    # care refuses a Q or R whose round-off asymmetry exceeds its absolute
+    # tolerance (large participation factors of a tall building).
+    Q, Rt = 0.5 * (Q + Q.T), 0.5 * (Rt + Rt.T)
     try:
         P, poles, Lt = care(A.T, C.T, Q, Rt, NN)
     except Exception as exc:    # python-control's ControlArgument, slycot errors

@@ -249,12 +249,18 @@ class StateSpaceLoop(ct.StateSpace, ClosedLoop):
         """None: the loop is held in physical coordinates."""
         return None
 
+    #: The estimator's `Sensors` of a loop with ``noise[k]`` inputs (set by
+    #: `closed_loop`; `simulate` draws the seeded noise from them), else None.
+    sensors = None
+
     def __getitem__(self, key):
         sub = super().__getitem__(key)
         if type(sub) is ct.StateSpace:
             # A fresh object of python-control's: give it the interface
             # (no data of its own is added, so no copy is needed).
             sub.__class__ = StateSpaceLoop
+        if self.sensors is not None and isinstance(sub, StateSpaceLoop):
+            sub.sensors = self.sensors
         return sub
 
     def unstable_pole(self, max_states: int | None = None) -> complex | None:

@@ -25,7 +25,7 @@ import scipy.linalg as sla
 
 __all__ = ["companion_roots", "companion_sylvester", "pair_quadratic", "foh",
            "foh_companion", "expm_stack", "DenseStep", "CompanionStep", "propagate",
-           "core_frequency", "SEPARABLE_MIN_C2A"]
+           "core_frequency", "decoupled_covariance", "SEPARABLE_MIN_C2A"]
 
 # The pairwise covariance terms use separable (matrix-product) forms when
 # every 2x2 mode has c^2 / a = 4 xi^2 at least this (xi >= 1e-3): their
@@ -164,15 +164,15 @@ def foh(A: np.ndarray, b: np.ndarray, dt: float):
     ----------
     A : (n, n) ndarray
         State matrix (1/s).
-    b : (n,) ndarray
-        Input vector.
+    b : (n,) or (n, k) ndarray
+        Input vector (or k input columns, discretised at once).
     dt : float
         Time step (s).
 
     Returns
     -------
     Ad : (n, n) ndarray
-    B0, B1 : (n,) ndarray
+    B0, B1 : (n,) or (n, k) ndarray
 
     Examples
     --------
@@ -182,13 +182,19 @@ def foh(A: np.ndarray, b: np.ndarray, dt: float):
     True
     """
     n = A.shape[0]
-    Mx = np.zeros((n + 2, n + 2))
+    b = np.asarray(b, dtype=float)
+    cols = b.reshape(n, -1)
+    k = cols.shape[1]
+    Mx = np.zeros((n + 2 * k, n + 2 * k))
     Mx[:n, :n] = A * dt
-    Mx[:n, n] = b * dt
-    Mx[n, n + 1] = 1.0
+    Mx[:n, n:n + k] = cols * dt
+    Mx[n:n + k, n + k:] = np.eye(k)
     E = sla.expm(Mx)
-    B1 = E[:n, n + 1]
-    return E[:n, :n], E[:n, n] - B1, B1
+    B1 = E[:n, n + k:]
+    B0 = E[:n, n:n + k] - B1
+    if b.ndim == 1:
+        return E[:n, :n], B0[:, 0], B1[:, 0]
+    return E[:n, :n], B0, B1
 
 
 def foh_companion(a, c, beta, dt):
@@ -347,6 +353,36 @@ def propagate(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
         states[:, j] = Z
         Z = step.apply(Z) + np.outer(U0[:, j], B0) + np.outer(U1[:, j], B1)
     return C @ states.reshape(nb * s, nx)[:nt].T
+
+
+def decoupled_covariance(A_core: np.ndarray, b_core: np.ndarray, C_core: np.ndarray,
+                         a: np.ndarray, c: np.ndarray, beta: np.ndarray,
+                         Cq: np.ndarray, Cv: np.ndarray, intensity: float) -> np.ndarray:
+    """Stationary covariance of y = C_core x + Cq q + Cv q' under one white noise.
+
+    The loop in decoupled form: a dense core x' = A_core x + b_core w and
+    independent 2x2 modes [q_i; q_i'] driven by beta_i w, all by the same
+    white noise w of the given intensity (E[w(t) w(t')] = intensity
+    delta(t - t')). The three parts are the core's Lyapunov equation,
+    the batched Sylvester equations A_i X_i + X_i A_core^T + intensity
+    beta_i b_core^T = 0 between the modes and the core (`companion_sylvester`)
+    and the closed-form pairs of modes (`pair_quadratic`). For several
+    independent inputs the covariances add.
+    """
+    k = C_core.shape[0]
+    cov = np.zeros((k, k))
+    nd = a.size
+    if A_core.shape[0] and np.any(b_core):
+        Xcc = sla.solve_continuous_lyapunov(A_core, -intensity * np.outer(b_core, b_core))
+        cov += C_core @ Xcc @ C_core.T
+        if nd and np.any(beta):
+            R = -intensity * beta[:, :, None] * b_core[None, None, :]
+            Xdc = companion_sylvester(a, c, A_core.T, R)
+            cross = (Cq @ Xdc[:, 0, :] + Cv @ Xdc[:, 1, :]) @ C_core.T
+            cov += cross + cross.T
+    if nd and np.any(beta):
+        cov += pair_quadratic(a, c, beta, intensity, Cq, Cv)
+    return cov
 
 
 def core_frequency(A: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -65,8 +65,9 @@ from ..model.modal_analysis import ModalModel
 from .kernels import (CompanionStep as _CompanionStep, DenseStep as _DenseStep,
                       companion_roots as _companion_roots,
                       companion_sylvester as _companion_sylvester,
-                      core_frequency as _core_frequency, foh as _foh,
-                      foh_companion as _foh_companion, pair_quadratic as _pair_quadratic,
+                      core_frequency as _core_frequency,
+                      decoupled_covariance as _decoupled_covariance, foh as _foh,
+                      foh_companion as _foh_companion,
                       propagate as _simulate)
 from .modal_assembly import evaluation_modes as _evaluation_modes
 from .modal_assembly import modal_loop_matrices, modal_loop_terms, split_core
@@ -686,20 +687,9 @@ class ModalClosedLoop(ClosedLoop):
         nd = beta.shape[0]
         drv = p["drv"]
         a_d, c_d = p["a"][drv], p["c"][drv]
-        cov = np.zeros((len(labels), len(labels)))
-        if nc2:
-            Ct = C_core + Cdq @ Yd[:, 0, :] + Cdv @ Yd[:, 1, :] if nd else C_core
-            Xcc = sla.solve_continuous_lyapunov(
-                A_core, -intensity * np.outer(b_core, b_core))
-            cov += Ct @ Xcc @ Ct.T
-            if nd:
-                # A_i X_i + X_i A_core^T + intensity beta_i b_core^T = 0.
-                R = -intensity * beta[:, :, None] * b_core[None, None, :]
-                Xdc = _companion_sylvester(a_d, c_d, A_core.T, R)
-                cross = Cdq @ Xdc[:, 0, :] @ Ct.T + Cdv @ Xdc[:, 1, :] @ Ct.T
-                cov += cross + cross.T
-        if nd:
-            cov += _pair_quadratic(a_d, c_d, beta, intensity, Cdq, Cdv)
+        Ct = C_core + Cdq @ Yd[:, 0, :] + Cdv @ Yd[:, 1, :] if nd and nc2 else C_core
+        cov = _decoupled_covariance(A_core, b_core, Ct, a_d, c_d, beta, Cdq, Cdv,
+                                    intensity)
         return 0.5 * (cov + cov.T)
 
     def _check_stable(self) -> None:
