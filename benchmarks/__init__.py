@@ -32,6 +32,15 @@ an O(n^3) extrapolation of their time at n = 200 exceeds a minute
 20,000 and a sparse 100,000-DOF building, 200 evaluation modes) run the
 structured path alone, as a whole pipeline.
 
+``python -m benchmarks --output-feedback`` measures only the loop with a
+Kalman filter at n = 1000 (see `output_feedback`): MIMSC (R = 10) with a
+Kalman filter from 5 accelerometers, built and simulated by the modal
+route (``closed_loop(..., estimator=kf, method="modal")`` and `simulate`,
+seeded sensor noise) against ``control.interconnect([plant(b,
+sensors=S), output_feedback(c, kf)])`` and `control.forced_response` on
+the same inputs (all modes kept: the same loop); it rewrites only its own
+section of RESULTS.md.
+
 ``python -m benchmarks --switch`` measures only the route switch of
 ``closed_loop(method="auto")`` (see `route_switch`): the time and peak
 memory of the last size built densely and the first built modally, for a
@@ -64,7 +73,7 @@ from typing import Callable
 import numpy as np
 
 __all__ = ["Row", "run", "format_table", "results_markdown", "machine_info", "main",
-           "route_switch", "switch_markdown"]
+           "route_switch", "switch_markdown", "output_feedback", "output_feedback_markdown"]
 
 MASS, STIFFNESS, XI = 3.456e5, 3.405e8, 0.02
 S0, F_MAX, DT, STEPS = 0.0159, 10.0, 0.01, 2000
@@ -79,6 +88,8 @@ TARGETS = {"design": 1e4, "time history": 100.0, "H2 norm": 1000.0,
 PIPELINE_TARGETS = {20000: 5.0, 100000: 30.0}
 STEP_TARGET = 1.5        # largest time / memory step across the route switch (issue 10)
 SWITCH_SECTION = "## Route switch of closed_loop(method=\"auto\")"
+OF_SECTION = "## Output feedback: the loop with a Kalman filter"
+OF_TARGETS = {"ratio": 100.0, "agreement": 1e-8}    # issue 12, at n = 1000
 
 
 @dataclass
@@ -478,11 +489,108 @@ NOTES_SWITCH = (
     "holds them once; its time is the O(n^3) modal-damping matrix C.")
 
 
-def _write_switch_section(path: Path, section: str) -> None:
+def output_feedback(n: int = 1000, log=print) -> dict:
+    """The loop with a Kalman filter: modal route against python-control's.
+
+    The benchmark building with MIMSC (R = 10, Q1 = Q2 = 1e5, R1 = 0.1) and a
+    Kalman filter of its modes (S0, process noise 1e-3) from accelerometers
+    at five floors up to the roof (noise 1e-6 (m/s^2)^2 s). Modal:
+    ``closed_loop(b, c, estimator=kf, method="modal", outputs=...)`` and
+    ``simulate(loop, motion)`` (its seeded noise, seed 0); generic:
+    ``control.interconnect`` of `plant` with the sensors and
+    `output_feedback`, then `control.forced_response` with the same noise
+    samples. The damping matrix C (which only the generic plant needs) is
+    formed before timing. Outputs: roof displacement and acceleration,
+    first-story drift, u[0] and every measurement y[k].
+    """
+    import control as ct
+    import modalctl as mc
+    from modalctl.excitation.ground_motion import GroundMotion
+
+    R = min(10, max(1, n // 2))
+    b = _building(n)
+    c = mc.mimsc(b, R, 1e5, 1e5, 0.1)
+    floors = [int(round(k * n / 5)) - 1 for k in range(1, 6)]
+    S = mc.sensors(b, [f"a[{i}]" for i in floors], 1e-6)
+    kf = mc.kalman_filter(c, S, S0=S0, process_noise=1e-3)
+    _, ag = _excitation()
+    motion = GroundMotion(DT, ag, name="band-limited white noise")
+    t = motion.time
+    outs = _outputs(n) + S.labels
+    noise = S.noise_samples(t.size, DT, seed=0)
+    _ = b.C                               # the generic plant's C, formed untimed
+    started = tracemalloc.is_tracing()
+    if not started:
+        tracemalloc.start()
+    try:
+        loop, t_mb, mb_mb = _measure(lambda: mc.closed_loop(
+            b, c, estimator=kf, method="modal", outputs=outs))
+        res, t_ms, mb_ms = _measure(lambda: mc.simulate(loop, motion))
+        log(f"  modal: build {_fmt_t(t_mb)}, simulate {_fmt_t(t_ms)}")
+        sys, t_gb, mb_gb = _measure(lambda: ct.interconnect(
+            [mc.plant(b, sensors=S), mc.output_feedback(c, kf)],
+            inputs=["ag"] + S.noise_labels, outputs=outs, check_unused=False),
+            repeat=False)
+        log(f"  generic: build {_fmt_t(t_gb)}")
+        resp, t_gs, mb_gs = _measure(lambda: ct.forced_response(
+            sys, t, np.vstack([ag, noise])), repeat=False)
+        log(f"  generic: simulate {_fmt_t(t_gs)}")
+    finally:
+        if not started:
+            tracemalloc.stop()
+    agree = _rows_rel(res.y, resp.y)
+    same_noise = bool(np.array_equal(np.asarray(res.u)[1:], noise))
+    return {"n": n, "R": R, "sensors": S.channels, "core": 2 * len(loop.core) + kf.n_states,
+            "coupling": f"{loop.coupling} ({loop.block_coupling})",
+            "rows": [Row(n, "build", t_mb, mb_mb, t_gb, mb_gb),
+                     Row(n, f"simulate ({STEPS} steps)", t_ms, mb_ms, t_gs, mb_gs,
+                         agreement=agree),
+                     Row(n, "build + simulate", t_mb + t_ms, max(mb_mb, mb_ms),
+                         t_gb + t_gs, max(mb_gb, mb_gs), agreement=agree)],
+            "same_noise": same_noise, "outputs": outs}
+
+
+def output_feedback_markdown(result: dict, machine: dict) -> str:
+    """The RESULTS.md section of `output_feedback`."""
+    total = result["rows"][-1]
+    lines = [OF_SECTION, "",
+             f"Run: {machine.get('date', '')}, `python -m benchmarks --output-feedback`, "
+             f"load average {machine.get('load average (start)', '')} (2 cores shared: "
+             f"times are indicative). n = {result['n']} (the benchmark building, an "
+             f"actuator at every floor), MIMSC R = {result['R']}, Kalman filter of the "
+             f"controlled modes from accelerometers {', '.join(result['sensors'])} "
+             f"(noise 1e-6 (m/s^2)^2 s), {STEPS} steps of {DT} s of band-limited "
+             f"white noise with seeded sensor noise (seed 0). Modal: "
+             f"`closed_loop(b, c, estimator=kf, method=\"modal\")` ({result['coupling']} "
+             f"coupling, dense core {result['core']} states, all {result['n']} modes "
+             f"kept) and `simulate`; generic: `control.interconnect([plant(b, "
+             f"sensors=S), output_feedback(c, kf)])` and `control.forced_response` on "
+             f"the same ground motion and noise samples "
+             f"({'identical' if result['same_noise'] else 'NOT identical'}). Outputs "
+             f"{', '.join(result['outputs'])}. Modal steps: median of 3 when under "
+             f"0.5 s; generic: one run; tracemalloc active for both. *agree*: largest "
+             f"error of an output relative to its peak.", "",
+             "| n | step | modal | MB | generic | MB | ratio | agree |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for r in result["rows"]:
+        lines.append(f"| {r.n} | {r.step} | {_fmt_t(r.structured)} | "
+                     f"{_fmt_mb(r.structured_mb)} | {_fmt_t(r.generic)} | "
+                     f"{_fmt_mb(r.generic_mb)} | {r.ratio:,.0f}x | "
+                     f"{'-' if r.agreement is None else f'{r.agreement:.1e}'} |")
+    ratio_ok = total.ratio >= OF_TARGETS["ratio"]
+    agree_ok = total.agreement <= OF_TARGETS["agreement"]
+    lines += ["", f"Targets: build + simulate ratio {total.ratio:,.0f}x (needs >= "
+                  f"{OF_TARGETS['ratio']:g}x: {'met' if ratio_ok else 'NOT met'}), "
+                  f"agreement {total.agreement:.1e} (needs <= "
+                  f"{OF_TARGETS['agreement']:g}: {'met' if agree_ok else 'NOT met'}).", ""]
+    return "\n".join(lines)
+
+
+def _write_switch_section(path: Path, section: str, title: str = SWITCH_SECTION) -> None:
     text = path.read_text() if path.exists() else "# Benchmark results\n"
-    start = text.find(SWITCH_SECTION)
+    start = text.find(title)
     if start >= 0:
-        end = text.find("\n## ", start + len(SWITCH_SECTION))
+        end = text.find("\n## ", start + len(title))
         text = text[:start] + section + ("\n" + text[end + 1:] if end >= 0 else "")
     else:
         marker = text.find("\n## Machine and versions")
@@ -702,7 +810,18 @@ def main(argv=None) -> int:
                              "rewrites its section of RESULTS.md")
     parser.add_argument("--no-former", action="store_true",
                         help="with --switch: skip sizes 2000 and 2001")
+    parser.add_argument("--output-feedback", action="store_true",
+                        help="only the loop with a Kalman filter at n = 1000; "
+                             "rewrites its section of RESULTS.md")
     args = parser.parse_args(argv)
+    if args.output_feedback:
+        machine = machine_info()
+        section = output_feedback_markdown(output_feedback(), machine)
+        print(section)
+        if not args.no_write:
+            _write_switch_section(args.output, section, OF_SECTION)
+            print(f"wrote {args.output}")
+        return 0
     if args.switch:
         machine = machine_info()
         rows = route_switch(former=not args.no_former)

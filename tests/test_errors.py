@@ -608,6 +608,8 @@ TRIGGERS = {
     "simulate-motion": lambda t: mc.simulate(mc.closed_loop(six()), np.zeros(10)),
     "simulate-system": lambda t: mc.simulate("closed loop", gm()),
     "simulate-inputs": lambda t: mc.simulate(lqr_sys(["u[0]"]), gm()),
+    "simulate-noise-sensors": lambda t: mc.simulate(
+        ct.ss([[-1.0]], [[1.0, 1.0]], [[1.0]], 0, inputs=["ag", "noise[0]"]), gm()),
     "simulate-discrete": lambda t: mc.simulate(
         ct.ss(0.5, 1.0, 1.0, 0.0, dt=0.01, inputs=["ag"]), gm()),
     "compare-no-controller": lambda t: mc.compare(six(), [], gm()),

@@ -71,7 +71,11 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         exact full state. The loop then has the inputs ``ag`` and
         ``noise[k]`` (the sensors' noise, in their units) and the outputs
         ``y[k]`` after ``u[j]``, states ``z``, ``v`` and the estimator's
-        ``qhat[j]``, ``dqhat[j]``; it is always checked for stability.
+        ``qhat[j]``, ``dqhat[j]``; it is always checked for stability. With
+        a Kalman filter, ``method="modal"`` (or ``"auto"`` where
+        `route_costs` finds it cheaper) gives a `ModalEstimatorLoop`
+        (`modalctl.loop.modal_estimator_loop`): the same loop in modal
+        coordinates, block triangular for MIMSC with D = I.
     method : {"auto", "statespace", "interconnect", "direct", "modal"}, optional
         ``"interconnect"``: `control.interconnect` of `plant` and
         ``controller.statespace`` by signal name; ``"direct"``: the same
@@ -95,7 +99,7 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
 
     Returns
     -------
-    StateSpaceLoop or ModalClosedLoop
+    StateSpaceLoop, ModalClosedLoop or ModalEstimatorLoop
         Both implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
         is a `control.StateSpace`. Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
         (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); for a StateSpace
@@ -108,6 +112,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     ValueError
         If the controller's n or m differ from the structure's, the method
         is unknown, or a dense route is asked for above 5000 DOFs.
+    NotImplementedError
+        For ``method="modal"`` with a modal filter (its loop is dense).
 
     Warns
     -----

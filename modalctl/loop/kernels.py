@@ -316,19 +316,29 @@ def propagate(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
     Markov parameters. With many outputs (s k > nt) the states of every
     step are formed instead and y = C x. This is the same recursion as
     `control.forced_response`'s, regrouped: the results agree to round-off.
+
+    One input: B0, B1 of shape (nx,) and u (nt,); several: (nx, ni) and
+    (ni, nt), which share the Markov rows and the block recursion.
     """
-    nt, k, nx = u.size, C.shape[0], C.shape[1]
+    u = np.asarray(u, dtype=float)
+    U = u.reshape(-1, u.shape[-1])
+    ni, nt = U.shape
+    k, nx = C.shape[0], C.shape[1]
+    Bm0, Bm1 = np.reshape(B0, (nx, ni)), np.reshape(B1, (nx, ni))
     s = max(1, int(round(math.sqrt(nt))))
     nb = -(-nt // s)
-    up = np.zeros(nb * s + 1)
-    up[:nt] = u
-    U0, U1 = up[:-1].reshape(nb, s), up[1:].reshape(nb, s)
+    up = np.zeros((ni, nb * s + 1))
+    up[:, :nt] = U
+    U0, U1 = up[:, :-1].reshape(ni, nb, s), up[:, 1:].reshape(ni, nb, s)
     # Phi^(s-1-l) B0, Phi^(s-1-l) B1: the inputs' effect at a block's end.
-    Q = np.empty((s, 2, nx))
-    Q[s - 1] = np.stack([B0, B1])
+    Q = np.empty((s, 2 * ni, nx))
+    Q[s - 1] = np.vstack([Bm0.T, Bm1.T])
     for l in range(s - 2, -1, -1):
         Q[l] = step.apply(Q[l + 1])
-    g = U0 @ Q[:, 0, :] + U1 @ Q[:, 1, :]
+    U0t = U0.transpose(1, 0, 2).reshape(nb, ni * s)        # columns (input, l)
+    U1t = U1.transpose(1, 0, 2).reshape(nb, ni * s)
+    g = U0t @ Q[:, :ni].transpose(1, 0, 2).reshape(ni * s, nx) \
+        + U1t @ Q[:, ni:].transpose(1, 0, 2).reshape(ni * s, nx)
     X = np.zeros((nb, nx))
     big = step.power(s)
     for b in range(nb - 1):
@@ -338,20 +348,21 @@ def propagate(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
         Mc[0] = C
         for j in range(1, s):
             Mc[j] = step.rapply(Mc[j - 1])
-        h0, h1 = Mc @ B0, Mc @ B1                               # s x k
+        h0, h1 = Mc @ Bm0, Mc @ Bm1                             # s x k x ni
         Y = (X @ Mc.reshape(s * k, nx).T).reshape(nb, s, k)
-        # Toeplitz: T[j, l] = h[j - 1 - l] for l < j.
+        # Toeplitz: T[input, l, j] = h[j - 1 - l] for l < j.
         jj, ll = np.tril_indices(s, -1)
-        T0, T1 = np.zeros((s, s, k)), np.zeros((s, s, k))
-        T0[jj, ll], T1[jj, ll] = h0[jj - 1 - ll], h1[jj - 1 - ll]
-        Y += (U0 @ T0.transpose(1, 0, 2).reshape(s, s * k)
-              + U1 @ T1.transpose(1, 0, 2).reshape(s, s * k)).reshape(nb, s, k)
+        T0, T1 = np.zeros((ni, s, s, k)), np.zeros((ni, s, s, k))
+        T0[:, ll, jj] = h0[jj - 1 - ll].transpose(2, 0, 1)
+        T1[:, ll, jj] = h1[jj - 1 - ll].transpose(2, 0, 1)
+        Y += (U0t @ T0.reshape(ni * s, s * k)
+              + U1t @ T1.reshape(ni * s, s * k)).reshape(nb, s, k)
         return Y.reshape(nb * s, k)[:nt].T
     states = np.empty((nb, s, nx))
     Z = X
     for j in range(s):
         states[:, j] = Z
-        Z = step.apply(Z) + np.outer(U0[:, j], B0) + np.outer(U1[:, j], B1)
+        Z = step.apply(Z) + U0[:, :, j].T @ Bm0.T + U1[:, :, j].T @ Bm1.T
     return C @ states.reshape(nb * s, nx)[:nt].T
 
 

@@ -392,16 +392,21 @@ class ModalEstimatorLoop(ModalClosedLoop):
         Y = np.outer(dg, U[0]) + dn @ U[1:]
         steps = self._steps(dt)
         dec = self._decoupling
-        for j in range(U.shape[0]):
-            if not np.any(U[j]):
-                continue
-            if "core" in steps and np.any(dec["B"][:, j]):
-                Ad, B0, B1 = steps["core"]
-                Y += propagate(DenseStep(Ad), B0[:, j], B1[:, j], C_core, U[j])
-            if f"blocks{j}" in steps:
-                Phi_d, G0, G1 = steps[f"blocks{j}"]
-                Y += propagate(CompanionStep(Phi_d), G0.T.reshape(-1), G1.T.reshape(-1),
-                               np.hstack([Cbq, Cbv]), U[j])
+        live = np.any(U, axis=1)
+        # all inputs at once: they share the Markov rows and block recursion
+        core = live & np.any(dec["B"], axis=0)
+        if "core" in steps and np.any(core):
+            Ad, B0, B1 = steps["core"]
+            Y += propagate(DenseStep(Ad), B0[:, core], B1[:, core], C_core, U[core])
+        if "blocks" in steps:
+            Phi_d, G0, G1, cols = steps["blocks"]
+            on = live[cols]
+            if np.any(on):
+                # G (ni, nd, 2) -> columns [q-parts, v-parts] of each input
+                B0 = G0[on].transpose(0, 2, 1).reshape(int(on.sum()), -1).T
+                B1 = G1[on].transpose(0, 2, 1).reshape(int(on.sum()), -1).T
+                Y += propagate(CompanionStep(Phi_d), B0, B1, np.hstack([Cbq, Cbv]),
+                               U[cols[on]])
         return Y
 
     def _discretise(self, dt: float) -> dict:
@@ -411,10 +416,12 @@ class ModalEstimatorLoop(ModalClosedLoop):
         if p["A_core"].shape[0]:
             out["core"] = foh(p["A_core"], dec["B"], dt)
         drv = p["drv"]
-        for j in range(dec["beta"].shape[2]):
-            if drv.size and np.any(dec["beta"][:, :, j]):
-                out[f"blocks{j}"] = foh_companion(p["a"][drv], p["c"][drv],
-                                                  dec["beta"][:, :, j], dt)
+        cols = np.flatnonzero(np.any(dec["beta"], axis=(0, 1))) if drv.size else []
+        if len(cols):
+            parts = [foh_companion(p["a"][drv], p["c"][drv], dec["beta"][:, :, j], dt)
+                     for j in cols]
+            out["blocks"] = (parts[0][0], np.stack([g[1] for g in parts]),
+                             np.stack([g[2] for g in parts]), np.asarray(cols))
         return out
 
     def time_response(self, t: Any, inputs: Any,
