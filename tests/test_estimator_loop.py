@@ -335,3 +335,44 @@ def test_frequency_tables(six_loops):
         assert np.allclose(damping.zeta[:2], c.closed_loop_xi, rtol=1e-8)
     assert mc.h2_norm_checked(modal.select("z[5]", "ag")) == pytest.approx(
         mc.h2_norm_checked(dense.select("z[5]", "ag")), rel=1e-8)
+
+
+def test_nonclassical_damping_and_model_error():
+    """Coupled damping joins the core; a design on a nominal model still matches."""
+    nominal = mc.shear_building(MASSES, 3.4e8, damping=mc.modal_damping(0.02))
+    M, K = np.asarray(nominal.M), np.asarray(nominal.K)
+    C = 0.05 * M + 2e-4 * K
+    C[0, 0] += 2e6                               # a damper at the first floor
+    real = mc.shear_building(MASSES * 1.05, 3.4e8, damping=C)
+    c = mc.mimsc(nominal, 2, 1e5, 1e5, 0.1)
+    kf = mc.kalman_filter(c, mc.sensors(nominal, ["a[3]", "a[7]"], 1e-5), S0=S0,
+                          process_noise=1e-3)
+    with pytest.warns(mc.DampingCouplingWarning):
+        modal = mc.closed_loop(real, c, estimator=kf, method="modal")
+    dense = mc.closed_loop(real, c, estimator=kf, method="direct")
+    assert len(modal.core) > 2
+    err, tol = match_poles(modal.poles(), dense.poles())
+    assert np.all(err <= tol)
+    t = np.arange(0, 3, 0.01)
+    ag = np.sin(5 * t)
+    noise = kf.sensors.noise_samples(t.size, 0.01, seed=2)
+    want = ct.forced_response(dense, t, np.vstack([ag, noise])).y
+    Y, _ = modal.forced_response(t, ag, list(dense.output_labels), noise=noise)
+    rows = [k for k, s in enumerate(dense.output_labels) if s[0] in "zay"]
+    assert rel(Y[rows], want[rows]) < 1e-8
+
+
+def test_mixed_chain_joins_the_core():
+    # internal: the split of the modes, on synthetic terms (one mode upstream,
+    # one downstream, a third in the core): the smaller group joins the core.
+    from modalctl.loop.modal_estimator_loop import _split  # internal: split rule
+    k = 2
+    parts = dict(a=np.array([4.0, 9.0, 16.0]), c=np.array([0.1, 0.2, 0.3]),
+                 gamma=np.ones(3), Cd=None, W=np.array([[1.0], [0.0], [0.5]]),
+                 Gx=np.array([[1.0, 0.5]]), Oq=np.array([[1.0, 1.0, 0.0], [0.0, 0.0, 0.0]]),
+                 Ov=np.zeros((k, 3)), Ax=-np.eye(k), Lk=np.ones((k, 1)), dgy=np.zeros(1))
+    out = _split(parts)
+    # mode 0 both ways (core), mode 1 upstream, mode 2 downstream: a tie,
+    # the downstream one joins
+    assert list(out["core_idx"]) == [0, 2] and out["block_coupling"] == "upstream"
+    assert out["F"].shape == (1, 2 * 2 + k, 2)

@@ -67,7 +67,7 @@ import control as ct
 import numpy as np
 
 from .._core import config
-from .._core.exceptions import StabilityWarning
+from .._core.exceptions import DampingCouplingWarning, StabilityWarning
 from .._core.signals import signal_names, system_name
 from .._core.validation import nonempty_list
 from .arguments import check_controller_fits, check_loop_arguments
@@ -332,13 +332,6 @@ class ModalEstimatorLoop(ModalClosedLoop):
             out["Z"] = Z
             out["beta"] = beta - Z @ B_core
         return out
-
-    # ------------------------------------------------------------------
-    # poles and stability
-    # ------------------------------------------------------------------
-    def poles(self) -> np.ndarray:
-        """Closed-loop poles (rad/s): the dense core's, then two per 2x2 mode."""
-        return super().poles()
 
     # ------------------------------------------------------------------
     # time histories
@@ -742,6 +735,21 @@ def modal_estimator_loop(structure, controller, estimator, *, n_modes: int | Non
     -----
     StabilityWarning
         If the loop is not asymptotically stable.
+    DampingCouplingWarning
+        When the kept damping coupling exceeds config
+        ``damping_coupling_warning``.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> from modalctl.loop.modal_estimator_loop import modal_estimator_loop
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    >>> S = modalctl.sensors(b, ["a[2]", "a[5]"], 1e-5)
+    >>> kf = modalctl.kalman_filter(c, S, S0=0.0159, process_noise=1e-3)
+    >>> loop = modal_estimator_loop(b, c, kf)
+    >>> loop.block_coupling, loop.core, loop.input_labels
+    ('upstream', (0, 1), ['ag', 'noise[0]', 'noise[1]'])
     """
     return build_modal_estimator_loop(structure, controller, estimator, n_modes=n_modes,
                                       outputs=outputs, static_correction=static_correction,
@@ -798,6 +806,12 @@ def build_modal_estimator_loop(structure, controller, estimator, *, n_modes, out
     Lk = parts["Lk"]
     parts.update(Oq=Lk @ Cq, Ov=Lk @ Cv, Ax=parts["Ae"] + Lk @ Cx, dgy=dg)
     parts.update(_split(parts))
+    if parts["damping_measure"] > config.get("damping_coupling_warning"):
+        warnings.warn(f"damping is non-classical (|c_ij| / sqrt(c_ii c_jj) up to "
+                      f"{parts['damping_measure']:.3g}): the modal loop keeps the "
+                      f"coupling, the coupled modes join its dense core "
+                      f"({parts['A_core'].shape[0]} states)", DampingCouplingWarning,
+                      stacklevel=stacklevel)
     core = tuple(int(j) for j in parts["core_idx"])
     kind = parts["block_coupling"]
     coupling = "full" if not parts["drv"].size else \
