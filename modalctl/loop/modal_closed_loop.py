@@ -334,41 +334,56 @@ class ModalClosedLoop(ClosedLoop):
     def _rows(self, labels: tuple):
         """(Cq, Cv, dg): y = Cq q + Cv q' + dg a_g for the N-mode model."""
         p = self._parts
+        Cq, Cv, Cu, dg = self._plant_rows(labels)
+        if p["T"] is not None:            # v = g1 T q + g2 T q', the modal filter
+            Cq -= (Cu * p["g1"]) @ p["T"]
+            Cv -= (Cu * p["g2"]) @ p["T"]
+        return Cq, Cv, dg
+
+    def _plant_rows(self, labels):
+        """(Cq, Cv, Cu, dg): y = Cq q + Cv q' - Cu v + dg a_g, v the modal control force.
+
+        The R modal control forces v (u = -P v) are left as inputs of the
+        rows, so that every loop reads them through its own controller
+        (the modal filter of the state here, an estimator elsewhere).
+        """
+        p = self._parts
         st = self.structure
         N = self.n_modes
         Phi = self.modal_model.Phi
         a, c = p["a"], p["c"]
         k = len(labels)
-        Cq, Cv, dg = np.zeros((k, N)), np.zeros((k, N)), np.zeros(k)
+        R = 0 if p["W"] is None else p["W"].shape[1]
+        Cq, Cv, Cu, dg = np.zeros((k, N)), np.zeros((k, N)), np.zeros((k, R)), np.zeros(k)
+        if not k:
+            return Cq, Cv, Cu, dg
         kind = np.array([split_signal(s)[0] for s in labels])
         idx = np.array([split_signal(s)[1] for s in labels], dtype=int)
-        T, g1, g2 = p["T"], p["g1"], p["g2"]
         ru, sg = p.get("RU"), p.get("SG")
 
         def z_rows(rows: np.ndarray):
             cq = Phi[rows].copy()
-            cv = np.zeros_like(cq)
+            cu = np.zeros((rows.size, R))
             d = np.zeros(rows.size)
             if sg is not None:
                 d += sg[rows]
                 if ru is not None:
-                    cq -= (ru[rows] * g1) @ T
-                    cv -= (ru[rows] * g2) @ T
-            return cq, cv, d
+                    cu += ru[rows]
+            return cq, cu, d
 
         sel = np.flatnonzero(kind == "z")
         if sel.size:
-            Cq[sel], Cv[sel], dg[sel] = z_rows(idx[sel])
+            Cq[sel], Cu[sel], dg[sel] = z_rows(idx[sel])
         sel = np.flatnonzero(kind == "drift")
         if sel.size:
-            cq, cv, d = z_rows(idx[sel])
+            cq, cu, d = z_rows(idx[sel])
             below = np.flatnonzero(idx[sel] > 0)
             if below.size:
-                cq2, cv2, d2 = z_rows(idx[sel][below] - 1)
+                cq2, cu2, d2 = z_rows(idx[sel][below] - 1)
                 cq[below] -= cq2
-                cv[below] -= cv2
+                cu[below] -= cu2
                 d[below] -= d2
-            Cq[sel], Cv[sel], dg[sel] = cq, cv, d
+            Cq[sel], Cu[sel], dg[sel] = cq, cu, d
         sel = np.flatnonzero(kind == "v")
         if sel.size:
             Cv[sel] = Phi[idx[sel]]
@@ -379,18 +394,14 @@ class ModalClosedLoop(ClosedLoop):
             Cv[sel] = -ph * c
             if p["Cd"] is not None:       # kept non-classical damping
                 Cv[sel] -= ph @ p["Cd"]
-            if T is not None:
-                pw = ph @ p["W"]
-                Cq[sel] -= (pw * g1) @ T
-                Cv[sel] -= (pw * g2) @ T
+            if R:
+                Cu[sel] = ph @ p["W"]     # the kept modes' share of M^-1 D u
             if self.truncated:
                 dg[sel] = st.r[idx[sel]] - ph @ p["gamma"]
         sel = np.flatnonzero(kind == "u")
-        if sel.size and T is not None:
-            P = p["P"][idx[sel]]
-            Cq[sel] = -(P * g1) @ T
-            Cv[sel] = -(P * g2) @ T
-        return Cq, Cv, dg
+        if sel.size and R:
+            Cu[sel] = p["P"][idx[sel]]
+        return Cq, Cv, Cu, dg
 
     def _split_rows(self, labels: tuple):
         """Rows on the core states, on the 2x2 blocks' q and q', and dg."""

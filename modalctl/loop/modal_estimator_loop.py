@@ -207,57 +207,8 @@ class ModalEstimatorLoop(ModalClosedLoop):
     # ------------------------------------------------------------------
     def _physical_rows(self, labels: Sequence[str]):
         """(Cq, Cv, Cx, dg) of plant outputs on [q; q'; x_hat] and a_g."""
-        p = self._parts
-        st = self.structure
-        N, nx = self.n_modes, p["Gx"].shape[1]
-        Phi = self.modal_model.Phi
-        k = len(labels)
-        Cq, Cv, Cx, dg = np.zeros((k, N)), np.zeros((k, N)), np.zeros((k, nx)), np.zeros(k)
-        if not k:
-            return Cq, Cv, Cx, dg
-        kind = np.array([s.split("[")[0] for s in labels])
-        idx = np.array([int(s.split("[")[1][:-1]) for s in labels], dtype=int)
-        Gx, ru, sg = p["Gx"], p.get("RU"), p.get("SG")
-
-        def z_rows(rows):
-            cq = Phi[rows].copy()
-            cx = np.zeros((rows.size, nx))
-            d = np.zeros(rows.size)
-            if sg is not None:            # quasi-static truncated modes
-                d += sg[rows]
-                cx -= ru[rows] @ Gx
-            return cq, cx, d
-
-        sel = np.flatnonzero(kind == "z")
-        if sel.size:
-            Cq[sel], Cx[sel], dg[sel] = z_rows(idx[sel])
-        sel = np.flatnonzero(kind == "drift")
-        if sel.size:
-            cq, cx, d = z_rows(idx[sel])
-            below = np.flatnonzero(idx[sel] > 0)
-            if below.size:
-                cq2, cx2, d2 = z_rows(idx[sel][below] - 1)
-                cq[below] -= cq2
-                cx[below] -= cx2
-                d[below] -= d2
-            Cq[sel], Cx[sel], dg[sel] = cq, cx, d
-        sel = np.flatnonzero(kind == "v")
-        if sel.size:
-            Cv[sel] = Phi[idx[sel]]
-        sel = np.flatnonzero(kind == "a")
-        if sel.size:
-            ph = Phi[idx[sel]]
-            Cq[sel] = -ph * p["a"]
-            Cv[sel] = -ph * p["c"]
-            if p["Cd"] is not None:
-                Cv[sel] -= ph @ p["Cd"]
-            Cx[sel] = -(ph @ p["W"]) @ Gx          # the kept modes' share of M^-1 D u
-            if self.truncated:
-                dg[sel] = st.r[idx[sel]] - ph @ p["gamma"]
-        sel = np.flatnonzero(kind == "u")
-        if sel.size:
-            Cx[sel] = -p["P"][idx[sel]] @ Gx
-        return Cq, Cv, Cx, dg
+        Cq, Cv, Cu, dg = self._plant_rows(list(labels))
+        return Cq, Cv, -Cu @ self._parts["Gx"], dg          # v = Gx x_hat
 
     def _rows(self, labels: Sequence[str]):
         """(Cq, Cv, Cx, dg, dn): y = Cq q + Cv q' + Cx x_hat + dg a_g + dn n."""
