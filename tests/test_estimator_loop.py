@@ -17,6 +17,7 @@ import warnings
 import control as ct
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 import scipy.linalg as sla
 from matplotlib.figure import Figure
 from scipy.optimize import linear_sum_assignment
@@ -376,3 +377,25 @@ def test_mixed_chain_joins_the_core():
     # the downstream one joins
     assert list(out["core_idx"]) == [0, 2] and out["block_coupling"] == "upstream"
     assert out["F"].shape == (1, 2 * 2 + k, 2)
+
+
+@settings(max_examples=12, deadline=None, derandomize=True)
+@given(n=st.integers(3, 7), R=st.integers(1, 2), seed=st.integers(0, 2 ** 16))
+def test_mimsc_loops_match_dense_on_random_buildings(n, R, seed):
+    """MIMSC, D = I, classical damping: block triangular and equal to the dense loop."""
+    rng = np.random.default_rng(seed)
+    b = mc.shear_building(rng.uniform(1e5, 5e5, n), rng.uniform(1e8, 5e8, n),
+                          damping=mc.modal_damping(0.02))
+    c = mc.mimsc(b, R, 1e5, 1e5, 0.1)
+    floors = sorted(rng.choice(n, size=min(n, R + 1), replace=False))
+    kf = mc.kalman_filter(c, mc.sensors(b, [f"a[{i}]" for i in floors], 1e-5), S0=S0,
+                          process_noise=1e-3)
+    modal = mc.closed_loop(b, c, estimator=kf, method="modal")
+    dense = mc.closed_loop(b, c, estimator=kf, method="direct")
+    assert modal.core == tuple(c.modes) and modal.block_coupling in ("upstream", "none")
+    err, tol = match_poles(modal.poles(), dense.poles())
+    assert np.all(err <= tol)
+    w = np.array([0.5, 5.0, 50.0])
+    outs = [f"z[{n - 1}]", "u[0]", "y[0]"]
+    assert rel(modal.frequency_response(w, outs).complex,
+               dense.select(outs).frequency_response(w).complex) < 1e-8

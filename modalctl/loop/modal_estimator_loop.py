@@ -210,7 +210,7 @@ class ModalEstimatorLoop(ModalClosedLoop):
         Cq, Cv, Cu, dg = self._plant_rows(list(labels))
         return Cq, Cv, -Cu @ self._parts["Gx"], dg          # v = Gx x_hat
 
-    def _rows(self, labels: Sequence[str]):
+    def _loop_rows(self, labels: Sequence[str]):
         """(Cq, Cv, Cx, dg, dn): y = Cq q + Cv q' + Cx x_hat + dg a_g + dn n."""
         sens = self.estimator.sensors
         labels = list(labels)
@@ -225,7 +225,7 @@ class ModalEstimatorLoop(ModalClosedLoop):
     def _decoupled_rows(self, labels: Sequence[str]):
         """Rows on the (decoupled) core, on the blocks' q and q', dg and dn."""
         p = self._parts
-        Cq, Cv, Cx, dg, dn = self._rows(labels)
+        Cq, Cv, Cx, dg, dn = self._loop_rows(labels)
         core, drv = p["core_idx"], p["drv"]
         C_core = np.hstack([Cq[:, core], Cv[:, core], Cx])
         Cbq, Cbv = Cq[:, drv], Cv[:, drv]
@@ -546,7 +546,7 @@ class ModalEstimatorLoop(ModalClosedLoop):
                              f"{config.get('statespace_mode_limit')} modes")
         labels = self.resolve_outputs(outputs)
         A, B = loop_matrices(self._parts, np.arange(N))
-        Cq, Cv, Cx, dg, dn = self._rows(labels)
+        Cq, Cv, Cx, dg, dn = self._loop_rows(labels)
         cols = self._input_columns()
         D = np.hstack([dg[:, None], dn])[:, cols]
         return ct.ss(A, B[:, cols], np.hstack([Cq, Cv, Cx]), D, inputs=self.input_labels,
