@@ -33,7 +33,7 @@ def spillover_warnings(design) -> list[str]:
 DEFAULTS = {
     "spillover_warning_index": 0.1, "spillover_exact_index": 1e-8,
     "damping_coupling_warning": 1e-3, "same_model_rtol": 1e-8,
-    "separation_rtol": 1e-3, "coupling_rtol": 1e-12, "riccati_rtol": 1e-9, "closed_form_rtol": 1e-6,
+    "separation_rtol": 1e-3, "coupling_rtol": 1e-8, "riccati_rtol": 1e-9, "closed_form_rtol": 1e-6,
     "symmetry_rtol": 1e-8, "verify_rtol": 1e-10, "all_modes_limit": 2000,
     "default_modes": 200, "dense_eigen_limit": 2000, "dense_eigen_small": 200,
     "dense_damping_limit": 5000, "dense_influence_limit": 2000,

@@ -20,7 +20,7 @@ spillover_exact_index    1e-8      1       spillover index counted as round-off
 damping_coupling_warning 1e-3      1       modal damping coupling that warns
 same_model_rtol          1e-8      1       T = F Phi counts as a mode selection
 separation_rtol          1e-3      1       modal pole distance joining the core
-coupling_rtol            1e-12     1       mode-estimator coupling counted as zero
+coupling_rtol            1e-8      1       mode-estimator coupling counted as zero
 riccati_rtol             1e-9      1       Riccati residual trusted at most
 closed_form_rtol         1e-6      1       LQR vs. closed form agreement
 symmetry_rtol            1e-8      1       asymmetry accepted in M, K, C, Q
@@ -67,14 +67,16 @@ separation_rtol : float, default 1e-3
     An uncontrolled mode whose poles lie within this relative distance of
     a pole of the modal loop's dense core joins the core (its decoupling
     Sylvester equation would be ill-conditioned).
-coupling_rtol : float, default 1e-12
+coupling_rtol : float, default 1e-8
     In the modal loop with an estimator, an evaluation mode's control
     spillover ||W_i|| (the modal force it gets per unit modal control
     force) or observation ||L_k y_i|| (what it puts into the estimator)
     at most this, relative to the largest of its kind over the evaluation
     modes, is round-off of an exact zero (MIMSC with D = I and classical
     damping): the mode is then upstream or downstream of the estimator
-    (a 2x2 block), not in its dense core.
+    (a 2x2 block), not in its dense core. The level of `same_model_rtol`:
+    computed mode shapes are orthogonal to about 1e-11 (iterative and
+    tridiagonal eigensolvers of large models).
 riccati_rtol : float, default 1e-9
     Relative residual of a per-mode `control.lqr` Riccati solution above
     which it is not trusted (`DesignError`; ``method="closed-form"`` never
@@ -192,7 +194,7 @@ _KEYS = {
     "damping_coupling_warning": (1e-3, _check_index),
     "same_model_rtol": (1e-8, _check_index),
     "separation_rtol": (1e-3, _check_index),
-    "coupling_rtol": (1e-12, _check_index),
+    "coupling_rtol": (1e-8, _check_index),
     "riccati_rtol": (1e-9, _check_index),
     "closed_form_rtol": (1e-6, _check_index),
     "symmetry_rtol": (1e-8, _check_index),

@@ -38,8 +38,10 @@ the smaller of the two groups then joins the core. So do modes coupled to
 others by non-classical damping and modes with a pole within
 ``separation_rtol`` of a core pole (their Sylvester equation would be
 ill-conditioned). A coupling is zero when it is at most ``coupling_rtol``
-(config, default 1e-12) relative to the largest of its kind over the
-evaluation modes.
+(config, default 1e-8, the accuracy of the orthogonality of computed mode
+shapes: the tridiagonal solver of a 20,000-DOF chain leaves spillovers of
+1e-11) relative to the largest of its kind over the evaluation modes; the
+dropped terms change results by about that relative amount.
 
 *Cost.* The core is dense: its eigenvalues, Lyapunov equations and
 discretisation cost O((2 nc + 2k)^3) for nc core modes and k estimated
