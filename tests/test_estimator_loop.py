@@ -34,6 +34,11 @@ def _case(kind: str):
         b = mc.shear_building(MASSES, 3.4e8, damping=mc.modal_damping(0.02))
         c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
         S = mc.sensors(b, ["a[2]", "a[5]", "a[7]"], 1e-5)
+    elif kind == "modal filter":
+        b = mc.shear_building(MASSES, 3.4e8, damping=mc.modal_damping(0.02))
+        c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+        S = mc.sensors(b, ["z[3]", "z[7]", "drift[0]", "v[3]", "v[7]"], 1e-8)
+        return b, c, S, mc.modal_filter(c, S)
     elif kind == "imsc":
         b = mc.shear_building(MASSES, 3.4e8, damping=mc.modal_damping(0.02))
         with warnings.catch_warnings():
@@ -51,7 +56,7 @@ def _case(kind: str):
     return b, c, S, kf
 
 
-@pytest.fixture(scope="module", params=["mimsc", "imsc", "downstream"])
+@pytest.fixture(scope="module", params=["mimsc", "imsc", "downstream", "modal filter"])
 def case(request):
     b, c, S, kf = _case(request.param)
     dense = mc.closed_loop(b, c, estimator=kf, method="direct")
@@ -93,7 +98,7 @@ def rel(a, b):
 def test_couplings(case):
     kind, b, c, S, kf, dense, modal = case
     assert isinstance(modal, mc.ModalClosedLoop)
-    if kind == "mimsc":
+    if kind in ("mimsc", "modal filter"):
         # MIMSC with D = I: no control spillover (checked first, relative),
         # so the loop is block triangular with the controlled modes in the core.
         W = (modal.modal_model.Phi.T @ (b.D @ c.P)) / modal.modal_model.m_star[:, None]
@@ -101,6 +106,11 @@ def test_couplings(case):
         assert np.linalg.norm(W[unc]) <= 1e-12 * np.linalg.norm(W[list(c.modes)])
         assert (modal.coupling, modal.block_coupling) == ("triangular", "upstream")
         assert modal.core == tuple(c.modes)
+    elif kind == "modal filter":
+        b = mc.shear_building(MASSES, 3.4e8, damping=mc.modal_damping(0.02))
+        c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+        S = mc.sensors(b, ["z[3]", "z[7]", "drift[0]", "v[3]", "v[7]"], 1e-8)
+        return b, c, S, mc.modal_filter(c, S)
     elif kind == "imsc":
         assert modal.coupling == "full" and modal.core == tuple(range(b.n))
     else:
@@ -173,7 +183,7 @@ def test_to_statespace_equals_dense(case):
     ss = modal.to_statespace(["z", "y"])
     sub = dense.select(["z", "y"])
     assert ss.input_labels == sub.input_labels and ss.output_labels == sub.output_labels
-    assert ss.state_labels[-kf.n_states:] == kf.state_labels
+    assert ss.state_labels[2 * b.n:] == (kf.state_labels if kf.n_states else [])
     w = np.logspace(0, 2, 20)
     assert rel(ct.frequency_response(ss, w).complex,
                ct.frequency_response(sub, w).complex) < 1e-8
@@ -196,17 +206,22 @@ def test_truncated_modes():
     c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
     kf = mc.kalman_filter(c, mc.sensors(b, ["a[7]", "z[7]"], 1e-6), S0=S0,
                           process_noise=1e-3)
-    full = mc.closed_loop(b, c, estimator=kf, method="modal")
+    # a modal filter from displacement sensors that read the truncated modes'
+    # static response to u: the loop solves v = G F y for v (its u also reads
+    # the truncated modes' velocities, which have no static correction: the
+    # displacement outputs are compared)
+    mf = mc.modal_filter(c, mc.sensors(b, ["z[3]", "z[7]", "v[3]", "v[7]"], 1e-8))
     w = np.logspace(-1, 0.5, 10)              # well below the truncated modes
-    outs = ["z[7]", "drift[0]", "y[1]"]
-    H = full.select(outs, "ag").frequency_response(w).complex
-    errors = []
-    for corr in (True, False):
-        cut = mc.closed_loop(b, c, estimator=kf, method="modal", n_modes=4,
-                             static_correction=corr)
-        assert cut.truncated and cut.n_modes == 4 and cut.nstates == 8 + kf.n_states
-        errors.append(rel(cut.select(outs, "ag").frequency_response(w).complex, H))
-    assert errors[0] < 1e-3 and errors[0] < errors[1] / 10
+    for est, outs in ((kf, ["z[7]", "drift[0]", "y[1]"]), (mf, ["z[7]", "drift[0]", "y[0]"])):
+        full = mc.closed_loop(b, c, estimator=est, method="modal")
+        H = full.select(outs, "ag").frequency_response(w).complex
+        errors = []
+        for corr in (True, False):
+            cut = mc.closed_loop(b, c, estimator=est, method="modal", n_modes=4,
+                                 static_correction=corr)
+            assert cut.truncated and cut.n_modes == 4 and cut.nstates == 8 + est.n_states
+            errors.append(rel(cut.select(outs, "ag").frequency_response(w).complex, H))
+        assert errors[0] < 1e-3 and errors[0] < errors[1] / 10
 
 
 def test_route_choice():
@@ -223,12 +238,20 @@ def test_route_choice():
     assert small["dense"][0] < small["modal"][0]
 
 
-def test_modal_filter_takes_the_dense_route(six):
+def test_modal_filter_feeds_the_noise_through(six):
+    # A static estimator: u (and the accelerations) read the sensor noise
+    # directly, so their H2 norm from the noise is infinite on both routes.
     c = mc.mimsc(six, 1, 1e5, 1e5, 0.1)
-    mf = mc.modal_filter(c, mc.sensors(six, ["z[5]", "v[5]"], 0.0))
-    assert isinstance(mc.closed_loop(six, c, estimator=mf), mc.StateSpaceLoop)
-    with pytest.raises(NotImplementedError, match="modal route takes a Kalman filter"):
-        mc.closed_loop(six, c, estimator=mf, method="modal")
+    mf = mc.modal_filter(c, mc.sensors(six, ["z[5]", "v[5]"], 1e-8))
+    dense = mc.closed_loop(six, c, estimator=mf)
+    assert isinstance(dense, mc.StateSpaceLoop)          # small: the dense route
+    modal = mc.closed_loop(six, c, estimator=mf, method="modal")
+    assert modal.nstates == dense.nstates == 12
+    assert modal.h2_norm("u[0]") == dense.h2_norm("u[0]") == np.inf
+    assert modal.select("u[0]", "ag").h2_norm() == pytest.approx(
+        dense.select("u[0]", "ag").h2_norm(), rel=1e-8)
+    D = modal.to_statespace("u[0]").D
+    assert np.allclose(D, dense.select("u[0]").D, rtol=1e-10, atol=0) and np.any(D[:, 1:])
 
 
 def test_unstable_loop_warns():
@@ -370,8 +393,10 @@ def test_mixed_chain_joins_the_core():
     k = 2
     parts = dict(a=np.array([4.0, 9.0, 16.0]), c=np.array([0.1, 0.2, 0.3]),
                  gamma=np.ones(3), Cd=None, W=np.array([[1.0], [0.0], [0.5]]),
-                 Gx=np.array([[1.0, 0.5]]), Oq=np.array([[1.0, 1.0, 0.0], [0.0, 0.0, 0.0]]),
-                 Ov=np.zeros((k, 3)), Ax=-np.eye(k), Lk=np.ones((k, 1)), dgy=np.zeros(1))
+                 Vq=np.zeros((1, 3)), Vv=np.zeros((1, 3)), Vx=np.array([[1.0, 0.5]]),
+                 Vg=np.zeros(1), Vn=np.zeros((1, 1)),
+                 Oq=np.array([[1.0, 1.0, 0.0], [0.0, 0.0, 0.0]]), Ov=np.zeros((k, 3)),
+                 Ax=-np.eye(k), Og=np.zeros(k), On=np.ones((k, 1)))
     out = _split(parts)
     # mode 0 both ways (core), mode 1 upstream, mode 2 downstream: a tie,
     # the downstream one joins

@@ -16,7 +16,7 @@ import scipy.sparse as sps
 
 from .._core.exceptions import StabilityWarning
 from .compensator import output_feedback
-from .estimators import KalmanFilter, check_estimator, estimator_labels
+from .estimators import check_estimator, estimator_labels
 from .modal_estimator_loop import build_modal_estimator_loop, estimator_unstable_message
 from .sensors import check_sensors
 
@@ -71,9 +71,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         exact full state. The loop then has the inputs ``ag`` and
         ``noise[k]`` (the sensors' noise, in their units) and the outputs
         ``y[k]`` after ``u[j]``, states ``z``, ``v`` and the estimator's
-        ``qhat[j]``, ``dqhat[j]``; it is always checked for stability. With
-        a Kalman filter, ``method="modal"`` (or ``"auto"`` where
-        `route_costs` finds it cheaper) gives a `ModalEstimatorLoop`
+        ``qhat[j]``, ``dqhat[j]``; it is always checked for stability.
+        ``method="modal"`` (or ``"auto"`` where `route_costs` finds it
+        cheaper) gives a `ModalEstimatorLoop`
         (`modalctl.loop.modal_estimator_loop`): the same loop in modal
         coordinates, block triangular for MIMSC with D = I.
     method : {"auto", "statespace", "interconnect", "direct", "modal"}, optional
@@ -112,8 +112,6 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     ValueError
         If the controller's n or m differ from the structure's, the method
         is unknown, or a dense route is asked for above 5000 DOFs.
-    NotImplementedError
-        For ``method="modal"`` with a modal filter (its loop is dense).
 
     Warns
     -----
@@ -200,7 +198,7 @@ def _estimator_loop(structure, controller, estimator, method, name, n_modes, out
     check_sensors(estimator.sensors, structure.n)
     modal_options = n_modes is not None or outputs is not None \
         or static_correction is not True
-    if method == "auto" and isinstance(estimator, KalmanFilter):
+    if method == "auto":
         # Options of the modal route ask for it; else the cheaper route.
         cost = route_costs(structure, controller, n_modes, estimator=estimator)
         faster = cost["dense"][0] > config.get("dense_preference") * cost["modal"][0]

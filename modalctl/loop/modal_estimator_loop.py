@@ -2,7 +2,8 @@ r"""The modal route of a loop with an estimator (output feedback).
 
 `closed_loop(structure, controller, estimator=kf, method="modal")` holds
 the structure in the modal coordinates q of N evaluation modes and the
-Kalman filter's states x_hat beside them:
+Kalman filter's states x_hat beside them (a modal filter has none: the
+controller's force is then v = G F y, read from the sensors directly):
 
 .. math::
 
@@ -74,7 +75,7 @@ from .._core.signals import signal_names, system_name
 from .._core.validation import nonempty_list
 from .arguments import check_controller_fits, check_loop_arguments
 from .compensator import compensator_matrices
-from .estimators import KalmanFilter, check_estimator
+from .estimators import KalmanFilter, check_estimator, estimator_labels
 from .interface import expand_names
 from .kernels import (CompanionStep, DenseStep, companion_roots, companion_sylvester,
                       core_frequency, decoupled_covariance, foh, foh_companion,
@@ -91,7 +92,7 @@ __all__ = ["ModalEstimatorLoop", "modal_estimator_loop", "couplings"]
 
 @dataclass(frozen=True, eq=False)
 class ModalEstimatorLoop(ModalClosedLoop):
-    """A structure with a modal controller and its Kalman filter, in modal form.
+    """A structure with a modal controller and its estimator, in modal form.
 
     What ``closed_loop(structure, controller, estimator=kf,
     method="modal")`` returns (see the module docstring for the
@@ -104,7 +105,7 @@ class ModalEstimatorLoop(ModalClosedLoop):
 
     Attributes
     ----------
-    estimator : KalmanFilter
+    estimator : KalmanFilter or ModalFilter
     inputs : tuple of str
         The inputs the loop presents (all by default; `select` restricts
         them, e.g. to ``"ag"`` for the frequency tables).
@@ -171,7 +172,7 @@ class ModalEstimatorLoop(ModalClosedLoop):
         """``q[j]``, ``dq[j]`` of the evaluation modes, then the estimator's."""
         N = self.n_modes
         return signal_names("q", N) + signal_names("dq", N) + \
-            list(self.estimator.state_labels)
+            estimator_labels(self.estimator)
 
     def resolve_outputs(self, outputs: str | Sequence[str] | None = None) -> tuple:
         """Output names from names or prefixes, ``y[k]`` and ``"y"`` included.
@@ -207,22 +208,20 @@ class ModalEstimatorLoop(ModalClosedLoop):
     # ------------------------------------------------------------------
     # output rows
     # ------------------------------------------------------------------
-    def _physical_rows(self, labels: Sequence[str]):
-        """(Cq, Cv, Cx, dg) of plant outputs on [q; q'; x_hat] and a_g."""
-        Cq, Cv, Cu, dg = self._plant_rows(list(labels))
-        return Cq, Cv, -Cu @ self._parts["Gx"], dg          # v = Gx x_hat
-
     def _loop_rows(self, labels: Sequence[str]):
         """(Cq, Cv, Cx, dg, dn): y = Cq q + Cv q' + Cx x_hat + dg a_g + dn n."""
+        p = self._parts
         sens = self.estimator.sensors
         labels = list(labels)
         phys = [sens.channels[int(s[2:-1])] if s.startswith("y[") else s for s in labels]
-        Cq, Cv, Cx, dg = self._physical_rows(phys)
+        Cq, Cv, Cu, dg = self._plant_rows(phys)
         dn = np.zeros((len(labels), sens.p))
         for row, s in enumerate(labels):
             if s.startswith("y["):
                 dn[row, int(s[2:-1])] = 1.0
-        return Cq, Cv, Cx, dg, dn
+        # v = Vq q + Vv q' + Vx x_hat + Vg a_g + Vn n, the controller's force
+        return (Cq - Cu @ p["Vq"], Cv - Cu @ p["Vv"], -Cu @ p["Vx"], dg - Cu @ p["Vg"],
+                dn - Cu @ p["Vn"])
 
     def _decoupled_rows(self, labels: Sequence[str]):
         """Rows on the (decoupled) core, on the blocks' q and q', dg and dn."""
@@ -258,7 +257,9 @@ class ModalEstimatorLoop(ModalClosedLoop):
         A_core, B_core = p["A_core"], p["B_core"]
         nin = B_core.shape[1]
         beta = np.zeros((nd, 2, nin))
-        beta[:, 1, 0] = -p["gamma"][drv]
+        Wd = p["W"][drv]
+        beta[:, 1, 0] = -p["gamma"][drv] - Wd @ p["Vg"]
+        beta[:, 1, 1:] = -Wd @ p["Vn"]
         kind = p["block_coupling"] if nd else "none"
         out = {"kind": kind, "B": B_core, "beta": beta}
         a, c = p["a"][drv], p["c"][drv]
@@ -274,10 +275,8 @@ class ModalEstimatorLoop(ModalClosedLoop):
             Y[:, :, 0] = -a[:, None] * X[:, 0, :]
             Y[:, :, 1] = X[:, 1, :]
             out["Y"] = Y
-            # w' = A_core w + (B_core - sum_i Y_i b_i) u, b_i = [0; -Gamma_i] on ag.
-            B = B_core.copy()
-            B[:, 0] += Y[:, :, 1].T @ p["gamma"][drv]
-            out["B"] = B
+            # w' = A_core w + (B_core - sum_i Y_i b_i) u
+            out["B"] = B_core - np.einsum("ick,ikj->cj", Y, beta)
         elif kind == "downstream":
             E = np.zeros((nd, 2, A_core.shape[0]))
             E[:, 1, :] = p["E"]
@@ -501,8 +500,7 @@ class ModalEstimatorLoop(ModalClosedLoop):
         """
         labels = self.resolve_outputs(outputs)
         noise_cols = [j - 1 for j in self._input_columns() if j > 0]
-        if noise_cols and any(s.startswith("y[") and int(s[2:-1]) in noise_cols
-                              for s in labels):
+        if noise_cols and np.any(self._loop_rows(labels)[4][:, noise_cols]):
             return math.inf
         return super().h2_norm(labels)
 
@@ -577,22 +575,23 @@ def loop_matrices(parts: dict, modes) -> tuple:
     """
     modes = np.asarray(modes, dtype=int)
     ns = modes.size
-    Gx, Lk = parts["Gx"], parts["Lk"]
-    nx, ps = Gx.shape[1], Lk.shape[1]
+    nx, ps = parts["Ax"].shape[0], parts["Vn"].shape[1]
+    Ws = parts["W"][modes]
     A = np.zeros((2 * ns + nx, 2 * ns + nx))
     A[:ns, ns:2 * ns] = np.eye(ns)
-    A[ns:2 * ns, :ns] = -np.diag(parts["a"][modes])
-    A[ns:2 * ns, ns:2 * ns] = -np.diag(parts["c"][modes])
+    A[ns:2 * ns, :ns] = -np.diag(parts["a"][modes]) - Ws @ parts["Vq"][:, modes]
+    A[ns:2 * ns, ns:2 * ns] = -np.diag(parts["c"][modes]) - Ws @ parts["Vv"][:, modes]
     if parts["Cd"] is not None and ns:
         A[ns:2 * ns, ns:2 * ns] -= parts["Cd"][np.ix_(modes, modes)]
-    A[ns:2 * ns, 2 * ns:] = -parts["W"][modes] @ Gx
+    A[ns:2 * ns, 2 * ns:] = -Ws @ parts["Vx"]
     A[2 * ns:, :ns] = parts["Oq"][:, modes]
     A[2 * ns:, ns:2 * ns] = parts["Ov"][:, modes]
     A[2 * ns:, 2 * ns:] = parts["Ax"]
     B = np.zeros((2 * ns + nx, 1 + ps))
-    B[ns:2 * ns, 0] = -parts["gamma"][modes]
-    B[2 * ns:, 0] = Lk @ parts["dgy"]
-    B[2 * ns:, 1:] = Lk
+    B[ns:2 * ns, 0] = -parts["gamma"][modes] - Ws @ parts["Vg"]
+    B[ns:2 * ns, 1:] = -Ws @ parts["Vn"]
+    B[2 * ns:, 0] = parts["Og"]
+    B[2 * ns:, 1:] = parts["On"]
     return A, B
 
 
@@ -611,7 +610,7 @@ def couplings(parts: dict) -> tuple:
         return norms > rtol * top if top > 0 else np.zeros(norms.size, bool)
 
     driven = big(parts["W"].T)
-    observed = big(parts["Oq"]) | big(parts["Ov"])
+    observed = big(parts["Oq"]) | big(parts["Ov"]) | big(parts["Vq"]) | big(parts["Vv"])
     return driven, observed
 
 
@@ -650,19 +649,27 @@ def _split(parts: dict) -> dict:
             break
         core_list = sorted(set(core_list) | {int(j) for j in drv[close]})
     ncm = len(core_list)
-    nx = parts["Gx"].shape[1]
+    nx = parts["Ax"].shape[0]
+    core_idx = np.array(core_list, dtype=int)
     out = dict(A_core=A_core, B_core=B_core, core_poles=core_poles,
                core_idx=np.array(core_list, dtype=int), drv=drv,
                driven=tuple(int(j) for j in drv),
                block_coupling=kind if drv.size else "none")
+    W, Vq, Vv = parts["W"], parts["Vq"], parts["Vv"]
     if kind == "upstream" and drv.size:
+        # what block i puts into the core: the controller's force on the
+        # core modes, and the estimator's input
         F = np.zeros((drv.size, 2 * ncm + nx, 2))
+        F[:, ncm:2 * ncm, 0] = -(W[core_idx] @ Vq[:, drv]).T
+        F[:, ncm:2 * ncm, 1] = -(W[core_idx] @ Vv[:, drv]).T
         F[:, 2 * ncm:, 0] = parts["Oq"][:, drv].T
         F[:, 2 * ncm:, 1] = parts["Ov"][:, drv].T
         out["F"] = F
     elif kind == "downstream" and drv.size:
         E = np.zeros((drv.size, 2 * ncm + nx))
-        E[:, 2 * ncm:] = -parts["W"][drv] @ parts["Gx"]
+        E[:, :ncm] = -W[drv] @ Vq[:, core_idx]
+        E[:, ncm:2 * ncm] = -W[drv] @ Vv[:, core_idx]
+        E[:, 2 * ncm:] = -W[drv] @ parts["Vx"]
         out["E"] = E
     return out
 
@@ -671,7 +678,7 @@ def modal_estimator_loop(structure, controller, estimator, *, n_modes: int | Non
                          outputs: str | Sequence[str] | None = None,
                          static_correction: bool = True,
                          name: str | None = None) -> ModalEstimatorLoop:
-    """The loop of a structure, a modal controller and its Kalman filter, in modal form.
+    """The loop of a structure, a modal controller and its estimator, in modal form.
 
     Same as ``closed_loop(structure, controller, estimator=estimator,
     method="modal", ...)`` (see there and `ModalClosedLoop` for the
@@ -681,8 +688,6 @@ def modal_estimator_loop(structure, controller, estimator, *, n_modes: int | Non
     ------
     TypeError, ValueError
         As `closed_loop`.
-    NotImplementedError
-        For a `ModalFilter` (its static loop is built by the dense route).
 
     Warns
     -----
@@ -718,9 +723,6 @@ def build_modal_estimator_loop(structure, controller, estimator, *, n_modes, out
     check_controller_fits(structure, controller)
     check_estimator(controller, estimator)
     check_sensors(estimator.sensors, structure.n)
-    if not isinstance(estimator, KalmanFilter):
-        raise NotImplementedError("the modal route takes a Kalman filter; the loop "
-                                  "with a modal filter is built by method='direct'")
     if not isinstance(static_correction, (bool, np.bool_)):
         raise TypeError(f"static_correction must be True or False, got "
                         f"{static_correction!r}")
@@ -755,9 +757,8 @@ def build_modal_estimator_loop(structure, controller, estimator, *, n_modes, out
                               name or f"{controller.kind} closed loop with {estimator.kind}",
                               parts, estimator, ("ag",) + tuple(sens.noise_labels))
     # The sensor rows need the loop's own output rows (static correction).
-    Cq, Cv, Cx, dg = loop._physical_rows(list(sens.channels))
-    Lk = parts["Lk"]
-    parts.update(Oq=Lk @ Cq, Ov=Lk @ Cv, Ax=parts["Ae"] + Lk @ Cx, dgy=dg)
+    parts.update(_controller_terms(parts, estimator,
+                                   *loop._plant_rows(list(sens.channels))))
     parts.update(_split(parts))
     if parts["damping_measure"] > config.get("damping_coupling_warning"):
         warnings.warn(f"damping is non-classical (|c_ij| / sqrt(c_ii c_jj) up to "
@@ -791,19 +792,42 @@ def _terms(structure, controller, estimator, mm) -> dict:
     P = np.asarray(controller.P)
     DP = np.asarray(structure.D @ P)
     W = (mm.Phi.T @ DP) / mm.m_star[:, None]              # N x R
-    R = controller.n_controlled
-    k = len(estimator.modes)
-    Gx = np.zeros((R, 2 * k))                              # v = Gx x_hat
-    Gx[np.arange(R), np.arange(R)] = controller.g1
-    Gx[np.arange(R), k + np.arange(R)] = controller.g2
-    Ae, Lk, _, _ = compensator_matrices(controller, estimator)
     Cd, measure = damping_coupling_matrix(mm)
     return dict(a=np.asarray(mm.omega, dtype=float) ** 2,
                 c=np.asarray(mm.two_xi_omega, dtype=float),
                 gamma=np.asarray(mm.participation, dtype=float), Cd=Cd,
                 damping_measure=measure, W=W, P=P, g1=np.asarray(controller.g1),
-                g2=np.asarray(controller.g2), Gx=Gx, Lk=np.asarray(Lk), Ae=np.asarray(Ae),
-                T=None)
+                g2=np.asarray(controller.g2), T=None)
+
+
+def _controller_terms(parts: dict, estimator, Cq, Cv, Cu, dg) -> dict:
+    """How the controller's modal force v and the estimator read the loop.
+
+    With the sensor rows y = Cq q + Cv q' - Cu v + dg a_g + n:
+    v = Vq q + Vv q' + Vx x_hat + Vg a_g + Vn n and x_hat' = Oq q + Ov q' +
+    Ax x_hat + Og a_g + On n. A Kalman filter: v = G x_hat (the gains of the
+    estimated controlled modes), x_hat' = A_e x_hat + L_k y. A modal filter
+    (static): v = G F y, solved for v where the sensors read u (the static
+    correction of truncated modes): v = (I + G F Cu)^-1 G F (...).
+    """
+    controller = estimator.controller
+    R, N, p = controller.n_controlled, Cq.shape[1], Cq.shape[0]
+    g1, g2 = np.asarray(controller.g1), np.asarray(controller.g2)
+    if isinstance(estimator, KalmanFilter):
+        k = len(estimator.modes)
+        Gx = np.zeros((R, 2 * k))                          # v = Gx x_hat
+        Gx[np.arange(R), np.arange(R)] = g1
+        Gx[np.arange(R), k + np.arange(R)] = g2
+        Ae, Lk, _, _ = (np.asarray(x) for x in compensator_matrices(controller, estimator))
+        return dict(Vq=np.zeros((R, N)), Vv=np.zeros((R, N)), Vx=Gx, Vg=np.zeros(R),
+                    Vn=np.zeros((R, p)), Oq=Lk @ Cq, Ov=Lk @ Cv, Ax=Ae - Lk @ Cu @ Gx,
+                    Og=Lk @ dg, On=Lk)
+    F = np.asarray(estimator.F)
+    GF = g1[:, None] * F[:R] + g2[:, None] * F[R:]        # v = GF y
+    EG = np.linalg.solve(np.eye(R) + GF @ Cu, GF)
+    return dict(Vq=EG @ Cq, Vv=EG @ Cv, Vx=np.zeros((R, 0)), Vg=EG @ dg, Vn=EG,
+                Oq=np.zeros((0, N)), Ov=np.zeros((0, N)), Ax=np.zeros((0, 0)),
+                Og=np.zeros(0), On=np.zeros((0, p)))
 
 
 def _resolve_with_sensors(outputs, n: int, m: int, p: int) -> tuple:
