@@ -19,10 +19,12 @@ from its estimate (u = -P v), A_e the compensator's state matrix
 x_hat + d_y a_g + n the sensors (the accelerometers' u feed-through enters
 through y_x, the truncated modes' share of the ground motion through d_y).
 
-An uncontrolled mode i is coupled to the estimator in two ways: the
-control spillover W_i (u drives it) and the observation L_k y_i (its
-contribution to y drives x_hat). Every mode with both joins a dense core
-with the estimator states; the others are 2x2 blocks:
+(With a modal filter F, v = G F y directly: no x_hat, and y feeds the
+modal force through the gains.) An uncontrolled mode i is coupled to the
+estimator in two ways: the control spillover W_i (u drives it) and the
+observation (its contribution to y drives x_hat, or v for a modal filter).
+Every mode with both joins a dense core with the estimator states; the
+others are 2x2 blocks:
 
 - *upstream* modes (observed, not driven: every uncontrolled mode of an
   MIMSC design with D = I and classical damping, whose control spillover
@@ -51,11 +53,11 @@ accelerometers couples nearly every mode both ways (nc ~ N: as dense as the
 StateSpace route, with no benefit). Each of the other modes costs O(nc + k)
 per time step and frequency.
 
-After the decoupling, time histories are the sum, input by input, of
-exact first-order-hold recursions of the core and the blocks (the kernels
-of `ModalClosedLoop`); covariances and H2 norms add over the independent
-inputs (`kernels.decoupled_covariance`); frequency responses are the
-core's resolvent plus closed-form 2x2 ones.
+After the decoupling, time histories are one exact first-order-hold
+recursion of the core and one of the blocks, every input at once (the
+kernels of `ModalClosedLoop`); covariances and H2 norms add over the
+independent inputs (`kernels.decoupled_covariance`); frequency responses
+are the core's resolvent plus closed-form 2x2 ones.
 """
 
 from __future__ import annotations
@@ -131,8 +133,9 @@ class ModalEstimatorLoop(ModalClosedLoop):
     the kept modes. `covariance`, `rms` and `h2_norm` leave out the
     ground-motion feed-through (white noise would give it infinite
     variance); an output with a feed-through from a selected noise input
-    (``y[k]``) has an infinite H2 norm, and its `covariance` is that of the
-    noise-free channel.
+    (``y[k]``; with a modal filter also ``u[j]`` and ``a[i]``) has an
+    infinite H2 norm, and its `covariance` leaves that feed-through out
+    (for ``y[k]``: the variance of the noise-free channel).
     """
 
     estimator: Any = None
@@ -294,7 +297,7 @@ class ModalEstimatorLoop(ModalClosedLoop):
         """Response from rest to a ground acceleration and sensor noise.
 
         Exact discretisation with the inputs linear between samples
-        (first-order hold, as `control.forced_response`), input by input.
+        (first-order hold, as `control.forced_response`).
 
         Parameters
         ----------
