@@ -457,9 +457,10 @@ def simulate(system: Any, motion: GroundMotion, *,
     Parameters
     ----------
     system : control.StateSpace or object with ``forced_response``
-        A continuous-time system with the single input ``ag`` (m/s^2), such
-        as `closed_loop` returns; its outputs are named e.g. ``z[i]`` (m),
-        ``v[i]`` (m/s), ``a[i]`` (m/s^2), ``drift[i]`` (m), ``u[j]`` (N).
+        A continuous-time system with the input ``ag`` (m/s^2), such as
+        `closed_loop` returns (with an estimator also ``noise[k]``); its
+        outputs are named e.g. ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
+        (m/s^2), ``drift[i]`` (m), ``u[j]`` (N), ``y[k]`` (the sensors).
     motion : GroundMotion
         The ground acceleration a_g(t) (m/s^2).
     name : str, optional
@@ -499,6 +500,15 @@ def simulate(system: Any, motion: GroundMotion, *,
     >>> r = modalctl.simulate(cl, gm)
     >>> r.group("z").shape, r.outputs["z[5]"].shape, r.inputs["ag"].shape
     ((6, 501), (501,), (501,))
+
+    With a Kalman filter from two accelerometers (seeded sensor noise):
+
+    >>> c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    >>> S = modalctl.sensors(b, ["a[2]", "a[5]"], 1e-5)
+    >>> kf = modalctl.kalman_filter(c, S, S0=0.0159, process_noise=1e-3)
+    >>> r = modalctl.simulate(modalctl.closed_loop(b, c, estimator=kf), gm, noise_seed=1)
+    >>> r.input_labels, r.labels[-2:]
+    (['ag', 'noise[0]', 'noise[1]'], ('y[0]', 'y[1]'))
     """
     if not isinstance(motion, GroundMotion):
         raise TypeError(f"motion must be a GroundMotion, got "
