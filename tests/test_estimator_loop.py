@@ -234,6 +234,8 @@ def test_route_choice():
                           process_noise=1e-3)
     cost = route_costs(big, cb, estimator=kb)
     assert cost["dense"][0] > 10 * cost["modal"][0]
+    loop = mc.closed_loop(big, cb, estimator=kb)
+    assert isinstance(loop, mc.ModalClosedLoop) and not loop.truncated
     small = route_costs(b, c, estimator=kf)
     assert small["dense"][0] < small["modal"][0]
 
