@@ -523,10 +523,15 @@ def output_feedback(n: int = 1000, log=print) -> dict:
     if not started:
         tracemalloc.start()
     try:
-        loop, t_mb, mb_mb = _measure(lambda: mc.closed_loop(
-            b, c, estimator=kf, method="modal", outputs=outs))
-        res, t_ms, mb_ms = _measure(lambda: mc.simulate(loop, motion))
-        log(f"  modal: build {_fmt_t(t_mb)}, simulate {_fmt_t(t_ms)}")
+        def build():
+            return mc.closed_loop(b, c, estimator=kf, method="modal", outputs=outs)
+        loop, t_mb, mb_mb = _measure(build)
+        # each simulation on a fresh loop: its first run decouples and
+        # discretises (a loop keeps both for its next runs)
+        fresh = [build() for _ in range(3)]
+        res, t_ms, mb_ms = _measure(lambda: mc.simulate(fresh.pop(), motion))
+        _, t_mt, mb_mt = _measure(lambda: mc.simulate(build(), motion))
+        log(f"  modal: build {_fmt_t(t_mb)}, simulate {_fmt_t(t_ms)}, both {_fmt_t(t_mt)}")
         sys, t_gb, mb_gb = _measure(lambda: ct.interconnect(
             [mc.plant(b, sensors=S), mc.output_feedback(c, kf)],
             inputs=["ag"] + S.noise_labels, outputs=outs, check_unused=False),
@@ -545,7 +550,7 @@ def output_feedback(n: int = 1000, log=print) -> dict:
             "rows": [Row(n, "build", t_mb, mb_mb, t_gb, mb_gb),
                      Row(n, f"simulate ({STEPS} steps)", t_ms, mb_ms, t_gs, mb_gs,
                          agreement=agree),
-                     Row(n, "build + simulate", t_mb + t_ms, max(mb_mb, mb_ms),
+                     Row(n, "build + simulate", t_mt, mb_mt,
                          t_gb + t_gs, max(mb_gb, mb_gs), agreement=agree)],
             "same_noise": same_noise, "outputs": outs}
 
@@ -568,8 +573,11 @@ def output_feedback_markdown(result: dict, machine: dict) -> str:
              f"the same ground motion and noise samples "
              f"({'identical' if result['same_noise'] else 'NOT identical'}). Outputs "
              f"{', '.join(result['outputs'])}. Modal steps: median of 3 when under "
-             f"0.5 s; generic: one run; tracemalloc active for both. *agree*: largest "
-             f"error of an output relative to its peak.", "",
+             f"0.5 s, every simulation on a freshly built loop (its first run "
+             f"decouples and discretises); generic: one run; tracemalloc active for "
+             f"both. *agree*: largest error of an output relative to its peak. The "
+             f"generic build is mostly `control.interconnect`'s work on the 2n + 2k "
+             f"= {2 * result['n'] + result['core'] - 2 * result['R']}-state loop.", "",
              "| n | step | modal | MB | generic | MB | ratio | agree |",
              "|---:|---|---:|---:|---:|---:|---:|---:|"]
     for r in result["rows"]:

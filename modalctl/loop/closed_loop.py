@@ -100,7 +100,7 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     Returns
     -------
     StateSpaceLoop, ModalClosedLoop or ModalEstimatorLoop
-        Both implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
+        All implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
         is a `control.StateSpace`. Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
         (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); for a StateSpace
         states ``z[i]``, ``v[i]``.
