@@ -355,6 +355,12 @@ def test_frequency_tables(six_loops):
     assert cp.axes.shape == (1, 1)
     cp = mc.singular_values_comparison(loops, "z", ax=Figure().subplots())
     assert cp.axes.shape == (1, 1)
+    # the loops themselves: the comparisons take them from ag alone
+    raw = mc.h2_table({"dense": dense, "modal": modal}, outs, S0=S0)
+    assert np.allclose(raw.h2, table.h2, rtol=1e-10)
+    cp = mc.bode_comparison({"dense": dense, "modal": modal}, ["z[5]", "y[0]"],
+                            ax=Figure().subplots(2, 1, squeeze=False))
+    assert np.asarray(cp.axes).shape == (2, 1)
     for loop in (dense, modal):
         damping = mc.modal_damping_table(loop, c)
         assert np.allclose(damping.wn[:2], c.closed_loop_omega, rtol=1e-8)

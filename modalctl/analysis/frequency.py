@@ -119,6 +119,13 @@ def _check_system(sys, label: str) -> ClosedLoop:
     return loop
 
 
+def _from_ground(loop: ClosedLoop) -> ClosedLoop:
+    """The loop from ``ag`` alone: a loop with an estimator also has ``noise[k]``."""
+    if len(loop.input_labels) > 1 and "ag" in loop.input_labels:
+        return loop.select(list(loop.resolve_outputs(None)), "ag")
+    return loop
+
+
 def _outputs(sys: ClosedLoop, names) -> list[str]:
     """Output names of `sys` from names or prefixes.
 
@@ -217,7 +224,7 @@ def _systems(systems) -> dict[str, ClosedLoop]:
                             f"{type(systems).__name__}") from None
     if not items:
         raise ValueError("systems must contain at least one system")
-    return {label: _check_system(sys, label) for label, sys in items}
+    return {label: _from_ground(_check_system(sys, label)) for label, sys in items}
 
 
 def _omega_grid(systems: Mapping[str, ClosedLoop], omega) -> np.ndarray:
