@@ -25,7 +25,7 @@ import scipy.linalg as sla
 
 __all__ = ["companion_roots", "companion_sylvester", "pair_quadratic", "foh",
            "foh_companion", "expm_stack", "DenseStep", "CompanionStep", "propagate",
-           "core_frequency", "SEPARABLE_MIN_C2A"]
+           "core_frequency", "decoupled_covariance", "SEPARABLE_MIN_C2A"]
 
 # The pairwise covariance terms use separable (matrix-product) forms when
 # every 2x2 mode has c^2 / a = 4 xi^2 at least this (xi >= 1e-3): their
@@ -164,15 +164,15 @@ def foh(A: np.ndarray, b: np.ndarray, dt: float):
     ----------
     A : (n, n) ndarray
         State matrix (1/s).
-    b : (n,) ndarray
-        Input vector.
+    b : (n,) or (n, k) ndarray
+        Input vector (or k input columns, discretised at once).
     dt : float
         Time step (s).
 
     Returns
     -------
     Ad : (n, n) ndarray
-    B0, B1 : (n,) ndarray
+    B0, B1 : (n,) or (n, k) ndarray
 
     Examples
     --------
@@ -182,13 +182,19 @@ def foh(A: np.ndarray, b: np.ndarray, dt: float):
     True
     """
     n = A.shape[0]
-    Mx = np.zeros((n + 2, n + 2))
+    b = np.asarray(b, dtype=float)
+    cols = b.reshape(n, -1)
+    k = cols.shape[1]
+    Mx = np.zeros((n + 2 * k, n + 2 * k))
     Mx[:n, :n] = A * dt
-    Mx[:n, n] = b * dt
-    Mx[n, n + 1] = 1.0
+    Mx[:n, n:n + k] = cols * dt
+    Mx[n:n + k, n + k:] = np.eye(k)
     E = sla.expm(Mx)
-    B1 = E[:n, n + 1]
-    return E[:n, :n], E[:n, n] - B1, B1
+    B1 = E[:n, n + k:]
+    B0 = E[:n, n:n + k] - B1
+    if b.ndim == 1:
+        return E[:n, :n], B0[:, 0], B1[:, 0]
+    return E[:n, :n], B0, B1
 
 
 def foh_companion(a, c, beta, dt):
@@ -310,19 +316,29 @@ def propagate(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
     Markov parameters. With many outputs (s k > nt) the states of every
     step are formed instead and y = C x. This is the same recursion as
     `control.forced_response`'s, regrouped: the results agree to round-off.
+
+    One input: B0, B1 of shape (nx,) and u (nt,); several: (nx, ni) and
+    (ni, nt), which share the Markov rows and the block recursion.
     """
-    nt, k, nx = u.size, C.shape[0], C.shape[1]
+    u = np.asarray(u, dtype=float)
+    U = u.reshape(-1, u.shape[-1])
+    ni, nt = U.shape
+    k, nx = C.shape[0], C.shape[1]
+    Bm0, Bm1 = np.reshape(B0, (nx, ni)), np.reshape(B1, (nx, ni))
     s = max(1, int(round(math.sqrt(nt))))
     nb = -(-nt // s)
-    up = np.zeros(nb * s + 1)
-    up[:nt] = u
-    U0, U1 = up[:-1].reshape(nb, s), up[1:].reshape(nb, s)
+    up = np.zeros((ni, nb * s + 1))
+    up[:, :nt] = U
+    U0, U1 = up[:, :-1].reshape(ni, nb, s), up[:, 1:].reshape(ni, nb, s)
     # Phi^(s-1-l) B0, Phi^(s-1-l) B1: the inputs' effect at a block's end.
-    Q = np.empty((s, 2, nx))
-    Q[s - 1] = np.stack([B0, B1])
+    Q = np.empty((s, 2 * ni, nx))
+    Q[s - 1] = np.vstack([Bm0.T, Bm1.T])
     for l in range(s - 2, -1, -1):
         Q[l] = step.apply(Q[l + 1])
-    g = U0 @ Q[:, 0, :] + U1 @ Q[:, 1, :]
+    U0t = U0.transpose(1, 0, 2).reshape(nb, ni * s)        # columns (input, l)
+    U1t = U1.transpose(1, 0, 2).reshape(nb, ni * s)
+    g = U0t @ Q[:, :ni].transpose(1, 0, 2).reshape(ni * s, nx) \
+        + U1t @ Q[:, ni:].transpose(1, 0, 2).reshape(ni * s, nx)
     X = np.zeros((nb, nx))
     big = step.power(s)
     for b in range(nb - 1):
@@ -332,21 +348,52 @@ def propagate(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
         Mc[0] = C
         for j in range(1, s):
             Mc[j] = step.rapply(Mc[j - 1])
-        h0, h1 = Mc @ B0, Mc @ B1                               # s x k
+        h0, h1 = Mc @ Bm0, Mc @ Bm1                             # s x k x ni
         Y = (X @ Mc.reshape(s * k, nx).T).reshape(nb, s, k)
-        # Toeplitz: T[j, l] = h[j - 1 - l] for l < j.
+        # Toeplitz: T[input, l, j] = h[j - 1 - l] for l < j.
         jj, ll = np.tril_indices(s, -1)
-        T0, T1 = np.zeros((s, s, k)), np.zeros((s, s, k))
-        T0[jj, ll], T1[jj, ll] = h0[jj - 1 - ll], h1[jj - 1 - ll]
-        Y += (U0 @ T0.transpose(1, 0, 2).reshape(s, s * k)
-              + U1 @ T1.transpose(1, 0, 2).reshape(s, s * k)).reshape(nb, s, k)
+        T0, T1 = np.zeros((ni, s, s, k)), np.zeros((ni, s, s, k))
+        T0[:, ll, jj] = h0[jj - 1 - ll].transpose(2, 0, 1)
+        T1[:, ll, jj] = h1[jj - 1 - ll].transpose(2, 0, 1)
+        Y += (U0t @ T0.reshape(ni * s, s * k)
+              + U1t @ T1.reshape(ni * s, s * k)).reshape(nb, s, k)
         return Y.reshape(nb * s, k)[:nt].T
     states = np.empty((nb, s, nx))
     Z = X
     for j in range(s):
         states[:, j] = Z
-        Z = step.apply(Z) + np.outer(U0[:, j], B0) + np.outer(U1[:, j], B1)
+        Z = step.apply(Z) + U0[:, :, j].T @ Bm0.T + U1[:, :, j].T @ Bm1.T
     return C @ states.reshape(nb * s, nx)[:nt].T
+
+
+def decoupled_covariance(A_core: np.ndarray, b_core: np.ndarray, C_core: np.ndarray,
+                         a: np.ndarray, c: np.ndarray, beta: np.ndarray,
+                         Cq: np.ndarray, Cv: np.ndarray, intensity: float) -> np.ndarray:
+    """Stationary covariance of y = C_core x + Cq q + Cv q' under one white noise.
+
+    The loop in decoupled form: a dense core x' = A_core x + b_core w and
+    independent 2x2 modes [q_i; q_i'] driven by beta_i w, all by the same
+    white noise w of the given intensity (E[w(t) w(t')] = intensity
+    delta(t - t')). The three parts are the core's Lyapunov equation,
+    the batched Sylvester equations A_i X_i + X_i A_core^T + intensity
+    beta_i b_core^T = 0 between the modes and the core (`companion_sylvester`)
+    and the closed-form pairs of modes (`pair_quadratic`). For several
+    independent inputs the covariances add.
+    """
+    k = C_core.shape[0]
+    cov = np.zeros((k, k))
+    nd = a.size
+    if A_core.shape[0] and np.any(b_core):
+        Xcc = sla.solve_continuous_lyapunov(A_core, -intensity * np.outer(b_core, b_core))
+        cov += C_core @ Xcc @ C_core.T
+        if nd and np.any(beta):
+            R = -intensity * beta[:, :, None] * b_core[None, None, :]
+            Xdc = companion_sylvester(a, c, A_core.T, R)
+            cross = (Cq @ Xdc[:, 0, :] + Cv @ Xdc[:, 1, :]) @ C_core.T
+            cov += cross + cross.T
+    if nd and np.any(beta):
+        cov += pair_quadratic(a, c, beta, intensity, Cq, Cv)
+    return cov
 
 
 def core_frequency(A: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -65,8 +65,9 @@ from ..model.modal_analysis import ModalModel
 from .kernels import (CompanionStep as _CompanionStep, DenseStep as _DenseStep,
                       companion_roots as _companion_roots,
                       companion_sylvester as _companion_sylvester,
-                      core_frequency as _core_frequency, foh as _foh,
-                      foh_companion as _foh_companion, pair_quadratic as _pair_quadratic,
+                      core_frequency as _core_frequency,
+                      decoupled_covariance as _decoupled_covariance, foh as _foh,
+                      foh_companion as _foh_companion,
                       propagate as _simulate)
 from .modal_assembly import evaluation_modes as _evaluation_modes
 from .modal_assembly import modal_loop_matrices, modal_loop_terms, split_core
@@ -338,41 +339,56 @@ class ModalClosedLoop(ClosedLoop):
     def _rows(self, labels: tuple):
         """(Cq, Cv, dg): y = Cq q + Cv q' + dg a_g for the N-mode model."""
         p = self._parts
+        Cq, Cv, Cu, dg = self._plant_rows(labels)
+        if p["T"] is not None:            # v = g1 T q + g2 T q', the modal filter
+            Cq -= (Cu * p["g1"]) @ p["T"]
+            Cv -= (Cu * p["g2"]) @ p["T"]
+        return Cq, Cv, dg
+
+    def _plant_rows(self, labels):
+        """(Cq, Cv, Cu, dg): y = Cq q + Cv q' - Cu v + dg a_g, v the modal control force.
+
+        The R modal control forces v (u = -P v) are left as inputs of the
+        rows, so that every loop reads them through its own controller
+        (the modal filter of the state here, an estimator elsewhere).
+        """
+        p = self._parts
         st = self.structure
         N = self.n_modes
         Phi = self.modal_model.Phi
         a, c = p["a"], p["c"]
         k = len(labels)
-        Cq, Cv, dg = np.zeros((k, N)), np.zeros((k, N)), np.zeros(k)
+        R = 0 if p["W"] is None else p["W"].shape[1]
+        Cq, Cv, Cu, dg = np.zeros((k, N)), np.zeros((k, N)), np.zeros((k, R)), np.zeros(k)
+        if not k:
+            return Cq, Cv, Cu, dg
         kind = np.array([split_signal(s)[0] for s in labels])
         idx = np.array([split_signal(s)[1] for s in labels], dtype=int)
-        T, g1, g2 = p["T"], p["g1"], p["g2"]
         ru, sg = p.get("RU"), p.get("SG")
 
         def z_rows(rows: np.ndarray):
             cq = Phi[rows].copy()
-            cv = np.zeros_like(cq)
+            cu = np.zeros((rows.size, R))
             d = np.zeros(rows.size)
             if sg is not None:
                 d += sg[rows]
                 if ru is not None:
-                    cq -= (ru[rows] * g1) @ T
-                    cv -= (ru[rows] * g2) @ T
-            return cq, cv, d
+                    cu += ru[rows]
+            return cq, cu, d
 
         sel = np.flatnonzero(kind == "z")
         if sel.size:
-            Cq[sel], Cv[sel], dg[sel] = z_rows(idx[sel])
+            Cq[sel], Cu[sel], dg[sel] = z_rows(idx[sel])
         sel = np.flatnonzero(kind == "drift")
         if sel.size:
-            cq, cv, d = z_rows(idx[sel])
+            cq, cu, d = z_rows(idx[sel])
             below = np.flatnonzero(idx[sel] > 0)
             if below.size:
-                cq2, cv2, d2 = z_rows(idx[sel][below] - 1)
+                cq2, cu2, d2 = z_rows(idx[sel][below] - 1)
                 cq[below] -= cq2
-                cv[below] -= cv2
+                cu[below] -= cu2
                 d[below] -= d2
-            Cq[sel], Cv[sel], dg[sel] = cq, cv, d
+            Cq[sel], Cu[sel], dg[sel] = cq, cu, d
         sel = np.flatnonzero(kind == "v")
         if sel.size:
             Cv[sel] = Phi[idx[sel]]
@@ -383,18 +399,14 @@ class ModalClosedLoop(ClosedLoop):
             Cv[sel] = -ph * c
             if p["Cd"] is not None:       # kept non-classical damping
                 Cv[sel] -= ph @ p["Cd"]
-            if T is not None:
-                pw = ph @ p["W"]
-                Cq[sel] -= (pw * g1) @ T
-                Cv[sel] -= (pw * g2) @ T
+            if R:
+                Cu[sel] = ph @ p["W"]     # the kept modes' share of M^-1 D u
             if self.truncated:
                 dg[sel] = st.r[idx[sel]] - ph @ p["gamma"]
         sel = np.flatnonzero(kind == "u")
-        if sel.size and T is not None:
-            P = p["P"][idx[sel]]
-            Cq[sel] = -(P * g1) @ T
-            Cv[sel] = -(P * g2) @ T
-        return Cq, Cv, dg
+        if sel.size and R:
+            Cu[sel] = p["P"][idx[sel]]
+        return Cq, Cv, Cu, dg
 
     def _split_rows(self, labels: tuple):
         """Rows on the core states, on the 2x2 blocks' q and q', and dg."""
@@ -691,20 +703,9 @@ class ModalClosedLoop(ClosedLoop):
         nd = beta.shape[0]
         drv = p["drv"]
         a_d, c_d = p["a"][drv], p["c"][drv]
-        cov = np.zeros((len(labels), len(labels)))
-        if nc2:
-            Ct = C_core + Cdq @ Yd[:, 0, :] + Cdv @ Yd[:, 1, :] if nd else C_core
-            Xcc = sla.solve_continuous_lyapunov(
-                A_core, -intensity * np.outer(b_core, b_core))
-            cov += Ct @ Xcc @ Ct.T
-            if nd:
-                # A_i X_i + X_i A_core^T + intensity beta_i b_core^T = 0.
-                R = -intensity * beta[:, :, None] * b_core[None, None, :]
-                Xdc = _companion_sylvester(a_d, c_d, A_core.T, R)
-                cross = Cdq @ Xdc[:, 0, :] @ Ct.T + Cdv @ Xdc[:, 1, :] @ Ct.T
-                cov += cross + cross.T
-        if nd:
-            cov += _pair_quadratic(a_d, c_d, beta, intensity, Cdq, Cdv)
+        Ct = C_core + Cdq @ Yd[:, 0, :] + Cdv @ Yd[:, 1, :] if nd and nc2 else C_core
+        cov = _decoupled_covariance(A_core, b_core, Ct, a_d, c_d, beta, Cdq, Cdv,
+                                    intensity)
         return 0.5 * (cov + cov.T)
 
     def _check_stable(self) -> None:
