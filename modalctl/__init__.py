@@ -57,6 +57,7 @@ from .paper.report import Report, ReportTable, design_report, reproduce
 from .loop.sensors import Sensors, psd_from_datasheet, sensors
 from .loop.estimators import KalmanFilter, ModalFilter, kalman_filter, modal_filter
 from .loop.compensator import output_feedback
+from .loop.modal_estimator_loop import ModalEstimatorLoop
 from .loop.actuators import ActuatorGainWarning, first_order_actuator
 
 __all__ = [
@@ -84,7 +85,7 @@ __all__ = [
     "ClosedLoop", "StateSpaceLoop", "as_closed_loop",
     # output feedback
     "Sensors", "sensors", "psd_from_datasheet", "KalmanFilter", "kalman_filter",
-    "ModalFilter", "modal_filter", "output_feedback",
+    "ModalFilter", "modal_filter", "output_feedback", "ModalEstimatorLoop",
     # implementation effects
     "first_order_actuator", "ActuatorGainWarning",
     "bode_comparison_response", "BodeComparisonResponse",

@@ -1007,6 +1007,7 @@ TRIGGERS = {
 # class must have at least one row.
 NO_ROW_NEEDED = {
     "ActuatorGainWarning": "a warning class",
+    "ModalEstimatorLoop": "result of closed_loop with an estimator (its methods have rows)",
     "ClosedLoop": "protocol; its implementations' methods have rows",
     "StateSpaceLoop": "result of closed_loop (a control.StateSpace)",
     "versions": "no arguments",

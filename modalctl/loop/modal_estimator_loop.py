@@ -107,6 +107,8 @@ class ModalEstimatorLoop(ModalClosedLoop):
 
     Attributes
     ----------
+    structure, controller, modal_model, outputs, truncated, static_correction, name
+        As for `ModalClosedLoop`.
     estimator : KalmanFilter or ModalFilter
     inputs : tuple of str
         The inputs the loop presents (all by default; `select` restricts
