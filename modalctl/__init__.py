@@ -58,6 +58,7 @@ from .loop.sensors import Sensors, psd_from_datasheet, sensors
 from .loop.estimators import KalmanFilter, ModalFilter, kalman_filter, modal_filter
 from .loop.compensator import output_feedback
 from .loop.actuators import ActuatorGainWarning, first_order_actuator
+from .loop.sampled import AliasingWarning, SampledLoop, SamplingWarning
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -87,6 +88,8 @@ __all__ = [
     "ModalFilter", "modal_filter", "output_feedback",
     # implementation effects
     "first_order_actuator", "ActuatorGainWarning",
+    # implementation effects (sampled)
+    "SampledLoop", "SamplingWarning", "AliasingWarning",
     "bode_comparison_response", "BodeComparisonResponse",
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",

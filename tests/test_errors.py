@@ -111,6 +111,10 @@ def of_kf():
     return mc.kalman_filter(of_ctrl(), of_sensors(), S0=0.0159, process_noise=1e-3)
 
 
+def smp_ctrl():
+    return mc.mimsc(six(), 1, 1e5, 1e5, 0.1)
+
+
 def sensors3():
     return mc.sensors(undamped3(), ["a[2]"], 1e-5)
 
@@ -536,6 +540,33 @@ TRIGGERS = {
     "warn-closed-loop-estimator-unstable": lambda t: mc.closed_loop(
         mc.Structure(six().M, six().K, C=six().C, D=-np.eye(6)), of_ctrl(),
         estimator=of_kf(), method="direct"),
+    # sampled controllers
+    "sampled-time-nonpositive": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.0),
+    "sampled-time-inf": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=np.inf),
+    "sampled-time-type": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time="0.01"),
+    "sampled-too-slow": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.5),
+    "sampled-no-controller": lambda t: mc.closed_loop(six(), None, sample_time=0.01),
+    "sampled-computation-delay-alone": lambda t: mc.closed_loop(six(), smp_ctrl(),
+                                                                computation_delay=True),
+    "sampled-computation-delay-type": lambda t: mc.closed_loop(
+        six(), smp_ctrl(), sample_time=0.01, computation_delay="yes"),
+    "sampled-modal": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.01,
+                                              method="modal"),
+    "sampled-incommensurate": lambda t: mc.closed_loop(
+        six(), smp_ctrl(), sample_time=0.003).time_response(np.arange(500) * 0.002,
+                                                             np.zeros(500)),
+    "sampled-incommensurate-simulate": lambda t: mc.simulate(
+        mc.closed_loop(six(), smp_ctrl(), sample_time=0.003),
+        mc.band_limited_white_noise(0.0159, 10.0, 1.0, 0.01, seed=0)),
+    "sampled-grid": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.01
+                                             ).time_response([0.0, 0.01, 0.03], np.zeros(3)),
+    "sampled-inputs-shape": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.01
+                                                     ).time_response(np.arange(100) * 0.01,
+                                                                     np.zeros(50)),
+    "warn-sampled-samples": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.1),
+    "warn-sampled-aliasing": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.06),
+    "warn-sampled-unstable": lambda t: mc.closed_loop(
+        six(), mc.mimsc(six(), 1, 1e8, 1e7, 0.1), sample_time=0.14),
     # controlled modes
     "modes-range": lambda t: mc.imsc(six(), [6], [1.0, 1.0], 1.0),
     "modes-negative": lambda t: mc.imsc(six(), [-1], [1.0, 1.0], 1.0),

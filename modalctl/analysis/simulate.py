@@ -499,7 +499,7 @@ def simulate(system: Any, motion: GroundMotion, *,
         raise TypeError(f"name must be a str, got {type(name).__name__}")
     t, ag = motion.time, motion.acceleration
     loop = as_closed_loop(system, name="system", legacy=True)
-    if loop.dt not in (0, None):
+    if loop.dt not in (0, None) and not getattr(loop, "hybrid", False):
         raise ValueError("system must be a continuous-time StateSpace "
                          f"(dt = 0), got dt = {loop.dt}")
     if list(loop.input_labels) != ["ag"]:

@@ -36,7 +36,8 @@ METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
 def closed_loop(structure: Structure, controller: ModalController | None = None,
                 *, estimator=None, method: str = "auto", name: str | None = None,
                 n_modes: int | None = None, outputs=None,
-                static_correction: bool = True):
+                static_correction: bool = True, sample_time: float | None = None,
+                computation_delay: bool = False):
     """The structure with the controller in feedback.
 
     With u = -K [z; v] the loop is x' = (A - B_u K) x + B_g a_g. The
@@ -91,11 +92,23 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     static_correction : bool, optional
         ``"modal"`` or ``"auto"`` only: add the quasi-static response of
         the truncated modes to displacements and drifts (default True).
+    sample_time : float, optional
+        A digital controller sampled every `sample_time` s (zero-order
+        hold): a `SampledLoop` (loop/sampled.py; dense routes only). The
+        modal gains are unchanged; a Kalman filter becomes the discrete
+        Kalman filter of its design model's ZOH equivalent. Its
+        frequency-domain members describe the discrete equivalent at the
+        sample instants (z-plane poles); its time response is exact
+        between samples.
+    computation_delay : bool, optional
+        With `sample_time`: u_k is computed from the readings at t_{k-1}
+        (one sample of computation delay; the Kalman filter in predictor
+        form). Default False: u_k from y_k (current form).
 
     Returns
     -------
-    StateSpaceLoop or ModalClosedLoop
-        Both implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
+    StateSpaceLoop, ModalClosedLoop or SampledLoop
+        All implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
         is a `control.StateSpace`. Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
         (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); for a StateSpace
         states ``z[i]``, ``v[i]``.
@@ -138,6 +151,17 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
                          f"'interconnect', 'direct' or 'modal', got {method!r}")
     check_controller_fits(structure, controller)
     n, m = structure.n, structure.m
+    if sample_time is not None or computation_delay is not False:
+        # a digital controller: loop/sampled.py
+        from .sampled import sampled_loop
+        if sample_time is None:
+            raise ValueError("computation_delay needs a sample_time (a sampled "
+                             "controller)")
+        return sampled_loop(structure, controller, sample_time=sample_time,
+                            computation_delay=computation_delay, estimator=estimator,
+                            name=name, method=method,
+                            modal_options=n_modes is not None or outputs is not None
+                            or static_correction is not True)
     if estimator is not None:
         if controller is None:
             raise ValueError("an estimator needs a controller (got controller=None)")
