@@ -72,7 +72,7 @@ def test_sampled_loop_implements_the_interface(six, ctrl):
     assert loop.input_labels == ["ag"]
     assert loop.output_labels == mc.closed_loop(six, ctrl, method="direct").output_labels
     assert loop.unstable_pole() is None
-    assert np.all(np.abs(loop.poles()) < 1)
+    assert np.all(np.abs(loop.z_poles()) < 1)
     sub = loop.select(["z[5]", "u"])
     assert sub.output_labels == ["z[5]"] + [f"u[{j}]" for j in range(6)]
     ss = loop.to_statespace("z[5]")
@@ -178,7 +178,7 @@ def test_discrete_equivalent_equals_c2d_loop_closed_by_hand(six, ctrl):
     np.testing.assert_allclose(loop.to_statespace().A, Acl, rtol=0,
                                atol=1e-10 * np.abs(Acl).max())
     z = np.sort_complex(np.linalg.eigvals(Acl))
-    np.testing.assert_allclose(np.sort_complex(loop.poles()), z, atol=1e-10)
+    np.testing.assert_allclose(np.sort_complex(loop.z_poles()), z, atol=1e-10)
     # outputs at the samples: C x + D_u u_k with u_k = -K x_k
     cl = ct.ss(Acl, P.B[:, m:], P.C - P.D[:, :m] @ K, P.D[:, m:], h)
     w = np.linspace(0.5, 0.9 * math.pi / h, 7)
@@ -196,7 +196,7 @@ def test_poles_converge_to_the_continuous_loop(six, ctrl, kf):
         errs = []
         for h in (6e-4, 6e-5):
             loop = quiet(mc.closed_loop, six, ctrl, estimator=est, sample_time=h)
-            errs.append(pole_distance(loop.continuous_poles(), cp) / np.abs(cp).max())
+            errs.append(pole_distance(loop.poles(), cp) / np.abs(cp).max())
         assert errs[1] < 1e-4
         assert 5 < errs[0] / errs[1] < 20          # rate 1: a ZOH delays by h / 2
 
@@ -350,8 +350,8 @@ def test_computation_delay_equals_one_sample_of_actuator_delay(six, ctrl):
     b = sampled_loop(six, ctrl, sample_time=h, delay=h)
     ya, yb = (x.time_response(t, ag, ["z", "u"]).y for x in (a, b))
     np.testing.assert_allclose(ya, yb, rtol=0, atol=1e-10 * np.abs(ya).max())
-    za = np.sort_complex(a.poles()[np.abs(a.poles()) > 1e-6])
-    zb = np.sort_complex(b.poles()[np.abs(b.poles()) > 1e-6])
+    za = np.sort_complex(a.z_poles()[np.abs(a.z_poles()) > 1e-6])
+    zb = np.sort_complex(b.z_poles()[np.abs(b.z_poles()) > 1e-6])
     np.testing.assert_allclose(za, zb, atol=1e-9)
 
 
@@ -421,7 +421,7 @@ def test_too_slow_sampling_is_unstable_but_passes_the_nyquist_check(six):
     assert h < math.pi / w
     with pytest.warns(mc.StabilityWarning, match="not asymptotically stable"):
         loop = quiet(mc.closed_loop, six, c, sample_time=h)
-    assert np.abs(loop.poles()).max() > 1
+    assert np.abs(loop.z_poles()).max() > 1
     assert loop.unstable_pole().real > 0
     assert loop.h2_norm("z[5]") == math.inf
     gm = mc.band_limited_white_noise(0.0159, 3.0, 2.8, 0.14, seed=0)
@@ -445,6 +445,35 @@ def test_modal_filter_is_sampled(six, ctrl):
     cont = mc.closed_loop(six, ctrl, estimator=mf, method="direct")
     cp = np.linalg.eigvals(cont.A)
     errs = [pole_distance(mc.closed_loop(six, ctrl, estimator=mf, sample_time=h)
-                          .continuous_poles(), cp) / np.abs(cp).max()
+                          .poles(), cp) / np.abs(cp).max()
             for h in (2e-3, 2e-4)]
     assert errs[1] < 2e-3 and errs[1] < errs[0] / 5
+
+
+def test_noise_h2_converges_to_the_continuous_loop(six, ctrl, kf):
+    """The sensor noise read with the variance RN / h: the variance it causes
+    at the samples tends to the continuous loop's."""
+    cont = mc.closed_loop(six, ctrl, estimator=kf, method="direct")
+    ref = cont.select("u[0]", "noise").h2_norm()
+    errs = [abs(mc.closed_loop(six, ctrl, estimator=kf, sample_time=h)
+                .select("u[0]", "noise").h2_norm() - ref) / ref for h in (1e-3, 1e-4)]
+    assert errs[1] < 5e-3 and errs[1] < errs[0] / 5
+
+
+# ----------------------------------------------------------------------
+# the analysis tables take it through the interface
+# ----------------------------------------------------------------------
+def test_tables_accept_the_sampled_loop(six, ctrl):
+    cont = mc.closed_loop(six, ctrl, method="direct")
+    loop = mc.closed_loop(six, ctrl, sample_time=1e-3)
+    bode = mc.bode_comparison_response({"c": cont, "s": loop}, ["z[5]"],
+                                       omega=[1.0, 7.5, 22.0])
+    np.testing.assert_allclose(np.abs(bode.response[1]), np.abs(bode.response[0]),
+                               rtol=2e-3)
+    h2 = mc.h2_table({"c": cont, "s": loop}, ["z[5]"], S0=0.0159)
+    assert h2.value("s", "z[5]") == pytest.approx(h2.value("c", "z[5]"), rel=1e-3)
+    table = mc.modal_damping_table(loop, ctrl)
+    np.testing.assert_allclose(table.zeta[:2], ctrl.closed_loop_xi, rtol=5e-3)
+    pz = mc.pole_zero_comparison_response({"c": cont, "s": loop})
+    assert pz.poles_only == ("s",)
+    assert pole_distance(pz.poles[1], pz.poles[0]) < 0.02

@@ -45,7 +45,8 @@ __all__ = ["select_channels"]
 def _check_system(sys, label: str) -> ClosedLoop:
     """`sys` as a continuous-time `ClosedLoop` (see `as_closed_loop`)."""
     loop = as_closed_loop(sys, name=f"system {label!r}")
-    if loop.dt not in (0, None):
+    # a sampled loop (SampledLoop.hybrid) gives its poles in rad/s
+    if loop.dt not in (0, None) and not getattr(loop, "hybrid", False):
         raise ValueError(f"system {label!r} must be continuous time")
     return loop
 

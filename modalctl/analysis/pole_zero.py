@@ -146,7 +146,9 @@ def pole_zero_comparison_response(systems, output: str | None = None
         if len(names) != 1:
             raise ValueError(f"output must be one signal name, got the prefix "
                             f"{out!r} ({len(names)} signals)")
-        if sys.modal_model is not None:     # its zeros need the dense model
+        # a modal loop's zeros need the dense model; a sampled loop's are
+        # those of its discrete equivalent, not mapped to the s-plane
+        if sys.modal_model is not None or getattr(sys, "hybrid", False):
             modal.append(label)
             poles.append(np.asarray(sys.poles(), dtype=complex))
             zeros.append(np.zeros(0, dtype=complex))

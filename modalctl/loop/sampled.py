@@ -384,10 +384,12 @@ class SampledLoop(ClosedLoop):
       discrete equivalent at the sample instants (states: the structure's
       and the actuators', the controller's, the commands still held in the
       delay line), ``ag`` held constant over a sample in
-      `to_statespace` and `frequency_response`. The poles are z-plane
-      (python-control's convention for a discrete system: stable inside
-      the unit circle); `continuous_poles` maps them to s = ln(z) / h.
-      The inter-sample ripple is not shown by any of them.
+      `to_statespace` and `frequency_response`. `poles` gives them as
+      s = ln(z) / h in rad/s (the `ClosedLoop` convention, which the
+      damping and pole-zero tables read), `z_poles` in the z-plane
+      (python-control's convention for the discrete `to_statespace`:
+      stable inside the unit circle). The inter-sample ripple is not shown
+      by any of them.
 
     Outputs: ``z[i]``, ``v[i]``, ``a[i]``, ``drift[i]``, ``u[j]`` (the
     applied force), ``u_cmd[j]`` (the held command, with actuators or a
@@ -557,18 +559,22 @@ class SampledLoop(ClosedLoop):
                      inputs=self.input_labels, outputs=out_names,
                      states=self._state_labels(), name=self.name)
 
-    def poles(self) -> np.ndarray:
-        """Poles of the discrete equivalent in the z-plane (stable: |z| < 1)."""
+    def z_poles(self) -> np.ndarray:
+        """Poles of the discrete equivalent in the z-plane (stable: |z| < 1),
+        python-control's convention: those of `to_statespace`."""
         d = self._lifted()
         return np.linalg.eigvals(d["A"]) if d["A"].size else np.zeros(0, complex)
 
-    def continuous_poles(self) -> np.ndarray:
-        """The poles mapped to s = ln(z) / h (rad/s).
+    def poles(self) -> np.ndarray:
+        """The poles as s = ln(z) / h (rad/s), so that every table reads them alike.
 
-        Poles at z = 0 (|z| < 1e-6: dead-beat states such as the delay
-        line of held commands) have no finite s and are left out.
+        The `ClosedLoop` convention (rad/s; stable: Re s < 0, i.e. |z| < 1);
+        `z_poles` gives the z-plane poles. Poles at z = 0 (|z| < 1e-6:
+        dead-beat states such as the delay line of held commands) have no
+        finite s and are left out. Frequencies above the Nyquist frequency
+        pi / h fold back (aliasing).
         """
-        z = self.poles()
+        z = self.z_poles()
         z = z[np.abs(z) >= 1e-6]
         return np.log(z.astype(complex)) / self.dt
 
@@ -578,7 +584,7 @@ class SampledLoop(ClosedLoop):
         Given in rad/s (Re s >= 0 exactly when |z| >= 1) so that the
         stability messages of modalctl read the same for every loop.
         """
-        z = self.poles()
+        z = self.z_poles()
         if max_states is not None and z.size > max_states:
             return None
         if not z.size:
@@ -941,7 +947,7 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
                        states=states)
     pole = loop.unstable_pole()
     if pole is not None:
-        z = loop.poles()
+        z = loop.z_poles()
         worst = z[np.argmax(np.abs(z))]
         warnings.warn(f"the {kind} (h = {h:g} s) is not asymptotically stable: pole "
                       f"z = {complex(worst):.4g} (|z| = {abs(worst):.4g}; s = ln(z) / h "
