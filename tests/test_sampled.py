@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 import scipy.signal as sig
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scipy.integrate import simpson
 
 import modalctl as mc
@@ -105,7 +107,7 @@ def test_sampled_noise_is_the_integral():
     A = np.array([[0.0, 1.0], [-4.0, -0.4]])
     Q = np.array([[0.0, 0.0], [0.0, 2.0]])
     h = 0.05
-    s = np.linspace(0.0, h, 201)
+    s = np.linspace(0.0, h, 101)
     vals = np.array([sla.expm(A * x) @ Q @ sla.expm(A * x).T for x in s])
     expected = simpson(vals, x=s, axis=0)
     np.testing.assert_allclose(sampled_noise(A, Q, h), expected, rtol=1e-6, atol=1e-12)
@@ -477,3 +479,22 @@ def test_tables_accept_the_sampled_loop(six, ctrl):
     pz = mc.pole_zero_comparison_response({"c": cont, "s": loop})
     assert pz.poles_only == ("s",)
     assert pole_distance(pz.poles[1], pz.poles[0]) < 0.02
+
+
+@settings(max_examples=12, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(delay=st.floats(0.0, 2.5), ratio=st.integers(1, 4), coarse=st.booleans())
+def test_the_record_grid_does_not_change_the_samples(six, ctrl, delay, ratio, coarse):
+    """Invariant: any commensurate record grid (the same ag, linear between the
+    coarse instants) gives the same values at the common instants, for any
+    delay (in samples) at the actuators."""
+    h = 0.004
+    loop = sampled_loop(six, ctrl, sample_time=h, delay=delay * h)
+    step = h * ratio if coarse else h / ratio
+    t = np.arange(61) * step
+    ag = np.cos(7.0 * t) * (t < 30 * step)
+    tf = np.arange((t.size - 1) * ratio + 1) * (step / ratio)
+    a = loop.time_response(t, ag, ["z[5]", "u[1]"]).y
+    b = loop.time_response(tf, np.interp(tf, t, ag), ["z[5]", "u[1]"]).y[:, ::ratio]
+    for x, y in zip(a, b):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-10 * max(np.abs(x).max(), 1e-300))

@@ -116,19 +116,29 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     Raises
     ------
     TypeError
-        If the arguments are not a Structure and a ModalController.
+        If the arguments are not a Structure and a ModalController, or
+        sample_time or computation_delay are of the wrong type.
     ValueError
         If the controller's n or m differ from the structure's, the method
         is unknown, a dense route is asked for above 5000 DOFs, or an
         estimator is given without a controller or was built for another
-        controller.
+        controller; a sample time that is not positive and finite, at
+        least pi / omega_max of the controller (`sampled_loop`), given
+        without a controller, or computation_delay without a sample time.
+    NotImplementedError
+        A sampled loop on the modal route.
 
     Warns
     -----
     StabilityWarning
         If the controller makes a structure other than its design model
         unstable, or a loop with an estimator is not asymptotically stable
-        (the stability policy: constructors warn, never raise).
+        (the stability policy: constructors warn, never raise); a sampled
+        loop is always checked (|z| < 1).
+    SamplingWarning
+        Fewer than 10 samples per period of the controller's fastest mode.
+    AliasingWarning
+        Uncontrolled modes above the Nyquist frequency pi / sample_time.
 
     See Also
     --------

@@ -407,6 +407,25 @@ class SampledLoop(ClosedLoop):
     delay : float
         Common delay at the actuators (s).
     discrete_filter : DiscreteKalmanFilter or None
+
+    See Also
+    --------
+    closed_loop : builds it with ``sample_time=``.
+    ClosedLoop : the interface it implements.
+
+    Examples
+    --------
+    >>> import numpy as np, modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    >>> loop = modalctl.closed_loop(b, c, sample_time=0.005)
+    >>> loop.dt, bool(np.all(np.abs(loop.z_poles()) < 1))
+    (0.005, True)
+    >>> t = np.arange(201) * 0.005
+    >>> loop.time_response(t, np.sin(7.5 * t), "z[5]").y.shape
+    (1, 201)
+    >>> round(loop.h2_norm("z[5]") / modalctl.closed_loop(b, c).h2_norm("z[5]"), 2)
+    1.0
     """
 
     is_linear = True
@@ -867,6 +886,17 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
         If uncontrolled modes lie above pi / h.
     StabilityWarning
         If the sampled loop is not asymptotically stable (always checked).
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> from modalctl.loop.sampled import sampled_loop
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    >>> loop = sampled_loop(b, c, sample_time=0.005, delay=0.002,
+    ...                     actuator=modalctl.first_order_actuator(0.01))
+    >>> loop.output_labels[-6:-4], loop.delay
+    (['u_cmd[0]', 'u_cmd[1]'], 0.002)
     """
     h = check_sample_time(sample_time)
     if not isinstance(computation_delay, (bool, np.bool_)):
