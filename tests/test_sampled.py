@@ -86,6 +86,8 @@ def test_estimator_loop_labels(six, ctrl, kf):
     assert loop.input_labels == ["ag", "noise[0]", "noise[1]"]
     assert loop.output_labels[-2:] == ["y[0]", "y[1]"]
     assert loop.discrete_filter is not None
+    assert loop.sensors is kf.sensors                 # simulate draws the noise from them
+    assert mc.closed_loop(six, ctrl, sample_time=0.002).sensors is None
     assert "qhat[0]" in loop.to_statespace().state_labels
 
 

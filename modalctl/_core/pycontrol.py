@@ -27,7 +27,7 @@ import threading
 
 import control as ct
 
-__all__ = ["CONTROL_LOCK", "lqr", "care", "lqe"]
+__all__ = ["CONTROL_LOCK", "lqr", "care", "lqe", "dare"]
 
 # Re-entrant: a wrapper may call another wrapped function.
 CONTROL_LOCK = threading.RLock()
@@ -49,3 +49,9 @@ def lqe(*args, **kwargs):
     """`control.lqe` under `CONTROL_LOCK`; same arguments and return value."""
     with CONTROL_LOCK:
         return ct.lqe(*args, **kwargs)
+
+
+def dare(*args, **kwargs):
+    """`control.dare` under `CONTROL_LOCK`; same arguments and return value."""
+    with CONTROL_LOCK:
+        return ct.dare(*args, **kwargs)

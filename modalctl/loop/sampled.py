@@ -48,7 +48,7 @@ import scipy.linalg as sla
 
 from .._core import config
 from .._core.exceptions import ModalctlWarning, StabilityWarning
-from .._core.pycontrol import CONTROL_LOCK
+from .._core.pycontrol import dare
 from .._core.signals import signal_names
 from ..design.controller import ModalController
 from .actuators import actuated_plant, check_delay
@@ -79,7 +79,7 @@ class SamplingWarning(ModalctlWarning):
 
 class AliasingWarning(SamplingWarning):
     """Uncontrolled modes lie above the Nyquist frequency pi / h: the
-    sensors alias them (no anti-aliasing filter is modelled)."""
+    sampled readings alias them (no anti-aliasing filter is modelled)."""
 
 
 # ----------------------------------------------------------------------
@@ -313,9 +313,8 @@ def discrete_kalman_filter(estimator: KalmanFilter, sample_time: float) -> Discr
     Ss = Sd * (w[None, :] / t[:, None])
     Rs = Rd * np.outer(w, w)
     try:
-        with CONTROL_LOCK:
-            Xs, _, _ = ct.dare(As.T, Cs.T, 0.5 * (Qs + Qs.T), 0.5 * (Rs + Rs.T), Ss,
-                               method="scipy")
+        Xs, _, _ = dare(As.T, Cs.T, 0.5 * (Qs + Qs.T), 0.5 * (Rs + Rs.T), Ss,
+                        method="scipy")
     except Exception as exc:    # python-control's ControlArgument, LinAlgError
         raise ValueError(f"the discrete Kalman filter Riccati equation has no "
                          f"stabilising solution at h = {h:g} s: {exc}") from None
@@ -397,6 +396,36 @@ class SampledLoop(ClosedLoop):
     just after the new command is applied. Inputs ``ag`` (and
     ``noise[k]`` with an estimator).
 
+    Parameters
+    ----------
+    name : str
+    h : float
+        Sample time (s).
+    Ap, Bp, Cp, Dp : ndarray
+        The continuous plant (with its actuators): inputs [u (m); ag;
+        noise], outputs `plant_outputs`.
+    plant_outputs, inputs : list of str
+        Names of the plant's outputs and of the loop's inputs.
+    n_u : int
+        Number of actuators m.
+    read_rows : list of int
+        The plant outputs the controller reads at each sample.
+    comp : tuple
+        (Ac, Bc, Cc, Dc, filter) of `discrete_compensator`.
+    delay : float
+        Common delay at the actuators (s).
+    computation_delay, cmd_outputs : bool
+        The predictor form; whether the loop has ``u_cmd[j]`` outputs.
+    dkf : DiscreteKalmanFilter or None
+    states : list of str
+        Names of the plant's and the controller's states.
+    sensors : Sensors, optional
+        The estimator's sensors (`simulate` draws the seeded noise of the
+        ``noise[k]`` inputs from them).
+
+    Built by `closed_loop` (``sample_time=``) or `sampled_loop`; not
+    meant to be called directly.
+
     Attributes
     ----------
     dt : float
@@ -407,6 +436,11 @@ class SampledLoop(ClosedLoop):
     delay : float
         Common delay at the actuators (s).
     discrete_filter : DiscreteKalmanFilter or None
+    sensors : Sensors or None
+        The estimator's sensors. Their noise is read at the sample
+        instants: noise of variance 2 pi S / dt at a record step dt (as
+        `Sensors.noise_samples` draws it) is what the discrete filter
+        assumes (2 pi S / h) when dt = h.
 
     See Also
     --------
@@ -437,12 +471,13 @@ class SampledLoop(ClosedLoop):
 
     def __init__(self, *, name, h, Ap, Bp, Cp, Dp, plant_outputs, inputs, n_u,
                  read_rows, comp, delay, computation_delay, cmd_outputs, dkf,
-                 states):
+                 states, sensors=None):
         self.name = name
         self.dt = h
         self.delay = delay
         self.computation_delay = computation_delay
         self.discrete_filter = dkf
+        self.sensors = sensors
         self._Ap, self._Bp, self._Cp, self._Dp = Ap, Bp, Cp, Dp
         self._m = n_u
         self._read = read_rows
@@ -854,7 +889,11 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
         `loop.actuators.actuator_bank`).
     delay : float, optional
         Common delay at the actuators (s), exact in time response and in
-        the discrete equivalent (no Pade approximation).
+        the discrete equivalent (no Pade approximation). The Kalman
+        filter's model knows neither the delay nor the actuators: it
+        removes the accelerometer feed-through of the sampled applied
+        force but predicts with its own command (a model error, condition
+        4 of docs/output-feedback.md).
     name : str, optional
     method : str, optional
         Only the dense representation exists: "auto", "direct",
@@ -974,7 +1013,7 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
                        plant_outputs=labels, inputs=inputs, n_u=m, read_rows=read,
                        comp=comp, delay=d, computation_delay=bool(computation_delay),
                        cmd_outputs=actuator is not None or d > 0, dkf=comp[4],
-                       states=states)
+                       states=states, sensors=sens)
     pole = loop.unstable_pole()
     if pole is not None:
         z = loop.z_poles()
