@@ -59,6 +59,7 @@ from .loop.estimators import KalmanFilter, ModalFilter, kalman_filter, modal_fil
 from .loop.compensator import output_feedback
 from .loop.modal_estimator_loop import ModalEstimatorLoop
 from .loop.actuators import ActuatorGainWarning, first_order_actuator
+from .loop.sampled import AliasingWarning, SampledLoop, SamplingWarning
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -88,6 +89,8 @@ __all__ = [
     "ModalFilter", "modal_filter", "output_feedback", "ModalEstimatorLoop",
     # implementation effects
     "first_order_actuator", "ActuatorGainWarning",
+    # implementation effects (sampled)
+    "SampledLoop", "SamplingWarning", "AliasingWarning",
     "bode_comparison_response", "BodeComparisonResponse",
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",
