@@ -58,6 +58,8 @@ from .loop.sensors import Sensors, psd_from_datasheet, sensors
 from .loop.estimators import KalmanFilter, ModalFilter, kalman_filter, modal_filter
 from .loop.compensator import output_feedback
 from .loop.actuators import ActuatorGainWarning, first_order_actuator
+from .loop.implemented import DelayedLoop, SaturatedLoop
+from ._core.exceptions import SaturationWarning
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -87,6 +89,7 @@ __all__ = [
     "ModalFilter", "modal_filter", "output_feedback",
     # implementation effects
     "first_order_actuator", "ActuatorGainWarning",
+    "DelayedLoop", "SaturatedLoop", "SaturationWarning",
     "bode_comparison_response", "BodeComparisonResponse",
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",

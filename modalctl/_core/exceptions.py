@@ -8,6 +8,7 @@ standard types; the subclasses below let them be told apart.
 __all__ = ["ModalctlWarning", "SpilloverWarning", "DampingCouplingWarning",
            "RepeatedFrequencyWarning", "StabilityWarning", "RecordFormatError",
            "DesignError", "SavedDesignError", "ImplausibleRecordWarning",
+           "SaturationWarning",
            # model layer (structures, damping, eigensolvers)
            "IllConditioningWarning", "OverdampedModeWarning"]
 
@@ -46,6 +47,12 @@ class OverdampedModeWarning(ModalctlWarning):
 
 class StabilityWarning(ModalctlWarning):
     """The closed loop is not asymptotically stable outside the controlled modes."""
+
+
+class SaturationWarning(ModalctlWarning):
+    """A frequency-domain quantity (poles, frequency response, H2 norm) of a
+    force-limited loop is that of the loop without its limits: clipping is
+    nonlinear and only its time response (`simulate`) shows it."""
 
 
 class RecordFormatError(ValueError):

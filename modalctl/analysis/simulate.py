@@ -358,6 +358,25 @@ class SimulationResult(ct.TimeResponseData):
         return readonly(self.y[[self._index[k] for k in labels]], float)
 
     @property
+    def time_saturated(self) -> np.ndarray:
+        """Time (s) each actuator's command exceeded its force limit, (m,).
+
+        Set by `simulate` for a loop with ``force_limit``; zeros otherwise
+        (one per ``u[j]`` signal).
+        """
+        value = self.__dict__.get("_time_saturated")
+        if value is None:
+            return readonly(np.zeros(self.control_forces.shape[0]), float)
+        return value
+
+    def _record_saturation(self, response) -> "SimulationResult":
+        """Keep the ``time_saturated`` of a force-limited loop's response."""
+        saturated = getattr(response, "time_saturated", None)
+        if saturated is not None:
+            self._time_saturated = readonly(saturated, float)
+        return self
+
+    @property
     def control_forces(self) -> np.ndarray:
         """Actuator forces u[j] as an (m, nt) array (N); (0, nt) if none."""
         if "u" not in self.groups:
@@ -516,7 +535,7 @@ def simulate(system: Any, motion: GroundMotion, *,
     return SimulationResult(t, Y, inputs=ag[None, :], output_labels=labels,
                             input_labels=["ag"],
                             sysname=sys_name if name is None else name,
-                            motion_name=motion.name)
+                            motion_name=motion.name)._record_saturation(response)
 
 
 # ---------------------------------------------------------------------------

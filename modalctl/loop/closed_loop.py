@@ -36,7 +36,8 @@ METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
 def closed_loop(structure: Structure, controller: ModalController | None = None,
                 *, estimator=None, method: str = "auto", name: str | None = None,
                 n_modes: int | None = None, outputs=None,
-                static_correction: bool = True):
+                static_correction: bool = True, actuator=None, delay=None,
+                pade_order: int = 5, force_limit=None):
     """The structure with the controller in feedback.
 
     With u = -K [z; v] the loop is x' = (A - B_u K) x + B_g a_g. The
@@ -91,6 +92,31 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     static_correction : bool, optional
         ``"modal"`` or ``"auto"`` only: add the quasi-static response of
         the truncated modes to displacements and drifts (default True).
+    actuator : control.StateSpace or control.TransferFunction, optional
+        Actuator dynamics between the command ``u_cmd[j]`` and the applied
+        force ``u[j]``: `first_order_actuator` or any stable, proper,
+        continuous system, SISO (used on every channel) or m x m
+        (`ActuatorGainWarning` if its DC gain is not 1). Implementation
+        effects (`actuator`, `delay`, `force_limit`) take the dense route
+        (``method="direct"``); the loop gains the outputs ``u_cmd[j]`` (N)
+        after ``u[j]``, the actuators' states ``xa[i]``, and is always
+        checked for stability. Without a controller the loop is the
+        uncontrolled structure (``u`` and ``u_cmd`` identically zero, no
+        actuator states).
+    delay : float, optional
+        One common pure delay (s, >= 0) of the commands, at the actuators.
+        The loop is then a `DelayedLoop`: its matrices, `poles`, frequency
+        responses and H2 norms are those of the Pade approximation of order
+        `pade_order` (states ``xd[i]``), its time response (`simulate`)
+        has the exact delay (method of steps, error O(h^2) in the step).
+    pade_order : int, optional
+        Order of the delay's Pade approximation in LTI analysis (default 5).
+    force_limit : float or sequence of float, optional
+        Force limits (N, > 0; one for every actuator or one each): the
+        command is clipped before the actuators. The loop is then a
+        `SaturatedLoop` (nonlinear): `simulate` integrates it and reports
+        ``time_saturated``; its frequency-domain quantities are those of
+        the unsaturated loop (`SaturationWarning`).
 
     Returns
     -------
@@ -138,6 +164,13 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
                          f"'interconnect', 'direct' or 'modal', got {method!r}")
     check_controller_fits(structure, controller)
     n, m = structure.n, structure.m
+    if actuator is not None or delay is not None or force_limit is not None:
+        from .implemented import implemented_loop     # implementation effects
+        return implemented_loop(
+            structure, controller, estimator=estimator, actuator=actuator, delay=delay,
+            pade_order=pade_order, force_limit=force_limit, method=method, name=name,
+            modal_options=n_modes is not None or outputs is not None
+            or static_correction is not True)
     if estimator is not None:
         if controller is None:
             raise ValueError("an estimator needs a controller (got controller=None)")

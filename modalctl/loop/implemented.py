@@ -1,0 +1,656 @@
+"""Continuous-time implementation effects: actuator dynamics, a delay, force limits.
+
+`closed_loop` hands a loop with ``actuator=``, ``delay=`` or ``force_limit=``
+to `implemented_loop`. The controller (full-state feedback, or its
+output-feedback compensator with an estimator) commands ``u_cmd[j]``; the
+command passes the common delay, is clipped to the force limits and drives
+the actuators, whose outputs ``u[j]`` are the forces applied to the
+structure (and fed to the estimator). Clipping is memoryless and the delay
+pure, so clipping before or after the delay is the same.
+
+Everything is built from one open system H, the loop cut at the actuator
+inputs: inputs ``[s; w]`` (s the signal entering the actuators, w = ag and
+any sensor noise), state ``[structure; actuators; compensator]``, outputs
+``[o; u_cmd]``. Closing s = u_cmd gives the linear loop, s = Pade(u_cmd) the
+LTI analysis model of a delay, s = clip(u_cmd(t - delay)) the simulated one.
+
+Time simulation (from rest, the ground motion linear between its samples):
+
+- linear, no delay: `control.forced_response` of the loop (exact);
+- a delay (linear or force-limited): the delay differential equation by the
+  method of steps on the record's grid, sub-divided so that the step h is at
+  most the delay: on each step the delayed command is the linear
+  interpolant of the computed commands (clipped at the nodes), the step is
+  split at the delay fraction and each part integrated exactly. The
+  interpolation is the only approximation: global error O(h^2);
+- force limits, no delay: the linear loop exactly, plus the response to the
+  clipped excess r = u_cmd - clip(u_cmd), held linear between steps and
+  solved implicitly at each step (an active-set solve): exact while no
+  command exceeds its limit, global error O(h^2) while one does.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any, Sequence
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+
+from .._core import config
+from .._core.exceptions import SaturationWarning, StabilityWarning
+from .._core.signals import signal_names
+from .actuators import DEFAULT_PADE_ORDER, actuated_plant, check_delay, delay_bank
+from .compensator import output_feedback
+from .estimators import check_estimator, estimator_labels
+from .interface import StateSpaceLoop, expand_names, statespace_h2_norm, unstable_message
+from .plant import output_names, plant
+from .sensors import check_sensors
+
+__all__ = ["implemented_loop", "SaturatedLoop", "DelayedLoop", "check_force_limit"]
+
+
+def check_force_limit(force_limit: Any, m: int) -> np.ndarray:
+    """Force limits (N) as an (m,) array: one value for every actuator or one each.
+
+    Raises
+    ------
+    TypeError
+        If the limits are not numbers.
+    ValueError
+        If a limit is not > 0 (inf is allowed: no limit) or their number is
+        neither 1 nor m.
+    """
+    if force_limit is None or isinstance(force_limit, (bool, str)) \
+            or np.iscomplexobj(force_limit):
+        raise TypeError(f"force_limit must be a force in N (one value or one per "
+                        f"actuator), got {force_limit!r}")
+    try:
+        arr = np.array(force_limit, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"force_limit must be a force in N (one value or one per "
+                        f"actuator), got {force_limit!r}") from None
+    if arr.ndim > 1 or arr.size not in (1, m):
+        raise ValueError(f"force_limit must be one value or one per actuator ({m}), "
+                         f"got shape {arr.shape}")
+    bad = np.flatnonzero(np.isnan(arr.ravel()) | (arr.ravel() <= 0))
+    if bad.size:
+        raise ValueError(f"force_limit must be > 0 N, got {arr.ravel()[bad[0]]}")
+    return np.broadcast_to(arr.ravel(), (m,)).astype(float)
+
+
+# ----------------------------------------------------------------------
+# the loop cut at the actuator inputs
+# ----------------------------------------------------------------------
+class _OpenLoop:
+    """H: inputs [s (m); w (nw)], state X, outputs [o; u_cmd (m)] (matrices)."""
+
+    def __init__(self, A, B, C, D, m, o_labels, w_labels, state_labels):
+        self.A, self.B, self.C, self.D = A, B, C, D
+        self.m, self.o_labels, self.w_labels = m, o_labels, w_labels
+        self.state_labels = state_labels
+
+    @property
+    def no(self) -> int:
+        return len(self.o_labels)
+
+    def split(self):
+        m, no = self.m, self.no
+        return (self.B[:, :m], self.B[:, m:], self.C[:no], self.C[no:],
+                self.D[:no, :m], self.D[:no, m:], self.D[no:, :m], self.D[no:, m:])
+
+
+def _open_loop(structure, controller, estimator, actuator) -> _OpenLoop:
+    n, m = structure.n, structure.m
+    sens = estimator.sensors if estimator is not None else None
+    G = actuated_plant(plant(structure, sensors=sens), m, actuator, 0.0,
+                       commands="u_act")
+    Ag, Bg, Cg, Dg = (np.asarray(x, dtype=float) for x in (G.A, G.B, G.C, G.D))
+    if estimator is None:
+        K = controller.feedback_block(outputs="u_cmd")
+        meas = np.arange(2 * n)                       # z, v
+    else:
+        K = output_feedback(controller, estimator, outputs="u_cmd", applied="u")
+        p = len(sens.labels)
+        no = G.noutputs
+        meas = np.r_[np.arange(no - m - p, no)]       # y then u (the last rows)
+    Ac, Bc, Cc, Dc = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
+    Cm, Dm = Cg[meas], Dg[meas]
+    ng, nc = Ag.shape[0], Ac.shape[0]
+    A = np.block([[Ag, np.zeros((ng, nc))], [Bc @ Cm, Ac]])
+    B = np.vstack([Bg, Bc @ Dm])
+    C = np.block([[Cg, np.zeros((Cg.shape[0], nc))], [Dc @ Cm, Cc]])
+    D = np.vstack([Dg, Dc @ Dm])
+    states = list(G.state_labels) + (estimator_labels(estimator) if estimator is not None
+                                     else [])
+    return _OpenLoop(A, B, C, D, m, list(G.output_labels), list(G.input_labels[m:]),
+                     states)
+
+
+def _close(H: _OpenLoop, Af, Bf, Cf, Df):
+    """(A, B, C, D) of H with s = F(u_cmd), F = (Af, Bf, Cf, Df); outputs [o; u_cmd].
+
+    s = Cf xf + Df u_cmd with u_cmd = Cu X + Dus s + Duw w is solved for s
+    (I - Df Dus must be invertible).
+    """
+    Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
+    m, nx, nf = H.m, H.A.shape[0], Af.shape[0]
+    E = np.eye(m) - Df @ Dus
+    Sx = np.linalg.solve(E, Df @ Cu)
+    Sf = np.linalg.solve(E, Cf)
+    Sw = np.linalg.solve(E, Df @ Duw)
+    # u_cmd = Ux X + Uf xf + Uw w
+    Ux, Uf, Uw = Cu + Dus @ Sx, Dus @ Sf, Duw + Dus @ Sw
+    A = np.block([[H.A + Bs @ Sx, Bs @ Sf], [Bf @ Ux, Af + Bf @ Uf]])
+    B = np.vstack([Bw + Bs @ Sw, Bf @ Uw])
+    C = np.vstack([np.hstack([Co + Dos @ Sx, Dos @ Sf]), np.hstack([Ux, Uf])])
+    D = np.vstack([Dow + Dos @ Sw, Uw])
+    del nx, nf
+    return A, B, C, D
+
+
+def _loop_outputs(H: _OpenLoop):
+    """Row order of the loop's outputs within [o; u_cmd] and their names.
+
+    o is z, v, a, drift, (y), u; the loop gives z, v, a, drift, u, u_cmd, (y).
+    """
+    o = H.o_labels
+    m = H.m
+    base = [k for k, s in enumerate(o) if not s.startswith(("y[", "u["))]
+    y = [k for k, s in enumerate(o) if s.startswith("y[")]
+    u = [k for k, s in enumerate(o) if s.startswith("u[")]
+    order = base + u + list(range(len(o), len(o) + m)) + y
+    names = [o[k] for k in base + u] + signal_names("u_cmd", m) + [o[k] for k in y]
+    return np.array(order, dtype=int), names
+
+
+# ----------------------------------------------------------------------
+# time integration
+# ----------------------------------------------------------------------
+def _foh(A, B, h):
+    """Phi, G0, G1 with x(h) = Phi x0 + G0 u0 + G1 u1 for u linear over [0, h]."""
+    nx, nu = A.shape[0], B.shape[1]
+    M = np.zeros((nx + 2 * nu, nx + 2 * nu))
+    M[:nx, :nx] = A * h
+    M[:nx, nx:nx + nu] = B * h
+    M[nx:nx + nu, nx + nu:] = np.eye(nu)
+    E = sla.expm(M)
+    Phi, G1, G2 = E[:nx, :nx], E[:nx, nx:nx + nu], E[:nx, nx + nu:]
+    return Phi, G1 - G2, G2
+
+
+def _grid(t) -> tuple[np.ndarray, float]:
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise ValueError(f"t must be a 1-D array of times (s), got shape {t.shape}")
+    if t.size == 1:
+        return t, 0.0
+    h = float(t[1] - t[0])
+    if not h > 0 or not np.allclose(np.diff(t), h, rtol=1e-9, atol=0):
+        raise ValueError("t must be an equally spaced grid of increasing times (s)")
+    return t, h
+
+
+def _inputs(W, nw: int, nt: int) -> np.ndarray:
+    W = np.asarray(W, dtype=float)
+    W = W.reshape(1, -1) if W.ndim == 1 else W
+    if W.shape != (nw, nt):
+        raise ValueError(f"inputs must have shape ({nw}, {nt}), got {W.shape}")
+    return W
+
+
+def _time_saturated(Ucmd: np.ndarray, limits: np.ndarray, h: float) -> np.ndarray:
+    """Time (s) each command spends beyond its limit, the commands linear between samples."""
+    if Ucmd.shape[1] < 2 or h == 0:
+        return np.zeros(Ucmd.shape[0])
+    excess = np.abs(Ucmd) - limits[:, None]
+    a, b = excess[:, :-1], excess[:, 1:]
+    both = (a > 0) & (b > 0)
+    frac = np.where(both, 1.0, 0.0)
+    cross = (a > 0) != (b > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        part = np.where(a > 0, a / (a - b), b / (b - a))
+    frac = frac + np.where(cross, np.nan_to_num(part), 0.0)
+    return h * frac.sum(axis=1)
+
+
+def _simulate_delay(H: _OpenLoop, delay: float, limits, t, W, substeps: int | None):
+    """The delay differential equation by the method of steps (see the module).
+
+    Returns the outputs [o; u_cmd] at the times t and the applied-side
+    signal s (the delayed, clipped command).
+    """
+    t, h = _grid(t)
+    nt, m, nx = t.size, H.m, H.A.shape[0]
+    Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
+    if h == 0:
+        return np.vstack([Dow @ W, Duw @ W]), np.zeros((m, 1))
+    p = max(1, math.ceil(h / delay - 1e-12)) if substeps is None else int(substeps)
+    if h / p > delay * (1 + 1e-12):
+        raise ValueError(f"substeps must make the step at most the delay: "
+                         f"{h} / {p} s > {delay} s")
+    hi = h / p
+    N = int(math.floor(delay / hi + 1e-9))
+    f = delay / hi - N
+    if f < 1e-9:
+        f = 0.0
+    B = np.hstack([Bs, Bw])
+    parts = [(_foh(H.A, B, f * hi) if f > 0 else None), _foh(H.A, B, (1 - f) * hi)]
+    # w on the internal grid (linear between the record's samples: exact)
+    nti = (nt - 1) * p + 1
+    ti = np.arange(nti) * hi
+    Wi = np.vstack([np.interp(ti, ti[::p], row) for row in W]) if p > 1 else W
+    X = np.zeros(nx)
+    lim = limits
+
+    def s_at(k_float):
+        """clip(u_cmd) at internal time index k_float, linear between nodes."""
+        if k_float < -1e-12:
+            return np.zeros(m)
+        k0 = int(math.floor(k_float + 1e-12))
+        th = k_float - k0
+        if th < 1e-12:
+            return clipped[:, k0]
+        return (1 - th) * clipped[:, k0] + th * clipped[:, k0 + 1]
+
+    ucmd = np.zeros((m, nti))            # commands at the internal nodes
+    clipped = np.zeros((m, nti))         # and clipped
+    Xrec = np.zeros((nx, nt))
+    Srec = np.zeros((m, nt))
+    s0 = np.zeros(m)
+    for k in range(nti):
+        if k > 0:
+            # step [k-1, k]: s(t) = clip(u_cmd)(t - delay), kink at (k-1) + f
+            sa = s_at(k - 1 - N - f)
+            wa = Wi[:, k - 1]
+            if f > 0:
+                # at (k-1) + f the delayed time is the node k-1-N
+                sm = clipped[:, k - N - 1] if k - N - 1 >= 0 else np.zeros(m)
+                wm = wa + f * (Wi[:, k] - wa)
+                Phi, G0, G1 = parts[0]
+                X = Phi @ X + G0 @ np.r_[sa, wa] + G1 @ np.r_[sm, wm]
+                sa, wa = sm, wm
+            sb = s_at(k - N - f)
+            Phi, G0, G1 = parts[1]
+            X = Phi @ X + G0 @ np.r_[sa, wa] + G1 @ np.r_[sb, Wi[:, k]]
+            s0 = sb
+        else:
+            s0 = np.zeros(m)
+        ucmd[:, k] = Cu @ X + Dus @ s0 + Duw @ Wi[:, k]
+        clipped[:, k] = ucmd[:, k] if lim is None else np.clip(ucmd[:, k], -lim, lim)
+        if k % p == 0:
+            Xrec[:, k // p] = X
+            Srec[:, k // p] = s0
+    Y = np.vstack([Co @ Xrec + Dos @ Srec + Dow @ W, Cu @ Xrec + Dus @ Srec + Duw @ W])
+    return Y, Srec
+
+
+def _simulate_saturated(H: _OpenLoop, limits, t, W, substeps: int | None):
+    """Force limits without delay: exact between clip events (see the module).
+
+    A step on which no command enters or leaves its limit is integrated
+    exactly: the saturated channels are cut from the loop and driven by
+    their limit, the others stay closed (one exact first-order-hold
+    propagator per set of cut channels, cached). On a step with such an
+    event the channels saturated at either end are cut and driven by their
+    clipped commands held linear over the step, whose end values solve
+    s = clip(u_cmd) implicitly (`_clipped`): local error O(h^2) at events
+    only, and the signal entering the actuators never leaves the limits
+    at the steps' ends or on the cut channels.
+    """
+    t, h = _grid(t)
+    m = H.m
+    Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
+    Acl, Bcl = H.A + Bs @ Cu, Bw + Bs @ Duw          # s = u_cmd (Dus = 0, see below)
+    nx, nw, nt = Acl.shape[0], W.shape[0], t.size
+    p = 1 if substeps is None else int(substeps)
+    nti = (nt - 1) * p + 1
+    hi = h / p if h > 0 else 0.0
+    ti = np.arange(nti) * hi
+    Wi = np.vstack([np.interp(ti, ti[::p], row) for row in W]) if p > 1 else W
+    lim = limits
+    Xrec = np.zeros((nx, nt))
+    cache: dict = {}
+
+    def propagator(cut: tuple):
+        """Inputs [w; s_cut]: the channels `cut` open, driven by s_cut."""
+        if cut not in cache:
+            a = list(cut)
+            cache[cut] = _foh(Acl - Bs[:, a] @ Cu[a],
+                              np.hstack([Bcl - Bs[:, a] @ Duw[a], Bs[:, a]]), hi)
+        return cache[cut]
+
+    X = np.zeros(nx)
+    u0 = Duw @ Wi[:, 0]
+    for k in range(1, nti):
+        w0, w1 = Wi[:, k - 1], Wi[:, k]
+        s0 = np.clip(u0, -lim, lim)
+        cut = [int(i) for i in np.flatnonzero(np.abs(u0) > lim)]    # saturated now
+        P, Q0, Q1 = propagator(tuple(cut))
+        X1 = P @ X + Q0 @ np.r_[w0, s0[cut]] + Q1 @ np.r_[w1, s0[cut]]
+        u1 = Cu @ X1 + Duw @ w1
+        over = np.abs(u1) > lim
+        if not (np.array_equal(np.flatnonzero(over), cut)
+                and np.all(np.sign(u1[cut]) == np.sign(u0[cut]))):
+            # a clip event: cut every channel saturated at either end
+            cut = sorted(set(cut) | set(np.flatnonzero(over).tolist()))
+            while True:
+                P, Q0, Q1 = propagator(tuple(cut))
+                base = P @ X + Q0 @ np.r_[w0, s0[cut]] + Q1[:, :nw] @ w1
+                c, J = Cu @ base + Duw @ w1, Cu @ Q1[:, nw:]
+                s1 = _clipped(c[cut], J[cut], lim[cut])
+                u1 = c + J @ s1
+                extra = [i for i in np.flatnonzero(np.abs(u1) > lim) if i not in cut]
+                if not extra:
+                    break
+                cut = sorted(cut + [int(i) for i in extra])
+            X1 = base + Q1[:, nw:] @ s1
+        X, u0 = X1, u1
+        if k % p == 0:
+            Xrec[:, k // p] = X
+    Ucmd = Cu @ Xrec + Duw @ W
+    S = np.clip(Ucmd, -lim[:, None], lim[:, None])
+    return np.vstack([Co @ Xrec + Dos @ S + Dow @ W, Ucmd])
+
+
+def _clipped(c: np.ndarray, J: np.ndarray, lim: np.ndarray) -> np.ndarray:
+    """s = clip(c + J s) (piecewise linear): an active-set solve.
+
+    Saturated channels take s = sign(v) F, the others s = v = c + J s; the
+    set is updated from v until it repeats (exact for this model).
+    """
+    m = c.size
+    if m == 0:
+        return np.zeros(0)
+    sat, sign = np.abs(c) > lim, np.sign(c)
+    s = np.clip(c, -lim, lim)
+    for _ in range(2 * m + 10):
+        s = np.where(sat, sign * lim, 0.0)
+        free = np.flatnonzero(~sat)
+        if free.size:
+            rhs = c[free] + J[np.ix_(free, np.flatnonzero(sat))] @ s[sat]
+            s[free] = np.linalg.solve(np.eye(free.size) - J[np.ix_(free, free)], rhs)
+        v = c + J @ s
+        new, new_sign = np.abs(v) > lim * (1 + 1e-12), np.sign(v)
+        if np.array_equal(new, sat) and np.array_equal(new_sign[new], sign[new]):
+            return s
+        sat, sign = new, np.where(new, new_sign, sign)
+    return np.clip(s, -lim, lim)
+
+
+# ----------------------------------------------------------------------
+# the loops
+# ----------------------------------------------------------------------
+class DelayedLoop(StateSpaceLoop):
+    """A linear loop with a delay at the actuators: LTI by Pade, simulated exactly.
+
+    A `StateSpaceLoop` whose matrices hold the Pade approximation of order
+    `pade_order` of the delay (states ``xd[i]``), so that `poles`, frequency
+    responses, H2 norms and every python-control function see that rational
+    model; `time_response` (hence `simulate`) integrates the delay
+    differential equation with the exact delay (method of steps on the
+    record's grid, global error O(h^2), see modalctl/loop/implemented.py).
+    Indexing returns a plain `StateSpaceLoop` of the Pade model.
+
+    Attributes
+    ----------
+    delay : float
+        The delay (s).
+    pade_order : int
+    delay_approximation : str
+        How the LTI model represents the delay, e.g. ``"Pade order 5"``.
+    """
+
+    def poles(self) -> np.ndarray:
+        """Poles (rad/s) of the Pade approximation of the delayed loop."""
+        return super().poles()
+
+    def time_response(self, t, inputs, outputs=None, *, substeps: int | None = None,
+                      exact_delay: bool = True) -> ct.TimeResponseData:
+        """Response from rest with the exact delay (or the Pade model).
+
+        Parameters
+        ----------
+        t : (nt,) array_like
+            Equally spaced times (s).
+        inputs : array_like
+            (ninputs, nt), or (nt,) for one input.
+        outputs : str or sequence of str, optional
+        substeps : int, optional
+            Internal steps per record step (default: the fewest that make
+            the internal step at most the delay).
+        exact_delay : bool, optional
+            False: `control.forced_response` of the Pade model.
+        """
+        if not exact_delay:
+            return super().time_response(t, inputs, outputs)
+        H = self._open
+        t = np.asarray(t, dtype=float)
+        W = _inputs(inputs, len(self.input_labels), t.size)
+        Y, _ = _simulate_delay(H, self.delay, None, t, W, substeps)
+        return _response(self, t, W, Y[self._order], outputs)
+
+
+def _response(loop, t, W, Y, outputs, **extra) -> ct.TimeResponseData:
+    names = list(loop.output_labels)
+    if outputs is not None:
+        chosen = expand_names(outputs, names, "outputs")
+        idx = [names.index(s) for s in chosen]
+        Y, names = Y[idx], chosen
+    response = ct.TimeResponseData(t, Y, inputs=W, output_labels=names,
+                                   input_labels=list(loop.input_labels),
+                                   sysname=str(loop.name or ""), squeeze=False)
+    for key, value in extra.items():
+        setattr(response, key, value)
+    return response
+
+
+class SaturatedLoop:
+    """A loop with force limits: the command is clipped before the actuators.
+
+    Nonlinear (`is_linear` is False). `time_response` (and `simulate`)
+    integrates the clipped loop (see modalctl/loop/implemented.py: global
+    error O(h^2) in the record step h / `substeps` while a command exceeds
+    its limit, exact otherwise; a delay exact by the method of steps);
+    the response has ``time_saturated``, the time (s) each command spent
+    beyond its limit. `poles`, `frequency_response`, `h2_norm` and
+    `to_statespace` are those of the unsaturated loop `linear` and warn
+    `SaturationWarning`.
+
+    With a first-order actuator (or any actuator with a non-negative
+    impulse response and DC gain 1) the applied force stays within the
+    limit: with a delay exactly (the clipped commands are interpolated),
+    without one up to the O(h^2) error of the excess between steps.
+
+    Attributes
+    ----------
+    linear : StateSpaceLoop
+        The loop without the limits (a `DelayedLoop` with a delay).
+    force_limit : (m,) ndarray
+        The limits (N).
+    substeps : int or None
+        Internal steps per record step (None: 1 without a delay, the
+        fewest that make the step at most the delay with one).
+    """
+
+    is_linear = False
+    modal_model = None
+    dt = 0
+
+    def __init__(self, linear: StateSpaceLoop, open_loop: _OpenLoop, order, limits,
+                 delay: float, *, name: str = "", substeps: int | None = None,
+                 outputs: Sequence[str] | None = None):
+        self.linear = linear
+        self._open = open_loop
+        self._order = order
+        self.force_limit = np.asarray(limits, dtype=float)
+        self.force_limit.flags.writeable = False
+        self.delay = float(delay)
+        self.name = name
+        self.substeps = substeps
+        self._outputs = list(outputs) if outputs is not None else None
+        if getattr(linear, "sensors", None) is not None:
+            self.sensors = linear.sensors
+
+    def __repr__(self) -> str:
+        return (f"SaturatedLoop({self.name!r}: {len(self.output_labels)} outputs, "
+                f"force limits {np.array2string(self.force_limit, precision=4)} N"
+                + (f", delay {self.delay:g} s" if self.delay else "") + ")")
+
+    @property
+    def input_labels(self) -> list:
+        return list(self.linear.input_labels)
+
+    @property
+    def output_labels(self) -> list:
+        return list(self._outputs) if self._outputs is not None \
+            else list(self.linear.output_labels)
+
+    def _warn(self, what: str) -> None:
+        warnings.warn(f"{what} of the loop without its force limits (clipping is "
+                      f"nonlinear and not part of it); simulate shows the effect of "
+                      f"the limits", SaturationWarning, stacklevel=3)
+
+    def poles(self) -> np.ndarray:
+        """Poles (rad/s) of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the poles are those")
+        return self.linear.poles()
+
+    def unstable_pole(self, max_states: int | None = None) -> complex | None:
+        """The unsaturated loop's (no warning: the stability check of `simulate`)."""
+        return self.linear.unstable_pole(max_states)
+
+    def resolve_outputs(self, outputs=None) -> tuple:
+        if outputs is None:
+            return tuple(self.output_labels)
+        return tuple(expand_names(outputs, self.output_labels, "outputs"))
+
+    def select(self, outputs, inputs=None) -> "SaturatedLoop":
+        """The loop with the chosen outputs (every input: the loop is nonlinear)."""
+        if inputs is not None and list(expand_names(inputs, self.input_labels,
+                                                    "inputs")) != self.input_labels:
+            raise ValueError("a force-limited loop cannot be split by inputs (it is "
+                             "nonlinear); select outputs only")
+        return SaturatedLoop(self.linear, self._open, self._order, self.force_limit,
+                             self.delay, name=self.name, substeps=self.substeps,
+                             outputs=list(self.resolve_outputs(outputs)))
+
+    def to_statespace(self, outputs=None) -> ct.StateSpace:
+        """The unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("this is the state-space model")
+        return self.linear.to_statespace(self.resolve_outputs(outputs))
+
+    def frequency_response(self, omega, *args, outputs=None):
+        """Of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the frequency response is that")
+        return ct.frequency_response(
+            self.linear.to_statespace(self.resolve_outputs(outputs)), omega, *args)
+
+    def h2_norm(self, outputs=None) -> float:
+        """Of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the H2 norm is that")
+        return statespace_h2_norm(self.linear.to_statespace(self.resolve_outputs(outputs)))
+
+    def time_response(self, t, inputs, outputs=None) -> ct.TimeResponseData:
+        """Response of the clipped loop from rest at the equally spaced times `t` (s).
+
+        Returns
+        -------
+        control.TimeResponseData
+            ``.y`` of shape (n_outputs, nt), and ``.time_saturated``, an
+            (m,) array: the time (s) each command ``u_cmd[j]`` exceeded its
+            limit (the commands linear between samples).
+        """
+        t, h = _grid(t)
+        W = _inputs(inputs, len(self.input_labels), t.size)
+        if self.delay > 0:
+            Y, _ = _simulate_delay(self._open, self.delay, self.force_limit, t, W,
+                                   self.substeps)
+        else:
+            Y = _simulate_saturated(self._open, self.force_limit, t, W, self.substeps)
+        m = self._open.m
+        ts = _time_saturated(Y[-m:], self.force_limit, h)
+        chosen = outputs if outputs is not None else self._outputs
+        return _response(self.linear, t, W, Y[self._order], chosen,
+                         time_saturated=ts)
+
+
+# ----------------------------------------------------------------------
+# the constructor
+# ----------------------------------------------------------------------
+def implemented_loop(structure, controller, *, estimator=None, actuator=None,
+                     delay=None, pade_order: int = DEFAULT_PADE_ORDER,
+                     force_limit=None, method: str = "auto", name: str | None = None,
+                     modal_options: bool = False):
+    """The dense loop with actuators, a delay and force limits (see `closed_loop`)."""
+    n, m = structure.n, structure.m
+    d = 0.0 if delay is None else check_delay(delay)
+    limits = None if force_limit is None else check_force_limit(force_limit, m)
+    if method == "modal" or modal_options:
+        raise NotImplementedError("the modal route of a loop with actuator, delay or "
+                                  "force_limit is not available yet: use "
+                                  "method='direct'")
+    if n > config.get("dense_plant_limit"):
+        raise ValueError(f"a dense closed loop of {n} DOFs would have {2 * n} "
+                         f"states; above {config.get('dense_plant_limit')} DOFs use "
+                         f"method='modal' (or 'auto')")
+    if estimator is not None:
+        if controller is None:
+            raise ValueError("an estimator needs a controller (got controller=None)")
+        check_estimator(controller, estimator)
+        check_sensors(estimator.sensors, n)
+    if d > 0:
+        delay_bank(d, 1, order=pade_order)            # check the order up front
+    if controller is None:
+        return _uncontrolled(structure, actuator, m, name)
+    H = _open_loop(structure, controller, estimator, actuator)
+    order, names = _loop_outputs(H)
+    if d > 0:
+        F = delay_bank(d, m, order=pade_order, inputs="u_cmd", outputs="u_act")
+        Af, Bf, Cf, Df = (np.asarray(x, dtype=float) for x in (F.A, F.B, F.C, F.D))
+        fstates = list(F.state_labels)
+    else:
+        Af, Bf, Cf, Df = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m)
+        fstates = []
+    A, B, C, D = _close(H, Af, Bf, Cf, Df)
+    kind = controller.kind + (f" with {estimator.kind}" if estimator is not None else "")
+    label = name or f"{kind} closed loop with implementation effects"
+    sys = StateSpaceLoop(A, B, C[order], D[order], inputs=H.w_labels, outputs=names,
+                         states=H.state_labels + fstates, name=label)
+    if d > 0:
+        sys.__class__ = DelayedLoop
+        sys._open, sys._order = H, order
+        sys.delay, sys.pade_order = d, int(pade_order)
+        sys.delay_approximation = f"Pade order {int(pade_order)}"
+    if estimator is not None:
+        sys.sensors = estimator.sensors
+    # A loop with implementation effects is always checked (never assumed stable).
+    pole = sys.unstable_pole()
+    if pole is not None:
+        warnings.warn(unstable_message(pole, f"the {kind} closed loop with its "
+                                             f"actuators" + (" and delay (Pade)" if d
+                                                             else "")),
+                      StabilityWarning, stacklevel=3)
+    if limits is None:
+        return sys
+    # No algebraic loop through the clipping: the command never depends on the
+    # applied force at the same instant (full-state feedback and a modal filter
+    # read z and v, a Kalman filter has no feed-through), Dus = 0.
+    return SaturatedLoop(sys, H, order, limits, d, name=label)
+
+
+def _uncontrolled(structure, actuator, m: int, name):
+    """No controller: the structure with u = u_cmd = 0 (actuators at rest)."""
+    if actuator is not None:
+        from .actuators import actuator_bank
+        actuator_bank(actuator, m)                 # the same checks as with a controller
+    from .closed_loop import closed_loop
+    base = closed_loop(structure, None, method="direct", name=name)
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (base.A, base.B, base.C, base.D))
+    C = np.vstack([C, np.zeros((m, C.shape[1]))])
+    D = np.vstack([D, np.zeros((m, D.shape[1]))])
+    return StateSpaceLoop(A, B, C, D, inputs=list(base.input_labels),
+                          outputs=output_names(structure.n, m) + signal_names("u_cmd", m),
+                          states=list(base.state_labels), name=base.name)
