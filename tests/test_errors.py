@@ -369,6 +369,12 @@ def sim():
 # ---------------------------------------------------------------------------
 # id -> callable(tmp_path) that raises (or warns) as the row documents
 
+def _mimsc6():
+    """MIMSC of modes 0 and 1 of the six-story building (implementation-effect rows)."""
+    b = mc.examples.six_story()
+    return mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+
+
 TRIGGERS = {
     # Structure: shapes and types
     "structure-not-square": lambda t: mc.Structure(np.ones((2, 3)), K3),
@@ -476,6 +482,44 @@ TRIGGERS = {
     "psd-density": lambda t: mc.psd_from_datasheet(1.0, density="one-sided"),
     "psd-negative": lambda t: mc.psd_from_datasheet(-1.0),
     "psd-type": lambda t: mc.psd_from_datasheet("1e-4"),
+    # implementation effects
+    "implemented-delay-negative": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), delay=-0.01),
+    "implemented-delay-type": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), delay="0.01"),
+    "implemented-pade-order": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), delay=0.01, pade_order=0),
+    "implemented-force-limit": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), force_limit=0.0),
+    "implemented-force-limit-count": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), force_limit=[1e5, 1e5]),
+    "implemented-force-limit-type": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), force_limit="1e5"),
+    "implemented-actuator-size": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), actuator=mc.first_order_actuator([0.01, 0.02])),
+    "implemented-actuator-unstable": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), actuator=ct.tf([1.0], [1.0, -1.0])),
+    "implemented-actuator-improper": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), actuator=ct.tf([1.0, 0.0, 1.0], [1.0, 1.0])),
+    "implemented-actuator-discrete": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(),
+        actuator=ct.ss([[0.5]], [[0.5]], [[1.0]], [[0.0]], dt=0.01)),
+    "implemented-actuator-type": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), actuator=0.01),
+    "implemented-modal-route": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), actuator=mc.first_order_actuator(0.01),
+        method="modal"),
+    "implemented-substeps": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), delay=0.002).time_response(
+        np.arange(5) * 0.01, np.zeros(5), substeps=2),
+    "warn-implemented-actuator-gain": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), actuator=ct.tf([2.0], [0.01, 1.0])),
+    "warn-implemented-unstable": lambda t: mc.closed_loop(
+        mc.examples.six_story(), mc.mimsc(mc.examples.six_story(), 3, 1e7, 1e7, 1e-4),
+        delay=0.05),
+    "warn-saturated-analysis": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), force_limit=1e5,
+        actuator=mc.first_order_actuator(0.01)).poles(),
     "actuator-tau": lambda t: mc.first_order_actuator(0.0),
     "actuator-tau-type": lambda t: mc.first_order_actuator("0.01"),
     "actuator-tau-shape": lambda t: mc.first_order_actuator([[0.01, 0.02]]),

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import modalctl as mc
+# internal: the signal-name helper, to spell the expected names
 from modalctl._core.signals import signal_names
 
 GM = mc.band_limited_white_noise(0.0159, 10.0, 4.0, 0.01, seed=0)
@@ -363,3 +364,18 @@ def test_time_saturated_never_exceeds_the_record(scale, tau):
     r = mc.simulate(loop, gm)
     assert np.all((r.time_saturated >= 0) & (r.time_saturated <= gm.time[-1] + 1e-12))
     assert np.max(np.abs(r.group("u"))) <= scale * 3e4 * (1 + 1e-9)
+
+
+def test_saturated_loop_in_the_frequency_tables(six, design, kf):
+    loop = mc.closed_loop(six, design, estimator=kf, actuator=mc.first_order_actuator(
+        0.01), force_limit=2e4, method="direct")
+    with pytest.warns(mc.SaturationWarning):
+        value = mc.h2_norm(loop.select("z[5]", "ag"))
+    assert value == pytest.approx(loop.linear.select("z[5]", "ag").h2_norm(), rel=1e-12)
+    sub = loop.select("z[5]", "ag")
+    assert sub.input_labels == ["ag"]
+    r = sub.time_response(GM.time, GM.acceleration)
+    full = loop.time_response(GM.time, np.vstack([GM.acceleration,
+                                                  np.zeros((2, GM.time.size))]))
+    np.testing.assert_array_equal(np.asarray(r.y)[0],
+                                  np.asarray(full.y)[full.output_labels.index("z[5]")])

@@ -110,7 +110,7 @@ def _check_lti(sys: Any, m: int, name: str) -> ct.StateSpace:
         raise TypeError(f"{name} must be a python-control StateSpace or TransferFunction "
                         f"(e.g. modalctl.first_order_actuator(tau)), got "
                         f"{type(sys).__name__}")
-    if not sys.isctime(strict=True):
+    if not sys.isctime():     # dt = 0, or None (a static gain's unspecified timebase)
         raise ValueError(f"{name} must be a continuous-time system (dt = 0), got dt = "
                          f"{sys.dt}")
     if isinstance(sys, ct.TransferFunction):

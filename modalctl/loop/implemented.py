@@ -23,10 +23,19 @@ Time simulation (from rest, the ground motion linear between its samples):
   interpolant of the computed commands (clipped at the nodes), the step is
   split at the delay fraction and each part integrated exactly. The
   interpolation is the only approximation: global error O(h^2);
-- force limits, no delay: the linear loop exactly, plus the response to the
-  clipped excess r = u_cmd - clip(u_cmd), held linear between steps and
-  solved implicitly at each step (an active-set solve): exact while no
-  command exceeds its limit, global error O(h^2) while one does.
+- force limits, no delay: a step on which no command enters or leaves its
+  limit is integrated exactly (the saturated channels cut from the loop and
+  driven by their limits, the others closed: the linear loop itself while
+  nothing saturates, so a limit above the peak force gives the linear
+  response to round-off); on a step with a clip event the channels
+  saturated at either end are driven by their clipped commands held linear
+  over the step, the end values solving s = clip(u_cmd) implicitly. Local
+  error O(h^2) at the events only; the clipped commands never leave the
+  limits, so a first-order actuator's force stays within them.
+
+Both schemes cost O(N^2) per step for the N states of the dense loop (a
+matrix-vector product; one matrix exponential per step length, and per set
+of saturated channels, up front).
 """
 
 from __future__ import annotations
@@ -301,7 +310,6 @@ def _simulate_saturated(H: _OpenLoop, limits, t, W, substeps: int | None):
     at the steps' ends or on the cut channels.
     """
     t, h = _grid(t)
-    m = H.m
     Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
     Acl, Bcl = H.A + Bs @ Cu, Bw + Bs @ Duw          # s = u_cmd (Dus = 0, see below)
     nx, nw, nt = Acl.shape[0], W.shape[0], t.size
@@ -394,6 +402,20 @@ class DelayedLoop(StateSpaceLoop):
     record's grid, global error O(h^2), see modalctl/loop/implemented.py).
     Indexing returns a plain `StateSpaceLoop` of the Pade model.
 
+    Parameters
+    ----------
+    *args, **kwargs
+        As for `StateSpaceLoop`; `closed_loop` builds it (with ``delay=``)
+        and sets the attributes below.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1), delay=0.01)
+    >>> cl.delay_approximation, cl.nstates
+    ('Pade order 5', 42)
+
     Attributes
     ----------
     delay : float
@@ -430,18 +452,20 @@ class DelayedLoop(StateSpaceLoop):
         t = np.asarray(t, dtype=float)
         W = _inputs(inputs, len(self.input_labels), t.size)
         Y, _ = _simulate_delay(H, self.delay, None, t, W, substeps)
-        return _response(self, t, W, Y[self._order], outputs)
+        return _response(self.output_labels, self.input_labels, self.name, t, W,
+                         Y[self._order], outputs)
 
 
-def _response(loop, t, W, Y, outputs, **extra) -> ct.TimeResponseData:
-    names = list(loop.output_labels)
+def _response(names, inputs, name, t, W, Y, outputs, **extra) -> ct.TimeResponseData:
+    """A TimeResponseData of the outputs `outputs` (default all) of Y (rows `names`)."""
+    names = list(names)
     if outputs is not None:
         chosen = expand_names(outputs, names, "outputs")
         idx = [names.index(s) for s in chosen]
         Y, names = Y[idx], chosen
     response = ct.TimeResponseData(t, Y, inputs=W, output_labels=names,
-                                   input_labels=list(loop.input_labels),
-                                   sysname=str(loop.name or ""), squeeze=False)
+                                   input_labels=list(inputs),
+                                   sysname=str(name or ""), squeeze=False)
     for key, value in extra.items():
         setattr(response, key, value)
     return response
@@ -451,18 +475,52 @@ class SaturatedLoop:
     """A loop with force limits: the command is clipped before the actuators.
 
     Nonlinear (`is_linear` is False). `time_response` (and `simulate`)
-    integrates the clipped loop (see modalctl/loop/implemented.py: global
-    error O(h^2) in the record step h / `substeps` while a command exceeds
-    its limit, exact otherwise; a delay exact by the method of steps);
-    the response has ``time_saturated``, the time (s) each command spent
-    beyond its limit. `poles`, `frequency_response`, `h2_norm` and
-    `to_statespace` are those of the unsaturated loop `linear` and warn
-    `SaturationWarning`.
+    integrates the clipped loop (see modalctl/loop/implemented.py): without
+    a delay exactly between clip events, with a local error O(h^2) at each
+    event (h the record step / `substeps`); with a delay by the method of
+    steps (global error O(h^2)). The response has ``time_saturated``, the
+    time (s) each command spent beyond its limit. `poles`,
+    `frequency_response`, `h2_norm` and `to_statespace` are those of the
+    unsaturated loop `linear` and warn `SaturationWarning`.
 
-    With a first-order actuator (or any actuator with a non-negative
-    impulse response and DC gain 1) the applied force stays within the
-    limit: with a delay exactly (the clipped commands are interpolated),
-    without one up to the O(h^2) error of the excess between steps.
+    The signal entering the actuators is the clipped command, held linear
+    between the integration steps within the limits: with a first-order
+    actuator (or any with a non-negative impulse response and DC gain 1)
+    the applied force stays within the limits; a user's LTI actuator may
+    overshoot them.
+
+    Parameters
+    ----------
+    linear : StateSpaceLoop
+        The loop without the limits.
+    open_loop : _OpenLoop
+        The loop cut at the actuator inputs (built by `closed_loop`).
+    order : ndarray of int
+        Row order of the outputs.
+    limits : (m,) array_like
+        Force limits (N).
+    delay : float
+        The delay (s), 0 for none.
+    name : str, optional
+    substeps : int, optional
+        Integration steps per record step.
+    outputs, inputs : sequence of str, optional
+        The outputs computed and the inputs driven (the others held at
+        zero), see `select`.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> loop = modalctl.closed_loop(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1),
+    ...                             actuator=modalctl.first_order_actuator(0.01),
+    ...                             force_limit=2e4)
+    >>> gm = modalctl.band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
+    >>> r = modalctl.simulate(loop, gm)
+    >>> loop.is_linear, bool(abs(r.group("u")).max() <= 2e4 * (1 + 1e-12))
+    (False, True)
+    >>> r.time_saturated.shape
+    (6,)
 
     Attributes
     ----------
@@ -481,7 +539,8 @@ class SaturatedLoop:
 
     def __init__(self, linear: StateSpaceLoop, open_loop: _OpenLoop, order, limits,
                  delay: float, *, name: str = "", substeps: int | None = None,
-                 outputs: Sequence[str] | None = None):
+                 outputs: Sequence[str] | None = None,
+                 inputs: Sequence[str] | None = None):
         self.linear = linear
         self._open = open_loop
         self._order = order
@@ -491,6 +550,7 @@ class SaturatedLoop:
         self.name = name
         self.substeps = substeps
         self._outputs = list(outputs) if outputs is not None else None
+        self._inputs = list(inputs) if inputs is not None else None
         if getattr(linear, "sensors", None) is not None:
             self.sensors = linear.sensors
 
@@ -501,7 +561,8 @@ class SaturatedLoop:
 
     @property
     def input_labels(self) -> list:
-        return list(self.linear.input_labels)
+        return list(self._inputs) if self._inputs is not None \
+            else list(self.linear.input_labels)
 
     @property
     def output_labels(self) -> list:
@@ -528,30 +589,34 @@ class SaturatedLoop:
         return tuple(expand_names(outputs, self.output_labels, "outputs"))
 
     def select(self, outputs, inputs=None) -> "SaturatedLoop":
-        """The loop with the chosen outputs (every input: the loop is nonlinear)."""
-        if inputs is not None and list(expand_names(inputs, self.input_labels,
-                                                    "inputs")) != self.input_labels:
-            raise ValueError("a force-limited loop cannot be split by inputs (it is "
-                             "nonlinear); select outputs only")
+        """The loop with the chosen outputs, driven by the chosen inputs only.
+
+        The loop is nonlinear: the inputs left out are held at zero (it is
+        not a part of a superposition).
+        """
+        ins = None if inputs is None else expand_names(inputs, self.input_labels,
+                                                       "inputs")
         return SaturatedLoop(self.linear, self._open, self._order, self.force_limit,
                              self.delay, name=self.name, substeps=self.substeps,
-                             outputs=list(self.resolve_outputs(outputs)))
+                             outputs=list(self.resolve_outputs(outputs)), inputs=ins)
 
     def to_statespace(self, outputs=None) -> ct.StateSpace:
         """The unsaturated loop (warns `SaturationWarning`)."""
         self._warn("this is the state-space model")
-        return self.linear.to_statespace(self.resolve_outputs(outputs))
+        return self._linear_part(outputs)
+
+    def _linear_part(self, outputs) -> ct.StateSpace:
+        return self.linear.select(list(self.resolve_outputs(outputs)), self.input_labels)
 
     def frequency_response(self, omega, *args, outputs=None):
         """Of the unsaturated loop (warns `SaturationWarning`)."""
         self._warn("the frequency response is that")
-        return ct.frequency_response(
-            self.linear.to_statespace(self.resolve_outputs(outputs)), omega, *args)
+        return ct.frequency_response(self._linear_part(outputs), omega, *args)
 
     def h2_norm(self, outputs=None) -> float:
         """Of the unsaturated loop (warns `SaturationWarning`)."""
         self._warn("the H2 norm is that")
-        return statespace_h2_norm(self.linear.to_statespace(self.resolve_outputs(outputs)))
+        return statespace_h2_norm(self._linear_part(outputs))
 
     def time_response(self, t, inputs, outputs=None) -> ct.TimeResponseData:
         """Response of the clipped loop from rest at the equally spaced times `t` (s).
@@ -565,6 +630,11 @@ class SaturatedLoop:
         """
         t, h = _grid(t)
         W = _inputs(inputs, len(self.input_labels), t.size)
+        given = W
+        if self._inputs is not None:                  # the others held at zero
+            full = list(self.linear.input_labels)
+            W = np.zeros((len(full), t.size))
+            W[[full.index(s) for s in self._inputs]] = given
         if self.delay > 0:
             Y, _ = _simulate_delay(self._open, self.delay, self.force_limit, t, W,
                                    self.substeps)
@@ -573,8 +643,8 @@ class SaturatedLoop:
         m = self._open.m
         ts = _time_saturated(Y[-m:], self.force_limit, h)
         chosen = outputs if outputs is not None else self._outputs
-        return _response(self.linear, t, W, Y[self._order], chosen,
-                         time_saturated=ts)
+        return _response(self.linear.output_labels, self.input_labels, self.name, t,
+                         given, Y[self._order], chosen, time_saturated=ts)
 
 
 # ----------------------------------------------------------------------
@@ -629,10 +699,13 @@ def implemented_loop(structure, controller, *, estimator=None, actuator=None,
     # A loop with implementation effects is always checked (never assumed stable).
     pole = sys.unstable_pole()
     if pole is not None:
-        warnings.warn(unstable_message(pole, f"the {kind} closed loop with its "
-                                             f"actuators" + (" and delay (Pade)" if d
-                                                             else "")),
-                      StabilityWarning, stacklevel=3)
+        parts = (["actuators"] if actuator is not None else []) \
+            + (["delay (Pade)"] if d > 0 else [])
+        what = f"the {kind} closed loop" + (f" with its {' and '.join(parts)}" if parts
+                                             else "")
+        if limits is not None:
+            what += " (without its force limits)"
+        warnings.warn(unstable_message(pole, what), StabilityWarning, stacklevel=3)
     if limits is None:
         return sys
     # No algebraic loop through the clipping: the command never depends on the
@@ -646,11 +719,11 @@ def _uncontrolled(structure, actuator, m: int, name):
     if actuator is not None:
         from .actuators import actuator_bank
         actuator_bank(actuator, m)                 # the same checks as with a controller
-    from .closed_loop import closed_loop
-    base = closed_loop(structure, None, method="direct", name=name)
-    A, B, C, D = (np.asarray(x, dtype=float) for x in (base.A, base.B, base.C, base.D))
-    C = np.vstack([C, np.zeros((m, C.shape[1]))])
-    D = np.vstack([D, np.zeros((m, D.shape[1]))])
-    return StateSpaceLoop(A, B, C, D, inputs=list(base.input_labels),
+    P = plant(structure)
+    k = list(P.input_labels).index("ag")
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (P.A, P.B[:, [k]], P.C, P.D[:, [k]]))
+    C = np.vstack([C, np.zeros((2 * m, C.shape[1]))])          # u and u_cmd: zero
+    D = np.vstack([D, np.zeros((2 * m, 1))])
+    return StateSpaceLoop(A, B, C, D, inputs=["ag"],
                           outputs=output_names(structure.n, m) + signal_names("u_cmd", m),
-                          states=list(base.state_labels), name=base.name)
+                          states=list(P.state_labels), name=name or "uncontrolled")
