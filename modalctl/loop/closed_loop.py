@@ -120,9 +120,10 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
 
     Returns
     -------
-    StateSpaceLoop or ModalClosedLoop
-        Both implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
-        is a `control.StateSpace`. Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
+    StateSpaceLoop, DelayedLoop, SaturatedLoop or ModalClosedLoop
+        All implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
+        (and a `DelayedLoop`, with ``delay > 0``) is a `control.StateSpace`;
+        a `SaturatedLoop` (with `force_limit`) is nonlinear. Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
         (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); for a StateSpace
         states ``z[i]``, ``v[i]``.
 
@@ -134,7 +135,10 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         If the controller's n or m differ from the structure's, the method
         is unknown, a dense route is asked for above 5000 DOFs, or an
         estimator is given without a controller or was built for another
-        controller.
+        controller; a delay < 0, a force limit <= 0 or of the wrong count, an
+        actuator of the wrong size, unstable, improper or discrete.
+    NotImplementedError
+        For implementation effects on the modal route.
 
     Warns
     -----
@@ -157,6 +161,15 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
     >>> cl.ninputs, cl.noutputs
     (1, 30)
+
+    First-order actuators and a 5 ms delay (Pade in the poles, exact in
+    `simulate`):
+
+    >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1),
+    ...                           actuator=modalctl.first_order_actuator(0.01),
+    ...                           delay=0.005)
+    >>> type(cl).__name__, cl.output_labels[-1], cl.delay_approximation
+    ('DelayedLoop', 'u_cmd[5]', 'Pade order 5')
     """
     check_loop_arguments(structure, controller, name)
     if method not in METHODS:
