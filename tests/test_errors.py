@@ -369,6 +369,11 @@ def sim():
 # ---------------------------------------------------------------------------
 # id -> callable(tmp_path) that raises (or warns) as the row documents
 
+def _too_large_implemented():
+    with mc.config.override(dense_plant_limit=5):
+        mc.closed_loop(mc.examples.six_story(), _mimsc6(), delay=0.01)
+
+
 def _mimsc6():
     """MIMSC of modes 0 and 1 of the six-story building (implementation-effect rows)."""
     b = mc.examples.six_story()
@@ -509,6 +514,7 @@ TRIGGERS = {
     "implemented-modal-route": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), actuator=mc.first_order_actuator(0.01),
         method="modal"),
+    "implemented-too-large": lambda t: _too_large_implemented(),
     "implemented-substeps": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), delay=0.002).time_response(
         np.arange(5) * 0.01, np.zeros(5), substeps=2),

@@ -379,3 +379,9 @@ def test_saturated_loop_in_the_frequency_tables(six, design, kf):
                                                   np.zeros((2, GM.time.size))]))
     np.testing.assert_array_equal(np.asarray(r.y)[0],
                                   np.asarray(full.y)[full.output_labels.index("z[5]")])
+
+
+def test_above_the_dense_limit_it_says_so(six, design):
+    with mc.config.override(dense_plant_limit=5):
+        with pytest.raises(NotImplementedError, match="dense route only"):
+            mc.closed_loop(six, design, delay=0.01)

@@ -663,9 +663,10 @@ def implemented_loop(structure, controller, *, estimator=None, actuator=None,
                                   "force_limit is not available yet: use "
                                   "method='direct'")
     if n > config.get("dense_plant_limit"):
-        raise ValueError(f"a dense closed loop of {n} DOFs would have {2 * n} "
-                         f"states; above {config.get('dense_plant_limit')} DOFs use "
-                         f"method='modal' (or 'auto')")
+        raise NotImplementedError(
+            f"a loop with actuator, delay or force_limit is built on the dense route "
+            f"only, which stops at {config.get('dense_plant_limit')} DOFs (this "
+            f"structure has {n})")
     if estimator is not None:
         if controller is None:
             raise ValueError("an estimator needs a controller (got controller=None)")
