@@ -124,8 +124,10 @@ def test_actuated_plant_equals_an_interconnect(six):
                           inputs=G.input_labels, outputs=G.output_labels,
                           check_unused=False)
     w = np.logspace(0, 2.5, 9)
-    np.testing.assert_allclose(G.frequency_response(w).frdata,
-                               ref.frequency_response(w).frdata, rtol=1e-9, atol=1e-12)
+    fr, fr_ref = G.frequency_response(w).frdata, ref.frequency_response(w).frdata
+    # per output: the zero channels carry the solver's round-off
+    scale = np.max(np.abs(fr_ref), axis=(1, 2), keepdims=True)
+    np.testing.assert_array_less(np.abs(fr - fr_ref), 1e-9 * (scale + np.abs(fr_ref)))
 
 
 def test_actuated_plant_ideal_actuators_pass_the_command(six):

@@ -288,21 +288,36 @@ def actuated_plant(plant_sys: ct.StateSpace, m: int, actuator: Any = None,
     >>> P.input_labels[0], P.output_labels[-1], P.nstates
     ('u_cmd[0]', 'u[5]', 18)
     """
-    blocks = [plant_sys]
     d = check_delay(delay)
-    source = commands
+    eye = np.eye(m)
+    # the command path u_cmd -> u: delay, then actuators (ideal: identity),
+    # composed by matrices (control.interconnect linearises numerically,
+    # seconds for a plant of a few hundred DOFs)
+    Af, Bf, Cf, Df = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), eye
+    states: list = []
+    parts = []
     if d > 0:
-        blocks.append(delay_bank(d, m, order=pade_order, inputs=source, outputs="u_del"))
-        source = "u_del"
+        parts.append(delay_bank(d, m, order=pade_order))
     if actuator is not None:
-        blocks.append(actuator_bank(actuator, m, inputs=source, outputs="u"))
-    elif source != "u":
-        eye = np.eye(m)
-        blocks.append(ct.ss(np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), eye,
-                            inputs=signal_names(source, m), outputs=signal_names("u", m),
-                            name="ideal actuators"))
-    others = [x for x in plant_sys.input_labels if not x.startswith("u[")]
-    states = list(plant_sys.state_labels) + [s for b in blocks[1:] for s in b.state_labels]
-    return ct.interconnect(blocks, inputs=signal_names(commands, m) + others,
-                           outputs=list(plant_sys.output_labels) + signal_names("u", m),
-                           states=states, name=plant_sys.name, check_unused=False)
+        parts.append(actuator_bank(actuator, m))
+    for blk in parts:
+        A2, B2, C2, D2 = (np.asarray(x, dtype=float) for x in (blk.A, blk.B, blk.C, blk.D))
+        Af = np.block([[Af, np.zeros((Af.shape[0], A2.shape[0]))], [B2 @ Cf, A2]])
+        Bf = np.vstack([Bf, B2 @ Df])
+        Cf = np.hstack([D2 @ Cf, C2])
+        Df = D2 @ Df
+        states += list(blk.state_labels)
+    labels = list(plant_sys.input_labels)
+    ku = [labels.index(s) for s in signal_names("u", m)]
+    ko = [k for k, s in enumerate(labels) if not s.startswith("u[")]
+    Ap, Bp, Cp, Dp = (np.asarray(x, dtype=float) for x in
+                      (plant_sys.A, plant_sys.B, plant_sys.C, plant_sys.D))
+    Bu, Bo, Du, Do = Bp[:, ku], Bp[:, ko], Dp[:, ku], Dp[:, ko]
+    nx, nf, no = Ap.shape[0], Af.shape[0], len(ko)
+    A = np.block([[Ap, Bu @ Cf], [np.zeros((nf, nx)), Af]])
+    B = np.block([[Bu @ Df, Bo], [Bf, np.zeros((nf, no))]])
+    C = np.block([[Cp, Du @ Cf], [np.zeros((m, nx)), Cf]])
+    D = np.block([[Du @ Df, Do], [Df, np.zeros((m, no))]])
+    return ct.ss(A, B, C, D, inputs=signal_names(commands, m) + [labels[k] for k in ko],
+                 outputs=list(plant_sys.output_labels) + signal_names("u", m),
+                 states=list(plant_sys.state_labels) + states, name=plant_sys.name)
