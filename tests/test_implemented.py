@@ -6,6 +6,7 @@ import control as ct
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
+from scipy.optimize import linear_sum_assignment
 
 import modalctl as mc
 # internal: the signal-name helper, to spell the expected names
@@ -38,9 +39,13 @@ def _pade(delay, m, order=5):
 
 
 def _same_poles(a, b, rtol=1e-8):
-    pa, pb = np.sort_complex(np.asarray(a)), np.sort_complex(np.asarray(b))
+    """Equal pole sets, paired by a minimum-distance assignment (a sort would
+    pair repeated poles' conjugates differently)."""
+    pa, pb = np.asarray(a, dtype=complex), np.asarray(b, dtype=complex)
     assert pa.shape == pb.shape
-    np.testing.assert_allclose(pa, pb, rtol=rtol, atol=1e-8 * np.max(np.abs(pb)))
+    rows, cols = linear_sum_assignment(np.abs(pa[:, None] - pb[None, :]))
+    np.testing.assert_allclose(pa[rows], pb[cols], rtol=rtol,
+                               atol=1e-8 * np.max(np.abs(pb)))
 
 
 def _uncontrolled_pole_shift(loop, structure, controller):
@@ -385,3 +390,40 @@ def test_above_the_dense_limit_it_says_so(six, design):
     with mc.config.override(dense_plant_limit=5):
         with pytest.raises(NotImplementedError, match="dense route only"):
             mc.closed_loop(six, design, delay=0.01)
+
+
+def test_delayed_loop_str_says_pade(six, design):
+    cl = mc.closed_loop(six, design, delay=0.01, method="direct")
+    assert "Pade order 5 in these matrices and the poles" in str(cl)
+
+
+@settings(max_examples=5, deadline=None)
+@given(st.floats(1e-3, 0.05), st.floats(1e-3, 0.02), st.integers(1, 6))
+def test_random_actuator_and_delay_equal_interconnect(tau, delay, order):
+    b = mc.examples.six_story()
+    c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+    act = mc.first_order_actuator(tau)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", mc.StabilityWarning)
+        cl = mc.closed_loop(b, c, actuator=act, delay=delay, pade_order=order,
+                            method="direct")
+    ref = ct.interconnect([mc.plant(b), c.feedback_block(outputs="u_cmd"),
+                           _pade(delay, 6, order), _bank(act, 6, "u_del", "u")],
+                          inputs="ag", outputs=cl.output_labels, check_unused=False)
+    _same_poles(cl.poles(), ref.poles())
+
+
+def test_delayed_saturated_loop_with_a_high_limit_equals_the_delayed_loop(six, design, kf):
+    act = mc.first_order_actuator(0.01)
+    lin = mc.closed_loop(six, design, estimator=kf, actuator=act, delay=0.006,
+                         method="direct")
+    sat = mc.closed_loop(six, design, estimator=kf, actuator=act, delay=0.006,
+                         force_limit=1e9, method="direct")
+    W = np.vstack([GM.acceleration, np.zeros((2, GM.time.size))])
+    a, b = lin.time_response(GM.time, W), sat.time_response(GM.time, W)
+    np.testing.assert_array_equal(np.asarray(a.y), np.asarray(b.y))
+    low = mc.closed_loop(six, design, estimator=kf, actuator=act, delay=0.006,
+                         force_limit=1e4, method="direct")
+    r = low.time_response(GM.time, W)
+    u = np.asarray(r.y)[[r.output_labels.index(s) for s in signal_names("u", 6)]]
+    assert np.max(np.abs(u)) <= 1e4 * (1 + 1e-12) and r.time_saturated.max() > 0

@@ -429,6 +429,11 @@ class DelayedLoop(StateSpaceLoop):
         """Poles (rad/s) of the Pade approximation of the delayed loop."""
         return super().poles()
 
+    def __str__(self) -> str:
+        return (super().__str__() + f"\nDelay: {self.delay:g} s at the actuators, "
+                f"{self.delay_approximation} in these matrices and the poles (exact "
+                f"in time_response)")
+
     def time_response(self, t, inputs, outputs=None, *, substeps: int | None = None,
                       exact_delay: bool = True) -> ct.TimeResponseData:
         """Response from rest with the exact delay (or the Pade model).
