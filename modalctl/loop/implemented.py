@@ -400,7 +400,9 @@ class DelayedLoop(StateSpaceLoop):
     model; `time_response` (hence `simulate`) integrates the delay
     differential equation with the exact delay (method of steps on the
     record's grid, global error O(h^2), see modalctl/loop/implemented.py).
-    Indexing returns a plain `StateSpaceLoop` of the Pade model.
+    Indexing (and `select`, `to_statespace` with outputs) returns a plain
+    `StateSpaceLoop` of the Pade model; `time_response` takes `outputs`
+    itself and keeps the exact delay.
 
     Parameters
     ----------
