@@ -51,7 +51,8 @@ import scipy.linalg as sla
 from .._core import config
 from .._core.exceptions import SaturationWarning, StabilityWarning
 from .._core.signals import signal_names
-from .actuators import DEFAULT_PADE_ORDER, actuated_plant, check_delay, delay_bank
+from .actuators import (DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, check_delay,
+                        delay_bank)
 from .compensator import output_feedback
 from .estimators import check_estimator, estimator_labels
 from .interface import StateSpaceLoop, expand_names, statespace_h2_norm, unstable_message
@@ -112,6 +113,12 @@ class _OpenLoop:
 
 
 def _open_loop(structure, controller, estimator, actuator) -> _OpenLoop:
+    """H of the structure, actuators and controller (or compensator), cut at s.
+
+    The plant driven through the actuators (`actuated_plant`, command inputs
+    s) feeds the controller's measurements (z, v; or y and the applied u);
+    H's outputs are the plant's, then the controller's command u_cmd.
+    """
     n, m = structure.n, structure.m
     sens = estimator.sensors if estimator is not None else None
     G = actuated_plant(plant(structure, sensors=sens), m, actuator, 0.0,
@@ -124,7 +131,7 @@ def _open_loop(structure, controller, estimator, actuator) -> _OpenLoop:
         K = output_feedback(controller, estimator, outputs="u_cmd", applied="u")
         p = len(sens.labels)
         no = G.noutputs
-        meas = np.r_[np.arange(no - m - p, no)]       # y then u (the last rows)
+        meas = np.arange(no - m - p, no)              # y then u (the last rows)
     Ac, Bc, Cc, Dc = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
     Cm, Dm = Cg[meas], Dg[meas]
     ng, nc = Ag.shape[0], Ac.shape[0]
@@ -145,7 +152,7 @@ def _close(H: _OpenLoop, Af, Bf, Cf, Df):
     (I - Df Dus must be invertible).
     """
     Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
-    m, nx, nf = H.m, H.A.shape[0], Af.shape[0]
+    m = H.m
     E = np.eye(m) - Df @ Dus
     Sx = np.linalg.solve(E, Df @ Cu)
     Sf = np.linalg.solve(E, Cf)
@@ -156,7 +163,6 @@ def _close(H: _OpenLoop, Af, Bf, Cf, Df):
     B = np.vstack([Bw + Bs @ Sw, Bf @ Uw])
     C = np.vstack([np.hstack([Co + Dos @ Sx, Dos @ Sf]), np.hstack([Ux, Uf])])
     D = np.vstack([Dow + Dos @ Sw, Uw])
-    del nx, nf
     return A, B, C, D
 
 
@@ -725,7 +731,6 @@ def implemented_loop(structure, controller, *, estimator=None, actuator=None,
 def _uncontrolled(structure, actuator, m: int, name):
     """No controller: the structure with u = u_cmd = 0 (actuators at rest)."""
     if actuator is not None:
-        from .actuators import actuator_bank
         actuator_bank(actuator, m)                 # the same checks as with a controller
     P = plant(structure)
     k = list(P.input_labels).index("ag")
