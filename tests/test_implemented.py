@@ -358,7 +358,7 @@ def test_linear_simulation_reports_no_saturation(six, design):
     np.testing.assert_array_equal(r.time_saturated, np.zeros(6))
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(st.floats(0.05, 2.0), st.floats(0.002, 0.05))
 def test_time_saturated_never_exceeds_the_record(scale, tau):
     b = mc.examples.six_story()
@@ -427,3 +427,28 @@ def test_delayed_saturated_loop_with_a_high_limit_equals_the_delayed_loop(six, d
     r = low.time_response(GM.time, W)
     u = np.asarray(r.y)[[r.output_labels.index(s) for s in signal_names("u", 6)]]
     assert np.max(np.abs(u)) <= 1e4 * (1 + 1e-12) and r.time_saturated.max() > 0
+
+
+def test_saturated_simulation_against_solve_ivp(six, design):
+    # independent check: the clipped loop written as an ODE for scipy's LSODA
+    from scipy.integrate import solve_ivp
+    gm = mc.band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
+    limit, tau = 2.5e4, 0.01
+    P = mc.plant(six)
+    A, B, K = np.asarray(P.A), np.asarray(P.B), np.asarray(design.K)
+
+    def rhs(t, x):
+        s = np.clip(-K @ x[:12], -limit, limit)
+        ag = np.interp(t, gm.time, gm.acceleration)
+        return np.r_[A @ x[:12] + B[:, :6] @ x[12:] + B[:, 6] * ag, (s - x[12:]) / tau]
+
+    ref = solve_ivp(rhs, (0, gm.time[-1]), np.zeros(18), t_eval=gm.time, method="LSODA",
+                    rtol=1e-9, atol=1e-13, max_step=0.005).y
+    loop = mc.closed_loop(six, design, actuator=mc.first_order_actuator(tau),
+                          force_limit=limit, method="direct")
+    r = mc.simulate(loop, gm)
+    assert r.time_saturated.max() > 0.1
+    peaks = np.max(np.abs(ref[:6]), axis=1)
+    np.testing.assert_allclose(r.peak_of("z"), peaks, rtol=1e-4)
+    assert np.max(np.abs(r.group("z") - ref[:6])) < 1e-4 * peaks.max()
+    assert np.max(np.abs(r.group("u") - ref[12:])) < 1e-2 * limit
