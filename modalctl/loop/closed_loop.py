@@ -120,10 +120,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
 
     Returns
     -------
-    StateSpaceLoop, DelayedLoop, SaturatedLoop or ModalClosedLoop
-        All implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
-        (and a `DelayedLoop`, with ``delay > 0``) is a `control.StateSpace`;
-        a `SaturatedLoop` (with `force_limit`) is nonlinear. Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
+    StateSpaceLoop or ModalClosedLoop
+        Both implement `ClosedLoop` (loop/interface.py); a `StateSpaceLoop`
+        is a `control.StateSpace`. Input ``ag`` (m/s^2); outputs ``z[i]`` (m), ``v[i]`` (m/s), ``a[i]``
         (absolute, m/s^2), ``drift[i]`` (m), ``u[j]`` (N); for a StateSpace
         states ``z[i]``, ``v[i]``.
 
