@@ -121,6 +121,9 @@ class SimulationResult(ct.TimeResponseData):
     rms : mapping of str to float
         sqrt(mean_t x(t)^2) over the samples, about zero (not the standard
         deviation), of every output (SI units).
+    time_saturated : (m,) ndarray
+        Time (s) each actuator's command exceeded its force limit in a
+        loop with ``force_limit`` (zeros otherwise).
 
     Raises
     ------
