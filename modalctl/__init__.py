@@ -60,6 +60,8 @@ from .loop.compensator import output_feedback
 from .loop.modal_estimator_loop import ModalEstimatorLoop
 from .loop.actuators import ActuatorGainWarning, first_order_actuator
 from .loop.sampled import AliasingWarning, SampledLoop, SamplingWarning
+from .loop.implemented import DelayedLoop, SaturatedLoop
+from ._core.exceptions import SaturationWarning
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -91,6 +93,7 @@ __all__ = [
     "first_order_actuator", "ActuatorGainWarning",
     # implementation effects (sampled)
     "SampledLoop", "SamplingWarning", "AliasingWarning",
+    "DelayedLoop", "SaturatedLoop", "SaturationWarning",
     "bode_comparison_response", "BodeComparisonResponse",
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",

@@ -121,6 +121,9 @@ class SimulationResult(ct.TimeResponseData):
     rms : mapping of str to float
         sqrt(mean_t x(t)^2) over the samples, about zero (not the standard
         deviation), of every output (SI units).
+    time_saturated : (m,) ndarray
+        Time (s) each actuator's command exceeded its force limit in a
+        loop with ``force_limit`` (zeros otherwise).
 
     Raises
     ------
@@ -358,6 +361,25 @@ class SimulationResult(ct.TimeResponseData):
         return readonly(self.y[[self._index[k] for k in labels]], float)
 
     @property
+    def time_saturated(self) -> np.ndarray:
+        """Time (s) each actuator's command exceeded its force limit, (m,).
+
+        Set by `simulate` for a loop with ``force_limit``; zeros otherwise
+        (one per ``u[j]`` signal).
+        """
+        value = self.__dict__.get("_time_saturated")
+        if value is None:
+            return readonly(np.zeros(self.control_forces.shape[0]), float)
+        return value
+
+    def _record_saturation(self, response) -> "SimulationResult":
+        """Keep the ``time_saturated`` of a force-limited loop's response."""
+        saturated = getattr(response, "time_saturated", None)
+        if saturated is not None:
+            self._time_saturated = readonly(saturated, float)
+        return self
+
+    @property
     def control_forces(self) -> np.ndarray:
         """Actuator forces u[j] as an (m, nt) array (N); (0, nt) if none."""
         if "u" not in self.groups:
@@ -547,7 +569,7 @@ def simulate(system: Any, motion: GroundMotion, *,
     return SimulationResult(t, Y, inputs=np.atleast_2d(U), output_labels=labels,
                             input_labels=inputs,
                             sysname=sys_name if name is None else name,
-                            motion_name=motion.name)
+                            motion_name=motion.name)._record_saturation(response)
 
 
 def _noise_inputs(loop, labels: list, t: np.ndarray, seed: Any) -> np.ndarray:

@@ -37,7 +37,8 @@ METHODS = ("auto", "statespace", "interconnect", "direct", "modal")
 def closed_loop(structure: Structure, controller: ModalController | None = None,
                 *, estimator=None, method: str = "auto", name: str | None = None,
                 n_modes: int | None = None, outputs=None,
-                static_correction: bool = True, sample_time: float | None = None,
+                static_correction: bool = True, actuator=None, delay=None,
+                pade_order: int = 5, force_limit=None, sample_time: float | None = None,
                 computation_delay: bool = False):
     """The structure with the controller in feedback.
 
@@ -97,6 +98,31 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     static_correction : bool, optional
         ``"modal"`` or ``"auto"`` only: add the quasi-static response of
         the truncated modes to displacements and drifts (default True).
+    actuator : control.StateSpace or control.TransferFunction, optional
+        Actuator dynamics between the command ``u_cmd[j]`` and the applied
+        force ``u[j]``: `first_order_actuator` or any stable, proper,
+        continuous system, SISO (used on every channel) or m x m
+        (`ActuatorGainWarning` if its DC gain is not 1). Implementation
+        effects (`actuator`, `delay`, `force_limit`) take the dense route
+        (``method="direct"``); the loop gains the outputs ``u_cmd[j]`` (N)
+        after ``u[j]``, the actuators' states ``xa[i]``, and is always
+        checked for stability. Without a controller the loop is the
+        uncontrolled structure (``u`` and ``u_cmd`` identically zero, no
+        actuator states).
+    delay : float, optional
+        One common pure delay (s, >= 0) of the commands, at the actuators.
+        The loop is then a `DelayedLoop`: its matrices, `poles`, frequency
+        responses and H2 norms are those of the Pade approximation of order
+        `pade_order` (states ``xd[i]``), its time response (`simulate`)
+        has the exact delay (method of steps, error O(h^2) in the step).
+    pade_order : int, optional
+        Order of the delay's Pade approximation in LTI analysis (default 5).
+    force_limit : float or sequence of float, optional
+        Force limits (N, > 0; one for every actuator or one each): the
+        command is clipped before the actuators. The loop is then a
+        `SaturatedLoop` (nonlinear): `simulate` integrates it and reports
+        ``time_saturated``; its frequency-domain quantities are those of
+        the unsaturated loop (`SaturationWarning`).
     sample_time : float, optional
         A digital controller sampled every `sample_time` s (zero-order
         hold): a `SampledLoop` (loop/sampled.py; dense routes only). The
@@ -127,11 +153,14 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         If the controller's n or m differ from the structure's, the method
         is unknown, a dense route is asked for above 5000 DOFs, or an
         estimator is given without a controller or was built for another
-        controller; a sample time that is not positive and finite, at
-        least pi / omega_max of the controller (`sampled_loop`), given
-        without a controller, or computation_delay without a sample time.
+        controller; a delay < 0, a force limit <= 0 or of the wrong count, an
+        actuator of the wrong size, unstable, improper or discrete; a
+        sample time that is not positive and finite, at least pi / omega_max
+        of the controller (`sampled_loop`), given without a controller, or
+        computation_delay without a sample time.
     NotImplementedError
-        A sampled loop on the modal route.
+        For implementation effects on the modal route, and a force limit
+        with a sampled controller.
 
     Warns
     -----
@@ -159,6 +188,15 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
     >>> cl.ninputs, cl.noutputs
     (1, 30)
+
+    First-order actuators and a 5 ms delay (Pade in the poles, exact in
+    `simulate`):
+
+    >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1),
+    ...                           actuator=modalctl.first_order_actuator(0.01),
+    ...                           delay=0.005)
+    >>> type(cl).__name__, cl.output_labels[-1], cl.delay_approximation
+    ('DelayedLoop', 'u_cmd[5]', 'Pade order 5')
     """
     check_loop_arguments(structure, controller, name)
     if method not in METHODS:
@@ -172,11 +210,23 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         if sample_time is None:
             raise ValueError("computation_delay needs a sample_time (a sampled "
                              "controller)")
+        if force_limit is not None:
+            raise NotImplementedError("force_limit with a sampled controller is not "
+                                      "available yet: use a continuous controller "
+                                      "(no sample_time) for saturated loops")
         return sampled_loop(structure, controller, sample_time=sample_time,
                             computation_delay=computation_delay, estimator=estimator,
+                            actuator=actuator, delay=delay,
                             name=name, method=method,
                             modal_options=n_modes is not None or outputs is not None
                             or static_correction is not True)
+    if actuator is not None or delay is not None or force_limit is not None:
+        from .implemented import implemented_loop     # implementation effects
+        return implemented_loop(
+            structure, controller, estimator=estimator, actuator=actuator, delay=delay,
+            pade_order=pade_order, force_limit=force_limit, method=method, name=name,
+            modal_options=n_modes is not None or outputs is not None
+            or static_correction is not True)
     if estimator is not None:
         if controller is None:
             raise ValueError("an estimator needs a controller (got controller=None)")

@@ -1,0 +1,765 @@
+"""Continuous-time implementation effects: actuator dynamics, a delay, force limits.
+
+`closed_loop` hands a loop with ``actuator=``, ``delay=`` or ``force_limit=``
+to `implemented_loop`. The controller (full-state feedback, or its
+output-feedback compensator with an estimator) commands ``u_cmd[j]``; the
+command passes the common delay, is clipped to the force limits and drives
+the actuators, whose outputs ``u[j]`` are the forces applied to the
+structure (and fed to the estimator). Clipping is memoryless and the delay
+pure, so clipping before or after the delay is the same.
+
+Everything is built from one open system H, the loop cut at the actuator
+inputs: inputs ``[s; w]`` (s the signal entering the actuators, w = ag and
+any sensor noise), state ``[structure; actuators; compensator]``, outputs
+``[o; u_cmd]``. Closing s = u_cmd gives the linear loop, s = Pade(u_cmd) the
+LTI analysis model of a delay, s = clip(u_cmd(t - delay)) the simulated one.
+
+Time simulation (from rest, the ground motion linear between its samples):
+
+- linear, no delay: `control.forced_response` of the loop (exact);
+- a delay (linear or force-limited): the delay differential equation by the
+  method of steps on the record's grid, sub-divided so that the step h is at
+  most the delay: on each step the delayed command is the linear
+  interpolant of the computed commands (clipped at the nodes), the step is
+  split at the delay fraction and each part integrated exactly. The
+  interpolation is the only approximation: global error O(h^2);
+- force limits, no delay: a step on which no command enters or leaves its
+  limit is integrated exactly (the saturated channels cut from the loop and
+  driven by their limits, the others closed: the linear loop itself while
+  nothing saturates, so a limit above the peak force gives the linear
+  response to round-off); a step with a clip event is split into
+  `EVENT_SUBSTEPS` (8) sub-steps, and on the sub-step with the event the
+  channels saturated at either end are driven by their clipped commands
+  held linear, the end values solving s = clip(u_cmd) implicitly. Local
+  error O(h^2) at the events only (global O(h^2); against LSODA at rtol
+  1e-9 the six-story building's peaks agree to 1e-5 at h = 0.01 s); the
+  clipped commands never leave the limits, so a first-order actuator's
+  force stays within them.
+
+Both schemes cost O(N^2) per step for the N states of the dense loop (a
+matrix-vector product; one matrix exponential per step length, and per set
+of saturated channels, up front).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any, Sequence
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+
+from .._core import config
+from .._core.exceptions import SaturationWarning, StabilityWarning
+from .._core.signals import signal_names
+from .actuators import (DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, check_delay,
+                        delay_bank)
+from .compensator import output_feedback
+from .estimators import check_estimator, estimator_labels
+from .interface import StateSpaceLoop, expand_names, statespace_h2_norm, unstable_message
+from .plant import output_names, plant
+from .sensors import check_sensors
+
+__all__ = ["implemented_loop", "SaturatedLoop", "DelayedLoop", "check_force_limit",
+           "EVENT_SUBSTEPS"]
+
+#: A step of a force-limited simulation (without delay) on which a command
+#: enters or leaves its limit is split into this many sub-steps, the event
+#: sub-step alone approximated (its local error 1 / EVENT_SUBSTEPS^2 of the
+#: unsplit step's).
+EVENT_SUBSTEPS = 8
+
+
+def check_force_limit(force_limit: Any, m: int) -> np.ndarray:
+    """Force limits (N) as an (m,) array: one value for every actuator or one each.
+
+    Raises
+    ------
+    TypeError
+        If the limits are not numbers.
+    ValueError
+        If a limit is not > 0 (inf is allowed: no limit) or their number is
+        neither 1 nor m.
+    """
+    if force_limit is None or isinstance(force_limit, (bool, str)) \
+            or np.iscomplexobj(force_limit):
+        raise TypeError(f"force_limit must be a force in N (one value or one per "
+                        f"actuator), got {force_limit!r}")
+    try:
+        arr = np.array(force_limit, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"force_limit must be a force in N (one value or one per "
+                        f"actuator), got {force_limit!r}") from None
+    if arr.ndim > 1 or arr.size not in (1, m):
+        raise ValueError(f"force_limit must be one value or one per actuator ({m}), "
+                         f"got shape {arr.shape}")
+    bad = np.flatnonzero(np.isnan(arr.ravel()) | (arr.ravel() <= 0))
+    if bad.size:
+        raise ValueError(f"force_limit must be > 0 N, got {arr.ravel()[bad[0]]}")
+    return np.broadcast_to(arr.ravel(), (m,)).astype(float)
+
+
+# ----------------------------------------------------------------------
+# the loop cut at the actuator inputs
+# ----------------------------------------------------------------------
+class _OpenLoop:
+    """H: inputs [s (m); w (nw)], state X, outputs [o; u_cmd (m)] (matrices)."""
+
+    def __init__(self, A, B, C, D, m, o_labels, w_labels, state_labels):
+        self.A, self.B, self.C, self.D = A, B, C, D
+        self.m, self.o_labels, self.w_labels = m, o_labels, w_labels
+        self.state_labels = state_labels
+
+    @property
+    def no(self) -> int:
+        return len(self.o_labels)
+
+    def split(self):
+        m, no = self.m, self.no
+        return (self.B[:, :m], self.B[:, m:], self.C[:no], self.C[no:],
+                self.D[:no, :m], self.D[:no, m:], self.D[no:, :m], self.D[no:, m:])
+
+
+def _open_loop(structure, controller, estimator, actuator) -> _OpenLoop:
+    """H of the structure, actuators and controller (or compensator), cut at s.
+
+    The plant driven through the actuators (`actuated_plant`, command inputs
+    s) feeds the controller's measurements (z, v; or y and the applied u);
+    H's outputs are the plant's, then the controller's command u_cmd.
+    """
+    n, m = structure.n, structure.m
+    sens = estimator.sensors if estimator is not None else None
+    G = actuated_plant(plant(structure, sensors=sens), m, actuator, 0.0,
+                       commands="u_act")
+    Ag, Bg, Cg, Dg = (np.asarray(x, dtype=float) for x in (G.A, G.B, G.C, G.D))
+    if estimator is None:
+        K = controller.feedback_block(outputs="u_cmd")
+        meas = np.arange(2 * n)                       # z, v
+    else:
+        K = output_feedback(controller, estimator, outputs="u_cmd", applied="u")
+        p = len(sens.labels)
+        no = G.noutputs
+        meas = np.arange(no - m - p, no)              # y then u (the last rows)
+    Ac, Bc, Cc, Dc = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
+    Cm, Dm = Cg[meas], Dg[meas]
+    ng, nc = Ag.shape[0], Ac.shape[0]
+    A = np.block([[Ag, np.zeros((ng, nc))], [Bc @ Cm, Ac]])
+    B = np.vstack([Bg, Bc @ Dm])
+    C = np.block([[Cg, np.zeros((Cg.shape[0], nc))], [Dc @ Cm, Cc]])
+    D = np.vstack([Dg, Dc @ Dm])
+    states = list(G.state_labels) + (estimator_labels(estimator) if estimator is not None
+                                     else [])
+    return _OpenLoop(A, B, C, D, m, list(G.output_labels), list(G.input_labels[m:]),
+                     states)
+
+
+def _close(H: _OpenLoop, Af, Bf, Cf, Df):
+    """(A, B, C, D) of H with s = F(u_cmd), F = (Af, Bf, Cf, Df); outputs [o; u_cmd].
+
+    s = Cf xf + Df u_cmd with u_cmd = Cu X + Dus s + Duw w is solved for s
+    (I - Df Dus must be invertible).
+    """
+    Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
+    m = H.m
+    E = np.eye(m) - Df @ Dus
+    Sx = np.linalg.solve(E, Df @ Cu)
+    Sf = np.linalg.solve(E, Cf)
+    Sw = np.linalg.solve(E, Df @ Duw)
+    # u_cmd = Ux X + Uf xf + Uw w
+    Ux, Uf, Uw = Cu + Dus @ Sx, Dus @ Sf, Duw + Dus @ Sw
+    A = np.block([[H.A + Bs @ Sx, Bs @ Sf], [Bf @ Ux, Af + Bf @ Uf]])
+    B = np.vstack([Bw + Bs @ Sw, Bf @ Uw])
+    C = np.vstack([np.hstack([Co + Dos @ Sx, Dos @ Sf]), np.hstack([Ux, Uf])])
+    D = np.vstack([Dow + Dos @ Sw, Uw])
+    return A, B, C, D
+
+
+def _loop_outputs(H: _OpenLoop):
+    """Row order of the loop's outputs within [o; u_cmd] and their names.
+
+    o is z, v, a, drift, (y), u; the loop gives z, v, a, drift, u, u_cmd, (y).
+    """
+    o = H.o_labels
+    m = H.m
+    base = [k for k, s in enumerate(o) if not s.startswith(("y[", "u["))]
+    y = [k for k, s in enumerate(o) if s.startswith("y[")]
+    u = [k for k, s in enumerate(o) if s.startswith("u[")]
+    order = base + u + list(range(len(o), len(o) + m)) + y
+    names = [o[k] for k in base + u] + signal_names("u_cmd", m) + [o[k] for k in y]
+    return np.array(order, dtype=int), names
+
+
+# ----------------------------------------------------------------------
+# time integration
+# ----------------------------------------------------------------------
+def _foh(A, B, h):
+    """Phi, G0, G1 with x(h) = Phi x0 + G0 u0 + G1 u1 for u linear over [0, h]."""
+    nx, nu = A.shape[0], B.shape[1]
+    M = np.zeros((nx + 2 * nu, nx + 2 * nu))
+    M[:nx, :nx] = A * h
+    M[:nx, nx:nx + nu] = B * h
+    M[nx:nx + nu, nx + nu:] = np.eye(nu)
+    E = sla.expm(M)
+    Phi, G1, G2 = E[:nx, :nx], E[:nx, nx:nx + nu], E[:nx, nx + nu:]
+    return Phi, G1 - G2, G2
+
+
+def _grid(t) -> tuple[np.ndarray, float]:
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise ValueError(f"t must be a 1-D array of times (s), got shape {t.shape}")
+    if t.size == 1:
+        return t, 0.0
+    h = float(t[1] - t[0])
+    if not h > 0 or not np.allclose(np.diff(t), h, rtol=1e-9, atol=0):
+        raise ValueError("t must be an equally spaced grid of increasing times (s)")
+    return t, h
+
+
+def _inputs(W, nw: int, nt: int) -> np.ndarray:
+    W = np.asarray(W, dtype=float)
+    W = W.reshape(1, -1) if W.ndim == 1 else W
+    if W.shape != (nw, nt):
+        raise ValueError(f"inputs must have shape ({nw}, {nt}), got {W.shape}")
+    return W
+
+
+def _time_saturated(Ucmd: np.ndarray, limits: np.ndarray, h: float) -> np.ndarray:
+    """Time (s) each command spends beyond its limit, the commands linear between samples."""
+    if Ucmd.shape[1] < 2 or h == 0:
+        return np.zeros(Ucmd.shape[0])
+    excess = np.abs(Ucmd) - limits[:, None]
+    a, b = excess[:, :-1], excess[:, 1:]
+    both = (a > 0) & (b > 0)
+    frac = np.where(both, 1.0, 0.0)
+    cross = (a > 0) != (b > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        part = np.where(a > 0, a / (a - b), b / (b - a))
+    frac = frac + np.where(cross, np.nan_to_num(part), 0.0)
+    return h * frac.sum(axis=1)
+
+
+def _simulate_delay(H: _OpenLoop, delay: float, limits, t, W, substeps: int | None):
+    """The delay differential equation by the method of steps (see the module).
+
+    Returns the outputs [o; u_cmd] at the times t and the applied-side
+    signal s (the delayed, clipped command).
+    """
+    t, h = _grid(t)
+    nt, m, nx = t.size, H.m, H.A.shape[0]
+    Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
+    if h == 0:
+        return np.vstack([Dow @ W, Duw @ W]), np.zeros((m, 1))
+    p = max(1, math.ceil(h / delay - 1e-12)) if substeps is None else int(substeps)
+    if h / p > delay * (1 + 1e-12):
+        raise ValueError(f"substeps must make the step at most the delay: "
+                         f"{h} / {p} s > {delay} s")
+    hi = h / p
+    N = int(math.floor(delay / hi + 1e-9))
+    f = delay / hi - N
+    if f < 1e-9:
+        f = 0.0
+    B = np.hstack([Bs, Bw])
+    parts = [(_foh(H.A, B, f * hi) if f > 0 else None), _foh(H.A, B, (1 - f) * hi)]
+    # w on the internal grid (linear between the record's samples: exact)
+    nti = (nt - 1) * p + 1
+    ti = np.arange(nti) * hi
+    Wi = np.vstack([np.interp(ti, ti[::p], row) for row in W]) if p > 1 else W
+    X = np.zeros(nx)
+    lim = limits
+
+    def s_at(k_float):
+        """clip(u_cmd) at internal time index k_float, linear between nodes."""
+        if k_float < -1e-12:
+            return np.zeros(m)
+        k0 = int(math.floor(k_float + 1e-12))
+        th = k_float - k0
+        if th < 1e-12:
+            return clipped[:, k0]
+        return (1 - th) * clipped[:, k0] + th * clipped[:, k0 + 1]
+
+    ucmd = np.zeros((m, nti))            # commands at the internal nodes
+    clipped = np.zeros((m, nti))         # and clipped
+    Xrec = np.zeros((nx, nt))
+    Srec = np.zeros((m, nt))
+    s0 = np.zeros(m)
+    for k in range(nti):
+        if k > 0:
+            # step [k-1, k]: s(t) = clip(u_cmd)(t - delay), kink at (k-1) + f
+            sa = s_at(k - 1 - N - f)
+            wa = Wi[:, k - 1]
+            if f > 0:
+                # at (k-1) + f the delayed time is the node k-1-N
+                sm = clipped[:, k - N - 1] if k - N - 1 >= 0 else np.zeros(m)
+                wm = wa + f * (Wi[:, k] - wa)
+                Phi, G0, G1 = parts[0]
+                X = Phi @ X + G0 @ np.r_[sa, wa] + G1 @ np.r_[sm, wm]
+                sa, wa = sm, wm
+            sb = s_at(k - N - f)
+            Phi, G0, G1 = parts[1]
+            X = Phi @ X + G0 @ np.r_[sa, wa] + G1 @ np.r_[sb, Wi[:, k]]
+            s0 = sb
+        else:
+            s0 = np.zeros(m)
+        ucmd[:, k] = Cu @ X + Dus @ s0 + Duw @ Wi[:, k]
+        clipped[:, k] = ucmd[:, k] if lim is None else np.clip(ucmd[:, k], -lim, lim)
+        if k % p == 0:
+            Xrec[:, k // p] = X
+            Srec[:, k // p] = s0
+    Y = np.vstack([Co @ Xrec + Dos @ Srec + Dow @ W, Cu @ Xrec + Dus @ Srec + Duw @ W])
+    return Y, Srec
+
+
+def _simulate_saturated(H: _OpenLoop, limits, t, W, substeps: int | None):
+    """Force limits without delay: exact between clip events (see the module).
+
+    A step on which no command enters or leaves its limit is integrated
+    exactly: the saturated channels are cut from the loop and driven by
+    their limit, the others stay closed (one exact first-order-hold
+    propagator per set of cut channels, cached). On a step with such an
+    event the channels saturated at either end are cut and driven by their
+    clipped commands held linear over the step, whose end values solve
+    s = clip(u_cmd) implicitly (`_clipped`): local error O(h^2) at events
+    only, and the signal entering the actuators never leaves the limits
+    at the steps' ends or on the cut channels.
+    """
+    t, h = _grid(t)
+    Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
+    Acl, Bcl = H.A + Bs @ Cu, Bw + Bs @ Duw          # s = u_cmd (Dus = 0, see below)
+    nx, nw, nt = Acl.shape[0], W.shape[0], t.size
+    p = 1 if substeps is None else int(substeps)
+    nti = (nt - 1) * p + 1
+    hi = h / p if h > 0 else 0.0
+    ti = np.arange(nti) * hi
+    Wi = np.vstack([np.interp(ti, ti[::p], row) for row in W]) if p > 1 else W
+    lim = limits
+    Xrec = np.zeros((nx, nt))
+    cache: dict = {}
+    q = EVENT_SUBSTEPS
+
+    def propagator(cut: tuple, fine: bool):
+        """Inputs [w; s_cut]: the channels `cut` open, driven by s_cut."""
+        key = (cut, fine)
+        if key not in cache:
+            a = list(cut)
+            cache[key] = _foh(Acl - Bs[:, a] @ Cu[a],
+                              np.hstack([Bcl - Bs[:, a] @ Duw[a], Bs[:, a]]),
+                              hi / q if fine else hi)
+        return cache[key]
+
+    def step(X, u0, w0, w1, fine: bool):
+        """One step from (X, u0): exact while no channel changes, else an event."""
+        s0 = np.clip(u0, -lim, lim)
+        cut = [int(i) for i in np.flatnonzero(np.abs(u0) > lim)]    # saturated now
+        P, Q0, Q1 = propagator(tuple(cut), fine)
+        X1 = P @ X + Q0 @ np.r_[w0, s0[cut]] + Q1 @ np.r_[w1, s0[cut]]
+        u1 = Cu @ X1 + Duw @ w1
+        over = np.abs(u1) > lim
+        if np.array_equal(np.flatnonzero(over), cut) \
+                and np.all(np.sign(u1[cut]) == np.sign(u0[cut])):
+            return X1, u1
+        if not fine:
+            # a clip event: sub-step this step (w linear within it)
+            for i in range(q):
+                X, u0 = step(X, u0, w0 + (w1 - w0) * (i / q),
+                             w0 + (w1 - w0) * ((i + 1) / q), True)
+            return X, u0
+        # cut every channel saturated at either end, driven by its clipped
+        # command held linear, the end value implicit
+        cut = sorted(set(cut) | set(np.flatnonzero(over).tolist()))
+        while True:
+            P, Q0, Q1 = propagator(tuple(cut), True)
+            base = P @ X + Q0 @ np.r_[w0, s0[cut]] + Q1[:, :nw] @ w1
+            c, J = Cu @ base + Duw @ w1, Cu @ Q1[:, nw:]
+            s1 = _clipped(c[cut], J[cut], lim[cut])
+            u1 = c + J @ s1
+            extra = [i for i in np.flatnonzero(np.abs(u1) > lim) if i not in cut]
+            if not extra:
+                return base + Q1[:, nw:] @ s1, u1
+            cut = sorted(cut + [int(i) for i in extra])
+
+    X = np.zeros(nx)
+    u0 = Duw @ Wi[:, 0]
+    for k in range(1, nti):
+        X, u0 = step(X, u0, Wi[:, k - 1], Wi[:, k], False)
+        if k % p == 0:
+            Xrec[:, k // p] = X
+    Ucmd = Cu @ Xrec + Duw @ W
+    S = np.clip(Ucmd, -lim[:, None], lim[:, None])
+    return np.vstack([Co @ Xrec + Dos @ S + Dow @ W, Ucmd])
+
+
+def _clipped(c: np.ndarray, J: np.ndarray, lim: np.ndarray) -> np.ndarray:
+    """s = clip(c + J s) (piecewise linear): an active-set solve.
+
+    Saturated channels take s = sign(v) F, the others s = v = c + J s; the
+    set is updated from v until it repeats (exact for this model).
+    """
+    m = c.size
+    if m == 0:
+        return np.zeros(0)
+    sat, sign = np.abs(c) > lim, np.sign(c)
+    s = np.clip(c, -lim, lim)
+    for _ in range(2 * m + 10):
+        s = np.where(sat, sign * lim, 0.0)
+        free = np.flatnonzero(~sat)
+        if free.size:
+            rhs = c[free] + J[np.ix_(free, np.flatnonzero(sat))] @ s[sat]
+            s[free] = np.linalg.solve(np.eye(free.size) - J[np.ix_(free, free)], rhs)
+        v = c + J @ s
+        new, new_sign = np.abs(v) > lim * (1 + 1e-12), np.sign(v)
+        if np.array_equal(new, sat) and np.array_equal(new_sign[new], sign[new]):
+            return s
+        sat, sign = new, np.where(new, new_sign, sign)
+    return np.clip(s, -lim, lim)
+
+
+# ----------------------------------------------------------------------
+# the loops
+# ----------------------------------------------------------------------
+class DelayedLoop(StateSpaceLoop):
+    """A linear loop with a delay at the actuators: LTI by Pade, simulated exactly.
+
+    A `StateSpaceLoop` whose matrices hold the Pade approximation of order
+    `pade_order` of the delay (states ``xd[i]``), so that `poles`, frequency
+    responses, H2 norms and every python-control function see that rational
+    model; `time_response` (hence `simulate`) integrates the delay
+    differential equation with the exact delay (method of steps on the
+    record's grid, global error O(h^2), see modalctl/loop/implemented.py).
+    Indexing (and `select`, `to_statespace` with outputs) returns a plain
+    `StateSpaceLoop` of the Pade model; `time_response` takes `outputs`
+    itself and keeps the exact delay.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        As for `StateSpaceLoop`; `closed_loop` builds it (with ``delay=``)
+        and sets the attributes below.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1), delay=0.01)
+    >>> cl.delay_approximation, cl.nstates
+    ('Pade order 5', 42)
+
+    Attributes
+    ----------
+    delay : float
+        The delay (s).
+    pade_order : int
+    delay_approximation : str
+        How the LTI model represents the delay, e.g. ``"Pade order 5"``.
+    """
+
+    def poles(self) -> np.ndarray:
+        """Poles (rad/s) of the Pade approximation of the delayed loop."""
+        return super().poles()
+
+    def __str__(self) -> str:
+        return (super().__str__() + f"\nDelay: {self.delay:g} s at the actuators, "
+                f"{self.delay_approximation} in these matrices and the poles (exact "
+                f"in time_response)")
+
+    def time_response(self, t, inputs, outputs=None, *, substeps: int | None = None,
+                      exact_delay: bool = True) -> ct.TimeResponseData:
+        """Response from rest with the exact delay (or the Pade model).
+
+        Parameters
+        ----------
+        t : (nt,) array_like
+            Equally spaced times (s).
+        inputs : array_like
+            (ninputs, nt), or (nt,) for one input.
+        outputs : str or sequence of str, optional
+        substeps : int, optional
+            Internal steps per record step (default: the fewest that make
+            the internal step at most the delay).
+        exact_delay : bool, optional
+            False: `control.forced_response` of the Pade model.
+        """
+        if not exact_delay:
+            return super().time_response(t, inputs, outputs)
+        H = self._open
+        t = np.asarray(t, dtype=float)
+        W = _inputs(inputs, len(self.input_labels), t.size)
+        Y, _ = _simulate_delay(H, self.delay, None, t, W, substeps)
+        return _response(self.output_labels, self.input_labels, self.name, t, W,
+                         Y[self._order], outputs)
+
+
+def _response(names, inputs, name, t, W, Y, outputs, **extra) -> ct.TimeResponseData:
+    """A TimeResponseData of the outputs `outputs` (default all) of Y (rows `names`)."""
+    names = list(names)
+    if outputs is not None:
+        chosen = expand_names(outputs, names, "outputs")
+        idx = [names.index(s) for s in chosen]
+        Y, names = Y[idx], chosen
+    response = ct.TimeResponseData(t, Y, inputs=W, output_labels=names,
+                                   input_labels=list(inputs),
+                                   sysname=str(name or ""), squeeze=False)
+    for key, value in extra.items():
+        setattr(response, key, value)
+    return response
+
+
+class SaturatedLoop:
+    """A loop with force limits: the command is clipped before the actuators.
+
+    Nonlinear (`is_linear` is False). `time_response` (and `simulate`)
+    integrates the clipped loop (see modalctl/loop/implemented.py): without
+    a delay exactly between clip events, with a local error O(h^2) at each
+    event (h the record step / `substeps`, the event's step sub-divided in
+    `EVENT_SUBSTEPS`); with a delay by the method of steps (global error
+    O(h^2)). The response has ``time_saturated``, the
+    time (s) each command spent beyond its limit. `poles`,
+    `frequency_response`, `h2_norm` and `to_statespace` are those of the
+    unsaturated loop `linear` and warn `SaturationWarning`.
+
+    The signal entering the actuators is the clipped command, held linear
+    between the integration steps within the limits: with a first-order
+    actuator (or any with a non-negative impulse response and DC gain 1)
+    the applied force stays within the limits; a user's LTI actuator may
+    overshoot them.
+
+    Parameters
+    ----------
+    linear : StateSpaceLoop
+        The loop without the limits.
+    open_loop : _OpenLoop
+        The loop cut at the actuator inputs (built by `closed_loop`).
+    order : ndarray of int
+        Row order of the outputs.
+    limits : (m,) array_like
+        Force limits (N).
+    delay : float
+        The delay (s), 0 for none.
+    name : str, optional
+    substeps : int, optional
+        Integration steps per record step.
+    outputs, inputs : sequence of str, optional
+        The outputs computed and the inputs driven (the others held at
+        zero), see `select`.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> loop = modalctl.closed_loop(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1),
+    ...                             actuator=modalctl.first_order_actuator(0.01),
+    ...                             force_limit=2e4)
+    >>> gm = modalctl.band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
+    >>> r = modalctl.simulate(loop, gm)
+    >>> loop.is_linear, bool(abs(r.group("u")).max() <= 2e4 * (1 + 1e-12))
+    (False, True)
+    >>> r.time_saturated.shape
+    (6,)
+
+    Attributes
+    ----------
+    linear : StateSpaceLoop
+        The loop without the limits (a `DelayedLoop` with a delay).
+    force_limit : (m,) ndarray
+        The limits (N).
+    substeps : int or None
+        Internal steps per record step (None: 1 without a delay, the
+        fewest that make the step at most the delay with one).
+    """
+
+    is_linear = False
+    modal_model = None
+    dt = 0
+
+    def __init__(self, linear: StateSpaceLoop, open_loop: _OpenLoop, order, limits,
+                 delay: float, *, name: str = "", substeps: int | None = None,
+                 outputs: Sequence[str] | None = None,
+                 inputs: Sequence[str] | None = None):
+        self.linear = linear
+        self._open = open_loop
+        self._order = order
+        self.force_limit = np.asarray(limits, dtype=float)
+        self.force_limit.flags.writeable = False
+        self.delay = float(delay)
+        self.name = name
+        self.substeps = substeps
+        self._outputs = list(outputs) if outputs is not None else None
+        self._inputs = list(inputs) if inputs is not None else None
+        if getattr(linear, "sensors", None) is not None:
+            self.sensors = linear.sensors
+
+    def __repr__(self) -> str:
+        return (f"SaturatedLoop({self.name!r}: {len(self.output_labels)} outputs, "
+                f"force limits {np.array2string(self.force_limit, precision=4)} N"
+                + (f", delay {self.delay:g} s" if self.delay else "") + ")")
+
+    @property
+    def input_labels(self) -> list:
+        return list(self._inputs) if self._inputs is not None \
+            else list(self.linear.input_labels)
+
+    @property
+    def output_labels(self) -> list:
+        return list(self._outputs) if self._outputs is not None \
+            else list(self.linear.output_labels)
+
+    def _warn(self, what: str) -> None:
+        warnings.warn(f"{what} of the loop without its force limits (clipping is "
+                      f"nonlinear and not part of it); simulate shows the effect of "
+                      f"the limits", SaturationWarning, stacklevel=3)
+
+    def poles(self) -> np.ndarray:
+        """Poles (rad/s) of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the poles are those")
+        return self.linear.poles()
+
+    def unstable_pole(self, max_states: int | None = None) -> complex | None:
+        """The unsaturated loop's (no warning: the stability check of `simulate`)."""
+        return self.linear.unstable_pole(max_states)
+
+    def resolve_outputs(self, outputs=None) -> tuple:
+        if outputs is None:
+            return tuple(self.output_labels)
+        return tuple(expand_names(outputs, self.output_labels, "outputs"))
+
+    def select(self, outputs, inputs=None) -> "SaturatedLoop":
+        """The loop with the chosen outputs, driven by the chosen inputs only.
+
+        The loop is nonlinear: the inputs left out are held at zero (it is
+        not a part of a superposition).
+        """
+        ins = None if inputs is None else expand_names(inputs, self.input_labels,
+                                                       "inputs")
+        return SaturatedLoop(self.linear, self._open, self._order, self.force_limit,
+                             self.delay, name=self.name, substeps=self.substeps,
+                             outputs=list(self.resolve_outputs(outputs)), inputs=ins)
+
+    def to_statespace(self, outputs=None) -> ct.StateSpace:
+        """The unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("this is the state-space model")
+        return self._linear_part(outputs)
+
+    def _linear_part(self, outputs) -> ct.StateSpace:
+        return self.linear.select(list(self.resolve_outputs(outputs)), self.input_labels)
+
+    def frequency_response(self, omega, *args, outputs=None):
+        """Of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the frequency response is that")
+        return ct.frequency_response(self._linear_part(outputs), omega, *args)
+
+    def h2_norm(self, outputs=None) -> float:
+        """Of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the H2 norm is that")
+        return statespace_h2_norm(self._linear_part(outputs))
+
+    def time_response(self, t, inputs, outputs=None) -> ct.TimeResponseData:
+        """Response of the clipped loop from rest at the equally spaced times `t` (s).
+
+        Returns
+        -------
+        control.TimeResponseData
+            ``.y`` of shape (n_outputs, nt), and ``.time_saturated``, an
+            (m,) array: the time (s) each command ``u_cmd[j]`` exceeded its
+            limit (the commands linear between samples).
+        """
+        t, h = _grid(t)
+        W = _inputs(inputs, len(self.input_labels), t.size)
+        given = W
+        if self._inputs is not None:                  # the others held at zero
+            full = list(self.linear.input_labels)
+            W = np.zeros((len(full), t.size))
+            W[[full.index(s) for s in self._inputs]] = given
+        if self.delay > 0:
+            Y, _ = _simulate_delay(self._open, self.delay, self.force_limit, t, W,
+                                   self.substeps)
+        else:
+            Y = _simulate_saturated(self._open, self.force_limit, t, W, self.substeps)
+        m = self._open.m
+        ts = _time_saturated(Y[-m:], self.force_limit, h)
+        chosen = outputs if outputs is not None else self._outputs
+        return _response(self.linear.output_labels, self.input_labels, self.name, t,
+                         given, Y[self._order], chosen, time_saturated=ts)
+
+
+# ----------------------------------------------------------------------
+# the constructor
+# ----------------------------------------------------------------------
+def implemented_loop(structure, controller, *, estimator=None, actuator=None,
+                     delay=None, pade_order: int = DEFAULT_PADE_ORDER,
+                     force_limit=None, method: str = "auto", name: str | None = None,
+                     modal_options: bool = False):
+    """The dense loop with actuators, a delay and force limits (see `closed_loop`)."""
+    n, m = structure.n, structure.m
+    d = 0.0 if delay is None else check_delay(delay)
+    limits = None if force_limit is None else check_force_limit(force_limit, m)
+    if method == "modal" or modal_options:
+        raise NotImplementedError("the modal route of a loop with actuator, delay or "
+                                  "force_limit is not available yet: use "
+                                  "method='direct'")
+    if n > config.get("dense_plant_limit"):
+        raise NotImplementedError(
+            f"a loop with actuator, delay or force_limit is built on the dense route "
+            f"only, which stops at {config.get('dense_plant_limit')} DOFs (this "
+            f"structure has {n})")
+    if estimator is not None:
+        if controller is None:
+            raise ValueError("an estimator needs a controller (got controller=None)")
+        check_estimator(controller, estimator)
+        check_sensors(estimator.sensors, n)
+    if d > 0:
+        delay_bank(d, 1, order=pade_order)            # check the order up front
+    if controller is None:
+        return _uncontrolled(structure, actuator, m, name)
+    H = _open_loop(structure, controller, estimator, actuator)
+    order, names = _loop_outputs(H)
+    if d > 0:
+        F = delay_bank(d, m, order=pade_order, inputs="u_cmd", outputs="u_act")
+        Af, Bf, Cf, Df = (np.asarray(x, dtype=float) for x in (F.A, F.B, F.C, F.D))
+        fstates = list(F.state_labels)
+    else:
+        Af, Bf, Cf, Df = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m)
+        fstates = []
+    A, B, C, D = _close(H, Af, Bf, Cf, Df)
+    kind = controller.kind + (f" with {estimator.kind}" if estimator is not None else "")
+    label = name or f"{kind} closed loop with implementation effects"
+    sys = StateSpaceLoop(A, B, C[order], D[order], inputs=H.w_labels, outputs=names,
+                         states=H.state_labels + fstates, name=label)
+    if d > 0:
+        sys.__class__ = DelayedLoop
+        sys._open, sys._order = H, order
+        sys.delay, sys.pade_order = d, int(pade_order)
+        sys.delay_approximation = f"Pade order {int(pade_order)}"
+    if estimator is not None:
+        sys.sensors = estimator.sensors
+    # A loop with implementation effects is always checked (never assumed stable).
+    pole = sys.unstable_pole()
+    if pole is not None:
+        parts = (["actuators"] if actuator is not None else []) \
+            + (["delay (Pade)"] if d > 0 else [])
+        what = f"the {kind} closed loop" + (f" with its {' and '.join(parts)}" if parts
+                                             else "")
+        if limits is not None:
+            what += " (without its force limits)"
+        warnings.warn(unstable_message(pole, what), StabilityWarning, stacklevel=3)
+    if limits is None:
+        return sys
+    # No algebraic loop through the clipping: the command never depends on the
+    # applied force at the same instant (full-state feedback and a modal filter
+    # read z and v, a Kalman filter has no feed-through), Dus = 0.
+    return SaturatedLoop(sys, H, order, limits, d, name=label)
+
+
+def _uncontrolled(structure, actuator, m: int, name):
+    """No controller: the structure with u = u_cmd = 0 (actuators at rest)."""
+    if actuator is not None:
+        actuator_bank(actuator, m)                 # the same checks as with a controller
+    P = plant(structure)
+    k = list(P.input_labels).index("ag")
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (P.A, P.B[:, [k]], P.C, P.D[:, [k]]))
+    C = np.vstack([C, np.zeros((2 * m, C.shape[1]))])          # u and u_cmd: zero
+    D = np.vstack([D, np.zeros((2 * m, 1))])
+    return StateSpaceLoop(A, B, C, D, inputs=["ag"],
+                          outputs=output_names(structure.n, m) + signal_names("u_cmd", m),
+                          states=list(P.state_labels), name=name or "uncontrolled")
