@@ -600,6 +600,8 @@ TRIGGERS = {
                                                                 computation_delay=True),
     "sampled-computation-delay-type": lambda t: mc.closed_loop(
         six(), smp_ctrl(), sample_time=0.01, computation_delay="yes"),
+    "sampled-force-limit": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.01,
+                                                    force_limit=1e5),
     "sampled-modal": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.01,
                                               method="modal"),
     "sampled-incommensurate": lambda t: mc.closed_loop(
