@@ -58,6 +58,8 @@ from .loop.sensors import Sensors, psd_from_datasheet, sensors
 from .loop.estimators import KalmanFilter, ModalFilter, kalman_filter, modal_filter
 from .loop.compensator import output_feedback
 from .loop.actuators import ActuatorGainWarning, first_order_actuator
+from .loop.loop_transfer import loop_transfer
+from .analysis.margins import DelayMargin, DiskMargins, delay_margin, disk_margins
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -87,6 +89,8 @@ __all__ = [
     "ModalFilter", "modal_filter", "output_feedback",
     # implementation effects
     "first_order_actuator", "ActuatorGainWarning",
+    # robustness (margins)
+    "loop_transfer", "disk_margins", "DiskMargins", "delay_margin", "DelayMargin",
     "bode_comparison_response", "BodeComparisonResponse",
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",

@@ -1,0 +1,484 @@
+"""Stability margins of a modal control loop: disk margins and the delay margin.
+
+Both work on the loop transfer L of `loop_transfer` (broken at the actuator
+inputs, negative feedback), given directly or built from a structure, a
+controller and the options of `loop_transfer`. The nominal loop must be
+stable: a margin measures the distance to instability of a stable loop.
+
+Frequency grid (`margin_frequencies`): 100 points per decade from
+0.1 omega_1 to 10 omega_max, omega_1 and omega_max the lowest and highest
+non-zero pole frequencies |p| of L (for the loop of a structure they
+include every mode's, and the actuators', delay's and estimator's poles),
+plus 41 points over +-10 |Re p| around the damped frequency |Im p| of every
+lightly damped pole (damping ratio below 0.2), whose resonance is narrower
+than the logarithmic spacing; a sampled L's grid stops below the Nyquist
+frequency pi / T.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import control as ct
+import numpy as np
+import scipy.optimize as sopt
+
+from ..loop.loop_transfer import loop_transfer
+
+__all__ = ["DiskMargins", "DelayMargin", "disk_margins", "delay_margin",
+           "margin_frequencies"]
+
+_PER_DECADE = 100        # logarithmic points per decade of the default grid
+_LIGHT_DAMPING = 0.2     # poles below this damping ratio get a dense patch
+_PATCH = np.linspace(-10.0, 10.0, 41)   # patch, in units of |Re p| about |Im p|
+
+
+def _loop(system: Any, controller: Any, options: dict) -> ct.StateSpace:
+    """L from an LTI system or from a structure, a controller and options."""
+    if isinstance(system, (ct.StateSpace, ct.TransferFunction)):
+        if controller is not None or options:
+            raise TypeError("with a loop transfer L give no controller or options "
+                            "(they are those of loop_transfer(structure, controller, "
+                            "...))")
+        L = ct.ss(system)
+        if L.ninputs != L.noutputs:
+            raise ValueError(f"the loop transfer must be square (inputs = outputs), "
+                             f"got {L.noutputs} x {L.ninputs}")
+        return L
+    return loop_transfer(system, controller, **options)
+
+
+def _closed_loop_poles(L: ct.StateSpace) -> np.ndarray:
+    return np.asarray(ct.feedback(L, np.eye(L.ninputs)).poles())
+
+
+def _check_stable(L: ct.StateSpace, what: str) -> None:
+    poles = _closed_loop_poles(L)
+    if not poles.size:
+        return
+    if L.isdtime(strict=True):
+        worst = poles[np.argmax(np.abs(poles))]
+        if abs(worst) >= 1.0:
+            raise ValueError(f"the {what} needs a stable nominal loop: the closed "
+                             f"loop has the pole {complex(worst):.4g} (|z| >= 1)")
+        return
+    worst = poles[np.argmax(poles.real)]
+    if worst.real >= 0:
+        raise ValueError(f"the {what} needs a stable nominal loop: the closed loop "
+                         f"has the pole {complex(worst):.4g} rad/s")
+
+
+def _continuous_poles(L: ct.StateSpace) -> np.ndarray:
+    p = np.asarray(L.poles(), dtype=complex)
+    if L.isdtime(strict=True):
+        p = p[np.abs(p) > 0]
+        p = np.log(p) / L.dt
+    return p
+
+
+def margin_frequencies(L: ct.StateSpace) -> np.ndarray:
+    """The default frequency grid (rad/s) of `disk_margins` and `delay_margin`.
+
+    Parameters
+    ----------
+    L : control.StateSpace or control.TransferFunction
+        A loop transfer (continuous or discrete).
+
+    Returns
+    -------
+    numpy.ndarray
+        Increasing frequencies (rad/s): 100 per decade from 0.1 omega_1 to
+        10 omega_max (the lowest and highest non-zero pole frequencies of
+        L; 0.01 to 100 rad/s without any), and 41 points over
+        |Im p| +- 10 |Re p| around each pole of damping ratio below 0.2;
+        for a sampled L only those below the Nyquist frequency pi / T.
+
+    Examples
+    --------
+    >>> import control as ct
+    >>> from modalctl.analysis.margins import margin_frequencies
+    >>> w = margin_frequencies(ct.tf([1], [1, 0.2, 100]))
+    >>> float(w[0]), float(w[-1])
+    (1.0, 100.0)
+    """
+    L = ct.ss(L)
+    p = _continuous_poles(L)
+    mag = np.abs(p)
+    mag = mag[mag > 0]
+    lo, hi = (0.1 * mag.min(), 10.0 * mag.max()) if mag.size else (1e-2, 1e2)
+    decades = max(math.log10(hi / lo), 1e-3)
+    grid = [np.logspace(math.log10(lo), math.log10(hi),
+                        int(math.ceil(decades * _PER_DECADE)) + 1)]
+    for pole in p:
+        r = abs(pole)
+        if r > 0 and -pole.real / r < _LIGHT_DAMPING and pole.imag > 0:
+            grid.append(pole.imag + abs(pole.real) * _PATCH)
+            grid.append([r])
+    w = np.unique(np.concatenate(grid))
+    w = w[(w >= lo) & (w <= hi)]
+    if L.isdtime(strict=True):
+        w = w[w < math.pi / L.dt]
+    return w
+
+
+def _check_omega(omega: Any, L: ct.StateSpace) -> np.ndarray:
+    if omega is None:
+        return margin_frequencies(L)
+    try:
+        w = np.asarray(omega, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"omega must be frequencies in rad/s, got {omega!r}") from None
+    if w.ndim != 1 or w.size == 0:
+        raise ValueError(f"omega must be a non-empty 1-D array of frequencies, got "
+                         f"shape {w.shape}")
+    if not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError("omega must hold finite frequencies >= 0 rad/s")
+    if L.isdtime(strict=True) and np.any(w >= math.pi / L.dt):
+        raise ValueError(f"omega must lie below the Nyquist frequency pi / T = "
+                         f"{math.pi / L.dt:.4g} rad/s of the sampled loop")
+    return np.sort(w)
+
+
+# ----------------------------------------------------------------------
+# disk margins
+# ----------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class DiskMargins:
+    """Disk margins (skew 0) of a loop broken at the actuator inputs.
+
+    The loop stays stable for every simultaneous, independent complex gain
+    perturbation of the channels inside the disk of size `disk_margin`
+    (alpha): gains within +-`gain_margin` dB together with phases within
+    +-`phase_margin` degrees. The loop-at-a-time margins perturb one
+    channel with the others closed.
+
+    Attributes
+    ----------
+    disk_margin : float
+        alpha of the simultaneous (MIMO) margin (1, dimensionless).
+    gain_margin : float
+        Disk-based gain margin (dB): gains in [-gain_margin, +gain_margin] dB.
+    phase_margin : float
+        Disk-based phase margin (degrees).
+    frequency : float
+        Critical frequency of the simultaneous margin (rad/s).
+    loop_disk_margin, loop_gain_margin, loop_phase_margin, loop_frequency : numpy.ndarray
+        The same per channel j, loop-at-a-time ((m,); 1, dB, degrees, rad/s).
+    channels : tuple of str
+        The channels (inputs of L, ``u_in[j]``).
+    omega : numpy.ndarray
+        The frequency grid evaluated (rad/s).
+    """
+
+    disk_margin: float
+    gain_margin: float
+    phase_margin: float
+    frequency: float
+    loop_disk_margin: np.ndarray
+    loop_gain_margin: np.ndarray
+    loop_phase_margin: np.ndarray
+    loop_frequency: np.ndarray
+    channels: tuple
+    omega: np.ndarray
+
+    def rows(self) -> list[dict]:
+        """One dict per row of the table: ``"all"`` (simultaneous), then each channel."""
+        out = [dict(channel="all (simultaneous)", disk_margin=self.disk_margin,
+                    gain_margin_db=self.gain_margin, phase_margin_deg=self.phase_margin,
+                    frequency=self.frequency)]
+        for j, ch in enumerate(self.channels):
+            out.append(dict(channel=ch, disk_margin=float(self.loop_disk_margin[j]),
+                            gain_margin_db=float(self.loop_gain_margin[j]),
+                            phase_margin_deg=float(self.loop_phase_margin[j]),
+                            frequency=float(self.loop_frequency[j])))
+        return out
+
+    _HEAD = ("channel", "alpha", "gain margin (dB)", "phase margin (deg)",
+             "frequency (rad/s)")
+
+    def _cells(self) -> list[tuple]:
+        return [(r["channel"], f"{r['disk_margin']:.4g}", f"{r['gain_margin_db']:.3g}",
+                 f"{r['phase_margin_deg']:.3g}", f"{r['frequency']:.4g}")
+                for r in self.rows()]
+
+    def __repr__(self) -> str:
+        cells = [self._HEAD] + self._cells()
+        widths = [max(len(c[i]) for c in cells) for i in range(len(self._HEAD))]
+        lines = ["DiskMargins (skew 0; simultaneous, then loop-at-a-time)"]
+        for c in cells:
+            lines.append("  ".join(x.ljust(wd) for x, wd in zip(c, widths)).rstrip())
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        head = "".join(f"<th>{html.escape(h)}</th>" for h in self._HEAD)
+        body = "".join("<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in c)
+                       + "</tr>" for c in self._cells())
+        return (f"<table><caption>Disk margins (skew 0)</caption><thead><tr>{head}"
+                f"</tr></thead><tbody>{body}</tbody></table>")
+
+
+def _response(L: ct.StateSpace, w) -> np.ndarray:
+    """L at s = j w (or z = e^{j w T}) as a complex (p, m, N) array."""
+    w = np.asarray(w, dtype=float)
+    x = np.exp(1j * w * L.dt) if L.isdtime(strict=True) else 1j * w
+    return np.asarray(L(x, squeeze=False))
+
+
+def _control_margins(L: ct.StateSpace, x: float) -> tuple:
+    dm, dgm, dpm = ct.disk_margins(L, np.array([x]), skew=0.0, returnall=True)
+    return float(dm[0]), float(dgm[0]), float(dpm[0]), float(x)
+
+
+def _worst(L: ct.StateSpace, w: np.ndarray) -> tuple:
+    """(alpha, dB, degrees, rad/s) at the smallest alpha: the grid's, refined.
+
+    A SISO loop's alpha is 1 / |S - 1/2| (a single complex block: the
+    structured singular value is the modulus), searched here directly; the
+    values returned are always `control.disk_margins`' at the frequency found.
+    """
+    if L.ninputs == 1:
+        def alphas(x):
+            return 1.0 / np.abs(1.0 / (1.0 + _response(L, np.atleast_1d(x))[0, 0]) - 0.5)
+        dm = alphas(w)
+    else:
+        def alphas(x):
+            return ct.disk_margins(L, np.atleast_1d(x), skew=0.0, returnall=True)[0]
+        dm = alphas(w)
+    k = int(np.argmin(dm))
+    best = _control_margins(L, w[k])
+    if w.size < 3 or dm[k] >= 2.0 * (1 - 1e-9):
+        return best      # alpha >= 2: gain margin infinite, phase margin 90 degrees
+    # the minimum lies between the neighbouring grid points: refine it there
+    lo, hi = w[max(k - 1, 0)], w[min(k + 1, w.size - 1)]
+    res = sopt.minimize_scalar(lambda x: float(alphas(x)[0]), bounds=(lo, hi),
+                               method="bounded", options=dict(xatol=1e-7 * hi))
+    if res.fun < dm[k]:
+        refined = _control_margins(L, float(res.x))
+        if refined[0] < best[0]:
+            best = refined
+    return best
+
+
+def disk_margins(system, controller=None, *, omega=None, **options) -> DiskMargins:
+    """Disk margins (skew 0) of the loop at the actuator inputs, via `control.disk_margins`.
+
+    The simultaneous margin bounds the structured singular value of
+    S - I/2 (S = (I + L)^-1) over independent complex perturbations of
+    every channel at once; the loop-at-a-time margins break one channel j
+    with the other channels closed. Each is the worst over the frequency
+    grid (the default of `margin_frequencies`, see the module docstring),
+    refined between the grid points next to the grid's worst by a bounded
+    scalar minimisation; a grid too coarse to show a dip can only
+    overestimate a margin.
+
+    Parameters
+    ----------
+    system : Structure or control.StateSpace or control.TransferFunction
+        The structure (then `controller` and `options` are those of
+        `loop_transfer`) or a loop transfer L (negative feedback, square).
+    controller : ModalController, optional
+        With a structure: the controller.
+    omega : array_like, optional
+        Frequencies (rad/s, >= 0); default `margin_frequencies(L)`.
+    **options
+        With a structure: `loop_transfer`'s keywords (estimator, actuator,
+        delay, pade_order, sample_time, computation_delay).
+
+    Returns
+    -------
+    DiskMargins
+        alpha, gain margins (dB), phase margins (degrees), critical
+        frequencies (rad/s).
+
+    Raises
+    ------
+    TypeError
+        If an L is given with a controller or options, or `omega` is not
+        numeric.
+    ValueError
+        If L is not square, the nominal loop is unstable (naming the
+        closed-loop pole) or `omega` is not a 1-D array of frequencies
+        >= 0 (below pi / T for a sampled loop).
+
+    See Also
+    --------
+    delay_margin : the delay margin of the same loop.
+    loop_transfer : L.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> dm = modalctl.disk_margins(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1))
+    >>> dm.gain_margin > 0, dm.phase_margin > 0, len(dm.loop_disk_margin)
+    (True, True, 6)
+    """
+    L = _loop(system, controller, options)
+    w = _check_omega(omega, L)
+    _check_stable(L, "disk margin")
+    simultaneous = _worst(L, w)
+    m = L.ninputs
+    per = np.zeros((m, 4))
+    for j in range(m):
+        others = np.eye(m)
+        others[j, j] = 0.0
+        Lj = ct.feedback(L, others)[j, j]
+        per[j] = _worst(Lj, w)
+    return DiskMargins(*simultaneous, per[:, 0].copy(), per[:, 1].copy(),
+                       per[:, 2].copy(), per[:, 3].copy(), tuple(L.input_labels),
+                       w)
+
+
+# ----------------------------------------------------------------------
+# delay margin
+# ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class DelayMargin:
+    """The smallest common delay at the actuators that destabilises the loop.
+
+    Attributes
+    ----------
+    delay : float
+        The delay margin (s); ``inf`` when no eigenvalue of L(j omega)
+        reaches the unit circle.
+    frequency : float
+        The frequency (rad/s) of the closed-loop poles that reach the
+        imaginary axis at that delay (``nan`` with an infinite margin).
+    """
+
+    delay: float
+    frequency: float
+
+    def __repr__(self) -> str:
+        return f"DelayMargin(delay={self.delay:.6g} s, frequency={self.frequency:.6g} rad/s)"
+
+    def _repr_html_(self) -> str:
+        return (f"<p>Delay margin: <b>{self.delay:.6g} s</b> at "
+                f"{self.frequency:.6g} rad/s</p>")
+
+
+def _moduli(L: ct.StateSpace, w: np.ndarray) -> tuple:
+    """Eigenvalues of L(j w) (N, m) and their moduli sorted decreasingly."""
+    lam = np.linalg.eigvals(np.moveaxis(_response(L, w), -1, 0))
+    return lam, -np.sort(-np.abs(lam), axis=1)
+
+
+def delay_margin(system, controller=None, *, omega=None, **options) -> DelayMargin:
+    """The delay margin: the smallest common delay at the actuators that destabilises.
+
+    With a delay tau on every channel the loop closes through
+    e^{-s tau} L(s); a closed-loop pole reaches j omega when an eigenvalue
+    lambda_k of L(j omega) has |lambda_k| = 1 and omega tau =
+    (pi + arg lambda_k) mod 2 pi, so
+
+    .. math::
+
+        \\tau = \\min_{k,\\ |\\lambda_k(j\\omega)| = 1}
+        \\frac{(\\pi + \\arg\\lambda_k) \\bmod 2\\pi}{\\omega} .
+
+    The crossings are located on the frequency grid (the default of
+    `margin_frequencies`, extended upwards while some |lambda_k| is still
+    above 1) by the sign changes of the sorted moduli minus one, and each
+    is refined by `scipy.optimize.brentq` on the exact frequency response
+    (no Pade approximation). A `delay` option is treated exactly too: the
+    margin is then the delay that can be added to it (the margin of the
+    loop without it, minus it). Stability intervals beyond the first
+    (delays at which an unstable loop regains stability) are not sought.
+
+    Parameters
+    ----------
+    system : Structure or control.StateSpace or control.TransferFunction
+        The structure (then `controller` and `options` are those of
+        `loop_transfer`) or a continuous loop transfer L (negative
+        feedback, square).
+    controller : ModalController, optional
+        With a structure: the controller.
+    omega : array_like, optional
+        Frequencies (rad/s) where crossings are looked for; default
+        `margin_frequencies(L)`.
+    **options
+        With a structure: `loop_transfer`'s keywords (estimator, actuator,
+        delay; sampled loops are not supported).
+
+    Returns
+    -------
+    DelayMargin
+        ``delay`` (s; ``inf`` when there is no crossing, 0 when the
+        feed-through of L already has an eigenvalue of modulus >= 1),
+        ``frequency`` (rad/s).
+
+    Raises
+    ------
+    TypeError
+        If an L is given with a controller or options, or `omega` is not
+        numeric.
+    ValueError
+        If L is not square, the nominal loop is unstable (naming the
+        closed-loop pole), unstable with the given `delay`, or `omega` is
+        not a 1-D array of frequencies >= 0.
+    NotImplementedError
+        For a sampled (discrete) loop.
+
+    See Also
+    --------
+    disk_margins : the disk margins of the same loop.
+    loop_transfer : L.
+
+    Examples
+    --------
+    >>> import control as ct, modalctl
+    >>> dm = modalctl.delay_margin(ct.tf([2.0], [1.0, 1.0]))   # L = 2 / (s + 1)
+    >>> round(dm.frequency, 6), round(dm.delay, 6)              # sqrt(3), 2 pi / (3 sqrt 3)
+    (1.732051, 1.209200)
+    """
+    options = dict(options)
+    extra = 0.0
+    if not isinstance(system, (ct.StateSpace, ct.TransferFunction)):
+        if options.get("sample_time") is not None:
+            raise NotImplementedError("the delay margin of a sampled loop is not "
+                                      "implemented: use the continuous loop")
+        if options.get("delay") is not None:
+            from ..loop.actuators import check_delay
+            extra = check_delay(options.pop("delay"))
+    L = _loop(system, controller, options)
+    if L.isdtime(strict=True):
+        raise NotImplementedError("the delay margin of a sampled loop is not "
+                                  "implemented: use the continuous loop")
+    w = _check_omega(omega, L)
+    _check_stable(L, "delay margin")
+    D = np.asarray(L.D, dtype=float)
+    if D.size and np.max(np.abs(np.linalg.eigvals(D))) >= 1.0:
+        # |lambda_k| stays >= 1 as omega -> inf: any small delay destabilises
+        return DelayMargin(0.0, math.inf)
+    w = w[w > 0]
+    lam, mod = _moduli(L, w)
+    while mod[-1, 0] >= 1.0:
+        top = np.logspace(math.log10(w[-1]), math.log10(w[-1]) + 1, _PER_DECADE + 1)[1:]
+        if top[-1] > 1e12:
+            break
+        lt, mt = _moduli(L, top)
+        w, lam, mod = np.concatenate([w, top]), np.vstack([lam, lt]), np.vstack([mod, mt])
+    best = (math.inf, math.nan)
+    for k in range(mod.shape[1]):
+        g = mod[:, k] - 1.0
+        for i in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) <= 0):
+            if g[i] == 0 and i > 0:
+                continue        # a grid point on the circle: counted once
+            wc = w[i] if g[i] == 0 else sopt.brentq(
+                lambda x: _moduli(L, [x])[1][0, k] - 1.0, w[i], w[i + 1],
+                xtol=1e-14 * w[i + 1], rtol=4 * np.finfo(float).eps)
+            lk = _moduli(L, [wc])[0][0]
+            arg = float(np.angle(lk[np.argmin(np.abs(np.abs(lk) - 1.0))]))
+            tau = ((math.pi + arg) % (2 * math.pi)) / wc
+            if tau < best[0]:
+                best = (tau, float(wc))
+    if extra > 0:
+        if best[0] <= extra:
+            raise ValueError(f"the delay margin needs a stable nominal loop: with the "
+                             f"delay {extra:.6g} s the loop is unstable (its delay "
+                             f"margin without it is {best[0]:.6g} s)")
+        return DelayMargin(best[0] - extra, best[1])
+    return DelayMargin(*best)

@@ -1,0 +1,238 @@
+"""The loop broken at the actuator inputs: the loop transfer L of the margins.
+
+`loop_transfer` cuts the loop where the commands enter the actuators. The
+cut's input ``u_in[j]`` drives the plant (through the common delay and the
+actuators when given) and the controller, fed the plant's states or, with
+an estimator, its sensors and the force actually applied, computes the
+command ``u_cmd[j]``; the cut's output is ``u_out[j] = -u_cmd[j]``. So L
+is defined for negative feedback, the loop closes with u_in = -u_out, and
+for full-state feedback with ideal actuators L(s) = K (sI - A)^-1 B_u.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+
+from .._core import config
+from .._core.signals import signal_names, system_name
+from ..design.controller import ModalController
+from ..model.structure import Structure
+from .actuators import DEFAULT_PADE_ORDER, actuated_plant, check_delay
+from .arguments import check_controller_fits, check_structure_and_controller
+from .compensator import output_feedback
+from .estimators import check_estimator
+from .plant import plant
+from .sensors import check_sensors
+
+__all__ = ["loop_transfer"]
+
+
+def _check_sample_time(sample_time: Any) -> float:
+    if isinstance(sample_time, (bool, str)):
+        raise TypeError(f"sample_time must be a time in s, got {sample_time!r}")
+    try:
+        T = float(sample_time)
+    except (TypeError, ValueError):
+        raise TypeError(f"sample_time must be a time in s, got {sample_time!r}") from None
+    if not (math.isfinite(T) and T > 0):
+        raise ValueError(f"sample_time must be > 0 s and finite, got {T}")
+    return T
+
+
+def loop_transfer(structure: Structure, controller: ModalController, *,
+                  estimator=None, actuator=None, delay: float | None = None,
+                  pade_order: int = DEFAULT_PADE_ORDER,
+                  sample_time: float | None = None, computation_delay: bool = False,
+                  name: str | None = None) -> ct.StateSpace:
+    """The loop transfer L at the actuator inputs (negative feedback convention).
+
+    The loop is broken where the commands enter the actuators: ``u_in[j]``
+    (N) is the command the actuators receive, ``u_out[j]`` (N) minus the
+    command the controller computes from the response to ``u_in``, so the
+    loop closes with u_in = -u_out and ``control.feedback(L, I)`` has the
+    poles of `closed_loop` with the same options. For full-state feedback
+    with ideal actuators
+
+    .. math::
+
+        L(s) = K (sI - A)^{-1} B_u .
+
+    With an estimator the controller is `output_feedback` fed the
+    sensors' outputs and the force actually applied (``applied="u"``);
+    with `actuator` and `delay` the plant is `actuated_plant` (the delay by
+    its Pade approximation of `pade_order`, the only approximation here;
+    `delay_margin` handles a delay exactly).
+
+    Parameters
+    ----------
+    structure : Structure
+        The structure (n DOFs, m actuators).
+    controller : ModalController
+        The controller (designed for the same n and m).
+    estimator : KalmanFilter or ModalFilter, optional
+        Output feedback (built for `controller`); default full state.
+    actuator : LTI system, optional
+        As for `closed_loop` (e.g. `first_order_actuator`); default ideal.
+    delay : float, optional
+        One common delay (s) at the actuators; default none.
+    pade_order : int, optional
+        Order of the delay's Pade approximation (continuous L only).
+    sample_time : float, optional
+        Sampling period T (s) of a full-state controller: L is then the
+        discrete loop at the sample instants, the plant (with actuators)
+        by its zero-order-hold equivalent, the delay exact (a buffer of
+        past commands and a fractional-delay split of the hold), the gains
+        unchanged. Not implemented with an estimator.
+    computation_delay : bool, optional
+        With `sample_time`: the command computed at a sample is applied at
+        the next one (one more sample of delay). Default False.
+    name : str, optional
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs ``u_in[j]``, outputs ``u_out[j]`` (N); states the plant's
+        ``z[i]``, ``v[i]``, then the delay's ``xd``, the actuators' ``xa``
+        and the estimator's states (continuous), or the plant's and the
+        command buffer ``ub[i]`` (sampled, dt = T).
+
+    Raises
+    ------
+    TypeError
+        If the arguments are not a Structure and a ModalController, or a
+        sample time is not a number.
+    ValueError
+        If the controller does not fit the structure, the estimator was
+        built for another controller, a delay or sample time is negative,
+        the structure is too large for a dense loop, or
+        `computation_delay` is given without `sample_time`.
+    NotImplementedError
+        If `sample_time` is given together with an estimator.
+
+    See Also
+    --------
+    disk_margins, delay_margin : the margins of this loop.
+    closed_loop : the loop closed.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    >>> L = modalctl.loop_transfer(b, c)
+    >>> L.input_labels[0], L.output_labels[0], L.nstates
+    ('u_in[0]', 'u_out[0]', 12)
+    >>> cl = ct.feedback(L, np.eye(b.m))
+    >>> bool(np.allclose(np.sort_complex(cl.poles()),
+    ...                  np.sort_complex(modalctl.closed_loop(b, c).poles())))
+    True
+    """
+    check_structure_and_controller(structure, controller)
+    check_controller_fits(structure, controller)
+    if name is not None and not isinstance(name, str):
+        raise TypeError(f"name must be a str, got {type(name).__name__}")
+    n, m = structure.n, structure.m
+    d = 0.0 if delay is None else check_delay(delay)
+    if n > config.get("dense_plant_limit"):
+        raise ValueError(f"a dense loop transfer of {n} DOFs would have {2 * n} "
+                         f"states; above {config.get('dense_plant_limit')} DOFs it is "
+                         f"not available")
+    if not isinstance(computation_delay, (bool, np.bool_)):
+        raise TypeError(f"computation_delay must be True or False, got "
+                        f"{computation_delay!r}")
+    if computation_delay and sample_time is None:
+        raise ValueError("computation_delay needs a sample_time (it is a one-sample "
+                         "delay of a sampled controller)")
+    sensors = None
+    if estimator is not None:
+        check_estimator(controller, estimator)
+        check_sensors(estimator.sensors, n)
+        sensors = estimator.sensors
+    label = system_name(name or f"{controller.kind} loop transfer")
+    inputs, outputs = signal_names("u_in", m), signal_names("u_out", m)
+    if sample_time is not None:
+        T = _check_sample_time(sample_time)
+        if estimator is not None:
+            raise NotImplementedError(
+                "the sampled loop transfer with an estimator is not implemented "
+                "(it needs the discrete Kalman filter of the sampled loop); use "
+                "sample_time with full-state feedback, or the continuous loop")
+        return _sampled(structure, controller, actuator, d + (T if computation_delay
+                                                              else 0.0), T,
+                        inputs, outputs, label)
+    P = actuated_plant(plant(structure, sensors=sensors), m, actuator, d,
+                       pade_order=pade_order, commands="u_in")
+    if estimator is None:
+        K = controller.feedback_block(outputs="u_cmd")
+    else:
+        K = output_feedback(controller, estimator, outputs="u_cmd", applied="u")
+    negate = ct.ss(np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), -np.eye(m),
+                   inputs=signal_names("u_cmd", m), outputs=outputs, name="cut")
+    states = list(P.state_labels) + list(K.state_labels)
+    L = ct.interconnect([P, K, negate], inputs=inputs, outputs=outputs,
+                        states=states, name=label, check_unused=False)
+    return L
+
+
+def _hold_integrals(A: np.ndarray, B: np.ndarray, t: float) -> tuple:
+    """(e^{At}, int_0^t e^{A s} ds B) by one matrix exponential."""
+    ns, m = B.shape
+    big = np.zeros((ns + m, ns + m))
+    big[:ns, :ns], big[:ns, ns:] = A * t, B * t
+    E = sla.expm(big)
+    return E[:ns, :ns], E[:ns, ns:]
+
+
+def _sampled(structure, controller, actuator, d, T, inputs, outputs, label):
+    """The discrete loop transfer of a full-state controller sampled at T.
+
+    Between samples the command is held; with the delay d = l T + f
+    (0 <= f < T) the plant sees over one period first the command of
+    sample k - l - 1 (for f), then that of sample k - l, so
+    x_{k+1} = Phi x_k + Gamma_0 u_{k-l} + Gamma_1 u_{k-l-1} with
+    Gamma_0 = int_0^{T-f} e^{As} ds B, Gamma_1 = e^{A(T-f)} int_0^f e^{As} ds B:
+    the exact zero-order-hold equivalent with a delay.
+    """
+    n, m = structure.n, structure.m
+    P = actuated_plant(plant(structure), m, actuator, 0.0, commands="u_in")
+    rows = [P.output_labels.index(x) for x in signal_names("z", n) + signal_names("v", n)]
+    A = np.asarray(P.A, dtype=float)
+    B = np.asarray(P.B, dtype=float)[:, :m]
+    Cx = np.asarray(P.C, dtype=float)[rows]
+    # the outputs z, v read states without feed-through from u_in
+    l = int(math.floor(d / T + 1e-12))
+    f = d - l * T
+    if f < 1e-12 * T:
+        f = 0.0
+    Phi, G0 = _hold_integrals(A, B, T - f)
+    if f > 0:
+        Ef, Gf = _hold_integrals(A, B, f)
+        G1 = Phi @ Gf
+        Phi = Phi @ Ef
+    else:
+        G1 = np.zeros_like(G0)
+    nb = l + 1 if f > 0 else l          # past commands kept: u_{k-1} .. u_{k-nb}
+    ns = A.shape[0]
+    N = ns + nb * m
+    Ad = np.zeros((N, N))
+    Bd = np.zeros((N, m))
+    Ad[:ns, :ns] = Phi
+    for lag, G in ((l, G0), (l + 1, G1)):
+        if lag == 0:
+            Bd[:ns] += G
+        elif lag <= nb:
+            Ad[:ns, ns + (lag - 1) * m:ns + lag * m] += G
+    if nb:
+        Bd[ns:ns + m] = np.eye(m)
+        for i in range(1, nb):
+            Ad[ns + i * m:ns + (i + 1) * m, ns + (i - 1) * m:ns + i * m] = np.eye(m)
+    K = np.asarray(controller.K, dtype=float)
+    Cd = np.hstack([K @ Cx, np.zeros((m, nb * m))])   # u_out = -u_cmd = K x
+    states = list(P.state_labels) + signal_names("ub", nb * m)
+    return ct.ss(Ad, Bd, Cd, np.zeros((m, m)), T, inputs=inputs, outputs=outputs,
+                 states=states, name=label)
