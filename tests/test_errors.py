@@ -343,6 +343,11 @@ def lqr_sys(inputs):
                  np.zeros((1, len(inputs))), inputs=inputs, outputs=["z[0]"])
 
 
+def loop_transfer_above_limit():
+    with mc.config.override(dense_plant_limit=5):
+        mc.loop_transfer(six(), of_ctrl())
+
+
 def lqr_disagrees():
     """method='lqr' with control.lqr's gain of the second mode 1e-4 off."""
     from unittest import mock
@@ -694,6 +699,50 @@ TRIGGERS = {
     "spillover-estimator-modes": lambda t: mc.spillover(
         six(), ctrl6(), 0.0159, n_modes=2, estimator=mc.kalman_filter(
             ctrl6(), mc.sensors(six(), ["a[5]"], 1e-6), S0=0.0159, extra_modes=[3])),
+    # robustness: loop transfer and margins
+    "loop-transfer-structure": lambda t: mc.loop_transfer("six", of_ctrl()),
+    "loop-transfer-controller": lambda t: mc.loop_transfer(six(), None),
+    "loop-transfer-mismatch": lambda t: mc.loop_transfer(
+        mc.shear_building(1e5, 1e8, n=3), of_ctrl()),
+    "loop-transfer-name": lambda t: mc.loop_transfer(six(), of_ctrl(), name=3),
+    "loop-transfer-delay": lambda t: mc.loop_transfer(six(), of_ctrl(), delay=-1.0),
+    "loop-transfer-pade-order": lambda t: mc.loop_transfer(six(), of_ctrl(), delay=0.01,
+                                                           pade_order=0),
+    "loop-transfer-actuator-size": lambda t: mc.loop_transfer(
+        six(), of_ctrl(), actuator=mc.first_order_actuator([0.01, 0.02])),
+    "loop-transfer-sample-time": lambda t: mc.loop_transfer(six(), of_ctrl(),
+                                                            sample_time=0.0),
+    "loop-transfer-sample-time-type": lambda t: mc.loop_transfer(six(), of_ctrl(),
+                                                                 sample_time="1 ms"),
+    "loop-transfer-computation-delay": lambda t: mc.loop_transfer(
+        six(), of_ctrl(), computation_delay=True),
+    "loop-transfer-computation-delay-type": lambda t: mc.loop_transfer(
+        six(), of_ctrl(), sample_time=1e-3, computation_delay=1),
+    "loop-transfer-sampled-estimator": lambda t: mc.loop_transfer(
+        six(), of_ctrl(), estimator=of_kf(), sample_time=1e-3),
+    "loop-transfer-estimator-controller": lambda t: mc.loop_transfer(
+        six(), mc.mimsc(six(), 1, 1e5, 1e5, 0.1), estimator=of_kf()),
+    "loop-transfer-too-large": lambda t: loop_transfer_above_limit(),
+    "disk-margins-loop-options": lambda t: mc.disk_margins(ct.tf([1.0], [1.0, 1.0]),
+                                                           of_ctrl()),
+    "disk-margins-not-square": lambda t: mc.disk_margins(
+        ct.ss([[-1.0]], [[1.0, 1.0]], [[1.0]], [[0.0, 0.0]])),
+    "disk-margins-unstable": lambda t: mc.disk_margins(ct.tf([0.5], [1.0, -1.0])),
+    "disk-margins-omega": lambda t: mc.disk_margins(ct.tf([1.0], [1.0, 1.0]),
+                                                    omega=[-1.0, 1.0]),
+    "disk-margins-omega-shape": lambda t: mc.disk_margins(ct.tf([1.0], [1.0, 1.0]),
+                                                          omega=[[1.0, 2.0]]),
+    "disk-margins-omega-type": lambda t: mc.disk_margins(ct.tf([1.0], [1.0, 1.0]),
+                                                         omega="fine"),
+    "disk-margins-nyquist": lambda t: mc.disk_margins(six(), of_ctrl(), sample_time=1e-3,
+                                                      omega=[1.0, 4000.0]),
+    "delay-margin-unstable": lambda t: mc.delay_margin(ct.tf([0.5], [1.0, -1.0])),
+    "delay-margin-unstable-with-delay": lambda t: mc.delay_margin(six(), of_ctrl(),
+                                                                  delay=0.5),
+    "delay-margin-sampled": lambda t: mc.delay_margin(six(), of_ctrl(), sample_time=1e-3),
+    "delay-margin-sampled-loop": lambda t: mc.delay_margin(ct.tf([1.0], [1.0, 0.5], 0.1)),
+    "delay-margin-loop-options": lambda t: mc.delay_margin(ct.tf([1.0], [1.0, 1.0]),
+                                                           of_ctrl()),
     # identified masses and the paper's examples
     "identify-K-not-symmetric": lambda t: mc.identify_masses([[1.0, 2.0], [0.0, 1.0]],
                                                              [1.0, 0.5]),
@@ -1028,6 +1077,8 @@ NO_ROW_NEEDED = {
     "ReportTable": "part of a Report",
     "KalmanFilter": "result of kalman_filter",
     "ModalFilter": "result of modal_filter",
+    "DiskMargins": "result of disk_margins",
+    "DelayMargin": "result of delay_margin",
 }
 
 

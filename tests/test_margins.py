@@ -208,6 +208,9 @@ def test_disk_margins_sampled_loop(six, design):
 
 def test_disk_margins_result_display(six, design):
     r = modalctl.disk_margins(six, design)
+    # full-state MIMSC with an actuator at every floor: alpha is 2 to
+    # round-off, reported as 2 with an infinite gain margin (not ~200 dB)
+    assert r.disk_margin == 2.0 and r.gain_margin == math.inf and r.phase_margin == 90.0
     text = repr(r)
     assert "gain margin (dB)" in text and "phase margin (deg)" in text
     assert "frequency (rad/s)" in text and "u_in[5]" in text

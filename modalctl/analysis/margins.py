@@ -101,7 +101,7 @@ def margin_frequencies(L: ct.StateSpace) -> np.ndarray:
     >>> import control as ct
     >>> from modalctl.analysis.margins import margin_frequencies
     >>> w = margin_frequencies(ct.tf([1], [1, 0.2, 100]))
-    >>> float(w[0]), float(w[-1])
+    >>> round(float(w[0]), 9), round(float(w[-1]), 9)
     (1.0, 100.0)
     """
     L = ct.ss(L)
@@ -160,7 +160,9 @@ class DiskMargins:
     disk_margin : float
         alpha of the simultaneous (MIMO) margin (1, dimensionless).
     gain_margin : float
-        Disk-based gain margin (dB): gains in [-gain_margin, +gain_margin] dB.
+        Disk-based gain margin (dB): gains in [-gain_margin, +gain_margin] dB
+        (``inf`` for alpha >= 2; alpha within 1e-9 of 2 counts as 2, the
+        round-off of the structured singular value's bound).
     phase_margin : float
         Disk-based phase margin (degrees).
     frequency : float
@@ -229,6 +231,10 @@ def _response(L: ct.StateSpace, w) -> np.ndarray:
 
 def _control_margins(L: ct.StateSpace, x: float) -> tuple:
     dm, dgm, dpm = ct.disk_margins(L, np.array([x]), skew=0.0, returnall=True)
+    if 2.0 * (1 - 1e-9) <= dm[0] < 2.0:
+        # the structured singular value's upper bound is 1/2 to round-off:
+        # a gain margin of hundreds of dB would be noise
+        return 2.0, math.inf, 90.0, float(x)
     return float(dm[0]), float(dgm[0]), float(dpm[0]), float(x)
 
 
@@ -432,7 +438,7 @@ def delay_margin(system, controller=None, *, omega=None, **options) -> DelayMarg
     >>> import control as ct, modalctl
     >>> dm = modalctl.delay_margin(ct.tf([2.0], [1.0, 1.0]))   # L = 2 / (s + 1)
     >>> round(dm.frequency, 6), round(dm.delay, 6)              # sqrt(3), 2 pi / (3 sqrt 3)
-    (1.732051, 1.209200)
+    (1.732051, 1.2092)
     """
     options = dict(options)
     extra = 0.0

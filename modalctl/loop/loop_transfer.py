@@ -141,7 +141,7 @@ def loop_transfer(structure: Structure, controller: ModalController, *,
     if n > config.get("dense_plant_limit"):
         raise ValueError(f"a dense loop transfer of {n} DOFs would have {2 * n} "
                          f"states; above {config.get('dense_plant_limit')} DOFs it is "
-                         f"not available")
+                         f"not available (there is no modal route for it yet)")
     if not isinstance(computation_delay, (bool, np.bool_)):
         raise TypeError(f"computation_delay must be True or False, got "
                         f"{computation_delay!r}")
