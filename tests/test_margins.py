@@ -71,23 +71,42 @@ def test_delay_margin_one_dof_structure():
     assert dm.frequency == pytest.approx(w, rel=1e-9)
 
 
-def _pade_unstable(structure, controller, actuator, d):
-    P = actuated_plant(modalctl.plant(structure), structure.m, actuator, d, pade_order=8)
-    loop = ct.interconnect([P, controller.feedback_block(outputs="u_cmd")], inputs="ag",
-                           outputs="z[0]", check_unused=False)
+def _pade_unstable(structure, controller, actuator, d, estimator=None):
+    """Is the loop with the delay d (Pade, order 8) unstable? Built by hand."""
+    sensors = None if estimator is None else estimator.sensors
+    P = actuated_plant(modalctl.plant(structure, sensors=sensors), structure.m, actuator,
+                       d, pade_order=8)
+    K = controller.feedback_block(outputs="u_cmd") if estimator is None else \
+        modalctl.output_feedback(controller, estimator, outputs="u_cmd", applied="u")
+    loop = ct.interconnect([P, K], inputs="ag", outputs="z[0]", check_unused=False)
     return float(np.max(loop.poles().real)) >= 0
 
 
-@pytest.mark.parametrize("tau", [None, 0.01])
-def test_delay_margin_against_pade_bisection(six, design, tau):
-    act = None if tau is None else modalctl.first_order_actuator(tau)
-    dm = modalctl.delay_margin(six, design, actuator=act)
+@pytest.fixture(scope="module")
+def spill():
+    # three actuators, one controlled mode, two accelerometers: control and
+    # observation spillover make the estimator's margin far smaller
+    b = modalctl.examples.six_story(actuators=[1, 3, 5])
+    with pytest.warns(modalctl.SpilloverWarning):
+        c = modalctl.mimsc(b, 1, 1e5, 1e5, 0.1)
+    kf = modalctl.kalman_filter(c, modalctl.sensors(b, ["a[2]", "a[5]"], 1e-5), S0=0.0159)
+    return b, c, kf
+
+
+@pytest.mark.parametrize("case", ["full state", "actuator", "estimator"])
+def test_delay_margin_against_pade_bisection(six, design, spill, case):
+    act, est, s, c = None, None, six, design
+    if case == "actuator":
+        act = modalctl.first_order_actuator(0.01)
+    elif case == "estimator":
+        s, c, est = spill
+    dm = modalctl.delay_margin(s, c, actuator=act, estimator=est)
     assert 0 < dm.delay < 1
     lo, hi = 0.5 * dm.delay, 1.5 * dm.delay
-    assert not _pade_unstable(six, design, act, lo) and _pade_unstable(six, design, act, hi)
+    assert not _pade_unstable(s, c, act, lo, est) and _pade_unstable(s, c, act, hi, est)
     while hi - lo > 1e-6 * dm.delay:
         mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if _pade_unstable(six, design, act, mid) else (mid, hi)
+        lo, hi = (lo, mid) if _pade_unstable(s, c, act, mid, est) else (mid, hi)
     # the Pade approximation of order 8 is accurate to far better than this
     # at omega tau ~ 2 rad
     assert dm.delay == pytest.approx(0.5 * (lo + hi), rel=1e-5)
@@ -103,13 +122,18 @@ def test_delay_option_is_treated_exactly(six, design):
         modalctl.delay_margin(six, design, actuator=act, delay=1.2 * base.delay)
 
 
-def test_delay_margin_common_delay_sees_eigenvalues_only(six, design, kf):
+def test_delay_margin_common_delay_sees_eigenvalues_only(six, design, kf, spill):
     # The estimator is fed the force applied: along the controller's own
     # allocation the estimate is exact, so the eigenvalues of L(jw), and
     # with them the margin for a common delay, are the full-state ones.
     a = modalctl.delay_margin(six, design)
     b = modalctl.delay_margin(six, design, estimator=kf)
     assert b.delay == pytest.approx(a.delay, rel=1e-7)
+    # with control spillover (three actuators) the estimate is not exact
+    # along P and the estimator's margin is far smaller
+    s, c, est = spill
+    full, with_est = modalctl.delay_margin(s, c), modalctl.delay_margin(s, c, estimator=est)
+    assert with_est.delay < 0.5 * full.delay
 
 
 def test_delay_margin_feedthrough_of_modulus_one_is_zero():
