@@ -238,30 +238,34 @@ def _control_margins(L: ct.StateSpace, x: float) -> tuple:
     return float(dm[0]), float(dgm[0]), float(dpm[0]), float(x)
 
 
-def _worst(L: ct.StateSpace, w: np.ndarray) -> tuple:
+def _sensitivity_diagonal(L: ct.StateSpace, w) -> np.ndarray:
+    """Diagonal of S = (I + L)^-1 at the frequencies w, (N, m).
+
+    S_jj is the sensitivity of channel j broken with the other channels
+    closed, 1 / (1 + L_j): the loop-at-a-time margins come from one MIMO
+    frequency response instead of one closed loop per channel.
+    """
+    H = np.moveaxis(_response(L, np.atleast_1d(w)), -1, 0)
+    eye = np.eye(L.ninputs)
+    return np.diagonal(np.linalg.inv(eye + H), axis1=1, axis2=2)
+
+
+def _worst(L: ct.StateSpace, w: np.ndarray, alphas, grid: np.ndarray) -> tuple:
     """(alpha, dB, degrees, rad/s) at the smallest alpha: the grid's, refined.
 
-    A SISO loop's alpha is 1 / |S - 1/2| (a single complex block: the
-    structured singular value is the modulus), searched here directly; the
-    values returned are always `control.disk_margins`' at the frequency found.
+    `alphas(x)` gives alpha at the frequencies x and `grid` its values on
+    `w`; the values returned are `control.disk_margins`' for `L` at the
+    frequency found.
     """
-    if L.ninputs == 1:
-        def alphas(x):
-            return 1.0 / np.abs(1.0 / (1.0 + _response(L, np.atleast_1d(x))[0, 0]) - 0.5)
-        dm = alphas(w)
-    else:
-        def alphas(x):
-            return ct.disk_margins(L, np.atleast_1d(x), skew=0.0, returnall=True)[0]
-        dm = alphas(w)
-    k = int(np.argmin(dm))
+    k = int(np.argmin(grid))
     best = _control_margins(L, w[k])
-    if w.size < 3 or dm[k] >= 2.0 * (1 - 1e-9):
+    if w.size < 3 or grid[k] >= 2.0 * (1 - 1e-9):
         return best      # alpha >= 2: gain margin infinite, phase margin 90 degrees
     # the minimum lies between the neighbouring grid points: refine it there
     lo, hi = w[max(k - 1, 0)], w[min(k + 1, w.size - 1)]
     res = sopt.minimize_scalar(lambda x: float(alphas(x)[0]), bounds=(lo, hi),
                                method="bounded", options=dict(xatol=1e-7 * hi))
-    if res.fun < dm[k]:
+    if res.fun < grid[k]:
         refined = _control_margins(L, float(res.x))
         if refined[0] < best[0]:
             best = refined
@@ -325,14 +329,26 @@ def disk_margins(system, controller=None, *, omega=None, **options) -> DiskMargi
     L = _loop(system, controller, options)
     w = _check_omega(omega, L)
     _check_stable(L, "disk margin")
-    simultaneous = _worst(L, w)
     m = L.ninputs
+    # a single complex block: alpha = 1 / |S_jj - 1/2| exactly
+    diag = 1.0 / np.abs(_sensitivity_diagonal(L, w) - 0.5)
+
+    def channel(j):
+        return lambda x: 1.0 / np.abs(_sensitivity_diagonal(L, x)[:, j] - 0.5)
+    if m == 1:
+        simultaneous = _worst(L, w, channel(0), diag[:, 0])
+    else:
+        def mu(x):
+            return ct.disk_margins(L, np.atleast_1d(x), skew=0.0, returnall=True)[0]
+        simultaneous = _worst(L, w, mu, mu(w))
     per = np.zeros((m, 4))
     for j in range(m):
+        if m == 1:
+            per[j] = simultaneous
+            continue
         others = np.eye(m)
         others[j, j] = 0.0
-        Lj = ct.feedback(L, others)[j, j]
-        per[j] = _worst(Lj, w)
+        per[j] = _worst(ct.feedback(L, others)[j, j], w, channel(j), diag[:, j])
     return DiskMargins(*simultaneous, per[:, 0].copy(), per[:, 1].copy(),
                        per[:, 2].copy(), per[:, 3].copy(), tuple(L.input_labels),
                        w)
