@@ -212,14 +212,18 @@ def test_disk_margins_of_structure(six, design, kf):
     near = r.omega[np.abs(r.omega / r.frequency - 1) < 0.05]
     grid = ct.disk_margins(L, near)[0]
     assert grid * (1 - 1e-3) < r.disk_margin <= grid
-    assert r.disk_margin == pytest.approx(ct.disk_margins(L, np.array([r.frequency]))[0],
-                                          rel=1e-12)
+    dm, gm, pm = ct.disk_margins(L, np.array([r.frequency]))
+    assert (r.disk_margin, r.gain_margin, r.phase_margin) == pytest.approx((dm, gm, pm),
+                                                                          rel=1e-9)
     # loop at a time: channel 2 broken, the others closed
     E = np.eye(six.m)
     E[2, 2] = 0.0
     L2 = ct.feedback(L, E)[2, 2]
     w = np.linspace(0.99, 1.01, 101) * r.loop_frequency[2]
     assert ct.disk_margins(L2, w)[0] == pytest.approx(r.loop_disk_margin[2], rel=1e-6)
+    dm, gm, pm = ct.disk_margins(L2, np.array([r.loop_frequency[2]]))
+    assert (r.loop_gain_margin[2], r.loop_phase_margin[2]) == pytest.approx((gm, pm),
+                                                                            rel=1e-9)
 
 
 def test_disk_margins_sampled_loop(six, design):
@@ -269,3 +273,36 @@ def test_disk_margins_errors(six, design):
         modalctl.disk_margins(ct.tf([1.0], [1.0, 1.0]), omega=[-1.0, 1.0])
     with pytest.raises(ValueError, match="non-empty 1-D"):
         modalctl.disk_margins(ct.tf([1.0], [1.0, 1.0]), omega=[])
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_simultaneous_margin_is_the_grid_minimum(seed):
+    # the pruning by 1 / sigma_max(S - I/2) never skips the grid's minimum
+    rng = np.random.default_rng(seed)
+    A = np.diag(-rng.uniform(0.05, 0.5, 4)) + np.diag(rng.uniform(1, 10, 3), 1) \
+        - np.diag(rng.uniform(1, 10, 3), -1)
+    L = ct.ss(A, rng.normal(size=(4, 2)), rng.normal(size=(2, 4)), np.zeros((2, 2)))
+    try:
+        r = modalctl.disk_margins(L)
+    except ValueError:
+        return          # an unstable closed loop: no margin to compare
+    # (the refinement between grid points may only lower it)
+    assert 0 < r.disk_margin <= ct.disk_margins(L, r.omega)[0] * (1 + 1e-12)
+
+
+def test_large_loop_response_by_eigenvectors():
+    # _Response evaluates loops above 60 states by A's eigenvectors; it must
+    # equal python-control's own frequency response
+    # internal: the evaluator itself is tested
+    from modalctl.analysis.margins import _Response
+    b = modalctl.shear_building(3.456e5, 3.4e8, n=40, actuators=[0, 20],
+                                damping=modalctl.modal_damping(0.02))
+    with pytest.warns(modalctl.SpilloverWarning):
+        c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    L = modalctl.loop_transfer(b, c, actuator=modalctl.first_order_actuator(0.01))
+    resp = _Response(L)
+    assert resp.modal is not None
+    w = np.array([0.3, 2.6, 17.0, 140.0])
+    ref = np.asarray(L(1j * w, squeeze=False))
+    np.testing.assert_allclose(resp(w), ref, rtol=1e-8, atol=1e-10 * np.abs(ref).max())

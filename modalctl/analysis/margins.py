@@ -117,8 +117,8 @@ def margin_frequencies(L: ct.StateSpace) -> np.ndarray:
         if r > 0 and -pole.real / r < _LIGHT_DAMPING and pole.imag > 0:
             grid.append(pole.imag + abs(pole.real) * _PATCH)
             grid.append([r])
-    w = np.unique(np.concatenate(grid))
-    w = w[(w >= lo) & (w <= hi)]
+    patches = np.concatenate(grid[1:]) if len(grid) > 1 else np.zeros(0)
+    w = np.unique(np.concatenate([grid[0], patches[(patches > lo) & (patches < hi)]]))
     if L.isdtime(strict=True):
         w = w[w < math.pi / L.dt]
     return w
@@ -222,43 +222,121 @@ class DiskMargins:
                 f"</tr></thead><tbody>{body}</tbody></table>")
 
 
-def _response(L: ct.StateSpace, w) -> np.ndarray:
-    """L at s = j w (or z = e^{j w T}) as a complex (p, m, N) array."""
-    w = np.asarray(w, dtype=float)
-    x = np.exp(1j * w * L.dt) if L.isdtime(strict=True) else 1j * w
-    return np.asarray(L(x, squeeze=False))
+class _Response:
+    """L at s = j w (or z = e^{j w T}) as a complex (p, m, N) array.
 
-
-def _control_margins(L: ct.StateSpace, x: float) -> tuple:
-    dm, dgm, dpm = ct.disk_margins(L, np.array([x]), skew=0.0, returnall=True)
-    if 2.0 * (1 - 1e-9) <= dm[0] < 2.0:
-        # the structured singular value's upper bound is 1/2 to round-off:
-        # a gain margin of hundreds of dB would be noise
-        return 2.0, math.inf, 90.0, float(x)
-    return float(dm[0]), float(dgm[0]), float(dpm[0]), float(x)
-
-
-def _sensitivity_diagonal(L: ct.StateSpace, w) -> np.ndarray:
-    """Diagonal of S = (I + L)^-1 at the frequencies w, (N, m).
-
-    S_jj is the sensitivity of channel j broken with the other channels
-    closed, 1 / (1 + L_j): the loop-at-a-time margins come from one MIMO
-    frequency response instead of one closed loop per channel.
+    Above `_MODAL_STATES` states, and when A's eigenvectors are well
+    conditioned, L is evaluated from A = V diag(lambda) V^-1 computed once,
+    C V (s - lambda)^-1 V^-1 B + D: O(states) per frequency and channel pair
+    instead of python-control's O(states^2), which matters for the
+    thousands of frequencies of a building with hundreds of modes.
     """
-    H = np.moveaxis(_response(L, np.atleast_1d(w)), -1, 0)
-    eye = np.eye(L.ninputs)
-    return np.diagonal(np.linalg.inv(eye + H), axis1=1, axis2=2)
+
+    def __init__(self, L: ct.StateSpace):
+        self.L = L
+        self.discrete = L.isdtime(strict=True)
+        self.modal = None
+        if L.nstates > _MODAL_STATES:
+            A = np.asarray(L.A, dtype=float)
+            lam, V = np.linalg.eig(A)
+            if np.linalg.cond(V) < _MODAL_COND:
+                self.modal = (lam, np.asarray(L.C) @ V,
+                              np.linalg.solve(V, np.asarray(L.B, dtype=complex)),
+                              np.asarray(L.D, dtype=float))
+
+    def __call__(self, w) -> np.ndarray:
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        x = np.exp(1j * w * self.L.dt) if self.discrete else 1j * w
+        if self.modal is None:
+            return np.asarray(self.L(x, squeeze=False))
+        lam, CV, VB, D = self.modal
+        out = np.empty((CV.shape[0], VB.shape[1], x.size), dtype=complex)
+        for start in range(0, x.size, 256):       # bounded work arrays
+            xs = x[start:start + 256]
+            R = 1.0 / (xs[None, :] - lam[:, None])
+            out[:, :, start:start + 256] = np.einsum("ik,kn,kj->ijn", CV, R, VB) \
+                + D[:, :, None]
+        return out
 
 
-def _worst(L: ct.StateSpace, w: np.ndarray, alphas, grid: np.ndarray) -> tuple:
+_MODAL_STATES = 60       # states above which L is evaluated by its eigenvectors
+_MODAL_COND = 1e6        # ... when their condition number is below this
+
+
+def _margins_of(alpha: float, x: float) -> tuple:
+    """(alpha, gain margin dB, phase margin degrees, x) of a skew-0 disk.
+
+    The closed forms of `control.disk_margins` for skew 0: the disk meets
+    the real axis at gamma = (1 -+ alpha/2) / (1 +- alpha/2), so the gain
+    margin is 20 log10((2 + alpha) / (2 - alpha)) dB and the phase margin
+    2 arctan(alpha / 2); alpha >= 2 (alpha within 1e-9 of 2 counts as 2,
+    the round-off of the structured singular value's bound) gives an
+    infinite gain margin and 90 degrees.
+    """
+    if alpha >= 2.0 * (1 - 1e-9):
+        return max(float(alpha), 2.0), math.inf, 90.0, float(x)
+    return (float(alpha), 20.0 * math.log10((2.0 + alpha) / (2.0 - alpha)),
+            math.degrees(2.0 * math.atan(alpha / 2.0)), float(x))
+
+
+def _mu_alphas(resp: "_Response", x) -> np.ndarray:
+    """Simultaneous alpha = 1 / mu(S - I/2) at the frequencies x.
+
+    mu's upper bound over m complex scalar blocks by slycot's ``ab13md``,
+    exactly as `control.disk_margins` computes it, on modalctl's own
+    frequency response (`_Response`, fast for hundreds of states).
+    """
+    from slycot import ab13md
+    S = _sensitivity(resp, x)
+    m = S.shape[1]
+    half = S - 0.5 * np.eye(m)
+    ones, twos = np.ones(m, dtype=int), np.full(m, 2, dtype=int)
+    return np.array([1.0 / ab13md(h, ones, twos)[0] for h in half])
+
+
+def _sensitivity(resp: _Response, w) -> np.ndarray:
+    """S = (I + L)^-1 at the frequencies w, (N, m, m).
+
+    Its diagonal S_jj is the sensitivity of channel j broken with the other
+    channels closed, 1 / (1 + L_j): the loop-at-a-time margins come from one
+    MIMO frequency response instead of one closed loop per channel.
+    """
+    H = np.moveaxis(resp(w), -1, 0)
+    return np.linalg.inv(np.eye(H.shape[1]) + H)
+
+
+def _simultaneous_grid(resp: "_Response", w: np.ndarray, S: np.ndarray,
+                       upper: np.ndarray) -> np.ndarray:
+    """The simultaneous alpha on the grid where it can be the smallest.
+
+    1 / sigma_max(S - I/2) is a lower bound of the simultaneous alpha (the
+    structured singular value is at most the largest singular value):
+    frequencies whose bound exceeds the smallest alpha found so far cannot
+    hold the minimum and are skipped (+inf), so the costly structured
+    singular value is computed in the places that matter. `upper` (the
+    loop-at-a-time alphas' minimum) bounds alpha from above.
+    """
+    half = S - 0.5 * np.eye(S.shape[1])
+    lower = 1.0 / np.linalg.norm(half, ord=2, axis=(1, 2))
+    order = np.argsort(lower)
+    out = np.full(w.size, math.inf)
+    best = float(np.min(upper))
+    for start in range(0, w.size, 32):
+        idx = order[start:start + 32]
+        if lower[idx[0]] > best:
+            break
+        out[idx] = _mu_alphas(resp, w[idx])
+        best = min(best, float(np.min(out[idx])))
+    return out
+
+
+def _worst(w: np.ndarray, alphas, grid: np.ndarray) -> tuple:
     """(alpha, dB, degrees, rad/s) at the smallest alpha: the grid's, refined.
 
-    `alphas(x)` gives alpha at the frequencies x and `grid` its values on
-    `w`; the values returned are `control.disk_margins`' for `L` at the
-    frequency found.
+    `alphas(x)` gives alpha at the frequencies x and `grid` its values on `w`.
     """
     k = int(np.argmin(grid))
-    best = _control_margins(L, w[k])
+    best = _margins_of(float(grid[k]), w[k])
     if w.size < 3 or grid[k] >= 2.0 * (1 - 1e-9):
         return best      # alpha >= 2: gain margin infinite, phase margin 90 degrees
     # the minimum lies between the neighbouring grid points: refine it there
@@ -266,19 +344,23 @@ def _worst(L: ct.StateSpace, w: np.ndarray, alphas, grid: np.ndarray) -> tuple:
     res = sopt.minimize_scalar(lambda x: float(alphas(x)[0]), bounds=(lo, hi),
                                method="bounded", options=dict(xatol=1e-7 * hi))
     if res.fun < grid[k]:
-        refined = _control_margins(L, float(res.x))
-        if refined[0] < best[0]:
-            best = refined
+        best = _margins_of(float(res.fun), float(res.x))
     return best
 
 
 def disk_margins(system, controller=None, *, omega=None, **options) -> DiskMargins:
-    """Disk margins (skew 0) of the loop at the actuator inputs, via `control.disk_margins`.
+    """Disk margins (skew 0) of the loop at the actuator inputs, as `control.disk_margins`.
 
     The simultaneous margin bounds the structured singular value of
     S - I/2 (S = (I + L)^-1) over independent complex perturbations of
-    every channel at once; the loop-at-a-time margins break one channel j
-    with the other channels closed. Each is the worst over the frequency
+    every channel at once (slycot's ``ab13md``, the upper bound
+    `control.disk_margins` uses); the loop-at-a-time margins break one
+    channel j with the other channels closed (alpha = 1 / |S_jj - 1/2|).
+    The values are `control.disk_margins`' (skew 0) at the critical
+    frequencies; they are computed on modalctl's own frequency response,
+    which a loop of hundreds of states needs (python-control's costs
+    O(states^2) per frequency and loop), and the structured singular value
+    only where 1 / sigma_max(S - I/2), its bound, allows a new minimum. Each is the worst over the frequency
     grid (the default of `margin_frequencies`, see the module docstring),
     refined between the grid points next to the grid's worst by a bounded
     scalar minimisation; a grid too coarse to show a dip can only
@@ -330,25 +412,21 @@ def disk_margins(system, controller=None, *, omega=None, **options) -> DiskMargi
     w = _check_omega(omega, L)
     _check_stable(L, "disk margin")
     m = L.ninputs
+    resp = _Response(L)
+    S = _sensitivity(resp, w)
     # a single complex block: alpha = 1 / |S_jj - 1/2| exactly
-    diag = 1.0 / np.abs(_sensitivity_diagonal(L, w) - 0.5)
+    diag = 1.0 / np.abs(np.diagonal(S, axis1=1, axis2=2) - 0.5)
 
     def channel(j):
-        return lambda x: 1.0 / np.abs(_sensitivity_diagonal(L, x)[:, j] - 0.5)
+        return lambda x: 1.0 / np.abs(_sensitivity(resp, x)[:, j, j] - 0.5)
     if m == 1:
-        simultaneous = _worst(L, w, channel(0), diag[:, 0])
+        simultaneous = _worst(w, channel(0), diag[:, 0])
     else:
-        def mu(x):
-            return ct.disk_margins(L, np.atleast_1d(x), skew=0.0, returnall=True)[0]
-        simultaneous = _worst(L, w, mu, mu(w))
+        simultaneous = _worst(w, lambda x: _mu_alphas(resp, x),
+                              _simultaneous_grid(resp, w, S, diag.min(axis=1)))
     per = np.zeros((m, 4))
     for j in range(m):
-        if m == 1:
-            per[j] = simultaneous
-            continue
-        others = np.eye(m)
-        others[j, j] = 0.0
-        per[j] = _worst(ct.feedback(L, others)[j, j], w, channel(j), diag[:, j])
+        per[j] = simultaneous if m == 1 else _worst(w, channel(j), diag[:, j])
     return DiskMargins(*simultaneous, per[:, 0].copy(), per[:, 1].copy(),
                        per[:, 2].copy(), per[:, 3].copy(), tuple(L.input_labels),
                        w)
@@ -382,9 +460,9 @@ class DelayMargin:
                 f"{self.frequency:.6g} rad/s</p>")
 
 
-def _moduli(L: ct.StateSpace, w: np.ndarray) -> tuple:
+def _moduli(resp: _Response, w: np.ndarray) -> tuple:
     """Eigenvalues of L(j w) (N, m) and their moduli sorted decreasingly."""
-    lam = np.linalg.eigvals(np.moveaxis(_response(L, w), -1, 0))
+    lam = np.linalg.eigvals(np.moveaxis(resp(w), -1, 0))
     return lam, -np.sort(-np.abs(lam), axis=1)
 
 
@@ -476,12 +554,13 @@ def delay_margin(system, controller=None, *, omega=None, **options) -> DelayMarg
         # |lambda_k| stays >= 1 as omega -> inf: any small delay destabilises
         return DelayMargin(0.0, math.inf)
     w = w[w > 0]
-    lam, mod = _moduli(L, w)
+    resp = _Response(L)
+    lam, mod = _moduli(resp, w)
     while mod[-1, 0] >= 1.0:
         top = np.logspace(math.log10(w[-1]), math.log10(w[-1]) + 1, _PER_DECADE + 1)[1:]
         if top[-1] > 1e12:
             break
-        lt, mt = _moduli(L, top)
+        lt, mt = _moduli(resp, top)
         w, lam, mod = np.concatenate([w, top]), np.vstack([lam, lt]), np.vstack([mod, mt])
     best = (math.inf, math.nan)
     for k in range(mod.shape[1]):
@@ -490,9 +569,9 @@ def delay_margin(system, controller=None, *, omega=None, **options) -> DelayMarg
             if g[i] == 0 and i > 0:
                 continue        # a grid point on the circle: counted once
             wc = w[i] if g[i] == 0 else sopt.brentq(
-                lambda x: _moduli(L, [x])[1][0, k] - 1.0, w[i], w[i + 1],
+                lambda x: _moduli(resp, [x])[1][0, k] - 1.0, w[i], w[i + 1],
                 xtol=1e-14 * w[i + 1], rtol=4 * np.finfo(float).eps)
-            lk = _moduli(L, [wc])[0][0]
+            lk = _moduli(resp, [wc])[0][0]
             arg = float(np.angle(lk[np.argmin(np.abs(np.abs(lk) - 1.0))]))
             tau = ((math.pi + arg) % (2 * math.pi)) / wc
             if tau < best[0]:

@@ -22,7 +22,8 @@ from .._core import config
 from .._core.signals import signal_names, system_name
 from ..design.controller import ModalController
 from ..model.structure import Structure
-from .actuators import DEFAULT_PADE_ORDER, actuated_plant, check_delay
+from .actuators import (DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, check_delay,
+                        delay_bank)
 from .arguments import check_controller_fits, check_structure_and_controller
 from .compensator import output_feedback
 from .estimators import check_estimator
@@ -165,18 +166,77 @@ def loop_transfer(structure: Structure, controller: ModalController, *,
         return _sampled(structure, controller, actuator, d + (T if computation_delay
                                                               else 0.0), T,
                         inputs, outputs, label)
-    P = actuated_plant(plant(structure, sensors=sensors), m, actuator, d,
-                       pade_order=pade_order, commands="u_in")
+    P = plant(structure, sensors=sensors)
+    pre, pre_states = _actuator_chain(m, actuator, d, pade_order)
     if estimator is None:
         K = controller.feedback_block(outputs="u_cmd")
     else:
         K = output_feedback(controller, estimator, outputs="u_cmd", applied="u")
-    negate = ct.ss(np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), -np.eye(m),
-                   inputs=signal_names("u_cmd", m), outputs=outputs, name="cut")
-    states = list(P.state_labels) + list(K.state_labels)
-    L = ct.interconnect([P, K, negate], inputs=inputs, outputs=outputs,
-                        states=states, name=label, check_unused=False)
-    return L
+    A, B, C, D = _assemble(P, pre, K, m, estimator is not None)
+    states = list(P.state_labels) + pre_states + list(K.state_labels)
+    return ct.ss(A, B, C, D, inputs=inputs, outputs=outputs, states=states, name=label)
+
+
+def _actuator_chain(m: int, actuator, d: float, pade_order: int) -> tuple:
+    """(A, B, C, D) of u_in -> u (delay, then actuators) and its state names.
+
+    The same blocks as `actuated_plant` (`delay_bank`, `actuator_bank`),
+    put in series with matrices: `control.interconnect` would cost seconds
+    for a plant of a few hundred DOFs.
+    """
+    blocks = []
+    if d > 0:
+        blocks.append(delay_bank(d, m, order=pade_order))
+    if actuator is not None:
+        blocks.append(actuator_bank(actuator, m))
+    A, B = np.zeros((0, 0)), np.zeros((0, m))
+    C, D = np.zeros((m, 0)), np.eye(m)
+    names: list[str] = []
+    for blk in blocks:
+        A2, B2, C2, D2 = (np.asarray(x, dtype=float) for x in (blk.A, blk.B, blk.C, blk.D))
+        A = np.block([[A, np.zeros((A.shape[0], A2.shape[0]))], [B2 @ C, A2]])
+        B = np.vstack([B, B2 @ D])
+        C = np.hstack([D2 @ C, C2])
+        D = D2 @ D
+        names += list(blk.state_labels)
+    return (A, B, C, D), names
+
+
+def _assemble(P: ct.StateSpace, pre: tuple, K: ct.StateSpace, m: int,
+              output_feedback_block: bool) -> tuple:
+    """(A, B, C, D) of u_in -> [pre] -> u -> plant -> controller -> u_out = -u_cmd.
+
+    States [plant; pre; controller]. The full-state block reads z, v (the
+    plant's states); the compensator reads [y; u], the sensors' outputs
+    (the plant's last outputs) and the applied force u.
+    """
+    Ap, Bp, Cp, Dp = (np.asarray(x, dtype=float) for x in (P.A, P.B, P.C, P.D))
+    Aa, Ba, Ca, Da = pre
+    Ac, Bc, Cc, Dc = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
+    Bu = Bp[:, :m]
+    npl, na, nc = Ap.shape[0], Aa.shape[0], Ac.shape[0]
+    # the applied force u = Ca xa + Da u_in, on states [x; xa] and input u_in
+    u_x = np.hstack([np.zeros((m, npl)), Ca])
+    if output_feedback_block:
+        p = Bc.shape[1] - m
+        Cy, Dyu = Cp[-p:], Dp[-p:, :m]
+        # compensator input [y; u] on states [x; xa] and on u_in
+        w_x = np.vstack([np.hstack([Cy, Dyu @ Ca]), u_x])
+        w_u = np.vstack([Dyu @ Da, Da])
+    else:
+        # z, v are the plant's states
+        w_x = np.hstack([np.eye(npl), np.zeros((npl, na))])
+        w_u = np.zeros((npl, m))
+    A = np.zeros((npl + na + nc, npl + na + nc))
+    A[:npl, :npl] = Ap
+    A[:npl, npl:npl + na] = Bu @ Ca
+    A[npl:npl + na, npl:npl + na] = Aa
+    A[npl + na:, :npl + na] = Bc @ w_x
+    A[npl + na:, npl + na:] = Ac
+    B = np.vstack([Bu @ Da, Ba, Bc @ w_u])
+    C = -np.hstack([Dc @ w_x, Cc])
+    D = -Dc @ w_u
+    return A, B, C, D
 
 
 def _hold_integrals(A: np.ndarray, B: np.ndarray, t: float) -> tuple:
