@@ -306,3 +306,14 @@ def test_large_loop_response_by_eigenvectors():
     w = np.array([0.3, 2.6, 17.0, 140.0])
     ref = np.asarray(L(1j * w, squeeze=False))
     np.testing.assert_allclose(resp(w), ref, rtol=1e-8, atol=1e-10 * np.abs(ref).max())
+
+
+def test_sampled_margins_converge_to_continuous(six, design):
+    # the hold adds about T/2 of delay: the sampled margins approach the
+    # continuous loop's (delay by Pade) as T shrinks
+    act = modalctl.first_order_actuator(0.01)
+    cont = modalctl.disk_margins(six, design, actuator=act, delay=0.005)
+    errors = [abs(modalctl.disk_margins(six, design, actuator=act, delay=0.005,
+                                        sample_time=T).disk_margin - cont.disk_margin)
+              for T in (2e-3, 5e-4)]
+    assert errors[1] < errors[0] and errors[1] < 0.01 * cont.disk_margin
