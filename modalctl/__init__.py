@@ -62,6 +62,8 @@ from .loop.actuators import ActuatorGainWarning, first_order_actuator
 from .loop.sampled import AliasingWarning, SampledLoop, SamplingWarning
 from .loop.implemented import DelayedLoop, SaturatedLoop
 from ._core.exceptions import SaturationWarning
+from .loop.loop_transfer import loop_transfer
+from .analysis.margins import DelayMargin, DiskMargins, delay_margin, disk_margins
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -94,6 +96,8 @@ __all__ = [
     # implementation effects (sampled)
     "SampledLoop", "SamplingWarning", "AliasingWarning",
     "DelayedLoop", "SaturatedLoop", "SaturationWarning",
+    # robustness (margins)
+    "loop_transfer", "disk_margins", "DiskMargins", "delay_margin", "DelayMargin",
     "bode_comparison_response", "BodeComparisonResponse",
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",
