@@ -4,9 +4,11 @@
 writes ``DIR/report.md`` and ``DIR/report.html`` (see `modalctl.reproduce`).
 ``modalctl design MODEL.toml`` designs the controllers a design file asks
 for and prints the gains, the spillover report and the closed-loop modes
-(format: ``docs/design-file.md``), and with ``[sensors]`` the output-feedback
+(format: ``docs/design-file.md``), with ``[sensors]`` the output-feedback
 verdict of each design (estimator error poles, observation spillover,
-stability of the loop with the estimator); ``--out DIR`` also writes a report.
+stability of the loop with the estimator), and with ``[implementation]`` the
+stability of each design's loop with its actuators, delay, sampling and force
+limits; ``--out DIR`` also writes a report.
 
 Exit status: 0 success; 1 invalid input (a bad record, design file or
 option value; the message is printed); 2 usage error, or the output folder
@@ -146,8 +148,8 @@ def _reproduce(args) -> int:
 
 def _design(args) -> int:
     from .loop.closed_loop import closed_loop
-    from .io.design_file import (_no_stationary_variance, load_design_file,
-                                 output_feedback_check)
+    from .io.design_file import (_no_stationary_variance, implementation_check,
+                                 load_design_file, output_feedback_check)
     from .analysis.damping_table import modal_damping_table
     from .analysis.h2 import h2_table
     from .model.modal_analysis import modal_analysis
@@ -196,6 +198,12 @@ def _design(args) -> int:
             # evaluation covers every mode, else on the N evaluation modes
             print(output_feedback_check(st, c, estimators[kind],
                                         N if few else None))
+        if design.implementation is not None:
+            # the loop as built: actuators, delay, sampling, force limits
+            # (and the estimator, with [sensors]), always checked for stability
+            check = implementation_check(design, kind, c, estimators.get(kind))
+            print(check)
+            _print_margins(design, kind, c, estimators.get(kind))
     print()
     try:
         print(h2_table(systems, S0=design.S0))
@@ -207,6 +215,17 @@ def _design(args) -> int:
                             force=args.force)
         print(f"\n{rep.markdown}\n{rep.html}")
     return 0
+
+
+def _print_margins(design, kind: str, controller, estimator) -> None:
+    """Hook: the disk and delay margins of a design with its implementation.
+
+    Prints nothing yet: `modalctl.disk_margins` and `modalctl.delay_margin`
+    (analysis/margins.py) are wired here once they are merged. It receives
+    the design file (``design.closed_loop_options()``), the design's name,
+    its controller and its estimator (or None).
+    """
+    return None
 
 
 def _with_cli_options(exc: ValueError) -> ValueError:

@@ -107,7 +107,7 @@ ESTIMATOR_KINDS = ("kalman", "modal-filter")
 KNOWN_KEYS = {
     "": {"format_version", "name", "description", "structure", "damping",
          "actuators", "design", "analysis", "evaluation", "sensors",
-         "estimator"},
+         "estimator", "implementation"},
     "structure": {"masses", "stiffnesses", "floors", "M", "K", "r"},
     "damping": {"type", "ratios", "modes", "a0", "a1", "C"},
     "actuators": {"layout", "locations", "D", "names"},
@@ -117,7 +117,16 @@ KNOWN_KEYS = {
     "evaluation": {"modes"},
     "sensors": {"channels", "noise", "noise_asd"},
     "estimator": {"kind", "process_noise", "extra_modes"},
+    "implementation": {"actuator_tau", "delay", "pade_order", "sample_time",
+                       "computation_delay", "force_limit"},
 }
+#: Most DOFs of a design file with ``[implementation]``: the loop with
+#: implementation effects is dense (2n states plus the actuators', the
+#: delay's and the estimator's), and its poles are computed.
+MAX_IMPLEMENTATION_DOFS = 500
+#: Bounds of the ``[implementation]`` times (s): anything outside is a typo
+#: (a time in ms written as s), not a building's actuator or controller.
+MAX_IMPLEMENTATION_TIME = 10.0
 
 METHODS = {"imsc": ("IMSC",), "mimsc": ("MIMSC",), "both": ("IMSC", "MIMSC")}
 MATRIX_SUFFIXES = (".npy", ".csv", ".txt")
@@ -168,6 +177,13 @@ class DesignFile:
         array, PSD per rad/s) and ``extra_modes`` (tuple of zero-based mode
         indices); the Kalman filter's ground-motion intensity is `S0`.
         `estimators` builds them.
+    implementation : dict or None
+        The implementation effects of ``[implementation]``, or None (an
+        ideal loop): ``actuator_tau`` (None, a float or an (m,) array, s),
+        ``delay`` (s, or None), ``pade_order`` (int), ``sample_time`` (s,
+        or None), ``computation_delay`` (bool) and ``force_limit`` (None,
+        a float or an (m,) array, N). `closed_loop_options` turns it into
+        keyword arguments of `closed_loop`.
 
     See Also
     --------
@@ -189,6 +205,7 @@ class DesignFile:
     evaluation_modes: int | None = None
     sensors: Sensors | None = None
     estimator: dict | None = field(default=None, repr=False)
+    implementation: dict | None = field(default=None, repr=False)
 
     def __post_init__(self):
         if self.evaluation_modes is None:
@@ -265,6 +282,58 @@ class DesignFile:
                                       f"{spec['kind']} estimator of the {kind} "
                                       f"design failed: {exc}") from exc
         return out
+
+
+    def closed_loop_options(self) -> dict:
+        """Keyword arguments of `closed_loop` for ``[implementation]``.
+
+        Returns
+        -------
+        dict
+            ``actuator`` (`first_order_actuator` of ``actuator_tau``),
+            ``delay`` and ``pade_order``, ``sample_time`` and
+            ``computation_delay``, ``force_limit``: only the options the
+            file gives; empty without ``[implementation]``. Pass them with
+            the design (and its estimator, if any):
+            ``closed_loop(d.structure, c, estimator=..., **d.closed_loop_options())``.
+
+        Examples
+        --------
+        >>> import modalctl
+        >>> d = modalctl.load_design_file("MODEL.toml")        # doctest: +SKIP
+        >>> sorted(d.closed_loop_options())                    # doctest: +SKIP
+        ['actuator', 'delay', 'force_limit', 'pade_order']
+        """
+        return implementation_options(self.implementation)
+
+
+def implementation_options(spec: dict | None) -> dict:
+    """`closed_loop` keyword arguments of an implementation specification.
+
+    `spec` is the dict of `DesignFile.implementation` (or of
+    `load_implementation`); None gives ``{}``. Only the options it sets
+    are returned: ``actuator`` (a `first_order_actuator`), ``delay`` with
+    ``pade_order``, ``sample_time`` with ``computation_delay``,
+    ``force_limit``.
+    """
+    from ..loop.actuators import first_order_actuator
+    if not spec:
+        return {}
+    out: dict = {}
+    tau = spec.get("actuator_tau")
+    if tau is not None:
+        out["actuator"] = first_order_actuator(
+            tau if np.ndim(tau) == 0 else list(np.asarray(tau, dtype=float)))
+    if spec.get("delay") is not None:
+        out["delay"] = float(spec["delay"])
+        out["pade_order"] = int(spec.get("pade_order", 5))
+    if spec.get("sample_time") is not None:
+        out["sample_time"] = float(spec["sample_time"])
+        out["computation_delay"] = bool(spec.get("computation_delay", False))
+    if spec.get("force_limit") is not None:
+        fl = spec["force_limit"]
+        out["force_limit"] = float(fl) if np.ndim(fl) == 0 else np.asarray(fl, float)
+    return out
 
 
 class _Reader:
@@ -636,9 +705,10 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
     evaluation = _evaluation_modes(_table(path, data, "evaluation", required=False),
                                    n, modes)
     sens, spec = _sensors_and_estimator(path, data, structure, modes)
+    impl = _implementation(path, data, structure)
     return DesignFile(path, name, description, structure, methods, tuple(modes),
                       normalization, imsc_opts, mimsc_opts, solver, S0, f_max,
-                      evaluation, sens, spec)
+                      evaluation, sens, spec, impl)
 
 
 def _read_toml(path) -> tuple[Path, dict]:
@@ -765,6 +835,69 @@ def _sensors_and_estimator(path: Path, data: dict, structure: Structure,
                            f"{pn.size}", "process_noise")
         spec["process_noise"] = pn
     return sens, spec
+
+
+def _implementation(path: Path, data: dict, structure: Structure) -> dict | None:
+    """``[implementation]``: actuator lag, delay, sampling, force limits."""
+    im = _table(path, data, "implementation", required=False)
+    if "implementation" not in data:
+        return None
+    n, m = structure.n, structure.m
+    if n > MAX_IMPLEMENTATION_DOFS:
+        raise im.error(f"is available up to {MAX_IMPLEMENTATION_DOFS} DOFs (the "
+                       f"loop with implementation effects is dense), this model "
+                       f"has {n}", key=None)
+    spec: dict = {"actuator_tau": None, "delay": None, "pade_order": 5,
+                  "sample_time": None, "computation_delay": False,
+                  "force_limit": None}
+
+    def per_actuator(key: str):
+        value = im.numbers(key, positive=True)
+        if isinstance(value, np.ndarray) and value.size != m:
+            raise im.error(f"must be one number or one per actuator ({m}), got "
+                           f"{value.size}", key)
+        return value
+
+    def time(key: str, value):
+        top = float(np.max(value))
+        if top > MAX_IMPLEMENTATION_TIME:
+            raise im.error(f"must be at most {MAX_IMPLEMENTATION_TIME:g} s (a time "
+                           f"in s, not ms), got {_num(top)}", key)
+        return value
+
+    if im.has("actuator_tau"):
+        spec["actuator_tau"] = time("actuator_tau", per_actuator("actuator_tau"))
+    if im.has("delay"):
+        spec["delay"] = time("delay", im.number("delay", nonneg=True))
+    if im.has("pade_order"):
+        order = im.get("pade_order")
+        if isinstance(order, bool) or not isinstance(order, int) \
+                or not 1 <= order <= 10:
+            raise im.error(f"must be an integer in 1..10, got {_show(order)}",
+                           "pade_order")
+        if spec["delay"] is None:
+            raise im.error("needs delay (the order of the delay's Pade "
+                           "approximation)", "pade_order")
+        spec["pade_order"] = order
+    if im.has("sample_time"):
+        spec["sample_time"] = time("sample_time",
+                                   im.number("sample_time", positive=True))
+    if im.has("computation_delay"):
+        cd = im.get("computation_delay")
+        if not isinstance(cd, bool):
+            raise im.error(f"must be true or false, got {_show(cd)}",
+                           "computation_delay")
+        if spec["sample_time"] is None:
+            raise im.error("needs sample_time (one sample of computation delay "
+                           "of a sampled controller)", "computation_delay")
+        spec["computation_delay"] = cd
+    if im.has("force_limit"):
+        if spec["sample_time"] is not None:
+            raise im.error("cannot be combined with sample_time yet (a sampled "
+                           "controller with force limits is not available)",
+                           "force_limit")
+        spec["force_limit"] = per_actuator("force_limit")
+    return spec
 
 
 def _channels(se: _Reader, structure: Structure) -> list[str]:
@@ -1231,3 +1364,121 @@ def output_feedback_check(structure: Structure, controller: ModalController,
         spill = estimator.observation_spillover_norm
     return OutputFeedbackCheck(controller.kind, estimator, loop, A.shape[0], poles,
                                unstable, spill)
+
+
+def _describe_implementation(spec: dict) -> str:
+    """The implementation effects of a specification, in words with units."""
+    def show(value) -> str:
+        v = np.atleast_1d(np.asarray(value, dtype=float))
+        return f"{v[0]:g}" if v.size == 1 else "[" + ", ".join(f"{x:g}" for x in v) + "]"
+    parts = []
+    if spec.get("actuator_tau") is not None:
+        parts.append(f"first-order actuators tau = {show(spec['actuator_tau'])} s")
+    if spec.get("delay") is not None:
+        parts.append(f"delay {show(spec['delay'])} s")
+    if spec.get("sample_time") is not None:
+        parts.append(f"sampled every {show(spec['sample_time'])} s"
+                     + (" with one sample of computation delay"
+                        if spec.get("computation_delay") else ""))
+    if spec.get("force_limit") is not None:
+        parts.append(f"force limits {show(spec['force_limit'])} N")
+    return ", ".join(parts) or "none (an ideal loop)"
+
+
+@dataclass(frozen=True, eq=False)
+class ImplementationCheck:
+    """The stability of one design with its implementation effects.
+
+    Made by `implementation_check`; its ``str`` is what ``modalctl design``
+    prints.
+
+    Attributes
+    ----------
+    kind : str
+        The design, ``"IMSC"`` or ``"MIMSC"``.
+    effects : str
+        The ``[implementation]`` effects in words.
+    loop : ClosedLoop
+        ``closed_loop(structure, controller, estimator=..., **options)``.
+    poles : ndarray
+        Its poles (rad/s; of the Pade approximation of a delay, of the
+        unsaturated loop with force limits, s = ln(z) / h when sampled).
+    unstable_pole : complex or None
+        ``loop.unstable_pole()``: None when the loop is stable.
+    """
+
+    kind: str
+    effects: str
+    estimator_kind: str | None
+    loop: Any = field(repr=False)
+    poles: np.ndarray = field(repr=False)
+    unstable_pole: complex | None
+
+    @property
+    def stable(self) -> bool:
+        """True if the loop with the implementation effects is stable."""
+        return self.unstable_pole is None
+
+    def __str__(self) -> str:
+        with_est = f" with its {self.estimator_kind}" if self.estimator_kind else ""
+        notes = []
+        linear = getattr(self.loop, "linear", self.loop)
+        if getattr(linear, "delay_approximation", None) and \
+                getattr(self.loop, "dt", 0) == 0:
+            notes.append(f"delay by {linear.delay_approximation}")
+        if hasattr(self.loop, "linear"):
+            notes.append("without the force limits: the linear loop")
+        if getattr(self.loop, "dt", 0):
+            notes.append("poles s = ln(z) / h of the discrete equivalent")
+        note = f" ({'; '.join(notes)})" if notes else ""
+        head = (f"implementation ({self.kind}{with_est}; {self.effects}), "
+                f"{self.poles.size} poles{note}:")
+        if self.unstable_pole is not None:
+            return f"{head}\n  UNSTABLE, pole at {self.unstable_pole:.4g} rad/s"
+        if not self.poles.size:
+            return f"{head}\n  stable"
+        return (f"{head}\n  stable, largest real part "
+                f"{float(np.max(self.poles.real)):.4g} 1/s")
+
+
+def implementation_check(design: DesignFile, kind: str, controller: ModalController,
+                         estimator=None) -> ImplementationCheck:
+    """The loop of one design with the file's ``[implementation]`` effects.
+
+    Parameters
+    ----------
+    design : DesignFile
+        The file (its structure and `closed_loop_options`).
+    kind : str
+        The design's name, ``"IMSC"`` or ``"MIMSC"`` (for messages).
+    controller : ModalController
+    estimator : KalmanFilter or ModalFilter, optional
+        The design's estimator (`DesignFile.estimators`); None: full-state
+        feedback.
+
+    Returns
+    -------
+    ImplementationCheck
+        Its ``unstable_pole`` is ``closed_loop(..., **options).unstable_pole()``.
+
+    Raises
+    ------
+    DesignFileError
+        If the loop cannot be built (e.g. a sample time of at least
+        pi / omega_max of the controller); the message names the file,
+        ``[implementation]`` and the design.
+    """
+    from ..loop.closed_loop import closed_loop
+    from ..loop.implemented import SaturatedLoop
+    opts = design.closed_loop_options()
+    try:
+        loop = closed_loop(design.structure, controller, estimator=estimator,
+                           method="direct", **opts)
+    except (ValueError, TypeError, NotImplementedError) as exc:
+        raise DesignFileError(f"{design.path}: [implementation] the {kind} loop "
+                              f"cannot be built: {exc}") from exc
+    linear = loop.linear if isinstance(loop, SaturatedLoop) else loop
+    poles = np.asarray(linear.poles())
+    return ImplementationCheck(kind, _describe_implementation(design.implementation or {}),
+                               None if estimator is None else estimator.kind, loop,
+                               poles, loop.unstable_pole())
