@@ -764,3 +764,118 @@ def test_output_feedback_check_on_fewer_modes_matches_interconnect(kind):
                                np.sort_complex(np.linalg.eigvals(cl.A)), rtol=1e-10)
     np.testing.assert_allclose(full.observation_spillover,
                                np.linalg.norm(kf.observation_spillover, 2))
+
+
+# ---------------------------------------------------------------------------
+# [implementation]: actuators, delay, sampling, force limits
+
+IMPLEMENTED = BASE + """
+[implementation]
+actuator_tau = [0.01, 0.02, 0.02]
+delay = 0.004
+pade_order = 3
+force_limit = 2e6
+"""
+
+
+def test_implementation_options_build_the_closed_loop(tmp_path):
+    d = load_design_file(write(tmp_path, IMPLEMENTED))
+    assert d.implementation["pade_order"] == 3
+    opts = d.closed_loop_options()
+    assert sorted(opts) == ["actuator", "delay", "force_limit", "pade_order"]
+    assert opts["delay"] == 0.004 and opts["pade_order"] == 3
+    assert opts["force_limit"] == 2e6
+    np.testing.assert_allclose(-1.0 / np.diag(opts["actuator"].A), [0.01, 0.02, 0.02])
+    c = d.design()["MIMSC"]
+    loop = modalctl.closed_loop(d.structure, c, method="direct", **opts)
+    by_hand = modalctl.closed_loop(
+        d.structure, c, method="direct", delay=0.004, pade_order=3, force_limit=2e6,
+        actuator=modalctl.first_order_actuator([0.01, 0.02, 0.02]))
+    np.testing.assert_allclose(np.sort_complex(loop.linear.poles()),
+                               np.sort_complex(by_hand.linear.poles()), atol=1e-8)
+
+
+def test_implementation_sampled_and_defaults(tmp_path):
+    d = load_design_file(write(tmp_path, BASE + "[implementation]\nsample_time = 0.005\n"
+                               "computation_delay = true\nactuator_tau = 0.01\n"))
+    assert d.closed_loop_options()["sample_time"] == 0.005
+    assert d.closed_loop_options()["computation_delay"] is True
+    assert d.closed_loop_options()["actuator"].ninputs == 1       # SISO, every channel
+    empty = load_design_file(write(tmp_path, BASE + "[implementation]\n"))
+    assert empty.closed_loop_options() == {}
+    plain = load_design_file(write(tmp_path, BASE))
+    assert plain.implementation is None and plain.closed_loop_options() == {}
+
+
+def test_implementation_check_is_the_loops_stability(tmp_path):
+    from modalctl.io.design_file import implementation_check
+    d = load_design_file(write(tmp_path, IMPLEMENTED))
+    c = d.design()["MIMSC"]
+    check = implementation_check(d, "MIMSC", c)
+    assert check.stable and check.unstable_pole is None
+    assert check.unstable_pole == check.loop.unstable_pole()
+    text = str(check)
+    assert "first-order actuators tau = [0.01, 0.02, 0.02] s, delay 0.004 s" in text
+    assert "force limits 2e+06 N" in text and "Pade order 3" in text
+    assert "stable, largest real part" in text
+    # a delay far beyond the loop's margin destabilises it: the check says so
+    slow = load_design_file(write(tmp_path, BASE.replace("R1 = 0.1", "R1 = 1e-4")
+                                  + "[implementation]\ndelay = 0.5\n"))
+    with pytest.warns(modalctl.StabilityWarning):
+        bad = implementation_check(slow, "MIMSC", slow.design()["MIMSC"])
+    assert not bad.stable and bad.unstable_pole.real >= 0
+    assert "UNSTABLE, pole at" in str(bad)
+
+
+def test_implementation_check_names_the_table_when_the_loop_cannot_be_built(tmp_path):
+    from modalctl.io.design_file import implementation_check
+    d = load_design_file(write(tmp_path, BASE + "[implementation]\nsample_time = 5.0\n"))
+    with pytest.raises(DesignFileError, match=r"\[implementation\] the MIMSC loop "
+                       r"cannot be built: .*sample"):
+        implementation_check(d, "MIMSC", d.design()["MIMSC"])
+
+
+IMPLEMENTATION_ERRORS = [
+    ("unknown key", "tau = 0.01", "[implementation] unknown key 'tau'"),
+    ("tau zero", "actuator_tau = 0.0", "[implementation] actuator_tau must be > 0, got 0"),
+    ("tau count", "actuator_tau = [0.01, 0.02]",
+     "[implementation] actuator_tau must be one number or one per actuator (3), got 2"),
+    ("tau in ms", "actuator_tau = 20.0",
+     "[implementation] actuator_tau must be at most 10 s (a time in s, not ms), got 20"),
+    ("tau type", 'actuator_tau = "fast"',
+     "[implementation] actuator_tau must be a number, got a string 'fast'"),
+    ("delay negative", "delay = -0.01", "[implementation] delay must be >= 0, got -0.01"),
+    ("pade order", "delay = 0.01\npade_order = 11",
+     "[implementation] pade_order must be an integer in 1..10, got an integer 11"),
+    ("pade order float", "delay = 0.01\npade_order = 2.0",
+     "[implementation] pade_order must be an integer in 1..10, got a number 2.0"),
+    ("pade order alone", "pade_order = 3", "[implementation] pade_order needs delay"),
+    ("sample time zero", "sample_time = 0.0",
+     "[implementation] sample_time must be > 0, got 0"),
+    ("computation delay type", "sample_time = 0.01\ncomputation_delay = 1",
+     "[implementation] computation_delay must be true or false, got an integer 1"),
+    ("computation delay alone", "computation_delay = true",
+     "[implementation] computation_delay needs sample_time"),
+    ("force limit zero", "force_limit = [1e6, 0.0, 1e6]",
+     "[implementation] force_limit must be > 0: entry 1 is 0"),
+    ("force limit count", "force_limit = [1e6, 1e6]",
+     "[implementation] force_limit must be one number or one per actuator (3), got 2"),
+    ("force limit sampled", "sample_time = 0.01\nforce_limit = 1e6",
+     "[implementation] force_limit cannot be combined with sample_time yet"),
+]
+
+
+@pytest.mark.parametrize("what, body, expected", IMPLEMENTATION_ERRORS,
+                         ids=[e[0] for e in IMPLEMENTATION_ERRORS])
+def test_implementation_errors_name_table_and_key(tmp_path, what, body, expected):
+    msg = _error(tmp_path, BASE + "[implementation]\n" + body + "\n")
+    assert expected in msg, f"{what}: got {msg!r}"
+
+
+def test_implementation_is_bounded_in_size(tmp_path, monkeypatch):
+    monkeypatch.setattr(modalctl.io.design_file, "MAX_IMPLEMENTATION_DOFS", 2)
+    msg = _error(tmp_path, BASE + "[implementation]\ndelay = 0.01\n")
+    assert "[implementation] is available up to 2 DOFs (the loop with implementation " \
+           "effects is dense), this model has 3" in msg
+    msg = _error(tmp_path, "implementation = 1\n" + BASE)
+    assert "implementation must be a table [implementation], got an integer 1" in msg
