@@ -305,3 +305,63 @@ def test_invalid_sensors_exit_1_naming_table_and_key(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"modalctl design: error: {model}: [sensors] channels entry 2: sensor " \
            f"channel 'a[6]': index 6 is out of range 0..5" in err
+
+
+# [implementation]: the loop with actuators, delay, sampling and force limits
+
+def _implemented(tmp_path, body: str) -> Path:
+    path = tmp_path / "implemented.toml"
+    path.write_text(SIX_STORY.read_text() + "\n[implementation]\n" + body)
+    return path
+
+
+def test_design_prints_the_implemented_loops_stability(tmp_path, capsys):
+    path = _implemented(tmp_path, "actuator_tau = 0.01\ndelay = 0.005\n"
+                                  "force_limit = 5e5\n")
+    assert cli.main(["design", str(path)]) == 0
+    out = capsys.readouterr().out
+    for kind in ("IMSC", "MIMSC"):
+        head = (f"implementation ({kind} with its Kalman filter; first-order actuators "
+                f"tau = 0.01 s, delay 0.005 s, force limits 500000 N), ")
+        assert head in out, out
+        block = out.split(head)[1].split("\n\n")[0]
+        assert "(delay by Pade order 5; without the force limits: the linear loop)" \
+            in block
+        assert re.search(r"\n  stable, largest real part -\S+ 1/s", block), block
+        # after the design's output-feedback verdict
+        assert out.index(f"output feedback ({kind} with") < out.index(head)
+
+
+def test_design_without_implementation_prints_no_implementation(capsys):
+    assert cli.main(["design", str(SIX_STORY)]) == 0
+    assert "implementation (" not in capsys.readouterr().out
+
+
+def test_design_reports_an_unstable_implementation(tmp_path, capsys):
+    # a 0.3 s delay is far beyond the loop's delay margin
+    path = _implemented(tmp_path, "delay = 0.3\npade_order = 8\n")
+    with pytest.warns(StabilityWarning, match="with its delay"):
+        assert cli.main(["design", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"implementation \(IMSC with its Kalman filter; delay 0.3 s\), "
+                     r"\d+ poles \(delay by Pade order 8\):\n  UNSTABLE, pole at ",
+                     out), out
+
+
+def test_design_sampled_implementation_and_its_errors(tmp_path, capsys):
+    # the Kalman filter's error poles lie at 220 rad/s: 0.3 ms gives more than 10 samples per period of the fastest pole
+    path = _implemented(tmp_path, "sample_time = 0.0003\ncomputation_delay = true\n")
+    assert cli.main(["design", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "sampled every 0.0003 s with one sample of computation delay), " in out
+    assert "poles s = ln(z) / h of the discrete equivalent" in out
+    bad = _implemented(tmp_path, "sample_time = 0.01\n")
+    assert cli.main(["design", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert f"{bad}: [implementation] the IMSC loop cannot be built" in err
+
+
+def test_print_margins_hook_prints_nothing_yet(capsys):
+    # the hook the margins (analysis/margins.py) will be wired into: internal on purpose
+    assert cli._print_margins(None, "MIMSC", None, None) is None
+    assert capsys.readouterr().out == ""
