@@ -21,7 +21,8 @@ from ._core.exceptions import (DampingCouplingWarning, DesignError, ModalctlWarn
 from ._core.exceptions import (IllConditioningWarning, ImplausibleRecordWarning,
                                OutputConflictError, OutputLockedError,
                                OverdampedModeWarning)
-from .io.persistence import load_controller, load_estimator, save_controller, versions
+from .io.persistence import (load_controller, load_estimator, load_implementation,
+                              save_controller, versions)
 from .excitation.ground_motion import (GroundMotion, band_limited_white_noise, kanai_tajimi,
                             kanai_tajimi_psd, near_fault_substitute)
 from .model.identify import identify_masses
@@ -77,7 +78,8 @@ __all__ = [
     "Table1Statistics", "table1_statistics", "Table2Result", "table2",
     "DesignError", "RecordFormatError", "ModalctlWarning", "SpilloverWarning",
     "DampingCouplingWarning", "RepeatedFrequencyWarning", "__version__",
-    "save_controller", "load_controller", "load_estimator", "versions", "SavedDesignError",
+    "save_controller", "load_controller", "load_estimator", "load_implementation",
+    "versions", "SavedDesignError",
     "StabilityWarning", "IllConditioningWarning", "OverdampedModeWarning",
     "ImplausibleRecordWarning", "OutputConflictError", "OutputLockedError",
     "bode_comparison", "singular_values_comparison", "pole_zero_comparison",

@@ -972,7 +972,7 @@ TRIGGERS = {
     "load-not-design": lambda t: mc.load_controller(
         (np.savez(t / "x.npz", g1=np.zeros(1)), t / "x.npz")[1]),
     "load-format-version": lambda t: mc.load_controller(tampered(
-        t, lambda a: set_version(a, "format_version", np.int64(3)))),
+        t, lambda a: set_version(a, "format_version", np.int64(4)))),
     "load-version-string": lambda t: mc.load_controller(tampered(
         t, lambda a: set_version(a, "modalctl_version", "banana"))),
     "load-missing-entry": lambda t: mc.load_controller(tampered(

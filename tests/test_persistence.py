@@ -162,7 +162,8 @@ def test_archive_is_open_and_unpickled(tmp_path, example2):
     with np.load(path, allow_pickle=False) as z:
         assert str(z["format"]) == FORMAT_NAME
         # without an estimator a file keeps format version 1 (older modalctl
-        # read it); FORMAT_VERSION (2) is for files with an estimator
+        # read it); version 2 is for files with an estimator, FORMAT_VERSION (3)
+        # for those with implementation options
         assert int(z["format_version"]) == 1 < FORMAT_VERSION
         assert str(z["modalctl_version"]) == mc.__version__
         assert re.fullmatch(r"[0-9a-f]{64}", str(z["checksum"]))
@@ -621,7 +622,7 @@ def test_estimator_round_trip_is_bit_for_bit(name, tmp_path):
     c, est = ESTIMATED[name]()
     path = mc.save_controller(c, tmp_path / "d.npz", estimator=est)
     with np.load(path) as z:
-        assert int(z["format_version"]) == FORMAT_VERSION == 2
+        assert int(z["format_version"]) == 2 < FORMAT_VERSION
     est2 = mc.load_estimator(path, verify=True)
     assert_same_estimator(est, est2)
     c2 = mc.load_controller(path)
@@ -791,10 +792,10 @@ def test_corrupted_estimator_fails_the_checksum(tmp_path):
 def test_newer_format_is_refused(tmp_path):
     c, kf = six_kalman()
     path = mc.save_controller(c, tmp_path / "d.npz", estimator=kf)
-    tamper(path, lambda a: a.update({"format_version": np.array(3, dtype=np.int64)}))
-    with pytest.raises(mc.SavedDesignError, match=r"format version 3 is not supported "
+    tamper(path, lambda a: a.update({"format_version": np.array(4, dtype=np.int64)}))
+    with pytest.raises(mc.SavedDesignError, match=r"format version 4 is not supported "
                                                   r"\(this modalctl reads versions 1 "
-                                                  r"and 2\); the file was written by a "
+                                                  r"to 3\); the file was written by a "
                                                   r"newer modalctl"):
         mc.load_estimator(path)
 
@@ -820,3 +821,118 @@ def test_any_kalman_filter_round_trips_bit_for_bit(tmp_path, channels, noise,
         assume(False)
     path = mc.save_controller(c, tmp_path / "d.npz", estimator=kf)
     assert_same_estimator(kf, mc.load_estimator(path))
+
+
+# ---------------------------------------------------------------------------
+# implementation options saved with the design (format version 3)
+
+def six_mimsc():
+    b = mc.examples.six_story()
+    return mc.mimsc(b, 1, 1e5, 1e5, 0.1)
+
+
+def test_implementation_round_trip_gives_the_same_loop(tmp_path):
+    c = six_mimsc()
+    opts = dict(actuator=mc.first_order_actuator([0.01, 0.02, 0.01, 0.02, 0.01, 0.02]),
+                delay=0.004, pade_order=3, force_limit=[1e6, 2e6, 1e6, 2e6, 1e6, np.inf])
+    path = mc.save_controller(c, tmp_path / "d.npz", implementation=opts)
+    with np.load(path) as z:
+        assert int(z["format_version"]) == FORMAT_VERSION == 3
+    back = mc.load_implementation(path, verify=True)
+    assert sorted(back) == ["actuator", "delay", "force_limit", "pade_order"]
+    assert back["delay"] == 0.004 and back["pade_order"] == 3
+    assert back["force_limit"].tolist() == opts["force_limit"]
+    for x in "ABCD":
+        assert np.array_equal(getattr(back["actuator"], x), getattr(opts["actuator"], x))
+    assert back["actuator"].input_labels == opts["actuator"].input_labels
+    c2 = mc.load_controller(path)
+    a = mc.closed_loop(c.structure, c, method="direct", **opts)
+    b = mc.closed_loop(c2.structure, c2, method="direct", **back)
+    assert np.array_equal(a.linear.A, b.linear.A)
+
+
+def test_implementation_sampled_scalar_and_estimator(tmp_path):
+    c, kf = six_kalman()
+    opts = dict(sample_time=0.0003, computation_delay=True, delay=None,
+                actuator=mc.first_order_actuator(0.01))
+    path = mc.save_controller(c, tmp_path / "d.npz", estimator=kf, implementation=opts)
+    back = mc.load_implementation(path)
+    assert back["sample_time"] == 0.0003 and back["computation_delay"] is True
+    assert "delay" not in back                                 # None: the default
+    assert back["actuator"].ninputs == 1
+    assert_same_estimator(kf, mc.load_estimator(path))
+    path = mc.save_controller(c, tmp_path / "f.npz", implementation={"force_limit": 5e5})
+    assert mc.load_implementation(path) == {"force_limit": 5e5}
+
+
+def test_files_without_implementation_load_none(tmp_path):
+    c, kf = six_kalman()
+    p1 = mc.save_controller(c, tmp_path / "v1.npz")
+    p2 = mc.save_controller(c, tmp_path / "v2.npz", estimator=kf)
+    assert mc.load_implementation(p1) is None and mc.load_implementation(p2) is None
+    with np.load(p1) as z1, np.load(p2) as z2:
+        assert int(z1["format_version"]) == 1 and int(z2["format_version"]) == 2
+    # the shipped files of older versions still load
+    for old in sorted(DATA.glob("*.npz")):
+        mc.load_controller(old)
+
+
+@pytest.mark.parametrize("impl, exc, match", [
+    ([("delay", 0.1)], TypeError, "implementation must be a dict"),
+    ({"tau": 0.1}, ValueError, "implementation has an unknown key 'tau'"),
+    ({"delay": -1.0}, ValueError, "delay must be >= 0 s"),
+    ({"pade_order": 0}, ValueError, "implementation pade_order must be an integer in "
+                                    "1..10, got 0"),
+    ({"sample_time": 0.0}, ValueError, "sample_time must be > 0 s"),
+    ({"computation_delay": 1}, TypeError, "implementation computation_delay must be "
+                                          "True or False, got 1"),
+    ({"force_limit": [1.0, 2.0]}, ValueError, "force_limit must be one value or one "
+                                              "per actuator"),
+    ({"force_limit": 0.0}, ValueError, "force_limit must be > 0 N"),
+    ({"actuator": mc.first_order_actuator([0.01, 0.02])}, ValueError, "actuator"),
+])
+def test_bad_implementation_is_refused_before_writing(tmp_path, impl, exc, match):
+    with pytest.raises(exc, match=match):
+        mc.save_controller(six_mimsc(), tmp_path / "d.npz", implementation=impl)
+    assert not (tmp_path / "d.npz").exists()
+
+
+def _impl_file(tmp_path):
+    return mc.save_controller(six_mimsc(), tmp_path / "d.npz", implementation=dict(
+        actuator=mc.first_order_actuator(0.01), force_limit=1e6, delay=0.01))
+
+
+def _meta_edit(edit):
+    def change(a):
+        meta = json.loads(str(a["meta"]))
+        edit(meta)
+        a["meta"] = np.array(json.dumps(meta))
+    return change
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda a: a.update({"format_version": np.array(2, dtype=np.int64)}),
+     "holds implementation options but is of format version 2"),
+    (_meta_edit(lambda m: m["implementation"].update({"gain": 1})),
+     "metadata entry 'implementation' has an unknown key 'gain'"),
+    (_meta_edit(lambda m: m["implementation"].update({"delay": -1.0})),
+     "the stored implementation options are invalid: delay must be >= 0 s"),
+    (_meta_edit(lambda m: m["implementation"].pop("actuator")),
+     "entry 'implementation.actuator.A' is not part of this design's implementation"),
+    (lambda a: a.pop("implementation.force_limit"),
+     "missing entry 'implementation.force_limit'"),
+    (lambda a: a.update({"implementation.force_limit": np.array([1e6, 1e6])}),
+     r"entry 'implementation.force_limit' must hold float64 values of shape \(1,\)"),
+    (lambda a: a.update({"implementation.actuator.A": np.array([[1.0]])}),
+     "the stored implementation options are invalid: actuator must be "
+     "asymptotically stable"),
+    (lambda a: a.update({"implementation.actuator.B": np.ones((2, 1))}),
+     "the stored actuator's matrices have inconsistent shapes"),
+])
+def test_tampered_implementation_is_refused(tmp_path, edit, match):
+    path = _impl_file(tmp_path)
+    tamper(path, edit)
+    with pytest.raises(mc.SavedDesignError, match=match):
+        mc.load_implementation(path)
+    with pytest.raises(mc.SavedDesignError, match=match):
+        mc.load_controller(path)                  # checked when the design loads too

@@ -12,6 +12,10 @@ holds every design input and every result:
   eigen-decomposition and the controller is rebuilt bit for bit;
 - the controller: g1, g2, P, Q, R, s, d and the design inputs (kind,
   modes, weights, allocation, normalisation, method, strict);
+- optionally the implementation effects (``save_controller(...,
+  implementation=dict(actuator=..., delay=..., ...))``: the `closed_loop`
+  keyword arguments, the actuator as its state-space matrices), read back
+  by `load_implementation`;
 - optionally its estimator (``save_controller(..., estimator=...)``): the
   sensors (channels and noise), the estimator's specification (Kalman
   filter: S0, process noise, extra modes) and its result (the Kalman gain L
@@ -64,15 +68,24 @@ from ..model.modal_analysis import NORMALIZATIONS, ModalModel
 from ..model.structure import Structure
 from .._core import config
 
-__all__ = ["save_controller", "load_controller", "load_estimator", "versions",
-           "FORMAT_NAME", "FORMAT_VERSION", "ESTIMATOR_RTOL"]
+__all__ = ["save_controller", "load_controller", "load_estimator",
+           "load_implementation", "versions", "FORMAT_NAME", "FORMAT_VERSION",
+           "ESTIMATOR_RTOL", "IMPLEMENTATION_KEYS"]
 
 #: Value of the ``format`` entry that marks a modalctl design archive.
 FORMAT_NAME = "modalctl saved design"
 #: Newest layout version of the archive; files of a newer layout are
-#: refused. Version 2 adds the estimator (sensors, L, P or F); a design
-#: saved without one is written as version 1, which older modalctl reads.
-FORMAT_VERSION = 2
+#: refused. Version 2 adds the estimator (sensors, L, P or F), version 3 the
+#: implementation options (actuator, delay, sampling, force limits); a file
+#: is written with the oldest version that holds what it stores (a design
+#: alone: version 1, which older modalctl reads).
+FORMAT_VERSION = 3
+#: The `closed_loop` keyword arguments ``save_controller(...,
+#: implementation=...)`` stores and `load_implementation` returns.
+IMPLEMENTATION_KEYS = ("actuator", "delay", "pade_order", "sample_time",
+                       "computation_delay", "force_limit")
+#: Most states of a stored actuator (a user's LTI system).
+MAX_ACTUATOR_STATES = 10000
 #: `load_estimator` rebuilds the estimator from the stored sensors and
 #: specification and refuses the file when the stored gain (L and P, or F)
 #: differs from the recomputed one by more than this, relative to its
@@ -248,7 +261,7 @@ def _check_path(path: Any) -> Path:
 
 
 def save_controller(controller: ModalController, path: str | os.PathLike, *,
-                    estimator=None) -> Path:
+                    estimator=None, implementation: dict | None = None) -> Path:
     """Save a design, with its structure and modal model, to an ``.npz`` file.
 
     Parameters
@@ -267,6 +280,16 @@ def save_controller(controller: ModalController, path: str | os.PathLike, *,
         noise, extra modes) and its gain (L and P, or F); `load_estimator`
         reads it back. The file is then of format version 2 (without an
         estimator, version 1: older modalctl read it).
+    implementation : dict, optional
+        Implementation effects of the design, as `closed_loop` keyword
+        arguments (`IMPLEMENTATION_KEYS`): ``actuator`` (a
+        `first_order_actuator` or any stable, proper, continuous LTI
+        system, SISO or m x m: stored as its state-space matrices),
+        ``delay`` (s), ``pade_order``, ``sample_time`` (s),
+        ``computation_delay`` (bool), ``force_limit`` (N, one or one per
+        actuator). Each is checked as `closed_loop` checks it;
+        `load_implementation` returns the dict. The file is then of format
+        version 3.
 
     Returns
     -------
@@ -278,9 +301,12 @@ def save_controller(controller: ModalController, path: str | os.PathLike, *,
     TypeError
         If `controller` is not a ModalController, `path` is not a path,
         `estimator` is not a KalmanFilter or ModalFilter, or the design dict
-        holds a value that cannot be stored as JSON.
+        holds a value that cannot be stored as JSON, or `implementation` is
+        not a dict or one of its values is of the wrong type.
     ValueError
-        If `estimator` was built for another controller.
+        If `estimator` was built for another controller, or `implementation`
+        has an unknown key or an invalid value (a delay < 0, a force limit
+        <= 0, an actuator of the wrong size, unstable or improper, ...).
     FileNotFoundError
         If the folder of `path` (or of a link's target) does not exist; the
         message names the file to be written.
@@ -302,7 +328,7 @@ def save_controller(controller: ModalController, path: str | os.PathLike, *,
 
     See Also
     --------
-    load_controller, load_estimator
+    load_controller, load_estimator, load_implementation
 
     Examples
     --------
@@ -316,6 +342,11 @@ def save_controller(controller: ModalController, path: str | os.PathLike, *,
     >>> p = modalctl.save_controller(c, "design.npz", estimator=kf)  # doctest: +SKIP
     >>> modalctl.load_estimator(p).L.shape                  # doctest: +SKIP
     (2, 1)
+    >>> act = modalctl.first_order_actuator(0.01)
+    >>> p = modalctl.save_controller(c, "design.npz",          # doctest: +SKIP
+    ...                              implementation=dict(actuator=act, delay=0.005))
+    >>> sorted(modalctl.load_implementation(p))             # doctest: +SKIP
+    ['actuator', 'delay']
     """
     if not isinstance(controller, ModalController):
         raise TypeError(f"controller must be a ModalController (from imsc or "
@@ -327,6 +358,8 @@ def save_controller(controller: ModalController, path: str | os.PathLike, *,
         check_estimator(controller, estimator)
         check_sensors(estimator.sensors, controller.structure.n,
                       "the estimator's sensors")
+    impl = None if implementation is None else \
+        _check_implementation(implementation, controller.structure.m)
     mm = controller.modal_model
     s = mm.structure
     arrays: dict[str, np.ndarray] = {}
@@ -375,13 +408,16 @@ def save_controller(controller: ModalController, path: str | os.PathLike, *,
     }
     if estimator is not None:
         meta["estimator"] = _put_estimator(arrays, estimator)
+    if impl is not None:
+        meta["implementation"] = _put_implementation(arrays, impl)
     # allow_nan=False: every stored number is finite by construction, and
     # NaN is not JSON.
     text = json.dumps(meta, default=_json_default, allow_nan=False, indent=1)
     from .._core.version import __version__
     arrays.update({"format": np.array(FORMAT_NAME),
-                   "format_version": np.array(1 if estimator is None
-                                              else FORMAT_VERSION, dtype=np.int64),
+                   "format_version": np.array(
+                       3 if impl is not None else 1 if estimator is None else 2,
+                       dtype=np.int64),
                    "modalctl_version": np.array(__version__),
                    "meta": np.array(text)})
     _write_archive(path, arrays)
@@ -407,6 +443,208 @@ def _put_estimator(arrays: dict, estimator) -> dict:
 
 
 # ---------------------------------------------------------------------------
+# implementation effects (format version 3)
+
+_ACTUATOR_ARRAYS = tuple(f"implementation.actuator.{x}" for x in "ABCD")
+
+
+def _check_implementation(implementation: Any, m: int) -> dict:
+    """The implementation options, each checked as `closed_loop` checks it.
+
+    Returns the dict to store: the actuator as a `control.StateSpace`
+    (its bank is checked: continuous, proper, stable, SISO or m x m), the
+    force limits as given (a float or an (m,) array).
+    """
+    import control as ct
+
+    from ..loop.actuators import actuator_bank, check_delay
+    from ..loop.implemented import check_force_limit
+    from ..loop.sampled import check_sample_time
+    if not isinstance(implementation, dict):
+        raise TypeError(f"implementation must be a dict of closed_loop keyword "
+                        f"arguments ({', '.join(IMPLEMENTATION_KEYS)}), got "
+                        f"{type(implementation).__name__}")
+    unknown = sorted(set(implementation) - set(IMPLEMENTATION_KEYS), key=str)
+    if unknown:
+        raise ValueError(f"implementation has an unknown key {unknown[0]!r} (known: "
+                         f"{', '.join(IMPLEMENTATION_KEYS)})")
+    out: dict = {}
+    for key, value in implementation.items():
+        if value is None:
+            continue                                    # closed_loop's default
+        if key == "actuator":
+            actuator_bank(value, m)                     # raises on a bad actuator
+            sys = ct.ss(value)
+            if sys.nstates > MAX_ACTUATOR_STATES:
+                raise ValueError(f"implementation actuator has {sys.nstates} states, "
+                                 f"more than {MAX_ACTUATOR_STATES}")
+            out[key] = sys
+        elif key == "delay":
+            out[key] = check_delay(value)
+        elif key == "pade_order":
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+                    or not 1 <= value <= 10:
+                raise ValueError(f"implementation pade_order must be an integer in "
+                                 f"1..10, got {value!r}")
+            out[key] = int(value)
+        elif key == "sample_time":
+            out[key] = check_sample_time(value)
+        elif key == "computation_delay":
+            if not isinstance(value, (bool, np.bool_)):
+                raise TypeError(f"implementation computation_delay must be True or "
+                                f"False, got {value!r}")
+            out[key] = bool(value)
+        else:
+            check_force_limit(value, m)
+            out[key] = float(value) if np.ndim(value) == 0 else \
+                np.array(value, dtype=float)
+    return out
+
+
+def _put_implementation(arrays: dict, impl: dict) -> dict:
+    """Store the implementation options; return their metadata."""
+    meta = {k: v for k, v in impl.items() if k not in ("actuator", "force_limit")}
+    if "actuator" in impl:
+        sys = impl["actuator"]
+        for key, mat in zip(_ACTUATOR_ARRAYS, (sys.A, sys.B, sys.C, sys.D)):
+            arrays[key] = np.asarray(mat, dtype=float)
+        meta["actuator"] = {"inputs": list(sys.input_labels),
+                            "outputs": list(sys.output_labels)}
+    if "force_limit" in impl:
+        # an array (inf, no limit, is valid and not JSON)
+        arrays["implementation.force_limit"] = np.atleast_1d(
+            np.asarray(impl["force_limit"], dtype=float))
+        meta["force_limit"] = "scalar" if np.ndim(impl["force_limit"]) == 0 \
+            else "per actuator"
+    return meta
+
+
+def _check_implementation_meta(rd: "_Reader", meta: dict, version: int) -> None:
+    """The implementation's metadata and only its entries, or SavedDesignError."""
+    spec = meta.get("implementation")
+    allowed: set = set()
+    if spec is not None:
+        if version < 3:
+            raise rd.error(f"holds implementation options but is of format version "
+                           f"{version} (they came with version 3)")
+        if not isinstance(spec, dict):
+            raise rd.error(f"metadata entry 'implementation' has the wrong type "
+                           f"({type(spec).__name__})")
+        unknown = sorted(set(spec) - set(IMPLEMENTATION_KEYS))
+        if unknown:
+            raise rd.error(f"metadata entry 'implementation' has an unknown key "
+                           f"{_short(repr(unknown[0]))}")
+        if "actuator" in spec:
+            act = spec["actuator"]
+            if not isinstance(act, dict) or set(act) != {"inputs", "outputs"} or \
+                    not all(isinstance(v, list) and all(isinstance(x, str) for x in v)
+                            for v in act.values()):
+                raise rd.error("metadata entry 'implementation.actuator' must hold "
+                               "the lists 'inputs' and 'outputs' of signal names")
+            allowed |= set(_ACTUATOR_ARRAYS)
+        if "force_limit" in spec:
+            if spec["force_limit"] not in ("scalar", "per actuator"):
+                raise rd.error("metadata entry 'implementation.force_limit' must be "
+                               "'scalar' or 'per actuator'")
+            allowed.add("implementation.force_limit")
+    for key in (*_ACTUATOR_ARRAYS, "implementation.force_limit"):
+        if rd.has(key) and key not in allowed:
+            raise rd.error(f"entry {key!r} is not part of this design's "
+                           f"implementation options")
+    for key in allowed:
+        if not rd.has(key):
+            rd.require(key)                                  # raises: missing entry
+
+
+def _rebuild_implementation(rd: "_Reader", spec: dict, m: int) -> dict:
+    """The stored implementation options, rebuilt and checked again."""
+    import control as ct
+    out = {k: v for k, v in spec.items() if k not in ("actuator", "force_limit")}
+    if "actuator" in spec:
+        shapes = [rd.archive.shape(k) for k in _ACTUATOR_ARRAYS]
+        if not all(s is not None and len(s) == 2 for s in shapes):
+            raise rd.error("the stored actuator's matrices must be 2-D")
+        (na, na2), (nb, ni), (no, nc), (nd, nd2) = shapes
+        names = spec["actuator"]
+        if not (na == na2 == nb == nc and ni == no == nd == nd2 == len(names["inputs"])
+                == len(names["outputs"])) or na > MAX_ACTUATOR_STATES:
+            raise rd.error(f"the stored actuator's matrices have inconsistent shapes "
+                           f"{shapes} (or more than {MAX_ACTUATOR_STATES} states)")
+        A, B, C, D = (rd.real(k, s) for k, s in zip(_ACTUATOR_ARRAYS, shapes))
+        try:
+            out["actuator"] = ct.ss(A, B, C, D, inputs=names["inputs"],
+                                    outputs=names["outputs"])
+        except (TypeError, ValueError) as exc:
+            raise rd.error(f"the stored actuator is invalid: {exc}") from None
+    if "force_limit" in spec:
+        key = "implementation.force_limit"
+        want = (1,) if spec["force_limit"] == "scalar" else (m,)
+        arr = rd.require(key)
+        if arr.dtype != np.float64 or arr.shape != want:
+            raise rd.error(f"entry {key!r} must hold float64 values of shape {want}, "
+                           f"got {arr.dtype} {arr.shape}")
+        out["force_limit"] = float(arr[0]) if spec["force_limit"] == "scalar" \
+            else arr.copy()
+    try:
+        return _check_implementation(out, m)
+    except (TypeError, ValueError) as exc:
+        raise rd.error(f"the stored implementation options are invalid: {exc}") \
+            from None
+
+
+def load_implementation(path: str | os.PathLike, *, verify: bool = False) -> dict | None:
+    """The implementation options saved with a design, as `closed_loop` arguments.
+
+    Reads what ``save_controller(..., implementation=...)`` stored: the
+    file and its controller are checked as by `load_controller`, and every
+    option is checked again as `closed_loop` checks it.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.npz`` file.
+    verify : bool, optional
+        Also verify the controller, as ``load_controller(path, verify=True)``.
+
+    Returns
+    -------
+    dict or None
+        The keyword arguments (`IMPLEMENTATION_KEYS` that were saved):
+        ``actuator`` a `control.StateSpace` (the saved system's matrices
+        and signal names), ``delay`` (s), ``pade_order``, ``sample_time``
+        (s), ``computation_delay``, ``force_limit`` (N, a float or an (m,)
+        array); None if the file holds none (every file of format version 1
+        or 2).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    SavedDesignError
+        For every problem `load_controller` reports, and if the stored
+        options are malformed or invalid.
+    TypeError
+        If `path` is not a path or `verify` not a bool.
+
+    See Also
+    --------
+    save_controller, load_controller, closed_loop
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> c = modalctl.load_controller("design.npz")            # doctest: +SKIP
+    >>> opts = modalctl.load_implementation("design.npz")    # doctest: +SKIP
+    >>> loop = modalctl.closed_loop(c.structure, c, **(opts or {}))  # doctest: +SKIP
+    """
+    rd, meta, controller = _load(path, verify)
+    spec = meta.get("implementation")
+    if spec is None:
+        return None
+    return _rebuild_implementation(rd, spec, controller.structure.m)
+
+
+# ---------------------------------------------------------------------------
 # reading
 
 # Every member a design archive can hold (anything else is refused unread).
@@ -417,7 +655,8 @@ _MEMBERS = frozenset(
        for part in ("", ".data", ".indices", ".indptr", ".shape")}
     | {f"modal.{name}" for name in _MODAL_ARRAYS}
     | {f"controller.{name}" for name in _CONTROLLER_ARRAYS + ("s", "d")}
-    | {"sensors.noise"} | {k for keys in _ESTIMATOR_ARRAYS.values() for k in keys})
+    | {"sensors.noise"} | {k for keys in _ESTIMATOR_ARRAYS.values() for k in keys}
+    | set(_ACTUATOR_ARRAYS) | {"implementation.force_limit"})
 # dtype kind each member must have: float64 unless listed here.
 _KINDS = {"format": "U", "modalctl_version": "U", "meta": "U", "checksum": "U",
           "format_version": "i",
@@ -722,7 +961,7 @@ def _load(path: Any, verify: Any) -> tuple:
             why = ("the file was written by a newer modalctl"
                    if int(fver) > FORMAT_VERSION else "no such version exists")
             raise rd.error(f"format version {int(fver)} is not supported (this "
-                           f"modalctl reads versions 1 and {FORMAT_VERSION}); "
+                           f"modalctl reads versions 1 to {FORMAT_VERSION}); "
                            f"{why}")
         written = rd.text("modalctl_version")
         if not _VERSION_RE.fullmatch(written):
@@ -730,6 +969,7 @@ def _load(path: Any, verify: Any) -> tuple:
                            f"version number such as '0.1.0'")
         meta = _parse_meta(rd)
         _check_estimator_meta(rd, meta, int(fver))
+        _check_implementation_meta(rd, meta, int(fver))
         for key in _required_keys(rd, meta):
             if not rd.has(key):
                 rd.require(key)  # raises: missing entry
@@ -743,6 +983,8 @@ def _load(path: Any, verify: Any) -> tuple:
     if "estimator" in meta:
         # dtypes, shapes and finiteness, also when only the controller is loaded
         _estimator_arrays(rd, meta["estimator"], controller.n_controlled)
+    if "implementation" in meta:
+        _rebuild_implementation(rd, meta["implementation"], controller.structure.m)
     if verify:
         _verify(rd, controller)
     return rd, meta, controller
