@@ -314,6 +314,24 @@ def tampered_kf(tmp: Path, edit) -> Path:
     return path
 
 
+def tampered_impl(tmp: Path, edit) -> Path:
+    """A saved design with implementation options (format version 3), its
+    arrays edited and a valid checksum."""
+    # internal: a tampered file with a valid checksum needs the archive writer
+    import json
+
+    from modalctl.io.persistence import _write_archive
+    path = mc.save_controller(ctrl6(), tmp / "design.npz", implementation=dict(
+        actuator=mc.first_order_actuator(0.01), delay=0.01, force_limit=1e6))
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files if k != "checksum"}
+    meta = json.loads(str(arrays["meta"]))
+    edit(arrays, meta["implementation"])
+    arrays["meta"] = np.array(json.dumps(meta))
+    _write_archive(path, arrays)
+    return path
+
+
 def kf_meta(arrays, **change):
     import json
     meta = json.loads(str(arrays["meta"]))
@@ -1035,6 +1053,18 @@ TRIGGERS = {
         t, lambda a: set_version(a, "format_version", np.int64(1)))),
     "load-estimator-entry": lambda t: mc.load_controller(tampered_kf(
         t, lambda a: a.update({"estimator.F": np.zeros((2, 2))}))),
+    "save-implementation-type": lambda t: mc.save_controller(
+        ctrl6(), t / "design.npz", implementation=[("delay", 0.01)]),
+    "save-implementation-key": lambda t: mc.save_controller(
+        ctrl6(), t / "design.npz", implementation={"tau": 0.01}),
+    "load-implementation-version": lambda t: mc.load_controller(tampered_impl(
+        t, lambda a, m: a.update({"format_version": np.array(2, dtype=np.int64)}))),
+    "load-implementation-entry": lambda t: mc.load_controller(tampered_impl(
+        t, lambda a, m: m.pop("actuator"))),
+    "load-implementation-meta": lambda t: mc.load_implementation(tampered_impl(
+        t, lambda a, m: m.update({"gain": 1}))),
+    "load-implementation-invalid": lambda t: mc.load_implementation(tampered_impl(
+        t, lambda a, m: a.update({"implementation.actuator.A": np.array([[1.0]])}))),
     "load-estimator-meta": lambda t: mc.load_estimator(tampered_kf(
         t, lambda a: kf_meta(a, kind="particle filter"))),
     # design files with sensors and an estimator
@@ -1053,6 +1083,20 @@ TRIGGERS = {
         sensors_toml(t, '[sensors]\nchannels = ["a[2]"]\nnoise = 1e-5\n'))),
     "design-file-estimator-without-sensors": lambda t: mc.load_design_file(sensors_toml(
         t, '[estimator]\nkind = "kalman"\n')),
+    "design-file-implementation-value": lambda t: mc.load_design_file(sensors_toml(
+        t, "[implementation]\nactuator_tau = 0.0\n")),
+    "design-file-implementation-count": lambda t: mc.load_design_file(sensors_toml(
+        t, "[implementation]\nforce_limit = [1e6, 1e6]\n")),
+    "design-file-implementation-needs": lambda t: mc.load_design_file(sensors_toml(
+        t, "[implementation]\npade_order = 3\n")),
+    "design-file-implementation-sampled-limit": lambda t: mc.load_design_file(
+        sensors_toml(t, "[implementation]\nsample_time = 0.01\nforce_limit = 1e6\n")),
+    "design-file-implementation-size": lambda t: mc.load_design_file(sensors_toml(
+        t, "[implementation]\ndelay = 0.01\n",
+        "masses = 1.0\nstiffnesses = 1.0\nfloors = 501\n")),
+    "design-file-implementation-loop": lambda t: (lambda d: mc.io.design_file.
+        implementation_check(d, "MIMSC", d.design()["MIMSC"]))(mc.load_design_file(
+            sensors_toml(t, "[implementation]\nsample_time = 5.0\n"))),
     "design-file-estimator-failed": lambda t: mc.load_design_file(node_toml(t)).estimators(),
     # warnings: a design is returned, and the problem is said
     "warn-uncontrolled-undamped": lambda t: mc.imsc(undamped3(), 1, [1.0, 1.0], 1.0),
