@@ -67,8 +67,10 @@ def _parser() -> argparse.ArgumentParser:
     des = sub.add_parser(
         "design", help="design controllers from a TOML design file",
         description="Read a design file (docs/design-file.md), print the gains, "
-                    "the spillover report and the closed-loop modes, and with "
-                    "[sensors] the output-feedback verdict of each design.")
+                    "the spillover report and the closed-loop modes, with "
+                    "[sensors] the output-feedback verdict of each design, and "
+                    "with [implementation] the stability of each design's loop "
+                    "with its actuators, delay, sampling and force limits.")
     des.add_argument("model", metavar="MODEL.toml", help="the design file")
     des.add_argument("--out", metavar="DIR",
                      help="also write report.md and report.html to DIR")

@@ -35,6 +35,11 @@ The format is documented, with a complete example, in ``docs/design-file.md``
     kind = "kalman"        # "kalman" | "modal-filter"
     process_noise = 1e-3
 
+    [implementation]       # optional: the loop as implemented
+    actuator_tau = 0.01    # s, first-order actuators (or one per actuator)
+    delay = 0.005          # s; pade_order = 5 in the poles
+    force_limit = 5e5      # N (or one per actuator); or sample_time = 0.001
+
 Floors, stories and modes are zero-based indices in the file, as in the
 Python API (mode 0 is the paper's "mode 1", floor 0 the bottom floor);
 version-1 files, which counted from 1, are refused when they list indices.
@@ -869,6 +874,21 @@ def _implementation(path: Path, data: dict, structure: Structure) -> dict | None
         spec["actuator_tau"] = time("actuator_tau", per_actuator("actuator_tau"))
     if im.has("delay"):
         spec["delay"] = time("delay", im.number("delay", nonneg=True))
+    if im.has("sample_time"):
+        spec["sample_time"] = time("sample_time",
+                                   im.number("sample_time", positive=True))
+    _implementation_flags(im, spec)
+    if im.has("force_limit"):
+        if spec["sample_time"] is not None:
+            raise im.error("cannot be combined with sample_time yet (a sampled "
+                           "controller with force limits is not available)",
+                           "force_limit")
+        spec["force_limit"] = per_actuator("force_limit")
+    return spec
+
+
+def _implementation_flags(im: _Reader, spec: dict) -> None:
+    """``pade_order`` and ``computation_delay``, each needing its option."""
     if im.has("pade_order"):
         order = im.get("pade_order")
         if isinstance(order, bool) or not isinstance(order, int) \
@@ -879,9 +899,6 @@ def _implementation(path: Path, data: dict, structure: Structure) -> dict | None
             raise im.error("needs delay (the order of the delay's Pade "
                            "approximation)", "pade_order")
         spec["pade_order"] = order
-    if im.has("sample_time"):
-        spec["sample_time"] = time("sample_time",
-                                   im.number("sample_time", positive=True))
     if im.has("computation_delay"):
         cd = im.get("computation_delay")
         if not isinstance(cd, bool):
@@ -891,13 +908,6 @@ def _implementation(path: Path, data: dict, structure: Structure) -> dict | None
             raise im.error("needs sample_time (one sample of computation delay "
                            "of a sampled controller)", "computation_delay")
         spec["computation_delay"] = cd
-    if im.has("force_limit"):
-        if spec["sample_time"] is not None:
-            raise im.error("cannot be combined with sample_time yet (a sampled "
-                           "controller with force limits is not available)",
-                           "force_limit")
-        spec["force_limit"] = per_actuator("force_limit")
-    return spec
 
 
 def _channels(se: _Reader, structure: Structure) -> list[str]:
