@@ -222,8 +222,9 @@ def _design(args) -> int:
 def _print_margins(design, kind: str, controller, estimator) -> None:
     """Hook: the disk and delay margins of a design with its implementation.
 
-    Prints nothing yet: `modalctl.disk_margins` and `modalctl.delay_margin`
-    (analysis/margins.py) are wired here once they are merged. It receives
+    Prints nothing yet: the disk margins and the delay margin
+    (``disk_margins`` and ``delay_margin`` of analysis/margins.py, not on
+    this branch) are wired here once they are merged. It receives
     the design file (``design.closed_loop_options()``), the design's name,
     its controller and its estimator (or None).
     """

@@ -317,9 +317,9 @@ def tampered_kf(tmp: Path, edit) -> Path:
 def tampered_impl(tmp: Path, edit) -> Path:
     """A saved design with implementation options (format version 3), its
     arrays edited and a valid checksum."""
-    # internal: a tampered file with a valid checksum needs the archive writer
     import json
 
+    # internal: a tampered file with a valid checksum needs the archive writer
     from modalctl.io.persistence import _write_archive
     path = mc.save_controller(ctrl6(), tmp / "design.npz", implementation=dict(
         actuator=mc.first_order_actuator(0.01), delay=0.01, force_limit=1e6))
