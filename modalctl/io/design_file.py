@@ -1408,6 +1408,9 @@ class ImplementationCheck:
         The design, ``"IMSC"`` or ``"MIMSC"``.
     effects : str
         The ``[implementation]`` effects in words.
+    estimator_kind : str or None
+        The estimator in the loop (``"Kalman filter"``, ``"modal filter"``)
+        or None (full-state feedback).
     loop : ClosedLoop
         ``closed_loop(structure, controller, estimator=..., **options)``.
     poles : ndarray
