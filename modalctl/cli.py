@@ -220,15 +220,32 @@ def _design(args) -> int:
 
 
 def _print_margins(design, kind: str, controller, estimator) -> None:
-    """Hook: the disk and delay margins of a design with its implementation.
+    """Print the disk and delay margins of a design with its implementation.
 
-    Prints nothing yet: the disk margins and the delay margin
-    (``disk_margins`` and ``delay_margin`` of analysis/margins.py, not on
-    this branch) are wired here once they are merged. It receives
-    the design file (``design.closed_loop_options()``), the design's name,
-    its controller and its estimator (or None).
+    The loop is broken at the actuator inputs (`loop_transfer`) with the
+    design's estimator and the ``[implementation]`` options; a force limit
+    is left out (margins are of the unsaturated loop) and says so. A margin
+    that cannot be computed here (a sampled loop with an estimator, an
+    unstable nominal loop) is printed as such, never raised.
     """
-    return None
+    from .analysis.margins import delay_margin, disk_margins
+    from .loop.loop_transfer import loop_transfer
+    options = dict(design.closed_loop_options())
+    if not options:
+        return
+    limited = options.pop("force_limit", None) is not None
+    note = " (of the unsaturated loop)" if limited else ""
+    try:
+        L = loop_transfer(controller.structure, controller, estimator=estimator, **options)
+        dm = disk_margins(L)
+        print(f"  {kind} margins{note}: disk margin {dm.disk_margin:.3g} (gain +-"
+              f"{dm.gain_margin:.3g} dB, phase +-{dm.phase_margin:.3g} deg at "
+              f"{dm.frequency:.4g} rad/s, all channels at once)")
+        tau = delay_margin(L)
+        print(f"  {kind} delay margin{note}: {tau.delay:.4g} s more delay at every "
+              f"actuator (poles reach the axis at {tau.frequency:.4g} rad/s)")
+    except (ValueError, NotImplementedError) as exc:
+        print(f"  {kind} margins: not computed: {exc}")
 
 
 def _with_cli_options(exc: ValueError) -> ValueError:

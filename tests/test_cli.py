@@ -14,6 +14,7 @@ import control
 import matplotlib
 import pytest
 
+import modalctl as mc
 from modalctl import SpilloverWarning, StabilityWarning, cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -361,7 +362,24 @@ def test_design_sampled_implementation_and_its_errors(tmp_path, capsys):
     assert f"{bad}: [implementation] the IMSC loop cannot be built" in err
 
 
-def test_print_margins_hook_prints_nothing_yet(capsys):
-    # the hook the margins (analysis/margins.py) will be wired into: internal on purpose
-    assert cli._print_margins(None, "MIMSC", None, None) is None
-    assert capsys.readouterr().out == ""
+def test_design_prints_the_margins_of_the_implemented_loop(tmp_path, capsys):
+    path = _implemented(tmp_path, "actuator_tau = 0.01\ndelay = 0.005\n")
+    assert cli.main(["design", str(path)]) == 0
+    out = capsys.readouterr().out
+    design = mc.load_design_file(path)
+    c = design.design()["MIMSC"]
+    kf = design.estimators()["MIMSC"]
+    L = mc.loop_transfer(c.structure, c, estimator=kf, **design.closed_loop_options())
+    dm, tau = mc.disk_margins(L), mc.delay_margin(L)
+    assert (f"  MIMSC margins: disk margin {dm.disk_margin:.3g} (gain +-"
+            f"{dm.gain_margin:.3g} dB, phase +-{dm.phase_margin:.3g} deg at "
+            f"{dm.frequency:.4g} rad/s, all channels at once)") in out, out
+    assert f"  MIMSC delay margin: {tau.delay:.4g} s more delay at every actuator" in out
+
+
+def test_margins_of_a_force_limited_loop_are_of_the_unsaturated_loop(tmp_path, capsys):
+    path = _implemented(tmp_path, "actuator_tau = 0.01\nforce_limit = 5e5\n")
+    assert cli.main(["design", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "  MIMSC margins (of the unsaturated loop): disk margin " in out
+    assert "  IMSC delay margin (of the unsaturated loop): " in out
