@@ -23,6 +23,7 @@ import html
 from dataclasses import dataclass, field, replace
 from types import SimpleNamespace
 
+import control as ct
 import numpy as np
 import scipy.linalg as sla
 from scipy.integrate import quad_vec
@@ -31,7 +32,9 @@ from .._core import validation as val
 from ..design.controller import ModalController
 from ..loop.arguments import check_structure_and_controller
 from ..loop.closed_loop import close_output_feedback
-from ..loop.compensator import compensator_matrices
+from ..loop.actuators import DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, \
+    check_delay, delay_bank
+from ..loop.compensator import compensator_matrices, output_feedback
 from ..loop.estimators import KalmanFilter, check_estimator
 from ..loop.sensors import check_sensors, modal_sensor_matrices
 from ..loop.modal_assembly import evaluation_modes, modal_loop_matrices, modal_loop_terms
@@ -134,6 +137,15 @@ class SpilloverReport:
     of_var_u : dict of str to (m,) ndarray
         The same for the actuator forces (N^2; inf also for a modal filter
         with noisy sensors, whose forces carry white noise).
+    actuator, delay, pade_order
+        The implementation options the loop fields were computed with
+        (``spillover(..., actuator=, delay=)``; None, 0 s, None without).
+        With either, the loop fields above describe the loop with the
+        delay (Pade of `pade_order`) and the actuators, also without an
+        estimator; `pole_shares` and `pole_energy` then have N + 2
+        columns, the last the delay's and actuators' states (label
+        ``"actuator"``), and a pole is labelled ``"actuator"`` when those
+        states hold most of it.
 
     See Also
     --------
@@ -177,6 +189,9 @@ class SpilloverReport:
     of_var_q: dict | None = field(default=None, repr=False)
     of_var_dq: dict | None = field(default=None, repr=False)
     of_var_u: dict | None = field(default=None, repr=False)
+    actuator: object = field(default=None, repr=False)
+    delay: float = 0.0
+    pade_order: int | None = None
 
     @property
     def change_pct(self) -> dict:
@@ -228,7 +243,8 @@ class SpilloverReport:
             if lam.imag < 0:
                 continue
             wn = abs(lam)
-            col = -1 if label == "estimator" else int(label)
+            N = len(self.controlled) + len(self.uncontrolled)
+            col = {"estimator": N, "actuator": N + 1}.get(label, label)
             rows.append(dict(pole=complex(lam), omega_n=float(wn),
                              xi=float(-lam.real / wn) if wn > 0 else 1.0,
                              mode=label, share=float(share[col])))
@@ -246,7 +262,7 @@ class SpilloverReport:
         for r in rows[:_REPR_POLES]:
             mode = r["mode"]
             vq = vn = ""
-            if mode != "estimator":
+            if not isinstance(mode, str):
                 vq = f"{self.of_var_q['total'][mode]:15.6g}"
                 vn = f"{self.of_var_q['noise'][mode]:15.6g}"
             lines.append(f" {_fmt_pole(r['pole']):>26} {r['omega_n']:10.4g} "
@@ -305,7 +321,7 @@ class SpilloverReport:
         body = []
         for r in self.pole_rows()[:_HTML_POLES]:
             mode = r["mode"]
-            var = ("<td></td><td></td>" if mode == "estimator" else
+            var = ("<td></td><td></td>" if isinstance(mode, str) else
                    f"<td>{self.of_var_q['total'][mode]:.5g}</td>"
                    f"<td>{self.of_var_q['noise'][mode]:.5g}</td>")
             body.append(f"<tr><td>{_fmt_pole(r['pole'])}</td><td>{r['omega_n']:.4g}</td>"
@@ -328,7 +344,9 @@ def _fmt_pole(lam: complex) -> str:
 
 
 def _fmt_label(label) -> str:
-    return "the estimator" if label == "estimator" else f"mode {label}"
+    if isinstance(label, str):
+        return f"the {label}s" if label == "actuator" else f"the {label}"
+    return f"mode {label}"
 
 
 
@@ -400,8 +418,10 @@ def _is_design_case(terms: dict, controller: ModalController) -> bool:
 
 
 def spillover(structure: Structure, controller: ModalController, S0: float,
-              *, estimator=None, f_max: float = 10.0,
-              n_modes: int | None = None) -> SpilloverReport:
+              *, estimator=None, actuator=None, delay: float | None = None,
+              pade_order: int = DEFAULT_PADE_ORDER, sample_time: float | None = None,
+              computation_delay: bool = False, force_limit=None,
+              f_max: float = 10.0, n_modes: int | None = None) -> SpilloverReport:
     """Spillover matrices and uncontrolled-mode variances of a design.
 
     Parameters
@@ -426,6 +446,26 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
         with the sensors' noise (PSDs S, as given to `sensors`), and a
         stability verdict (`SpilloverReport.verdict`). An unstable loop
         is reported (``stable=False``, infinite variances), not refused.
+    actuator : LTI system, optional
+        Actuator dynamics u_cmd -> u (`first_order_actuator`, or a stable,
+        proper LTI system, SISO on every channel or m x m), as for
+        `closed_loop`. The report's loop fields (`poles`, `pole_modes`,
+        `pole_shares`, `stable`, `verdict`, `of_var_q`, `of_var_dq`,
+        `of_var_u`) then describe the loop with the actuators, the
+        estimator fed the force applied; also without an estimator (the
+        full-state loop with actuators, always checked, never assumed
+        stable). The full-state fields above (H_r G, Lambda, `var_q`, ...)
+        stay those of ideal actuators.
+    delay : float, optional
+        One common delay (s) at the actuators, as for `closed_loop`, by its
+        Pade approximation of `pade_order` (default 5) in the loop fields.
+    pade_order : int, optional
+    sample_time, computation_delay : optional
+        Not available in `spillover` yet (NotImplementedError); use
+        ``closed_loop(..., sample_time=...)`` and its ``poles()``.
+    force_limit : optional
+        Refused (ValueError): the report is an LTI analysis; a saturated
+        loop has no poles or stationary variances.
     f_max : float, optional
         Band limit (Hz) of the modal acceleration variances (default 10 Hz,
         the paper's band).
@@ -450,7 +490,9 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
         If S0 or f_max is not positive, the controller does not fit the
         structure, the full-state closed loop is unstable (no stationary
         variance), the estimator was built for another controller, or it
-        models a mode beyond the first `n_modes`.
+        models a mode beyond the first `n_modes`, or `force_limit` is given.
+    NotImplementedError
+        If `sample_time` is given.
 
     See Also
     --------
@@ -518,6 +560,19 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     (True, (2, 2, 0, 0, 1, 1))
     """
     check_structure_and_controller(structure, controller)
+    if force_limit is not None:
+        raise ValueError("spillover is an LTI analysis: force_limit is refused (the "
+                         "saturated loop has no poles or stationary variances); give "
+                         "it to closed_loop and simulate")
+    if sample_time is not None or computation_delay:
+        raise NotImplementedError("spillover(..., sample_time=...) is not available "
+                                  "yet: use closed_loop(..., sample_time=...).poles()")
+    delay_s = 0.0 if delay is None else check_delay(delay)
+    if delay_s > 0:
+        delay_bank(delay_s, 1, order=pade_order)      # check the order up front
+    if actuator is not None:
+        actuator_bank(actuator, structure.m)          # the same checks as closed_loop
+    implemented = actuator is not None or delay_s > 0
     if estimator is not None:
         check_estimator(controller, estimator)
         check_sensors(estimator.sensors, structure.n, "the estimator's sensors")
@@ -572,10 +627,14 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     report = SpilloverReport(controller.kind, ctrl, unc, HcG1, HcG2, HrG1, HrG2,
                              rel1, rel2, lam, controller.spillover_index, S0,
                              omega_u, var_q, var_dq, var_ddq, psd_q, psd_dq)
-    if estimator is None:
+    if estimator is not None:
+        report = replace(report, **_output_feedback(structure, controller, estimator,
+                                                    mm, terms, S0))
+    if not implemented:
         return report
-    return replace(report, **_output_feedback(structure, controller, estimator, mm,
-                                              terms, S0))
+    return replace(report, **_implemented_feedback(structure, controller, estimator, mm,
+                                                   terms, S0, actuator, delay_s,
+                                                   pade_order))
 
 
 def _output_feedback(structure: Structure, controller: ModalController, estimator,
@@ -595,22 +654,7 @@ def _output_feedback(structure: Structure, controller: ModalController, estimato
                          f"covers modes 0..{N - 1}: give n_modes > {max(modes)}")
     sens = estimator.sensors
     p, m = sens.p, structure.m
-    a, c, gamma, Cd = terms["a"], terms["c"], terms["gamma"], terms["Cd"]
-    Phi = np.asarray(mm.Phi)
-    Lm = np.asarray(structure.D.T @ Phi).T / mm.m_star[:, None]      # N x m
-    Cy, Du, Dg = modal_sensor_matrices(Phi, a, c, Lm, gamma,
-                                       np.asarray(structure.r, dtype=float), sens)
-    lower_v = -np.diag(c)
-    if Cd is not None:
-        lower_v = lower_v - Cd
-        acc = [row for row, g in enumerate(sens.groups) if g == "a"]
-        # the accelerometer rows read q'' = ... - Cd q' too
-        Cy[acc, N:] -= Phi[[sens.indices[row] for row in acc]] @ Cd
-    plant_A = np.block([[np.zeros((N, N)), np.eye(N)], [-np.diag(a), lower_v]])
-    plant_B = np.zeros((2 * N, m + 1 + p))
-    plant_B[N:, :m] = Lm
-    plant_B[N:, m] = -gamma
-    plant_D = np.hstack([Du, Dg[:, None], np.eye(p)])
+    Phi, Cy, plant_A, plant_B, plant_D = _modal_plant(structure, mm, terms, sens)
     Ac, Bc, Cc, Dc = compensator_matrices(controller, estimator)
     # close_output_feedback reads only A, B, C, D (and the compensator's ninputs)
     A, B, C, D = close_output_feedback(
@@ -651,8 +695,106 @@ def _output_feedback(structure: Structure, controller: ModalController, estimato
                 stable=stable, worst_pole=complex(lam[0]), worst_mode=labels[0], **var)
 
 
+def _modal_plant(structure: Structure, mm: ModalModel, terms: dict, sens):
+    """The structure in the N evaluation modes: (Phi, C, A, B, D).
+
+    States [q; q'], inputs [u (m); a_g; noise (p)]; outputs the sensors'
+    y (with `sens`) or, with ``sens=None``, z = Phi q and v = Phi q' (what
+    a full-state controller reads, no noise inputs).
+    """
+    N, m = mm.n_modes, structure.m
+    a, c, gamma, Cd = terms["a"], terms["c"], terms["gamma"], terms["Cd"]
+    Phi = np.asarray(mm.Phi)
+    Lm = np.asarray(structure.D.T @ Phi).T / mm.m_star[:, None]      # N x m
+    lower_v = -np.diag(c)
+    if Cd is not None:
+        lower_v = lower_v - Cd
+    A = np.block([[np.zeros((N, N)), np.eye(N)], [-np.diag(a), lower_v]])
+    p = 0 if sens is None else sens.p
+    B = np.zeros((2 * N, m + 1 + p))
+    B[N:, :m] = Lm
+    B[N:, m] = -gamma
+    if sens is None:
+        n = Phi.shape[0]
+        C = np.block([[Phi, np.zeros_like(Phi)], [np.zeros_like(Phi), Phi]])
+        return Phi, C, A, B, np.zeros((2 * n, m + 1))
+    Cy, Du, Dg = modal_sensor_matrices(Phi, a, c, Lm, gamma,
+                                       np.asarray(structure.r, dtype=float), sens)
+    if Cd is not None:
+        acc = [row for row, g in enumerate(sens.groups) if g == "a"]
+        # the accelerometer rows read q'' = ... - Cd q' too
+        Cy[acc, N:] -= Phi[[sens.indices[row] for row in acc]] @ Cd
+    return Phi, Cy, A, B, np.hstack([Du, Dg[:, None], np.eye(p)])
+
+
+def _implemented_feedback(structure: Structure, controller: ModalController, estimator,
+                          mm: ModalModel, terms: dict, S0: float, actuator,
+                          delay: float, pade_order: int) -> dict:
+    """The report's loop fields for the loop with actuators and a delay.
+
+    The modal plant (`_modal_plant`) is driven through the delay (Pade of
+    `pade_order`) and the actuators by `actuated_plant`, the loop `closed_loop`
+    builds with the same options, in other coordinates: states [q; q'] of
+    the N evaluation modes, the delay's and actuators' states (labelled
+    ``"actuator"``), then the estimator's errors e = S x - x_hat. The
+    estimator is fed the force applied; the loop is always checked.
+    """
+    N, m = mm.n_modes, structure.m
+    sens = None if estimator is None else estimator.sensors
+    Phi, Cp, Ap, Bp, Dp = _modal_plant(structure, mm, terms, sens)
+    p = 0 if sens is None else sens.p
+    ins = [f"u[{j}]" for j in range(m)] + ["ag"] + [f"noise[{k}]" for k in range(p)]
+    if sens is None:
+        n = Phi.shape[0]
+        outs = [f"z[{i}]" for i in range(n)] + [f"v[{i}]" for i in range(n)]
+        K = controller.feedback_block(outputs="u_cmd")
+        modes, k = [], 0
+    else:
+        outs = list(sens.labels)
+        K = output_feedback(controller, estimator, outputs="u_cmd", applied="u")
+        modes = [int(j) for j in estimator.modes]
+        k = len(modes) if isinstance(estimator, KalmanFilter) else 0
+    G = actuated_plant(ct.ss(Ap, Bp, Cp, Dp, inputs=ins, outputs=outs), m, actuator,
+                       delay, pade_order=pade_order)
+    Ag, Bg, Cg, Dg = (np.asarray(x, dtype=float) for x in (G.A, G.B, G.C, G.D))
+    Ac, Bc, Cc, Dc = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
+    olab = list(G.output_labels)
+    meas = [olab.index(s) for s in K.input_labels]
+    urow = [olab.index(f"u[{j}]") for j in range(m)]
+    Gu, Gw = Bg[:, :m], Bg[:, m:]
+    Cm, Dmu, Dmw = Cg[meas], Dg[meas, :m], Dg[meas, m:]
+    # u_cmd = Ux x + Uc xc + Uw w, solved through any feed-through
+    E = np.eye(m) - Dc @ Dmu
+    Ux, Uc, Uw = (np.linalg.solve(E, X) for X in (Dc @ Cm, Cc, Dc @ Dmw))
+    A = np.block([[Ag + Gu @ Ux, Gu @ Uc], [Bc @ (Cm + Dmu @ Ux), Ac + Bc @ Dmu @ Uc]])
+    B = np.vstack([Gw + Gu @ Uw, Bc @ (Dmw + Dmu @ Uw)])
+    Cu = np.hstack([Cg[urow] + Dg[urow, :m] @ Ux, Dg[urow, :m] @ Uc])
+    Du = Dg[urow, m:] + Dg[urow, :m] @ Uw
+    nf = Ag.shape[0] - 2 * N
+    if k:       # x_hat -> e = S x - x_hat (an involution)
+        o = 2 * N + nf
+        Tr = np.eye(A.shape[0])
+        Tr[o:, o:] = -np.eye(2 * k)
+        Tr[o + np.arange(k), modes] = 1.0
+        Tr[o + k + np.arange(k), N + np.asarray(modes)] = 1.0
+        A, B, Cu = Tr @ A @ Tr, Tr @ B, Cu @ Tr
+    lam, V = np.linalg.eig(A)
+    shares, energy = _energy_shares(V, mm, modes, N, k, nf)
+    order = np.lexsort((-lam.imag, -lam.real))
+    lam, shares, energy = lam[order], shares[order], energy[order]
+    names = {N: "estimator", N + 1: "actuator"}
+    labels = tuple(names.get(int(i), int(i)) for i in np.argmax(shares, axis=1))
+    stable = bool(lam.real.max() < 0)
+    noise = sens if sens is not None else SimpleNamespace(noise=np.zeros(0))
+    var = _of_variances(A, B, Cu, Du, S0, noise, N, stable, balance=True)
+    return dict(poles=_readonly(lam), pole_modes=labels, pole_shares=_readonly(shares),
+                pole_energy=_readonly(energy), stable=stable, worst_pole=complex(lam[0]),
+                worst_mode=labels[0], actuator=actuator, delay=delay,
+                pade_order=int(pade_order) if delay > 0 else None, **var)
+
+
 def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
-                   k: int) -> tuple[np.ndarray, np.ndarray]:
+                   k: int, nf: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Each eigenvector's share per mode and for the estimator error.
 
     Returns ``(shares, energy)``, both (npoles, N + 1) with rows summing
@@ -661,13 +803,19 @@ def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
     sum over the estimated modes' error components (e_j, e_j'); `shares`
     that energy weighted by the left eigenvector, the participation
     sum_s |l_s r_s| over each group's states (l^T r = 1).
+    With ``nf > 0`` delay and actuator states sit between the structural
+    and the error states (weight 1 in `energy`: they hold no modal
+    energy) and form one more group, the last column (N + 2 columns).
     """
     ms, w2 = np.asarray(mm.m_star), np.asarray(mm.omega) ** 2
     idx = np.asarray(modes, dtype=int)
-    weight = np.concatenate([ms * w2, ms, ms[idx] * w2[idx], ms[idx]])[:V.shape[0]] / 2
-    group = np.concatenate([np.arange(N), np.arange(N), np.full(2 * k, N)])
-    E = np.zeros((V.shape[1], N + 1))
-    Pt = np.zeros((V.shape[1], N + 1))
+    weight = np.concatenate([ms * w2, ms, np.full(nf, 2.0), ms[idx] * w2[idx],
+                             ms[idx]])[:V.shape[0]] / 2
+    group = np.concatenate([np.arange(N), np.arange(N), np.full(nf, N + 1),
+                            np.full(2 * k, N)])
+    ncol = N + 2 if nf else N + 1
+    E = np.zeros((V.shape[1], ncol))
+    Pt = np.zeros((V.shape[1], ncol))
     np.add.at(E.T, group, weight[:, None] * np.abs(V) ** 2)
     try:
         left = np.linalg.solve(V, np.eye(V.shape[0]))    # rows: l_i with l_i r_i = 1
@@ -678,12 +826,25 @@ def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
                               X.sum(axis=1, keepdims=True), 1.0) for X in (Pt, E))
 
 
-def _of_variances(A, B, Cu, Du, S0: float, sens, N: int, stable: bool) -> dict:
+def _of_variances(A, B, Cu, Du, S0: float, sens, N: int, stable: bool,
+                  balance: bool = False) -> dict:
     """Stationary variances of the loop's q, q' and u: total, ag and noise parts.
 
     A X + X A^T + B W B^T = 0 with W = 2 pi diag(S0, S) (two-sided PSDs
     per rad/s), one solve for the ground acceleration, one for the noise.
+    ``balance=True`` solves it in diagonally balanced states (forces in N
+    next to displacements in m: the Schur solver otherwise perturbs it).
     """
+    if balance and A.size:
+        _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+        Ab = A * (1 / scale)[:, None] * scale[None, :]
+        out = _of_variances(Ab, B / scale[:, None], Cu * scale, Du, S0, sens,
+                            A.shape[0], stable)
+        for key in ("ag", "noise", "total"):   # every state's variance, unscaled
+            d = out["of_var_q"][key] * scale ** 2
+            for name, part in (("of_var_q", d[:N]), ("of_var_dq", d[N:2 * N])):
+                out[name][key] = _readonly(part)
+        return out
     m = Cu.shape[0]
     out = {name: {} for name in ("of_var_q", "of_var_dq", "of_var_u")}
     parts = {"ag": (B[:, :1], Du[:, :1], np.array([S0])),
