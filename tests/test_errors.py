@@ -778,7 +778,8 @@ TRIGGERS = {
         six(), ctrl6(), 0.0159, n_modes=2, estimator=mc.kalman_filter(
             ctrl6(), mc.sensors(six(), ["a[5]"], 1e-6), S0=0.0159, extra_modes=[3])),
     "spillover-force-limit": lambda t: mc.spillover(six(), ctrl6(), 0.0159, force_limit=1e5),
-    "spillover-sample-time": lambda t: mc.spillover(six(), ctrl6(), 0.0159, sample_time=0.01),
+    "spillover-sample-time-long": lambda t: mc.spillover(six(), ctrl6(), 0.0159,
+                                                          sample_time=1.0),
     # identified masses and the paper's examples
     "identify-K-not-symmetric": lambda t: mc.identify_masses([[1.0, 2.0], [0.0, 1.0]],
                                                              [1.0, 0.5]),

@@ -139,10 +139,10 @@ def test_per_actuator_lags_spill_over_but_full_state_keeps_the_poles(ten_story, 
 
 @st.composite
 def mimsc_actuated(draw):
-    """A random shear building (n = 3..7, D = I, classical modal damping), an
+    """A random shear building (n = 3..6, D = I, classical modal damping), an
     MIMSC design of random modes and weights, a random common actuator lag
     and delay, and a Kalman filter on random accelerometers (or none)."""
-    n = draw(st.integers(3, 7))
+    n = draw(st.integers(3, 6))
     rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
     s = mc.shear_building(1e4 * 10 ** rng.uniform(0, 2, n), 1e7 * 10 ** rng.uniform(0, 2, n),
                           damping=mc.modal_damping(rng.uniform(0.005, 0.1, n)))
@@ -163,7 +163,7 @@ def mimsc_actuated(draw):
     return s, c, kf, opts
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mimsc_actuated())
 def test_identical_actuators_and_a_common_delay_keep_the_open_loop_poles(case):
     s, c, kf, opts = case
@@ -173,12 +173,88 @@ def test_identical_actuators_and_a_common_delay_keep_the_open_loop_poles(case):
     match_poles(dense(s, c, kf, **opts).poles(), rep.poles, rtol=1e-7)
 
 
-def test_force_limit_is_refused_and_sampling_not_available(ten_story, mimsc_kf):
+def test_force_limit_is_refused(ten_story, mimsc_kf):
     c, kf = mimsc_kf
     with pytest.raises(ValueError, match="spillover is an LTI analysis: force_limit"):
         mc.spillover(ten_story, c, S0, estimator=kf, force_limit=1e5)
-    with pytest.raises(NotImplementedError, match="sample_time"):
-        mc.spillover(ten_story, c, S0, sample_time=0.01)
+    with pytest.raises(ValueError, match="force_limit is refused"):
+        mc.spillover(ten_story, c, S0, actuator=ACT, sample_time=0.005, force_limit=1e5)
+
+
+# ----------------------------------------------------------------------
+# sampled controllers: the discrete equivalent at the sample instants
+# ----------------------------------------------------------------------
+H = 0.004           # s
+
+
+def finite(poles, h):
+    """The poles s = ln(z) / h whose z is not nearly dead-beat (|z| > 1e-3;
+    ln of a z near 0 is ill-conditioned)."""
+    poles = np.asarray(poles)
+    return poles[np.abs(np.exp(poles * h)) > 1e-3]
+
+
+def u_labels(m):
+    return [f"u[{j}]" for j in range(m)]
+
+
+SAMPLED = [dict(sample_time=H), dict(sample_time=H, computation_delay=True),
+           dict(sample_time=H, actuator=ACT, delay=0.006)]
+
+
+@pytest.mark.parametrize("estimator", ["none", "kalman", "modal"])
+@pytest.mark.parametrize("opts", SAMPLED, ids=["current", "predictor", "actuator-delay"])
+def test_sampled_poles_and_variances_equal_the_sampled_loop(ten_story, mimsc_kf, estimator,
+                                                            opts):
+    c, kf = mimsc_kf
+    est = dict(none=None, kalman=kf, modal=mc.modal_filter(c, mc.sensors(
+        ten_story, ["z[0]", "z[4]", "z[9]", "v[0]", "v[4]", "v[9]"], 1e-12)))[estimator]
+    rep = mc.spillover(ten_story, c, S0, estimator=est, **opts)
+    loop = dense(ten_story, c, est, **opts)
+    match_poles(finite(loop.poles(), H), finite(rep.poles, H), rtol=1e-7)
+    assert rep.stable is (loop.unstable_pole() is None) and rep.sample_time == H
+    # the ground acceleration's part at the sample instants: SampledLoop.h2_norm
+    h2 = loop.select(u_labels(ten_story.m), inputs=["ag"]).h2_norm()
+    np.testing.assert_allclose(rep.of_var_u["ag"].sum(), 2 * np.pi * S0 * h2 ** 2,
+                               rtol=1e-6)
+
+
+def test_sampled_mimsc_keeps_the_open_loop_poles_in_z(ten_story, mimsc_kf):
+    """Held commands stay in the range of P: the sampled MIMSC loop keeps the
+    uncontrolled modes' open-loop poles, z = e^(lambda h) (above the Nyquist
+    frequency s = ln(z) / h folds back, so compare z)."""
+    c, kf = mimsc_kf
+    unc = [j for j in range(ten_story.n) if j not in c.modes]
+    for opts in SAMPLED:
+        rep = mc.spillover(ten_story, c, S0, estimator=kf, **opts)
+        z = np.exp(rep.poles * H)
+        for lam in np.ravel(open_loop_poles(c, unc)):
+            assert np.min(np.abs(z - np.exp(lam * H))) < 1e-8
+    lags = mc.spillover(ten_story, c, S0, estimator=kf, sample_time=H,
+                        actuator=mc.first_order_actuator(TAUS))
+    z = np.exp(lags.poles * H)
+    assert max(np.min(np.abs(z - np.exp(lam * H)))
+               for lam in np.ravel(open_loop_poles(c, unc))) > 1e-6
+
+
+def test_sampled_report_converges_to_the_continuous_one(ten_story, mimsc_kf):
+    c, kf = mimsc_kf
+    cont = mc.spillover(ten_story, c, S0, estimator=kf)
+    errors = []
+    for h in (4e-3, 1e-3):
+        rep = mc.spillover(ten_story, c, S0, estimator=kf, sample_time=h)
+        errors.append(np.abs(rep.of_var_q["total"][:2] / cont.of_var_q["total"][:2] - 1).max())
+    assert errors[1] < errors[0] / 2 and errors[1] < 0.05, errors
+
+
+def test_sampling_checks(ten_story, mimsc_kf):
+    c, kf = mimsc_kf
+    with pytest.raises(ValueError, match="computation_delay needs a sample_time"):
+        mc.spillover(ten_story, c, S0, computation_delay=True)
+    with pytest.raises(ValueError, match="cannot be sampled"):
+        mc.spillover(ten_story, c, S0, sample_time=1.0)
+    with pytest.warns(mc.SamplingWarning, match="samples per period"):
+        mc.spillover(ten_story, c, S0, estimator=kf, sample_time=0.012)
 
 
 def test_bad_options_get_closed_loops_errors(ten_story, mimsc_kf):

@@ -20,6 +20,7 @@ docs/output-feedback.md for the theory).
 from __future__ import annotations
 
 import html
+import warnings
 from dataclasses import dataclass, field, replace
 from types import SimpleNamespace
 
@@ -35,6 +36,9 @@ from ..loop.closed_loop import close_output_feedback
 from ..loop.actuators import DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, \
     check_delay, delay_bank
 from ..loop.compensator import compensator_matrices, output_feedback
+from ..loop.sampled import (MIN_SAMPLES_PER_PERIOD, SampledLoop, SamplingWarning,
+                            _alias_check, _discrete_gramian, _fastest, check_sample_time,
+                            discrete_compensator, sampled_noise)
 from ..loop.estimators import KalmanFilter, check_estimator
 from ..loop.sensors import check_sensors, modal_sensor_matrices
 from ..loop.modal_assembly import evaluation_modes, modal_loop_matrices, modal_loop_terms
@@ -137,9 +141,11 @@ class SpilloverReport:
     of_var_u : dict of str to (m,) ndarray
         The same for the actuator forces (N^2; inf also for a modal filter
         with noisy sensors, whose forces carry white noise).
-    actuator, delay, pade_order
+    actuator, delay, pade_order, sample_time, computation_delay
         The implementation options the loop fields were computed with
-        (``spillover(..., actuator=, delay=)``; None, 0 s, None without).
+        (``spillover(..., actuator=, delay=, sample_time=)``; None, 0 s,
+        None, None, False without). With `sample_time` the loop fields are
+        the discrete equivalent's at the sample instants (see `spillover`).
         With either, the loop fields above describe the loop with the
         delay (Pade of `pade_order`) and the actuators, also without an
         estimator; `pole_shares` and `pole_energy` then have N + 2
@@ -192,6 +198,8 @@ class SpilloverReport:
     actuator: object = field(default=None, repr=False)
     delay: float = 0.0
     pade_order: int | None = None
+    sample_time: float | None = None
+    computation_delay: bool = False
 
     @property
     def change_pct(self) -> dict:
@@ -417,6 +425,27 @@ def _is_design_case(terms: dict, controller: ModalController) -> bool:
                 and list(terms["picked"]) == list(controller.modes))
 
 
+def _check_options(structure, actuator, delay, pade_order, sample_time,
+                   computation_delay, force_limit) -> tuple[float, float | None]:
+    """The implementation options, checked as by `closed_loop`: (delay, h)."""
+    if force_limit is not None:
+        raise ValueError("spillover is an LTI analysis: force_limit is refused (the "
+                         "saturated loop has no poles or stationary variances); give "
+                         "it to closed_loop and simulate")
+    if computation_delay and sample_time is None:
+        raise ValueError("computation_delay needs a sample_time (a sampled controller)")
+    h = None if sample_time is None else check_sample_time(sample_time)
+    if not isinstance(computation_delay, (bool, np.bool_)):
+        raise TypeError(f"computation_delay must be True or False, got "
+                        f"{computation_delay!r}")
+    delay_s = 0.0 if delay is None else check_delay(delay)
+    if delay_s > 0:
+        delay_bank(delay_s, 1, order=pade_order)      # check the order up front
+    if actuator is not None:
+        actuator_bank(actuator, structure.m)          # the same checks as closed_loop
+    return delay_s, h
+
+
 def spillover(structure: Structure, controller: ModalController, S0: float,
               *, estimator=None, actuator=None, delay: float | None = None,
               pade_order: int = DEFAULT_PADE_ORDER, sample_time: float | None = None,
@@ -460,9 +489,17 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
         One common delay (s) at the actuators, as for `closed_loop`, by its
         Pade approximation of `pade_order` (default 5) in the loop fields.
     pade_order : int, optional
-    sample_time, computation_delay : optional
-        Not available in `spillover` yet (NotImplementedError); use
-        ``closed_loop(..., sample_time=...)`` and its ``poles()``.
+    sample_time : float, optional
+        A sampled controller of sample time h (s), as
+        ``closed_loop(..., sample_time=h)`` (with its checks and warnings;
+        the delay then exact): the loop fields describe its discrete
+        equivalent at the sample instants, the poles as s = ln(z) / h
+        (rad/s, z = 0 left out, as `SampledLoop.poles`; stable: |z| < 1),
+        the variances at the sample instants from the discrete Lyapunov
+        equation with the sampled noise covariance (the inter-sample
+        ripple is not included).
+    computation_delay : bool, optional
+        One sample of computation delay (with `sample_time`).
     force_limit : optional
         Refused (ValueError): the report is an LTI analysis; a saturated
         loop has no poles or stationary variances.
@@ -490,9 +527,14 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
         If S0 or f_max is not positive, the controller does not fit the
         structure, the full-state closed loop is unstable (no stationary
         variance), the estimator was built for another controller, or it
-        models a mode beyond the first `n_modes`, or `force_limit` is given.
-    NotImplementedError
-        If `sample_time` is given.
+        models a mode beyond the first `n_modes`, `force_limit` is given, or
+        the options are refused as by `closed_loop` (a delay < 0, a sample
+        time of at least pi / omega_max, an unstable actuator, ...).
+
+    Warns
+    -----
+    SamplingWarning, AliasingWarning
+        As `closed_loop` with `sample_time`.
 
     See Also
     --------
@@ -560,22 +602,14 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     (True, (2, 2, 0, 0, 1, 1))
     """
     check_structure_and_controller(structure, controller)
-    if force_limit is not None:
-        raise ValueError("spillover is an LTI analysis: force_limit is refused (the "
-                         "saturated loop has no poles or stationary variances); give "
-                         "it to closed_loop and simulate")
-    if sample_time is not None or computation_delay:
-        raise NotImplementedError("spillover(..., sample_time=...) is not available "
-                                  "yet: use closed_loop(..., sample_time=...).poles()")
-    delay_s = 0.0 if delay is None else check_delay(delay)
-    if delay_s > 0:
-        delay_bank(delay_s, 1, order=pade_order)      # check the order up front
-    if actuator is not None:
-        actuator_bank(actuator, structure.m)          # the same checks as closed_loop
-    implemented = actuator is not None or delay_s > 0
+    delay_s, h = _check_options(structure, actuator, delay, pade_order, sample_time,
+                                computation_delay, force_limit)
+    implemented = actuator is not None or delay_s > 0 or h is not None
     if estimator is not None:
         check_estimator(controller, estimator)
         check_sensors(estimator.sensors, structure.n, "the estimator's sensors")
+    if h is not None:
+        _check_sampling(structure, controller, estimator, h)
     S0 = val.check_positive_scalar(S0, "S0")
     f_max = val.check_positive_scalar(f_max, "f_max")
     cs = controller.structure
@@ -632,6 +666,10 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
                                                     mm, terms, S0))
     if not implemented:
         return report
+    if h is not None:
+        return replace(report, **_sampled_feedback(
+            structure, controller, estimator, mm, terms, S0, actuator, delay_s, h,
+            bool(computation_delay)))
     return replace(report, **_implemented_feedback(structure, controller, estimator, mm,
                                                    terms, S0, actuator, delay_s,
                                                    pade_order))
@@ -791,6 +829,143 @@ def _implemented_feedback(structure: Structure, controller: ModalController, est
                 pole_energy=_readonly(energy), stable=stable, worst_pole=complex(lam[0]),
                 worst_mode=labels[0], actuator=actuator, delay=delay,
                 pade_order=int(pade_order) if delay > 0 else None, **var)
+
+
+def _check_sampling(structure, controller, estimator, h: float) -> None:
+    """The sampled loop's checks (as `closed_loop(..., sample_time=h)`)."""
+    comp_poles = np.zeros(0)
+    if isinstance(estimator, KalmanFilter):
+        comp_poles = np.linalg.eigvals(compensator_matrices(controller, estimator)[0])
+    w_max = _fastest(controller, estimator, comp_poles)
+    if h >= np.pi / w_max:
+        raise ValueError(f"sample_time {h:g} s is at least pi / omega_max = "
+                         f"{np.pi / w_max:.4g} s (omega_max = {w_max:.4g} rad/s, the "
+                         f"fastest controlled or estimated mode or pole of the "
+                         f"controller): the controller cannot be sampled")
+    per_period = 2 * np.pi / (w_max * h)
+    if per_period < MIN_SAMPLES_PER_PERIOD:
+        warnings.warn(f"sample_time {h:g} s gives {per_period:.3g} samples per period "
+                      f"of the fastest controlled or estimated mode or pole "
+                      f"({w_max:.4g} rad/s), fewer than {MIN_SAMPLES_PER_PERIOD}: the "
+                      f"sampled loop may differ much from the continuous design",
+                      SamplingWarning, stacklevel=3)
+    _alias_check(structure, controller, estimator, h)
+
+
+def _sampled_feedback(structure: Structure, controller: ModalController, estimator,
+                      mm: ModalModel, terms: dict, S0: float, actuator, delay: float,
+                      h: float, computation_delay: bool) -> dict:
+    """The report's loop fields for the sampled loop: its discrete equivalent.
+
+    The modal plant (with its actuators) under the sampled controller of
+    `closed_loop(..., sample_time=h)` (`SampledLoop`, the delay exact),
+    at the sample instants: poles s = ln(z) / h (z = 0 left out, as
+    `SampledLoop.poles`), labelled by the shares of the discrete
+    eigenvectors (the actuators', the held commands' and a static
+    controller's states in the ``"actuator"`` group, the Kalman filter's
+    as errors e = S x - x_hat), variances at the sample instants from the
+    discrete Lyapunov equation with the sampled noise covariance (no
+    inter-sample ripple).
+    """
+    N, m = mm.n_modes, structure.m
+    sens = None if estimator is None else estimator.sensors
+    Phi, Cp, Ap, Bp, Dp = _modal_plant(structure, mm, terms, sens)
+    p = 0 if sens is None else sens.p
+    ins = [f"u[{j}]" for j in range(m)] + ["ag"] + [f"noise[{k}]" for k in range(p)]
+    n = Phi.shape[0]
+    outs = ([f"z[{i}]" for i in range(n)] + [f"v[{i}]" for i in range(n)]
+            if sens is None else list(sens.labels))
+    P = ct.ss(Ap, Bp, Cp, Dp, inputs=ins, outputs=outs)
+    if actuator is not None:
+        P = actuated_plant(P, m, actuator, 0.0)
+    A0, B0, C0, D0 = (np.asarray(x, dtype=float) for x in (P.A, P.B, P.C, P.D))
+    labels = list(P.output_labels)
+    if actuator is None:
+        C0 = np.vstack([C0, np.zeros((m, A0.shape[0]))])
+        D0 = np.vstack([D0, np.hstack([np.eye(m), np.zeros((m, B0.shape[1] - m))])])
+        labels += [f"u[{j}]" for j in range(m)]
+    read = list(range(len(outs))) + ([] if sens is None else
+                                     [labels.index(f"u[{j}]") for j in range(m)])
+    comp = discrete_compensator(controller, estimator, h, computation_delay)
+    loop = SampledLoop(name="spillover", h=h, Ap=A0, Bp=B0, Cp=C0, Dp=D0,
+                       plant_outputs=labels, inputs=ins[m:], n_u=m, read_rows=read,
+                       comp=comp, delay=delay, computation_delay=computation_delay,
+                       cmd_outputs=False, dkf=comp[4], states=list(P.state_labels))
+    d = loop._lifted()     # the discrete equivalent: states [x; xa; xi; U]
+    A, B, C, D, Bproc = d["A"], d["B"], d["C"], d["D"], d["Bproc"]
+    nx, nc = d["nx"], d["nc"]
+    modes = [int(j) for j in estimator.modes] if estimator is not None else []
+    k = len(modes) if comp[4] is not None else 0
+    # reorder to [x; xa; U (and a static controller's state); xi (filter)]
+    idx = np.arange(A.shape[0])
+    xi = idx[nx:nx + nc] if k else idx[:0]
+    rest = np.setdiff1d(idx[nx:], xi)
+    perm = np.concatenate([idx[:nx], rest, xi])
+    A, B, C, Bproc = A[np.ix_(perm, perm)], B[perm], C[:, perm], Bproc[perm]
+    nf = A.shape[0] - 2 * N - 2 * k
+    stable = bool(np.max(np.abs(np.linalg.eigvals(A)), initial=0.0) < 1)
+    urow = [labels.index(f"u[{j}]") for j in range(m)]
+    # the variances before the error coordinates (the sampled process noise
+    # enters the plant's states x only)
+    var = _sampled_variances(A, B, Bproc, C[urow], D[urow], A0, B0[:, m], S0, sens,
+                             N, h, stable)
+    if k:       # x_hat -> e = S x - x_hat (an involution)
+        o = 2 * N + nf
+        Tr = np.eye(A.shape[0])
+        Tr[o:, o:] = -np.eye(2 * k)
+        Tr[o + np.arange(k), modes] = 1.0
+        Tr[o + k + np.arange(k), N + np.asarray(modes)] = 1.0
+        A = Tr @ A @ Tr
+    z, V = np.linalg.eig(A)
+    keep = np.abs(z) >= 1e-6          # dead-beat states: no finite s
+    shares, energy = _energy_shares(V, mm, modes, N, k, nf)
+    lam = np.log(z[keep].astype(complex)) / h
+    shares, energy = shares[keep], energy[keep]
+    order = np.lexsort((-lam.imag, -lam.real))
+    lam, shares, energy = lam[order], shares[order], energy[order]
+    names = {N: "estimator", N + 1: "actuator"}
+    labels_p = tuple(names.get(int(i), int(i)) for i in np.argmax(shares, axis=1))
+    return dict(poles=_readonly(lam), pole_modes=labels_p, pole_shares=_readonly(shares),
+                pole_energy=_readonly(energy), stable=stable, worst_pole=complex(lam[0]),
+                worst_mode=labels_p[0], actuator=actuator, delay=delay, sample_time=h,
+                computation_delay=computation_delay, **var)
+
+
+def _sampled_variances(A, B, Bproc, Cu, Du, Ap, bg, S0: float, sens, N: int, h: float,
+                       stable: bool) -> dict:
+    """Variances at the sample instants: X = A X A^T + Q, Q the sampled noise.
+
+    As `SampledLoop.h2_norm`: ``ag`` (two-sided PSD S0) drives the plant
+    over each sample with 2 pi S0 int_0^h e^{As} b_g b_g^T e^{A^T s} ds,
+    its sampled feed-through and the sensor noise (PSDs S) enter with
+    variance 2 pi S / h.
+    """
+    m = Cu.shape[0]
+    psd = np.asarray(sens.noise, dtype=float) if sens is not None else np.zeros(0)
+    nx = Ap.shape[0]
+    out = {name: {} for name in ("of_var_q", "of_var_dq", "of_var_u")}
+    for key, cols, w in (("ag", [0], np.array([S0])),
+                         ("noise", list(range(1, B.shape[1])), psd)):
+        if not stable:
+            q, dq, u = np.full(N, np.inf), np.full(N, np.inf), np.full(m, np.inf)
+        else:
+            W = 2 * np.pi * w
+            Bf = (B - Bproc)[:, cols]
+            Q = (Bf * W) @ Bf.T / h
+            if key == "ag":
+                Q[:nx, :nx] += W[0] * sampled_noise(Ap, np.outer(bg, bg), h)
+            X = _discrete_gramian(A, 0.5 * (Q + Q.T))
+            dg = np.maximum(np.diag(X), 0.0)
+            q, dq = dg[:N].copy(), dg[N:2 * N].copy()
+            Dk = Du[:, cols]
+            u = np.maximum(np.einsum("ij,jk,ik->i", Cu, X, Cu)
+                           + np.einsum("ij,j,ij->i", Dk, W, Dk) / h, 0.0)
+        out["of_var_q"][key], out["of_var_dq"][key], out["of_var_u"][key] = q, dq, u
+    for name in out:
+        out[name]["total"] = out[name]["ag"] + out[name]["noise"]
+        for arr in out[name].values():
+            arr.flags.writeable = False
+    return out
 
 
 def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
