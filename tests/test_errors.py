@@ -844,6 +844,9 @@ TRIGGERS = {
     "delay-margin-sampled-loop": lambda t: mc.delay_margin(ct.tf([1.0], [1.0, 0.5], 0.1)),
     "delay-margin-loop-options": lambda t: mc.delay_margin(ct.tf([1.0], [1.0, 1.0]),
                                                            of_ctrl()),
+    "spillover-force-limit": lambda t: mc.spillover(six(), ctrl6(), 0.0159, force_limit=1e5),
+    "spillover-sample-time-long": lambda t: mc.spillover(six(), ctrl6(), 0.0159,
+                                                          sample_time=1.0),
     # identified masses and the paper's examples
     "identify-K-not-symmetric": lambda t: mc.identify_masses([[1.0, 2.0], [0.0, 1.0]],
                                                              [1.0, 0.5]),

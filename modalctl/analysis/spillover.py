@@ -20,9 +20,11 @@ docs/output-feedback.md for the theory).
 from __future__ import annotations
 
 import html
+import warnings
 from dataclasses import dataclass, field, replace
 from types import SimpleNamespace
 
+import control as ct
 import numpy as np
 import scipy.linalg as sla
 from scipy.integrate import quad_vec
@@ -31,7 +33,12 @@ from .._core import validation as val
 from ..design.controller import ModalController
 from ..loop.arguments import check_structure_and_controller
 from ..loop.closed_loop import close_output_feedback
-from ..loop.compensator import compensator_matrices
+from ..loop.actuators import DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, \
+    check_delay, delay_bank
+from ..loop.compensator import compensator_matrices, output_feedback
+from ..loop.sampled import (MIN_SAMPLES_PER_PERIOD, SampledLoop, SamplingWarning,
+                            _alias_check, _discrete_gramian, _fastest, check_sample_time,
+                            discrete_compensator, sampled_noise)
 from ..loop.estimators import KalmanFilter, check_estimator
 from ..loop.sensors import check_sensors, modal_sensor_matrices
 from ..loop.modal_assembly import evaluation_modes, modal_loop_matrices, modal_loop_terms
@@ -134,6 +141,17 @@ class SpilloverReport:
     of_var_u : dict of str to (m,) ndarray
         The same for the actuator forces (N^2; inf also for a modal filter
         with noisy sensors, whose forces carry white noise).
+    actuator, delay, pade_order, sample_time, computation_delay
+        The implementation options the loop fields were computed with
+        (``spillover(..., actuator=, delay=, sample_time=)``; None, 0 s,
+        None, None, False without). With `sample_time` the loop fields are
+        the discrete equivalent's at the sample instants (see `spillover`).
+        With either, the loop fields above describe the loop with the
+        delay (Pade of `pade_order`) and the actuators, also without an
+        estimator; `pole_shares` and `pole_energy` then have N + 2
+        columns, the last the delay's and actuators' states (label
+        ``"actuator"``), and a pole is labelled ``"actuator"`` when those
+        states hold most of it.
 
     See Also
     --------
@@ -177,6 +195,11 @@ class SpilloverReport:
     of_var_q: dict | None = field(default=None, repr=False)
     of_var_dq: dict | None = field(default=None, repr=False)
     of_var_u: dict | None = field(default=None, repr=False)
+    actuator: object = field(default=None, repr=False)
+    delay: float = 0.0
+    pade_order: int | None = None
+    sample_time: float | None = None
+    computation_delay: bool = False
 
     @property
     def change_pct(self) -> dict:
@@ -228,7 +251,8 @@ class SpilloverReport:
             if lam.imag < 0:
                 continue
             wn = abs(lam)
-            col = -1 if label == "estimator" else int(label)
+            N = len(self.controlled) + len(self.uncontrolled)
+            col = {"estimator": N, "actuator": N + 1}.get(label, label)
             rows.append(dict(pole=complex(lam), omega_n=float(wn),
                              xi=float(-lam.real / wn) if wn > 0 else 1.0,
                              mode=label, share=float(share[col])))
@@ -246,7 +270,7 @@ class SpilloverReport:
         for r in rows[:_REPR_POLES]:
             mode = r["mode"]
             vq = vn = ""
-            if mode != "estimator":
+            if not isinstance(mode, str):
                 vq = f"{self.of_var_q['total'][mode]:15.6g}"
                 vn = f"{self.of_var_q['noise'][mode]:15.6g}"
             lines.append(f" {_fmt_pole(r['pole']):>26} {r['omega_n']:10.4g} "
@@ -305,7 +329,7 @@ class SpilloverReport:
         body = []
         for r in self.pole_rows()[:_HTML_POLES]:
             mode = r["mode"]
-            var = ("<td></td><td></td>" if mode == "estimator" else
+            var = ("<td></td><td></td>" if isinstance(mode, str) else
                    f"<td>{self.of_var_q['total'][mode]:.5g}</td>"
                    f"<td>{self.of_var_q['noise'][mode]:.5g}</td>")
             body.append(f"<tr><td>{_fmt_pole(r['pole'])}</td><td>{r['omega_n']:.4g}</td>"
@@ -328,7 +352,9 @@ def _fmt_pole(lam: complex) -> str:
 
 
 def _fmt_label(label) -> str:
-    return "the estimator" if label == "estimator" else f"mode {label}"
+    if isinstance(label, str):
+        return f"the {label}s" if label == "actuator" else f"the {label}"
+    return f"mode {label}"
 
 
 
@@ -399,9 +425,32 @@ def _is_design_case(terms: dict, controller: ModalController) -> bool:
                 and list(terms["picked"]) == list(controller.modes))
 
 
+def _check_options(structure, actuator, delay, pade_order, sample_time,
+                   computation_delay, force_limit) -> tuple[float, float | None]:
+    """The implementation options, checked as by `closed_loop`: (delay, h)."""
+    if force_limit is not None:
+        raise ValueError("spillover is an LTI analysis: force_limit is refused (the "
+                         "saturated loop has no poles or stationary variances); give "
+                         "it to closed_loop and simulate")
+    if computation_delay and sample_time is None:
+        raise ValueError("computation_delay needs a sample_time (a sampled controller)")
+    h = None if sample_time is None else check_sample_time(sample_time)
+    if not isinstance(computation_delay, (bool, np.bool_)):
+        raise TypeError(f"computation_delay must be True or False, got "
+                        f"{computation_delay!r}")
+    delay_s = 0.0 if delay is None else check_delay(delay)
+    if delay_s > 0:
+        delay_bank(delay_s, 1, order=pade_order)      # check the order up front
+    if actuator is not None:
+        actuator_bank(actuator, structure.m)          # the same checks as closed_loop
+    return delay_s, h
+
+
 def spillover(structure: Structure, controller: ModalController, S0: float,
-              *, estimator=None, f_max: float = 10.0,
-              n_modes: int | None = None) -> SpilloverReport:
+              *, estimator=None, actuator=None, delay: float | None = None,
+              pade_order: int = DEFAULT_PADE_ORDER, sample_time: float | None = None,
+              computation_delay: bool = False, force_limit=None,
+              f_max: float = 10.0, n_modes: int | None = None) -> SpilloverReport:
     """Spillover matrices and uncontrolled-mode variances of a design.
 
     Parameters
@@ -426,6 +475,34 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
         with the sensors' noise (PSDs S, as given to `sensors`), and a
         stability verdict (`SpilloverReport.verdict`). An unstable loop
         is reported (``stable=False``, infinite variances), not refused.
+    actuator : LTI system, optional
+        Actuator dynamics u_cmd -> u (`first_order_actuator`, or a stable,
+        proper LTI system, SISO on every channel or m x m), as for
+        `closed_loop`. The report's loop fields (`poles`, `pole_modes`,
+        `pole_shares`, `stable`, `verdict`, `of_var_q`, `of_var_dq`,
+        `of_var_u`) then describe the loop with the actuators, the
+        estimator fed the force applied; also without an estimator (the
+        full-state loop with actuators, always checked, never assumed
+        stable). The full-state fields above (H_r G, Lambda, `var_q`, ...)
+        stay those of ideal actuators.
+    delay : float, optional
+        One common delay (s) at the actuators, as for `closed_loop`, by its
+        Pade approximation of `pade_order` (default 5) in the loop fields.
+    pade_order : int, optional
+    sample_time : float, optional
+        A sampled controller of sample time h (s), as
+        ``closed_loop(..., sample_time=h)`` (with its checks and warnings;
+        the delay then exact): the loop fields describe its discrete
+        equivalent at the sample instants, the poles as s = ln(z) / h
+        (rad/s, z = 0 left out, as `SampledLoop.poles`; stable: |z| < 1),
+        the variances at the sample instants from the discrete Lyapunov
+        equation with the sampled noise covariance (the inter-sample
+        ripple is not included).
+    computation_delay : bool, optional
+        One sample of computation delay (with `sample_time`).
+    force_limit : optional
+        Refused (ValueError): the report is an LTI analysis; a saturated
+        loop has no poles or stationary variances.
     f_max : float, optional
         Band limit (Hz) of the modal acceleration variances (default 10 Hz,
         the paper's band).
@@ -450,7 +527,14 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
         If S0 or f_max is not positive, the controller does not fit the
         structure, the full-state closed loop is unstable (no stationary
         variance), the estimator was built for another controller, or it
-        models a mode beyond the first `n_modes`.
+        models a mode beyond the first `n_modes`, `force_limit` is given, or
+        the options are refused as by `closed_loop` (a delay < 0, a sample
+        time of at least pi / omega_max, an unstable actuator, ...).
+
+    Warns
+    -----
+    SamplingWarning, AliasingWarning
+        As `closed_loop` with `sample_time`.
 
     See Also
     --------
@@ -518,9 +602,14 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     (True, (2, 2, 0, 0, 1, 1))
     """
     check_structure_and_controller(structure, controller)
+    delay_s, h = _check_options(structure, actuator, delay, pade_order, sample_time,
+                                computation_delay, force_limit)
+    implemented = actuator is not None or delay_s > 0 or h is not None
     if estimator is not None:
         check_estimator(controller, estimator)
         check_sensors(estimator.sensors, structure.n, "the estimator's sensors")
+    if h is not None:
+        _check_sampling(structure, controller, estimator, h)
     S0 = val.check_positive_scalar(S0, "S0")
     f_max = val.check_positive_scalar(f_max, "f_max")
     cs = controller.structure
@@ -572,10 +661,18 @@ def spillover(structure: Structure, controller: ModalController, S0: float,
     report = SpilloverReport(controller.kind, ctrl, unc, HcG1, HcG2, HrG1, HrG2,
                              rel1, rel2, lam, controller.spillover_index, S0,
                              omega_u, var_q, var_dq, var_ddq, psd_q, psd_dq)
-    if estimator is None:
+    if estimator is not None:
+        report = replace(report, **_output_feedback(structure, controller, estimator,
+                                                    mm, terms, S0))
+    if not implemented:
         return report
-    return replace(report, **_output_feedback(structure, controller, estimator, mm,
-                                              terms, S0))
+    if h is not None:
+        return replace(report, **_sampled_feedback(
+            structure, controller, estimator, mm, terms, S0, actuator, delay_s, h,
+            bool(computation_delay)))
+    return replace(report, **_implemented_feedback(structure, controller, estimator, mm,
+                                                   terms, S0, actuator, delay_s,
+                                                   pade_order))
 
 
 def _output_feedback(structure: Structure, controller: ModalController, estimator,
@@ -595,22 +692,7 @@ def _output_feedback(structure: Structure, controller: ModalController, estimato
                          f"covers modes 0..{N - 1}: give n_modes > {max(modes)}")
     sens = estimator.sensors
     p, m = sens.p, structure.m
-    a, c, gamma, Cd = terms["a"], terms["c"], terms["gamma"], terms["Cd"]
-    Phi = np.asarray(mm.Phi)
-    Lm = np.asarray(structure.D.T @ Phi).T / mm.m_star[:, None]      # N x m
-    Cy, Du, Dg = modal_sensor_matrices(Phi, a, c, Lm, gamma,
-                                       np.asarray(structure.r, dtype=float), sens)
-    lower_v = -np.diag(c)
-    if Cd is not None:
-        lower_v = lower_v - Cd
-        acc = [row for row, g in enumerate(sens.groups) if g == "a"]
-        # the accelerometer rows read q'' = ... - Cd q' too
-        Cy[acc, N:] -= Phi[[sens.indices[row] for row in acc]] @ Cd
-    plant_A = np.block([[np.zeros((N, N)), np.eye(N)], [-np.diag(a), lower_v]])
-    plant_B = np.zeros((2 * N, m + 1 + p))
-    plant_B[N:, :m] = Lm
-    plant_B[N:, m] = -gamma
-    plant_D = np.hstack([Du, Dg[:, None], np.eye(p)])
+    Phi, Cy, plant_A, plant_B, plant_D = _modal_plant(structure, mm, terms, sens)
     Ac, Bc, Cc, Dc = compensator_matrices(controller, estimator)
     # close_output_feedback reads only A, B, C, D (and the compensator's ninputs)
     A, B, C, D = close_output_feedback(
@@ -651,8 +733,243 @@ def _output_feedback(structure: Structure, controller: ModalController, estimato
                 stable=stable, worst_pole=complex(lam[0]), worst_mode=labels[0], **var)
 
 
+def _modal_plant(structure: Structure, mm: ModalModel, terms: dict, sens):
+    """The structure in the N evaluation modes: (Phi, C, A, B, D).
+
+    States [q; q'], inputs [u (m); a_g; noise (p)]; outputs the sensors'
+    y (with `sens`) or, with ``sens=None``, z = Phi q and v = Phi q' (what
+    a full-state controller reads, no noise inputs).
+    """
+    N, m = mm.n_modes, structure.m
+    a, c, gamma, Cd = terms["a"], terms["c"], terms["gamma"], terms["Cd"]
+    Phi = np.asarray(mm.Phi)
+    Lm = np.asarray(structure.D.T @ Phi).T / mm.m_star[:, None]      # N x m
+    lower_v = -np.diag(c)
+    if Cd is not None:
+        lower_v = lower_v - Cd
+    A = np.block([[np.zeros((N, N)), np.eye(N)], [-np.diag(a), lower_v]])
+    p = 0 if sens is None else sens.p
+    B = np.zeros((2 * N, m + 1 + p))
+    B[N:, :m] = Lm
+    B[N:, m] = -gamma
+    if sens is None:
+        n = Phi.shape[0]
+        C = np.block([[Phi, np.zeros_like(Phi)], [np.zeros_like(Phi), Phi]])
+        return Phi, C, A, B, np.zeros((2 * n, m + 1))
+    Cy, Du, Dg = modal_sensor_matrices(Phi, a, c, Lm, gamma,
+                                       np.asarray(structure.r, dtype=float), sens)
+    if Cd is not None:
+        acc = [row for row, g in enumerate(sens.groups) if g == "a"]
+        # the accelerometer rows read q'' = ... - Cd q' too
+        Cy[acc, N:] -= Phi[[sens.indices[row] for row in acc]] @ Cd
+    return Phi, Cy, A, B, np.hstack([Du, Dg[:, None], np.eye(p)])
+
+
+def _implemented_feedback(structure: Structure, controller: ModalController, estimator,
+                          mm: ModalModel, terms: dict, S0: float, actuator,
+                          delay: float, pade_order: int) -> dict:
+    """The report's loop fields for the loop with actuators and a delay.
+
+    The modal plant (`_modal_plant`) is driven through the delay (Pade of
+    `pade_order`) and the actuators by `actuated_plant`, the loop `closed_loop`
+    builds with the same options, in other coordinates: states [q; q'] of
+    the N evaluation modes, the delay's and actuators' states (labelled
+    ``"actuator"``), then the estimator's errors e = S x - x_hat. The
+    estimator is fed the force applied; the loop is always checked.
+    """
+    N, m = mm.n_modes, structure.m
+    sens = None if estimator is None else estimator.sensors
+    Phi, Cp, Ap, Bp, Dp = _modal_plant(structure, mm, terms, sens)
+    p = 0 if sens is None else sens.p
+    ins = [f"u[{j}]" for j in range(m)] + ["ag"] + [f"noise[{k}]" for k in range(p)]
+    if sens is None:
+        n = Phi.shape[0]
+        outs = [f"z[{i}]" for i in range(n)] + [f"v[{i}]" for i in range(n)]
+        K = controller.feedback_block(outputs="u_cmd")
+        modes, k = [], 0
+    else:
+        outs = list(sens.labels)
+        K = output_feedback(controller, estimator, outputs="u_cmd", applied="u")
+        modes = [int(j) for j in estimator.modes]
+        k = len(modes) if isinstance(estimator, KalmanFilter) else 0
+    G = actuated_plant(ct.ss(Ap, Bp, Cp, Dp, inputs=ins, outputs=outs), m, actuator,
+                       delay, pade_order=pade_order)
+    Ag, Bg, Cg, Dg = (np.asarray(x, dtype=float) for x in (G.A, G.B, G.C, G.D))
+    Ac, Bc, Cc, Dc = (np.asarray(x, dtype=float) for x in (K.A, K.B, K.C, K.D))
+    olab = list(G.output_labels)
+    meas = [olab.index(s) for s in K.input_labels]
+    urow = [olab.index(f"u[{j}]") for j in range(m)]
+    Gu, Gw = Bg[:, :m], Bg[:, m:]
+    Cm, Dmu, Dmw = Cg[meas], Dg[meas, :m], Dg[meas, m:]
+    # u_cmd = Ux x + Uc xc + Uw w, solved through any feed-through
+    E = np.eye(m) - Dc @ Dmu
+    Ux, Uc, Uw = (np.linalg.solve(E, X) for X in (Dc @ Cm, Cc, Dc @ Dmw))
+    A = np.block([[Ag + Gu @ Ux, Gu @ Uc], [Bc @ (Cm + Dmu @ Ux), Ac + Bc @ Dmu @ Uc]])
+    B = np.vstack([Gw + Gu @ Uw, Bc @ (Dmw + Dmu @ Uw)])
+    Cu = np.hstack([Cg[urow] + Dg[urow, :m] @ Ux, Dg[urow, :m] @ Uc])
+    Du = Dg[urow, m:] + Dg[urow, :m] @ Uw
+    nf = Ag.shape[0] - 2 * N
+    if k:       # x_hat -> e = S x - x_hat (an involution)
+        o = 2 * N + nf
+        Tr = np.eye(A.shape[0])
+        Tr[o:, o:] = -np.eye(2 * k)
+        Tr[o + np.arange(k), modes] = 1.0
+        Tr[o + k + np.arange(k), N + np.asarray(modes)] = 1.0
+        A, B, Cu = Tr @ A @ Tr, Tr @ B, Cu @ Tr
+    lam, V = np.linalg.eig(A)
+    shares, energy = _energy_shares(V, mm, modes, N, k, nf)
+    order = np.lexsort((-lam.imag, -lam.real))
+    lam, shares, energy = lam[order], shares[order], energy[order]
+    names = {N: "estimator", N + 1: "actuator"}
+    labels = tuple(names.get(int(i), int(i)) for i in np.argmax(shares, axis=1))
+    stable = bool(lam.real.max() < 0)
+    noise = sens if sens is not None else SimpleNamespace(noise=np.zeros(0))
+    var = _of_variances(A, B, Cu, Du, S0, noise, N, stable, balance=True)
+    return dict(poles=_readonly(lam), pole_modes=labels, pole_shares=_readonly(shares),
+                pole_energy=_readonly(energy), stable=stable, worst_pole=complex(lam[0]),
+                worst_mode=labels[0], actuator=actuator, delay=delay,
+                pade_order=int(pade_order) if delay > 0 else None, **var)
+
+
+def _check_sampling(structure, controller, estimator, h: float) -> None:
+    """The sampled loop's checks (as `closed_loop(..., sample_time=h)`)."""
+    comp_poles = np.zeros(0)
+    if isinstance(estimator, KalmanFilter):
+        comp_poles = np.linalg.eigvals(compensator_matrices(controller, estimator)[0])
+    w_max = _fastest(controller, estimator, comp_poles)
+    if h >= np.pi / w_max:
+        raise ValueError(f"sample_time {h:g} s is at least pi / omega_max = "
+                         f"{np.pi / w_max:.4g} s (omega_max = {w_max:.4g} rad/s, the "
+                         f"fastest controlled or estimated mode or pole of the "
+                         f"controller): the controller cannot be sampled")
+    per_period = 2 * np.pi / (w_max * h)
+    if per_period < MIN_SAMPLES_PER_PERIOD:
+        warnings.warn(f"sample_time {h:g} s gives {per_period:.3g} samples per period "
+                      f"of the fastest controlled or estimated mode or pole "
+                      f"({w_max:.4g} rad/s), fewer than {MIN_SAMPLES_PER_PERIOD}: the "
+                      f"sampled loop may differ much from the continuous design",
+                      SamplingWarning, stacklevel=3)
+    _alias_check(structure, controller, estimator, h)
+
+
+def _sampled_feedback(structure: Structure, controller: ModalController, estimator,
+                      mm: ModalModel, terms: dict, S0: float, actuator, delay: float,
+                      h: float, computation_delay: bool) -> dict:
+    """The report's loop fields for the sampled loop: its discrete equivalent.
+
+    The modal plant (with its actuators) under the sampled controller of
+    `closed_loop(..., sample_time=h)` (`SampledLoop`, the delay exact),
+    at the sample instants: poles s = ln(z) / h (z = 0 left out, as
+    `SampledLoop.poles`), labelled by the shares of the discrete
+    eigenvectors (the actuators', the held commands' and a static
+    controller's states in the ``"actuator"`` group, the Kalman filter's
+    as errors e = S x - x_hat), variances at the sample instants from the
+    discrete Lyapunov equation with the sampled noise covariance (no
+    inter-sample ripple).
+    """
+    N, m = mm.n_modes, structure.m
+    sens = None if estimator is None else estimator.sensors
+    Phi, Cp, Ap, Bp, Dp = _modal_plant(structure, mm, terms, sens)
+    p = 0 if sens is None else sens.p
+    ins = [f"u[{j}]" for j in range(m)] + ["ag"] + [f"noise[{k}]" for k in range(p)]
+    n = Phi.shape[0]
+    outs = ([f"z[{i}]" for i in range(n)] + [f"v[{i}]" for i in range(n)]
+            if sens is None else list(sens.labels))
+    P = ct.ss(Ap, Bp, Cp, Dp, inputs=ins, outputs=outs)
+    if actuator is not None:
+        P = actuated_plant(P, m, actuator, 0.0)
+    A0, B0, C0, D0 = (np.asarray(x, dtype=float) for x in (P.A, P.B, P.C, P.D))
+    labels = list(P.output_labels)
+    if actuator is None:
+        C0 = np.vstack([C0, np.zeros((m, A0.shape[0]))])
+        D0 = np.vstack([D0, np.hstack([np.eye(m), np.zeros((m, B0.shape[1] - m))])])
+        labels += [f"u[{j}]" for j in range(m)]
+    read = list(range(len(outs))) + ([] if sens is None else
+                                     [labels.index(f"u[{j}]") for j in range(m)])
+    comp = discrete_compensator(controller, estimator, h, computation_delay)
+    loop = SampledLoop(name="spillover", h=h, Ap=A0, Bp=B0, Cp=C0, Dp=D0,
+                       plant_outputs=labels, inputs=ins[m:], n_u=m, read_rows=read,
+                       comp=comp, delay=delay, computation_delay=computation_delay,
+                       cmd_outputs=False, dkf=comp[4], states=list(P.state_labels))
+    d = loop._lifted()     # the discrete equivalent: states [x; xa; xi; U]
+    A, B, C, D, Bproc = d["A"], d["B"], d["C"], d["D"], d["Bproc"]
+    nx, nc = d["nx"], d["nc"]
+    modes = [int(j) for j in estimator.modes] if estimator is not None else []
+    k = len(modes) if comp[4] is not None else 0
+    # reorder to [x; xa; U (and a static controller's state); xi (filter)]
+    idx = np.arange(A.shape[0])
+    xi = idx[nx:nx + nc] if k else idx[:0]
+    rest = np.setdiff1d(idx[nx:], xi)
+    perm = np.concatenate([idx[:nx], rest, xi])
+    A, B, C, Bproc = A[np.ix_(perm, perm)], B[perm], C[:, perm], Bproc[perm]
+    nf = A.shape[0] - 2 * N - 2 * k
+    stable = bool(np.max(np.abs(np.linalg.eigvals(A)), initial=0.0) < 1)
+    urow = [labels.index(f"u[{j}]") for j in range(m)]
+    # the variances before the error coordinates (the sampled process noise
+    # enters the plant's states x only)
+    var = _sampled_variances(A, B, Bproc, C[urow], D[urow], A0, B0[:, m], S0, sens,
+                             N, h, stable)
+    if k:       # x_hat -> e = S x - x_hat (an involution)
+        o = 2 * N + nf
+        Tr = np.eye(A.shape[0])
+        Tr[o:, o:] = -np.eye(2 * k)
+        Tr[o + np.arange(k), modes] = 1.0
+        Tr[o + k + np.arange(k), N + np.asarray(modes)] = 1.0
+        A = Tr @ A @ Tr
+    z, V = np.linalg.eig(A)
+    keep = np.abs(z) >= 1e-6          # dead-beat states: no finite s
+    shares, energy = _energy_shares(V, mm, modes, N, k, nf)
+    lam = np.log(z[keep].astype(complex)) / h
+    shares, energy = shares[keep], energy[keep]
+    order = np.lexsort((-lam.imag, -lam.real))
+    lam, shares, energy = lam[order], shares[order], energy[order]
+    names = {N: "estimator", N + 1: "actuator"}
+    labels_p = tuple(names.get(int(i), int(i)) for i in np.argmax(shares, axis=1))
+    return dict(poles=_readonly(lam), pole_modes=labels_p, pole_shares=_readonly(shares),
+                pole_energy=_readonly(energy), stable=stable, worst_pole=complex(lam[0]),
+                worst_mode=labels_p[0], actuator=actuator, delay=delay, sample_time=h,
+                computation_delay=computation_delay, **var)
+
+
+def _sampled_variances(A, B, Bproc, Cu, Du, Ap, bg, S0: float, sens, N: int, h: float,
+                       stable: bool) -> dict:
+    """Variances at the sample instants: X = A X A^T + Q, Q the sampled noise.
+
+    As `SampledLoop.h2_norm`: ``ag`` (two-sided PSD S0) drives the plant
+    over each sample with 2 pi S0 int_0^h e^{As} b_g b_g^T e^{A^T s} ds,
+    its sampled feed-through and the sensor noise (PSDs S) enter with
+    variance 2 pi S / h.
+    """
+    m = Cu.shape[0]
+    psd = np.asarray(sens.noise, dtype=float) if sens is not None else np.zeros(0)
+    nx = Ap.shape[0]
+    out = {name: {} for name in ("of_var_q", "of_var_dq", "of_var_u")}
+    for key, cols, w in (("ag", [0], np.array([S0])),
+                         ("noise", list(range(1, B.shape[1])), psd)):
+        if not stable:
+            q, dq, u = np.full(N, np.inf), np.full(N, np.inf), np.full(m, np.inf)
+        else:
+            W = 2 * np.pi * w
+            Bf = (B - Bproc)[:, cols]
+            Q = (Bf * W) @ Bf.T / h
+            if key == "ag":
+                Q[:nx, :nx] += W[0] * sampled_noise(Ap, np.outer(bg, bg), h)
+            X = _discrete_gramian(A, 0.5 * (Q + Q.T))
+            dg = np.maximum(np.diag(X), 0.0)
+            q, dq = dg[:N].copy(), dg[N:2 * N].copy()
+            Dk = Du[:, cols]
+            u = np.maximum(np.einsum("ij,jk,ik->i", Cu, X, Cu)
+                           + np.einsum("ij,j,ij->i", Dk, W, Dk) / h, 0.0)
+        out["of_var_q"][key], out["of_var_dq"][key], out["of_var_u"][key] = q, dq, u
+    for name in out:
+        out[name]["total"] = out[name]["ag"] + out[name]["noise"]
+        for arr in out[name].values():
+            arr.flags.writeable = False
+    return out
+
+
 def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
-                   k: int) -> tuple[np.ndarray, np.ndarray]:
+                   k: int, nf: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Each eigenvector's share per mode and for the estimator error.
 
     Returns ``(shares, energy)``, both (npoles, N + 1) with rows summing
@@ -661,13 +978,19 @@ def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
     sum over the estimated modes' error components (e_j, e_j'); `shares`
     that energy weighted by the left eigenvector, the participation
     sum_s |l_s r_s| over each group's states (l^T r = 1).
+    With ``nf > 0`` delay and actuator states sit between the structural
+    and the error states (weight 1 in `energy`: they hold no modal
+    energy) and form one more group, the last column (N + 2 columns).
     """
     ms, w2 = np.asarray(mm.m_star), np.asarray(mm.omega) ** 2
     idx = np.asarray(modes, dtype=int)
-    weight = np.concatenate([ms * w2, ms, ms[idx] * w2[idx], ms[idx]])[:V.shape[0]] / 2
-    group = np.concatenate([np.arange(N), np.arange(N), np.full(2 * k, N)])
-    E = np.zeros((V.shape[1], N + 1))
-    Pt = np.zeros((V.shape[1], N + 1))
+    weight = np.concatenate([ms * w2, ms, np.full(nf, 2.0), ms[idx] * w2[idx],
+                             ms[idx]])[:V.shape[0]] / 2
+    group = np.concatenate([np.arange(N), np.arange(N), np.full(nf, N + 1),
+                            np.full(2 * k, N)])
+    ncol = N + 2 if nf else N + 1
+    E = np.zeros((V.shape[1], ncol))
+    Pt = np.zeros((V.shape[1], ncol))
     np.add.at(E.T, group, weight[:, None] * np.abs(V) ** 2)
     try:
         left = np.linalg.solve(V, np.eye(V.shape[0]))    # rows: l_i with l_i r_i = 1
@@ -678,12 +1001,25 @@ def _energy_shares(V: np.ndarray, mm: ModalModel, modes: list, N: int,
                               X.sum(axis=1, keepdims=True), 1.0) for X in (Pt, E))
 
 
-def _of_variances(A, B, Cu, Du, S0: float, sens, N: int, stable: bool) -> dict:
+def _of_variances(A, B, Cu, Du, S0: float, sens, N: int, stable: bool,
+                  balance: bool = False) -> dict:
     """Stationary variances of the loop's q, q' and u: total, ag and noise parts.
 
     A X + X A^T + B W B^T = 0 with W = 2 pi diag(S0, S) (two-sided PSDs
     per rad/s), one solve for the ground acceleration, one for the noise.
+    ``balance=True`` solves it in diagonally balanced states (forces in N
+    next to displacements in m: the Schur solver otherwise perturbs it).
     """
+    if balance and A.size:
+        _, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+        Ab = A * (1 / scale)[:, None] * scale[None, :]
+        out = _of_variances(Ab, B / scale[:, None], Cu * scale, Du, S0, sens,
+                            A.shape[0], stable)
+        for key in ("ag", "noise", "total"):   # every state's variance, unscaled
+            d = out["of_var_q"][key] * scale ** 2
+            for name, part in (("of_var_q", d[:N]), ("of_var_dq", d[N:2 * N])):
+                out[name][key] = _readonly(part)
+        return out
     m = Cu.shape[0]
     out = {name: {} for name in ("of_var_q", "of_var_dq", "of_var_u")}
     parts = {"ag": (B[:, :1], Du[:, :1], np.array([S0])),
