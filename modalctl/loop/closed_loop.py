@@ -226,7 +226,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
             structure, controller, estimator=estimator, actuator=actuator, delay=delay,
             pade_order=pade_order, force_limit=force_limit, method=method, name=name,
             modal_options=n_modes is not None or outputs is not None
-            or static_correction is not True)
+            or static_correction is not True, n_modes=n_modes, outputs=outputs,
+            static_correction=static_correction)
     if estimator is not None:
         if controller is None:
             raise ValueError("an estimator needs a controller (got controller=None)")

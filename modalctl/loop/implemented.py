@@ -689,11 +689,30 @@ class SaturatedLoop:
 def implemented_loop(structure, controller, *, estimator=None, actuator=None,
                      delay=None, pade_order: int = DEFAULT_PADE_ORDER,
                      force_limit=None, method: str = "auto", name: str | None = None,
-                     modal_options: bool = False):
-    """The dense loop with actuators, a delay and force limits (see `closed_loop`)."""
+                     modal_options: bool = False, n_modes=None, outputs=None,
+                     static_correction=True):
+    """The loop with actuators, a delay and force limits (see `closed_loop`).
+
+    Dense here; the modal route (`modal_implemented_loop`) for a Kalman
+    filter without force limits.
+    """
     n, m = structure.n, structure.m
     d = 0.0 if delay is None else check_delay(delay)
     limits = None if force_limit is None else check_force_limit(force_limit, m)
+    from .modal_implemented import modal_implemented_loop, wants_modal
+    if controller is not None and wants_modal(structure, controller, estimator, method,
+                                              modal_options, limits):
+        if estimator is None or limits is not None:
+            raise NotImplementedError(
+                "the modal route of a loop with actuator, delay or force_limit takes "
+                "an estimator (Kalman filter) and no force_limit: use method='direct'")
+        if d > 0:
+            delay_bank(d, 1, order=pade_order)        # check the order up front
+        return modal_implemented_loop(structure, controller, estimator,
+                                      actuator=actuator, delay=d, pade_order=pade_order,
+                                      n_modes=n_modes, outputs=outputs,
+                                      static_correction=static_correction, name=name,
+                                      stacklevel=4)
     if method == "modal" or modal_options:
         raise NotImplementedError("the modal route of a loop with actuator, delay or "
                                   "force_limit is not available yet: use "

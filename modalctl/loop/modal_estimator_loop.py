@@ -720,7 +720,8 @@ def modal_estimator_loop(structure, controller, estimator, *, n_modes: int | Non
 
 
 def build_modal_estimator_loop(structure, controller, estimator, *, n_modes, outputs,
-                               static_correction, name, stacklevel: int):
+                               static_correction, name, stacklevel: int,
+                               check_stability: bool = True):
     """`modal_estimator_loop`, warning `stacklevel` frames up."""
     check_loop_arguments(structure, controller, name)
     if controller is None:
@@ -778,7 +779,7 @@ def build_modal_estimator_loop(structure, controller, estimator, *, n_modes, out
     object.__setattr__(loop, "core", core)
     object.__setattr__(loop, "coupling", coupling)
     object.__setattr__(loop, "block_coupling", kind)
-    pole = loop.unstable_pole()
+    pole = loop.unstable_pole() if check_stability else None
     if pole is not None:
         warnings.warn(estimator_unstable_message(controller, estimator, pole),
                       StabilityWarning, stacklevel=stacklevel)
