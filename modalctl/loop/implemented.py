@@ -699,20 +699,13 @@ def implemented_loop(structure, controller, *, estimator=None, actuator=None,
     n, m = structure.n, structure.m
     d = 0.0 if delay is None else check_delay(delay)
     limits = None if force_limit is None else check_force_limit(force_limit, m)
-    from .modal_implemented import modal_implemented_loop, wants_modal
-    if controller is not None and wants_modal(structure, controller, estimator, method,
-                                              modal_options, limits):
-        if estimator is None or limits is not None:
-            raise NotImplementedError(
-                "the modal route of a loop with actuator, delay or force_limit takes "
-                "an estimator (Kalman filter) and no force_limit: use method='direct'")
-        if d > 0:
-            delay_bank(d, 1, order=pade_order)        # check the order up front
-        return modal_implemented_loop(structure, controller, estimator,
-                                      actuator=actuator, delay=d, pade_order=pade_order,
-                                      n_modes=n_modes, outputs=outputs,
-                                      static_correction=static_correction, name=name,
-                                      stacklevel=4)
+    from .modal_implemented import modal_route
+    loop = modal_route(structure, controller, estimator, method=method,
+                       modal_options=modal_options, limits=limits, actuator=actuator,
+                       delay=d, pade_order=pade_order, n_modes=n_modes, outputs=outputs,
+                       static_correction=static_correction, name=name)
+    if loop is not None:
+        return loop
     if method == "modal" or modal_options:
         raise NotImplementedError("the modal route of a loop with actuator, delay or "
                                   "force_limit is not available yet: use "

@@ -48,7 +48,7 @@ from .modal_estimator_loop import (ModalEstimatorLoop, _resolve_with_sensors, _s
                                    _terms, build_modal_estimator_loop)
 from .plant import output_names
 
-__all__ = ["ModalImplementedLoop", "modal_implemented_loop"]
+__all__ = ["ModalImplementedLoop", "modal_implemented_loop", "modal_route"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,7 +154,7 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
                            n_modes: int | None = None,
                            outputs: str | Sequence[str] | None = None,
                            static_correction: bool = True, name: str | None = None,
-                           stacklevel: int = 3) -> ModalImplementedLoop:
+                           stacklevel: int = 2) -> ModalImplementedLoop:
     """The modal route of `closed_loop` with an estimator, actuators and a delay.
 
     Raises
@@ -178,7 +178,6 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
                                       check_stability=False)
     n, m = structure.n, structure.m
     sens = estimator.sensors
-    N = base.n_modes
     mm = base.modal_model
     if outputs is None:
         labels = tuple(output_names(n, m)) if n <= config.get("all_modes_limit") else \
@@ -306,3 +305,28 @@ def wants_modal(structure, controller, estimator, method: str, modal_options: bo
     cost = route_costs(structure, controller, None, estimator=estimator)
     return bool(cost["dense"][0] > config.get("dense_preference") * cost["modal"][0])
 
+
+
+def modal_route(structure, controller, estimator, *, method, modal_options, limits,
+                actuator, delay, pade_order, n_modes, outputs, static_correction, name):
+    """`modal_implemented_loop` where `wants_modal`, else None (the dense route).
+
+    Raises
+    ------
+    NotImplementedError
+        When the modal route is asked for without an estimator or with
+        force limits.
+    """
+    if controller is None or not wants_modal(structure, controller, estimator, method,
+                                             modal_options, limits):
+        return None
+    if estimator is None or limits is not None:
+        raise NotImplementedError(
+            "the modal route of a loop with actuator, delay or force_limit takes "
+            "an estimator (Kalman filter) and no force_limit: use method='direct'")
+    if delay > 0:
+        delay_bank(delay, 1, order=pade_order)        # check the order up front
+    return modal_implemented_loop(structure, controller, estimator, actuator=actuator,
+                                  delay=delay, pade_order=pade_order, n_modes=n_modes,
+                                  outputs=outputs, static_correction=static_correction,
+                                  name=name, stacklevel=5)
