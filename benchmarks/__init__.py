@@ -73,7 +73,8 @@ from typing import Callable
 import numpy as np
 
 __all__ = ["Row", "run", "format_table", "results_markdown", "machine_info", "main",
-           "route_switch", "switch_markdown", "output_feedback", "output_feedback_markdown"]
+           "route_switch", "switch_markdown", "output_feedback", "output_feedback_markdown",
+           "implemented", "implemented_markdown"]
 
 MASS, STIFFNESS, XI = 3.456e5, 3.405e8, 0.02
 S0, F_MAX, DT, STEPS = 0.0159, 10.0, 0.01, 2000
@@ -90,6 +91,9 @@ STEP_TARGET = 1.5        # largest time / memory step across the route switch (i
 SWITCH_SECTION = "## Route switch of closed_loop(method=\"auto\")"
 OF_SECTION = "## Output feedback: the loop with a Kalman filter"
 OF_TARGETS = {"ratio": 100.0, "agreement": 1e-8}    # issue 12, at n = 1000
+IMPL_SECTION = "## Implementation effects: Kalman filter, first-order actuators, delay"
+IMPL_TARGETS = {"ratio": 100.0, "agreement": 1e-8}  # issue 13, at n = 1000
+TAU, DELAY = 0.01, 0.005                            # s: actuator lag, common delay
 
 
 @dataclass
@@ -594,6 +598,114 @@ def output_feedback_markdown(result: dict, machine: dict) -> str:
     return "\n".join(lines)
 
 
+def implemented(n: int = 1000, pade_order: int = 5, log=print) -> dict:
+    """The loop with a Kalman filter, first-order actuators and a delay.
+
+    `output_feedback`'s building, MIMSC and Kalman filter, with a
+    first-order actuator (tau = `TAU`) on every channel and one common
+    delay `DELAY` (Pade of `pade_order`). Modal: ``closed_loop(b, c,
+    estimator=kf, actuator=..., delay=..., method="modal", outputs=...)``
+    and ``simulate``; generic: ``control.interconnect`` of `plant` with
+    the sensors, the Pade bank (`delay_bank`), the actuator bank and
+    ``output_feedback(c, kf, outputs="u_cmd", applied="u")``, then
+    `control.forced_response` with the same noise samples (the same loop:
+    the modal route simulates the Pade model too).
+    """
+    import control as ct
+    import modalctl as mc
+    from modalctl.excitation.ground_motion import GroundMotion
+    from modalctl.loop.actuators import actuator_bank, delay_bank
+
+    R = min(10, max(1, n // 2))
+    b = _building(n)
+    c = mc.mimsc(b, R, 1e5, 1e5, 0.1)
+    floors = [int(round(k * n / 5)) - 1 for k in range(1, 6)]
+    S = mc.sensors(b, [f"a[{i}]" for i in floors], 1e-6)
+    kf = mc.kalman_filter(c, S, S0=S0, process_noise=1e-3)
+    act = mc.first_order_actuator(TAU)
+    _, ag = _excitation()
+    motion = GroundMotion(DT, ag, name="band-limited white noise")
+    t = motion.time
+    outs = _outputs(n) + ["u_cmd[0]"] + S.labels
+    noise = S.noise_samples(t.size, DT, seed=0)
+    _ = b.C                               # the generic plant's C, formed untimed
+    m = b.m
+    started = tracemalloc.is_tracing()
+    if not started:
+        tracemalloc.start()
+    try:
+        def build():
+            return mc.closed_loop(b, c, estimator=kf, actuator=act, delay=DELAY,
+                                  pade_order=pade_order, method="modal", outputs=outs)
+        loop, t_mb, mb_mb = _measure(build)
+        fresh = [build() for _ in range(3)]
+        res, t_ms, mb_ms = _measure(lambda: mc.simulate(fresh.pop(), motion))
+        _, t_mt, mb_mt = _measure(lambda: mc.simulate(build(), motion))
+        log(f"  modal: build {_fmt_t(t_mb)}, simulate {_fmt_t(t_ms)}, both {_fmt_t(t_mt)}")
+        sys, t_gb, mb_gb = _measure(lambda: ct.interconnect(
+            [mc.plant(b, sensors=S),
+             delay_bank(DELAY, m, order=pade_order, inputs="u_cmd", outputs="u_del"),
+             actuator_bank(act, m, inputs="u_del", outputs="u"),
+             mc.output_feedback(c, kf, outputs="u_cmd", applied="u")],
+            inputs=["ag"] + S.noise_labels, outputs=outs, check_unused=False),
+            repeat=False)
+        log(f"  generic: build {_fmt_t(t_gb)} ({sys.nstates} states)")
+        resp, t_gs, mb_gs = _measure(lambda: ct.forced_response(
+            sys, t, np.vstack([ag, noise])), repeat=False)
+        log(f"  generic: simulate {_fmt_t(t_gs)}")
+    finally:
+        if not started:
+            tracemalloc.stop()
+    agree = _rows_rel(res.y, resp.y)
+    return {"n": n, "R": R, "sensors": S.channels, "core": loop._parts["A_core"].shape[0],
+            "coupling": f"{loop.coupling} ({loop.block_coupling})",
+            "generic_states": sys.nstates, "pade_order": pade_order,
+            "rows": [Row(n, "build", t_mb, mb_mb, t_gb, mb_gb),
+                     Row(n, f"simulate ({STEPS} steps)", t_ms, mb_ms, t_gs, mb_gs,
+                         agreement=agree),
+                     Row(n, "build + simulate", t_mt, mb_mt,
+                         t_gb + t_gs, max(mb_gb, mb_gs), agreement=agree)],
+            "same_noise": bool(np.array_equal(np.asarray(res.u)[1:], noise)),
+            "outputs": outs}
+
+
+def implemented_markdown(result: dict, machine: dict) -> str:
+    """The RESULTS.md section of `implemented`."""
+    total = result["rows"][-1]
+    lines = [IMPL_SECTION, "",
+             f"Run: {machine.get('date', '')}, `python -m benchmarks --implemented`, "
+             f"load average {machine.get('load average (start)', '')} (2 cores shared: "
+             f"times are indicative). n = {result['n']} (an actuator at every floor), "
+             f"MIMSC R = {result['R']}, Kalman filter from accelerometers "
+             f"{', '.join(result['sensors'])}, first-order actuators tau = {TAU} s, "
+             f"delay {DELAY} s (Pade order {result['pade_order']}), {STEPS} steps of "
+             f"{DT} s, seeded sensor noise ({'identical' if result['same_noise'] else 'NOT identical'} "
+             f"samples). Modal: `closed_loop(b, c, estimator=kf, actuator=..., delay=..., "
+             f"method=\"modal\")` ({result['coupling']} coupling, dense core "
+             f"{result['core']} states: the actuators and the delay act on the R modal "
+             f"commands) and `simulate` (the Pade model); generic: `control.interconnect` "
+             f"of the plant with sensors, the Pade and actuator banks and "
+             f"`output_feedback(c, kf, outputs=\"u_cmd\", applied=\"u\")` "
+             f"({result['generic_states']} states), then `control.forced_response`. "
+             f"Outputs {', '.join(result['outputs'])}; *agree*: largest error of an "
+             f"output relative to its peak.", "",
+             "| n | step | modal | MB | generic | MB | ratio | agree |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for r in result["rows"]:
+        lines.append(f"| {r.n} | {r.step} | {_fmt_t(r.structured)} | "
+                     f"{_fmt_mb(r.structured_mb)} | {_fmt_t(r.generic)} | "
+                     f"{_fmt_mb(r.generic_mb)} | {r.ratio:,.0f}x | "
+                     f"{'-' if r.agreement is None else f'{r.agreement:.1e}'} |")
+    ratio_ok = total.ratio >= IMPL_TARGETS["ratio"]
+    agree_ok = total.agreement <= IMPL_TARGETS["agreement"]
+    lines += ["", f"Targets: build + simulate ratio {total.ratio:,.0f}x (needs >= "
+                  f"{IMPL_TARGETS['ratio']:g}x: {'met' if ratio_ok else 'NOT met'}), "
+                  f"agreement {total.agreement:.1e} (needs <= "
+                  f"{IMPL_TARGETS['agreement']:g}: {'met' if agree_ok else 'NOT met'}).",
+              ""]
+    return "\n".join(lines)
+
+
 def _write_switch_section(path: Path, section: str, title: str = SWITCH_SECTION) -> None:
     text = path.read_text() if path.exists() else "# Benchmark results\n"
     start = text.find(title)
@@ -821,7 +933,20 @@ def main(argv=None) -> int:
     parser.add_argument("--output-feedback", action="store_true",
                         help="only the loop with a Kalman filter at n = 1000; "
                              "rewrites its section of RESULTS.md")
+    parser.add_argument("--implemented", action="store_true",
+                        help="only the loop with a Kalman filter, first-order actuators "
+                             "and a delay at n = 1000; rewrites its section of RESULTS.md")
+    parser.add_argument("--n", type=int, default=1000,
+                        help="with --implemented: the number of DOFs (default 1000)")
     args = parser.parse_args(argv)
+    if args.implemented:
+        machine = machine_info()
+        section = implemented_markdown(implemented(args.n), machine)
+        print(section)
+        if not args.no_write:
+            _write_switch_section(args.output, section, IMPL_SECTION)
+            print(f"wrote {args.output}")
+        return 0
     if args.output_feedback:
         machine = machine_info()
         section = output_feedback_markdown(output_feedback(), machine)

@@ -104,7 +104,11 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         continuous system, SISO (used on every channel) or m x m
         (`ActuatorGainWarning` if its DC gain is not 1). Implementation
         effects (`actuator`, `delay`, `force_limit`) take the dense route
-        (``method="direct"``); the loop gains the outputs ``u_cmd[j]`` (N)
+        (``method="direct"``), or with a Kalman filter and no force limit
+        the modal route (``method="modal"``, or ``"auto"`` for large n: a
+        `ModalImplementedLoop`, modalctl/loop/modal_implemented.py, whose
+        delay is its Pade model in time responses too); the loop gains the
+        outputs ``u_cmd[j]`` (N)
         after ``u[j]``, the actuators' states ``xa[i]``, and is always
         checked for stability. Without a controller the loop is the
         uncontrolled structure (``u`` and ``u_cmd`` identically zero, no

@@ -721,8 +721,13 @@ def modal_estimator_loop(structure, controller, estimator, *, n_modes: int | Non
 
 def build_modal_estimator_loop(structure, controller, estimator, *, n_modes, outputs,
                                static_correction, name, stacklevel: int,
-                               check_stability: bool = True):
-    """`modal_estimator_loop`, warning `stacklevel` frames up."""
+                               assemble: bool = True):
+    """`modal_estimator_loop`, warning `stacklevel` frames up.
+
+    With ``assemble=False`` the loop is returned after the checks and the
+    modal model, without its estimator terms, core and blocks (for loops
+    that build their own, `modal_implemented`).
+    """
     check_loop_arguments(structure, controller, name)
     if controller is None:
         raise ValueError("an estimator needs a controller (got controller=None)")
@@ -762,6 +767,8 @@ def build_modal_estimator_loop(structure, controller, estimator, *, n_modes, out
                               bool(static_correction) and truncated, "none", (), 0.0,
                               name or f"{controller.kind} closed loop with {estimator.kind}",
                               parts, estimator, ("ag",) + tuple(sens.noise_labels))
+    if not assemble:
+        return loop
     # The sensor rows need the loop's own output rows (static correction).
     parts.update(_controller_terms(parts, estimator,
                                    *loop._plant_rows(list(sens.channels))))
@@ -779,7 +786,7 @@ def build_modal_estimator_loop(structure, controller, estimator, *, n_modes, out
     object.__setattr__(loop, "core", core)
     object.__setattr__(loop, "coupling", coupling)
     object.__setattr__(loop, "block_coupling", kind)
-    pole = loop.unstable_pole() if check_stability else None
+    pole = loop.unstable_pole()
     if pole is not None:
         warnings.warn(estimator_unstable_message(controller, estimator, pole),
                       StabilityWarning, stacklevel=stacklevel)

@@ -175,7 +175,7 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
     base = build_modal_estimator_loop(structure, controller, estimator, n_modes=n_modes,
                                       outputs=None, static_correction=static_correction,
                                       name=name, stacklevel=stacklevel + 1,
-                                      check_stability=False)
+                                      assemble=False)
     n, m = structure.n, structure.m
     sens = estimator.sensors
     mm = base.modal_model
@@ -185,16 +185,18 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
         labels = labels + tuple(signal_names("u_cmd", m)) + tuple(sens.labels)
     else:
         labels = None
-    parts = _terms(structure, controller, estimator, mm)
     siso = actuator is None or getattr(actuator, "ninputs", 1) == 1
     modal_space = siso and controller.n_controlled <= m
+    parts = base._parts                   # the modal terms (base is not used further)
     if not modal_space:
         # per-actuator dynamics: the m applied forces couple the modes (v = -u)
+        parts = _terms(structure, controller, estimator, mm)
         Phi = mm.Phi
         parts["W"] = np.asarray(Phi.T @ (structure.D @ np.eye(m))) / mm.m_star[:, None]
         parts["P"] = np.eye(m)
-    if base.truncated and static_correction:
-        parts.update(_static_correction(structure, SimpleNamespace(P=parts["P"]), mm))
+        if base.truncated and static_correction:
+            parts.update(_static_correction(structure, SimpleNamespace(P=parts["P"]),
+                                            mm))
     kind = controller.kind + f" with {estimator.kind}"
     loop = ModalImplementedLoop(structure, controller, mm, labels or ("u[0]",),
                                 base.truncated, base.static_correction, "none", (), 0.0,
