@@ -113,7 +113,7 @@ def test_outputs_and_states(six, design):
 
 def test_auto_picks_modal_above_the_dense_limit(six, design):
     c, kf = design
-    with mc.config.override(dense_plant_limit=5):
+    with mc.config.override(interconnect_limit=5):
         loop = mc.closed_loop(six, c, estimator=kf, actuator=mc.first_order_actuator(0.01))
     assert type(loop).__name__ == "ModalImplementedLoop"
     # small n: the dense route stays the default

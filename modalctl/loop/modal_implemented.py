@@ -21,6 +21,15 @@ both ways join x in the dense core, the modes only observed (upstream) or
 only driven (downstream) stay 2x2 blocks decoupled exactly by Sylvester
 equations.
 
+With the same SISO actuator on every channel (and R <= m) the delay and
+actuator banks act on the R modal commands b (u_cmd = -P b, u = -P v): a
+diagonal, identical bank commutes with P, so this is the same loop from
+rest, with R instead of m copies of the bank, and MIMSC keeps its
+block-triangular coupling. `poles` then omits the (m - R) copies of the
+actuator and Pade poles that the commands never excite (uncontrollable
+from the loop's inputs). Per-actuator dynamics act on the m forces
+(P = I).
+
 The delay is its Pade approximation of order ``pade_order`` everywhere on
 this route, the time response included (the dense `DelayedLoop` integrates
 the exact delay): compare with ``DelayedLoop.time_response(...,
@@ -293,20 +302,17 @@ def wants_modal(structure, controller, estimator, method: str, modal_options: bo
     """Whether `closed_loop` takes the modal route for these implementation effects.
 
     ``"modal"`` or a modal option asks for it; ``"auto"`` picks it for a
-    Kalman filter without force limits when `route_costs` finds the modal
-    route of the estimator loop faster, or beyond ``dense_plant_limit``.
+    Kalman filter without force limits above config ``interconnect_limit``
+    DOFs (100): the dense loop has 2n + 2k + m (actuator + Pade order)
+    states (at 100 DOFs with an actuator at every floor the modal route
+    already builds 65 times faster, see benchmarks/RESULTS.md).
     """
     if method == "modal" or modal_options:
         return True
     if method != "auto" or estimator is None or limits is not None \
             or not isinstance(estimator, KalmanFilter):
         return False
-    if structure.n > config.get("dense_plant_limit"):
-        return True
-    from .closed_loop import route_costs
-    cost = route_costs(structure, controller, None, estimator=estimator)
-    return bool(cost["dense"][0] > config.get("dense_preference") * cost["modal"][0])
-
+    return structure.n > config.get("interconnect_limit")
 
 
 def modal_route(structure, controller, estimator, *, method, modal_options, limits,
