@@ -39,6 +39,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..io.output import OutputConflictError, OutputLockedError
+from .beyond import _section_beyond
 from .document import ReportTable, _Document, _generator, _HTML_MARKER, _MD_MARKER
 from .figures import _damping_ratio_figure, _Figures, _six_story_figures, _ucla_figures
 from .sections import (F_MAX_PAPER, PAPER_VALUES, RINALDI_DURATION, RINALDI_PGA_G,
@@ -230,7 +231,9 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
     Runs Appendix A, Examples 1 and 2, Table 1 (statistically over `seeds`
     white-noise realisations), the frequency-domain comparison of
     uncontrolled, IMSC and MIMSC, the UCLA building's periods and gains for
-    xi1 = 1 % and 2 % and Table 2, and writes ``report.md``,
+    xi1 = 1 % and 2 % and Table 2, a section beyond the paper (output
+    feedback with a Kalman filter, actuators, sampling, force limits and
+    margins: `modalctl.paper.beyond.output_feedback_study`), and writes ``report.md``,
     ``report.html`` (self-contained, figures as base64 PNG) and
     ``figures/<name>-<hash>.png`` into `out`.
 
@@ -316,7 +319,7 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
         raise ValueError(f"seeds must be at least 1, got {seeds}")
     t0 = time.perf_counter()
     out = Path(out)
-    step = _Progress(progress, 12, "modalctl reproduce")
+    step = _Progress(progress, 13, "modalctl reproduce")
     spill = _SpilloverCache()
     substitute = record is None
     if record is not None and not isinstance(record, GroundMotion):
@@ -411,6 +414,9 @@ def reproduce(out: str | Path = "report", *, record: Any = None,
                            S0_PAPER, "ucla", "roof", spill, F_MAX_PAPER, figure,
                            "UCLA building")
         _section_spillover(doc, b_u, {"IMSC": c_ui, "MIMSC": c_u}, spill)
+
+        step("beyond the paper: output feedback and implementation (10-story)")
+        _section_beyond(doc, figure, t2["periods"].record)
 
         step("errata and versions")
         _section_errata(doc)
