@@ -420,3 +420,22 @@ def test_report_sets_no_warning_filters():
     for path in (ROOT / "modalctl" / "paper").glob("*.py"):
         source = path.read_text(encoding="utf-8")
         assert "catch_warnings" not in source and "simplefilter" not in source, path.name
+
+
+@pytest.mark.filterwarnings("ignore::modalctl.SpilloverWarning",
+                            "ignore::modalctl.StabilityWarning",
+                            "ignore::modalctl.SamplingWarning")
+def test_report_beyond_the_paper_section_shows_the_studys_numbers(reproduced):
+    from modalctl.paper.beyond import output_feedback_study, study_table
+    md = reproduced[1]
+    head = "## Beyond the paper: output feedback and implementation"
+    assert md.count(head) == 1
+    section = md[md.index(head):md.index("## Errata")]
+    # the report's default excitation is the substitute, the study's default too
+    table = study_table(output_feedback_study())
+    assert "| " + " | ".join(table.header) + " |" in section
+    for cells in table.rows:
+        assert "| " + " | ".join(cells) + " |" in section, cells
+    assert "IMSC UNSTABLE, MIMSC stable" in section
+    assert re.search(r"!\[Figure \d+: 10-story building, MIMSC[^\]]*\]"
+                     r"\(figures/beyond_output_feedback-[0-9a-f]{12}\.png\)", section)
