@@ -86,7 +86,11 @@ class OutputFeedbackStudy:
     Q1: float
 
     def peaks(self, design: str, case: str) -> tuple[float, float, float]:
-        """(peak roof displacement (m), peak force (N), time saturated (s, max over actuators))."""
+        """Peaks of one response: roof displacement (m), force (N), saturation (s).
+
+        The saturation is the largest total time an actuator spent at its limit
+        (0 for a linear loop).
+        """
         r = self.responses[design][case]
         sat = getattr(r, "time_saturated", None)
         return (float(np.max(np.abs(r.signals["z[9]"]))),
@@ -205,6 +209,13 @@ def plot_output_feedback_study(study: OutputFeedbackStudy, design: str = "MIMSC"
     -------
     sequence of Axes
         `ax`.
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> from modalctl.paper.beyond import output_feedback_study, plot_output_feedback_study
+    >>> axes = Figure().subplots(2, 1)
+    >>> plot_output_feedback_study(output_feedback_study(), ax=axes)  # doctest: +SKIP
     """
     top, bottom = ax[0], ax[1]
     unc = study.responses["uncontrolled"]
@@ -228,7 +239,25 @@ def _fmt(x: float, digits: int = 4) -> str:
 
 
 def study_table(study: OutputFeedbackStudy) -> ReportTable:
-    """The section's table: one row per design and case (text cells)."""
+    """The section's table: one row per design and case (text cells).
+
+    Parameters
+    ----------
+    study : OutputFeedbackStudy
+
+    Returns
+    -------
+    ReportTable
+        Key ``"beyond"``; cells blank where a quantity does not apply (no
+        margins or responses for an unstable loop, no poles for the
+        nonlinear force-limited loop); a last row "uncontrolled".
+
+    Examples
+    --------
+    >>> from modalctl.paper.beyond import output_feedback_study, study_table
+    >>> study_table(output_feedback_study()).rows[0][:4]   # doctest: +SKIP
+    ('IMSC', 'Kalman filter', '1.236', 'UNSTABLE')
+    """
     rows = []
     for k in study.designs:
         for case in CASES:
