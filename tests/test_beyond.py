@@ -36,9 +36,14 @@ def test_poles_equal_the_librarys_loops(study):
     act = modalctl.first_order_actuator(study.tau)
     for k, c in study.designs.items():
         kf = study.filters[k]
-        cl = modalctl.closed_loop(study.building, c, estimator=kf, actuator=act)
-        assert study.max_real[k]["+ actuators"] == pytest.approx(
+        cl = modalctl.closed_loop(study.building, c, estimator=kf)
+        assert study.max_real[k]["Kalman filter"] == pytest.approx(
             np.max(cl.poles().real), rel=1e-9)
+    cl = modalctl.closed_loop(study.building, study.designs["MIMSC"],
+                              estimator=study.filters["MIMSC"], actuator=act)
+    assert study.max_real["MIMSC"]["+ actuators"] == pytest.approx(
+        np.max(cl.poles().real), rel=1e-9)
+    assert set(study.max_real["IMSC"]) == {"Kalman filter"}
     sampled = modalctl.closed_loop(study.building, study.designs["MIMSC"],
                                    estimator=study.filters["MIMSC"], actuator=act,
                                    sample_time=study.sample_time)
@@ -101,3 +106,15 @@ def test_plot_draws_on_the_given_axes(study):
     assert plot_output_feedback_study(study, ax=axes) is axes
     assert len(axes[0].lines) == 1 + len(CASES)
     assert len(axes[1].lines) == len(CASES) + 2     # + the two limit lines
+
+
+def test_the_report_settings_emit_no_warning():
+    """The report prints nothing but its progress: its study must not warn."""
+    import warnings
+
+    from modalctl.paper.beyond import REPORT_SAMPLE_TIME
+    rec = modalctl.near_fault_substitute().truncated(2.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        st = output_feedback_study(rec, sample_time=REPORT_SAMPLE_TIME)
+    assert st.sample_time == REPORT_SAMPLE_TIME and st.stable["MIMSC"]

@@ -426,13 +426,13 @@ def test_report_sets_no_warning_filters():
                             "ignore::modalctl.StabilityWarning",
                             "ignore::modalctl.SamplingWarning")
 def test_report_beyond_the_paper_section_shows_the_studys_numbers(reproduced):
-    from modalctl.paper.beyond import output_feedback_study, study_table
+    from modalctl.paper.beyond import REPORT_SAMPLE_TIME, output_feedback_study, study_table
     md = reproduced[1]
     head = "## Beyond the paper: output feedback and implementation"
     assert md.count(head) == 1
     section = md[md.index(head):md.index("## Errata")]
     # the report's default excitation is the substitute, the study's default too
-    table = study_table(output_feedback_study())
+    table = study_table(output_feedback_study(sample_time=REPORT_SAMPLE_TIME))
     assert "| " + " | ".join(table.header) + " |" in section
     for cells in table.rows:
         assert "| " + " | ".join(cells) + " |" in section, cells

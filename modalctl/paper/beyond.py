@@ -30,6 +30,11 @@ SENSOR_NOISE = 1e-6          # (m/s^2)^2 s, two-sided per rad/s
 S0 = 0.0159                  # m^2/s^3
 PROCESS_NOISE = 1e-3
 
+#: The report's controller: 200 Hz. At 100 Hz (notebook 05) the library warns
+#: (6.6 samples per period of the compensator's fastest pole), and the report
+#: prints no warnings.
+REPORT_SAMPLE_TIME = 0.005
+
 #: The implementation cases, in the order of the table.
 CASES = ("Kalman filter", "+ actuators", "+ actuators, sampled",
          "+ actuators, force limit")
@@ -53,9 +58,11 @@ class OutputFeedbackStudy:
     max_real : dict
         ``{design: {case: largest real part of the loop's poles (1/s)}}``
         for the LTI cases (``"Kalman filter"``, ``"+ actuators"``; the
-        sampled case ``"+ actuators, sampled"`` as Re ln(z) / sample_time).
+        sampled case ``"+ actuators, sampled"`` as Re ln(z) / sample_time);
+        a design unstable with the Kalman filter alone has that case only.
     stable : dict
-        ``{design: bool}``, the loop with filter and actuators.
+        ``{design: bool}``, the loop with filter and actuators (False
+        when the loop with the filter alone is unstable).
     disk : dict
         ``{design: DiskMargins}`` of the loop with filter and actuators, for
         the stable designs only.
@@ -137,6 +144,8 @@ def output_feedback_study(record: Any = None, *, Q1: float = 1e8, tau: float = 0
     """
     from ..analysis.margins import delay_margin, disk_margins
     from ..analysis.simulate import simulate
+    from ..analysis.spillover import spillover
+    from .._core import config
     from ..design.imsc import imsc
     from ..design.mimsc import mimsc
     from ..excitation.ground_motion import near_fault_substitute
@@ -153,8 +162,11 @@ def output_feedback_study(record: Any = None, *, Q1: float = 1e8, tau: float = 0
                        name="10-story, plant floor and heavy roof")
     sens = sensors(b, list(SENSORS), SENSOR_NOISE)
     c_m = mimsc(b, 2, Q1, Q1 / 100, 1.0)
-    # the same modal weights as MIMSC's R = R1 M^-1: they differ only in the allocation
-    c_i = imsc(b, 2, [[Q1, 0], [0, Q1 / 100]], c_m.modal_model.m_star[:2])
+    # the same modal weights as MIMSC's R = R1 M^-1: they differ only in the
+    # allocation. IMSC's spillover is the point of the study, so its design
+    # warning is not repeated (a context-local override, not process state).
+    with config.override(spillover_warning_index=np.inf):
+        c_i = imsc(b, 2, [[Q1, 0], [0, Q1 / 100]], c_m.modal_model.m_star[:2])
     designs = {"IMSC": c_i, "MIMSC": c_m}
     filters = {k: kalman_filter(c, sens, S0=S0, process_noise=PROCESS_NOISE)
                for k, c in designs.items()}
@@ -163,10 +175,16 @@ def output_feedback_study(record: Any = None, *, Q1: float = 1e8, tau: float = 0
     loops = {}
     for k, c in designs.items():
         kf = filters[k]
+        # the spillover report's poles are those of closed_loop(..., estimator=kf),
+        # found without the loop constructor's warning for an unstable loop
+        max_real[k] = {"Kalman filter": float(np.max(
+            spillover(b, c, S0, estimator=kf).poles.real))}
+        if max_real[k]["Kalman filter"] >= 0:
+            stable[k] = False
+            continue
         lti = {"Kalman filter": closed_loop(b, c, estimator=kf),
                "+ actuators": closed_loop(b, c, estimator=kf, actuator=act)}
-        max_real[k] = {case: float(np.max(np.real(sys.poles())))
-                       for case, sys in lti.items()}
+        max_real[k]["+ actuators"] = float(np.max(lti["+ actuators"].poles().real))
         stable[k] = max_real[k]["+ actuators"] < 0
         if not stable[k]:
             continue
@@ -300,7 +318,7 @@ def study_table(study: OutputFeedbackStudy) -> ReportTable:
 
 def _section_beyond(doc: _Document, figure, record: Any = None) -> OutputFeedbackStudy:
     """The report section "Beyond the paper: output feedback and implementation"."""
-    st = output_feedback_study(record)
+    st = output_feedback_study(record, sample_time=REPORT_SAMPLE_TIME)
     doc.heading(2, "Beyond the paper: output feedback and implementation")
     poles = ", ".join(f"{p.real:.4g} {p.imag:+.4g}j" for p in st.error_poles
                       if p.imag >= 0)
