@@ -73,7 +73,8 @@ from typing import Callable
 import numpy as np
 
 __all__ = ["Row", "run", "format_table", "results_markdown", "machine_info", "main",
-           "route_switch", "switch_markdown", "output_feedback", "output_feedback_markdown"]
+           "route_switch", "switch_markdown", "output_feedback", "output_feedback_markdown",
+           "saturated", "saturated_markdown"]
 
 MASS, STIFFNESS, XI = 3.456e5, 3.405e8, 0.02
 S0, F_MAX, DT, STEPS = 0.0159, 10.0, 0.01, 2000
@@ -594,6 +595,129 @@ def output_feedback_markdown(result: dict, machine: dict) -> str:
     return "\n".join(lines)
 
 
+SAT_SECTION = "## Saturated loop: force limits"
+SAT_TARGETS = {"ratio": 100.0, "agreement": 1e-4}    # issue 13, at n = 200
+SAT_DURATION = 5.0         # s of record
+SAT_SENSORS = (49, 99, 149, 199)
+
+
+def saturated(n: int = 200, duration: float = SAT_DURATION, limit_fraction: float = 0.5,
+              methods: tuple = ("LSODA",), rtol: float = 1e-6,
+              log=print) -> dict:
+    """The saturated loop: `SaturatedLoop` + `simulate` against python-control's.
+
+    The benchmark building (n DOFs, an actuator at every floor), MIMSC (R = 3, Q1 = Q2 = 1e5, R1 = 0.1), a
+    Kalman filter from accelerometers at `SAT_SENSORS` (scaled), first-order
+    actuators (tau = 0.01 s) and a force limit F = `limit_fraction` times the
+    peak command of the unsaturated loop on the same record. Modal:
+    ``closed_loop(b, c, estimator=kf, actuator=first_order_actuator(0.01),
+    force_limit=F)`` (a `SaturatedLoop`, dense route) and `simulate`;
+    generic: the same loop as a `control.nlsys` (its linear part the loop's
+    own open-loop matrices cut at the actuator inputs, closed through
+    ``clip(u_cmd, -F, F)``) and `control.input_output_response` with
+    `solve_ivp_method` in `methods` (rtol `rtol`, atol 1e-9 of the peak
+    state scale), on the same ground motion (linear between samples in both)
+    and sensor-noise samples. Agreement: max over z[n-1], drift[0], u[0] of
+    |peak_modal - peak_generic| / peak_generic.
+    """
+    import control as ct
+    import modalctl as mc
+    from modalctl.excitation.ground_motion import band_limited_white_noise
+
+    scale = n / 200
+    floors = sorted({min(n - 1, int(round(s * scale))) for s in SAT_SENSORS})
+    # an actuator at every floor: with fewer (e.g. three) MIMSC leaves
+    # control spillover and the loop with the Kalman filter is unstable
+    b = _building(n)
+    acts = "every floor"
+    R = min(3, n)
+    c = mc.mimsc(b, R, 1e5, 1e5, 0.1)
+    S = mc.sensors(b, [f"a[{i}]" for i in floors], 1e-6)
+    kf = mc.kalman_filter(c, S, S0=S0, process_noise=1e-3)
+    motion = band_limited_white_noise(S0, F_MAX, duration, DT, seed=0)
+    t = motion.time
+    noise = S.noise_samples(t.size, DT, seed=0)
+    act = mc.first_order_actuator(0.01)
+    outs = [f"z[{n - 1}]", "drift[0]", "u[0]"]
+    _ = b.C                               # the damping matrix, formed untimed
+    lin = mc.simulate(mc.closed_loop(b, c, estimator=kf, actuator=act, method="direct"),
+                      motion)
+    F = limit_fraction * float(np.abs(lin.group("u_cmd")).max())
+
+    def build():
+        return mc.closed_loop(b, c, estimator=kf, actuator=act, force_limit=F)
+    loop, t_mb, _ = _measure(build)
+    res, t_ms, _ = _measure(lambda: mc.simulate(build(), motion))
+    t_ms = max(t_ms - t_mb, 0.0) or t_ms       # simulate alone (the build subtracted)
+    log(f"  modal: build {_fmt_t(t_mb)}, simulate {_fmt_t(t_ms)}")
+    same_noise = bool(np.array_equal(np.asarray(res.u)[1:], noise))
+    H = loop._open                         # the loop's own matrices (cut at the actuators)
+    Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
+    lim = loop.force_limit
+    rows = [H.o_labels.index(s) for s in outs]
+    Ao, Cr, Dsr, Dwr = H.A, Co[rows], Dos[rows], Dow[rows]
+
+    def updfcn(_t, x, w, _params):
+        return Ao @ x + Bs @ np.clip(Cu @ x + Duw @ w, -lim, lim) + Bw @ w
+
+    def outfcn(_t, x, w, _params):
+        return Cr @ x + Dsr @ np.clip(Cu @ x + Duw @ w, -lim, lim) + Dwr @ w
+
+    sys = ct.nlsys(updfcn, outfcn, inputs=H.w_labels, outputs=outs,
+                   states=H.A.shape[0], name="saturated loop")
+    W = np.vstack([motion.acceleration[:t.size], noise])
+    xscale = max(float(np.abs(lin.group("z")).max()), 1e-12)
+    generic = {}
+    peak_m = np.array([np.abs(res.outputs[s]).max() for s in outs])
+    for meth in methods:
+        resp, t_g, _ = _measure(lambda: ct.input_output_response(
+            sys, t, W, solve_ivp_method=meth,
+            solve_ivp_kwargs=dict(rtol=rtol, atol=1e-9 * xscale)), repeat=False)
+        peak_g = np.abs(resp.outputs).max(axis=1)
+        generic[meth] = (t_g, float(np.max(np.abs(peak_m - peak_g) / peak_g)),
+                         bool(resp.success))
+        log(f"  generic {meth}: {_fmt_t(t_g)}, peaks {generic[meth][1]:.1e}")
+    return {"n": n, "R": R, "actuators": acts, "sensors": S.channels, "F": F,
+            "states": H.A.shape[0], "time_saturated": np.asarray(res.time_saturated),
+            "duration": float(t[-1]), "steps": t.size - 1, "build": t_mb,
+            "simulate": t_ms, "generic": generic, "same_noise": same_noise,
+            "outputs": outs, "rtol": rtol, "fraction": limit_fraction}
+
+
+def saturated_markdown(result: dict, machine: dict) -> str:
+    """The RESULTS.md section of `saturated`."""
+    ts = ", ".join(f"{x:.2f}" for x in result["time_saturated"])
+    lines = [SAT_SECTION, "",
+             f"Run: {machine.get('date', '')}, `python -m benchmarks --saturated`, "
+             f"load average {machine.get('load average (start)', '')} (2 cores shared: "
+             f"times are indicative). n = {result['n']} (the benchmark building), "
+             f"actuators at {result['actuators']}, MIMSC R = {result['R']}, "
+             f"Kalman filter from {', '.join(result['sensors'])}, first-order "
+             f"actuators tau = 0.01 s, force limit F = {result['F']:.4g} N ({result['fraction']:g} x the "
+             f"unsaturated loop's peak command), {result['duration']:g} s of "
+             f"band-limited white noise ({result['steps']} steps of {DT} s) with "
+             f"seeded sensor noise ({'identical' if result['same_noise'] else 'NOT identical'} "
+             f"samples on both sides); {result['states']} states. time_saturated "
+             f"(s, per actuator): {ts}. Modal: `closed_loop(b, c, estimator=kf, "
+             f"actuator=first_order_actuator(0.01), force_limit=F)` (a SaturatedLoop, "
+             f"dense route) and `simulate`; build {_fmt_t(result['build'])}, simulate "
+             f"{_fmt_t(result['simulate'])} (on a fresh loop). Generic: the loop's own "
+             f"open-loop matrices closed through clip(u_cmd, -F, F) as a `control.nlsys`, "
+             f"`control.input_output_response` (rtol {result['rtol']:g}; inputs linear "
+             f"between samples, as in modalctl). *peaks*: max over "
+             f"{', '.join(result['outputs'])} of |peak_modal - peak_generic| / peak.", "",
+             "| solver | generic | modal simulate | ratio | peaks | met |",
+             "|---|---:|---:|---:|---:|---|"]
+    for meth, (t_g, agree, ok) in result["generic"].items():
+        ratio = t_g / result["simulate"]
+        met = ratio >= SAT_TARGETS["ratio"] and agree <= SAT_TARGETS["agreement"] and ok
+        lines.append(f"| {meth} | {_fmt_t(t_g)} | {_fmt_t(result['simulate'])} | "
+                     f"{ratio:,.0f}x | {agree:.1e} | {'yes' if met else 'NOT met'} |")
+    lines += ["", f"Targets: ratio >= {SAT_TARGETS['ratio']:g}x, peaks <= "
+                  f"{SAT_TARGETS['agreement']:g}.", ""]
+    return "\n".join(lines)
+
+
 def _write_switch_section(path: Path, section: str, title: str = SWITCH_SECTION) -> None:
     text = path.read_text() if path.exists() else "# Benchmark results\n"
     start = text.find(title)
@@ -821,7 +945,18 @@ def main(argv=None) -> int:
     parser.add_argument("--output-feedback", action="store_true",
                         help="only the loop with a Kalman filter at n = 1000; "
                              "rewrites its section of RESULTS.md")
+    parser.add_argument("--saturated", action="store_true",
+                        help="only the saturated loop at n = 200 against "
+                             "control.input_output_response; rewrites its section")
     args = parser.parse_args(argv)
+    if args.saturated:
+        machine = machine_info()
+        section = saturated_markdown(saturated(), machine)
+        print(section)
+        if not args.no_write:
+            _write_switch_section(args.output, section, SAT_SECTION)
+            print(f"wrote {args.output}")
+        return 0
     if args.output_feedback:
         machine = machine_info()
         section = output_feedback_markdown(output_feedback(), machine)

@@ -617,7 +617,11 @@ class SaturatedLoop:
 
     def unstable_pole(self, max_states: int | None = None) -> complex | None:
         """The unsaturated loop's (no warning: the stability check of `simulate`)."""
-        return self.linear.unstable_pole(max_states)
+        if max_states is not None and self.linear.nstates > max_states:
+            return None
+        if self._pole is None:
+            self._pole = (self.linear.unstable_pole(),)
+        return self._pole[0]
 
     def resolve_outputs(self, outputs=None) -> tuple:
         if outputs is None:
@@ -632,9 +636,11 @@ class SaturatedLoop:
         """
         ins = None if inputs is None else expand_names(inputs, self.input_labels,
                                                        "inputs")
-        return SaturatedLoop(self.linear, self._open, self._order, self.force_limit,
-                             self.delay, name=self.name, substeps=self.substeps,
-                             outputs=list(self.resolve_outputs(outputs)), inputs=ins)
+        sub = SaturatedLoop(self.linear, self._open, self._order, self.force_limit,
+                            self.delay, name=self.name, substeps=self.substeps,
+                            outputs=list(self.resolve_outputs(outputs)), inputs=ins)
+        sub._pole = self._pole
+        return sub
 
     def to_statespace(self, outputs=None) -> ct.StateSpace:
         """The unsaturated loop (warns `SaturationWarning`)."""
@@ -748,7 +754,9 @@ def implemented_loop(structure, controller, *, estimator=None, actuator=None,
     # No algebraic loop through the clipping: the command never depends on the
     # applied force at the same instant (full-state feedback and a modal filter
     # read z and v, a Kalman filter has no feed-through), Dus = 0.
-    return SaturatedLoop(sys, H, order, limits, d, name=label)
+    loop = SaturatedLoop(sys, H, order, limits, d, name=label)
+    loop._pole = (pole,)
+    return loop
 
 
 def _uncontrolled(structure, actuator, m: int, name):
