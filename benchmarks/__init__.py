@@ -41,6 +41,12 @@ sensors=S), output_feedback(c, kf)])`` and `control.forced_response` on
 the same inputs (all modes kept: the same loop); it rewrites only its own
 section of RESULTS.md.
 
+``python -m benchmarks --saturated`` measures only the saturated loop (see
+`saturated`): a Kalman filter, first-order actuators and a force limit,
+`SaturatedLoop` + `simulate` against the same loop as a `control.nlsys` in
+`control.input_output_response` (LSODA, rtol 1e-6); it rewrites only its
+own section of RESULTS.md.
+
 ``python -m benchmarks --switch`` measures only the route switch of
 ``closed_loop(method="auto")`` (see `route_switch`): the time and peak
 memory of the last size built densely and the first built modally, for a
