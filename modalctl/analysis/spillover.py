@@ -20,7 +20,6 @@ docs/output-feedback.md for the theory).
 from __future__ import annotations
 
 import html
-import warnings
 from dataclasses import dataclass, field, replace
 from types import SimpleNamespace
 
@@ -36,9 +35,8 @@ from ..loop.closed_loop import close_output_feedback
 from ..loop.actuators import DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, \
     check_delay, delay_bank
 from ..loop.compensator import compensator_matrices, output_feedback
-from ..loop.sampled import (MIN_SAMPLES_PER_PERIOD, SampledLoop, SamplingWarning,
-                            _alias_check, _discrete_gramian, _fastest, check_sample_time,
-                            discrete_compensator, sampled_noise)
+from ..loop.sampled import (SampledLoop, _discrete_gramian, check_sample_time,
+                            check_sampling, discrete_compensator, sampled_noise)
 from ..loop.estimators import KalmanFilter, check_estimator
 from ..loop.sensors import check_sensors, modal_sensor_matrices
 from ..loop.modal_assembly import evaluation_modes, modal_loop_matrices, modal_loop_terms
@@ -833,23 +831,7 @@ def _implemented_feedback(structure: Structure, controller: ModalController, est
 
 def _check_sampling(structure, controller, estimator, h: float) -> None:
     """The sampled loop's checks (as `closed_loop(..., sample_time=h)`)."""
-    comp_poles = np.zeros(0)
-    if isinstance(estimator, KalmanFilter):
-        comp_poles = np.linalg.eigvals(compensator_matrices(controller, estimator)[0])
-    w_max = _fastest(controller, estimator, comp_poles)
-    if h >= np.pi / w_max:
-        raise ValueError(f"sample_time {h:g} s is at least pi / omega_max = "
-                         f"{np.pi / w_max:.4g} s (omega_max = {w_max:.4g} rad/s, the "
-                         f"fastest controlled or estimated mode or pole of the "
-                         f"controller): the controller cannot be sampled")
-    per_period = 2 * np.pi / (w_max * h)
-    if per_period < MIN_SAMPLES_PER_PERIOD:
-        warnings.warn(f"sample_time {h:g} s gives {per_period:.3g} samples per period "
-                      f"of the fastest controlled or estimated mode or pole "
-                      f"({w_max:.4g} rad/s), fewer than {MIN_SAMPLES_PER_PERIOD}: the "
-                      f"sampled loop may differ much from the continuous design",
-                      SamplingWarning, stacklevel=3)
-    _alias_check(structure, controller, estimator, h)
+    check_sampling(structure, controller, estimator, h, stacklevel=4)
 
 
 def _sampled_feedback(structure: Structure, controller: ModalController, estimator,

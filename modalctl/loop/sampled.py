@@ -866,6 +866,34 @@ def _alias_check(structure, controller, estimator, h: float) -> None:
                       stacklevel=4)
 
 
+def check_sampling(structure, controller, estimator, h: float, *, stacklevel: int = 3) -> None:
+    """The checks of a controller sampled every `h` s (`closed_loop`, `spillover`).
+
+    ValueError when h >= pi / omega_max of the controlled or estimated
+    modes and the compensator's poles; `SamplingWarning` below
+    `MIN_SAMPLES_PER_PERIOD` samples per period of the fastest of them;
+    `AliasingWarning` when uncontrolled modes lie above pi / h.
+    """
+    comp_poles = np.zeros(0)
+    if isinstance(estimator, KalmanFilter):
+        A, _, _, _ = compensator_matrices(controller, estimator)
+        comp_poles = np.linalg.eigvals(A)
+    w_max = _fastest(controller, estimator, comp_poles)
+    if h >= math.pi / w_max:
+        raise ValueError(f"sample_time {h:g} s is at least pi / omega_max = "
+                         f"{math.pi / w_max:.4g} s (omega_max = {w_max:.4g} rad/s, the "
+                         f"fastest controlled or estimated mode or pole of the "
+                         f"controller): the controller cannot be sampled")
+    per_period = 2 * math.pi / (w_max * h)
+    if per_period < MIN_SAMPLES_PER_PERIOD:
+        warnings.warn(f"sample_time {h:g} s gives {per_period:.3g} samples per period "
+                      f"of the fastest controlled or estimated mode or pole "
+                      f"({w_max:.4g} rad/s), fewer than {MIN_SAMPLES_PER_PERIOD}: the "
+                      f"sampled loop may differ much from the continuous design",
+                      SamplingWarning, stacklevel=stacklevel)
+    _alias_check(structure, controller, estimator, h)
+
+
 def sampled_loop(structure, controller: ModalController, *, sample_time: float,
                  computation_delay: bool = False, estimator=None, actuator=None,
                  delay: float | None = None, name: str | None = None,
@@ -959,24 +987,7 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
         check_estimator(controller, estimator)
         check_sensors(estimator.sensors, n)
         sens = estimator.sensors
-    comp_poles = np.zeros(0)
-    if isinstance(estimator, KalmanFilter):
-        A, _, _, _ = compensator_matrices(controller, estimator)
-        comp_poles = np.linalg.eigvals(A)
-    w_max = _fastest(controller, estimator, comp_poles)
-    if h >= math.pi / w_max:
-        raise ValueError(f"sample_time {h:g} s is at least pi / omega_max = "
-                         f"{math.pi / w_max:.4g} s (omega_max = {w_max:.4g} rad/s, the "
-                         f"fastest controlled or estimated mode or pole of the "
-                         f"controller): the controller cannot be sampled")
-    per_period = 2 * math.pi / (w_max * h)
-    if per_period < MIN_SAMPLES_PER_PERIOD:
-        warnings.warn(f"sample_time {h:g} s gives {per_period:.3g} samples per period "
-                      f"of the fastest controlled or estimated mode or pole "
-                      f"({w_max:.4g} rad/s), fewer than {MIN_SAMPLES_PER_PERIOD}: the "
-                      f"sampled loop may differ much from the continuous design",
-                      SamplingWarning, stacklevel=3)
-    _alias_check(structure, controller, estimator, h)
+    check_sampling(structure, controller, estimator, h, stacklevel=4)
     P0 = plant(structure, sensors=sens)
     if actuator is not None:
         Pc = actuated_plant(P0, m, actuator, 0.0)
