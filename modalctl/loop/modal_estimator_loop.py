@@ -73,7 +73,7 @@ import numpy as np
 
 from .._core import config
 from .._core.exceptions import DampingCouplingWarning, StabilityWarning
-from .._core.signals import signal_names, system_name
+from .._core.signals import signal_names, split_signal, system_name
 from .._core.validation import nonempty_list
 from .arguments import check_controller_fits, check_loop_arguments
 from .compensator import compensator_matrices
@@ -843,6 +843,26 @@ def _controller_terms(parts: dict, estimator, Cq, Cv, Cu, dg) -> dict:
                 Og=np.zeros(0), On=np.zeros((0, p)))
 
 
+def extra_group(item, prefix: str, count: int, what: str) -> list | None:
+    """Names of `item` if it is ``prefix`` or ``prefix[k]`` (0 <= k < count), else None.
+
+    Parsed by `split_signal`, the one parser of the naming convention; an
+    index out of range (or not an index) is a ValueError naming `what`.
+    """
+    if not isinstance(item, str):
+        return None
+    s = item.strip()
+    group, index = split_signal(s)
+    if group != prefix and not s.startswith(prefix + "["):
+        return None
+    if s == prefix:
+        return signal_names(prefix, count)
+    if group != prefix or index is None or not 0 <= index < count:
+        raise ValueError(f"output {item!r} is not {what}: {prefix} has indices "
+                         f"0..{count - 1}")
+    return [f"{prefix}[{index}]"]
+
+
 def _resolve_with_sensors(outputs, n: int, m: int, p: int) -> tuple:
     """`_resolve_outputs` with the sensor outputs ``y[k]`` (and ``"y"``) added."""
     if isinstance(outputs, (bytes, bytearray)):
@@ -853,19 +873,6 @@ def _resolve_with_sensors(outputs, n: int, m: int, p: int) -> tuple:
                  f"{outputs!r}", "outputs must name at least one output")
     labels: list = []
     for item in items:
-        if isinstance(item, str) and (item.strip() == "y" or item.strip().startswith("y[")):
-            s = item.strip()
-            if s == "y":
-                labels.extend(signal_names("y", p))
-                continue
-            try:
-                k = int(s[2:-1])
-            except ValueError:
-                k = -1
-            if not s.endswith("]") or not 0 <= k < p:
-                raise ValueError(f"output {item!r} is not a sensor output: y has "
-                                 f"indices 0..{p - 1}")
-            labels.append(f"y[{k}]")
-        else:
-            labels.extend(_resolve_outputs([item], n, m))
+        group = extra_group(item, "y", p, "a sensor output")
+        labels.extend(group if group is not None else _resolve_outputs([item], n, m))
     return tuple(labels)

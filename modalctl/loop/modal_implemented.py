@@ -54,7 +54,7 @@ from .compensator import compensator_matrices
 from .estimators import KalmanFilter, estimator_labels
 from .modal_closed_loop import _static_correction, _summary
 from .modal_estimator_loop import (ModalEstimatorLoop, _resolve_with_sensors, _split,
-                                   _terms, build_modal_estimator_loop)
+                                   _terms, build_modal_estimator_loop, extra_group)
 from .plant import output_names
 
 __all__ = ["ModalImplementedLoop", "modal_implemented_loop", "modal_route"]
@@ -112,21 +112,9 @@ class ModalImplementedLoop(ModalEstimatorLoop):
         m = self.structure.m
         labels: list = []
         for item in items:
-            s = item.strip() if isinstance(item, str) else item
-            if s == "u_cmd":
-                labels.extend(signal_names("u_cmd", m))
-            elif isinstance(s, str) and s.startswith("u_cmd["):
-                try:
-                    j = int(s[6:-1])
-                except ValueError:
-                    j = -1
-                if not s.endswith("]") or not 0 <= j < m:
-                    raise ValueError(f"output {item!r} is not a command output: u_cmd "
-                                     f"has indices 0..{m - 1}")
-                labels.append(f"u_cmd[{j}]")
-            else:
-                labels.extend(_resolve_with_sensors([item], self.structure.n, m,
-                                                    self.estimator.sensors.p))
+            group = extra_group(item, "u_cmd", m, "a command output")
+            labels.extend(group if group is not None else _resolve_with_sensors(
+                [item], self.structure.n, m, self.estimator.sensors.p))
         return tuple(labels)
 
     def _loop_rows(self, labels: Sequence[str]):
