@@ -565,6 +565,24 @@ def output_feedback(n: int = 1000, log=print) -> dict:
             "same_noise": same_noise, "outputs": outs}
 
 
+def _loop_table(rows, total: Row, targets: dict) -> list[str]:
+    """Lines of a loop benchmark's table and its targets line (modal vs generic)."""
+    lines = ["| n | step | modal | MB | generic | MB | ratio | agree |",
+             "|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r.n} | {r.step} | {_fmt_t(r.structured)} | "
+                     f"{_fmt_mb(r.structured_mb)} | {_fmt_t(r.generic)} | "
+                     f"{_fmt_mb(r.generic_mb)} | {r.ratio:,.0f}x | "
+                     f"{'-' if r.agreement is None else f'{r.agreement:.1e}'} |")
+    ratio_ok = total.ratio >= targets["ratio"]
+    agree_ok = total.agreement <= targets["agreement"]
+    return lines + ["", f"Targets: build + simulate ratio {total.ratio:,.0f}x (needs >= "
+                        f"{targets['ratio']:g}x: {'met' if ratio_ok else 'NOT met'}), "
+                        f"agreement {total.agreement:.1e} (needs <= "
+                        f"{targets['agreement']:g}: {'met' if agree_ok else 'NOT met'}).",
+                    ""]
+
+
 def output_feedback_markdown(result: dict, machine: dict) -> str:
     """The RESULTS.md section of `output_feedback`."""
     total = result["rows"][-1]
@@ -588,19 +606,7 @@ def output_feedback_markdown(result: dict, machine: dict) -> str:
              f"both. *agree*: largest error of an output relative to its peak. The "
              f"generic build is mostly `control.interconnect`'s work on the 2n + 2k "
              f"= {2 * result['n'] + result['core'] - 2 * result['R']}-state loop.", "",
-             "| n | step | modal | MB | generic | MB | ratio | agree |",
-             "|---:|---|---:|---:|---:|---:|---:|---:|"]
-    for r in result["rows"]:
-        lines.append(f"| {r.n} | {r.step} | {_fmt_t(r.structured)} | "
-                     f"{_fmt_mb(r.structured_mb)} | {_fmt_t(r.generic)} | "
-                     f"{_fmt_mb(r.generic_mb)} | {r.ratio:,.0f}x | "
-                     f"{'-' if r.agreement is None else f'{r.agreement:.1e}'} |")
-    ratio_ok = total.ratio >= OF_TARGETS["ratio"]
-    agree_ok = total.agreement <= OF_TARGETS["agreement"]
-    lines += ["", f"Targets: build + simulate ratio {total.ratio:,.0f}x (needs >= "
-                  f"{OF_TARGETS['ratio']:g}x: {'met' if ratio_ok else 'NOT met'}), "
-                  f"agreement {total.agreement:.1e} (needs <= "
-                  f"{OF_TARGETS['agreement']:g}: {'met' if agree_ok else 'NOT met'}).", ""]
+             ] + _loop_table(result["rows"], total, OF_TARGETS)
     return "\n".join(lines)
 
 
@@ -695,20 +701,8 @@ def implemented_markdown(result: dict, machine: dict) -> str:
              f"({result['generic_states']} states), then `control.forced_response`. "
              f"Outputs {', '.join(result['outputs'])}; *agree*: largest error of an "
              f"output relative to its peak.", "",
-             "| n | step | modal | MB | generic | MB | ratio | agree |",
-             "|---:|---|---:|---:|---:|---:|---:|---:|"]
-    for r in result["rows"]:
-        lines.append(f"| {r.n} | {r.step} | {_fmt_t(r.structured)} | "
-                     f"{_fmt_mb(r.structured_mb)} | {_fmt_t(r.generic)} | "
-                     f"{_fmt_mb(r.generic_mb)} | {r.ratio:,.0f}x | "
-                     f"{'-' if r.agreement is None else f'{r.agreement:.1e}'} |")
-    ratio_ok = total.ratio >= IMPL_TARGETS["ratio"]
-    agree_ok = total.agreement <= IMPL_TARGETS["agreement"]
-    lines += ["", f"Targets: build + simulate ratio {total.ratio:,.0f}x (needs >= "
-                  f"{IMPL_TARGETS['ratio']:g}x: {'met' if ratio_ok else 'NOT met'}), "
-                  f"agreement {total.agreement:.1e} (needs <= "
-                  f"{IMPL_TARGETS['agreement']:g}: {'met' if agree_ok else 'NOT met'}).",
-              ""]
+             ] + _loop_table(result["rows"], total, IMPL_TARGETS)
+    return "\n".join(lines)
 
 
 SAT_SECTION = "## Saturated loop: force limits"
