@@ -305,10 +305,7 @@ def test_import_modalctl_does_not_import_pyplot_itself():
 
 
 def test_lint_configuration_is_in_pyproject_the_test_extra_and_ci():
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
+    import tomllib
     project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     lint = project["tool"]["ruff"]["lint"]
     assert {"F", "E9", "C90"} <= set(lint["select"])

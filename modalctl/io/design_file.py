@@ -52,7 +52,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -60,10 +59,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on Python 3.10 only
-    import tomli as tomllib
+import tomllib
 
 from .._core.files import NotRegularFileError, open_regular, read_capped
 from ..design.controller import ModalController
