@@ -65,6 +65,11 @@ from .loop.implemented import DelayedLoop, SaturatedLoop
 from ._core.exceptions import SaturationWarning
 from .loop.loop_transfer import loop_transfer
 from .analysis.margins import DelayMargin, DiskMargins, delay_margin, disk_margins
+# suites, spectra and uncertainty
+from .excitation.spectrum import ResponseSpectrum, response_spectrum
+from .excitation.suite import RecordSuite, record_suite, synthetic_suite
+from .model.uncertainty import Uncertainty, uncertainty
+from ._core.exceptions import ScaleFactorWarning
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -104,4 +109,7 @@ __all__ = [
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",
     "higher_mode_contributions_response", "HigherModeContributionsResponse",
+    # suites, spectra and uncertainty
+    "record_suite", "synthetic_suite", "RecordSuite", "response_spectrum",
+    "ResponseSpectrum", "uncertainty", "Uncertainty", "ScaleFactorWarning",
 ]

@@ -69,6 +69,19 @@ def test_the_response_data_names_are_exported():
     assert not missing, f"response names missing from the facade: {missing}"
 
 
+# The study inputs: suites of ground motions, response spectra, uncertain structures.
+SUITE_NAMES = (
+    "record_suite", "synthetic_suite", "RecordSuite", "response_spectrum",
+    "ResponseSpectrum", "uncertainty", "Uncertainty", "ScaleFactorWarning",
+)
+
+
+def test_the_suite_names_are_exported():
+    mc = importlib.import_module("modalctl")
+    missing = [name for name in SUITE_NAMES if name not in mc.__all__ or not hasattr(mc, name)]
+    assert not missing, f"suite names missing from the facade: {missing}"
+
+
 def test_every_public_error_and_warning_is_exported():
     """Each class of modalctl.exceptions is importable from modalctl and in __all__."""
     mc = importlib.import_module("modalctl")

@@ -124,3 +124,13 @@ class OutputLockedError(_FolderError):
 
 # (appended separately so that the list above merges cleanly)
 __all__ += ["OutputConflictError", "OutputLockedError"]
+
+
+# -- suites, spectra and uncertainty ---------------------------------------
+class ScaleFactorWarning(ModalctlWarning):
+    """A motion of a suite was scaled by a factor outside [0.25, 4]: scaling a
+    record that far changes its character (magnitude, frequency content)
+    more than a scale factor can stand for."""
+
+
+__all__ += ["ScaleFactorWarning"]
