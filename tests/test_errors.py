@@ -168,6 +168,11 @@ def sparse_file(tmp: Path, name: str, size: int) -> Path:
 SIX_TOML = Path(__file__).resolve().parents[1] / "docs" / "six_story.toml"
 
 
+def symlink(target: Path, link: Path) -> Path:
+    os.symlink(target, link)
+    return link
+
+
 def put(path: Path, text: str | None) -> Path:
     """Create `path` as a file holding `text` (a folder if None)."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -1183,6 +1188,41 @@ TRIGGERS = {
         damping=mc.rayleigh_damping(a0=0.05, a1=0.05))),
     "warn-overdamped-C": lambda t: mc.modal_analysis(mc.shear_building(
         1.0, 1.0, n=3, damping=10.0 * mc.shear_building(1.0, 1.0, n=3).K)),
+    # suites, spectra and uncertainty
+    "spectrum-period-negative": lambda t: mc.response_spectrum(gm(), [0.5, -1.0]),
+    "spectrum-damping": lambda t: mc.response_spectrum(gm(), 1.0, damping=1.0),
+    "spectrum-motion": lambda t: mc.response_spectrum(np.zeros(3), 1.0),
+    "suite-corrupt-record": lambda t: mc.record_suite(
+        put(t / "suite" / "bad.AT2", peer(t, "0.1 0.2 0.3 0.").read_text()).parent),
+    "suite-no-records": lambda t: mc.record_suite(put(t / "suite" / "README.md", "x").parent),
+    "suite-listed-link": lambda t: mc.record_suite([symlink(peer(t, "0.1 0.2 0.3 0.4"),
+                                                            t / "link.AT2")]),
+    "suite-listed-extension": lambda t: mc.record_suite([put(t / "README.md", "x")]),
+    "suite-listed-text-units": lambda t: mc.record_suite([text_file(t, "0.1\n", "a.txt")]),
+    "suite-scale-malformed": lambda t: mc.record_suite(peer(t, "0.1 0.2 0.3 0.4"),
+                                                       scale=("rms", 1.0)),
+    "suite-scale-target": lambda t: mc.record_suite(peer(t, "0.1 0.2 0.3 0.4"),
+                                                    scale=("pga", -1)),
+    "suite-scale-zero": lambda t: mc.record_suite(
+        put(t / "zero.AT2", peer(t, "0.0 0.0 0.0 0.0").read_text()), scale=("pga", 1.0)),
+    "suite-kind": lambda t: mc.synthetic_suite("pink", 1, seed=0, duration=1.0, dt=0.01),
+    "suite-count": lambda t: mc.synthetic_suite("near_fault", 0, seed=0, duration=1.0,
+                                                dt=0.01),
+    "suite-seed": lambda t: mc.synthetic_suite("near_fault", 1, seed=-1, duration=1.0,
+                                               dt=0.01),
+    "suite-param-unknown": lambda t: mc.synthetic_suite("near_fault", 1, seed=0,
+                                                        duration=1.0, dt=0.01, S0=1.0),
+    "suite-param-missing": lambda t: mc.synthetic_suite("white_noise", 1, seed=0,
+                                                        duration=1.0, dt=0.01),
+    "suite-labels-unique": lambda t: mc.RecordSuite([gm(), gm()], labels=["a", "a"]),
+    "warn-scale-factor": lambda t: mc.record_suite(
+        put(t / "small.AT2", peer(t, "0.1 0.2 0.3 0.3").read_text()), scale=("pga", 50.0)),
+    "uncertainty-cov": lambda t: mc.uncertainty(stiffness=-0.1),
+    "uncertainty-samples": lambda t: mc.uncertainty(samples=0),
+    "uncertainty-seed": lambda t: mc.uncertainty(seed=1.5),
+    "uncertainty-sample-index": lambda t: mc.uncertainty(mass=0.1, samples=3).sample(
+        undamped3(), 3),
+    "uncertainty-structure": lambda t: mc.uncertainty(mass=0.1).factors(np.eye(2), 0),
 }
 
 # Public names that take no input that can be wrong, or are result
@@ -1216,6 +1256,7 @@ NO_ROW_NEEDED = {
     "ModalFilter": "result of modal_filter",
     "DiskMargins": "result of disk_margins",
     "DelayMargin": "result of delay_margin",
+    "ResponseSpectrum": "result of response_spectrum",
 }
 
 
