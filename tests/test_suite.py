@@ -172,6 +172,18 @@ def test_suite_object():
     assert page.count("<tr>") == 8 and "near_fault-seed5-k6" in page
 
 
+def test_pickles(folder):
+    # studies ship suites to worker processes
+    import pickle
+    with pytest.warns(mc.ScaleFactorWarning):
+        suite = mc.record_suite(folder, scale=("pga", 2.0))
+    back = pickle.loads(pickle.dumps(suite))
+    assert back.fingerprint() == suite.fingerprint()
+    assert (back.labels, back.skipped, back.sources, back.scale) == \
+        (suite.labels, suite.skipped, suite.sources, suite.scale)
+    np.testing.assert_array_equal(back.scale_factors, suite.scale_factors)
+
+
 def test_html_escapes_and_lists_skipped(folder):
     suite = mc.record_suite(folder)
     page = suite._repr_html_()

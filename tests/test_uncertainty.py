@@ -113,6 +113,7 @@ def test_general_structure_gets_one_factor_each():
     np.testing.assert_array_equal(p.C, s.C)                  # an explicit C is kept
     text = u.describe(s)
     assert "not a shear-building chain" in text and "one for the whole K (c = 0.2)" in text
+    assert "one for the whole M (c = 0.1)" in text and "exact" not in text
     assert "explicit damping matrix C kept unchanged" in text
 
 

@@ -177,6 +177,12 @@ class RecordSuite(Sequence):
     def __setattr__(self, name, value):
         raise AttributeError(f"RecordSuite is frozen: cannot set {name!r}")
 
+    def __reduce__(self):
+        # frozen slots cannot be restored by pickle's setattr: rebuild (studies
+        # ship suites to worker processes)
+        return (_rebuild_suite, (self.motions, self.labels, self.scale_factors,
+                                 self.skipped, self.sources, self.scale))
+
     def __delattr__(self, name):
         raise AttributeError(f"RecordSuite is frozen: cannot delete {name!r}")
 
@@ -263,6 +269,11 @@ class RecordSuite(Sequence):
             lines.extend(f"<li>{esc(f)}: {esc(r)}</li>" for f, r in self.skipped)
             lines.append("</ul>")
         return "\n".join(lines)
+
+
+def _rebuild_suite(motions, labels, scale_factors, skipped, sources, scale):
+    return RecordSuite(motions, labels=labels, scale_factors=scale_factors,
+                       skipped=skipped, sources=sources, scale=scale)
 
 
 def unique_labels(names: Sequence[str], alternatives: Sequence[str] | None = None

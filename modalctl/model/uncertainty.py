@@ -268,22 +268,30 @@ class Uncertainty:
         >>> import modalctl
         >>> b = modalctl.shear_building(1.0, 100.0, n=3)
         >>> print(modalctl.uncertainty(stiffness=0.1, samples=5).describe(b))
-        5 samples of a shear building of 3 floors: independent lognormal mean-preserving factors per floor mass (c = 0) and per story stiffness (c = 0.1); undamped
+        5 samples of a shear building of 3 floors: independent lognormal mean-preserving factors per story stiffness (c = 0.1); masses exact; undamped
         """
         if not isinstance(structure, Structure):
             raise TypeError(f"structure must be a Structure, got "
                             f"{type(structure).__name__}")
         if self.is_nominal:
             return "no uncertainty: the nominal structure"
-        cov = f"(c = {self.mass:g})", f"(c = {self.stiffness:g})"
-        if _chain(structure) is not None:
+        chain = _chain(structure) is not None
+        parts = []
+        for c, per, whole in ((self.mass, "per floor mass", "the whole M"),
+                              (self.stiffness, "per story stiffness", "the whole K")):
+            if c > 0:
+                parts.append(f"{per if chain else 'one for ' + whole} (c = {c:g})")
+        factors = " and ".join(parts)
+        if chain:
             what = (f"a shear building of {structure.n} floors: independent "
-                    f"lognormal mean-preserving factors per floor mass {cov[0]} "
-                    f"and per story stiffness {cov[1]}")
+                    f"lognormal mean-preserving factors {factors}")
         else:
             what = (f"a structure of {structure.n} DOFs (not a shear-building "
-                    f"chain): one lognormal mean-preserving factor for the "
-                    f"whole M {cov[0]} and one for the whole K {cov[1]}")
+                    f"chain): lognormal mean-preserving factors, {factors}")
+        exact = [name for c, name in ((self.mass, "masses"),
+                                      (self.stiffness, "stiffnesses")) if c == 0]
+        if exact:
+            what += f"; {exact[0]} exact"
         if structure.C_given is not None:
             damp = "the explicit damping matrix C kept unchanged"
         elif isinstance(structure.damping, ModalDamping):
@@ -294,7 +302,8 @@ class Uncertainty:
                     f"change with the frequencies")
         else:
             damp = "undamped"
-        return f"{self.samples} samples of {what}; {damp}"
+        count = f"{self.samples} sample{'s' if self.samples != 1 else ''}"
+        return f"{count} of {what}; {damp}"
 
     def fingerprint(self) -> str:
         """SHA-256 (hex) of the coefficients, the number of samples and the seed.
