@@ -28,6 +28,7 @@ def folder(tmp_path, records_dir):
     (d / "sub").mkdir()
     shutil.copy(records_dir / "NIS090.AT2", d / "sub" / "NIS090.AT2")
     os.symlink(records_dir / "NIS090.AT2", d / "link.AT2")
+    (d / "._RRS228.AT2").write_bytes(b"\x00\x05\x16\x07")   # macOS metadata
     return d
 
 
@@ -38,7 +39,8 @@ def test_folder_is_read_strictly(folder):
     assert suite.sources == tuple(str(folder / n) for n in ("2516B_A.SMC", "RRS228.AT2",
                                                              "small.at2"))
     reasons = {os.path.basename(f): r for f, r in suite.skipped}
-    assert set(reasons) == {"README.md", "notes.TXT", "sub", "link.AT2"}
+    assert set(reasons) == {"README.md", "notes.TXT", "sub", "link.AT2", "._RRS228.AT2"}
+    assert reasons["._RRS228.AT2"] == "a hidden file"
     assert "not a record file" in reasons["README.md"]
     assert "units=" in reasons["notes.TXT"]
     assert "subfolders are not read" in reasons["sub"]

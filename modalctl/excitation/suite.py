@@ -401,6 +401,9 @@ def _scan_folder(folder: Path, units: str | None):
         info = entry.stat(follow_symlinks=False)
         if stat.S_ISLNK(info.st_mode):
             skipped.append((str(path), "a symbolic link (not followed)"))
+        elif entry.name.startswith("."):
+            # e.g. macOS "._RRS228.AT2" metadata files, which are not records
+            skipped.append((str(path), "a hidden file"))
         elif stat.S_ISDIR(info.st_mode):
             skipped.append((str(path), "a folder (subfolders are not read)"))
         elif not stat.S_ISREG(info.st_mode):
@@ -463,7 +466,8 @@ def record_suite(folder_or_paths: str | os.PathLike | Iterable[str | os.PathLike
     case) is one of `RECORD_EXTENSIONS` (``.at2`` PEER NGA, ``.smc`` USGS SMC,
     ``.txt`` / ``.dat`` / ``.csv`` text records, the latter only when `units`
     is given) are read, in order of file name; subfolders (no recursion),
-    symbolic links (not followed), other files (a README) and text files
+    symbolic links (not followed), hidden files (names starting with ``.``,
+    such as macOS ``._*`` metadata), other files (a README) and text files
     without `units` are skipped and listed in ``skipped``. A list of paths is
     read in its order, and each must be a regular file (not a link) of a
     recognised extension.
