@@ -627,8 +627,11 @@ TRIGGERS = {
                                                                 computation_delay=True),
     "sampled-computation-delay-type": lambda t: mc.closed_loop(
         six(), smp_ctrl(), sample_time=0.01, computation_delay="yes"),
-    "sampled-force-limit": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.01,
-                                                    force_limit=1e5),
+    "sampled-force-limit-value": lambda t: mc.closed_loop(six(), smp_ctrl(),
+                                                          sample_time=0.01,
+                                                          force_limit=0.0),
+    "warn-sampled-saturated-analysis": lambda t: mc.closed_loop(
+        six(), smp_ctrl(), sample_time=0.01, force_limit=1e5).poles(),
     "sampled-modal": lambda t: mc.closed_loop(six(), smp_ctrl(), sample_time=0.01,
                                               method="modal"),
     "sampled-incommensurate": lambda t: mc.closed_loop(
@@ -823,8 +826,8 @@ TRIGGERS = {
         six(), of_ctrl(), computation_delay=True),
     "loop-transfer-computation-delay-type": lambda t: mc.loop_transfer(
         six(), of_ctrl(), sample_time=1e-3, computation_delay=1),
-    "loop-transfer-sampled-estimator": lambda t: mc.loop_transfer(
-        six(), of_ctrl(), estimator=of_kf(), sample_time=1e-3),
+    "loop-transfer-sampled-too-slow": lambda t: mc.loop_transfer(
+        six(), of_ctrl(), estimator=of_kf(), sample_time=0.05),
     "loop-transfer-estimator-controller": lambda t: mc.loop_transfer(
         six(), mc.mimsc(six(), 1, 1e5, 1e5, 0.1), estimator=of_kf()),
     "loop-transfer-too-large": lambda t: loop_transfer_above_limit(),
@@ -844,8 +847,8 @@ TRIGGERS = {
     "delay-margin-unstable": lambda t: mc.delay_margin(ct.tf([0.5], [1.0, -1.0])),
     "delay-margin-unstable-with-delay": lambda t: mc.delay_margin(six(), of_ctrl(),
                                                                   delay=0.5),
-    "delay-margin-sampled": lambda t: mc.delay_margin(six(), of_ctrl(), sample_time=1e-3),
-    "delay-margin-sampled-loop": lambda t: mc.delay_margin(ct.tf([1.0], [1.0, 0.5], 0.1)),
+    "delay-margin-sampled-nyquist": lambda t: mc.delay_margin(
+        ct.tf([0.9], [1.0, -0.5], 0.1), omega=[1.0, 40.0]),
     "delay-margin-loop-options": lambda t: mc.delay_margin(ct.tf([1.0], [1.0, 1.0]),
                                                            of_ctrl()),
     "spillover-force-limit": lambda t: mc.spillover(six(), ctrl6(), 0.0159, force_limit=1e5),

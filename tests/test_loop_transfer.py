@@ -187,8 +187,68 @@ def test_errors(six, design, kf):
         modalctl.loop_transfer(six, design, sample_time="1 ms")
     with pytest.raises(ValueError, match="computation_delay needs a sample_time"):
         modalctl.loop_transfer(six, design, computation_delay=True)
-    with pytest.raises(NotImplementedError, match="with an estimator is not implemented"):
-        modalctl.loop_transfer(six, design, estimator=kf, sample_time=1e-3)
+    with pytest.raises(ValueError, match="cannot be sampled"):
+        modalctl.loop_transfer(six, design, estimator=kf, sample_time=0.05)
     other = modalctl.mimsc(six, 1, 1e5, 1e5, 0.1)
     with pytest.raises(ValueError, match="another controller"):
         modalctl.loop_transfer(six, other, estimator=kf)
+
+
+# ----------------------------------------------------------------------
+# the sampled loop with an estimator
+# ----------------------------------------------------------------------
+def _nonzero(p):
+    p = np.asarray(p)
+    return p[np.abs(p) > 1e-6]       # dead-beat states (z = 0) of the buffers
+
+
+@pytest.mark.parametrize("estimator", ["kalman", "modal"])
+@pytest.mark.parametrize("options", [
+    dict(), dict(computation_delay=True), dict(delay=0.003),
+    dict(delay=0.006, actuator=[0.008, 0.009, 0.01, 0.011, 0.012, 0.013]),
+    dict(delay=0.004, computation_delay=True, actuator=0.01)])
+def test_sampled_estimator_closing_reproduces_sampled_loop(six, design, kf, estimator,
+                                                           options):
+    # u_in = -u_out gives the z-plane poles of closed_loop(..., sample_time=T)
+    T = 0.004
+    if estimator == "modal":
+        est = modalctl.modal_filter(design, modalctl.sensors(
+            six, ["z[2]", "z[5]", "v[2]", "v[5]"], 1e-9))
+    else:
+        est = kf
+    options = dict(options)
+    if "actuator" in options:    # distinct lags: no repeated (ill-conditioned) poles
+        options["actuator"] = modalctl.first_order_actuator(options["actuator"])
+    L = modalctl.loop_transfer(six, design, estimator=est, sample_time=T, **options)
+    assert L.dt == T and L.input_labels[0] == "u_in[0]"
+    assert np.all(np.asarray(L.D) == 0)              # no feed-through at a sample
+    loop = modalctl.closed_loop(six, design, estimator=est, sample_time=T, **options)
+    _same_poles(_nonzero(_closed(L)), _nonzero(loop.z_poles()), rtol=1e-9)
+
+
+def test_sampled_modal_filter_converges_to_continuous(six, design):
+    # a static filter has no memory of the command: the cut is the same as
+    # the continuous loop's, and L converges as T shrinks
+    mf = modalctl.modal_filter(design, modalctl.sensors(
+        six, ["z[2]", "z[5]", "v[2]", "v[5]"], 1e-9))
+    w = np.array([5.0, 12.0, 30.0])
+    Lc = modalctl.loop_transfer(six, design, estimator=mf)
+    errors = []
+    for T in (2e-3, 1e-3, 5e-4):
+        Ld = modalctl.loop_transfer(six, design, estimator=mf, sample_time=T)
+        errors.append(np.max(np.abs(Ld(np.exp(1j * w * T)) - Lc(1j * w))))
+    assert errors[2] < errors[1] < errors[0]
+    assert errors[2] < 0.02 * np.max(np.abs(Lc(1j * w)))
+
+
+def test_sampled_kalman_filter_predicts_on_the_controller_side(six, design, kf):
+    # the digital filter predicts with its own command: a gain on u_in does
+    # not reach its prediction, so L differs from the continuous L (whose
+    # filter is fed the applied force) even for a short sample time, while
+    # both close to the same loop (the poles above)
+    T = 5e-4
+    w = np.array([1.0])
+    Ld = modalctl.loop_transfer(six, design, estimator=kf, sample_time=T)
+    Lc = modalctl.loop_transfer(six, design, estimator=kf)
+    gap = np.max(np.abs(Ld(np.exp(1j * w * T)) - Lc(1j * w)))
+    assert gap > 0.05 * np.max(np.abs(Lc(1j * w)))

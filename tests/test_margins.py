@@ -148,11 +148,48 @@ def test_delay_margin_unstable_nominal_loop():
         modalctl.delay_margin(ct.tf([0.5], [1.0, -1.0]))
 
 
-def test_delay_margin_refuses_sampled_loop(six, design):
-    with pytest.raises(NotImplementedError, match="sampled loop"):
-        modalctl.delay_margin(six, design, sample_time=1e-3)
-    with pytest.raises(NotImplementedError, match="sampled loop"):
-        modalctl.delay_margin(modalctl.loop_transfer(six, design, sample_time=1e-3))
+def test_delay_margin_discrete_analytic():
+    # L = 0.9 / (z - 0.5): |L| = 1 at cos(w T) = 0.44, arg L = -arg(e^{jwT} - 0.5)
+    T = 0.1
+    dm = modalctl.delay_margin(ct.tf([0.9], [1.0, -0.5], T))
+    wT = math.acos(0.44)
+    arg = -math.atan2(math.sin(wT), math.cos(wT) - 0.5)
+    assert dm.frequency == pytest.approx(wT / T, rel=1e-10)
+    assert dm.delay == pytest.approx((math.pi + arg) / (wT / T), rel=1e-10)
+    assert dm.sample_time == T and dm.samples == pytest.approx(dm.delay / T)
+    # whole samples: one extra sample stable, two unstable (z^-N L closed)
+    assert np.max(np.abs(np.roots([1.0, -0.5, 0.9]))) < 1
+    assert np.max(np.abs(np.roots([1.0, -0.5, 0.0, 0.9]))) > 1
+    assert "samples of T=0.1 s" in repr(dm) and "samples" in dm._repr_html_()
+
+
+@pytest.mark.parametrize("with_estimator", [False, True])
+def test_delay_margin_of_sampled_loop_against_extra_samples(six, design, kf,
+                                                            with_estimator):
+    # N whole samples of extra delay (the exact sampled loop of loop_transfer's
+    # delay option): N T < tau stable, N T > tau unstable
+    T, act = 0.004, modalctl.first_order_actuator(0.01)
+    est = kf if with_estimator else None
+    dm = modalctl.delay_margin(six, design, estimator=est, sample_time=T, actuator=act)
+    assert 0 < dm.delay < math.inf and 0 < dm.frequency < math.pi / T
+
+    def radius(d):
+        L = modalctl.loop_transfer(six, design, estimator=est, sample_time=T,
+                                   actuator=act, delay=d)
+        return np.max(np.abs(ct.feedback(L, np.eye(six.m)).poles()))
+    N = math.floor(dm.samples)
+    assert radius(N * T) < 1 < radius((N + 1) * T)
+    # a delay given as an option is part of L: the margin is what can be added
+    more = modalctl.delay_margin(six, design, estimator=est, sample_time=T,
+                                 actuator=act, delay=2 * T)
+    assert more.delay == pytest.approx(dm.delay - 2 * T, rel=1e-3)
+
+
+def test_delay_margin_of_sampled_loop_converges_to_continuous(six, design):
+    cont = modalctl.delay_margin(six, design)
+    gaps = [abs(modalctl.delay_margin(six, design, sample_time=T).delay - cont.delay)
+            for T in (2e-3, 1e-3, 5e-4)]
+    assert gaps[2] < gaps[1] < gaps[0] and gaps[2] < 0.02 * cont.delay
 
 
 def test_delay_margin_result():
@@ -226,12 +263,40 @@ def test_disk_margins_of_structure(six, design, kf):
                                                                             rel=1e-9)
 
 
-def test_disk_margins_sampled_loop(six, design):
+def test_disk_margins_sampled_loop(six, design, kf):
     r = modalctl.disk_margins(six, design, sample_time=1e-3)
     assert r.omega.max() < math.pi / 1e-3
     assert r.disk_margin > 0
     with pytest.raises(ValueError, match="Nyquist frequency"):
         modalctl.disk_margins(six, design, sample_time=1e-3, omega=[1.0, 4000.0])
+    # with the discrete Kalman filter: the structured singular value of
+    # S - I/2 with S = (I + L(z))^-1 from a plain solve at z = e^{j w T}
+    # (control.disk_margins evaluates S from the realisation of
+    # feedback(I, L), which is ill-conditioned here: cond(zI - A) ~ 1e17)
+    from slycot import ab13md
+    T = 2e-3
+    L = modalctl.loop_transfer(six, design, estimator=kf, sample_time=T)
+    r = modalctl.disk_margins(L)
+    A, B, C = (np.asarray(x) for x in (L.A, L.B, L.C))
+    z = np.exp(1j * r.frequency * T)
+    Sz = np.linalg.inv(np.eye(six.m) + C @ np.linalg.solve(z * np.eye(A.shape[0]) - A, B))
+    mu = ab13md(Sz - 0.5 * np.eye(six.m), np.ones(six.m, dtype=int),
+                np.full(six.m, 2, dtype=int))[0]
+    assert r.disk_margin == pytest.approx(1.0 / mu, rel=1e-4)   # ab13md: a bound
+    j = 2
+    zj = np.exp(1j * r.loop_frequency[j] * T)
+    Sj = np.linalg.inv(np.eye(six.m) + C @ np.linalg.solve(zj * np.eye(A.shape[0]) - A, B))
+    assert r.loop_disk_margin[j] == pytest.approx(1.0 / abs(Sj[j, j] - 0.5), rel=1e-9)
+
+
+def test_disk_margins_of_a_discrete_loop_equal_python_control():
+    L = ct.ss(ct.tf([0.9], [1.0, -0.5], 0.1))
+    r = modalctl.disk_margins(L)
+    w = r.omega
+    dm, gm, pm = ct.disk_margins(L, w, skew=0.0)
+    assert r.disk_margin == pytest.approx(dm, rel=1e-6)
+    assert r.gain_margin == pytest.approx(gm, rel=1e-5)
+    assert r.phase_margin == pytest.approx(pm, rel=1e-5)
 
 
 def test_disk_margins_result_display(six, design):

@@ -115,3 +115,14 @@ def test_readme_python_examples_run():
         for block in blocks:
             exec(compile(block, "README.md", "exec"), namespace)
     assert namespace["result"].peak["z[19999]"] > 0
+
+
+# sampled loops with force limits, margins (issue 13)
+SAMPLED_LIMIT_NAMES = ("SampledSaturatedLoop",)
+
+
+def test_the_sampled_saturated_loop_is_exported():
+    mc = importlib.import_module("modalctl")
+    missing = [name for name in SAMPLED_LIMIT_NAMES
+               if name not in mc.__all__ or not hasattr(mc, name)]
+    assert not missing, f"not exported: {missing}"

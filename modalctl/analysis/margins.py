@@ -247,6 +247,17 @@ class _Response:
     def __call__(self, w) -> np.ndarray:
         w = np.atleast_1d(np.asarray(w, dtype=float))
         x = np.exp(1j * w * self.L.dt) if self.discrete else 1j * w
+        if self.modal is None and self.discrete:
+            # one LU solve per frequency: python-control's evaluation loses
+            # about 1e-7 (relative) for a fast-sampled loop, whose poles
+            # crowd near z = 1
+            A, B, C, D = (np.asarray(v, dtype=float) for v in
+                          (self.L.A, self.L.B, self.L.C, self.L.D))
+            eye = np.eye(A.shape[0])
+            out = np.empty((C.shape[0], B.shape[1], x.size), dtype=complex)
+            for k, xk in enumerate(x):
+                out[:, :, k] = C @ np.linalg.solve(xk * eye - A, B) + D
+            return out
         if self.modal is None:
             return np.asarray(self.L(x, squeeze=False))
         lam, CV, VB, D = self.modal
@@ -446,17 +457,36 @@ class DelayMargin:
         reaches the unit circle.
     frequency : float
         The frequency (rad/s) of the closed-loop poles that reach the
-        imaginary axis at that delay (``nan`` with an infinite margin).
+        imaginary axis (the unit circle, z = e^{j omega T}, for a sampled
+        loop) at that delay (``nan`` with an infinite margin).
+    sample_time : float or None
+        T (s) of a sampled loop, None for a continuous one; `samples` is
+        then delay / T.
     """
 
     delay: float
     frequency: float
+    sample_time: float | None = None
+
+    @property
+    def samples(self) -> float | None:
+        """The margin in sample periods, delay / T, for a sampled loop (None
+        for a continuous one): the loop stays stable with any extra delay
+        of N whole samples, N < `samples`."""
+        if self.sample_time is None:
+            return None
+        return self.delay / self.sample_time
 
     def __repr__(self) -> str:
-        return f"DelayMargin(delay={self.delay:.6g} s, frequency={self.frequency:.6g} rad/s)"
+        extra = "" if self.sample_time is None else \
+            f", {self.samples:.4g} samples of T={self.sample_time:g} s"
+        return (f"DelayMargin(delay={self.delay:.6g} s, frequency={self.frequency:.6g} "
+                f"rad/s{extra})")
 
     def _repr_html_(self) -> str:
-        return (f"<p>Delay margin: <b>{self.delay:.6g} s</b> at "
+        extra = "" if self.sample_time is None else \
+            f" ({self.samples:.4g} samples of {self.sample_time:g} s)"
+        return (f"<p>Delay margin: <b>{self.delay:.6g} s</b>{extra} at "
                 f"{self.frequency:.6g} rad/s</p>")
 
 
@@ -488,12 +518,25 @@ def delay_margin(system, controller=None, *, omega=None, **options) -> DelayMarg
     loop without it, minus it). Stability intervals beyond the first
     (delays at which an unstable loop regains stability) are not sought.
 
+    A sampled loop (a discrete L, dt = T, e.g. ``sample_time=T``) is
+    evaluated at z = e^{j omega T}, the crossings sought on
+    0 < omega < pi / T, with the same formula. An extra delay of N whole
+    samples is z^{-N} = e^{-j omega N T} there, so the formula is exact at
+    whole samples: the loop stays stable with N extra samples for every
+    N T < tau (the result's `samples` = tau / T; N = ceil(tau / T)
+    samples reach or pass the crossing). Between whole samples a delay
+    also changes the hold (the fractional split of `loop_transfer`), which
+    e^{-j omega tau} does not describe: read tau of a sampled loop in
+    multiples of T. A `delay` option of a sampled loop is part of L
+    exactly (its buffer and split), so the margin is the delay that can be
+    added to it, from L's own crossings.
+
     Parameters
     ----------
     system : Structure or control.StateSpace or control.TransferFunction
         The structure (then `controller` and `options` are those of
-        `loop_transfer`) or a continuous loop transfer L (negative
-        feedback, square).
+        `loop_transfer`) or a loop transfer L (negative feedback, square;
+        continuous, or discrete for a sampled loop).
     controller : ModalController, optional
         With a structure: the controller.
     omega : array_like, optional
@@ -501,14 +544,15 @@ def delay_margin(system, controller=None, *, omega=None, **options) -> DelayMarg
         `margin_frequencies(L)`.
     **options
         With a structure: `loop_transfer`'s keywords (estimator, actuator,
-        delay; sampled loops are not supported).
+        delay, pade_order, sample_time, computation_delay).
 
     Returns
     -------
     DelayMargin
         ``delay`` (s; ``inf`` when there is no crossing, 0 when the
-        feed-through of L already has an eigenvalue of modulus >= 1),
-        ``frequency`` (rad/s).
+        feed-through of a continuous L already has an eigenvalue of
+        modulus >= 1), ``frequency`` (rad/s), ``sample_time`` (s, a sampled
+        loop's T, else None).
 
     Raises
     ------
@@ -518,9 +562,8 @@ def delay_margin(system, controller=None, *, omega=None, **options) -> DelayMarg
     ValueError
         If L is not square, the nominal loop is unstable (naming the
         closed-loop pole), unstable with the given `delay`, or `omega` is
-        not a 1-D array of frequencies >= 0.
-    NotImplementedError
-        For a sampled (discrete) loop.
+        not a 1-D array of frequencies >= 0 (below pi / T for a sampled
+        loop).
 
     See Also
     --------
@@ -533,30 +576,37 @@ def delay_margin(system, controller=None, *, omega=None, **options) -> DelayMarg
     >>> dm = modalctl.delay_margin(ct.tf([2.0], [1.0, 1.0]))   # L = 2 / (s + 1)
     >>> round(dm.frequency, 6), round(dm.delay, 6)              # sqrt(3), 2 pi / (3 sqrt 3)
     (1.732051, 1.2092)
+
+    A sampled loop, L = 0.9 / (z - 0.5) at T = 0.1 s: stable with one extra
+    sample of delay (z^2 - 0.5 z + 0.9, |z| = 0.95), unstable with two
+    (z^3 - 0.5 z^2 + 0.9 has |z| = 1.04):
+
+    >>> dm = modalctl.delay_margin(ct.tf([0.9], [1.0, -0.5], 0.1))
+    >>> round(dm.frequency, 4), round(dm.samples, 4)
+    (11.152, 1.3487)
     """
     options = dict(options)
     extra = 0.0
     if not isinstance(system, (ct.StateSpace, ct.TransferFunction)):
-        if options.get("sample_time") is not None:
-            raise NotImplementedError("the delay margin of a sampled loop is not "
-                                      "implemented: use the continuous loop")
-        if options.get("delay") is not None:
+        if options.get("delay") is not None and options.get("sample_time") is None:
             from ..loop.actuators import check_delay
             extra = check_delay(options.pop("delay"))
     L = _loop(system, controller, options)
-    if L.isdtime(strict=True):
-        raise NotImplementedError("the delay margin of a sampled loop is not "
-                                  "implemented: use the continuous loop")
+    discrete = L.isdtime(strict=True)
     w = _check_omega(omega, L)
     _check_stable(L, "delay margin")
+    T = float(L.dt) if discrete else None
     D = np.asarray(L.D, dtype=float)
-    if D.size and np.max(np.abs(np.linalg.eigvals(D))) >= 1.0:
+    if not discrete and D.size and np.max(np.abs(np.linalg.eigvals(D))) >= 1.0:
         # |lambda_k| stays >= 1 as omega -> inf: any small delay destabilises
         return DelayMargin(0.0, math.inf)
     w = w[w > 0]
+    if discrete and omega is None:
+        # up to the Nyquist frequency itself (less its round-off)
+        w = np.unique(np.append(w, math.pi / T * (1 - 1e-9)))
     resp = _Response(L)
     lam, mod = _moduli(resp, w)
-    while mod[-1, 0] >= 1.0:
+    while not discrete and mod[-1, 0] >= 1.0:
         top = np.logspace(math.log10(w[-1]), math.log10(w[-1]) + 1, _PER_DECADE + 1)[1:]
         if top[-1] > 1e12:
             break
@@ -582,4 +632,4 @@ def delay_margin(system, controller=None, *, omega=None, **options) -> DelayMarg
                              f"delay {extra:.6g} s the loop is unstable (its delay "
                              f"margin without it is {best[0]:.6g} s)")
         return DelayMargin(best[0] - extra, best[1])
-    return DelayMargin(*best)
+    return DelayMargin(*best, sample_time=T)

@@ -134,7 +134,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         Kalman filter of its design model's ZOH equivalent. Its
         frequency-domain members describe the discrete equivalent at the
         sample instants (z-plane poles); its time response is exact
-        between samples.
+        between samples. With `force_limit` each command is clipped at its
+        sample: a `SampledSaturatedLoop` (exact in time too; frequency
+        quantities of the unsaturated loop, `SaturationWarning`).
     computation_delay : bool, optional
         With `sample_time`: u_k is computed from the readings at t_{k-1}
         (one sample of computation delay; the Kalman filter in predictor
@@ -163,8 +165,7 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         of the controller (`sampled_loop`), given without a controller, or
         computation_delay without a sample time.
     NotImplementedError
-        For implementation effects on the modal route, and a force limit
-        with a sampled controller.
+        For implementation effects on the modal route.
 
     Warns
     -----
@@ -214,13 +215,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         if sample_time is None:
             raise ValueError("computation_delay needs a sample_time (a sampled "
                              "controller)")
-        if force_limit is not None:
-            raise NotImplementedError("force_limit with a sampled controller is not "
-                                      "available yet: use a continuous controller "
-                                      "(no sample_time) for saturated loops")
         return sampled_loop(structure, controller, sample_time=sample_time,
                             computation_delay=computation_delay, estimator=estimator,
-                            actuator=actuator, delay=delay,
+                            actuator=actuator, delay=delay, force_limit=force_limit,
                             name=name, method=method,
                             modal_options=n_modes is not None or outputs is not None
                             or static_correction is not True)

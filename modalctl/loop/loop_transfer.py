@@ -84,14 +84,21 @@ def loop_transfer(structure: Structure, controller: ModalController, *,
     pade_order : int, optional
         Order of the delay's Pade approximation (continuous L only).
     sample_time : float, optional
-        Sampling period T (s) of a full-state controller: L is then the
-        discrete loop at the sample instants, the plant (with actuators)
-        by its zero-order-hold equivalent, the delay exact (a buffer of
-        past commands and a fractional-delay split of the hold), the gains
-        unchanged. Not implemented with an estimator.
+        Sampling period T (s): L is then the discrete loop at the sample
+        instants (dt = T) of the controller of ``closed_loop(...,
+        sample_time=T)``, the plant (with actuators) by its
+        zero-order-hold equivalent, the delay exact (a buffer of past
+        commands and a fractional-delay split of the hold), the gains
+        unchanged. With an estimator the controller is the sampled one of
+        `closed_loop` (the discrete Kalman filter, or the static modal
+        filter), reading the sensors and the applied force just before
+        each sample; the Kalman filter predicts with its own command (on
+        the controller's side of the cut, as in the sampled loop).
     computation_delay : bool, optional
         With `sample_time`: the command computed at a sample is applied at
-        the next one (one more sample of delay). Default False.
+        the next one (full-state feedback: one more sample of delay; a
+        Kalman filter: its predictor form, as in `closed_loop`). Default
+        False.
     name : str, optional
 
     Returns
@@ -99,8 +106,9 @@ def loop_transfer(structure: Structure, controller: ModalController, *,
     control.StateSpace
         Inputs ``u_in[j]``, outputs ``u_out[j]`` (N); states the plant's
         ``z[i]``, ``v[i]``, then the delay's ``xd``, the actuators' ``xa``
-        and the estimator's states (continuous), or the plant's and the
-        command buffer ``ub[i]`` (sampled, dt = T).
+        and the estimator's states (continuous), or the plant's (with the
+        actuators'), the command buffer ``ub[i]`` and the sampled
+        controller's states (sampled, dt = T).
 
     Raises
     ------
@@ -111,9 +119,9 @@ def loop_transfer(structure: Structure, controller: ModalController, *,
         If the controller does not fit the structure, the estimator was
         built for another controller, a delay or sample time is negative,
         the structure is too large for a dense loop, or
-        `computation_delay` is given without `sample_time`.
-    NotImplementedError
-        If `sample_time` is given together with an estimator.
+        `computation_delay` is given without `sample_time`; with
+        `sample_time` and an estimator, the checks of `closed_loop`'s
+        sampled controller (a sample time of at least pi / omega_max).
 
     See Also
     --------
@@ -159,10 +167,9 @@ def loop_transfer(structure: Structure, controller: ModalController, *,
     if sample_time is not None:
         T = _check_sample_time(sample_time)
         if estimator is not None:
-            raise NotImplementedError(
-                "the sampled loop transfer with an estimator is not implemented "
-                "(it needs the discrete Kalman filter of the sampled loop); use "
-                "sample_time with full-state feedback, or the continuous loop")
+            return _sampled_output_feedback(structure, controller, estimator, actuator,
+                                            d, T, bool(computation_delay), inputs,
+                                            outputs, label)
         return _sampled(structure, controller, actuator, d + (T if computation_delay
                                                               else 0.0), T,
                         inputs, outputs, label)
@@ -294,5 +301,85 @@ def _sampled(structure, controller, actuator, d, T, inputs, outputs, label):
     K = np.asarray(controller.K, dtype=float)
     Cd = np.hstack([K @ Cx, np.zeros((m, nb * m))])   # u_out = -u_cmd = K x
     states = list(P.state_labels) + signal_names("ub", nb * m)
+    return ct.ss(Ad, Bd, Cd, np.zeros((m, m)), T, inputs=inputs, outputs=outputs,
+                 states=states, name=label)
+
+
+def _sampled_output_feedback(structure, controller, estimator, actuator, d, T,
+                             computation_delay, inputs, outputs, label):
+    """The discrete loop transfer of the sampled output-feedback controller.
+
+    The controller of `SampledLoop` (`discrete_compensator`): at t_k it
+    reads r_k = [y(t_k^-); u_a(t_k^-)] (the sensors and the applied force,
+    which holds the command u_{k-l-1} just before t_k for a delay
+    d = l T + f), computes u_k = Cc xi_k + Dc r_k and updates
+    xi_{k+1} = Ac xi_k + Bc r_k. Its Kalman filter predicts with its own
+    command (Ac holds Bd Cc, Bc holds Bd Dc: the controller's side of the
+    cut, as in the sampled loop, whose filter knows neither the delay nor
+    the actuators), so a delay inserted at the cut is the physical delay at
+    the actuators (`delay_margin`); the plant, the delay and the actuators
+    and the applied-force reading are on the other side.
+    """
+    from .sampled import check_sampling, discrete_compensator
+    m = structure.m
+    check_sampling(structure, controller, estimator, T, stacklevel=5)
+    sens = estimator.sensors
+    P = actuated_plant(plant(structure, sensors=sens), m, actuator, 0.0, commands="u_in")
+    labels = list(P.output_labels)
+    rows = [labels.index(x) for x in list(sens.labels) + signal_names("u", m)]
+    A = np.asarray(P.A, dtype=float)
+    B = np.asarray(P.B, dtype=float)[:, :m]
+    Cr = np.asarray(P.C, dtype=float)[rows]
+    Dr = np.asarray(P.D, dtype=float)[rows][:, :m]
+    Ac, Bc, Cc, Dc, dkf = discrete_compensator(controller, estimator, T, computation_delay)
+    l = int(math.floor(d / T + 1e-12))
+    f = d - l * T
+    if f < 1e-12 * T:
+        f = 0.0
+    Phi, G0 = _hold_integrals(A, B, T - f)
+    if f > 0:
+        Ef, Gf = _hold_integrals(A, B, f)
+        G1 = Phi @ Gf
+        Phi = Phi @ Ef
+    else:
+        G1 = np.zeros_like(G0)
+    feed = bool(np.any(Dr))
+    # past commands kept: u_{k-1} .. u_{k-nb} (the reading needs u_{k-l-1})
+    nb = max(l + 1 if (f > 0 or feed) else l, 0)
+    ns, nc = A.shape[0], Ac.shape[0]
+    N = ns + nb * m + nc
+    ib, ic = ns, ns + nb * m
+
+    def command(lag: int) -> tuple:
+        """(rows over the state, rows over u_in) of u_{k-lag}."""
+        Sx, Su = np.zeros((m, N)), np.zeros((m, m))
+        if lag == 0:
+            Su[:] = np.eye(m)
+        else:
+            Sx[:, ib + (lag - 1) * m:ib + lag * m] = np.eye(m)
+        return Sx, Su
+    Ad = np.zeros((N, N))
+    Bd = np.zeros((N, m))
+    Ad[:ns, :ns] = Phi
+    for lag, G in ((l, G0), (l + 1, G1)):
+        if lag <= nb and np.any(G):
+            Sx, Su = command(lag)
+            Ad[:ns] += G @ Sx
+            Bd[:ns] += G @ Su
+    if nb:
+        Bd[ib:ib + m] = np.eye(m)
+        for i in range(1, nb):
+            Ad[ib + i * m:ib + (i + 1) * m, ib + (i - 1) * m:ib + i * m] = np.eye(m)
+    # the reading r_k over the state (no dependence on u_in,k: lag l + 1 >= 1)
+    R = np.zeros((Cr.shape[0], N))
+    R[:, :ns] = Cr
+    if feed:
+        R += Dr @ command(l + 1)[0]
+    Ad[ic:] += Bc @ R
+    Ad[ic:, ic:] += Ac
+    Cd = -(Dc @ R)                                    # u_out = -u_k
+    Cd[:, ic:] -= Cc
+    states = list(P.state_labels) + signal_names("ub", nb * m) + (
+        list(estimator.state_labels) if dkf is not None else signal_names("u_next", nc))
     return ct.ss(Ad, Bd, Cd, np.zeros((m, m)), T, inputs=inputs, outputs=outputs,
                  states=states, name=label)

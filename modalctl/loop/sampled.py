@@ -47,7 +47,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .._core import config
-from .._core.exceptions import ModalctlWarning, StabilityWarning
+from .._core.exceptions import ModalctlWarning, SaturationWarning, StabilityWarning
 from .._core.pycontrol import dare
 from .._core.signals import signal_names
 from ..design.controller import ModalController
@@ -59,7 +59,7 @@ from .interface import ClosedLoop, expand_names
 from .plant import plant
 from .sensors import check_sensors
 
-__all__ = ["SampledLoop", "sampled_loop", "DiscreteKalmanFilter", "discrete_kalman_filter",
+__all__ = ["SampledLoop", "SampledSaturatedLoop", "sampled_loop", "DiscreteKalmanFilter", "discrete_kalman_filter",
            "zoh", "SamplingWarning", "AliasingWarning", "check_sample_time",
            "MIN_SAMPLES_PER_PERIOD", "COMMENSURATE_RTOL"]
 
@@ -756,8 +756,18 @@ class SampledLoop(ClosedLoop):
                          f"to {COMMENSURATE_RTOL:g} relative); resample the record or "
                          f"choose another sample time")
 
-    def _simulate(self, t: np.ndarray, W: np.ndarray) -> np.ndarray:
-        """Every output at the record instants, for all inputs W (n_w, nt)."""
+    def _simulate(self, t: np.ndarray, W: np.ndarray, limits: np.ndarray | None = None,
+                  feedback: np.ndarray | None = None, commands: bool = False):
+        """Every output at the record instants, for all inputs W (n_w, nt).
+
+        With `limits` (m,) the command computed at each sample is clipped
+        to +-limits before it is held (the ``u_cmd[j]`` outputs stay the
+        computed commands); `feedback` (nc, m) then feeds the clipping's
+        correction (clipped - computed) back to the controller's state (the
+        Kalman filter predicts with the command actually applied). With
+        `commands` also the computed commands, (K, m), one row per sample
+        from t[0] to t[-1].
+        """
         delta, Ns, Nr = self._grid(t)
         m, nt = self._m, t.size
         Ap, Bp, Cp, Dp = self._Ap, self._Bp, self._Cp, self._Dp
@@ -782,6 +792,7 @@ class SampledLoop(ClosedLoop):
             pieces = [_foh(Ap, Bp, delta)]
         ncmd = n_fine // Ns + 2
         cmds = np.zeros((ncmd, m))
+        raw = cmds if limits is None else np.zeros((ncmd, m))
 
         def held(i: int) -> np.ndarray:        # the command on fine interval i
             return cmds[i // Ns] if i >= 0 else np.zeros(m)
@@ -795,14 +806,18 @@ class SampledLoop(ClosedLoop):
             if j % Ns == 0:
                 k = j // Ns
                 r = Cr @ x + Dr[:, :m] @ held(j - 1 - qf) + Dr[:, m:] @ w
-                cmds[k] = Cc @ xi + Dc @ r
+                raw[k] = Cc @ xi + Dc @ r
                 xi = Ac @ xi + Bc @ r
+                if limits is not None:
+                    cmds[k] = np.clip(raw[k], -limits, limits)
+                    if feedback is not None:
+                        xi = xi + feedback @ (cmds[k] - raw[k])
             uc_plus = held(j - qf - 1) if rf > 0 else held(j - qf)
             if j % Nr == 0:
                 i = j // Nr
                 Y[:Cp.shape[0], i] = Cp @ x + Dp[:, :m] @ uc_plus + Dp[:, m:] @ w
                 if self._cmd:
-                    Y[Cp.shape[0]:, i] = held(j)
+                    Y[Cp.shape[0]:, i] = raw[j // Ns]
             if j == n_fine:
                 break
             w1 = Wf[:, j + 1]
@@ -817,6 +832,8 @@ class SampledLoop(ClosedLoop):
                 P1, S1, E1 = pieces[0]
                 u0 = held(j - qf)
                 x = P1 @ x + S1 @ np.concatenate([u0, w]) + E1 @ np.concatenate([u0, w1])
+        if commands:
+            return Y, raw[:n_fine // Ns + 1]
         return Y
 
     def __repr__(self) -> str:
@@ -826,6 +843,224 @@ class SampledLoop(ClosedLoop):
             extra += f", delay {self.delay:g} s"
         return (f"SampledLoop({self.name!r}, h={self.dt:g} s{extra}; "
                 f"{len(self._all_inputs)} inputs, {len(self._all_outputs)} outputs)")
+
+
+class SampledSaturatedLoop(ClosedLoop):
+    """A sampled controller with force limits: each command clipped before it is held.
+
+    ``closed_loop(structure, controller, sample_time=h, force_limit=F)``.
+    At every sample t_k the controller computes u_cmd,k (the ``u_cmd[j]``
+    outputs) and the actuators receive clip(u_cmd,k, -F, F), held
+    constant (zero-order hold) until the next sample, after the common
+    delay when given. Between samples the structure and its actuators are
+    linear with a constant input, so `time_response` (and `simulate`)
+    stays exact as for `SampledLoop` (``ag`` linear between record
+    instants): the loop is nonlinear only at the sample instants. A
+    Kalman filter predicts with the clipped command (the force it knows to
+    be applied: its model has no actuators and no delay); a modal filter
+    and full-state feedback have no memory of the command (with
+    ``computation_delay`` the computed command waits one sample, then is
+    clipped).
+
+    The response has ``time_saturated``, an (m,) array: the time (s) over
+    [t[0], t[-1]] during which each held command ``u_cmd[j]`` exceeded its
+    limit (exact: the commands are constant between samples). `poles`,
+    `z_poles`, `frequency_response`, `h2_norm` and `to_statespace` are
+    those of the unsaturated sampled loop `linear` and warn
+    `SaturationWarning`.
+
+    With a first-order actuator (or any with a non-negative impulse
+    response and DC gain 1) the applied force stays within the limits; a
+    user's LTI actuator may overshoot them.
+
+    Parameters
+    ----------
+    linear : SampledLoop
+        The loop without the limits (with ``u_cmd[j]`` outputs).
+    limits : (m,) array_like
+        Force limits (N).
+    outputs, inputs : sequence of str, optional
+        The outputs computed and the inputs driven (the others held at
+        zero), see `select`.
+
+    Built by `closed_loop` (``sample_time=`` and ``force_limit=``); not
+    meant to be called directly.
+
+    Attributes
+    ----------
+    linear : SampledLoop
+    force_limit : (m,) ndarray
+        The limits (N).
+    dt : float
+        The sample time h (s).
+    hybrid : bool
+        True (as `SampledLoop`).
+
+    Examples
+    --------
+    >>> import numpy as np, modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    >>> loop = modalctl.closed_loop(b, c, sample_time=0.005, force_limit=2e4,
+    ...                             actuator=modalctl.first_order_actuator(0.01))
+    >>> gm = modalctl.band_limited_white_noise(0.0159, 10.0, 2.0, 0.005, seed=0)
+    >>> r = modalctl.simulate(loop, gm)
+    >>> loop.is_linear, bool(abs(r.group("u")).max() <= 2e4 * (1 + 1e-12))
+    (False, True)
+    >>> r.time_saturated.shape
+    (6,)
+    """
+
+    is_linear = False
+    modal_model = None
+    hybrid = True
+
+    def __init__(self, linear: SampledLoop, limits, *, outputs=None, inputs=None):
+        self.linear = linear
+        self.force_limit = np.array(limits, dtype=float)
+        self.force_limit.flags.writeable = False
+        self.name = linear.name
+        self.dt = linear.dt
+        self.delay = linear.delay
+        self.computation_delay = linear.computation_delay
+        self.discrete_filter = linear.discrete_filter
+        self.sensors = linear.sensors
+        self._outputs = list(outputs) if outputs is not None else None
+        self._inputs = list(inputs) if inputs is not None else None
+        Ac, Bc, Cc, Dc, dkf = linear._comp
+        # the Kalman filter's prediction x+ = Ad x + Bd u + ...: Bd times the
+        # clipping's correction makes it predict with the applied command
+        self._feedback = None if dkf is None else np.asarray(dkf.Bd, dtype=float)
+
+    def __repr__(self) -> str:
+        return (f"SampledSaturatedLoop({self.name!r}, h={self.dt:g} s: "
+                f"{len(self.output_labels)} outputs, force limits "
+                f"{np.array2string(self.force_limit, precision=4)} N"
+                + (f", delay {self.delay:g} s" if self.delay else "") + ")")
+
+    @property
+    def sample_time(self) -> float:
+        """h (s), the same as `dt`."""
+        return self.dt
+
+    @property
+    def input_labels(self) -> list:
+        return list(self._inputs) if self._inputs is not None \
+            else list(self.linear.input_labels)
+
+    @property
+    def output_labels(self) -> list:
+        return list(self._outputs) if self._outputs is not None \
+            else list(self.linear.output_labels)
+
+    def _warn(self, what: str) -> None:
+        warnings.warn(f"{what} of the sampled loop without its force limits (clipping "
+                      f"is nonlinear and not part of it); simulate shows the effect "
+                      f"of the limits", SaturationWarning, stacklevel=3)
+
+    def _linear_part(self, outputs=None) -> SampledLoop:
+        return self.linear.select(list(self.resolve_outputs(outputs)), self.input_labels)
+
+    def poles(self) -> np.ndarray:
+        """Poles s = ln(z) / h (rad/s) of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the poles are those")
+        return self.linear.poles()
+
+    def z_poles(self) -> np.ndarray:
+        """z-plane poles of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the poles are those")
+        return self.linear.z_poles()
+
+    def unstable_pole(self, max_states: int | None = None) -> complex | None:
+        """The unsaturated loop's (no warning: the stability check of `simulate`)."""
+        return self.linear.unstable_pole(max_states)
+
+    def resolve_outputs(self, outputs=None) -> tuple:
+        """Output names from names or bare prefixes (None: `output_labels`)."""
+        if outputs is None:
+            return tuple(self.output_labels)
+        return tuple(expand_names(outputs, self.output_labels, "outputs"))
+
+    def select(self, outputs, inputs=None) -> "SampledSaturatedLoop":
+        """The loop with the chosen outputs, driven by the chosen inputs only.
+
+        The loop is nonlinear: the inputs left out are held at zero (it is
+        not a part of a superposition).
+        """
+        ins = None if inputs is None else expand_names(inputs, self.input_labels,
+                                                       "inputs")
+        return SampledSaturatedLoop(self.linear, self.force_limit,
+                                    outputs=list(self.resolve_outputs(outputs)),
+                                    inputs=ins)
+
+    def to_statespace(self, outputs=None) -> ct.StateSpace:
+        """The unsaturated discrete equivalent (warns `SaturationWarning`)."""
+        self._warn("this is the state-space model")
+        return self._linear_part(outputs).to_statespace()
+
+    def frequency_response(self, omega, *args, outputs=None) -> ct.FrequencyResponseData:
+        """Of the unsaturated loop at z = e^{j omega h} (warns `SaturationWarning`)."""
+        self._warn("the frequency response is that")
+        return self._linear_part(outputs).frequency_response(omega, *args)
+
+    def h2_norm(self, outputs=None) -> float:
+        """Of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the H2 norm is that")
+        return self._linear_part(outputs).h2_norm()
+
+    def time_response(self, t, inputs, outputs=None) -> ct.TimeResponseData:
+        """Exact response of the clipped loop from rest at the record instants `t` (s).
+
+        Parameters
+        ----------
+        t : (nt,) array_like
+            Uniform record instants (s), commensurate with the sample time
+            (as for `SampledLoop.time_response`).
+        inputs : array_like
+            (nt,) for one input, else (n_inputs, nt), in `input_labels`
+            order, held linear between record instants.
+        outputs : str or sequence of str, optional
+
+        Returns
+        -------
+        control.TimeResponseData
+            ``.y`` of shape (n_outputs, nt), and ``.time_saturated``, an
+            (m,) array: the time (s) each held command ``u_cmd[j]``
+            exceeded its limit over [t[0], t[-1]].
+
+        Raises
+        ------
+        ValueError
+            As `SampledLoop.time_response`.
+        """
+        lin = self.linear
+        t = np.asarray(t, dtype=float).ravel()
+        nt = t.size
+        U = np.asarray(inputs, dtype=float)
+        given = self.input_labels
+        if U.ndim == 1:
+            U = U[None, :]
+        if U.shape != (len(given), nt):
+            raise ValueError(f"inputs must have shape ({len(given)}, {nt}) (one row "
+                             f"per input {given}), got {U.shape}")
+        chosen = outputs if outputs is not None else self._outputs
+        out_names = list(expand_names(chosen, lin._all_outputs, "outputs")) \
+            if chosen is not None else list(lin.output_labels)
+        oi = [lin._all_outputs.index(s) for s in out_names]
+        W = np.zeros((len(lin._all_inputs), nt))
+        W[[lin._all_inputs.index(s) for s in given]] = U
+        Y, raw = lin._simulate(t, W, limits=self.force_limit, feedback=self._feedback,
+                               commands=True)
+        # command k is held over [t0 + k h, t0 + (k + 1) h), cut at t[-1]
+        span = float(t[-1] - t[0]) if nt > 1 else 0.0
+        held = np.clip(span - self.dt * np.arange(raw.shape[0]), 0.0, self.dt)
+        over = np.abs(raw) > self.force_limit[None, :]
+        ts = held @ over
+        resp = ct.TimeResponseData(t, Y[oi], None, U, output_labels=out_names,
+                                   input_labels=given, sysname=self.name,
+                                   squeeze=False)
+        resp.time_saturated = ts
+        return resp
 
 
 # ----------------------------------------------------------------------
@@ -896,8 +1131,9 @@ def check_sampling(structure, controller, estimator, h: float, *, stacklevel: in
 
 def sampled_loop(structure, controller: ModalController, *, sample_time: float,
                  computation_delay: bool = False, estimator=None, actuator=None,
-                 delay: float | None = None, name: str | None = None,
-                 method: str = "auto", modal_options: bool = False) -> SampledLoop:
+                 delay: float | None = None, force_limit=None, name: str | None = None,
+                 method: str = "auto", modal_options: bool = False
+                 ) -> SampledLoop | SampledSaturatedLoop:
     """The structure under the sampled controller: ``closed_loop(..., sample_time=h)``.
 
     Parameters
@@ -922,6 +1158,11 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
         removes the accelerometer feed-through of the sampled applied
         force but predicts with its own command (a model error, condition
         4 of docs/output-feedback.md).
+    force_limit : float or sequence of float, optional
+        Force limits (N, > 0; one for every actuator or one each): each
+        command is clipped at its sample, before the actuators (a
+        `SampledSaturatedLoop`; the Kalman filter predicts with the
+        clipped command).
     name : str, optional
     method : str, optional
         Only the dense representation exists: "auto", "direct",
@@ -931,14 +1172,17 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
 
     Returns
     -------
-    SampledLoop
+    SampledLoop or SampledSaturatedLoop
+        The latter with `force_limit`.
 
     Raises
     ------
     TypeError
-        If the sample time is not a number or computation_delay not a bool.
+        If the sample time is not a number or computation_delay not a bool,
+        or a force limit is not a number.
     ValueError
-        If the sample time is not positive and finite, or at least
+        If a force limit is not > 0 or their number is neither 1 nor m; if
+        the sample time is not positive and finite, or at least
         pi / omega_max (omega_max the fastest controlled or estimated
         mode, designed pole, estimator error pole or compensator pole:
         the controller cannot be sampled), or no controller is given.
@@ -982,6 +1226,10 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
                          f"states; above {config.get('dense_plant_limit')} DOFs the "
                          f"sampled loop is not available")
     d = 0.0 if delay is None else check_delay(delay)
+    limits = None
+    if force_limit is not None:
+        from .implemented import check_force_limit
+        limits = check_force_limit(force_limit, m)
     sens = None
     if estimator is not None:
         check_estimator(controller, estimator)
@@ -1023,13 +1271,18 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
     loop = SampledLoop(name=name or kind, h=h, Ap=Ap, Bp=Bp, Cp=Cp, Dp=Dp,
                        plant_outputs=labels, inputs=inputs, n_u=m, read_rows=read,
                        comp=comp, delay=d, computation_delay=bool(computation_delay),
-                       cmd_outputs=actuator is not None or d > 0, dkf=comp[4],
+                       cmd_outputs=actuator is not None or d > 0 or limits is not None,
+                       dkf=comp[4],
                        states=states, sensors=sens)
     pole = loop.unstable_pole()
     if pole is not None:
         z = loop.z_poles()
         worst = z[np.argmax(np.abs(z))]
-        warnings.warn(f"the {kind} (h = {h:g} s) is not asymptotically stable: pole "
+        what = f"the {kind} (h = {h:g} s)" + (" without its force limits"
+                                              if limits is not None else "")
+        warnings.warn(f"{what} is not asymptotically stable: pole "
                       f"z = {complex(worst):.4g} (|z| = {abs(worst):.4g}; s = ln(z) / h "
                       f"= {pole:.4g} rad/s)", StabilityWarning, stacklevel=3)
+    if limits is not None:
+        return SampledSaturatedLoop(loop, limits)
     return loop
