@@ -610,101 +610,6 @@ def output_feedback_markdown(result: dict, machine: dict) -> str:
     return "\n".join(lines)
 
 
-def implemented(n: int = 1000, pade_order: int = 5, log=print) -> dict:
-    """The loop with a Kalman filter, first-order actuators and a delay.
-
-    `output_feedback`'s building, MIMSC and Kalman filter, with a
-    first-order actuator (tau = `TAU`) on every channel and one common
-    delay `DELAY` (Pade of `pade_order`). Modal: ``closed_loop(b, c,
-    estimator=kf, actuator=..., delay=..., method="modal", outputs=...)``
-    and ``simulate``; generic: ``control.interconnect`` of `plant` with
-    the sensors, the Pade bank (`delay_bank`), the actuator bank and
-    ``output_feedback(c, kf, outputs="u_cmd", applied="u")``, then
-    `control.forced_response` with the same noise samples (the same loop:
-    the modal route simulates the Pade model too).
-    """
-    import control as ct
-    import modalctl as mc
-    from modalctl.excitation.ground_motion import GroundMotion
-    from modalctl.loop.actuators import actuator_bank, delay_bank
-
-    R = min(10, max(1, n // 2))
-    b = _building(n)
-    c = mc.mimsc(b, R, 1e5, 1e5, 0.1)
-    floors = [int(round(k * n / 5)) - 1 for k in range(1, 6)]
-    S = mc.sensors(b, [f"a[{i}]" for i in floors], 1e-6)
-    kf = mc.kalman_filter(c, S, S0=S0, process_noise=1e-3)
-    act = mc.first_order_actuator(TAU)
-    _, ag = _excitation()
-    motion = GroundMotion(DT, ag, name="band-limited white noise")
-    t = motion.time
-    outs = _outputs(n) + ["u_cmd[0]"] + S.labels
-    noise = S.noise_samples(t.size, DT, seed=0)
-    _ = b.C                               # the generic plant's C, formed untimed
-    m = b.m
-    started = tracemalloc.is_tracing()
-    if not started:
-        tracemalloc.start()
-    try:
-        def build():
-            return mc.closed_loop(b, c, estimator=kf, actuator=act, delay=DELAY,
-                                  pade_order=pade_order, method="modal", outputs=outs)
-        loop, t_mb, mb_mb = _measure(build)
-        fresh = [build() for _ in range(3)]
-        res, t_ms, mb_ms = _measure(lambda: mc.simulate(fresh.pop(), motion))
-        _, t_mt, mb_mt = _measure(lambda: mc.simulate(build(), motion))
-        log(f"  modal: build {_fmt_t(t_mb)}, simulate {_fmt_t(t_ms)}, both {_fmt_t(t_mt)}")
-        sys, t_gb, mb_gb = _measure(lambda: ct.interconnect(
-            [mc.plant(b, sensors=S),
-             delay_bank(DELAY, m, order=pade_order, inputs="u_cmd", outputs="u_del"),
-             actuator_bank(act, m, inputs="u_del", outputs="u"),
-             mc.output_feedback(c, kf, outputs="u_cmd", applied="u")],
-            inputs=["ag"] + S.noise_labels, outputs=outs, check_unused=False),
-            repeat=False)
-        log(f"  generic: build {_fmt_t(t_gb)} ({sys.nstates} states)")
-        resp, t_gs, mb_gs = _measure(lambda: ct.forced_response(
-            sys, t, np.vstack([ag, noise])), repeat=False)
-        log(f"  generic: simulate {_fmt_t(t_gs)}")
-    finally:
-        if not started:
-            tracemalloc.stop()
-    agree = _rows_rel(res.y, resp.y)
-    return {"n": n, "R": R, "sensors": S.channels, "core": loop._parts["A_core"].shape[0],
-            "coupling": f"{loop.coupling} ({loop.block_coupling})",
-            "generic_states": sys.nstates, "pade_order": pade_order,
-            "rows": [Row(n, "build", t_mb, mb_mb, t_gb, mb_gb),
-                     Row(n, f"simulate ({STEPS} steps)", t_ms, mb_ms, t_gs, mb_gs,
-                         agreement=agree),
-                     Row(n, "build + simulate", t_mt, mb_mt,
-                         t_gb + t_gs, max(mb_gb, mb_gs), agreement=agree)],
-            "same_noise": bool(np.array_equal(np.asarray(res.u)[1:], noise)),
-            "outputs": outs}
-
-
-def implemented_markdown(result: dict, machine: dict) -> str:
-    """The RESULTS.md section of `implemented`."""
-    total = result["rows"][-1]
-    lines = [IMPL_SECTION, "",
-             f"Run: {machine.get('date', '')}, `python -m benchmarks --implemented`, "
-             f"load average {machine.get('load average (start)', '')} (2 cores shared: "
-             f"times are indicative). n = {result['n']} (an actuator at every floor), "
-             f"MIMSC R = {result['R']}, Kalman filter from accelerometers "
-             f"{', '.join(result['sensors'])}, first-order actuators tau = {TAU} s, "
-             f"delay {DELAY} s (Pade order {result['pade_order']}), {STEPS} steps of "
-             f"{DT} s, seeded sensor noise ({'identical' if result['same_noise'] else 'NOT identical'} "
-             f"samples). Modal: `closed_loop(b, c, estimator=kf, actuator=..., delay=..., "
-             f"method=\"modal\")` ({result['coupling']} coupling, dense core "
-             f"{result['core']} states: the actuators and the delay act on the R modal "
-             f"commands) and `simulate` (the Pade model); generic: `control.interconnect` "
-             f"of the plant with sensors, the Pade and actuator banks and "
-             f"`output_feedback(c, kf, outputs=\"u_cmd\", applied=\"u\")` "
-             f"({result['generic_states']} states), then `control.forced_response`. "
-             f"Outputs {', '.join(result['outputs'])}; *agree*: largest error of an "
-             f"output relative to its peak.", "",
-             ] + _loop_table(result["rows"], total, IMPL_TARGETS)
-    return "\n".join(lines)
-
-
 SAT_SECTION = "## Saturated loop: force limits"
 SAT_TARGETS = {"ratio": 100.0, "agreement": 1e-4}    # issue 13, at n = 200
 SAT_DURATION = 5.0         # s of record
@@ -1111,3 +1016,7 @@ def main(argv=None) -> int:
         args.output.write_text(results_markdown(result))
         print(f"wrote {args.output}")
     return 0
+
+
+# the implemented-loop benchmark lives in its own module (it needs the helpers above)
+from .implemented import implemented, implemented_markdown  # noqa: E402

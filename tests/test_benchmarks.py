@@ -24,3 +24,14 @@ def test_loop_sections_are_markdown_with_their_table_and_targets():
         assert "| 200 | build + simulate | " in text and "| 160x | 2.4e-07 |" in text
         met = "met" if 2.4e-7 <= targets["agreement"] else "NOT met"
         assert f"agreement 2.4e-07 (needs <= {targets['agreement']:g}: {met})." in text
+
+
+def test_implemented_section_marks_extrapolated_generic_times():
+    result = dict(_result(), n=1000, same_model_agreement=3e-10,
+                  generic={100: dict(times=(1.0, 20.0), states=820, agreement=3e-8),
+                           200: dict(times=(50.0, 40.0), states=1620, agreement=2e-7)},
+                  estimated=dict(base=200, exponents=[5.8, 3.0], sizes=[100, 200]))
+    text = benchmarks.implemented_markdown(result, {})
+    assert "NOT measured: extrapolated from n = 200" in text
+    assert "build p = 5.80, simulate p = 3.00" in text
+    assert "generic path run in full at n = 100" in text and "2.0e-07" in text

@@ -179,6 +179,8 @@ def test_delay_margin_of_sampled_loop_against_extra_samples(six, design, kf,
         return np.max(np.abs(ct.feedback(L, np.eye(six.m)).poles()))
     N = math.floor(dm.samples)
     assert radius(N * T) < 1 < radius((N + 1) * T)
+    # between whole samples (the exact fractional delay) it is close too
+    assert radius(dm.delay * (1 - 1e-4)) < 1 < radius(dm.delay * (1 + 1e-4))
     # a delay given as an option is part of L: the margin is what can be added
     more = modalctl.delay_margin(six, design, estimator=est, sample_time=T,
                                  actuator=act, delay=2 * T)
