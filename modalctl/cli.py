@@ -225,8 +225,8 @@ def _print_margins(design, kind: str, controller, estimator) -> None:
     The loop is broken at the actuator inputs (`loop_transfer`) with the
     design's estimator and the ``[implementation]`` options; a force limit
     is left out (margins are of the unsaturated loop) and says so. A margin
-    that cannot be computed here (a sampled loop with an estimator, an
-    unstable nominal loop) is printed as such, never raised.
+    that cannot be computed here (an unstable nominal loop) is printed as
+    such, never raised.
     """
     from .analysis.margins import delay_margin, disk_margins
     from .loop.loop_transfer import loop_transfer

@@ -807,6 +807,16 @@ def test_implementation_sampled_and_defaults(tmp_path):
     assert plain.implementation is None and plain.closed_loop_options() == {}
 
 
+def test_implementation_sampled_with_force_limits(tmp_path):
+    from modalctl.io.design_file import implementation_check
+    d = load_design_file(write(tmp_path, BASE + "[implementation]\nsample_time = 0.005\n"
+                               "force_limit = 2e6\nactuator_tau = 0.01\n"))
+    c = d.design()["MIMSC"]
+    check = implementation_check(d, "MIMSC", c)
+    assert type(check.loop).__name__ == "SampledSaturatedLoop" and check.stable
+    assert "force limits 2e+06 N" in str(check)
+
+
 def test_implementation_check_is_the_loops_stability(tmp_path):
     from modalctl.io.design_file import implementation_check
     d = load_design_file(write(tmp_path, IMPLEMENTED))
@@ -860,8 +870,6 @@ IMPLEMENTATION_ERRORS = [
      "[implementation] force_limit must be > 0: entry 1 is 0"),
     ("force limit count", "force_limit = [1e6, 1e6]",
      "[implementation] force_limit must be one number or one per actuator (3), got 2"),
-    ("force limit sampled", "sample_time = 0.01\nforce_limit = 1e6",
-     "[implementation] force_limit cannot be combined with sample_time yet"),
 ]
 
 

@@ -1148,8 +1148,6 @@ TRIGGERS = {
         t, "[implementation]\nforce_limit = [1e6, 1e6]\n")),
     "design-file-implementation-needs": lambda t: mc.load_design_file(sensors_toml(
         t, "[implementation]\npade_order = 3\n")),
-    "design-file-implementation-sampled-limit": lambda t: mc.load_design_file(
-        sensors_toml(t, "[implementation]\nsample_time = 0.01\nforce_limit = 1e6\n")),
     "design-file-implementation-size": lambda t: mc.load_design_file(sensors_toml(
         t, "[implementation]\ndelay = 0.01\n",
         "masses = 1.0\nstiffnesses = 1.0\nfloors = 501\n")),

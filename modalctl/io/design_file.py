@@ -38,7 +38,7 @@ The format is documented, with a complete example, in ``docs/design-file.md``
     [implementation]       # optional: the loop as implemented
     actuator_tau = 0.01    # s, first-order actuators (or one per actuator)
     delay = 0.005          # s; pade_order = 5 in the poles
-    force_limit = 5e5      # N (or one per actuator); or sample_time = 0.001
+    force_limit = 5e5      # N (or one per actuator); sample_time = 0.001 samples it
 
 Floors, stories and modes are zero-based indices in the file, as in the
 Python API (mode 0 is the paper's "mode 1", floor 0 the bottom floor);
@@ -875,10 +875,6 @@ def _implementation(path: Path, data: dict, structure: Structure) -> dict | None
                                    im.number("sample_time", positive=True))
     _implementation_flags(im, spec)
     if im.has("force_limit"):
-        if spec["sample_time"] is not None:
-            raise im.error("cannot be combined with sample_time yet (a sampled "
-                           "controller with force limits is not available)",
-                           "force_limit")
         spec["force_limit"] = per_actuator("force_limit")
     return spec
 
