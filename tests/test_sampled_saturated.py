@@ -14,6 +14,8 @@ import warnings
 import numpy as np
 import pytest
 import scipy.signal as sig
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import modalctl as mc
 # an internal tested on purpose: the Kalman filter's gain on its modes, to
@@ -64,11 +66,11 @@ def actuated(six):
 
 def test_full_state_with_actuators_equals_a_loop_by_hand(six, ctrl, motion):
     n, m = six.n, six.m
-    t, ag = motion.time, motion.acceleration
+    t, ag = motion.time[:101], motion.acceleration[:101]     # 0.4 s: lsim is slow
     F = 3e4
     loop = mc.closed_loop(six, ctrl, sample_time=H, force_limit=F,
                           actuator=mc.first_order_actuator(TAU))
-    r = mc.simulate(loop, motion)
+    r = mc.simulate(loop, mc.GroundMotion(H, ag))
     A, B = actuated(six)
     x = np.zeros(2 * n + m)
     Z, U, Ucmd = [], [], []
@@ -92,10 +94,10 @@ def test_full_state_with_actuators_equals_a_loop_by_hand(six, ctrl, motion):
 
 def test_kalman_filter_predicts_with_the_clipped_command(six, ctrl, kf, motion):
     n, m = six.n, six.m
-    t, ag = motion.time, motion.acceleration
+    t, ag = motion.time[:101], motion.acceleration[:101]     # 0.4 s: lsim is slow
     F = 2e4
     loop = mc.closed_loop(six, ctrl, sample_time=H, force_limit=F, estimator=kf)
-    r = mc.simulate(loop, motion, noise_seed=None)
+    r = mc.simulate(loop, mc.GroundMotion(H, ag), noise_seed=None)
     dkf = loop.discrete_filter
     P = mc.plant(six, sensors=kf.sensors)
     A, B = np.asarray(P.A), np.asarray(P.B)[:, :m + 1]
@@ -200,3 +202,20 @@ def test_bad_force_limits_are_refused(six, ctrl):
         mc.closed_loop(six, ctrl, sample_time=H, force_limit=[1e4, 2e4])
     with pytest.raises(TypeError, match="force_limit must be a force"):
         mc.closed_loop(six, ctrl, sample_time=H, force_limit="big")
+
+
+@settings(max_examples=8, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(limit=st.floats(5e3, 2e5), seed=st.integers(0, 1000),
+       delay=st.sampled_from([0.0, 0.002, 0.006]))
+def test_first_order_actuators_stay_within_the_limits(six, ctrl, limit, seed, delay):
+    gm = mc.band_limited_white_noise(0.0159, 10.0, 0.6, H, seed=seed)
+    loop = mc.closed_loop(six, ctrl, sample_time=H, force_limit=limit, delay=delay,
+                          actuator=mc.first_order_actuator(TAU))
+    r = mc.simulate(loop, gm)
+    assert np.abs(r.group("u")).max() <= limit * (1 + 1e-12)
+    ucmd = r.group("u_cmd")
+    # the held commands beyond the limit, whole samples (the last one cut at t_end)
+    over = (np.abs(ucmd[:, :-1]) > limit).sum(axis=1) * H
+    np.testing.assert_allclose(r.time_saturated, over, atol=1e-12)
+    assert np.all(r.time_saturated <= gm.time[-1] + 1e-12)
