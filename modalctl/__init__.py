@@ -70,6 +70,8 @@ from .excitation.spectrum import ResponseSpectrum, response_spectrum
 from .excitation.suite import RecordSuite, record_suite, synthetic_suite
 from .model.uncertainty import Uncertainty, uncertainty
 from ._core.exceptions import ScaleFactorWarning
+# sampled loops with force limits, margins
+from .loop.sampled import SampledSaturatedLoop
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -112,4 +114,6 @@ __all__ = [
     # suites, spectra and uncertainty
     "record_suite", "synthetic_suite", "RecordSuite", "response_spectrum",
     "ResponseSpectrum", "uncertainty", "Uncertainty", "ScaleFactorWarning",
+    # sampled loops with force limits, margins
+    "SampledSaturatedLoop",
 ]
