@@ -115,3 +115,13 @@ def test_readme_python_examples_run():
         for block in blocks:
             exec(compile(block, "README.md", "exec"), namespace)
     assert namespace["result"].peak["z[19999]"] > 0
+
+
+# The studies (issue 14).
+STUDY_NAMES = ("study", "StudyOptions", "BatchResponse", "batch_time_response")
+
+
+def test_the_study_names_are_exported():
+    mc = importlib.import_module("modalctl")
+    missing = [name for name in STUDY_NAMES if name not in mc.__all__ or not hasattr(mc, name)]
+    assert not missing, f"study names missing from the facade: {missing}"

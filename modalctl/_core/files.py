@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import os
 import stat
+import tempfile
 
-__all__ = ["NotRegularFileError", "file_kind", "open_regular", "read_capped"]
+__all__ = ["NotRegularFileError", "file_kind", "open_regular", "read_capped",
+           "atomic_write"]
 
 
 class NotRegularFileError(OSError):
@@ -72,3 +74,26 @@ def read_capped(fd: int, limit: int) -> bytes:
         chunks.append(chunk)
         total += len(chunk)
     return b"".join(chunks)
+
+
+def atomic_write(path, data: bytes) -> None:
+    """Write `data` to `path` atomically: a temporary file beside it, then `os.replace`.
+
+    A reader sees the old file or the complete new one, never a part; an
+    interrupted write leaves at most a ``.tmp-*`` file (removed when the
+    failure is an exception).
+    """
+    folder, name = os.path.split(os.fspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{name}-", dir=folder or ".")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise

@@ -341,6 +341,35 @@ class StateSpaceLoop(ct.StateSpace, ClosedLoop):
         return ct.forced_response(self.to_statespace(outputs), t, inputs,
                                   initial_state=0.0, squeeze=False)
 
+    def batch_response(self, t: Any, inputs: Any,
+                       outputs: str | Sequence[str] | None = None):
+        """Responses from rest to a batch of inputs (see `batch_time_response`).
+
+        The first-order hold of `time_response`, advanced for all runs at
+        once (`modalctl.loop.batched.statespace_batch`); a subclass with its
+        own `time_response` (the exact delay of `DelayedLoop`) or a
+        discrete-time loop runs one `time_response` per run.
+
+        Parameters
+        ----------
+        t : (nt,) array_like
+            Uniform times (s).
+        inputs : (runs, ninputs, nt) array_like
+        outputs : str or sequence of str, optional
+
+        Returns
+        -------
+        BatchResponse
+        """
+        from .batched import BatchResponse, check_batch, fallback_batch, statespace_batch
+        if type(self).time_response is not StateSpaceLoop.time_response \
+                or not self.isctime():
+            return fallback_batch(self, t, inputs, outputs)
+        t, U = check_batch(self, t, inputs)
+        sys = self.to_statespace(outputs)
+        Y = statespace_batch(sys.A, sys.B, sys.C, sys.D, t, U)
+        return BatchResponse(t, Y, tuple(sys.output_labels))
+
     def frequency_response(self, omega=None, squeeze=None, *,
                            outputs: str | Sequence[str] | None = None):
         """python-control's frequency response, optionally of some outputs.

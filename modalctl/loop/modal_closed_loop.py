@@ -333,6 +333,19 @@ class ModalClosedLoop(ClosedLoop):
             output_labels=list(labels), input_labels=["ag"],
             sysname=self.name, squeeze=False)
 
+    def batch_response(self, t: Any, inputs: Any,
+                       outputs: str | Sequence[str] | None = None):
+        """Responses to a batch of ground motions (see `batch_time_response`).
+
+        `forced_response` advanced for all runs at once
+        (`modalctl.loop.batched.modal_batch`): inputs (runs, 1, nt) or
+        (runs, nt), a_g in m/s^2; returns a `BatchResponse`.
+        """
+        from .batched import fallback_batch, modal_batch
+        if type(self).time_response is not ModalClosedLoop.time_response:
+            return fallback_batch(self, t, inputs, outputs)
+        return modal_batch(self, t, inputs, outputs)
+
     # ------------------------------------------------------------------
     # output matrices in modal coordinates
     # ------------------------------------------------------------------

@@ -409,6 +409,20 @@ class ModalEstimatorLoop(ModalClosedLoop):
                                    input_labels=self.input_labels,
                                    sysname=self.name, squeeze=False)
 
+    def batch_response(self, t: Any, inputs: Any,
+                       outputs: str | Sequence[str] | None = None):
+        """Responses to a batch of inputs (see `batch_time_response`).
+
+        `time_response` advanced for all runs at once
+        (`modalctl.loop.batched.estimator_batch`): inputs (runs, ninputs,
+        nt) in `input_labels` order; returns a `BatchResponse`.
+        """
+        from .batched import estimator_batch, fallback_batch
+        if type(self).time_response is not ModalEstimatorLoop.time_response \
+                or type(self)._forced is not ModalEstimatorLoop._forced:
+            return fallback_batch(self, t, inputs, outputs)
+        return estimator_batch(self, t, inputs, outputs)
+
     # ------------------------------------------------------------------
     # frequency responses
     # ------------------------------------------------------------------

@@ -1,0 +1,331 @@
+"""Batched time responses: many excitations of one loop advanced together.
+
+A study runs one loop under hundreds of ground motions (or noise
+realisations). `batch_time_response` gives the responses of a batch of
+inputs at once: the loop's own ``batch_response`` method where it has one
+(the linear loops of this package, and the saturated ones, which share one
+fixed-step scheme with `simulate`), else one ``loop.time_response`` per run
+(correct, slow). Run r of a batch equals ``loop.time_response(t,
+inputs[r])`` to round-off (1e-10 of the peak).
+
+The linear loops are advanced by `propagate_batch`, `kernels.propagate`
+generalised to a leading axis of runs: the exact first-order-hold
+recursion x[j+1] = Phi x[j] + B0 u[j] + B1 u[j+1] of `control.forced_response`,
+regrouped into blocks of s samples so that Python iterates about nt / s +
+s times for the whole batch, and every other operation is one matrix
+product over all runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kernels import CompanionStep, DenseStep, foh
+
+__all__ = ["BatchResponse", "batch_time_response", "propagate_batch",
+           "statespace_batch", "modal_batch", "estimator_batch", "check_batch",
+           "fallback_batch", "uniform_step"]
+
+
+@dataclass(frozen=True)
+class BatchResponse:
+    """The responses of one loop to a batch of inputs (contract 1 of issue 14).
+
+    Attributes
+    ----------
+    time : (nt,) ndarray
+        Times (s).
+    outputs : (runs, noutputs, nt) ndarray
+        Output r, k at the times (SI units of each output).
+    output_labels : tuple of str
+        Names of the outputs, in the order of axis 1.
+    time_saturated : (runs, m) ndarray or None
+        Time (s) each actuator's command exceeded its force limit in each
+        run (saturated loops); None for a linear loop.
+    """
+
+    time: np.ndarray
+    outputs: np.ndarray
+    output_labels: tuple
+    time_saturated: np.ndarray | None = None
+
+
+def check_batch(loop, t, inputs) -> tuple[np.ndarray, np.ndarray]:
+    """`t` as a (nt,) float array and `inputs` as (runs, ninputs, nt).
+
+    Raises
+    ------
+    ValueError
+        If `t` is not 1-D, or `inputs` does not have one row per input of
+        the loop and one column per time.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise ValueError(f"t must be a 1-D array of at least two times (s), got "
+                         f"shape {t.shape}")
+    U = np.asarray(inputs, dtype=float)
+    ni = len(loop.input_labels)
+    if U.ndim == 2 and ni == 1:
+        U = U[:, None, :]
+    if U.ndim != 3 or U.shape[1:] != (ni, t.size):
+        raise ValueError(f"inputs must have shape (runs, {ni}, {t.size}): one "
+                         f"(ninputs, nt) array per run, inputs "
+                         f"{list(loop.input_labels)}, got {U.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(U))):
+        raise ValueError("t and inputs must be finite")
+    return t, U
+
+
+def batch_time_response(loop, t, inputs, outputs=None) -> BatchResponse:
+    """The responses of `loop` to a batch of inputs on one time grid.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        A loop of `closed_loop` (or any object of the loop interface).
+    t : (nt,) array_like
+        Uniform times (s).
+    inputs : (runs, ninputs, nt) array_like
+        One input array per run, rows in the loop's input order (``ag``
+        first, then ``noise[k]``); (runs, nt) for a loop with one input.
+    outputs : str or sequence of str, optional
+        Output names or prefixes (default the loop's outputs).
+
+    Returns
+    -------
+    BatchResponse
+        Run r equals ``loop.time_response(t, inputs[r], outputs)`` to
+        round-off.
+
+    Raises
+    ------
+    ValueError
+        If `inputs` does not match `t` and the loop's inputs.
+
+    See Also
+    --------
+    simulate : one run, with its statistics.
+    study : many runs over designs, motions and structure samples.
+
+    Examples
+    --------
+    >>> import numpy as np, modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
+    >>> t = np.arange(0, 2, 0.01)
+    >>> ag = np.random.default_rng(0).standard_normal((3, 1, t.size))
+    >>> r = modalctl.batch_time_response(cl, t, ag, outputs=["z[5]", "u"])
+    >>> r.outputs.shape, r.output_labels[:2]
+    ((3, 7, 200), ('z[5]', 'u[0]'))
+    """
+    own = getattr(loop, "batch_response", None)
+    if callable(own):
+        return own(t, inputs, outputs)
+    return fallback_batch(loop, t, inputs, outputs)
+
+
+def fallback_batch(loop, t, inputs, outputs=None) -> BatchResponse:
+    """One ``loop.time_response`` per run, stacked (any loop)."""
+    t, U = check_batch(loop, t, inputs)
+    runs = U.shape[0]
+    labels = tuple(loop.resolve_outputs(outputs)) if hasattr(loop, "resolve_outputs") \
+        else None
+    Y, saturated = None, None
+    for r in range(runs):
+        u = U[r, 0] if U.shape[1] == 1 else U[r]
+        resp = loop.time_response(t, u, outputs)
+        y = np.asarray(resp.y, dtype=float).reshape(len(resp.output_labels), t.size)
+        if Y is None:
+            Y = np.empty((runs,) + y.shape)
+            labels = tuple(resp.output_labels)
+        Y[r] = y
+        ts = getattr(resp, "time_saturated", None)
+        if ts is not None:
+            if saturated is None:
+                saturated = np.zeros((runs, np.size(ts)))
+            saturated[r] = ts
+    if Y is None:
+        Y = np.zeros((0, len(labels or ()), t.size))
+    return BatchResponse(t, Y, tuple(labels or ()), saturated)
+
+
+def uniform_step(t: np.ndarray) -> float:
+    """The step of a uniform grid (s), as the modal loops check it.
+
+    Raises
+    ------
+    ValueError
+        If `t` is not increasing and equally spaced.
+    """
+    steps = np.diff(t)
+    dt = float(steps.mean())
+    if dt <= 0 or np.max(np.abs(steps - dt)) > 1e-9 * max(abs(dt), abs(t).max()):
+        raise ValueError("t must be increasing and equally spaced (the exact "
+                         "discretisation holds the inputs linear between samples)")
+    return dt
+
+
+def _block_size(nt: int, nx: int, k: int, ni: int) -> int:
+    """Samples per block: few Python iterations, small Toeplitz products."""
+    root = max(1, int(round(np.sqrt(nt))))
+    return max(1, min(root, 16))
+
+
+def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
+                    U: np.ndarray, block: int | None = None) -> np.ndarray:
+    """y_r = C x_r (runs, k, nt) for x[j+1] = Phi x[j] + B0 u[j] + B1 u[j+1].
+
+    `kernels.propagate` for a batch: every run r starts from rest and is
+    driven by its inputs U[r] (ni, nt); the runs share the step, the Markov
+    rows and the block recursion, so Python iterates per block, never per
+    run. With blocks of s samples the state at block starts follows
+    X_{b+1} = Phi^s X_b + G_b (one product for all runs and blocks), and
+    inside a block y[bs + j] = C Phi^j X_b + sum_m T[m, j] u[bs + m], with
+    the one Toeplitz matrix T[m, j] = h0[j-1-m] (m < j) + h1[j-m] (1 <= m
+    <= j) of the Markov parameters h_i[l] = C Phi^l B_i.
+
+    Parameters
+    ----------
+    step : DenseStep or CompanionStep
+        x -> Phi x.
+    B0, B1 : (nx, ni) ndarray
+    C : (k, nx) ndarray
+    U : (runs, ni, nt) ndarray
+    block : int, optional
+        Samples per block (default from the sizes).
+
+    Returns
+    -------
+    (runs, k, nt) ndarray
+    """
+    runs, ni, nt = U.shape
+    k, nx = C.shape
+    B0, B1 = np.reshape(B0, (nx, ni)), np.reshape(B1, (nx, ni))
+    if runs == 0 or k == 0:
+        return np.zeros((runs, k, nt))
+    s = block or _block_size(nt, nx, k, ni)
+    nb = -(-nt // s)
+    # Phi^(s-1-l) B: the inputs' effect at a block's end
+    Q = np.empty((s, 2 * ni, nx))
+    Q[s - 1] = np.vstack([B0.T, B1.T])
+    for l in range(s - 2, -1, -1):
+        Q[l] = step.apply(Q[l + 1])
+    Q0 = Q[:, :ni].transpose(1, 0, 2).reshape(ni * s, nx)
+    Q1 = Q[:, ni:].transpose(1, 0, 2).reshape(ni * s, nx)
+    big = step.power(s)
+    Mc = np.empty((s, k, nx))
+    Mc[0] = C
+    for j in range(1, s):
+        Mc[j] = step.rapply(Mc[j - 1])
+    h0, h1 = Mc @ B0, Mc @ B1                                # s x k x ni
+    T = np.zeros((ni, s, s, k))                              # (input, m, j, output)
+    jj, mm = np.tril_indices(s, -1)                          # m < j
+    T[:, mm, jj] = h0[jj - 1 - mm].transpose(2, 0, 1)
+    jj, mm = np.tril_indices(s, 0)                           # 1 <= m <= j
+    keep = mm >= 1
+    jj, mm = jj[keep], mm[keep]
+    T[:, mm, jj] += h1[jj - mm].transpose(2, 0, 1)
+    T = T.reshape(ni * s, s * k)
+    Mr = np.ascontiguousarray(Mc.reshape(s * k, nx).T)
+    out = np.empty((runs, k, nt))
+    # Runs in chunks whose temporaries stay in cache (a 1000-run batch at
+    # once is several times slower: its arrays are only touched once).
+    chunk = max(1, min(runs, int(_CHUNK_BYTES // (8 * nt * (k + nx + 2 * ni)))))
+    for lo in range(0, runs, chunk):
+        hi = min(runs, lo + chunk)
+        r = hi - lo
+        up = np.zeros((r, ni, nb * s + 1))
+        up[:, :, :nt] = U[lo:hi]
+        # columns (input, l) of each block: u[bs + l] and u[bs + l + 1]
+        U0 = up[:, :, :-1].reshape(r, ni, nb, s).transpose(0, 2, 1, 3).reshape(
+            r * nb, ni * s)
+        U1 = up[:, :, 1:].reshape(r, ni, nb, s).transpose(0, 2, 1, 3).reshape(
+            r * nb, ni * s)
+        G = (U0 @ Q0 + U1 @ Q1).reshape(r, nb, nx).transpose(1, 0, 2)
+        X = np.zeros((nb, r, nx))
+        for b in range(nb - 1):
+            X[b + 1] = big.apply(X[b]) + G[b]
+        Y = X.transpose(1, 0, 2).reshape(r * nb, nx) @ Mr     # (r nb) x (s k)
+        Y += U0 @ T
+        out[lo:hi] = Y.reshape(r, nb * s, k)[:, :nt].transpose(0, 2, 1)
+    return out
+
+
+#: Bytes of the per-chunk arrays of `propagate_batch` (about the L2/L3 cache).
+_CHUNK_BYTES = 2 ** 23
+
+
+def statespace_batch(A, B, C, D, t, U) -> np.ndarray:
+    """Outputs (runs, k, nt) of x' = A x + B u, y = C x + D u from rest.
+
+    The first-order hold of `control.forced_response` (one augmented
+    exponential, `kernels.foh`), advanced for every run by `propagate_batch`.
+    """
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (A, B, C, D))
+    dt = uniform_step(t)
+    Y = np.einsum("ki,rit->rkt", D, U) if np.any(D) else \
+        np.zeros((U.shape[0], C.shape[0], t.size))
+    if A.shape[0] and np.any(B) and np.any(C):
+        Ad, B0, B1 = foh(A, B, dt)
+        Y += propagate_batch(DenseStep(Ad), B0, B1, C, U)
+    return Y
+
+
+def modal_batch(loop, t, inputs, outputs=None) -> BatchResponse:
+    """`ModalClosedLoop.forced_response` for a batch of ground motions.
+
+    The same rows, decoupling and cached step discretisations as the loop's
+    own `forced_response` (so the same numbers up to the regrouping of the
+    recursion), advanced by `propagate_batch`.
+    """
+    t, U = check_batch(loop, t, inputs)
+    dt = uniform_step(t)
+    labels = tuple(loop.resolve_outputs(outputs))
+    C_core, Cdq, Cdv, dg = loop._split_rows(labels)
+    ag = U[:, :1]
+    Y = dg[None, :, None] * ag
+    Yd, beta = loop._decoupling
+    if beta.shape[0]:
+        Phi_d, G0, G1 = loop._steps(dt)["driven"]
+        C_core = C_core + Cdq @ Yd[:, 0, :] + Cdv @ Yd[:, 1, :]
+        Y += propagate_batch(CompanionStep(Phi_d), G0.T.reshape(-1), G1.T.reshape(-1),
+                             np.hstack([Cdq, Cdv]), ag)
+    if loop._parts["A_core"].shape[0]:
+        Ad, B0, B1 = loop._steps(dt)["core"]
+        Y += propagate_batch(DenseStep(Ad), B0, B1, C_core, ag)
+    return BatchResponse(t, Y, labels)
+
+
+def estimator_batch(loop, t, inputs, outputs=None) -> BatchResponse:
+    """`ModalEstimatorLoop` (and `ModalImplementedLoop`) responses for a batch.
+
+    Mirrors the loop's `_forced`: every input column (ground motion and
+    sensor noise) through the core and the 2x2 blocks, for all runs at once.
+    """
+    t, U = check_batch(loop, t, inputs)
+    dt = uniform_step(t)
+    runs = U.shape[0]
+    full = np.zeros((runs, len(loop.all_inputs), t.size))
+    full[:, loop._input_columns()] = U
+    labels = tuple(loop.resolve_outputs(outputs))
+    C_core, Cbq, Cbv, dg, dn = loop._decoupled_rows(labels)
+    Y = dg[None, :, None] * full[:, :1] + np.einsum("kp,rpt->rkt", dn, full[:, 1:])
+    steps = loop._steps(dt)
+    dec = loop._decoupling
+    live = np.any(full, axis=(0, 2))
+    core = live & np.any(dec["B"], axis=0)
+    if "core" in steps and np.any(core):
+        Ad, B0, B1 = steps["core"]
+        Y += propagate_batch(DenseStep(Ad), B0[:, core], B1[:, core], C_core,
+                             full[:, core])
+    if "blocks" in steps:
+        Phi_d, G0, G1, cols = steps["blocks"]
+        on = live[cols]
+        if np.any(on):
+            B0 = G0[on].transpose(0, 2, 1).reshape(int(on.sum()), -1).T
+            B1 = G1[on].transpose(0, 2, 1).reshape(int(on.sum()), -1).T
+            Y += propagate_batch(CompanionStep(Phi_d), B0, B1, np.hstack([Cbq, Cbv]),
+                                 full[:, cols[on]])
+    return BatchResponse(t, Y, labels)

@@ -1,0 +1,108 @@
+"""The batched kernel: run r of a batch equals the loop's own time response."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import modalctl
+
+T = np.arange(300) * 0.01
+OUTS = ["z[-1]", "drift", "u"]
+
+
+def _check(loop, U, outputs=None, tol=1e-10):
+    r = modalctl.batch_time_response(loop, T, U, outputs)
+    assert isinstance(r, modalctl.BatchResponse)
+    assert r.outputs.shape[0] == U.shape[0] and r.outputs.shape[2] == T.size
+    for k in range(U.shape[0]):
+        u = U[k, 0] if U.shape[1] == 1 else U[k]
+        ref = loop.time_response(T, u, outputs)
+        y = np.asarray(ref.y).reshape(len(ref.output_labels), T.size)
+        assert tuple(ref.output_labels) == r.output_labels
+        scale = max(np.max(np.abs(y)), 1e-300)
+        assert np.max(np.abs(r.outputs[k] - y)) <= tol * scale
+    return r
+
+
+def _inputs(loop, runs, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.standard_normal((runs, len(loop.input_labels), T.size))
+
+
+@pytest.fixture(scope="module")
+def six():
+    b = modalctl.examples.six_story()
+    return b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1), modalctl.imsc(b, 2, np.eye(2), 1e-2)
+
+
+@pytest.mark.parametrize("method", ["direct", "modal"])
+@pytest.mark.parametrize("design", [0, 1, 2])
+def test_state_feedback_loops_match_their_time_response(six, method, design):
+    b, c1, c2 = six
+    c = (None, c1, c2)[design]
+    loop = modalctl.closed_loop(b, c, method=method)
+    _check(loop, _inputs(loop, 4), ["z[5]", "drift", "a[5]", "u"])
+
+
+def test_all_outputs_and_two_dimensional_inputs(six):
+    b, c, _ = six
+    loop = modalctl.closed_loop(b, c)
+    U = _inputs(loop, 3)
+    r = modalctl.batch_time_response(loop, T, U[:, 0, :])
+    assert r.output_labels == tuple(loop.output_labels)
+    _check(loop, U)
+
+
+@pytest.mark.parametrize("method", ["direct", "modal"])
+def test_output_feedback_loops_with_noise_inputs(six, method):
+    b, _, _ = six
+    c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    S = modalctl.sensors(b, ["a[2]", "a[5]"], 1e-5)
+    kf = modalctl.kalman_filter(c, S, S0=0.0159, process_noise=1e-3)
+    loop = modalctl.closed_loop(b, c, estimator=kf, method=method)
+    assert len(loop.input_labels) == 3
+    _check(loop, _inputs(loop, 3), ["z[5]", "u", "y"])
+
+
+def test_modal_implemented_loop(six):
+    b, _, _ = six
+    c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    S = modalctl.sensors(b, ["a[2]", "a[5]"], 1e-5)
+    kf = modalctl.kalman_filter(c, S, S0=0.0159, process_noise=1e-3)
+    loop = modalctl.closed_loop(b, c, estimator=kf, method="modal",
+                                actuator=modalctl.first_order_actuator(0.01))
+    assert type(loop).__name__ == "ModalImplementedLoop"
+    _check(loop, _inputs(loop, 2), ["z[5]", "u", "u_cmd"])
+
+
+def test_delayed_and_sampled_loops_use_their_own_time_response(six):
+    b, c, _ = six
+    delayed = modalctl.closed_loop(b, c, delay=0.01)
+    _check(delayed, _inputs(delayed, 2), ["z[5]", "u"], tol=1e-12)
+    sampled = modalctl.closed_loop(b, c, sample_time=0.01)
+    _check(sampled, _inputs(sampled, 2), ["z[5]", "u"], tol=1e-12)
+
+
+def test_bad_inputs_are_refused(six):
+    b, c, _ = six
+    loop = modalctl.closed_loop(b, c)
+    with pytest.raises(ValueError, match="inputs must have shape"):
+        modalctl.batch_time_response(loop, T, np.zeros((2, 2, T.size)))
+    with pytest.raises(ValueError, match="finite"):
+        modalctl.batch_time_response(loop, T, np.full((1, 1, T.size), np.nan))
+
+
+@settings(max_examples=12, deadline=None)
+@given(n=st.integers(2, 5), m_frac=st.floats(0.3, 1.0), R=st.integers(1, 2),
+       seed=st.integers(0, 10_000), method=st.sampled_from(["direct", "modal"]),
+       kind=st.sampled_from(["imsc", "mimsc"]))
+def test_random_shear_buildings(n, m_frac, R, seed, method, kind):
+    rng = np.random.default_rng(seed)
+    mass = rng.uniform(0.5e5, 2e5, n)
+    stiff = rng.uniform(0.5e8, 2e8, n)
+    b = modalctl.shear_building(mass, stiff, damping=modalctl.modal_damping(0.02))
+    R = min(R, n)
+    c = (modalctl.mimsc(b, R, 1e5, 1e5, 0.1) if kind == "mimsc"
+         else modalctl.imsc(b, R, np.eye(2), 1e-2, allocation="mass"))
+    loop = modalctl.closed_loop(b, c, method=method)
+    _check(loop, _inputs(loop, 3, seed), ["z", "drift", "a", "u"])
