@@ -1183,6 +1183,28 @@ TRIGGERS = {
         damping=mc.rayleigh_damping(a0=0.05, a1=0.05))),
     "warn-overdamped-C": lambda t: mc.modal_analysis(mc.shear_building(
         1.0, 1.0, n=3, damping=10.0 * mc.shear_building(1.0, 1.0, n=3).K)),
+    # studies
+    "study-designs": lambda t: mc.study(six(), [], [gm()]),
+    "study-design-value": lambda t: mc.study(six(), {"x": 1}, [gm()]),
+    "study-uncontrolled-name": lambda t: mc.study(six(), {"uncontrolled": _mimsc6()},
+                                                  [gm()]),
+    "study-motions-empty": lambda t: mc.study(six(), {"x": None}, []),
+    "study-motion-type": lambda t: mc.study(six(), {"x": None}, [np.zeros(3)]),
+    "study-roof": lambda t: mc.study(six(), {"x": None}, [gm()], roof=9),
+    "study-metrics": lambda t: mc.study(six(), {"x": None}, [gm()], metrics=["peak"]),
+    "study-scheduler": lambda t: mc.study(six(), {"x": None}, [gm()], scheduler="gpu"),
+    "study-batch-size": lambda t: mc.study(six(), {"x": None}, [gm()], batch_size=0),
+    "study-noise-seed": lambda t: mc.study(six(), {"x": None}, [gm()], noise_seed=-1),
+    "study-uncertainty": lambda t: mc.study(six(), {"x": None}, [gm()], uncertainty=3),
+    "study-options-key": lambda t: mc.study(six(), {"x": None}, [gm()],
+                                            options={"sensor": ["a[5]"]}),
+    "study-options-noise": lambda t: mc.StudyOptions(sensors=["a[5]"]),
+    "study-options-S0": lambda t: mc.StudyOptions(sensors=["a[5]"], sensor_noise=1e-5),
+    "study-options-estimator": lambda t: mc.StudyOptions(estimator="lqe"),
+    "batch-inputs": lambda t: mc.batch_time_response(
+        mc.closed_loop(six()), np.arange(10) * 0.01, np.zeros((2, 2, 10))),
+    "batch-finite": lambda t: mc.batch_time_response(
+        mc.closed_loop(six()), np.arange(10) * 0.01, np.full((1, 1, 10), np.nan)),
 }
 
 # Public names that take no input that can be wrong, or are result
@@ -1216,6 +1238,7 @@ NO_ROW_NEEDED = {
     "ModalFilter": "result of modal_filter",
     "DiskMargins": "result of disk_margins",
     "DelayMargin": "result of delay_margin",
+    "BatchResponse": "result of batch_time_response",
 }
 
 
