@@ -68,6 +68,7 @@ from .analysis.margins import DelayMargin, DiskMargins, delay_margin, disk_margi
 # studies
 from .loop.batched import BatchResponse, batch_time_response
 from .analysis.study import StudyOptions, study
+from .io.study_output import publish_study
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -108,5 +109,5 @@ __all__ = [
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",
     "higher_mode_contributions_response", "HigherModeContributionsResponse",
     # studies
-    "study", "StudyOptions", "BatchResponse", "batch_time_response",
+    "study", "StudyOptions", "BatchResponse", "batch_time_response", "publish_study",
 ]

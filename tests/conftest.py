@@ -124,3 +124,9 @@ def forty_designs():
     assert all(isinstance(s, ct.StateSpace) for s in ss.values())
     assert all(isinstance(s, modalctl.ModalClosedLoop) for s in mo.values())
     return b, ctrl, ss, mo
+
+
+def pytest_configure(config):
+    # the one test allowed beyond ~2 s: a study on a distributed.LocalCluster
+    config.addinivalue_line("markers", "cluster: starts a dask.distributed.LocalCluster "
+                                       "(a few seconds; runs in CI)")

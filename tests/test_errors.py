@@ -401,6 +401,11 @@ def _too_large_implemented():
         mc.closed_loop(mc.examples.six_story(), _mimsc6(), delay=0.01)
 
 
+def _frame():
+    import pandas as pd
+    return pd.DataFrame({"design": ["MIMSC"], "peak_drift": [0.01]})
+
+
 def _mimsc6():
     """MIMSC of modes 0 and 1 of the six-story building (implementation-effect rows)."""
     b = mc.examples.six_story()
@@ -1201,6 +1206,9 @@ TRIGGERS = {
     "study-options-noise": lambda t: mc.StudyOptions(sensors=["a[5]"]),
     "study-options-S0": lambda t: mc.StudyOptions(sensors=["a[5]"], sensor_noise=1e-5),
     "study-options-estimator": lambda t: mc.StudyOptions(estimator="lqe"),
+    "study-publish-df": lambda t: mc.publish_study(3, t),
+    "study-publish-foreign": lambda t: (text_file(t, "mine", "study.csv"),
+                                        mc.publish_study(_frame(), t)),
     "batch-inputs": lambda t: mc.batch_time_response(
         mc.closed_loop(six()), np.arange(10) * 0.01, np.zeros((2, 2, 10))),
     "batch-finite": lambda t: mc.batch_time_response(

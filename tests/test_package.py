@@ -118,7 +118,8 @@ def test_readme_python_examples_run():
 
 
 # The studies (issue 14).
-STUDY_NAMES = ("study", "StudyOptions", "BatchResponse", "batch_time_response")
+STUDY_NAMES = ("study", "StudyOptions", "BatchResponse", "batch_time_response",
+               "publish_study")
 
 
 def test_the_study_names_are_exported():

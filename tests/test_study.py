@@ -107,3 +107,121 @@ def test_an_unstable_loop_is_a_result(case):
     assert np.isinf(rows["peak_drift"]).all() and np.isinf(rows["peak_force"]).all()
     assert (rows["reduction_peak_drift"] == -math.inf).all()
     assert rows["time_saturated"].isna().all()
+
+
+class _Scaled:
+    """A duck-typed uncertainty (until modalctl.uncertainty is merged): sample k
+    scales the stiffness by 1 + 0.1 k."""
+
+    samples = 2
+    cov = (0.0, 0.1)
+
+    def sample(self, structure, k):
+        return modalctl.Structure(structure.M, structure.K * (1 + 0.1 * k),
+                                  damping=modalctl.modal_damping(0.02), D=structure.D)
+
+    def fingerprint(self):
+        return "scaled-0.1"
+
+
+def test_structure_samples_and_remade_designs(case):
+    b, designs, gms = case
+    unc = _Scaled()
+    df = modalctl.study(b, {"fixed": designs["MIMSC"], "remade": _mimsc}, gms[:2],
+                        uncertainty=unc)
+    assert len(df) == 3 * 2 * 2
+    assert list(df.columns[4:6]) == ["cov_mass", "cov_stiffness"]
+    assert sorted(set(df["sample"])) == [0, 1]
+    s1 = unc.sample(b, 1)
+    remade = df[(df.design == "remade") & (df["sample"] == 1)]
+    assert (remade["spillover_index"] == _mimsc(s1).spillover_index).all()
+    for row in df[df["sample"] == 1].itertuples():
+        c = {"fixed": designs["MIMSC"], "remade": _mimsc(s1)}.get(row.design)
+        r = modalctl.simulate(modalctl.closed_loop(s1, c), gms[row.motion_index])
+        for key, value in _expected(r).items():
+            assert abs(getattr(row, key) - value) <= 1e-10 * max(abs(value), 1e-300)
+
+
+def test_threads_give_the_synchronous_frame(case):
+    b, designs, gms = case
+    ref = modalctl.study(b, designs, gms, scheduler="synchronous", batch_size=1)
+    df = modalctl.study(b, designs, gms, scheduler="threads", batch_size=1)
+    pd.testing.assert_frame_equal(df, ref, check_exact=True)
+    assert df.attrs == ref.attrs
+
+
+@pytest.mark.cluster
+def test_processes_and_a_local_cluster_give_the_synchronous_frame(case):
+    # The one slow test (worker processes start and import modalctl).
+    distributed = pytest.importorskip("distributed")
+    b, designs, gms = case
+    ref = modalctl.study(b, designs, gms[:2], batch_size=1)
+    df = modalctl.study(b, designs, gms[:2], batch_size=1, scheduler="processes")
+    pd.testing.assert_frame_equal(df, ref, check_exact=True)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        df = modalctl.study(b, designs, gms[:2], batch_size=1, scheduler=client)
+    pd.testing.assert_frame_equal(df, ref, check_exact=True)
+    assert df.attrs == ref.attrs
+
+
+_INTERRUPT = {"armed": False, "calls": 0}
+
+
+def _interrupting(structure):
+    """A design function interrupted (Ctrl-C) at its second call when armed."""
+    _INTERRUPT["calls"] += 1
+    if _INTERRUPT["armed"] and _INTERRUPT["calls"] == 2:
+        raise KeyboardInterrupt
+    return modalctl.mimsc(structure, 1, 1e5, 1e5, 0.1)
+
+
+def test_an_interrupted_study_resumes_to_the_same_frame(case, tmp_path):
+    b, designs, gms = case
+    full = {"MIMSC": designs["MIMSC"], "late": _interrupting}
+    _INTERRUPT["armed"] = True
+    with pytest.raises(KeyboardInterrupt):
+        modalctl.study(b, full, gms, out=tmp_path, batch_size=1)
+    folder, = tmp_path.glob(".modalctl-study-*")
+    parts = sorted(p.name for p in folder.glob("part-*.parquet"))
+    # at least the task before the interruption is kept, not the interrupted one
+    assert 1 <= len(parts) < 9 and not list(folder.glob(".tmp-*"))
+    _INTERRUPT["armed"] = False
+    resumed = modalctl.study(b, full, gms, out=tmp_path, batch_size=1)
+    assert len(list(folder.glob("part-*.parquet"))) == 9
+    fresh = modalctl.study(b, full, gms, batch_size=1)
+    pd.testing.assert_frame_equal(resumed, fresh, check_exact=True)
+    # deleted parts are run again; resume=False runs everything
+    for p in list(folder.glob("part-001-*"))[:2]:
+        p.unlink()
+    again = modalctl.study(b, full, gms, out=tmp_path, batch_size=1)
+    pd.testing.assert_frame_equal(again, fresh, check_exact=True)
+    rerun = modalctl.study(b, full, gms, out=tmp_path, batch_size=1, resume=False)
+    pd.testing.assert_frame_equal(rerun, fresh, check_exact=True)
+
+
+def test_a_changed_input_changes_the_fingerprint(case, tmp_path):
+    b, designs, gms = case
+    a = modalctl.study(b, designs, gms[:1], out=tmp_path)
+    c = modalctl.study(b, designs, gms[:1], out=tmp_path, roof=4)
+    with modalctl.config.override(spillover_warning_index=0.5):
+        d = modalctl.study(b, designs, gms[:1], out=tmp_path)
+    assert len({a.attrs["fingerprint"], c.attrs["fingerprint"], d.attrs["fingerprint"]}) == 3
+    assert d.attrs["config"]["spillover_warning_index"] == 0.5
+    assert len(list(tmp_path.glob(".modalctl-study-*"))) == 3
+
+
+def test_publish_study_writes_parquet_and_csv_with_the_attrs(case, tmp_path):
+    b, designs, gms = case
+    df = modalctl.study(b, designs, gms[:1], out=tmp_path)
+    written = modalctl.publish_study(df, tmp_path)
+    assert [p.name for p in written] == ["study.parquet", "study.csv"]
+    back = pd.read_parquet(tmp_path / "study.parquet")
+    pd.testing.assert_frame_equal(back, df, check_exact=True)
+    assert back.attrs["fingerprint"] == df.attrs["fingerprint"]
+    assert (tmp_path / ".modalctl-manifest.json").exists()
+    # a second publication replaces the files modalctl wrote; the parts stay
+    modalctl.publish_study(df.head(1), tmp_path)
+    assert len(pd.read_csv(tmp_path / "study.csv")) == 1
+    assert list(tmp_path.glob(".modalctl-study-*/part-*.parquet"))
