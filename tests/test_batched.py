@@ -106,3 +106,32 @@ def test_random_shear_buildings(n, m_frac, R, seed, method, kind):
          else modalctl.imsc(b, R, np.eye(2), 1e-2, allocation="mass"))
     loop = modalctl.closed_loop(b, c, method=method)
     _check(loop, _inputs(loop, 3, seed), ["z", "drift", "a", "u"])
+
+
+def test_feedthrough_and_static_systems():
+    import control as ct
+    sys = modalctl.as_closed_loop(ct.ss([[-1.0, 0.5], [0.0, -2.0]], [[1.0, 0.0], [0.0, 1.0]],
+                                        [[1.0, 1.0]], [[0.5, -2.0]],
+                                        inputs=["ag", "w"]))
+    _check(sys, _inputs(sys, 3))
+    static = modalctl.as_closed_loop(ct.ss(np.zeros((0, 0)), np.zeros((0, 1)),
+                                           np.zeros((2, 0)), [[2.0], [-1.0]]))
+    _check(static, _inputs(static, 2))
+
+
+def test_a_loop_without_batch_response_runs_one_response_per_run(six):
+    b, c, _ = six
+    cl = modalctl.closed_loop(b, c)
+
+    class Plain:            # only the loop interface's time_response
+        input_labels = ["ag"]
+
+        def time_response(self, t, inputs, outputs=None):
+            return cl.time_response(t, inputs, outputs)
+
+    U = _inputs(cl, 2)
+    r = modalctl.batch_time_response(Plain(), T, U, ["z[5]"])
+    ref = modalctl.batch_time_response(cl, T, U, ["z[5]"])
+    assert r.output_labels == ("z[5]",) and r.time_saturated is None
+    np.testing.assert_allclose(r.outputs, ref.outputs, rtol=0, atol=1e-10 * np.abs(
+        ref.outputs).max())

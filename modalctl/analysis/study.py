@@ -350,6 +350,7 @@ class _Task:
     value: Any                 # ModalController, None or a design function
     sample: int
     motion_indices: tuple
+    motions: tuple             # the GroundMotion of each index (only these ship)
     spec: "_Spec"
 
 
@@ -360,7 +361,6 @@ class _Spec:
     structure: Structure
     uncertainty: Any
     options: StudyOptions
-    motions: tuple
     labels: tuple
     factors: tuple
     roof: int
@@ -373,6 +373,11 @@ def _outputs(n: int, roof: int) -> list:
     return [f"z[{roof}]", "drift", f"a[{roof}]", "u"]
 
 
+def _peak(x: np.ndarray, axis) -> np.ndarray:
+    """max |x| over `axis` without forming |x| (a study's largest temporaries)."""
+    return np.maximum(np.max(x, axis=axis), -np.min(x, axis=axis))
+
+
 def _metrics(Y: np.ndarray, labels: tuple, roof: int) -> dict:
     """The response and force metrics of a batch (runs, k, nt), SI units."""
     idx = {s: i for i, s in enumerate(labels)}
@@ -382,14 +387,13 @@ def _metrics(Y: np.ndarray, labels: tuple, roof: int) -> dict:
     u = Y[:, [i for s, i in idx.items() if s.startswith("u[")]]
     runs = Y.shape[0]
     return {
-        "peak_roof_displacement": np.max(np.abs(z), axis=1),
+        "peak_roof_displacement": _peak(z, 1),
         "rms_roof_displacement": np.sqrt(np.mean(z * z, axis=1)),
-        "peak_drift": np.max(np.abs(drift), axis=(1, 2)) if drift.shape[1]
-        else np.zeros(runs),
-        "peak_roof_acceleration": np.max(np.abs(acc), axis=1),
-        "peak_force": np.max(np.abs(u), axis=(1, 2)) if u.shape[1] else np.zeros(runs),
-        "rms_force": np.sqrt(np.mean(np.sum(u * u, axis=1), axis=1)) if u.shape[1]
-        else np.zeros(runs),
+        "peak_drift": _peak(drift, (1, 2)) if drift.shape[1] else np.zeros(runs),
+        "peak_roof_acceleration": _peak(acc, 1),
+        "peak_force": _peak(u, (1, 2)) if u.shape[1] else np.zeros(runs),
+        "rms_force": np.sqrt(np.mean(np.einsum("rjt,rjt->rt", u, u), axis=1))
+        if u.shape[1] else np.zeros(runs),
     }
 
 
@@ -428,12 +432,40 @@ def _base_rows(task: _Task) -> list[dict]:
 def _failed_rows(task: _Task, error: str) -> list[dict]:
     rows = _base_rows(task)
     for row in rows:
-        k = row["motion_index"]
         row.update({m: math.nan for m in RESPONSE_METRICS + FORCE_METRICS})
+    for row, gm in zip(rows, task.motions):
         row.update(stable=None, spillover_index=math.nan,
-                   scale_factor=task.spec.factors[k], pga=task.spec.motions[k].pga,
+                   scale_factor=task.spec.factors[row["motion_index"]], pga=gm.pga,
                    error=error)
     return rows
+
+
+#: Runs simulated at once inside a task: the batch's outputs (runs x outputs
+#: x samples) stay small and are reduced to metrics before the next runs.
+RUN_CHUNK = 32
+
+
+def _batched_metrics(loop, task: _Task, motions: list, n: int) -> dict:
+    """The metrics of every motion of a task, `RUN_CHUNK` runs at a time."""
+    spec = task.spec
+    t = motions[0].time
+    inputs = list(loop.input_labels)
+    chunks = []
+    for lo in range(0, len(motions), RUN_CHUNK):
+        idx = task.motion_indices[lo:lo + RUN_CHUNK]
+        U = np.zeros((len(idx), len(inputs), t.size))
+        for r, k in enumerate(idx):
+            U[r, 0] = motions[lo + r].acceleration
+            if len(inputs) > 1:
+                U[r, 1:] = _noise_inputs(loop, inputs[1:], t,
+                                         run_noise_seed(spec.noise_seed, k, task.sample))
+        response = batch_time_response(loop, t, U, _outputs(n, spec.roof))
+        values = _metrics(response.outputs, response.output_labels, spec.roof)
+        sat = response.time_saturated
+        values["time_saturated"] = np.zeros(len(idx)) if sat is None or \
+            np.size(sat) == 0 else np.max(np.asarray(sat).reshape(len(idx), -1), axis=1)
+        chunks.append(values)
+    return {m: np.concatenate([c[m] for c in chunks]) for m in chunks[0]}
 
 
 def _simulate_task(task: _Task) -> list[dict]:
@@ -453,31 +485,18 @@ def _simulate_task(task: _Task) -> list[dict]:
     spill = math.nan if controller is None else float(controller.spillover_index)
     stable = loop.unstable_pole() is None
     rows = _base_rows(task)
-    motions = [spec.motions[k] for k in task.motion_indices]
+    motions = list(task.motions)
     if stable:
-        t = motions[0].time
-        inputs = list(loop.input_labels)
-        U = np.zeros((len(motions), len(inputs), t.size))
-        for r, (k, gm) in enumerate(zip(task.motion_indices, motions)):
-            U[r, 0] = gm.acceleration
-            if len(inputs) > 1:
-                U[r, 1:] = _noise_inputs(loop, inputs[1:], t,
-                                         run_noise_seed(spec.noise_seed, k, task.sample))
-        response = batch_time_response(loop, t, U, _outputs(structure.n, spec.roof))
-        values = _metrics(response.outputs, response.output_labels, spec.roof)
-        sat = response.time_saturated
-        values["time_saturated"] = np.zeros(len(motions)) if sat is None or \
-            np.size(sat) == 0 else np.max(np.asarray(sat).reshape(len(motions), -1), axis=1)
+        values = _batched_metrics(loop, task, motions, structure.n)
     else:
         values = {m: np.full(len(motions), math.inf) for m in RESPONSE_METRICS
                   + ("peak_force", "rms_force")}
         values["time_saturated"] = np.full(len(motions), math.nan)
-    for r, row in enumerate(rows):
-        k = row["motion_index"]
+    for r, (row, gm) in enumerate(zip(rows, motions)):
         row.update({m: float(values[m][r]) for m in RESPONSE_METRICS + FORCE_METRICS})
         row.update(stable=bool(stable), spillover_index=spill,
-                   scale_factor=float(spec.factors[k]), pga=float(spec.motions[k].pga),
-                   error="")
+                   scale_factor=float(spec.factors[row["motion_index"]]),
+                   pga=float(gm.pga), error="")
     return rows
 
 
@@ -501,7 +520,7 @@ def _partition(designs: dict, n_samples: int, motions: list, batch_size: int,
         for d, (name, value) in enumerate(designs.items()):
             for b, idx in enumerate(batches):
                 tasks.append(_Task(f"{d:03d}-{s:05d}-{b:05d}", name, d, value, s,
-                                   tuple(idx), spec))
+                                   tuple(idx), tuple(motions[k] for k in idx), spec))
     return tasks
 
 
@@ -624,7 +643,10 @@ def _execute(tasks: list[_Task], scheduler, progress: bool) -> list[list[dict]]:
             show(futures)
         return scheduler.gather(futures)
     import dask
-    delayed = [dask.delayed(_run_task, pure=False)(t) for t in tasks]
+    # traverse=False: a task is one opaque argument (dask would otherwise walk
+    # its fields, every motion and matrix, looking for collections)
+    delayed = [dask.delayed(_run_task, pure=False)(dask.delayed(t, traverse=False))
+               for t in tasks]
     if progress:
         from dask.diagnostics import ProgressBar
         with ProgressBar():
@@ -806,7 +828,7 @@ def study(structure: Structure, designs: Mapping[str, Any], motions: Sequence[Gr
             for entry in os.listdir(folder):
                 if entry.startswith("part-") and entry.endswith(".parquet"):
                     os.remove(os.path.join(folder, entry))
-    spec = _Spec(structure, uncertainty, options, tuple(items), tuple(labels),
+    spec = _Spec(structure, uncertainty, options, tuple(labels),
                  tuple(float(f) for f in factors), roof, noise_seed, snapshot, folder)
     tasks = _partition(all_designs, n_samples, items, batch_size, spec)
     done = _read_parts(folder) if folder is not None else {}

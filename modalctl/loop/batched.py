@@ -174,8 +174,9 @@ def _block_size(nt: int, nx: int, k: int, ni: int) -> int:
 
 
 def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
-                    U: np.ndarray, block: int | None = None) -> np.ndarray:
-    """y_r = C x_r (runs, k, nt) for x[j+1] = Phi x[j] + B0 u[j] + B1 u[j+1].
+                    U: np.ndarray, block: int | None = None,
+                    D: np.ndarray | None = None) -> np.ndarray:
+    """y_r = C x_r + D u_r (runs, k, nt) for x[j+1] = Phi x[j] + B0 u[j] + B1 u[j+1].
 
     `kernels.propagate` for a batch: every run r starts from rest and is
     driven by its inputs U[r] (ni, nt); the runs share the step, the Markov
@@ -195,6 +196,8 @@ def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
     U : (runs, ni, nt) ndarray
     block : int, optional
         Samples per block (default from the sizes).
+    D : (k, ni) ndarray, optional
+        Feed-through (on the Toeplitz diagonal: no extra pass over y).
 
     Returns
     -------
@@ -203,8 +206,11 @@ def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
     runs, ni, nt = U.shape
     k, nx = C.shape
     B0, B1 = np.reshape(B0, (nx, ni)), np.reshape(B1, (nx, ni))
-    if runs == 0 or k == 0:
-        return np.zeros((runs, k, nt))
+    if runs == 0 or k == 0 or nx == 0:
+        out = np.zeros((runs, k, nt))
+        if D is not None and k:
+            out += np.matmul(np.reshape(D, (k, ni)), U)
+        return out
     s = block or _block_size(nt, nx, k, ni)
     nb = -(-nt // s)
     # Phi^(s-1-l) B: the inputs' effect at a block's end
@@ -227,6 +233,9 @@ def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
     keep = mm >= 1
     jj, mm = jj[keep], mm[keep]
     T[:, mm, jj] += h1[jj - mm].transpose(2, 0, 1)
+    if D is not None:
+        diag = np.arange(s)
+        T[:, diag, diag] += np.reshape(D, (k, ni)).T[:, None, :]
     T = T.reshape(ni * s, s * k)
     Mr = np.ascontiguousarray(Mc.reshape(s * k, nx).T)
     out = np.empty((runs, k, nt))
@@ -254,7 +263,7 @@ def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
 
 
 #: Bytes of the per-chunk arrays of `propagate_batch` (about the L2/L3 cache).
-_CHUNK_BYTES = 2 ** 23
+_CHUNK_BYTES = 2 ** 22
 
 
 def statespace_batch(A, B, C, D, t, U) -> np.ndarray:
@@ -265,12 +274,8 @@ def statespace_batch(A, B, C, D, t, U) -> np.ndarray:
     """
     A, B, C, D = (np.asarray(x, dtype=float) for x in (A, B, C, D))
     dt = uniform_step(t)
-    Y = np.einsum("ki,rit->rkt", D, U) if np.any(D) else \
-        np.zeros((U.shape[0], C.shape[0], t.size))
-    if A.shape[0] and np.any(B) and np.any(C):
-        Ad, B0, B1 = foh(A, B, dt)
-        Y += propagate_batch(DenseStep(Ad), B0, B1, C, U)
-    return Y
+    Ad, B0, B1 = foh(A, B, dt) if A.shape[0] else (A, B, B)
+    return propagate_batch(DenseStep(Ad), B0, B1, C, U, D=D if np.any(D) else None)
 
 
 def modal_batch(loop, t, inputs, outputs=None) -> BatchResponse:
