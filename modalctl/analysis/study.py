@@ -782,8 +782,30 @@ def study(structure: Structure, designs: Mapping[str, Any], motions: Sequence[Gr
         For empty designs or motions, an unknown option, metric or
         scheduler, or a roof out of range.
 
+    Notes
+    -----
+    *Work units.* One task is one loop (a design on one structure sample,
+    or the uncontrolled sample) with up to `batch_size` motions of one time
+    grid (motions are grouped by their number of samples and step, never
+    padded), simulated together by `batch_time_response`. Task ids
+    ``<design>-<sample>-<batch>`` and the partition depend only on the
+    inputs and `batch_size`; rows are sorted afterwards, so the DataFrame
+    does not depend on the scheduler or the number of workers.
+
+    *Processes.* The ``"processes"`` scheduler and a `distributed` cluster
+    start Python processes that import the caller's main module
+    (multiprocessing's ``spawn``): call `study` from a script under
+    ``if __name__ == "__main__":``, and give design functions that are
+    defined at module level (picklable). With `out`, the checkpoint folder
+    must be reachable by every worker.
+
+    *Publishing.* The analysis layer may not import ``io``: `study` writes
+    only its checkpoint parts; `publish_study` writes ``study.parquet`` and
+    ``study.csv`` into the same folder under the report-folder rules.
+
     See Also
     --------
+    publish_study : the final files of a study with `out`.
     StudyOptions : how each run's loop is built.
     simulate : one run (the study's rows equal its statistics).
     batch_time_response : the batched kernel of the tasks.
