@@ -145,9 +145,13 @@ def test_structure_samples_and_remade_designs(case):
 def test_threads_give_the_synchronous_frame(case):
     b, designs, gms = case
     ref = modalctl.study(b, designs, gms, scheduler="synchronous", batch_size=1)
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    before = [p["num_threads"] for p in threadpoolctl.threadpool_info()]
     df = modalctl.study(b, designs, gms, scheduler="threads", batch_size=1)
     pd.testing.assert_frame_equal(df, ref, check_exact=True)
     assert df.attrs == ref.attrs
+    # BLAS limits are restored (no process-wide change survives the study)
+    assert [p["num_threads"] for p in threadpoolctl.threadpool_info()] == before
 
 
 @pytest.mark.cluster

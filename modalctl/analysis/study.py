@@ -40,6 +40,7 @@ import math
 import os
 import pickle
 import sys
+from contextlib import nullcontext
 from dataclasses import dataclass, fields
 from typing import Any, Mapping, Sequence
 
@@ -401,11 +402,20 @@ def _error_text(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
-def _run_task(task: _Task) -> list[dict]:
-    """The rows of one task (errors isolated into them); its part is written."""
+def _run_task(task: _Task, limit_blas: bool = True) -> list[dict]:
+    """The rows of one task (errors isolated into them); its part is written.
+
+    `limit_blas`: BLAS on one thread for the task (in a worker process). The
+    local thread and synchronous schedulers limit it once around the whole
+    computation instead: threadpoolctl's limits are process-wide, and
+    concurrent enter/exit pairs of two threads could leave them changed.
+    """
     spec = task.spec
-    from threadpoolctl import threadpool_limits
-    with threadpool_limits(limits=1), config.override(**dict(spec.config)):
+    if limit_blas:
+        from threadpoolctl import threadpool_limits
+        with threadpool_limits(limits=1):
+            return _run_task(task, False)
+    with config.override(**dict(spec.config)):
         try:
             rows = _simulate_task(task)
         except Exception as exc:       # a failed task is a result (its rows)
@@ -637,21 +647,25 @@ def _execute(tasks: list[_Task], scheduler, progress: bool) -> list[list[dict]]:
     if not tasks:
         return []
     if not isinstance(scheduler, str):          # a distributed.Client
-        futures = scheduler.map(_run_task, tasks, pure=False)
+        futures = scheduler.map(_run_task, tasks, [True] * len(tasks), pure=False)
         if progress:
             from distributed import progress as show
             show(futures)
         return scheduler.gather(futures)
     import dask
+    from threadpoolctl import threadpool_limits
+    in_process = scheduler != "processes"
     # traverse=False: a task is one opaque argument (dask would otherwise walk
     # its fields, every motion and matrix, looking for collections)
-    delayed = [dask.delayed(_run_task, pure=False)(dask.delayed(t, traverse=False))
+    delayed = [dask.delayed(_run_task, pure=False)(dask.delayed(t, traverse=False),
+                                                   not in_process)
                for t in tasks]
-    if progress:
-        from dask.diagnostics import ProgressBar
-        with ProgressBar():
-            return list(dask.compute(*delayed, scheduler=scheduler))
-    return list(dask.compute(*delayed, scheduler=scheduler))
+    with threadpool_limits(limits=1) if in_process else nullcontext():
+        if progress:
+            from dask.diagnostics import ProgressBar
+            with ProgressBar():
+                return list(dask.compute(*delayed, scheduler=scheduler))
+        return list(dask.compute(*delayed, scheduler=scheduler))
 
 
 def _check_metrics(metrics) -> list | None:
