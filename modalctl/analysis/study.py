@@ -374,27 +374,27 @@ def _outputs(n: int, roof: int) -> list:
     return [f"z[{roof}]", "drift", f"a[{roof}]", "u"]
 
 
-def _peak(x: np.ndarray, axis) -> np.ndarray:
-    """max |x| over `axis` without forming |x| (a study's largest temporaries)."""
-    return np.maximum(np.max(x, axis=axis), -np.min(x, axis=axis))
-
-
 def _metrics(Y: np.ndarray, labels: tuple, roof: int) -> dict:
-    """The response and force metrics of a batch (runs, k, nt), SI units."""
+    """The response and force metrics of a batch (runs, k, nt), SI units.
+
+    Reduced over time (the contiguous last axis) for every output at once:
+    three passes over the batch, no copy.
+    """
     idx = {s: i for i, s in enumerate(labels)}
-    z = Y[:, idx[f"z[{roof}]"]]
-    drift = Y[:, [i for s, i in idx.items() if s.startswith("drift[")]]
-    acc = Y[:, idx[f"a[{roof}]"]]
-    u = Y[:, [i for s, i in idx.items() if s.startswith("u[")]]
+    Y = np.ascontiguousarray(Y)
+    peak = np.maximum(np.max(Y, axis=2), -np.min(Y, axis=2))
+    mean_square = np.einsum("rkt,rkt->rk", Y, Y) / Y.shape[2]
+    z, acc = idx[f"z[{roof}]"], idx[f"a[{roof}]"]
+    drift = [i for s, i in idx.items() if s.startswith("drift[")]
+    u = [i for s, i in idx.items() if s.startswith("u[")]
     runs = Y.shape[0]
     return {
-        "peak_roof_displacement": _peak(z, 1),
-        "rms_roof_displacement": np.sqrt(np.mean(z * z, axis=1)),
-        "peak_drift": _peak(drift, (1, 2)) if drift.shape[1] else np.zeros(runs),
-        "peak_roof_acceleration": _peak(acc, 1),
-        "peak_force": _peak(u, (1, 2)) if u.shape[1] else np.zeros(runs),
-        "rms_force": np.sqrt(np.mean(np.einsum("rjt,rjt->rt", u, u), axis=1))
-        if u.shape[1] else np.zeros(runs),
+        "peak_roof_displacement": peak[:, z],
+        "rms_roof_displacement": np.sqrt(mean_square[:, z]),
+        "peak_drift": np.max(peak[:, drift], axis=1) if drift else np.zeros(runs),
+        "peak_roof_acceleration": peak[:, acc],
+        "peak_force": np.max(peak[:, u], axis=1) if u else np.zeros(runs),
+        "rms_force": np.sqrt(np.sum(mean_square[:, u], axis=1)) if u else np.zeros(runs),
     }
 
 
@@ -450,19 +450,30 @@ def _failed_rows(task: _Task, error: str) -> list[dict]:
     return rows
 
 
-#: Runs simulated at once inside a task: the batch's outputs (runs x outputs
-#: x samples) stay small and are reduced to metrics before the next runs.
-RUN_CHUNK = 32
+#: Bytes of the outputs (runs x outputs x samples) simulated at once inside
+#: a task: they are reduced to metrics before the next runs. Kept below
+#: glibc's largest mmap threshold (32 MiB) so that the memory is reused, not
+#: mapped (and page-faulted) afresh for every batch.
+RUN_CHUNK_BYTES = 2 ** 23
+
+
+def loop_actuators(loop) -> int:
+    """Number of ``u[j]`` outputs of a loop (for the batch sizes)."""
+    try:
+        return len(loop.resolve_outputs("u"))
+    except ValueError:
+        return 0
 
 
 def _batched_metrics(loop, task: _Task, motions: list, n: int) -> dict:
-    """The metrics of every motion of a task, `RUN_CHUNK` runs at a time."""
+    """The metrics of every motion of a task, `RUN_CHUNK_BYTES` of outputs at a time."""
     spec = task.spec
     t = motions[0].time
     inputs = list(loop.input_labels)
     chunks = []
-    for lo in range(0, len(motions), RUN_CHUNK):
-        idx = task.motion_indices[lo:lo + RUN_CHUNK]
+    step = max(1, RUN_CHUNK_BYTES // (8 * t.size * (n + loop_actuators(loop) + 2)))
+    for lo in range(0, len(motions), step):
+        idx = task.motion_indices[lo:lo + step]
         U = np.zeros((len(idx), len(inputs), t.size))
         for r, k in enumerate(idx):
             U[r, 0] = motions[lo + r].acceleration

@@ -238,28 +238,42 @@ def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
         T[:, diag, diag] += np.reshape(D, (k, ni)).T[:, None, :]
     T = T.reshape(ni * s, s * k)
     Mr = np.ascontiguousarray(Mc.reshape(s * k, nx).T)
-    out = np.empty((runs, k, nt))
+    out = np.empty((runs, nb * s, k))          # the blocks' layout (run, time, output)
     # Runs in chunks whose temporaries stay in cache (a 1000-run batch at
-    # once is several times slower: its arrays are only touched once).
+    # once is several times slower: its arrays are only touched once); the
+    # block recursion runs once for the whole batch (nb Python steps).
     chunk = max(1, min(runs, int(_CHUNK_BYTES // (8 * nt * (k + nx + 2 * ni)))))
-    for lo in range(0, runs, chunk):
-        hi = min(runs, lo + chunk)
+    spans = [(lo, min(runs, lo + chunk)) for lo in range(0, runs, chunk)]
+    G = np.empty((nb, runs, nx))
+    for lo, hi in spans:
+        U0, U1 = _block_inputs(U[lo:hi], nb, s, both=True)
+        G[:, lo:hi] = (U0 @ Q0 + U1 @ Q1).reshape(hi - lo, nb, nx).transpose(1, 0, 2)
+    X = np.zeros((nb, runs, nx))
+    for b in range(nb - 1):
+        X[b + 1] = big.apply(X[b])
+        X[b + 1] += G[b]
+    del G
+    X = X.transpose(1, 0, 2)                                 # runs x nb x nx (a view)
+    for lo, hi in spans:
         r = hi - lo
-        up = np.zeros((r, ni, nb * s + 1))
-        up[:, :, :nt] = U[lo:hi]
-        # columns (input, l) of each block: u[bs + l] and u[bs + l + 1]
-        U0 = up[:, :, :-1].reshape(r, ni, nb, s).transpose(0, 2, 1, 3).reshape(
-            r * nb, ni * s)
-        U1 = up[:, :, 1:].reshape(r, ni, nb, s).transpose(0, 2, 1, 3).reshape(
-            r * nb, ni * s)
-        G = (U0 @ Q0 + U1 @ Q1).reshape(r, nb, nx).transpose(1, 0, 2)
-        X = np.zeros((nb, r, nx))
-        for b in range(nb - 1):
-            X[b + 1] = big.apply(X[b]) + G[b]
-        Y = X.transpose(1, 0, 2).reshape(r * nb, nx) @ Mr     # (r nb) x (s k)
+        U0, _ = _block_inputs(U[lo:hi], nb, s, both=False)
+        Y = out[lo:hi].reshape(r * nb, s * k)                 # a view of out
+        np.matmul(X[lo:hi].reshape(r * nb, nx), Mr, out=Y)
         Y += U0 @ T
-        out[lo:hi] = Y.reshape(r, nb * s, k)[:, :nt].transpose(0, 2, 1)
-    return out
+    # (runs, k, nt) contiguous: reductions over time then run on the last axis
+    return np.ascontiguousarray(out[:, :nt].transpose(0, 2, 1))
+
+
+def _block_inputs(U: np.ndarray, nb: int, s: int, both: bool):
+    """Rows (run, block), columns (input, l): u[bs + l] (and u[bs + l + 1])."""
+    r, ni, nt = U.shape
+    up = np.zeros((r, ni, nb * s + 1))
+    up[:, :, :nt] = U
+    U0 = up[:, :, :-1].reshape(r, ni, nb, s).transpose(0, 2, 1, 3).reshape(r * nb, ni * s)
+    if not both:
+        return U0, None
+    U1 = up[:, :, 1:].reshape(r, ni, nb, s).transpose(0, 2, 1, 3).reshape(r * nb, ni * s)
+    return U0, U1
 
 
 #: Bytes of the per-chunk arrays of `propagate_batch` (about the L2/L3 cache).
