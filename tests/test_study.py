@@ -229,3 +229,34 @@ def test_publish_study_writes_parquet_and_csv_with_the_attrs(case, tmp_path):
     modalctl.publish_study(df.head(1), tmp_path)
     assert len(pd.read_csv(tmp_path / "study.csv")) == 1
     assert list(tmp_path.glob(".modalctl-study-*/part-*.parquet"))
+
+
+class _Suite(list):
+    """A duck-typed RecordSuite (until modalctl.record_suite is merged)."""
+
+    labels = ("first", "second")
+    scale_factors = np.array([0.5, 2.0])
+
+
+def test_suite_labels_and_scale_factors_and_the_modal_route(case):
+    b, designs, gms = case
+    suite = _Suite([gms[0].scaled(0.5), gms[1].scaled(2.0)])
+    df = modalctl.study(b, designs, suite, options={"method": "modal"}, roof=4)
+    assert list(df["motion"][:2]) == ["first", "second"]
+    assert list(df["scale_factor"][:2]) == [0.5, 2.0]
+    np.testing.assert_allclose(df["pga"][:2], [suite[0].pga, suite[1].pga])
+    for row in df.itertuples():
+        loop = modalctl.closed_loop(b, designs.get(row.design), method="modal")
+        r = modalctl.simulate(loop, suite[row.motion_index])
+        for key, value in _expected(r, roof=4).items():
+            assert abs(getattr(row, key) - value) <= 1e-10 * max(abs(value), 1e-300), key
+
+
+def test_motions_of_different_grids_are_separate_tasks(case):
+    b, designs, gms = case
+    other = modalctl.band_limited_white_noise(0.0159, 10.0, 1.0, 0.005, seed=7)
+    df = modalctl.study(b, {"MIMSC": designs["MIMSC"]}, [gms[0], other, gms[1]])
+    assert list(df["motion_index"][:3]) == [0, 1, 2]
+    r = modalctl.simulate(modalctl.closed_loop(b, designs["MIMSC"]), other)
+    row = df[(df.design == "MIMSC") & (df.motion_index == 1)].iloc[0]
+    assert abs(row.peak_drift - np.max(r.peak_of("drift"))) <= 1e-10 * row.peak_drift
