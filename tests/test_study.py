@@ -55,6 +55,7 @@ def test_rows_equal_separate_simulate_calls(case):
     np.testing.assert_allclose(ctl["reduction_peak_drift"],
                                1 - ctl["peak_drift"] / unc["peak_drift"])
     assert (unc["spillover_index"].isna()).all()
+    assert not np.signbit(unc["peak_force"]).any() and (unc["peak_force"] == 0).all()
     assert (ctl["spillover_index"] == designs["MIMSC"].spillover_index).all()
     assert df.attrs["config"] == {k: modalctl.config.get(k)
                                   for k in modalctl.config.defaults}

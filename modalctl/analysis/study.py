@@ -382,7 +382,8 @@ def _metrics(Y: np.ndarray, labels: tuple, roof: int) -> dict:
     """
     idx = {s: i for i, s in enumerate(labels)}
     Y = np.ascontiguousarray(Y)
-    peak = np.maximum(np.max(Y, axis=2), -np.min(Y, axis=2))
+    # + 0.0: a signal identically zero has the peak 0.0, not -0.0
+    peak = np.maximum(np.max(Y, axis=2), -np.min(Y, axis=2)) + 0.0
     mean_square = np.einsum("rkt,rkt->rk", Y, Y) / Y.shape[2]
     z, acc = idx[f"z[{roof}]"], idx[f"a[{roof}]"]
     drift = [i for s, i in idx.items() if s.startswith("drift[")]
