@@ -72,6 +72,10 @@ from .model.uncertainty import Uncertainty, uncertainty
 from ._core.exceptions import ScaleFactorWarning
 # sampled loops with force limits, margins
 from .loop.sampled import SampledSaturatedLoop
+# studies
+from .loop.batched import BatchResponse, batch_time_response
+from .analysis.study import StudyOptions, study
+from .io.study_output import publish_study
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -116,4 +120,6 @@ __all__ = [
     "ResponseSpectrum", "uncertainty", "Uncertainty", "ScaleFactorWarning",
     # sampled loops with force limits, margins
     "SampledSaturatedLoop",
+    # studies
+    "study", "StudyOptions", "BatchResponse", "batch_time_response", "publish_study",
 ]

@@ -406,6 +406,11 @@ def _too_large_implemented():
         mc.closed_loop(mc.examples.six_story(), _mimsc6(), delay=0.01)
 
 
+def _frame():
+    import pandas as pd
+    return pd.DataFrame({"design": ["MIMSC"], "peak_drift": [0.01]})
+
+
 def _mimsc6():
     """MIMSC of modes 0 and 1 of the six-story building (implementation-effect rows)."""
     b = mc.examples.six_story()
@@ -1224,6 +1229,31 @@ TRIGGERS = {
     "uncertainty-sample-index": lambda t: mc.uncertainty(mass=0.1, samples=3).sample(
         undamped3(), 3),
     "uncertainty-structure": lambda t: mc.uncertainty(mass=0.1).factors(np.eye(2), 0),
+    # studies
+    "study-designs": lambda t: mc.study(six(), [], [gm()]),
+    "study-design-value": lambda t: mc.study(six(), {"x": 1}, [gm()]),
+    "study-uncontrolled-name": lambda t: mc.study(six(), {"uncontrolled": _mimsc6()},
+                                                  [gm()]),
+    "study-motions-empty": lambda t: mc.study(six(), {"x": None}, []),
+    "study-motion-type": lambda t: mc.study(six(), {"x": None}, [np.zeros(3)]),
+    "study-roof": lambda t: mc.study(six(), {"x": None}, [gm()], roof=9),
+    "study-metrics": lambda t: mc.study(six(), {"x": None}, [gm()], metrics=["peak"]),
+    "study-scheduler": lambda t: mc.study(six(), {"x": None}, [gm()], scheduler="gpu"),
+    "study-batch-size": lambda t: mc.study(six(), {"x": None}, [gm()], batch_size=0),
+    "study-noise-seed": lambda t: mc.study(six(), {"x": None}, [gm()], noise_seed=-1),
+    "study-uncertainty": lambda t: mc.study(six(), {"x": None}, [gm()], uncertainty=3),
+    "study-options-key": lambda t: mc.study(six(), {"x": None}, [gm()],
+                                            options={"sensor": ["a[5]"]}),
+    "study-options-noise": lambda t: mc.StudyOptions(sensors=["a[5]"]),
+    "study-options-S0": lambda t: mc.StudyOptions(sensors=["a[5]"], sensor_noise=1e-5),
+    "study-options-estimator": lambda t: mc.StudyOptions(estimator="lqe"),
+    "study-publish-df": lambda t: mc.publish_study(3, t),
+    "study-publish-foreign": lambda t: (text_file(t, "mine", "study.csv"),
+                                        mc.publish_study(_frame(), t)),
+    "batch-inputs": lambda t: mc.batch_time_response(
+        mc.closed_loop(six()), np.arange(10) * 0.01, np.zeros((2, 2, 10))),
+    "batch-finite": lambda t: mc.batch_time_response(
+        mc.closed_loop(six()), np.arange(10) * 0.01, np.full((1, 1, 10), np.nan)),
 }
 
 # Public names that take no input that can be wrong, or are result
@@ -1258,6 +1288,7 @@ NO_ROW_NEEDED = {
     "DiskMargins": "result of disk_margins",
     "DelayMargin": "result of delay_margin",
     "ResponseSpectrum": "result of response_spectrum",
+    "BatchResponse": "result of batch_time_response",
 }
 
 

@@ -139,3 +139,14 @@ def test_the_sampled_saturated_loop_is_exported():
     missing = [name for name in SAMPLED_LIMIT_NAMES
                if name not in mc.__all__ or not hasattr(mc, name)]
     assert not missing, f"not exported: {missing}"
+
+
+# The studies (issue 14).
+STUDY_NAMES = ("study", "StudyOptions", "BatchResponse", "batch_time_response",
+               "publish_study")
+
+
+def test_the_study_names_are_exported():
+    mc = importlib.import_module("modalctl")
+    missing = [name for name in STUDY_NAMES if name not in mc.__all__ or not hasattr(mc, name)]
+    assert not missing, f"study names missing from the facade: {missing}"
