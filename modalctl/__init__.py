@@ -65,6 +65,11 @@ from .loop.implemented import DelayedLoop, SaturatedLoop
 from ._core.exceptions import SaturationWarning
 from .loop.loop_transfer import loop_transfer
 from .analysis.margins import DelayMargin, DiskMargins, delay_margin, disk_margins
+# tuning and study figures
+from ._core.exceptions import MonotonicityWarning
+from .analysis.tuning import TuneResult, instability_sweep, tradeoff, tune
+from .analysis.study_plots import (plot_force_cdf, plot_instability_rate,
+                                   plot_reduction_cdf, plot_tradeoff)
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -104,4 +109,7 @@ __all__ = [
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",
     "higher_mode_contributions_response", "HigherModeContributionsResponse",
+    # tuning and study figures
+    "tune", "TuneResult", "tradeoff", "instability_sweep", "MonotonicityWarning",
+    "plot_reduction_cdf", "plot_force_cdf", "plot_tradeoff", "plot_instability_rate",
 ]

@@ -124,3 +124,12 @@ class OutputLockedError(_FolderError):
 
 # (appended separately so that the list above merges cleanly)
 __all__ += ["OutputConflictError", "OutputLockedError"]
+
+
+class MonotonicityWarning(ModalctlWarning):
+    """The force statistic of a tuned design is not monotone in its control
+    weight over the weights `tune` evaluated (a budget may be met at more
+    than one weight), or jumps across the budget."""
+
+
+__all__ += ["MonotonicityWarning"]
