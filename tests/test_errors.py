@@ -977,6 +977,52 @@ TRIGGERS = {
     "plot-higher-data-arguments": lambda t: mc.plot_higher_mode_contributions(
         mc.HigherModeContributionsResponse((1,), {}), modes=[2]),
     "plot-higher-required": lambda t: mc.plot_higher_mode_contributions(six(), ctrl6()),
+    # tuning and study figures
+    "tune-kind": lambda t: tune_args(kind="lqr"),
+    "tune-budget": lambda t: tune_args(force_budget=-1),
+    "tune-statistic": lambda t: tune_args(statistic="max"),
+    "tune-quantile": lambda t: tune_args(quantile=1.5),
+    "tune-rtol": lambda t: tune_args(rtol=1),
+    "tune-bounds-type": lambda t: tune_args(bounds=1.0),
+    "tune-bounds-order": lambda t: tune_args(bounds=(1, 0.1)),
+    "tune-weights-tuned": lambda t: tune_args(weights={"R1": 1.0}),
+    "tune-weights-key": lambda t: tune_args(weights={"Q": 1.0}),
+    "tune-weights-type": lambda t: tune_args(weights=[1.0]),
+    "tune-force-limit": lambda t: tune_args(options={"force_limit": 1e5}),
+    "tune-max-evaluations": lambda t: tune_args(max_evaluations=1),
+    "tune-budget-exceeded": lambda t: tune_args(force_budget=1, bounds=(1e-3, 1),
+                                                motions=[noise_motion()]),
+    "tune-budget-unused": lambda t: tune_args(force_budget=1e9, bounds=(1e-3, 1),
+                                              motions=[noise_motion()]),
+    "tune-budget-unreachable": lambda t: tune_args(force_budget=1e7, structure=sdof(),
+                                                   motions=[sine_motion()]),
+    "warn-tune-not-monotone": lambda t: tune_args(
+        kind="imsc", structure=sdof(), motions=[sine_motion()], force_budget=1.05e5,
+        weights={"Q": [1e3, 0.0]}, bounds=(1e-4, 1.0)),
+    "tradeoff-kind": lambda t: mc.tradeoff(six(), "lqr", [1.0], []),
+    "tradeoff-kinds-empty": lambda t: mc.tradeoff(six(), [], [1.0], []),
+    "tradeoff-kinds-repeated": lambda t: mc.tradeoff(six(), ["imsc", "imsc"], [1.0], []),
+    "tradeoff-weights-type": lambda t: mc.tradeoff(six(), "imsc", [], []),
+    "tradeoff-weight-positive": lambda t: mc.tradeoff(six(), "imsc", [1.0, -1.0], []),
+    "tradeoff-weights-kind": lambda t: mc.tradeoff(six(), ["imsc", "mimsc"],
+                                                   {"imsc": [1.0]}, []),
+    "tradeoff-design-weights-kind": lambda t: mc.tradeoff(
+        six(), "imsc", [1.0], [], design_weights={"mimsc": {}}),
+    "tradeoff-quantile": lambda t: mc.tradeoff(six(), "imsc", [1.0], [], quantile=2),
+    "instability-sweep-kind": lambda t: mc.instability_sweep(six(), {}, [], [0.1],
+                                                             kind="damping"),
+    "instability-sweep-covs-type": lambda t: mc.instability_sweep(six(), {}, [], 0.1),
+    "instability-sweep-covs-empty": lambda t: mc.instability_sweep(six(), {}, [], []),
+    "instability-sweep-covs-negative": lambda t: mc.instability_sweep(six(), {}, [],
+                                                                      [-0.1]),
+    "plot-study-frame": lambda t: mc.plot_force_cdf([1, 2]),
+    "plot-study-column": lambda t: mc.plot_tradeoff(study_frame()),
+    "plot-study-rows": lambda t: mc.plot_force_cdf(study_frame().iloc[:0]),
+    "plot-study-design": lambda t: mc.plot_force_cdf(study_frame(), designs=["LQG"]),
+    "plot-study-uncontrolled": lambda t: mc.plot_instability_rate(
+        study_frame().iloc[:1].assign(cov=0.0)),
+    "plot-study-metric": lambda t: mc.plot_reduction_cdf(study_frame(), "peak_force"),
+    "plot-study-statistic": lambda t: mc.plot_force_cdf(study_frame(), statistic="max"),
     # more ground motions and records
     "kanai-tajimi-S0": lambda t: mc.kanai_tajimi(-1.0, 5.0, 0.01, seed=0),
     "kanai-tajimi-envelope": lambda t: mc.kanai_tajimi(1.0, 5.0, 0.01, seed=0,
@@ -1185,6 +1231,33 @@ TRIGGERS = {
         1.0, 1.0, n=3, damping=10.0 * mc.shear_building(1.0, 1.0, n=3).K)),
 }
 
+# the tuning and study-figure rows
+def tune_args(kind="mimsc", structure=None, motions=(), **kwargs):
+    args = dict(force_budget=1e4) | kwargs
+    return mc.tune(six() if structure is None else structure, kind,
+                   motions=list(motions), **args)
+
+
+def noise_motion():
+    return mc.band_limited_white_noise(0.0159, 10.0, 1.0, 0.01, seed=0)
+
+
+def sdof():
+    """One story under a sine at twice its frequency (see tests/test_tuning.py)."""
+    return mc.shear_building(1e5, 1e7, n=1, damping=mc.modal_damping(0.02))
+
+
+def sine_motion():
+    return mc.GroundMotion(0.01, np.sin(0.2 * np.arange(1001)))
+
+
+def study_frame():
+    import pandas as pd
+    return pd.DataFrame({"design": ["uncontrolled", "IMSC"],
+                         "spillover_index": [np.nan, 0.3], "stable": [True, True],
+                         "peak_force": [0.0, 1e5], "reduction_peak_drift": [0.0, 0.3]})
+
+
 # Public names that take no input that can be wrong, or are result
 # containers built only by modalctl itself; every other public function or
 # class must have at least one row.
@@ -1216,6 +1289,7 @@ NO_ROW_NEEDED = {
     "ModalFilter": "result of modal_filter",
     "DiskMargins": "result of disk_margins",
     "DelayMargin": "result of delay_margin",
+    "TuneResult": "result of tune",
 }
 
 

@@ -337,7 +337,7 @@ class _Search:
 
     def bisect(self, lo: float, hi: float, max_evaluations: int) -> tuple[float, bool]:
         """(weight, converged) by halving log(hi / lo)."""
-        f_hi = self.points[hi]
+        _, f_hi = self.force([lo, hi])
         while not self.within(f_hi):
             if len(self.points) >= max_evaluations:
                 return hi, False
@@ -545,7 +545,8 @@ def _sweep(kinds: list, weights: Any) -> dict[str, list[float]]:
             raise TypeError(f"weights must be a non-empty sequence of positive "
                             f"weights (or a mapping kind -> sequence), got "
                             f"{by_kind[k]!r}")
-        out[k] = [_positive(float(w), f"weight {w!r} of the {k} sweep") for w in values]
+        out[k] = [_positive(float(w), f"weights[{i}] of the {k} sweep")
+                  for i, w in enumerate(values)]
     return out
 
 
@@ -762,9 +763,6 @@ def instability_sweep(structure, designs: Mapping[str, Any], motions: Sequence,
     >>> sorted(set(df["cov"])), bool(df["stable"].all())
     ([0.0, 0.1], True)
     """
-    import pandas as pd
-    from ..model.uncertainty import uncertainty
-    from .study import study
     if kind not in _UNCERTAIN:
         raise ValueError(f"kind must be one of {_UNCERTAIN}, got {kind!r}")
     try:
@@ -777,6 +775,9 @@ def instability_sweep(structure, designs: Mapping[str, Any], motions: Sequence,
     bad = [c for c in levels if not (math.isfinite(c) and c >= 0)]
     if bad:
         raise ValueError(f"covs must be finite and >= 0, got {bad[0]:g}")
+    import pandas as pd
+    from ..model.uncertainty import uncertainty
+    from .study import study
     frames = []
     for c in levels:
         spread = {"mass": c, "stiffness": c} if kind == "both" else {kind: c}
