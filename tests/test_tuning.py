@@ -9,6 +9,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import modalctl
+# internal: the bisection alone, on closed-form force laws (no study needed)
+from modalctl.analysis.tuning import _Search
 
 
 def suite(count=2, duration=2.0):
@@ -128,10 +130,8 @@ def test_bad_arguments_are_refused_before_any_run(six, kwargs, error, match):
         modalctl.tune(six, kind, **args)
 
 
-# internal: the bisection on its own, on force laws known in closed form, so that
-# its invariants are checked over many budgets without running a study
-from modalctl.analysis.tuning import _Search  # noqa: E402
-
+# The bisection on its own, on force laws known in closed form, so that its
+# invariants are checked over many budgets without running a study.
 
 @settings(max_examples=60, deadline=None)
 @given(power=st.floats(0.5, 3.0), scale=st.floats(1e2, 1e8),

@@ -375,7 +375,8 @@ def tune(structure, kind: str, *, force_budget: float, motions: Sequence,
     ``rms_force`` (``"rms"``). The force decreases as the control weight
     grows, so the weight is found by bisection on log w: the result is the
     weight whose force statistic F meets the budget within `rtol`,
-    ``force_budget * (1 - rtol) <= F <= force_budget``.
+    ``force_budget * (1 - rtol) <= F <= force_budget``. A run whose loop
+    is unstable (``stable`` False) counts as an infinite force.
 
     No saturation is applied: the budget is met by the weight, so options
     with a ``force_limit`` are refused.
@@ -510,7 +511,11 @@ def tune(structure, kind: str, *, force_budget: float, motions: Sequence,
         for name in designs:
             rows = df[df["design"] == name]
             _failed(rows, f"{kind.upper()} with {name.split(' ', 1)[1]}")
-            out.append(_quantile(rows[column].to_numpy(dtype=float), quantile))
+            values = rows[column].to_numpy(dtype=float)
+            if "stable" in rows.columns:
+                # an unstable loop's force grows without bound
+                values[~rows["stable"].to_numpy(dtype=bool)] = math.inf
+            out.append(_quantile(values, quantile))
         return out
 
     search = _Search(evaluate, budget, rtol, label, what)
