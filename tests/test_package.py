@@ -69,6 +69,19 @@ def test_the_response_data_names_are_exported():
     assert not missing, f"response names missing from the facade: {missing}"
 
 
+# Tuning and the study figures.
+TUNING_NAMES = (
+    "tune", "TuneResult", "tradeoff", "instability_sweep", "MonotonicityWarning",
+    "plot_reduction_cdf", "plot_force_cdf", "plot_tradeoff", "plot_instability_rate",
+)
+
+
+def test_the_tuning_names_are_exported():
+    mc = importlib.import_module("modalctl")
+    missing = [name for name in TUNING_NAMES if name not in mc.__all__ or not hasattr(mc, name)]
+    assert not missing, f"tuning names missing from the facade: {missing}"
+
+
 def test_every_public_error_and_warning_is_exported():
     """Each class of modalctl.exceptions is importable from modalctl and in __all__."""
     mc = importlib.import_module("modalctl")
