@@ -65,6 +65,9 @@ from .loop.implemented import DelayedLoop, SaturatedLoop
 from ._core.exceptions import SaturationWarning
 from .loop.loop_transfer import loop_transfer
 from .analysis.margins import DelayMargin, DiskMargins, delay_margin, disk_margins
+# studies
+from .loop.batched import BatchResponse, batch_time_response
+from .analysis.study import StudyOptions, study
 # tuning and study figures
 from ._core.exceptions import MonotonicityWarning
 from .analysis.tuning import TuneResult, instability_sweep, tradeoff, tune
@@ -109,6 +112,8 @@ __all__ = [
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",
     "higher_mode_contributions_response", "HigherModeContributionsResponse",
+    # studies
+    "study", "StudyOptions", "BatchResponse", "batch_time_response",
     # tuning and study figures
     "tune", "TuneResult", "tradeoff", "instability_sweep", "MonotonicityWarning",
     "plot_reduction_cdf", "plot_force_cdf", "plot_tradeoff", "plot_instability_rate",
