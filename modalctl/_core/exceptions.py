@@ -126,6 +126,16 @@ class OutputLockedError(_FolderError):
 __all__ += ["OutputConflictError", "OutputLockedError"]
 
 
+# -- suites, spectra and uncertainty ---------------------------------------
+class ScaleFactorWarning(ModalctlWarning):
+    """A motion of a suite was scaled by a factor outside [0.25, 4]: scaling a
+    record that far changes its character (magnitude, frequency content)
+    more than a scale factor can stand for."""
+
+
+__all__ += ["ScaleFactorWarning"]
+
+
 class MonotonicityWarning(ModalctlWarning):
     """The force statistic of a tuned design is not monotone in its control
     weight over the weights `tune` evaluated (a budget may be met at more

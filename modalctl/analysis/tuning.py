@@ -511,7 +511,7 @@ def tune(structure, kind: str, *, force_budget: float, motions: Sequence,
         for name in designs:
             rows = df[df["design"] == name]
             _failed(rows, f"{kind.upper()} with {name.split(' ', 1)[1]}")
-            values = rows[column].to_numpy(dtype=float)
+            values = rows[column].to_numpy(dtype=float, copy=True)
             if "stable" in rows.columns:
                 # an unstable loop's force grows without bound
                 values[~rows["stable"].to_numpy(dtype=bool)] = math.inf
