@@ -1001,6 +1001,8 @@ TRIGGERS = {
                                               motions=[noise_motion()]),
     "tune-budget-unreachable": lambda t: tune_args(force_budget=1e7, structure=sdof(),
                                                    motions=[sine_motion()]),
+    "tune-run-failed": lambda t: tune_args(bounds=(0.1, 10.0), motions=[noise_motion()],
+                                           options={"actuator": -1.0}),
     "warn-tune-not-monotone": lambda t: tune_args(
         kind="imsc", structure=sdof(), motions=[sine_motion()], force_budget=1.05e5,
         weights={"Q": [1e3, 0.0]}, bounds=(1e-4, 1.0)),

@@ -28,7 +28,7 @@ def forces(structure, controller, motions):
 
 
 def test_tuned_mimsc_meets_the_peak_budget_by_separate_simulations(six):
-    motions = suite()
+    motions = suite(2, 1.0)
     r = modalctl.tune(six, "mimsc", force_budget=2e4, motions=motions,
                       bounds=(0.01, 10.0), rtol=1e-3)
     assert isinstance(r, modalctl.TuneResult) and r.converged
@@ -50,6 +50,26 @@ def test_tuned_imsc_meets_a_median_rms_budget_from_an_automatic_bracket(six):
     assert r.converged and r.kind == "imsc" and r.statistic == "rms" and r.quantile == 0.5
     # the search started from the paper's R = 2 and went up by decades
     assert r.evaluations[0][0] == 2.0 and r.evaluations[1][0] == 20.0
+
+
+def test_tune_over_structure_samples_keeps_the_nominal_controller(six):
+    motions = suite(1)
+    u = modalctl.uncertainty(stiffness=0.1, samples=2, seed=1)
+    r = modalctl.tune(six, "mimsc", force_budget=2e4, motions=motions, bounds=(0.1, 10.0),
+                      rtol=1e-2, uncertainty=u)
+    peaks = [np.max(np.abs(modalctl.simulate(modalctl.closed_loop(
+        u.sample(six, k), r.controller), m).control_forces)) for k in range(2)
+        for m in motions]
+    assert max(peaks) == pytest.approx(r.force, rel=1e-10)
+    nominal = modalctl.mimsc(six, 1, 1e5, 1e5, r.weight)
+    assert np.array_equal(r.controller.g1, nominal.g1)
+
+
+def test_a_run_that_fails_is_an_error_naming_it(six):
+    with pytest.raises(ValueError, match=r"the run of MIMSC with R1=0\.1 on motion .* "
+                                         r"failed: ValueError: tau must be > 0"):
+        modalctl.tune(six, "mimsc", force_budget=2e4, motions=suite(1, 1.0),
+                      bounds=(0.1, 10.0), options={"actuator": -1.0})
 
 
 def test_result_is_readable_and_frozen(six):
@@ -181,6 +201,12 @@ def test_tradeoff_rows_are_the_statistics_of_the_runs(six):
     assert df.loc[1, "runs"] == 2 and df.loc[1, "errors"] == 0
     assert df.loc[0, "force"] > df.loc[1, "force"]           # more control, more force
     assert (df["unstable_fraction"] == 0).all()
+
+
+def test_tradeoff_counts_every_motion_and_sample(six):
+    u = modalctl.uncertainty(stiffness=0.1, samples=2, seed=0)
+    df = modalctl.tradeoff(six, "mimsc", [0.1], suite(2, 1.0), uncertainty=u)
+    assert df.loc[0, "runs"] == 4 and df.loc[0, "errors"] == 0
 
 
 def test_tradeoff_with_a_quantile_of_rms_forces(six):

@@ -143,11 +143,11 @@ def _quantile(values: np.ndarray, q: float) -> float:
 # -- the runs ------------------------------------------------------------------
 
 def _study_rows(structure, designs: Mapping[str, ModalController], motions,
-                options, scheduler):
+                options, scheduler, uncertainty=None):
     """The study of `designs` (rows of the uncontrolled runs included)."""
     from .study import study
     return study(structure, dict(designs), motions, options=options,
-                 scheduler=scheduler)
+                 scheduler=scheduler, uncertainty=uncertainty)
 
 
 def _failed(rows, what: str) -> None:
@@ -343,8 +343,8 @@ class _Search:
                 return hi, False
             if math.log(hi / lo) < 1e-3 * self.rtol:
                 warnings.warn(f"the {self.what} jumps from {self.points[lo]:.6g} N "
-                              f"to {f_hi:.6g} N between {self.label} = {lo:.6g} and "
-                              f"{hi:.6g}: the budget {self.budget:.6g} N lies in "
+                              f"to {f_hi:.6g} N between {self.label} = {lo:.10g} and "
+                              f"{hi:.10g}: the budget {self.budget:.6g} N lies in "
                               f"the jump (the loop may change stability there); the "
                               f"weight returned meets the budget but is not "
                               f"converged", MonotonicityWarning, stacklevel=3)
@@ -363,7 +363,7 @@ def tune(structure, kind: str, *, force_budget: float, motions: Sequence,
          weights: Mapping[str, Any] | None = None,
          bounds: tuple[float, float] | None = None, rtol: float = 1e-3,
          options: Any = None, scheduler: Any = None,
-         max_evaluations: int = 60) -> TuneResult:
+         max_evaluations: int = 60, uncertainty: Any = None) -> TuneResult:
     """The control weight whose force over a suite of motions meets a budget.
 
     The weight tuned is R of IMSC (the weight on the modal force) or R1 of
@@ -417,6 +417,9 @@ def tune(structure, kind: str, *, force_budget: float, motions: Sequence,
     max_evaluations : int, optional
         Weights evaluated at most (default 60); the result is then not
         converged.
+    uncertainty : Uncertainty, optional
+        Structure samples, as `study`'s: the runs are every (motion,
+        sample), the controller designed on the nominal structure.
 
     Returns
     -------
@@ -506,7 +509,7 @@ def tune(structure, kind: str, *, force_budget: float, motions: Sequence,
         for w in ws:
             controllers[w] = design(w)
             designs[f"{kind} {label}={w!r}"] = controllers[w]
-        df = _study_rows(structure, designs, motions, options, scheduler)
+        df = _study_rows(structure, designs, motions, options, scheduler, uncertainty)
         out = []
         for name in designs:
             rows = df[df["design"] == name]
@@ -558,7 +561,7 @@ def _sweep(kinds: list, weights: Any) -> dict[str, list[float]]:
 def tradeoff(structure, kinds: str | Sequence[str], weights: Any, motions: Sequence,
              *, statistic: str = "peak", options: Any = None, scheduler: Any = None,
              design_weights: Mapping[str, Mapping[str, Any]] | None = None,
-             quantile: float | None = None):
+             quantile: float | None = None, uncertainty: Any = None):
     """Response against force over a sweep of the control weight, per kind.
 
     For each kind and each weight w of its sweep (R of IMSC, R1 of MIMSC)
@@ -590,6 +593,8 @@ def tradeoff(structure, kinds: str | Sequence[str], weights: Any, motions: Seque
     quantile : float, optional
         The statistic over the runs: None (default) the mean, else this
         quantile in [0, 1].
+    uncertainty : Uncertainty, optional
+        Structure samples, as `study`'s (each run is a motion and sample).
 
     Returns
     -------
@@ -665,7 +670,7 @@ def tradeoff(structure, kinds: str | Sequence[str], weights: Any, motions: Seque
             if name not in designs:
                 designs[name] = design(w)
                 index.append((kind, w, name))
-    df = _study_rows(structure, designs, motions, options, scheduler)
+    df = _study_rows(structure, designs, motions, options, scheduler, uncertainty)
 
     def summary(values: np.ndarray) -> float:
         values = values[~np.isnan(values)]
