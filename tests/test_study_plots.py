@@ -50,6 +50,18 @@ def test_reduction_cdf_of_another_metric_and_chosen_designs():
     assert cp.axes[0, 0].get_title() == "t"
 
 
+def test_unstable_runs_count_in_the_cdfs_off_the_axes():
+    df = pd.DataFrame({"design": ["A"] * 4,
+                       "reduction_peak_drift": [0.2, -np.inf, 0.4, 0.3],
+                       "peak_force": [1e5, np.inf, 2e5, 3e5]})
+    line = modalctl.plot_reduction_cdf(df, ax=axes()).lines[0, 0][0]
+    x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+    assert y[np.isfinite(x)].min() == 0.5          # at 20 %: two runs of four
+    line = modalctl.plot_force_cdf(df, ax=axes()).lines[0, 0][0]
+    x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+    assert y[np.isfinite(x)].max() == 0.75         # one force unbounded
+
+
 def test_force_cdf_in_table_and_si_units():
     cp = modalctl.plot_force_cdf(runs(), ax=axes())
     x = np.asarray(cp.lines[0, 0][0].get_xdata())
@@ -78,6 +90,11 @@ def test_tradeoff_curves_one_per_kind_in_weight_order():
     assert list(imsc_line.get_xdata()) == [50.0, 10.0]            # kN, R = 1 then 10
     assert list(imsc_line.get_ydata()) == [1.0, 2.0]              # cm
     assert cp.axes[0, 0].get_xlabel() == "RMS control force (kN)"
+    df.attrs["quantile"] = None                      # as tradeoff gives it
+    cp = modalctl.plot_tradeoff(df, ax=axes())
+    assert cp.axes[0, 0].get_xlabel() == "RMS control force, mean over the runs (kN)"
+    assert cp.axes[0, 0].get_ylabel() == "peak interstory drift, mean over the runs (cm)"
+    df.attrs.clear()
     cp = modalctl.plot_tradeoff(df.assign(peak_roof_acceleration=1.0),
                                 metric="peak_roof_acceleration", units="SI", ax=axes())
     assert cp.axes[0, 0].get_ylabel() == "peak roof acceleration (m/s^2)"

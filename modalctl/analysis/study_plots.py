@@ -152,7 +152,8 @@ def plot_reduction_cdf(df, metric: str = "peak_drift", *, designs: Sequence[str]
     control.ControlPlot
         One axes (shape (1, 1)), one line per design; NaN reductions
         (failed runs) are left out and the legend gives each design's
-        number of runs.
+        number of runs. An unstable run (reduction -inf) counts, off the
+        axes to the left: its design's curve starts above 0.
 
     Raises
     ------
@@ -213,7 +214,9 @@ def plot_force_cdf(df, *, statistic: str = "peak", designs: Sequence[str]
     Returns
     -------
     control.ControlPlot
-        One axes (shape (1, 1)), one line per design.
+        One axes (shape (1, 1)), one line per design; NaN forces (failed
+        runs) are left out. An unstable run (force inf) counts, off the
+        axes to the right: its design's curve ends below 1.
 
     Raises
     ------
@@ -269,7 +272,8 @@ def plot_tradeoff(df, *, metric: str = "peak_drift", units: str = "table", ax=No
     df : pandas.DataFrame
         The DataFrame of `tradeoff`: the columns ``kind``, ``weight``,
         ``force`` (N) and `metric`; ``df.attrs["statistic"]`` ("peak" or
-        "rms", the force statistic) names the x axis when present.
+        "rms", the force statistic) and ``df.attrs["quantile"]`` (how the
+        runs were summarised) name the axes when present.
     metric : str, optional
         The response column drawn against the force: ``"peak_drift"``
         (default), ``"peak_roof_displacement"``,
@@ -319,6 +323,10 @@ def plot_tradeoff(df, *, metric: str = "peak_drift", units: str = "table", ax=No
     statistic = df.attrs.get("statistic", "peak")
     xwords = {"peak": "peak control force", "rms": "RMS control force"}.get(
         statistic, "control force")
+    if "quantile" in df.attrs:            # tradeoff's: say how runs were summarised
+        q = df.attrs["quantile"]
+        over = "mean over the runs" if q is None else f"quantile {q:g} over the runs"
+        xwords, words = f"{xwords}, {over}", f"{words}, {over}"
     _, (a,) = _axes(ax, 1, height=3.6)
     for k, (kind, rows) in enumerate(df.groupby("kind", sort=False)):
         rows = rows.sort_values("weight")
