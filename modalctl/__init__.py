@@ -76,6 +76,11 @@ from .loop.sampled import SampledSaturatedLoop
 from .loop.batched import BatchResponse, batch_time_response
 from .analysis.study import StudyOptions, study
 from .io.study_output import publish_study
+# tuning and study figures
+from ._core.exceptions import MonotonicityWarning
+from .analysis.tuning import TuneResult, instability_sweep, tradeoff, tune
+from .analysis.study_plots import (plot_force_cdf, plot_instability_rate,
+                                   plot_reduction_cdf, plot_tradeoff)
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -122,4 +127,7 @@ __all__ = [
     "SampledSaturatedLoop",
     # studies
     "study", "StudyOptions", "BatchResponse", "batch_time_response", "publish_study",
+    # tuning and study figures
+    "tune", "TuneResult", "tradeoff", "instability_sweep", "MonotonicityWarning",
+    "plot_reduction_cdf", "plot_force_cdf", "plot_tradeoff", "plot_instability_rate",
 ]

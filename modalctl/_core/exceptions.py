@@ -134,3 +134,12 @@ class ScaleFactorWarning(ModalctlWarning):
 
 
 __all__ += ["ScaleFactorWarning"]
+
+
+class MonotonicityWarning(ModalctlWarning):
+    """The force statistic of a tuned design is not monotone in its control
+    weight over the weights `tune` evaluated (a budget may be met at more
+    than one weight), or jumps across the budget."""
+
+
+__all__ += ["MonotonicityWarning"]
