@@ -23,22 +23,19 @@ Time simulation (from rest, the ground motion linear between its samples):
   interpolant of the computed commands (clipped at the nodes), the step is
   split at the delay fraction and each part integrated exactly. The
   interpolation is the only approximation: global error O(h^2);
-- force limits, no delay: a step on which no command enters or leaves its
-  limit is integrated exactly (the saturated channels cut from the loop and
-  driven by their limits, the others closed: the linear loop itself while
-  nothing saturates, so a limit above the peak force gives the linear
-  response to round-off); a step with a clip event is split into
-  `EVENT_SUBSTEPS` (8) sub-steps, and on the sub-step with the event the
-  channels saturated at either end are driven by their clipped commands
-  held linear, the end values solving s = clip(u_cmd) implicitly. Local
-  error O(h^2) at the events only (global O(h^2); against LSODA at rtol
-  1e-9 the six-story building's peaks agree to 1e-5 at h = 0.01 s); the
-  clipped commands never leave the limits, so a first-order actuator's
-  force stays within them.
+- force limits, no delay: the fixed-step scheme of modalctl/loop/saturation.py
+  shared by every saturated loop: the unsaturated loop's exact
+  first-order-hold propagator (one matrix exponential per step length,
+  cached) driven by the clipping deficit d = clip(u_cmd) - u_cmd through
+  the actuators' input columns, d held linear over each step with its end
+  value implicit. Exact while no channel saturates (a limit above the peak
+  force gives the linear response to round-off), global error O(h^2) in
+  the step h = record step / ``substeps`` (local O(h^2) at entries into and
+  exits from the limits). `SaturatedLoop.batch_response` runs many records
+  at once on the same code.
 
 Both schemes cost O(N^2) per step for the N states of the dense loop (a
-matrix-vector product; one matrix exponential per step length, and per set
-of saturated channels, up front).
+matrix-vector product; one matrix exponential per step length up front).
 """
 
 from __future__ import annotations
@@ -56,20 +53,16 @@ from .._core.exceptions import SaturationWarning, StabilityWarning
 from .._core.signals import signal_names
 from .actuators import (DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, check_delay,
                         delay_bank)
-from .compensator import output_feedback
+from .compensator import compensator_matrices, output_feedback
 from .estimators import check_estimator, estimator_labels
 from .interface import StateSpaceLoop, expand_names, statespace_h2_norm, unstable_message
 from .plant import output_names, plant
+from .saturation import (default_substeps, fastest_rate, fixed_step, integrate,
+                         time_saturated)
 from .sensors import check_sensors
 
 __all__ = ["implemented_loop", "SaturatedLoop", "DelayedLoop", "check_force_limit",
-           "EVENT_SUBSTEPS"]
-
-#: A step of a force-limited simulation (without delay) on which a command
-#: enters or leaves its limit is split into this many sub-steps, the event
-#: sub-step alone approximated (its local error 1 / EVENT_SUBSTEPS^2 of the
-#: unsplit step's).
-EVENT_SUBSTEPS = 8
+           "saturated_step"]
 
 
 def check_force_limit(force_limit: Any, m: int) -> np.ndarray:
@@ -226,21 +219,6 @@ def _inputs(W, nw: int, nt: int) -> np.ndarray:
     return W
 
 
-def _time_saturated(Ucmd: np.ndarray, limits: np.ndarray, h: float) -> np.ndarray:
-    """Time (s) each command spends beyond its limit, the commands linear between samples."""
-    if Ucmd.shape[1] < 2 or h == 0:
-        return np.zeros(Ucmd.shape[0])
-    excess = np.abs(Ucmd) - limits[:, None]
-    a, b = excess[:, :-1], excess[:, 1:]
-    both = (a > 0) & (b > 0)
-    frac = np.where(both, 1.0, 0.0)
-    cross = (a > 0) != (b > 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        part = np.where(a > 0, a / (a - b), b / (b - a))
-    frac = frac + np.where(cross, np.nan_to_num(part), 0.0)
-    return h * frac.sum(axis=1)
-
-
 def _simulate_delay(H: _OpenLoop, delay: float, limits, t, W, substeps: int | None):
     """The delay differential equation by the method of steps (see the module).
 
@@ -312,108 +290,15 @@ def _simulate_delay(H: _OpenLoop, delay: float, limits, t, W, substeps: int | No
     return Y, Srec
 
 
-def _simulate_saturated(H: _OpenLoop, limits, t, W, substeps: int | None):
-    """Force limits without delay: exact between clip events (see the module).
+def saturated_step(H: _OpenLoop, h: float):
+    """The fixed step (`saturation.fixed_step`) of H closed with s = u_cmd + d.
 
-    A step on which no command enters or leaves its limit is integrated
-    exactly: the saturated channels are cut from the loop and driven by
-    their limit, the others stay closed (one exact first-order-hold
-    propagator per set of cut channels, cached). On a step with such an
-    event the channels saturated at either end are cut and driven by their
-    clipped commands held linear over the step, whose end values solve
-    s = clip(u_cmd) implicitly (`_clipped`): local error O(h^2) at events
-    only, and the signal entering the actuators never leaves the limits
-    at the steps' ends or on the cut channels.
+    The unsaturated loop (s = u_cmd; no algebraic loop, Dus = 0, see
+    `implemented_loop`) driven by w and the clipping deficit d through the
+    actuators' input columns Bs.
     """
-    t, h = _grid(t)
     Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
-    Acl, Bcl = H.A + Bs @ Cu, Bw + Bs @ Duw          # s = u_cmd (Dus = 0, see below)
-    nx, nw, nt = Acl.shape[0], W.shape[0], t.size
-    p = 1 if substeps is None else int(substeps)
-    nti = (nt - 1) * p + 1
-    hi = h / p if h > 0 else 0.0
-    ti = np.arange(nti) * hi
-    Wi = np.vstack([np.interp(ti, ti[::p], row) for row in W]) if p > 1 else W
-    lim = limits
-    Xrec = np.zeros((nx, nt))
-    cache: dict = {}
-    q = EVENT_SUBSTEPS
-
-    def propagator(cut: tuple, fine: bool):
-        """Inputs [w; s_cut]: the channels `cut` open, driven by s_cut."""
-        key = (cut, fine)
-        if key not in cache:
-            a = list(cut)
-            cache[key] = _foh(Acl - Bs[:, a] @ Cu[a],
-                              np.hstack([Bcl - Bs[:, a] @ Duw[a], Bs[:, a]]),
-                              hi / q if fine else hi)
-        return cache[key]
-
-    def step(X, u0, w0, w1, fine: bool):
-        """One step from (X, u0): exact while no channel changes, else an event."""
-        s0 = np.clip(u0, -lim, lim)
-        cut = [int(i) for i in np.flatnonzero(np.abs(u0) > lim)]    # saturated now
-        P, Q0, Q1 = propagator(tuple(cut), fine)
-        X1 = P @ X + Q0 @ np.r_[w0, s0[cut]] + Q1 @ np.r_[w1, s0[cut]]
-        u1 = Cu @ X1 + Duw @ w1
-        over = np.abs(u1) > lim
-        if np.array_equal(np.flatnonzero(over), cut) \
-                and np.all(np.sign(u1[cut]) == np.sign(u0[cut])):
-            return X1, u1
-        if not fine:
-            # a clip event: sub-step this step (w linear within it)
-            for i in range(q):
-                X, u0 = step(X, u0, w0 + (w1 - w0) * (i / q),
-                             w0 + (w1 - w0) * ((i + 1) / q), True)
-            return X, u0
-        # cut every channel saturated at either end, driven by its clipped
-        # command held linear, the end value implicit
-        cut = sorted(set(cut) | set(np.flatnonzero(over).tolist()))
-        while True:
-            P, Q0, Q1 = propagator(tuple(cut), True)
-            base = P @ X + Q0 @ np.r_[w0, s0[cut]] + Q1[:, :nw] @ w1
-            c, J = Cu @ base + Duw @ w1, Cu @ Q1[:, nw:]
-            s1 = _clipped(c[cut], J[cut], lim[cut])
-            u1 = c + J @ s1
-            extra = [i for i in np.flatnonzero(np.abs(u1) > lim) if i not in cut]
-            if not extra:
-                return base + Q1[:, nw:] @ s1, u1
-            cut = sorted(cut + [int(i) for i in extra])
-
-    X = np.zeros(nx)
-    u0 = Duw @ Wi[:, 0]
-    for k in range(1, nti):
-        X, u0 = step(X, u0, Wi[:, k - 1], Wi[:, k], False)
-        if k % p == 0:
-            Xrec[:, k // p] = X
-    Ucmd = Cu @ Xrec + Duw @ W
-    S = np.clip(Ucmd, -lim[:, None], lim[:, None])
-    return np.vstack([Co @ Xrec + Dos @ S + Dow @ W, Ucmd])
-
-
-def _clipped(c: np.ndarray, J: np.ndarray, lim: np.ndarray) -> np.ndarray:
-    """s = clip(c + J s) (piecewise linear): an active-set solve.
-
-    Saturated channels take s = sign(v) F, the others s = v = c + J s; the
-    set is updated from v until it repeats (exact for this model).
-    """
-    m = c.size
-    if m == 0:
-        return np.zeros(0)
-    sat, sign = np.abs(c) > lim, np.sign(c)
-    s = np.clip(c, -lim, lim)
-    for _ in range(2 * m + 10):
-        s = np.where(sat, sign * lim, 0.0)
-        free = np.flatnonzero(~sat)
-        if free.size:
-            rhs = c[free] + J[np.ix_(free, np.flatnonzero(sat))] @ s[sat]
-            s[free] = np.linalg.solve(np.eye(free.size) - J[np.ix_(free, free)], rhs)
-        v = c + J @ s
-        new, new_sign = np.abs(v) > lim * (1 + 1e-12), np.sign(v)
-        if np.array_equal(new, sat) and np.array_equal(new_sign[new], sign[new]):
-            return s
-        sat, sign = new, np.where(new, new_sign, sign)
-    return np.clip(s, -lim, lim)
+    return fixed_step(H.A + Bs @ Cu, Bw + Bs @ Duw, Bs, Cu, Duw, h)
 
 
 # ----------------------------------------------------------------------
@@ -509,21 +394,23 @@ def _response(names, inputs, name, t, W, Y, outputs, **extra) -> ct.TimeResponse
 class SaturatedLoop:
     """A loop with force limits: the command is clipped before the actuators.
 
-    Nonlinear (`is_linear` is False). `time_response` (and `simulate`)
-    integrates the clipped loop (see modalctl/loop/implemented.py): without
-    a delay exactly between clip events, with a local error O(h^2) at each
-    event (h the record step / `substeps`, the event's step sub-divided in
-    `EVENT_SUBSTEPS`); with a delay by the method of steps (global error
-    O(h^2)). The response has ``time_saturated``, the
-    time (s) each command spent beyond its limit. `poles`,
-    `frequency_response`, `h2_norm` and `to_statespace` are those of the
-    unsaturated loop `linear` and warn `SaturationWarning`.
+    Nonlinear (`is_linear` is False). `time_response` (and `simulate`) and
+    `batch_response` integrate the clipped loop: without a delay by the
+    fixed-step scheme of modalctl/loop/saturation.py (the unsaturated
+    loop's exact propagator driven by the clipping deficit: exact while no
+    channel saturates, global error O(h^2), h the record step /
+    `substeps`); with a delay by the method of steps (global error
+    O(h^2)). The response has ``time_saturated``, the time (s) each
+    command spent beyond its limit. `poles`, `frequency_response`,
+    `h2_norm` and `to_statespace` are those of the unsaturated loop
+    `linear` and warn `SaturationWarning`.
 
-    The signal entering the actuators is the clipped command, held linear
-    between the integration steps within the limits: with a first-order
-    actuator (or any with a non-negative impulse response and DC gain 1)
-    the applied force stays within the limits; a user's LTI actuator may
-    overshoot them.
+    The signal entering the actuators is the clipped command at every
+    step's end; between the ends it may leave the limits by the scheme's
+    O(h^2) error, so with a first-order actuator (or any with a
+    non-negative impulse response and DC gain 1) the applied force stays
+    within the limits to that order; a user's LTI actuator may overshoot
+    them.
 
     Parameters
     ----------
@@ -553,7 +440,7 @@ class SaturatedLoop:
     ...                             force_limit=2e4)
     >>> gm = modalctl.band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
     >>> r = modalctl.simulate(loop, gm)
-    >>> loop.is_linear, bool(abs(r.group("u")).max() <= 2e4 * (1 + 1e-12))
+    >>> loop.is_linear, bool(abs(r.group("u")).max() <= 2e4 * (1 + 1e-6))
     (False, True)
     >>> r.time_saturated.shape
     (6,)
@@ -565,13 +452,19 @@ class SaturatedLoop:
     force_limit : (m,) ndarray
         The limits (N).
     substeps : int or None
-        Internal steps per record step (None: 1 without a delay, the
-        fewest that make the step at most the delay with one).
+        Internal steps per record step (None: without a delay
+        `saturation.default_substeps` of `command_rate`, with one the
+        fewest that make the step at most the delay).
+    command_rate : float
+        omega_c (rad/s), the fastest pole of the actuators and the
+        compensator: the default internal step is at most
+        ``saturation.STEP_RATE / command_rate``.
     """
 
     is_linear = False
     modal_model = None
     dt = 0
+    command_rate = 0.0
 
     def __init__(self, linear: StateSpaceLoop, open_loop: _OpenLoop, order, limits,
                  delay: float, *, name: str = "", substeps: int | None = None,
@@ -640,6 +533,7 @@ class SaturatedLoop:
                             self.delay, name=self.name, substeps=self.substeps,
                             outputs=list(self.resolve_outputs(outputs)), inputs=ins)
         sub._pole = self._pole
+        sub.command_rate = self.command_rate
         return sub
 
     def to_statespace(self, outputs=None) -> ct.StateSpace:
@@ -660,8 +554,50 @@ class SaturatedLoop:
         self._warn("the H2 norm is that")
         return statespace_h2_norm(self._linear_part(outputs))
 
+    def _full_inputs(self, W: np.ndarray) -> np.ndarray:
+        """(..., ninputs, nt) on the selected inputs -> all inputs (others zero)."""
+        if self._inputs is None:
+            return W
+        full = list(self.linear.input_labels)
+        out = np.zeros(W.shape[:-2] + (len(full), W.shape[-1]))
+        out[..., [full.index(s) for s in self._inputs], :] = W
+        return out
+
+    def _step(self, h: float):
+        """The cached fixed step of the internal grid (h the internal step)."""
+        cache = self.__dict__.setdefault("_steps", {})
+        if h not in cache:
+            cache.clear()                              # one step length at a time
+            cache[h] = saturated_step(self._open, h)
+        return cache[h]
+
+    def _run(self, t, W: np.ndarray):
+        """Outputs (runs, nall, nt) in the loop's row order and the commands."""
+        t, h = _grid(t)
+        H = self._open
+        Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
+        runs, nt, m = W.shape[0], t.size, H.m
+        if self.delay > 0:
+            Y = np.stack([_simulate_delay(H, self.delay, self.force_limit, t, W[r],
+                                          self.substeps)[0] for r in range(runs)])
+            return Y[:, self._order], Y[:, -m:], h
+        if h == 0:
+            Uc = np.einsum("ij,rjt->rit", Duw, W)
+            X = np.zeros((nt, H.A.shape[0], runs))
+        else:
+            p = default_substeps(h, self.command_rate) if self.substeps is None \
+                else int(self.substeps)
+            X, Uc = integrate(self._step(h / p), self.force_limit, W, p)
+        S = np.clip(Uc, -self.force_limit[:, None], self.force_limit[:, None])
+        Yo = np.einsum("ij,tjr->rit", Co, X) + np.einsum("ij,rjt->rit", Dos, S) \
+            + np.einsum("ij,rjt->rit", Dow, W)
+        Y = np.concatenate([Yo, Uc], axis=1)
+        return Y[:, self._order], Uc, h
+
     def time_response(self, t, inputs, outputs=None) -> ct.TimeResponseData:
         """Response of the clipped loop from rest at the equally spaced times `t` (s).
+
+        The run of `batch_response` with one record (the same code).
 
         Returns
         -------
@@ -671,22 +607,55 @@ class SaturatedLoop:
             limit (the commands linear between samples).
         """
         t, h = _grid(t)
-        W = _inputs(inputs, len(self.input_labels), t.size)
-        given = W
-        if self._inputs is not None:                  # the others held at zero
-            full = list(self.linear.input_labels)
-            W = np.zeros((len(full), t.size))
-            W[[full.index(s) for s in self._inputs]] = given
-        if self.delay > 0:
-            Y, _ = _simulate_delay(self._open, self.delay, self.force_limit, t, W,
-                                   self.substeps)
-        else:
-            Y = _simulate_saturated(self._open, self.force_limit, t, W, self.substeps)
-        m = self._open.m
-        ts = _time_saturated(Y[-m:], self.force_limit, h)
+        given = _inputs(inputs, len(self.input_labels), t.size)
+        Y, Uc, h = self._run(t, self._full_inputs(given)[None])
+        ts = time_saturated(Uc[0], self.force_limit, h)
         chosen = outputs if outputs is not None else self._outputs
         return _response(self.linear.output_labels, self.input_labels, self.name, t,
-                         given, Y[self._order], chosen, time_saturated=ts)
+                         given, Y[0], chosen, time_saturated=ts)
+
+    def batch_response(self, t, inputs, outputs=None):
+        """Responses of the clipped loop to a batch of input histories at once.
+
+        Parameters
+        ----------
+        t : (nt,) array_like
+            Equally spaced times (s).
+        inputs : (runs, ninputs, nt) array_like
+            One history per run, rows in `input_labels` order.
+        outputs : str or sequence of str, optional
+            Default the loop's outputs.
+
+        Returns
+        -------
+        modalctl.loop.batched.BatchResponse
+            Run r equals ``time_response(t, inputs[r])`` to round-off;
+            ``time_saturated`` has shape (runs, m).
+
+        Raises
+        ------
+        ValueError
+            If `t` is not an equally spaced grid or `inputs` has the wrong
+            shape.
+        """
+        from .batched import BatchResponse
+        t, h = _grid(t)
+        W = _batch_inputs(inputs, len(self.input_labels), t.size)
+        Y, Uc, h = self._run(t, self._full_inputs(W))
+        names = list(self.linear.output_labels)
+        chosen = outputs if outputs is not None else self._outputs
+        labels = names if chosen is None else expand_names(chosen, names, "outputs")
+        Y = Y[:, [names.index(s) for s in labels]]
+        return BatchResponse(t, Y, tuple(labels), time_saturated(Uc, self.force_limit, h))
+
+
+def _batch_inputs(inputs, nw: int, nt: int) -> np.ndarray:
+    W = np.asarray(inputs, dtype=float)
+    if W.ndim != 3 or W.shape[1:] != (nw, nt) or W.shape[0] < 1:
+        raise ValueError(f"inputs must have shape (runs, {nw}, {nt}), got {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise ValueError("inputs must be finite")
+    return W
 
 
 # ----------------------------------------------------------------------
@@ -768,7 +737,20 @@ def implemented_loop(structure, controller, *, estimator=None, actuator=None,
     # read z and v, a Kalman filter has no feed-through), Dus = 0.
     loop = SaturatedLoop(sys, H, order, limits, d, name=label)
     loop._pole = (pole,)
+    loop.command_rate = _command_rate(controller, estimator, actuator, m)
     return loop
+
+
+def _command_rate(controller, estimator, actuator, m: int) -> float:
+    """omega_c (rad/s): the fastest pole of the actuators and the compensator."""
+    mats = []
+    if actuator is not None:
+        mats.append(np.asarray(actuator_bank(actuator, 1 if getattr(
+            actuator, "ninputs", 1) == 1 else m).A, dtype=float))
+    if estimator is not None:
+        mats.append(np.asarray(compensator_matrices(controller, estimator,
+                                                    applied=True)[0], dtype=float))
+    return fastest_rate(*mats)
 
 
 def _uncontrolled(structure, actuator, m: int, name):

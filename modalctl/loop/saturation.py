@@ -1,0 +1,285 @@
+r"""One fixed-step scheme for every force-limited (saturated) loop.
+
+A force limit clips the signal entering the actuators, s = clip(u_c) with
+u_c the (delayed) command. Written with the *clipping deficit*
+
+.. math::
+
+    d = \mathrm{clip}(u_c, -F, F) - u_c,
+
+the saturated loop is the unsaturated (linear) loop driven by one more
+input, d, through the actuators' input matrix:
+
+.. math::
+
+    x' = A x + B_w w + B_d d, \qquad u_c = C_c x + D_c w,
+
+where A is the closed unsaturated loop (s = u_c). d vanishes while no
+channel saturates. One step h of the scheme is the exact first-order-hold
+propagator of that linear system (one matrix exponential, cached per step
+length: `fixed_step`) with w and d both held linear over the step:
+
+.. math::
+
+    x_1 = \Phi x_0 + G_0 [w_0; d_0] + G_1 [w_1; d_1].
+
+The end value d_1 is implicit: u_c1 = c + J d_1 (c from x_0, w and d_0; J =
+C_c G_{1,d}, m x m) and d_1 = clip(c + J d_1) - (c + J d_1), piecewise
+linear in d_1, solved exactly by an active-set iteration (`deficit`):
+saturated channels satisfy d_i + (J d)_i = sign_i F_i - c_i, the others d_i =
+0, the set updated until it repeats.
+
+*Error.* A step on which no channel is saturated at either end is exact
+(d = 0): a limit above the peak command gives the linear loop's response
+to round-off. Over a step saturated at both ends the true deficit is
+-u_c(t) +- F, smooth, so holding it linear errs by O(h^2) in d and O(h^3)
+in the state per step; a step with an entry into or an exit from the limit
+has a kink of d inside it: O(h^2) locally. The global error is O(h^2) in
+the step h (the record step divided by ``substeps``), with the constant
+set by how fast the command reacts to the clipping, omega_c (the fastest
+pole of the actuators and of the controller's dynamics): the default
+``substeps`` keeps h omega_c <= `STEP_RATE` (`default_substeps`). The signal entering
+the actuators equals the clipped command at every step's end and is within
+the limits there; between the ends it may leave them by the O(h^2)
+interpolation error, so a first-order actuator's force stays within the
+limits to that order, not exactly (about 2 % over a limit at a third of
+the command at h omega_c = 0.25, 0.07 % at 0.06).
+
+The scheme runs on a batch of runs at once: states (nx, runs), the
+active-set solve vectorised over the runs (only the channels saturated in
+some run take part), so that one run and a batch share the code
+(`integrate`) and agree to round-off. Each step costs one product of the
+propagator with the states (O(nx^2) per run for a dense loop, O(nx) for
+the 2x2 blocks of a modal one) and, on saturated steps, one m_s x m_s
+solve per run (m_s the channels saturated).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .kernels import foh
+
+__all__ = ["FixedStep", "fixed_step", "deficit", "integrate", "time_saturated",
+           "default_substeps", "fastest_rate", "STEP_RATE"]
+
+#: Default internal step: at most STEP_RATE / omega_c, omega_c (rad/s) the
+#: fastest pole of the actuators and the controller's own dynamics (the
+#: rate at which the command reacts to the clipping). The deficit's linear
+#: hold errs by O((h omega_c)^2): at h omega_c = 0.25 the six-story
+#: building's peaks agree with LSODA (rtol 1e-9) to 1e-5 and a first-order
+#: actuator's force exceeds a heavily saturated limit by at most ~2 %.
+STEP_RATE = 0.25
+
+
+def default_substeps(h: float, omega_c: float) -> int:
+    """Internal steps per record step h (s) for the command rate omega_c (rad/s)."""
+    if not h > 0 or not omega_c > 0:
+        return 1
+    return max(1, int(np.ceil(h * omega_c / STEP_RATE - 1e-9)))
+
+
+def fastest_rate(*matrices) -> float:
+    """Largest |eigenvalue| (rad/s) over small state matrices (0 for none)."""
+    rates = [float(np.max(np.abs(np.linalg.eigvals(A)))) for A in matrices
+             if A is not None and np.size(A)]
+    return max(rates, default=0.0)
+
+
+@dataclass(frozen=True)
+class FixedStep:
+    """One step h of x' = A x + B_w w + B_d d with w, d linear over the step.
+
+    x_1 = step(x_0) + G0 [w_0; d_0] + G1 [w_1; d_1]; the clipped signal's
+    unclipped value u_c = Cc x + Dc w.
+
+    Attributes
+    ----------
+    h : float
+        The step (s).
+    step : callable
+        (nx, runs) -> (nx, runs): the state transition Phi x.
+    G0, G1 : (nx, nw + m) ndarray
+        Input matrices of the step's start and end values, the w columns
+        then the m deficit columns.
+    Cc : (m, nx) ndarray
+    Dc : (m, nw) ndarray
+    """
+
+    h: float
+    step: Callable
+    G0: np.ndarray
+    G1: np.ndarray
+    Cc: np.ndarray
+    Dc: np.ndarray
+
+
+def fixed_step(A: np.ndarray, Bw: np.ndarray, Bd: np.ndarray, Cc: np.ndarray,
+               Dc: np.ndarray, h: float) -> FixedStep:
+    """The `FixedStep` of a dense system (one matrix exponential).
+
+    Parameters
+    ----------
+    A : (nx, nx) ndarray
+        The closed unsaturated loop (1/s).
+    Bw : (nx, nw) ndarray
+    Bd : (nx, m) ndarray
+        The deficit's input matrix (the actuators' input columns).
+    Cc : (m, nx) ndarray
+    Dc : (m, nw) ndarray
+    h : float
+        Step (s), > 0.
+    """
+    Phi, G0, G1 = foh(A, np.hstack([Bw, Bd]), h)
+    return FixedStep(float(h), lambda X: Phi @ X, G0, G1, Cc, Dc)
+
+
+def deficit(c: np.ndarray, J: np.ndarray, lim: np.ndarray) -> np.ndarray:
+    """d with d = clip(c + J d) - (c + J d), for every run (column) of c.
+
+    Piecewise linear; an active-set solve: the channels saturated take
+    d_i + (J d)_i = sign_i F_i - c_i, the others d_i = 0; the set (and the
+    signs) follow from u = c + J d until they repeat (exact for this
+    model once they do; after 2 m + 10 rounds the last iterate is kept).
+
+    Parameters
+    ----------
+    c : (m, runs) ndarray
+        The command with no deficit at the step's end.
+    J : (m, m) ndarray
+        Its sensitivity to the end deficit.
+    lim : (m,) ndarray
+        The limits (> 0; inf for none).
+
+    Returns
+    -------
+    (m, runs) ndarray
+    """
+    m, runs = c.shape
+    d = np.zeros((m, runs))
+    F = lim[:, None]
+    sat = np.abs(c) > F
+    cols = np.flatnonzero(sat.any(axis=0))
+    if not cols.size:
+        return d
+    c = c[:, cols]
+    sat = sat[:, cols]
+    sign = np.sign(c)
+    dd = np.zeros_like(c)
+    todo = np.arange(cols.size)
+    for _ in range(2 * m + 10):
+        ch = np.flatnonzero(sat[:, todo].any(axis=1))       # channels in play
+        dd[:, todo] = 0.0
+        if ch.size:
+            s_, sg = sat[np.ix_(ch, todo)], sign[np.ix_(ch, todo)]
+            Jc = J[np.ix_(ch, ch)]
+            M = np.eye(ch.size)[None] + (s_.T[:, :, None] & s_.T[:, None, :]) * Jc[None]
+            rhs = np.where(s_, sg * F[ch] - c[np.ix_(ch, todo)], 0.0).T
+            dd[np.ix_(ch, todo)] = np.linalg.solve(M, rhs[:, :, None])[:, :, 0].T
+        u = c[:, todo] + J @ dd[:, todo]
+        new = np.abs(u) > F * (1 + 1e-12)
+        new_sign = np.where(new, np.sign(u), sign[:, todo])
+        same = np.all(new == sat[:, todo], axis=0) & np.all(
+            np.where(new, new_sign == sign[:, todo], True), axis=0)
+        sat[:, todo], sign[:, todo] = new, new_sign
+        todo = todo[~same]
+        if not todo.size:
+            break
+    d[:, cols] = dd
+    return d
+
+
+def integrate(disc: FixedStep, limits: np.ndarray, W: np.ndarray, substeps: int = 1,
+              record=None):
+    """States and commands of a batch of saturated runs from rest.
+
+    Parameters
+    ----------
+    disc : FixedStep
+        The step of the internal grid (record step / `substeps`).
+    limits : (m,) ndarray
+        Force limits (N).
+    W : (runs, nw, nt) ndarray
+        The inputs on the record's grid (linear between samples).
+    substeps : int
+        Internal steps per record step.
+    record : callable, optional
+        ``record(k, X)`` is called at every record sample k with the states
+        (nx, runs) (to read outputs without storing them); default: the
+        states are returned.
+
+    Returns
+    -------
+    X : (nt, nx, runs) ndarray or None
+        The states at the record's samples (None with `record`).
+    Uc : (runs, m, nt) ndarray
+        The unclipped commands at the samples (the clipped signal is
+        ``clip(Uc)``).
+    """
+    runs, nw, nt = W.shape
+    nx = disc.G0.shape[0]
+    m = disc.Cc.shape[0]
+    G0w, G0d = disc.G0[:, :nw], disc.G0[:, nw:]
+    G1w, G1d = disc.G1[:, :nw], disc.G1[:, nw:]
+    J = disc.Cc @ G1d
+    Cc, Dc = disc.Cc, disc.Dc
+    lim = np.asarray(limits, dtype=float)
+    Wt = np.ascontiguousarray(W.transpose(2, 1, 0))          # (nt, nw, runs)
+    X = np.zeros((nx, runs))
+    Xrec = None if record is not None else np.empty((nt, nx, runs))
+    Uc = np.empty((nt, m, runs))
+    u0 = Dc @ Wt[0]
+    d0 = np.clip(u0, -lim[:, None], lim[:, None]) - u0
+    Uc[0] = u0
+    if record is not None:
+        record(0, X)
+    else:
+        Xrec[0] = X
+    p = int(substeps)
+    for k in range(1, nt):
+        wa, wb = Wt[k - 1], Wt[k]
+        for i in range(p):
+            w0 = wa if i == 0 else wa + (wb - wa) * (i / p)
+            w1 = wb if i == p - 1 else wa + (wb - wa) * ((i + 1) / p)
+            base = disc.step(X) + G0w @ w0 + G1w @ w1
+            if d0.any():
+                base += G0d @ d0
+            c = Cc @ base + Dc @ w1
+            d0 = deficit(c, J, lim)
+            X = base + G1d @ d0 if d0.any() else base
+        Uc[k] = Cc @ X + Dc @ wb
+        if record is not None:
+            record(k, X)
+        else:
+            Xrec[k] = X
+    return Xrec, Uc.transpose(2, 1, 0)
+
+
+def time_saturated(Uc: np.ndarray, limits: np.ndarray, h: float) -> np.ndarray:
+    """Time (s) each command spends beyond its limit, linear between samples.
+
+    Parameters
+    ----------
+    Uc : (..., m, nt) ndarray
+    limits : (m,) ndarray
+    h : float
+        The sample step (s).
+
+    Returns
+    -------
+    (..., m) ndarray
+    """
+    Uc = np.asarray(Uc, dtype=float)
+    if Uc.shape[-1] < 2 or h == 0:
+        return np.zeros(Uc.shape[:-1])
+    excess = np.abs(Uc) - np.asarray(limits, dtype=float)[:, None]
+    a, b = excess[..., :-1], excess[..., 1:]
+    frac = np.where((a > 0) & (b > 0), 1.0, 0.0)
+    cross = (a > 0) != (b > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        part = np.where(a > 0, a / (a - b), b / (b - a))
+    frac = frac + np.where(cross, np.nan_to_num(part), 0.0)
+    return h * frac.sum(axis=-1)
