@@ -65,6 +65,9 @@ from .loop.implemented import DelayedLoop, SaturatedLoop
 from ._core.exceptions import SaturationWarning
 from .loop.loop_transfer import loop_transfer
 from .analysis.margins import DelayMargin, DiskMargins, delay_margin, disk_margins
+# saturation and the modal route
+from .loop.modal_implemented import ModalSaturatedLoop
+from ._core.exceptions import ModeTruncationWarning
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -104,4 +107,6 @@ __all__ = [
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",
     "higher_mode_contributions_response", "HigherModeContributionsResponse",
+    # saturation and the modal route
+    "ModalSaturatedLoop", "ModeTruncationWarning",
 ]

@@ -554,6 +554,13 @@ TRIGGERS = {
     "warn-implemented-unstable": lambda t: mc.closed_loop(
         mc.examples.six_story(), mc.mimsc(mc.examples.six_story(), 3, 1e7, 1e7, 1e-4),
         delay=0.05),
+    "saturated-batch-inputs": lambda t: mc.closed_loop(
+        six(), of_ctrl(), estimator=mc.kalman_filter(of_ctrl(), of_sensors(), S0=0.0159),
+        method="modal", force_limit=1e5).batch_response(
+            np.arange(201) * 0.01, np.zeros((2, 1, 201))),
+    "warn-simulate-mode-truncation": lambda t: mc.simulate(mc.closed_loop(
+        mc.shear_building(1e5, 1e8, n=40), method="modal", n_modes=5),
+        mc.band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)),
     "warn-saturated-analysis": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), force_limit=1e5,
         actuator=mc.first_order_actuator(0.01)).poles(),

@@ -60,6 +60,8 @@ RESPONSE_NAMES = (
     "singular_values_comparison_response", "SingularValuesComparisonResponse",
     "pole_zero_comparison_response", "PoleZeroComparisonResponse",
     "higher_mode_contributions_response", "HigherModeContributionsResponse",
+    # saturation and the modal route
+    "ModalSaturatedLoop", "ModeTruncationWarning",
 )
 
 

@@ -124,3 +124,13 @@ class OutputLockedError(_FolderError):
 
 # (appended separately so that the list above merges cleanly)
 __all__ += ["OutputConflictError", "OutputLockedError"]
+
+
+class ModeTruncationWarning(ModalctlWarning):
+    """The highest evaluation mode of a modal loop lies below the band of the
+    excitation (the frequency under which the ground motion holds 99 % of its
+    energy): the truncated modes respond dynamically, which the static
+    correction does not represent. Keep more modes (``n_modes=``)."""
+
+
+__all__ += ["ModeTruncationWarning"]

@@ -560,6 +560,7 @@ def simulate(system: Any, motion: GroundMotion, *,
     if len(inputs) > 1:
         U = np.vstack([U, _noise_inputs(loop, inputs[1:], t, noise_seed)])
     warn_if_unstable(loop)                  # the stability policy: warn, run
+    warn_if_below_band(loop, motion, stacklevel=2)
     response = loop.time_response(t, U)
     labels = list(response.output_labels)
     Y = np.asarray(response.y).reshape(len(labels), t.size)
@@ -570,6 +571,68 @@ def simulate(system: Any, motion: GroundMotion, *,
                             input_labels=inputs,
                             sysname=sys_name if name is None else name,
                             motion_name=motion.name)._record_saturation(response)
+
+
+#: The excitation band of `warn_if_below_band`: frequencies up to the one
+#: under which the ground motion holds this fraction of its energy.
+BAND_ENERGY = 0.99
+
+
+def excitation_band(motion: GroundMotion, fraction: float = BAND_ENERGY) -> float:
+    """Frequency (rad/s) under which `motion` holds `fraction` of its energy.
+
+    From the periodogram of the acceleration record (one-sided, the FFT of
+    the samples): the lowest frequency at which the cumulative energy
+    reaches `fraction` of the total; 0 for a record without energy.
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> from modalctl.analysis.simulate import excitation_band
+    >>> gm = modalctl.band_limited_white_noise(0.0159, 10.0, 20.0, 0.01, seed=0)
+    >>> 9.0 < excitation_band(gm) / (2 * 3.141592653589793) <= 10.0
+    True
+    """
+    a = np.asarray(motion.acceleration, dtype=float)
+    if a.size < 2:
+        return 0.0
+    dt = float(motion.time[1] - motion.time[0])
+    energy = np.abs(np.fft.rfft(a)) ** 2
+    cum = np.cumsum(energy)
+    if not cum[-1] > 0:
+        return 0.0
+    k = int(np.searchsorted(cum, fraction * cum[-1]))
+    return float(2 * np.pi * np.fft.rfftfreq(a.size, dt)[min(k, energy.size - 1)])
+
+
+def warn_if_below_band(loop, motion: GroundMotion, *, stacklevel: int = 2) -> None:
+    """`ModeTruncationWarning` when a truncated modal loop misses the excitation band.
+
+    A modal loop that keeps N < n evaluation modes represents the others by
+    their static response (or not at all); that is accurate while the
+    excitation has no energy near or above them. The warning is given when
+    the highest kept mode's frequency lies below `excitation_band` (the
+    frequency under which the record holds `BAND_ENERGY`, 99 %, of its
+    energy), naming both and the fix (more modes, ``n_modes=``).
+    """
+    mm = getattr(loop, "modal_model", None)
+    if mm is None or not getattr(loop, "truncated", False):
+        return
+    top = float(np.max(np.asarray(mm.omega, dtype=float)))
+    band = excitation_band(motion)
+    if top < band:
+        import warnings
+        from .._core.exceptions import ModeTruncationWarning
+        n_modes = getattr(loop, "n_modes", np.size(mm.omega))
+        warnings.warn(
+            f"the highest evaluation mode of the modal loop ({n_modes} modes) is at "
+            f"{top:.4g} rad/s ({top / (2 * np.pi):.3g} Hz), below the excitation "
+            f"band: {motion.name or 'the ground motion'} holds "
+            f"{100 * BAND_ENERGY:g} % of its energy below {band:.4g} rad/s "
+            f"({band / (2 * np.pi):.3g} Hz); the truncated modes respond "
+            f"dynamically, which the static correction leaves out: keep more modes "
+            f"(closed_loop(..., n_modes=...))", ModeTruncationWarning,
+            stacklevel=stacklevel + 1)
 
 
 def _noise_inputs(loop, labels: list, t: np.ndarray, seed: Any) -> np.ndarray:

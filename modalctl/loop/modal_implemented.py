@@ -44,10 +44,11 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Sequence
 
+import control as ct
 import numpy as np
 
 from .._core import config
-from .._core.exceptions import StabilityWarning
+from .._core.exceptions import SaturationWarning, StabilityWarning
 from .._core.signals import signal_names
 from .actuators import actuator_bank, delay_bank
 from .compensator import compensator_matrices
@@ -55,9 +56,14 @@ from .estimators import KalmanFilter, estimator_labels
 from .modal_closed_loop import _static_correction, _summary
 from .modal_estimator_loop import (ModalEstimatorLoop, _resolve_with_sensors, _split,
                                    _terms, build_modal_estimator_loop, extra_group)
+from .kernels import foh, foh_companion
 from .plant import output_names
+from .saturation import (FixedStep, batch_inputs as _batch_inputs, default_substeps,
+                         fastest_rate, grid as _grid, integrate,
+                         record_inputs as _inputs, time_saturated)
 
-__all__ = ["ModalImplementedLoop", "modal_implemented_loop", "modal_route"]
+__all__ = ["ModalImplementedLoop", "ModalSaturatedLoop", "modal_implemented_loop",
+           "modal_route"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,7 +157,8 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
                            n_modes: int | None = None,
                            outputs: str | Sequence[str] | None = None,
                            static_correction: bool = True, name: str | None = None,
-                           stacklevel: int = 2) -> ModalImplementedLoop:
+                           stacklevel: int = 2,
+                           per_actuator: bool = False) -> ModalImplementedLoop:
     """The modal route of `closed_loop` with an estimator, actuators and a delay.
 
     Raises
@@ -183,7 +190,8 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
     else:
         labels = None
     siso = actuator is None or getattr(actuator, "ninputs", 1) == 1
-    modal_space = siso and controller.n_controlled <= m
+    # clipping acts on each actuator's force: no modal-space bank then
+    modal_space = siso and controller.n_controlled <= m and not per_actuator
     parts = base._parts                   # the modal terms (base is not used further)
     if not modal_space:
         # per-actuator dynamics: the m applied forces couple the modes (v = -u)
@@ -280,9 +288,16 @@ def _implemented_terms(estimator, controller, P, modal_space: bool, actuator,
     Oq[c_], Ov[c_] = By @ Cq, By @ Cv
     Og, On = np.zeros(nx), np.zeros((nx, p))
     Og[c_], On[c_] = By @ dg, By
+    # The clipping deficit d (in the forces u, P = I) enters after the delay,
+    # at the actuators' input s - d: x_a' gets -Ba d, v gets -Da d (and the
+    # estimator, fed the applied forces, -(By Cu + Bu P) (-Da d)).
+    Vd = -Da
+    Xd = np.zeros((nx, r))
+    Xd[c_] = -(By @ Cu + Bu @ P) @ Vd
+    Xd[a_] = -Ba
     return dict(Vq=np.zeros((r, N)), Vv=np.zeros((r, N)), Vx=V, Vg=np.zeros(r),
                 Vn=np.zeros((r, p)), Oq=Oq, Ov=Ov, Ax=Ax, Og=Og, On=On,
-                Ucmd=-P @ Bx, nxd=nd, nxa=na)
+                Ucmd=-P @ Bx, nxd=nd, nxa=na, Vd=Vd, Xd=Xd, Sc=-S)
 
 
 def wants_modal(structure, controller, estimator, method: str, modal_options: bool,
@@ -290,39 +305,344 @@ def wants_modal(structure, controller, estimator, method: str, modal_options: bo
     """Whether `closed_loop` takes the modal route for these implementation effects.
 
     ``"modal"`` or a modal option asks for it; ``"auto"`` picks it for a
-    Kalman filter without force limits above config ``interconnect_limit``
-    DOFs (100): the dense loop has 2n + 2k + m (actuator + Pade order)
-    states (at 100 DOFs with an actuator at every floor the modal route
-    already builds 65 times faster, see benchmarks/RESULTS.md).
+    Kalman filter (with or without force limits) above config
+    ``interconnect_limit`` DOFs (100): the dense loop has 2n + 2k + m
+    (actuator + Pade order) states (at 100 DOFs with an actuator at every
+    floor the modal route already builds 65 times faster, see
+    benchmarks/RESULTS.md).
     """
     if method == "modal" or modal_options:
         return True
-    if method != "auto" or estimator is None or limits is not None \
-            or not isinstance(estimator, KalmanFilter):
+    if method != "auto" or estimator is None or not isinstance(estimator, KalmanFilter):
         return False
     return structure.n > config.get("interconnect_limit")
 
 
 def modal_route(structure, controller, estimator, *, method, modal_options, limits,
                 actuator, delay, pade_order, n_modes, outputs, static_correction, name):
-    """`modal_implemented_loop` where `wants_modal`, else None (the dense route).
+    """`modal_implemented_loop` (a `ModalSaturatedLoop` with force limits)
+    where `wants_modal`, else None (the dense route).
 
     Raises
     ------
     NotImplementedError
-        When the modal route is asked for without an estimator or with
-        force limits.
+        When the modal route is asked for without an estimator.
     """
     if controller is None or not wants_modal(structure, controller, estimator, method,
                                              modal_options, limits):
         return None
-    if estimator is None or limits is not None:
+    if estimator is None:
         raise NotImplementedError(
             "the modal route of a loop with actuator, delay or force_limit takes "
-            "an estimator (Kalman filter) and no force_limit: use method='direct'")
+            "an estimator (Kalman filter): use method='direct'")
     if delay > 0:
         delay_bank(delay, 1, order=pade_order)        # check the order up front
-    return modal_implemented_loop(structure, controller, estimator, actuator=actuator,
+    loop = modal_implemented_loop(structure, controller, estimator, actuator=actuator,
                                   delay=delay, pade_order=pade_order, n_modes=n_modes,
                                   outputs=outputs, static_correction=static_correction,
-                                  name=name, stacklevel=5)
+                                  name=name, stacklevel=5,
+                                  per_actuator=limits is not None)
+    if limits is None:
+        return loop
+    return ModalSaturatedLoop(loop, limits,
+                              command_rate=command_rate(controller, estimator, actuator,
+                                                        structure.m))
+
+
+def command_rate(controller, estimator, actuator, m: int) -> float:
+    """omega_c (rad/s): the fastest pole of the actuators and the compensator.
+
+    The rate at which the command reacts to the clipping, for
+    `saturation.default_substeps` (a Pade delay's poles are left out: the
+    deficit enters after the delay).
+    """
+    mats = []
+    if actuator is not None:
+        siso = getattr(actuator, "ninputs", 1) == 1
+        mats.append(np.asarray(actuator_bank(actuator, 1 if siso else m).A, dtype=float))
+    if estimator is not None:
+        mats.append(np.asarray(compensator_matrices(controller, estimator,
+                                                    applied=True)[0], dtype=float))
+    return fastest_rate(*mats)
+
+
+# ----------------------------------------------------------------------
+# force limits on the modal route
+# ----------------------------------------------------------------------
+class ModalSaturatedLoop:
+    """A `ModalImplementedLoop` with force limits: the modal route of a saturated loop.
+
+    The signal entering each actuator (the command after the Pade delay) is
+    clipped to the limits; the loop is nonlinear (`is_linear` False). Its
+    time responses run the fixed-step scheme of modalctl/loop/saturation.py
+    on the modal loop's small state (the dense core and the 2x2 blocks of
+    the N evaluation modes, decoupled as in `ModalEstimatorLoop`), the
+    clipping deficit entering through the actuators' input: exact while no
+    channel saturates, global error O(h^2) in the step h (the record step /
+    `substeps`). The actuator banks act on the m forces (clipping does not
+    commute with the modal-space bank). `poles`, `frequency_response`,
+    `h2_norm` and `to_statespace` are the unsaturated loop's (`linear`) and
+    warn `SaturationWarning`. ``time_saturated`` (s) counts the time each
+    clipped signal (the delayed command) spent beyond its limit.
+
+    Parameters
+    ----------
+    linear : ModalImplementedLoop
+        The loop without the limits (built per actuator).
+    limits : (m,) array_like
+        Force limits (N).
+    command_rate : float
+        omega_c (rad/s) of `saturation.default_substeps`.
+    substeps : int, optional
+        Internal steps per record step (default from `command_rate`).
+
+    Examples
+    --------
+    >>> import modalctl
+    >>> b = modalctl.examples.six_story()
+    >>> c = modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)
+    >>> kf = modalctl.kalman_filter(c, modalctl.sensors(b, ["a[2]", "a[5]"], 1e-5),
+    ...                             S0=0.0159, process_noise=1e-3)
+    >>> loop = modalctl.closed_loop(b, c, estimator=kf, method="modal",
+    ...                             actuator=modalctl.first_order_actuator(0.01),
+    ...                             force_limit=2e4)
+    >>> type(loop).__name__, loop.is_linear
+    ('ModalSaturatedLoop', False)
+    """
+
+    is_linear = False
+    dt = 0
+
+    def __init__(self, linear: ModalImplementedLoop, limits, *, command_rate: float = 0.0,
+                 substeps: int | None = None):
+        self.linear = linear
+        self.force_limit = np.asarray(limits, dtype=float)
+        self.force_limit.flags.writeable = False
+        self.command_rate = float(command_rate)
+        self.substeps = substeps
+        self._cache: dict = {}
+
+    # --- signals ------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.linear.name
+
+    @property
+    def modal_model(self):
+        return self.linear.modal_model
+
+    @property
+    def structure(self):
+        return self.linear.structure
+
+    @property
+    def n_modes(self) -> int:
+        return self.linear.n_modes
+
+    @property
+    def truncated(self) -> bool:
+        return self.linear.truncated
+
+    @property
+    def sensors(self):
+        return self.linear.sensors
+
+    @property
+    def delay(self) -> float:
+        return self.linear.delay
+
+    @property
+    def input_labels(self) -> list:
+        return self.linear.input_labels
+
+    @property
+    def output_labels(self) -> list:
+        return list(self.linear.outputs)
+
+    @property
+    def outputs(self) -> tuple:
+        return self.linear.outputs
+
+    def __repr__(self) -> str:
+        return (f"ModalSaturatedLoop({self.linear!r}, force limits "
+                f"{np.array2string(self.force_limit, precision=4)} N)")
+
+    def resolve_outputs(self, outputs=None) -> tuple:
+        return self.linear.resolve_outputs(outputs)
+
+    def select(self, outputs, inputs=None) -> "ModalSaturatedLoop":
+        """The loop with the chosen outputs, driven by the chosen inputs only.
+
+        Nonlinear: the inputs left out are held at zero.
+        """
+        sub = ModalSaturatedLoop(self.linear.select(outputs, inputs), self.force_limit,
+                                 command_rate=self.command_rate, substeps=self.substeps)
+        sub._cache = self._cache                  # same loop, same steps
+        return sub
+
+    # --- the unsaturated loop -------------------------------------------
+    def _warn(self, what: str) -> None:
+        warnings.warn(f"{what} of the loop without its force limits (clipping is "
+                      f"nonlinear and not part of it); simulate shows the effect of "
+                      f"the limits", SaturationWarning, stacklevel=3)
+
+    def poles(self) -> np.ndarray:
+        """Poles (rad/s) of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the poles are those")
+        return self.linear.poles()
+
+    def unstable_pole(self, max_states: int | None = None) -> complex | None:
+        """The unsaturated loop's (no warning: the stability check of `simulate`)."""
+        return self.linear.unstable_pole(max_states)
+
+    def frequency_response(self, omega, *args, outputs=None):
+        """Of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the frequency response is that")
+        return self.linear.frequency_response(omega, outputs)
+
+    def h2_norm(self, outputs=None) -> float:
+        """Of the unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("the H2 norm is that")
+        return self.linear.h2_norm(outputs)
+
+    def to_statespace(self, outputs=None):
+        """The unsaturated loop (warns `SaturationWarning`)."""
+        self._warn("this is the state-space model")
+        return self.linear.to_statespace(outputs)
+
+    # --- time responses -------------------------------------------------
+    def _deficit_parts(self) -> dict:
+        """The deficit's input columns and the clipped signal's rows, decoupled."""
+        if "parts" in self._cache:
+            return self._cache["parts"]
+        lin = self.linear
+        p = lin._parts
+        dec = lin._decoupling
+        core, drv = p["core_idx"], p["drv"]
+        W, Vd, Xd = p["W"], p["Vd"], p["Xd"]
+        ncm = core.size
+        nx = p["Ax"].shape[0]
+        m = Vd.shape[1]
+        # q'' = ... - W v and v gets Vd d
+        Bd = np.vstack([np.zeros((ncm, m)), -W[core] @ Vd, Xd])
+        beta = np.zeros((drv.size, 2, m))
+        beta[:, 1, :] = -W[drv] @ Vd
+        Cc = np.hstack([np.zeros((m, 2 * ncm)), p["Sc"]])
+        Cbq, Cbv = np.zeros((m, drv.size)), np.zeros((m, drv.size))
+        if dec["kind"] == "upstream":
+            Y = dec["Y"]
+            Bd = Bd - np.einsum("ick,ikj->cj", Y, beta)
+            Cbq, Cbv = Cc @ Y[:, :, 0].T, Cc @ Y[:, :, 1].T
+        elif dec["kind"] == "downstream":
+            beta = beta - dec["Z"] @ Bd
+        out = dict(Bd=Bd, beta=beta, Cc=np.hstack([Cc, Cbq, Cbv]), nx=nx, m=m)
+        self._cache["parts"] = out
+        return out
+
+    def _step(self, h: float) -> FixedStep:
+        key = ("step", h)
+        if key not in self._cache:
+            lin = self.linear
+            p = lin._parts
+            dec = lin._decoupling
+            dp = self._deficit_parts()
+            drv = p["drv"]
+            nw = dec["B"].shape[1]
+            Bcore = np.hstack([dec["B"], dp["Bd"]])
+            nc = Bcore.shape[0]
+            if nc:
+                Ad, B0, B1 = foh(p["A_core"], Bcore, h)
+            else:
+                Ad, B0, B1 = np.zeros((0, 0)), np.zeros((0, Bcore.shape[1])), \
+                    np.zeros((0, Bcore.shape[1]))
+            beta = np.concatenate([dec["beta"], dp["beta"]], axis=2)
+            nd, ni = drv.size, beta.shape[2]
+            G0b, G1b = np.zeros((2 * nd, ni)), np.zeros((2 * nd, ni))
+            P00 = P01 = P10 = P11 = np.zeros((nd, 1))
+            if nd:
+                for j in range(ni):
+                    Phi, g0, g1 = foh_companion(p["a"][drv], p["c"][drv], beta[:, :, j],
+                                                h)
+                    G0b[:nd, j], G0b[nd:, j] = g0[:, 0], g0[:, 1]
+                    G1b[:nd, j], G1b[nd:, j] = g1[:, 0], g1[:, 1]
+                P00, P01 = Phi[:, 0, 0, None], Phi[:, 0, 1, None]
+                P10, P11 = Phi[:, 1, 0, None], Phi[:, 1, 1, None]
+
+            def step(X):
+                xc, xq, xv = X[:nc], X[nc:nc + nd], X[nc + nd:]
+                return np.concatenate([Ad @ xc, P00 * xq + P01 * xv, P10 * xq + P11 * xv])
+
+            self._cache[key] = FixedStep(h, step, np.vstack([B0, G0b]),
+                                         np.vstack([B1, G1b]), dp["Cc"],
+                                         np.zeros((dp["m"], nw)))
+        return self._cache[key]
+
+    def _output_rows(self, labels) -> tuple:
+        """(C (k, nx), Dw (k, 1 + p), Dd (k, m)) of the outputs on the decoupled state."""
+        lin = self.linear
+        C_core, Cbq, Cbv, dg, dn = lin._decoupled_rows(labels)
+        sens = lin.estimator.sensors
+        m = self._deficit_parts()["m"]
+        Dd = np.zeros((len(labels), m))
+        rest = [k for k, s in enumerate(labels) if not s.startswith("u_cmd[")]
+        if rest:
+            phys = [sens.channels[int(labels[k][2:-1])] if labels[k].startswith("y[")
+                    else labels[k] for k in rest]
+            Cu = lin._plant_rows(phys)[2]
+            Dd[rest] = -Cu @ lin._parts["Vd"]       # the outputs read v = ... + Vd d
+        return np.hstack([C_core, Cbq, Cbv]), np.hstack([dg[:, None], dn]), Dd
+
+    def _run(self, t, W: np.ndarray, labels) -> tuple:
+        """Outputs (runs, k, nt) and the unclipped signals (runs, m, nt)."""
+        t, h = _grid(t)
+        lin = self.linear
+        runs, nt = W.shape[0], t.size
+        full = np.zeros((runs, len(lin.all_inputs), nt))
+        full[:, lin._input_columns()] = W
+        C, Dw, Dd = self._output_rows(labels)
+        lim = self.force_limit
+        if h == 0:
+            Uc = np.zeros((runs, lim.size, nt))
+            X = np.zeros((nt, C.shape[1], runs))
+        else:
+            p = default_substeps(h, self.command_rate) if self.substeps is None \
+                else int(self.substeps)
+            X, Uc = integrate(self._step(h / p), lim, full, p)
+        D = np.clip(Uc, -lim[:, None], lim[:, None]) - Uc
+        Y = np.einsum("ij,tjr->rit", C, X) + np.einsum("ij,rjt->rit", Dw, full) \
+            + np.einsum("ij,rjt->rit", Dd, D)
+        return Y, Uc, h
+
+    def time_response(self, t, inputs, outputs=None) -> ct.TimeResponseData:
+        """Response of the clipped loop from rest (one run of `batch_response`).
+
+        Returns
+        -------
+        control.TimeResponseData
+            ``.y`` (n_outputs, nt) and ``.time_saturated`` (m,), s.
+        """
+        t, _ = _grid(t)
+        given = _inputs(inputs, len(self.input_labels), t.size)
+        labels = self.resolve_outputs(outputs)
+        Y, Uc, h = self._run(t, given[None], labels)
+        response = ct.TimeResponseData(t, Y[0], inputs=given, output_labels=list(labels),
+                                       input_labels=self.input_labels,
+                                       sysname=str(self.name or ""), squeeze=False)
+        response.time_saturated = time_saturated(Uc[0], self.force_limit, h)
+        return response
+
+    def batch_response(self, t, inputs, outputs=None):
+        """Responses to a batch of input histories (runs, ninputs, nt) at once.
+
+        Returns
+        -------
+        modalctl.loop.batched.BatchResponse
+            Run r equals ``time_response(t, inputs[r])`` to round-off;
+            ``time_saturated`` (runs, m).
+        """
+        from .batched import BatchResponse
+        t, _ = _grid(t)
+        W = _batch_inputs(inputs, len(self.input_labels), t.size)
+        labels = self.resolve_outputs(outputs)
+        Y, Uc, h = self._run(t, W, labels)
+        return BatchResponse(t, Y, tuple(labels), time_saturated(Uc, self.force_limit, h))

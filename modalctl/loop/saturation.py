@@ -64,7 +64,8 @@ import numpy as np
 from .kernels import foh
 
 __all__ = ["FixedStep", "fixed_step", "deficit", "integrate", "time_saturated",
-           "default_substeps", "fastest_rate", "STEP_RATE"]
+           "default_substeps", "fastest_rate", "STEP_RATE", "grid", "record_inputs",
+           "batch_inputs"]
 
 #: Default internal step: at most STEP_RATE / omega_c, omega_c (rad/s) the
 #: fastest pole of the actuators and the controller's own dynamics (the
@@ -283,3 +284,56 @@ def time_saturated(Uc: np.ndarray, limits: np.ndarray, h: float) -> np.ndarray:
         part = np.where(a > 0, a / (a - b), b / (b - a))
     frac = frac + np.where(cross, np.nan_to_num(part), 0.0)
     return h * frac.sum(axis=-1)
+
+
+# ----------------------------------------------------------------------
+# the argument checks the saturated loops share
+# ----------------------------------------------------------------------
+def grid(t) -> tuple[np.ndarray, float]:
+    """(t, h): an equally spaced grid of times (s) and its step (0 for one sample).
+
+    Raises
+    ------
+    ValueError
+        If `t` is not 1-D, empty, or not equally spaced and increasing.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise ValueError(f"t must be a 1-D array of times (s), got shape {t.shape}")
+    if t.size == 1:
+        return t, 0.0
+    h = float(t[1] - t[0])
+    if not h > 0 or not np.allclose(np.diff(t), h, rtol=1e-9, atol=0):
+        raise ValueError("t must be an equally spaced grid of increasing times (s)")
+    return t, h
+
+
+def record_inputs(W, nw: int, nt: int) -> np.ndarray:
+    """One run's inputs as (nw, nt) ((nt,) for one input).
+
+    Raises
+    ------
+    ValueError
+        If the shape is not (nw, nt).
+    """
+    W = np.asarray(W, dtype=float)
+    W = W.reshape(1, -1) if W.ndim == 1 else W
+    if W.shape != (nw, nt):
+        raise ValueError(f"inputs must have shape ({nw}, {nt}), got {W.shape}")
+    return W
+
+
+def batch_inputs(inputs, nw: int, nt: int) -> np.ndarray:
+    """A batch's inputs as (runs, nw, nt), finite.
+
+    Raises
+    ------
+    ValueError
+        If the shape is not (runs, nw, nt) or a value is not finite.
+    """
+    W = np.asarray(inputs, dtype=float)
+    if W.ndim != 3 or W.shape[1:] != (nw, nt) or W.shape[0] < 1:
+        raise ValueError(f"inputs must have shape (runs, {nw}, {nt}), got {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise ValueError("inputs must be finite")
+    return W
