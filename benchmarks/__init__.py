@@ -712,23 +712,26 @@ SAT_SENSORS = (49, 99, 149, 199)
 
 
 def saturated(n: int = 200, duration: float = SAT_DURATION, limit_fraction: float = 0.5,
-              methods: tuple = ("LSODA",), rtol: float = 1e-6,
+              methods: tuple = ("Radau",), rtol: float = 1e-6,
               log=print) -> dict:
-    """The saturated loop: `SaturatedLoop` + `simulate` against python-control's.
+    """The saturated loop: modalctl's fixed-step scheme against python-control's.
 
-    The benchmark building (n DOFs, an actuator at every floor), MIMSC (R = 3, Q1 = Q2 = 1e5, R1 = 0.1), a
-    Kalman filter from accelerometers at `SAT_SENSORS` (scaled), first-order
-    actuators (tau = 0.01 s) and a force limit F = `limit_fraction` times the
-    peak command of the unsaturated loop on the same record. Modal:
-    ``closed_loop(b, c, estimator=kf, actuator=first_order_actuator(0.01),
-    force_limit=F)`` (a `SaturatedLoop`, dense route) and `simulate`;
-    generic: the same loop as a `control.nlsys` (its linear part the loop's
-    own open-loop matrices cut at the actuator inputs, closed through
-    ``clip(u_cmd, -F, F)``) and `control.input_output_response` with
-    `solve_ivp_method` in `methods` (rtol `rtol`, atol 1e-9 of the peak
-    state scale), on the same ground motion (linear between samples in both)
-    and sensor-noise samples. Agreement: max over z[n-1], drift[0], u[0] of
-    |peak_modal - peak_generic| / peak_generic.
+    The benchmark building (n DOFs, an actuator at every floor), MIMSC (R = 3,
+    Q1 = Q2 = 1e5, R1 = 0.1), a Kalman filter from accelerometers at
+    `SAT_SENSORS` (scaled), first-order actuators (tau = 0.01 s) and a force
+    limit F = `limit_fraction` times the peak command of the unsaturated loop
+    on the same record. Modal: ``closed_loop(b, c, estimator=kf,
+    actuator=first_order_actuator(0.01), force_limit=F)`` (a
+    `ModalSaturatedLoop` above 100 DOFs: the modal route) and `simulate`;
+    dense: the same with ``method="direct"`` (a `SaturatedLoop`, the same
+    fixed-step scheme, loop/saturation.py); generic: the dense loop as a
+    `control.nlsys` (its linear part the loop's own open-loop matrices cut at
+    the actuator inputs, closed through ``clip(u_cmd, -F, F)``) and
+    `control.input_output_response` with `solve_ivp_method` in `methods`
+    (rtol `rtol`, atol 1e-9 of the peak state scale), on the same ground
+    motion (linear between samples in both) and sensor-noise samples.
+    Agreement: max over z[n-1], drift[0], u[0] of |peak - peak_generic| /
+    peak_generic. All times of one run.
     """
     import control as ct
     import modalctl as mc
@@ -754,16 +757,21 @@ def saturated(n: int = 200, duration: float = SAT_DURATION, limit_fraction: floa
                       motion)
     F = limit_fraction * float(np.abs(lin.group("u_cmd")).max())
 
-    def build():
-        return mc.closed_loop(b, c, estimator=kf, actuator=act, force_limit=F)
+    def build(method="auto"):
+        return mc.closed_loop(b, c, estimator=kf, actuator=act, force_limit=F,
+                              method=method)
     loop, t_mb, _ = _measure(build)
     res, t_ms, _ = _measure(lambda: mc.simulate(build(), motion))
     t_ms = max(t_ms - t_mb, 0.0) or t_ms       # simulate alone (the build subtracted)
-    log(f"  modal: build {_fmt_t(t_mb)}, simulate {_fmt_t(t_ms)}")
+    log(f"  {type(loop).__name__}: build {_fmt_t(t_mb)}, simulate {_fmt_t(t_ms)}")
+    dense, t_db, _ = _measure(lambda: build("direct"))
+    res_d, t_ds, _ = _measure(lambda: mc.simulate(build("direct"), motion))
+    t_ds = max(t_ds - t_db, 0.0) or t_ds
+    log(f"  SaturatedLoop (dense): build {_fmt_t(t_db)}, simulate {_fmt_t(t_ds)}")
     same_noise = bool(np.array_equal(np.asarray(res.u)[1:], noise))
-    H = loop._open                         # the loop's own matrices (cut at the actuators)
+    H = dense._open                        # the loop's own matrices (cut at the actuators)
     Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
-    lim = loop.force_limit
+    lim = dense.force_limit
     rows = [H.o_labels.index(s) for s in outs]
     Ao, Cr, Dsr, Dwr = H.A, Co[rows], Dos[rows], Dow[rows]
 
@@ -779,51 +787,72 @@ def saturated(n: int = 200, duration: float = SAT_DURATION, limit_fraction: floa
     xscale = max(float(np.abs(lin.group("z")).max()), 1e-12)
     generic = {}
     peak_m = np.array([np.abs(res.outputs[s]).max() for s in outs])
+    peak_d = np.array([np.abs(res_d.outputs[s]).max() for s in outs])
     for meth in methods:
         resp, t_g, _ = _measure(lambda: ct.input_output_response(
             sys, t, W, solve_ivp_method=meth,
             solve_ivp_kwargs=dict(rtol=rtol, atol=1e-9 * xscale)), repeat=False)
         peak_g = np.abs(resp.outputs).max(axis=1)
         generic[meth] = (t_g, float(np.max(np.abs(peak_m - peak_g) / peak_g)),
-                         bool(resp.success))
-        log(f"  generic {meth}: {_fmt_t(t_g)}, peaks {generic[meth][1]:.1e}")
+                         bool(resp.success),
+                         float(np.max(np.abs(peak_d - peak_g) / peak_g)))
+        log(f"  generic {meth}: {_fmt_t(t_g)}, peaks modal {generic[meth][1]:.1e}, "
+            f"dense {generic[meth][3]:.1e}")
     return {"n": n, "R": R, "actuators": acts, "sensors": S.channels, "F": F,
             "states": H.A.shape[0], "time_saturated": np.asarray(res.time_saturated),
             "duration": float(t[-1]), "steps": t.size - 1, "build": t_mb,
-            "simulate": t_ms, "generic": generic, "same_noise": same_noise,
-            "outputs": outs, "rtol": rtol, "fraction": limit_fraction}
+            "simulate": t_ms, "dense_build": t_db, "dense_simulate": t_ds,
+            "loop": type(loop).__name__, "n_modes": getattr(loop, "n_modes", None),
+            "substeps": _substeps(loop, DT), "generic": generic,
+            "same_noise": same_noise, "outputs": outs, "rtol": rtol,
+            "fraction": limit_fraction}
+
+
+def _substeps(loop, h: float) -> int:
+    from modalctl.loop.saturation import default_substeps
+    return loop.substeps or default_substeps(h, loop.command_rate)
 
 
 def saturated_markdown(result: dict, machine: dict) -> str:
     """The RESULTS.md section of `saturated`."""
-    ts = ", ".join(f"{x:.2f}" for x in result["time_saturated"])
+    ts = result["time_saturated"]
     lines = [SAT_SECTION, "",
              f"Run: {machine.get('date', '')}, `python -m benchmarks --saturated`, "
              f"load average {machine.get('load average (start)', '')} (2 cores shared: "
              f"times are indicative). n = {result['n']} (the benchmark building), "
              f"actuators at {result['actuators']}, MIMSC R = {result['R']}, "
              f"Kalman filter from {', '.join(result['sensors'])}, first-order "
-             f"actuators tau = 0.01 s, force limit F = {result['F']:.4g} N ({result['fraction']:g} x the "
-             f"unsaturated loop's peak command), {result['duration']:g} s of "
-             f"band-limited white noise ({result['steps']} steps of {DT} s) with "
-             f"seeded sensor noise ({'identical' if result['same_noise'] else 'NOT identical'} "
-             f"samples on both sides); {result['states']} states. time_saturated "
-             f"(s, per actuator): {ts}. Modal: `closed_loop(b, c, estimator=kf, "
-             f"actuator=first_order_actuator(0.01), force_limit=F)` (a SaturatedLoop, "
-             f"dense route) and `simulate`; build {_fmt_t(result['build'])}, simulate "
-             f"{_fmt_t(result['simulate'])} (on a fresh loop). Generic: the loop's own "
-             f"open-loop matrices closed through clip(u_cmd, -F, F) as a `control.nlsys`, "
-             f"`control.input_output_response` (rtol {result['rtol']:g}; inputs linear "
-             f"between samples, as in modalctl). *peaks*: max over "
-             f"{', '.join(result['outputs'])} of |peak_modal - peak_generic| / peak.", "",
-             "| solver | generic | modal simulate | ratio | peaks | met |",
-             "|---|---:|---:|---:|---:|---|"]
-    for meth, (t_g, agree, ok) in result["generic"].items():
+             f"actuators tau = 0.01 s, force limit F = {result['F']:.4g} N "
+             f"({result['fraction']:g} x the unsaturated loop's peak command), "
+             f"{result['duration']:g} s of band-limited white noise ({result['steps']} "
+             f"steps of {DT} s, {result['substeps']} internal steps each) with seeded "
+             f"sensor noise ({'identical' if result['same_noise'] else 'NOT identical'} "
+             f"samples on both sides); the dense loop has {result['states']} states. "
+             f"time_saturated (s): 0 to {np.max(ts):.2f} over the actuators (mean "
+             f"{np.mean(ts):.2f}). Modal: `closed_loop(b, c, estimator=kf, "
+             f"actuator=first_order_actuator(0.01), force_limit=F)` (a {result['loop']}"
+             + (f", {result['n_modes']} modes" if result.get("n_modes") else "")
+             + f") and `simulate`: build {_fmt_t(result['build'])}, simulate "
+             f"{_fmt_t(result['simulate'])}; dense: the same with method=\"direct\" (a "
+             f"SaturatedLoop, the same fixed-step scheme): build "
+             f"{_fmt_t(result['dense_build'])}, simulate "
+             f"{_fmt_t(result['dense_simulate'])} (each on a fresh loop). Generic: the "
+             f"dense loop's own open-loop matrices closed through clip(u_cmd, -F, F) as a "
+             f"`control.nlsys`, `control.input_output_response` (rtol {result['rtol']:g}; "
+             f"inputs linear between samples, as in modalctl). *peaks*: max over "
+             f"{', '.join(result['outputs'])} of |peak - peak_generic| / peak_generic. "
+             f"All times of one run.", "",
+             "| solver | generic | modal simulate | ratio | peaks | dense simulate | "
+             "ratio | peaks | met |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for meth, (t_g, agree, ok, agree_d) in result["generic"].items():
         ratio = t_g / result["simulate"]
+        ratio_d = t_g / result["dense_simulate"]
         met = ratio >= SAT_TARGETS["ratio"] and agree <= SAT_TARGETS["agreement"] and ok
         lines.append(f"| {meth} | {_fmt_t(t_g)} | {_fmt_t(result['simulate'])} | "
-                     f"{ratio:,.0f}x | {agree:.1e} | {'yes' if met else 'NOT met'} |")
-    lines += ["", f"Targets: ratio >= {SAT_TARGETS['ratio']:g}x, peaks <= "
+                     f"{ratio:,.0f}x | {agree:.1e} | {_fmt_t(result['dense_simulate'])} | "
+                     f"{ratio_d:,.0f}x | {agree_d:.1e} | {'yes' if met else 'NOT met'} |")
+    lines += ["", f"Targets (the modal route): ratio >= {SAT_TARGETS['ratio']:g}x, peaks <= "
                   f"{SAT_TARGETS['agreement']:g}.", ""]
     return "\n".join(lines)
 
@@ -1063,7 +1092,16 @@ def main(argv=None) -> int:
     parser.add_argument("--saturated", action="store_true",
                         help="only the saturated loop at n = 200 against "
                              "control.input_output_response; rewrites its section")
-    args = parser.parse_args(argv)
+    parser.add_argument("--chain", action="store_true",
+                        help="only the saturated 20,000-DOF chain (benchmarks/chain.py); "
+                             "rewrites its section")
+    args, rest = parser.parse_known_args(argv)
+    if args.chain:
+        from .chain import main as chain_main
+        return chain_main(rest + (["--no-write"] if args.no_write else [])
+                          + ["--output", str(args.output)])
+    if rest:
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
     if args.saturated:
         machine = machine_info()
         section = saturated_markdown(saturated(), machine)

@@ -1,5 +1,7 @@
 """The benchmark report sections are formatted from their results (no timing here)."""
 
+import numpy as np
+
 import benchmarks
 
 
@@ -24,3 +26,28 @@ def test_loop_sections_are_markdown_with_their_table_and_targets():
         assert "| 200 | build + simulate | " in text and "| 160x | 2.4e-07 |" in text
         met = "met" if 2.4e-7 <= targets["agreement"] else "NOT met"
         assert f"agreement 2.4e-07 (needs <= {targets['agreement']:g}: {met})." in text
+
+
+def test_chain_smoke_and_section():
+    # a tiny chain (seconds): the same code path as the 20,000-DOF benchmark
+    from benchmarks import chain
+    result = chain.chain(n=30, duration=0.5, log=lambda *_: None)
+    assert result["loop"] == "ModalSaturatedLoop" and result["stable"]
+    assert abs(result["T1"] - chain.PERIOD) < 1e-9
+    assert result["time_saturated"].shape == (3,) and result["time_saturated"].max() > 0
+    assert result["total"] == sum(result["times"].values())
+    text = chain.chain_markdown(result, {"date": "2026-12-15T00:00:00"})
+    assert text.startswith(chain.CHAIN_SECTION) and "| **build + simulate** |" in text
+
+
+def test_saturated_section_is_markdown_with_its_targets():
+    result = dict(n=200, R=3, actuators="every floor", sensors=("a[49]", "a[199]"),
+                  F=2.5e6, states=606, time_saturated=np.array([0.0, 1.8]),
+                  duration=5.0, steps=500, build=0.7, simulate=4.0, dense_build=0.8,
+                  dense_simulate=4.5, loop="ModalSaturatedLoop", n_modes=200,
+                  substeps=4, generic={"Radau": (800.0, 3.8e-5, True, 3.9e-5)},
+                  same_noise=True, outputs=["z[199]", "drift[0]", "u[0]"], rtol=1e-6,
+                  fraction=0.5)
+    text = benchmarks.saturated_markdown(result, {"date": "2026-12-15T00:00:00"})
+    assert text.startswith(benchmarks.SAT_SECTION)
+    assert "| Radau | 800.00 s | 4.00 s | 200x | 3.8e-05 |" in text and "| yes |" in text

@@ -31,6 +31,9 @@ def test_deficit_solves_the_clipped_equation(m, runs, seed):
     u = c + J @ d
     np.testing.assert_allclose(d, np.clip(u, -lim[:, None], lim[:, None]) - u,
                                atol=1e-10)
+    # a wrong first guess (the previous step's set) ends at the same solution
+    guess = rng.normal(size=(m, runs)) * (rng.random((m, runs)) < 0.5)
+    np.testing.assert_allclose(deficit(c, J, lim, guess), d, atol=1e-10)
 
 
 def test_default_substeps():

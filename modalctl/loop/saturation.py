@@ -138,7 +138,8 @@ def fixed_step(A: np.ndarray, Bw: np.ndarray, Bd: np.ndarray, Cc: np.ndarray,
     return FixedStep(float(h), lambda X: Phi @ X, G0, G1, Cc, Dc)
 
 
-def deficit(c: np.ndarray, J: np.ndarray, lim: np.ndarray) -> np.ndarray:
+def deficit(c: np.ndarray, J: np.ndarray, lim: np.ndarray,
+            previous: np.ndarray | None = None) -> np.ndarray:
     """d with d = clip(c + J d) - (c + J d), for every run (column) of c.
 
     Piecewise linear; an active-set solve: the channels saturated take
@@ -154,6 +155,9 @@ def deficit(c: np.ndarray, J: np.ndarray, lim: np.ndarray) -> np.ndarray:
         Its sensitivity to the end deficit.
     lim : (m,) ndarray
         The limits (> 0; inf for none).
+    previous : (m, runs) ndarray, optional
+        The deficit of the step before: its saturated set (and signs) is
+        the first guess (usually the answer: one solve per step).
 
     Returns
     -------
@@ -163,12 +167,17 @@ def deficit(c: np.ndarray, J: np.ndarray, lim: np.ndarray) -> np.ndarray:
     d = np.zeros((m, runs))
     F = lim[:, None]
     sat = np.abs(c) > F
+    sign = np.sign(c)
+    if previous is not None:
+        held = previous != 0
+        sat = sat | held
+        sign = np.where(held, -np.sign(previous), sign)
     cols = np.flatnonzero(sat.any(axis=0))
     if not cols.size:
         return d
     c = c[:, cols]
     sat = sat[:, cols]
-    sign = np.sign(c)
+    sign = sign[:, cols]
     dd = np.zeros_like(c)
     todo = np.arange(cols.size)
     for _ in range(2 * m + 10):
@@ -249,7 +258,7 @@ def integrate(disc: FixedStep, limits: np.ndarray, W: np.ndarray, substeps: int 
             if d0.any():
                 base += G0d @ d0
             c = Cc @ base + Dc @ w1
-            d0 = deficit(c, J, lim)
+            d0 = deficit(c, J, lim, d0)
             X = base + G1d @ d0 if d0.any() else base
         Uc[k] = Cc @ X + Dc @ wb
         if record is not None:
