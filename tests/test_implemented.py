@@ -350,7 +350,7 @@ def test_saturated_estimator_loop_simulates(six, design, kf):
     r = loop.time_response(GM.time, np.vstack([GM.acceleration,
                                                np.zeros((2, GM.time.size))]))
     u = np.asarray(r.y)[[r.output_labels.index(s) for s in signal_names("u", 6)]]
-    # heavily saturated (the command up to 9 x the limit): within 2 % at the
+    # heavily saturated (the command up to 33 x the limit): within 2 % at the
     # default step, the excess shrinking as O(h^2) with substeps
     assert np.max(np.abs(u)) <= 2e4 * (1 + 2e-2)
     assert loop.sensors is kf.sensors

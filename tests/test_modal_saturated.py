@@ -109,3 +109,26 @@ def test_auto_takes_the_modal_route_for_large_models():
 def test_without_an_estimator_the_modal_route_says_so(six, design):
     with pytest.raises(NotImplementedError, match="takes an estimator"):
         mc.closed_loop(six, design, force_limit=3e4, method="modal")
+
+
+def test_highest_mode_below_the_excitation_band_warns():
+    b = mc.shear_building(1e5, 4e8, n=40, damping=mc.modal_damping(0.02))
+    gm = mc.band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
+    few = mc.closed_loop(b, method="modal", n_modes=5)
+    top = few.modal_model.omega.max()
+    with pytest.warns(mc.ModeTruncationWarning, match=r"\(5 modes\) is at "
+                      + f"{top:.4g}" + r" rad/s .*keep more modes"):
+        mc.simulate(few, gm)
+    # the band: 99 % of the record's energy lies below about 10 Hz
+    from modalctl.analysis.simulate import excitation_band
+    assert 0.9 * 2 * np.pi * 10 < excitation_band(gm) <= 2 * np.pi * 10.5
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", mc.ModeTruncationWarning)
+        mc.simulate(mc.closed_loop(b, method="modal"), gm)           # all modes
+        enough = mc.closed_loop(b, method="modal", n_modes=35)       # above the band
+        assert enough.modal_model.omega.max() > excitation_band(gm)
+        mc.simulate(enough, gm)
+        slow = mc.band_limited_white_noise(0.0159, 0.2, 20.0, 0.01, seed=0)
+        if few.modal_model.omega.max() > excitation_band(slow):
+            mc.simulate(few, slow)

@@ -104,10 +104,11 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         continuous system, SISO (used on every channel) or m x m
         (`ActuatorGainWarning` if its DC gain is not 1). Implementation
         effects (`actuator`, `delay`, `force_limit`) take the dense route
-        (``method="direct"``), or with a Kalman filter and no force limit
-        the modal route (``method="modal"``, or ``"auto"`` for large n: a
+        (``method="direct"``), or with a Kalman filter the modal route
+        (``method="modal"``, or ``"auto"`` for large n: a
         `ModalImplementedLoop`, modalctl/loop/modal_implemented.py, whose
-        delay is its Pade model in time responses too); the loop gains the
+        delay is its Pade model in time responses too; with force limits a
+        `ModalSaturatedLoop`); the loop gains the
         outputs ``u_cmd[j]`` (N)
         after ``u[j]``, the actuators' states ``xa[i]``, and is always
         checked for stability. Without a controller the loop is the
@@ -124,7 +125,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
     force_limit : float or sequence of float, optional
         Force limits (N, > 0; one for every actuator or one each): the
         command is clipped before the actuators. The loop is then a
-        `SaturatedLoop` (nonlinear): `simulate` integrates it and reports
+        `SaturatedLoop` (nonlinear; a `ModalSaturatedLoop` on the modal
+        route): `simulate` integrates it (the fixed-step scheme of
+        modalctl/loop/saturation.py, global error O(h^2)) and reports
         ``time_saturated``; its frequency-domain quantities are those of
         the unsaturated loop (`SaturationWarning`).
     sample_time : float, optional
@@ -163,8 +166,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         of the controller (`sampled_loop`), given without a controller, or
         computation_delay without a sample time.
     NotImplementedError
-        For implementation effects on the modal route, and a force limit
-        with a sampled controller.
+        For implementation effects on the modal route without an estimator
+        (Kalman filter), and a force limit with a sampled controller.
 
     Warns
     -----

@@ -33,8 +33,15 @@ from the loop's inputs). Per-actuator dynamics act on the m forces
 The delay is its Pade approximation of order ``pade_order`` everywhere on
 this route, the time response included (the dense `DelayedLoop` integrates
 the exact delay): compare with ``DelayedLoop.time_response(...,
-exact_delay=False)``. Force limits and modal filters are not on this route
-yet (NotImplementedError).
+exact_delay=False)``. Modal filters are not on this route yet
+(NotImplementedError).
+
+With ``force_limit=`` the loop is a `ModalSaturatedLoop`: the banks act on
+the m forces (clipping does not commute with P), the signal entering the
+actuators (after the Pade delay) is clipped, and time responses run the
+fixed-step scheme of modalctl/loop/saturation.py on the decoupled core and
+blocks, the clipping deficit an extra input through the actuators' input
+(`_implemented_terms`' ``Xd``, ``Vd``).
 """
 
 from __future__ import annotations

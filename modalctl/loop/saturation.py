@@ -42,8 +42,8 @@ pole of the actuators and of the controller's dynamics): the default
 the actuators equals the clipped command at every step's end and is within
 the limits there; between the ends it may leave them by the O(h^2)
 interpolation error, so a first-order actuator's force stays within the
-limits to that order, not exactly (about 2 % over a limit at a third of
-the command at h omega_c = 0.25, 0.07 % at 0.06).
+limits to that order, not exactly (1.8 % over a limit that the command
+exceeds up to 33 times, at h omega_c = 0.25; 0.07 % at 0.06).
 
 The scheme runs on a batch of runs at once: states (nx, runs), the
 active-set solve vectorised over the runs (only the channels saturated in
@@ -72,7 +72,7 @@ __all__ = ["FixedStep", "fixed_step", "deficit", "integrate", "time_saturated",
 #: rate at which the command reacts to the clipping). The deficit's linear
 #: hold errs by O((h omega_c)^2): at h omega_c = 0.25 the six-story
 #: building's peaks agree with LSODA (rtol 1e-9) to 1e-5 and a first-order
-#: actuator's force exceeds a heavily saturated limit by at most ~2 %.
+#: actuator's force exceeds a limit 33 times below the command by 1.8 %.
 STEP_RATE = 0.25
 
 
