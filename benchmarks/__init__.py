@@ -43,9 +43,12 @@ section of RESULTS.md.
 
 ``python -m benchmarks --saturated`` measures only the saturated loop (see
 `saturated`): a Kalman filter, first-order actuators and a force limit,
-`SaturatedLoop` + `simulate` against the same loop as a `control.nlsys` in
-`control.input_output_response` (LSODA, rtol 1e-6); it rewrites only its
-own section of RESULTS.md.
+the modal route (`ModalSaturatedLoop`) and the dense `SaturatedLoop` +
+`simulate` against the same loop as a `control.nlsys` in
+`control.input_output_response` (Radau, rtol 1e-6); it rewrites only its
+own section of RESULTS.md. ``python -m benchmarks --chain`` runs
+benchmarks/chain.py (the saturated 20,000-DOF chain) and rewrites its
+section.
 
 ``python -m benchmarks --switch`` measures only the route switch of
 ``closed_loop(method="auto")`` (see `route_switch`): the time and peak
@@ -70,6 +73,7 @@ import os
 import platform
 import statistics
 import time
+import sys
 import tracemalloc
 import warnings
 from dataclasses import dataclass, field
@@ -1088,7 +1092,8 @@ def main(argv=None) -> int:
                         help="only the loop with a Kalman filter, first-order actuators "
                              "and a delay at n = 1000; rewrites its section of RESULTS.md")
     parser.add_argument("--n", type=int, default=1000,
-                        help="with --implemented: the number of DOFs (default 1000)")
+                        help="with --implemented: the number of DOFs (default 1000); "
+                             "with --chain (default 20,000)")
     parser.add_argument("--saturated", action="store_true",
                         help="only the saturated loop at n = 200 against "
                              "control.input_output_response; rewrites its section")
@@ -1098,7 +1103,9 @@ def main(argv=None) -> int:
     args, rest = parser.parse_known_args(argv)
     if args.chain:
         from .chain import main as chain_main
+        given_n = any(a == "--n" or a.startswith("--n=") for a in (argv or sys.argv[1:]))
         return chain_main(rest + (["--no-write"] if args.no_write else [])
+                          + (["--n", str(args.n)] if given_n else [])
                           + ["--output", str(args.output)])
     if rest:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
