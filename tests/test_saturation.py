@@ -114,3 +114,17 @@ def test_against_input_output_response(six):
     assert r.time_saturated.max() > 0.1
     np.testing.assert_allclose(r.peak_of("z"), np.abs(ref.outputs).max(axis=1),
                                rtol=1e-4)
+
+
+def test_batch_of_a_delayed_saturated_loop(six):
+    # the exact delay (method of steps) runs one record at a time, same results
+    c = mc.mimsc(six, 2, 1e5, 1e5, 0.1)
+    loop = mc.closed_loop(six, c, actuator=mc.first_order_actuator(0.01), delay=0.005,
+                          force_limit=2e4, method="direct")
+    W = np.stack([GM.acceleration[None], 0.5 * GM.acceleration[None]])
+    batch = loop.batch_response(GM.time, W, outputs="u")
+    assert batch.outputs.shape == (2, 6, GM.time.size)
+    for r in range(2):
+        one = loop.time_response(GM.time, W[r], outputs="u")
+        _same(batch.outputs[r], np.asarray(one.y))
+        np.testing.assert_allclose(batch.time_saturated[r], one.time_saturated)
