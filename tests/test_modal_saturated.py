@@ -106,9 +106,35 @@ def test_auto_takes_the_modal_route_for_large_models():
     assert loop.n_modes == 120 and loop.modal_model is not None
 
 
-def test_without_an_estimator_the_modal_route_says_so(six, design):
+@pytest.mark.parametrize("kw", [dict(actuator=ACT), dict(actuator=ACT, delay=0.005), {}])
+def test_full_state_feedback_on_the_modal_route_equals_dense(six, design, kw):
+    dense = mc.closed_loop(six, design, method="direct", force_limit=3e4, **kw)
+    modal = mc.closed_loop(six, design, method="modal", force_limit=3e4, **kw)
+    assert isinstance(modal, mc.SaturatedLoop) and modal.modal_model is not None
+    assert modal.n_modes == 6 and not modal.truncated
+    rd, rm = mc.simulate(dense, GM), mc.simulate(modal, GM)
+    assert rm.time_saturated.max() > 0.5 and list(rm.labels) == list(rd.labels)
+    assert _max_rel(rm, rd) < 1e-9                 # the exact delay on both
+    with pytest.warns(mc.SaturationWarning):
+        np.testing.assert_allclose(np.sort_complex(modal.poles()),
+                                   np.sort_complex(dense.linear.poles()), rtol=1e-8)
+
+
+def test_truncated_full_state_modal_loop():
+    b = mc.shear_building(3.456e5, 3.4e8, n=120, damping=mc.modal_damping(0.02))
+    c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+    loop = mc.closed_loop(b, c, actuator=ACT, force_limit=1e5, n_modes=30,
+                          outputs=["z[119]", "u[0]"])
+    assert loop.truncated and loop.n_modes == 30
+    assert loop.output_labels == ["z[119]", "u[0]"] + [f"u_cmd[{j}]" for j in range(120)]
+    with pytest.warns(mc.ModeTruncationWarning):       # 30 modes reach 3.7 Hz only
+        r = mc.simulate(loop, GM)
+    assert r.time_saturated.shape == (120,) and np.all(np.isfinite(r.y))
+
+
+def test_without_an_estimator_or_a_limit_the_modal_route_says_so(six, design):
     with pytest.raises(NotImplementedError, match="takes an estimator"):
-        mc.closed_loop(six, design, force_limit=3e4, method="modal")
+        mc.closed_loop(six, design, actuator=ACT, method="modal")
 
 
 def test_highest_mode_below_the_excitation_band_warns():

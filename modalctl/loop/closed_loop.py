@@ -108,7 +108,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         (``method="modal"``, or ``"auto"`` for large n: a
         `ModalImplementedLoop`, modalctl/loop/modal_implemented.py, whose
         delay is its Pade model in time responses too; with force limits a
-        `ModalSaturatedLoop`); the loop gains the
+        `ModalSaturatedLoop`), or with full-state feedback and force limits
+        the modal route's `SaturatedLoop` on the evaluation modes; the
+        loop gains the
         outputs ``u_cmd[j]`` (N)
         after ``u[j]``, the actuators' states ``xa[i]``, and is always
         checked for stability. Without a controller the loop is the
@@ -166,8 +168,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         of the controller (`sampled_loop`), given without a controller, or
         computation_delay without a sample time.
     NotImplementedError
-        For implementation effects on the modal route without an estimator
-        (Kalman filter), and a force limit with a sampled controller.
+        For actuator or delay on the modal route without an estimator
+        (Kalman filter) or a force limit, and a force limit with a sampled
+        controller.
 
     Warns
     -----
