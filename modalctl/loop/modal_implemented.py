@@ -312,15 +312,19 @@ def wants_modal(structure, controller, estimator, method: str, modal_options: bo
     """Whether `closed_loop` takes the modal route for these implementation effects.
 
     ``"modal"`` or a modal option asks for it; ``"auto"`` picks it for a
-    Kalman filter (with or without force limits) above config
-    ``interconnect_limit`` DOFs (100): the dense loop has 2n + 2k + m
+    Kalman filter (with or without force limits), or full-state feedback
+    with force limits, above config ``interconnect_limit`` DOFs (100):
+    the dense loop has 2n + 2k + m
     (actuator + Pade order) states (at 100 DOFs with an actuator at every
     floor the modal route already builds 65 times faster, see
     benchmarks/RESULTS.md).
     """
     if method == "modal" or modal_options:
         return True
-    if method != "auto" or estimator is None or not isinstance(estimator, KalmanFilter):
+    if method != "auto":
+        return False
+    if estimator is None and limits is None or \
+            estimator is not None and not isinstance(estimator, KalmanFilter):
         return False
     return structure.n > config.get("interconnect_limit")
 
