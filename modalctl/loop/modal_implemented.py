@@ -47,7 +47,7 @@ blocks, the clipping deficit an extra input through the actuators' input
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Sequence
 
@@ -70,7 +70,7 @@ from .saturation import (FixedStep, batch_inputs as _batch_inputs, default_subst
                          record_inputs as _inputs, time_saturated)
 
 __all__ = ["ModalImplementedLoop", "ModalSaturatedLoop", "modal_implemented_loop",
-           "modal_route", "modal_fullstate_saturated", "command_rate"]
+           "modal_route", "wants_modal", "command_rate"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -334,7 +334,8 @@ def modal_route(structure, controller, estimator, *, method, modal_options, limi
     """`modal_implemented_loop` (a `ModalSaturatedLoop` with force limits)
     where `wants_modal`, else None (the dense route).
 
-    Without an estimator and with force limits: `modal_fullstate_saturated`.
+    (Without an estimator and with force limits `implemented_loop` builds
+    `implemented.modal_fullstate_saturated` instead.)
 
     Raises
     ------
@@ -348,16 +349,10 @@ def modal_route(structure, controller, estimator, *, method, modal_options, limi
     if delay > 0:
         delay_bank(delay, 1, order=pade_order)        # check the order up front
     if estimator is None:
-        if limits is None:
-            raise NotImplementedError(
-                "the modal route of a loop with actuator or delay takes an estimator "
-                "(Kalman filter) or force_limit: use method='direct'")
-        return modal_fullstate_saturated(structure, controller, actuator=actuator,
-                                         delay=delay, pade_order=pade_order,
-                                         limits=limits, n_modes=n_modes,
-                                         outputs=outputs,
-                                         static_correction=static_correction,
-                                         name=name, stacklevel=5)
+        # (with force limits `implemented_loop` takes `modal_fullstate_saturated`)
+        raise NotImplementedError(
+            "the modal route of a loop with actuator or delay takes an estimator "
+            "(Kalman filter) or force_limit: use method='direct'")
     loop = modal_implemented_loop(structure, controller, estimator, actuator=actuator,
                                   delay=delay, pade_order=pade_order, n_modes=n_modes,
                                   outputs=outputs, static_correction=static_correction,
@@ -668,99 +663,3 @@ class ModalSaturatedLoop:
         Y, Uc, h = self._run(t, W, labels)
         return BatchResponse(t, Y, tuple(labels), time_saturated(Uc, self.force_limit, h))
 
-
-def modal_fullstate_saturated(structure, controller, *, actuator, delay: float,
-                              pade_order: int, limits, n_modes, outputs,
-                              static_correction, name, stacklevel: int = 2):
-    """The modal route of a saturated loop with full-state feedback (no estimator).
-
-    The loop cut at the actuator inputs, held on the N evaluation modes of
-    `modal_closed_loop` (states q, q' and the actuators' x_a; the static
-    correction of the others), the structure driven by the m applied
-    forces (W = M*^-1 Phi^T D) and the command u_cmd = -P (g1 T q + g2 T q')
-    read from the modes (T the controller's modal filter on them): a dense
-    `SaturatedLoop` of 2N + n_a states, so the same fixed-step scheme and,
-    with a delay, the exact delay (`DelayedLoop`'s method of steps); its
-    `linear` loop has the Pade model. `modal_model` and `truncated` are
-    set, so `simulate` checks the excitation band.
-    """
-    from .implemented import (SaturatedLoop, _close, _loop_outputs, _OpenLoop,
-                              DelayedLoop)
-    from .interface import StateSpaceLoop, unstable_message
-    from .modal_closed_loop import modal_closed_loop
-    base = modal_closed_loop(structure, controller, n_modes=n_modes, outputs=outputs,
-                             static_correction=static_correction, name=name)
-    m = structure.m
-    mm = base.modal_model
-    N = base.n_modes
-    p = dict(base._parts)
-    W = np.asarray(mm.Phi.T @ (structure.D @ np.eye(m))) / mm.m_star[:, None]
-    p["W"], p["P"] = W, np.eye(m)
-    p.pop("RU", None)
-    if base.truncated and base.static_correction:
-        p.update(_static_correction(structure, SimpleNamespace(P=p["P"]), mm))
-    per_force = replace(base, _parts=p)
-    labels = list(base.outputs)
-    Cq, Cv, Cu, dg = per_force._plant_rows(labels)     # y = ... - Cu v, u = -v
-    G = actuator_bank(actuator, m, inputs="s", outputs="u") if actuator is not None \
-        else None
-    if G is not None:
-        Aa, Ba, Ca, Da = (np.asarray(x, dtype=float) for x in (G.A, G.B, G.C, G.D))
-    else:
-        Aa, Ba, Ca, Da = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m)
-    na = Aa.shape[0]
-    a, c = p["a"], p["c"]
-    T = p["T"]
-    if T is None:
-        T = np.zeros((controller.n_controlled, N))
-        T[np.arange(controller.n_controlled), list(controller.modes)] = 1.0
-    Pc = np.asarray(controller.P)
-    g1, g2 = np.asarray(controller.g1), np.asarray(controller.g2)
-    nx = 2 * N + na
-    A = np.zeros((nx, nx))
-    A[:N, N:2 * N] = np.eye(N)
-    A[N:2 * N, :N] = -np.diag(a)
-    A[N:2 * N, N:2 * N] = -np.diag(c)
-    if p["Cd"] is not None:
-        A[N:2 * N, N:2 * N] -= p["Cd"]
-    A[N:2 * N, 2 * N:] = W @ Ca                    # u = Ca x_a + Da s
-    A[2 * N:, 2 * N:] = Aa
-    B = np.zeros((nx, m + 1))
-    B[N:2 * N, :m] = W @ Da
-    B[2 * N:, :m] = Ba
-    B[N:2 * N, m] = -p["gamma"]
-    Cmd = np.zeros((m, nx))                         # u_cmd = -P (g1 T q + g2 T q')
-    Cmd[:, :N] = -Pc @ (g1[:, None] * T)
-    Cmd[:, N:2 * N] = -Pc @ (g2[:, None] * T)
-    Co = np.hstack([Cq, Cv, -Cu @ (-Ca)])          # -Cu v = Cu u
-    Do = np.hstack([Cu @ Da, dg[:, None]])
-    H = _OpenLoop(A, B, np.vstack([Co, Cmd]), np.vstack([Do, np.zeros((m, m + 1))]), m,
-                  labels, ["ag"], signal_names("q", N) + signal_names("dq", N)
-                  + signal_names("xa", na))
-    order, names = _loop_outputs(H)
-    if delay > 0:
-        F = delay_bank(delay, m, order=pade_order, inputs="u_cmd", outputs="u_act")
-        Af, Bf, Cf, Df = (np.asarray(x, dtype=float) for x in (F.A, F.B, F.C, F.D))
-        fstates = list(F.state_labels)
-    else:
-        Af, Bf, Cf, Df = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m)
-        fstates = []
-    Al, Bl, Cl, Dl = _close(H, Af, Bf, Cf, Df)
-    label = name or f"{controller.kind} closed loop with implementation effects (modal)"
-    sys = StateSpaceLoop(Al, Bl, Cl[order], Dl[order], inputs=["ag"], outputs=names,
-                         states=H.state_labels + fstates, name=label)
-    if delay > 0:
-        sys.__class__ = DelayedLoop
-        sys._open, sys._order = H, order
-        sys.delay, sys.pade_order = delay, int(pade_order)
-        sys.delay_approximation = f"Pade order {int(pade_order)}"
-    pole = sys.unstable_pole()
-    if pole is not None:
-        warnings.warn(unstable_message(pole, f"the {controller.kind} closed loop "
-                                             f"(modal, without its force limits)"),
-                      StabilityWarning, stacklevel=stacklevel)
-    loop = SaturatedLoop(sys, H, order, limits, delay, name=label)
-    loop._pole = (pole,)
-    loop.command_rate = command_rate(controller, None, actuator, m)
-    loop.modal_model, loop.truncated, loop.n_modes = mm, base.truncated, N
-    return loop
