@@ -81,6 +81,9 @@ from ._core.exceptions import MonotonicityWarning
 from .analysis.tuning import TuneResult, instability_sweep, tradeoff, tune
 from .analysis.study_plots import (plot_force_cdf, plot_instability_rate,
                                    plot_reduction_cdf, plot_tradeoff)
+# saturation and the modal route
+from .loop.modal_implemented import ModalSaturatedLoop
+from ._core.exceptions import ModeTruncationWarning
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -130,4 +133,6 @@ __all__ = [
     # tuning and study figures
     "tune", "TuneResult", "tradeoff", "instability_sweep", "MonotonicityWarning",
     "plot_reduction_cdf", "plot_force_cdf", "plot_tradeoff", "plot_instability_rate",
+    # saturation and the modal route
+    "ModalSaturatedLoop", "ModeTruncationWarning",
 ]

@@ -143,3 +143,13 @@ class MonotonicityWarning(ModalctlWarning):
 
 
 __all__ += ["MonotonicityWarning"]
+
+
+class ModeTruncationWarning(ModalctlWarning):
+    """The highest evaluation mode of a modal loop lies below the band of the
+    excitation (the frequency under which the ground motion holds 99 % of its
+    energy): the truncated modes respond dynamically, which the static
+    correction does not represent. Keep more modes (``n_modes=``)."""
+
+
+__all__ += ["ModeTruncationWarning"]
