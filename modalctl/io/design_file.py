@@ -340,13 +340,16 @@ def implementation_options(spec: dict | None) -> dict:
 class _Reader:
     """Typed access to one table of the file, raising DesignFileError."""
 
-    def __init__(self, path: Path, section: str, table: dict):
+    def __init__(self, path: Path, section: str, table: dict,
+                 known: set | None = None):
+        # `known`: the keys of a table of another file format (study files)
         self.path, self.section, self.table = path, section, table
-        unknown = sorted(set(table) - KNOWN_KEYS[section])
+        known = KNOWN_KEYS[section] if known is None else known
+        unknown = sorted(set(table) - known)
         if unknown:
             where = "" if section else " at the top level"
             raise self.error(f"unknown key {unknown[0]!r}{where} (known keys: "
-                             f"{', '.join(sorted(KNOWN_KEYS[section]))})",
+                             f"{', '.join(sorted(known))})",
                              key=None)
 
     def error(self, message: str, key: str | None) -> DesignFileError:
@@ -712,8 +715,9 @@ def load_design_file(path: str | os.PathLike) -> DesignFile:
                       evaluation, sens, spec, impl)
 
 
-def _read_toml(path) -> tuple[Path, dict]:
-    """(path as a Path, the parsed TOML) of a design file, or DesignFileError."""
+def _read_toml(path, what: str = "design file") -> tuple[Path, dict]:
+    """(path as a Path, the parsed TOML) of a design file (or the `what` of
+    another TOML format, for the messages), or DesignFileError."""
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a str or os.PathLike, got "
                         f"{type(path).__name__}")
@@ -721,9 +725,9 @@ def _read_toml(path) -> tuple[Path, dict]:
     try:
         raw = _read_regular(path)
     except FileNotFoundError:
-        raise DesignFileError(f"{path}: design file not found") from None
+        raise DesignFileError(f"{path}: {what} not found") from None
     except _NotRegular as exc:
-        raise DesignFileError(f"{path}: not a design file: {exc}") from None
+        raise DesignFileError(f"{path}: not a {what}: {exc}") from None
     except OSError as exc:
         raise DesignFileError(f"{path}: cannot be read "
                               f"({exc.strerror or type(exc).__name__})") from None
