@@ -1,4 +1,4 @@
-"""Command-line interface: ``modalctl reproduce`` and ``modalctl design``.
+"""Command-line interface: ``modalctl reproduce``, ``modalctl design``, ``modalctl study``.
 
 ``modalctl reproduce --out DIR`` runs the paper's examples end to end and
 writes ``DIR/report.md`` and ``DIR/report.html`` (see `modalctl.reproduce`).
@@ -8,7 +8,9 @@ for and prints the gains, the spillover report and the closed-loop modes
 verdict of each design (estimator error poles, observation spillover,
 stability of the loop with the estimator), and with ``[implementation]`` the
 stability of each design's loop with its actuators, delay, sampling and force
-limits; ``--out DIR`` also writes a report.
+limits; ``--out DIR`` also writes a report. ``modalctl study STUDY.toml --out
+DIR`` runs a study file (format: ``docs/study-file.md``) and writes its
+DataFrame (Parquet and CSV) and a report with its figures.
 
 Exit status: 0 success; 1 invalid input (a bad record, design file or
 option value; the message is printed); 2 usage error, or the output folder
@@ -76,6 +78,24 @@ def _parser() -> argparse.ArgumentParser:
                      help="also write report.md and report.html to DIR")
     des.add_argument("--quiet", action="store_true", help="no progress lines")
     des.add_argument("--force", action="store_true", help=_FORCE_HELP)
+
+    stu = sub.add_parser(
+        "study", help="run a study (designs x motions x structure samples) from a "
+                      "TOML study file",
+        description="Read a study file (docs/study-file.md), run every (design, "
+                    "motion, structure sample) and write study.parquet, study.csv, "
+                    "report.md and report.html (figures embedded) to --out; "
+                    "an interrupted study resumes from its checkpoints in --out.")
+    stu.add_argument("study", metavar="STUDY.toml", help="the study file")
+    stu.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    stu.add_argument("--no-resume", action="store_true",
+                     help="ignore the checkpoints of an earlier run of the same study")
+    stu.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    stu.add_argument("--force", action="store_true",
+                     help="overwrite a file at one of the study's own paths "
+                          "(study.parquet, study.csv, report.md, report.html, its "
+                          "figures) that modalctl did not write; other files are "
+                          "never deleted")
     return parser
 
 
@@ -114,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "reproduce":
             return _reproduce(args)
+        if args.command == "study":
+            return _study(args)
         return _design(args)
     except (OutputConflictError, OutputLockedError) as exc:
         # Not bad input: the folder holds something this run must not touch.
@@ -217,6 +239,86 @@ def _design(args) -> int:
                             force=args.force)
         print(f"\n{rep.markdown}\n{rep.html}")
     return 0
+
+
+def _study(args) -> int:
+    from .io.study_file import load_study_file
+    from .paper.study_report import study_output_dir, study_report, study_summary_table
+
+    study_file = load_study_file(args.study)
+    # Fail before the work on a folder the study cannot be written to (a
+    # foreign file at one of its paths, another run's lock).
+    with study_output_dir(args.out, args.force):
+        pass
+    df, suite, trade = _run_study(study_file, args.out, resume=not args.no_resume,
+                                  progress=not args.quiet)
+    rep = study_report(study_file, df, args.out, suite=suite, tradeoff=trade,
+                       force=args.force, progress=not args.quiet)
+    print(f"{study_file.name}: {len(df)} runs")
+    print(study_summary_table(df))
+    print(f"\n{Path(args.out) / 'study.parquet'}\n{Path(args.out) / 'study.csv'}\n"
+          f"{rep.markdown}\n{rep.html}")
+    return 0
+
+
+def _run_study(study_file, out, *, resume: bool, progress: bool):
+    """The study of a study file: (DataFrame, suite, tradeoff DataFrame or None).
+
+    A scheduler address ``tcp://host:port`` connects a `distributed.Client`
+    for the run (closed afterwards). A sweep of the uncertainty level runs
+    one study per level, concatenated with the level in a ``cov`` column.
+    """
+    from .analysis.study import study
+    controllers = study_file.controllers()
+    suite = study_file.suite()
+    scheduler, client = study_file.scheduler, None
+    if scheduler.startswith("tcp://"):
+        from distributed import Client
+        client = Client(scheduler)
+        scheduler = client
+    try:
+        levels = study_file.uncertainties() or [None]
+        swept = study_file.swept_cov
+        frames = []
+        for k, u in enumerate(levels):
+            if progress and len(levels) > 1:
+                print(f"modalctl study: uncertainty level {k + 1}/{len(levels)}: "
+                      f"{u.describe(study_file.structure)}", file=sys.stderr)
+            df = study(study_file.structure, controllers, suite, uncertainty=u,
+                       options=study_file.options or None,
+                       metrics=list(study_file.metrics["extra"]) or None,
+                       roof=study_file.metrics["roof"], scheduler=scheduler, out=out,
+                       resume=resume, batch_size=study_file.batch_size,
+                       progress=progress, noise_seed=study_file.noise_seed)
+            if swept is not None:
+                df.insert(len(df.columns), "cov", getattr(u, swept))
+            frames.append(df)
+        df = _concat(frames)
+        trade = None
+        if study_file.tradeoff is not None:
+            from .analysis.tuning import tradeoff
+            spec = study_file.tradeoff
+            trade = tradeoff(study_file.structure, list(spec["kinds"]),
+                             {k: list(w) for k, w in spec["weights"].items()}, suite,
+                             statistic=spec["statistic"],
+                             options=study_file.options or None, scheduler=scheduler)
+    finally:
+        if client is not None:
+            client.close()
+    return df, suite, trade
+
+
+def _concat(frames):
+    """One DataFrame of the studies of a sweep (the first one's attrs, with
+    every fingerprint)."""
+    if len(frames) == 1:
+        return frames[0]
+    import pandas as pd
+    attrs = dict(frames[0].attrs)
+    df = pd.concat(frames, ignore_index=True)
+    attrs["fingerprint"] = ",".join(str(f.attrs.get("fingerprint", "")) for f in frames)
+    df.attrs = attrs
+    return df
 
 
 def _print_margins(design, kind: str, controller, estimator) -> None:

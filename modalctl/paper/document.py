@@ -301,13 +301,16 @@ class _Document:
                 f"</head><body>\n<h1>{html.escape(self.title)}</h1>\n{nav}\n"
                 + "\n".join(body) + "\n</body></html>\n")
 
-    def write(self, dest) -> tuple[Path, Path]:
+    def write(self, dest, extra=None) -> tuple[Path, Path]:
         """Write the figures, report.md and report.html through `dest`.
 
         `dest` is the `_output.OutputDir` of `out`, entered (locked); the
-        files are staged and moved into place atomically.
+        files are staged and moved into place atomically, with the files of
+        `extra` ({relative path: bytes}, e.g. a study's data) in the same
+        commit.
         """
-        files = dict(self._figure_data)
+        files = dict(extra or {})
+        files.update(self._figure_data)
         files["report.md"] = self.to_markdown().encode("utf-8")
         files["report.html"] = self.to_html().encode("utf-8")
         dest.commit(files)
