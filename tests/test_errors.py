@@ -25,6 +25,8 @@ import pytest
 import scipy.sparse as sps
 
 import modalctl as mc
+import modalctl.io.study_file  # noqa: F401  (study files: not in the facade)
+import modalctl.paper.study_report  # noqa: F401
 from modalctl import exceptions as exc_module
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "errors.md"
@@ -344,6 +346,37 @@ def sensors_toml(tmp: Path, tables: str, struct: str = "") -> Path:
     path = design_toml(tmp, struct)
     path.write_text(path.read_text() + tables)
     return path
+
+
+STUDY_TOML = """format_version = 2
+[structure]
+masses = 1.0
+stiffnesses = 1.0
+floors = 3
+[designs.MIMSC]
+method = "mimsc"
+Q1 = 1.0
+Q2 = 1.0
+R1 = 1.0
+[motions]
+synthetic = "white_noise"
+count = 2
+duration = 2.0
+dt = 0.01
+"""
+
+
+def study_toml(tmp: Path, change: tuple = ("", ""), extra: str = "") -> Path:
+    """A small valid study file, with `change` (old, new) made and `extra` appended."""
+    return put(tmp / "STUDY.toml", STUDY_TOML.replace(*change) + extra)
+
+
+def study_frame():
+    """A one-row study DataFrame (the report's tables need only its columns)."""
+    import pandas as pd
+    return pd.DataFrame({"design": ["MIMSC"], "motion": ["m0"], "motion_index": [0],
+                         "sample": [0], "peak_drift": [1.0], "peak_force": [1.0],
+                         "stable": [True], "time_saturated": [0.0], "error": [""]})
 
 
 def node_toml(tmp: Path) -> Path:
@@ -995,6 +1028,27 @@ TRIGGERS = {
     "design-file-type": lambda t: mc.load_design_file(3),
     "design-report-type": lambda t: mc.design_report(3, t / "out"),
     "reproduce-seeds": lambda t: mc.reproduce(t / "out", seeds=0, progress=False),
+    # study files and the study's folder (test_study_file.py, test_cli_study.py)
+    "study-file-missing": lambda t: mc.io.study_file.load_study_file(t / "nothing.toml"),
+    "study-file-version": lambda t: mc.io.study_file.load_study_file(
+        study_toml(t, ("format_version = 2\n", ""))),
+    "study-file-design-weight": lambda t: mc.io.study_file.load_study_file(
+        study_toml(t, ("R1 = 1.0", "R1 = -1"))),
+    "study-file-design-method": lambda t: mc.io.study_file.load_study_file(
+        study_toml(t, ("R1 = 1.0", "R1 = 1.0\nR = 2.0"))),
+    "study-file-motions": lambda t: mc.io.study_file.load_study_file(
+        study_toml(t, ("count = 2", "count = 2\nrecords = 'r'"))),
+    "study-file-scheduler": lambda t: mc.io.study_file.load_study_file(
+        study_toml(t, ("format_version = 2", "format_version = 2\nscheduler = 'cluster'"))),
+    "study-file-sweep": lambda t: mc.io.study_file.load_study_file(study_toml(
+        t, extra="[uncertainty]\nmass = [0.1, 0.2, 0.3]\nstiffness = [0.1, 0.2]\n")),
+    "study-file-runs": lambda t: mc.io.study_file.load_study_file(study_toml(
+        t, ("count = 2", "count = 10000"), "[uncertainty]\nstiffness = 0.1\nsamples = 10000\n")),
+    "study-file-options": lambda t: mc.io.study_file.load_study_file(study_toml(
+        t, extra='[options]\nsensors = ["a[1]"]\n')),
+    "study-report-foreign-file": lambda t: mc.paper.study_report.study_report(
+        mc.io.study_file.load_study_file(study_toml(t)), study_frame(),
+        put(t / "out" / "study.csv", "mine").parent, progress=False),
     # report folders (the rules: test_output.py, test_report.py)
     "report-foreign-file": lambda t: mc.reproduce(
         put(t / "out" / "report.md", "mine").parent, seeds=1, progress=False),
