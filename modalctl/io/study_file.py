@@ -66,7 +66,8 @@ __all__ = ["StudyFile", "load_study_file", "MAX_MOTIONS", "MAX_SAMPLES",
 
 #: Format version of study files (zero-based indices, as design files v2).
 FORMAT_VERSION = 2
-#: Most motions a synthetic suite of a study file may ask for.
+#: Most motions a synthetic suite of a study file may ask for
+#: (`modalctl.excitation.suite.MAX_SUITE_FILES`).
 MAX_MOTIONS = 10_000
 #: Most structure samples ``[uncertainty] samples`` may ask for.
 MAX_SAMPLES = 10_000
@@ -211,7 +212,8 @@ class StudyFile:
                 return record_suite(m["records"], scale=m["scale"], units=m["units"],
                                     dt=m["dt"])
             return synthetic_suite(m["synthetic"], m["count"], seed=m["seed"],
-                                   duration=m["duration"], dt=m["dt"], **m["params"])
+                                   duration=m["duration"], dt=m["dt"], scale=m["scale"],
+                                   **m["params"])
         except (ValueError, TypeError, OSError) as exc:
             key = "records" if "records" in m else "synthetic"
             raise DesignFileError(f"{self.path}: [motions] {key}: {exc}") from exc
@@ -392,9 +394,8 @@ def _motions(path: Path, data: dict) -> dict:
             where = path.parent / where
         units = mo.string("units")
         return {"records": where, "units": units, "dt": dt, "scale": _scale(mo)}
-    for key in ("units", "scale"):
-        if mo.has(key):
-            raise mo.error("is used only with records", key)
+    if mo.has("units"):
+        raise mo.error("is used only with records", "units")
     kind = mo.string("synthetic", choices=SYNTHETIC_KINDS)
     for key in ("count", "duration", "dt"):
         mo.require(key, f" with synthetic {kind!r}")
@@ -408,13 +409,20 @@ def _motions(path: Path, data: dict) -> dict:
         raise mo.error(f"must be shorter than duration ({duration:g} s), got "
                        f"{dt:g}", "dt")
     params = mo.get("params", {})
-    if not isinstance(params, dict) or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool)
-            for v in params.values()):
-        raise mo.error(f"must be a table of numbers (keyword arguments of the "
-                       f"{kind} generator, SI units), got {_show(params)}", "params")
+    if not isinstance(params, dict) or not all(map(_number_or_numbers, params.values())):
+        raise mo.error(f"must be a table of numbers or lists of numbers (keyword "
+                       f"arguments of the {kind} generator, SI units), got "
+                       f"{_show(params)}", "params")
     return {"synthetic": kind, "count": count, "seed": seed, "duration": duration,
-            "dt": dt, "params": {k: float(v) for k, v in params.items()}}
+            "dt": dt, "scale": _scale(mo),
+            "params": {k: float(v) if not isinstance(v, list) else tuple(map(float, v))
+                       for k, v in params.items()}}
+
+
+def _number_or_numbers(value) -> bool:
+    def number(v):
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+    return number(value) or (isinstance(value, list) and all(map(number, value)))
 
 
 def _levels(un: _Reader, key: str) -> tuple:
