@@ -246,14 +246,15 @@ def _study(args) -> int:
     from .paper.study_report import study_output_dir, study_report, study_summary_table
 
     study_file = load_study_file(args.study)
-    # Fail before the work on a folder the study cannot be written to (a
-    # foreign file at one of its paths, another run's lock).
-    with study_output_dir(args.out, args.force):
-        pass
-    df, suite, trade = _run_study(study_file, args.out, resume=not args.no_resume,
-                                  progress=not args.quiet)
-    rep = study_report(study_file, df, args.out, suite=suite, tradeoff=trade,
-                       force=args.force, progress=not args.quiet)
+    # The folder is locked from before the work until the data and the report
+    # are published (a foreign file at one of the study's paths, another
+    # run's lock: refused before the work starts). The checkpoints
+    # .modalctl-study-<fingerprint>/ are written inside it meanwhile.
+    with study_output_dir(args.out, args.force) as dest:
+        df, suite, trade = _run_study(study_file, args.out, resume=not args.no_resume,
+                                      progress=not args.quiet)
+        rep = study_report(study_file, df, args.out, suite=suite, tradeoff=trade,
+                           progress=not args.quiet, dest=dest)
     print(f"{study_file.name}: {len(df)} runs")
     print(study_summary_table(df))
     print(f"\n{Path(args.out) / 'study.parquet'}\n{Path(args.out) / 'study.csv'}\n"
@@ -268,7 +269,12 @@ def _run_study(study_file, out, *, resume: bool, progress: bool):
     for the run (closed afterwards). A sweep of the uncertainty level runs
     one study per level, concatenated with the level in a ``cov`` column.
     """
-    from .analysis.study import study
+    from .analysis.study import StudyOptions, study
+    from .io.study_file import DesignFileError
+    try:
+        options = StudyOptions.from_mapping(study_file.options)
+    except (ValueError, TypeError) as exc:
+        raise DesignFileError(f"{study_file.path}: [options] {exc}") from None
     controllers = study_file.controllers()
     suite = study_file.suite()
     scheduler, client = study_file.scheduler, None
@@ -285,7 +291,7 @@ def _run_study(study_file, out, *, resume: bool, progress: bool):
                 print(f"modalctl study: uncertainty level {k + 1}/{len(levels)}: "
                       f"{u.describe(study_file.structure)}", file=sys.stderr)
             df = study(study_file.structure, controllers, suite, uncertainty=u,
-                       options=study_file.options or None,
+                       options=options,
                        metrics=list(study_file.metrics["extra"]) or None,
                        roof=study_file.metrics["roof"], scheduler=scheduler, out=out,
                        resume=resume, batch_size=study_file.batch_size,
@@ -301,7 +307,7 @@ def _run_study(study_file, out, *, resume: bool, progress: bool):
             trade = tradeoff(study_file.structure, list(spec["kinds"]),
                              {k: list(w) for k, w in spec["weights"].items()}, suite,
                              statistic=spec["statistic"],
-                             options=study_file.options or None, scheduler=scheduler)
+                             options=options, scheduler=scheduler)
     finally:
         if client is not None:
             client.close()

@@ -1045,7 +1045,7 @@ TRIGGERS = {
     "study-file-runs": lambda t: mc.io.study_file.load_study_file(study_toml(
         t, ("count = 2", "count = 10000"), "[uncertainty]\nstiffness = 0.1\nsamples = 10000\n")),
     "study-file-options": lambda t: mc.io.study_file.load_study_file(study_toml(
-        t, extra='[options]\nsensors = ["a[1]"]\n')),
+        t, extra='[options]\nsensors = ["a[1]"]\nsensor_noise = 0.0\n')),
     "study-report-foreign-file": lambda t: mc.paper.study_report.study_report(
         mc.io.study_file.load_study_file(study_toml(t)), study_frame(),
         put(t / "out" / "study.csv", "mine").parent, progress=False),

@@ -51,7 +51,8 @@ def test_example_file_reads_structure_designs_motions_uncertainty_options():
     assert s.structure.n == 6 and list(s.designs) == ["IMSC", "MIMSC"]
     assert s.designs["MIMSC"]["weights"] == {"Q1": 1e5, "Q2": 1e5, "R1": 0.1}
     assert s.motions == {"synthetic": "white_noise", "count": 4, "seed": 0,
-                         "duration": 5.0, "dt": 0.01, "params": {}}
+                         "duration": 5.0, "dt": 0.01, "scale": None,
+                         "params": {"S0": 0.0159, "f_max": 10.0}}
     assert s.uncertainty == {"mass": (0.0,), "stiffness": (0.1,), "samples": 2, "seed": 0}
     assert s.options == {"force_limit": 2e6}
     assert s.metrics == {"roof": 5, "extra": ()}
@@ -145,8 +146,12 @@ def test_errors_name_the_file_the_table_and_the_key(tmp_path, change, message):
 @pytest.mark.parametrize("extra, message", [
     ('[options]\nsensors = ["a[7]"]\nsensor_noise = 1e-6\n',
      r"\[options\] sensors entry 0: sensor channel 'a\[7\]'"),
-    ('[options]\nsensors = ["a[1]"]\n', r"\[options\] sensor_noise must be > 0 for a "
-                                         r"Kalman filter"),
+    ('[options]\nsensors = ["a[1]"]\n', r"\[options\] sensor_noise is required with "
+                                         r"sensors"),
+    ('[options]\nsensors = ["a[1]"]\nsensor_noise = 0.0\n',
+     r"\[options\] sensor_noise must be > 0 for a Kalman filter"),
+    ('[options]\nsensors = ["a[1]"]\nsensor_noise = 1e-6\n',
+     r"\[options\] S0 is required for a Kalman filter"),
     ('[options]\nforce_limit = [1.0, 2.0]\n',
      r"\[options\] force_limit must be one number or one per actuator \(3\), got 2"),
     ('[options]\ndelay = 20.0\n', r"\[options\] delay must be at most 10 s"),

@@ -501,12 +501,18 @@ def _sensor_options(op: _Reader, structure: Structure, out: dict) -> None:
                                f"({len(value)}), got {noise.size}", "sensor_noise")
             noise = noise.tolist()
         out["sensor_noise"] = noise
+    else:
+        raise op.error("is required with sensors (two-sided PSD per rad/s of each "
+                       "sensor)", "sensor_noise")
     estimator = op.string("estimator", choices=("kalman", "modal"), default="kalman")
     out["estimator"] = estimator
-    if estimator == "kalman" and not np.all(np.asarray(out.get("sensor_noise", 0.0)) > 0):
+    if estimator == "kalman" and not np.all(np.asarray(out["sensor_noise"]) > 0):
         raise op.error("must be > 0 for a Kalman filter (estimator 'kalman'): the "
                        "measurement noise covariance must be positive definite",
                        "sensor_noise")
+    if estimator == "kalman" and not op.has("S0"):
+        raise op.error("is required for a Kalman filter (estimator 'kalman'): the "
+                       "ground-acceleration PSD of its model, m^2/s^3 per rad/s", "S0")
     if op.has("process_noise"):
         if estimator != "kalman":
             raise op.error("is used only with estimator 'kalman'", "process_noise")

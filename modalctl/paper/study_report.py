@@ -17,6 +17,7 @@ and the rendering are `modalctl.paper.document`'s.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
@@ -271,7 +272,7 @@ def study_output_dir(out: str | Path, force: bool = False):
 def study_report(study, df, out: str | Path, *, suite=None, tradeoff=None,
                  force: bool = False,
                  progress: bool | Callable[[str], None] = True,
-                 extra: Mapping[str, bytes] | None = None):
+                 extra: Mapping[str, bytes] | None = None, dest=None):
     """Write a study's data and its Markdown and HTML report into `out`.
 
     Parameters
@@ -296,6 +297,9 @@ def study_report(study, df, out: str | Path, *, suite=None, tradeoff=None,
         One line per step on stderr (True), to a callback, or none.
     extra : mapping of str to bytes, optional
         More files to publish with the report in the same atomic commit.
+    dest : OutputDir, optional
+        The folder `out` already entered (locked) by the caller, e.g.
+        `study_output_dir` held for the whole study; default: entered here.
 
     Returns
     -------
@@ -310,7 +314,8 @@ def study_report(study, df, out: str | Path, *, suite=None, tradeoff=None,
     doc = _Document(f"modalctl study report: {study.name}", out)
     if study.description:
         doc.para(study.description)
-    with study_output_dir(out, force) as dest:
+    with contextlib.nullcontext(dest) if dest is not None \
+            else study_output_dir(out, force) as dest:
         step("summary tables")
         for line in _describe(study, df, suite):
             doc.para(line)
