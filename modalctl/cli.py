@@ -269,12 +269,18 @@ def _run_study(study_file, out, *, resume: bool, progress: bool):
     for the run (closed afterwards). A sweep of the uncertainty level runs
     one study per level, concatenated with the level in a ``cov`` column.
     """
-    from .analysis.study import StudyOptions, study
+    from .analysis.study import FORCE_METRICS, RESPONSE_METRICS, StudyOptions, study
     from .io.study_file import DesignFileError
     try:
         options = StudyOptions.from_mapping(study_file.options)
     except (ValueError, TypeError) as exc:
         raise DesignFileError(f"{study_file.path}: [options] {exc}") from None
+    keep = study_file.metrics["keep"]
+    known = RESPONSE_METRICS + FORCE_METRICS
+    bad = [m for m in keep or () if m not in known]
+    if bad:
+        raise DesignFileError(f"{study_file.path}: [metrics] keep: unknown metric "
+                              f"{bad[0]!r} (the metrics are {', '.join(known)})")
     controllers = study_file.controllers()
     suite = study_file.suite()
     scheduler, client = study_file.scheduler, None
@@ -292,7 +298,7 @@ def _run_study(study_file, out, *, resume: bool, progress: bool):
                       f"{u.describe(study_file.structure)}", file=sys.stderr)
             df = study(study_file.structure, controllers, suite, uncertainty=u,
                        options=options,
-                       metrics=list(study_file.metrics["extra"]) or None,
+                       metrics=None if keep is None else list(keep),
                        roof=study_file.metrics["roof"], scheduler=scheduler, out=out,
                        resume=resume, batch_size=study_file.batch_size,
                        progress=progress, noise_seed=study_file.noise_seed)

@@ -55,7 +55,7 @@ def test_example_file_reads_structure_designs_motions_uncertainty_options():
                          "params": {"S0": 0.0159, "f_max": 10.0}}
     assert s.uncertainty == {"mass": (0.0,), "stiffness": (0.1,), "samples": 2, "seed": 0}
     assert s.options == {"force_limit": 2e6}
-    assert s.metrics == {"roof": 5, "extra": ()}
+    assert s.metrics == {"roof": 5, "keep": None}
     assert s.scheduler == "synchronous" and s.swept_cov is None
     # IMSC, MIMSC and the uncontrolled runs, 4 motions, 2 samples
     assert s.runs() == 3 * 4 * 2

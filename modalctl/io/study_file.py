@@ -99,7 +99,7 @@ KNOWN_KEYS = {
     "options": {"sensors", "sensor_noise", "estimator", "S0", "process_noise",
                 "actuator_tau", "delay", "pade_order", "sample_time",
                 "computation_delay", "force_limit", "method"},
-    "metrics": {"roof", "extra"},
+    "metrics": {"roof", "keep"},
     "tradeoff": {"kinds", "weights", "statistic"},
 }
 #: Design methods of ``[designs.NAME] method``.
@@ -137,7 +137,8 @@ class StudyFile:
         The ``[options]`` of every run, in the keys of `modalctl.study`'s
         ``options`` (``actuator_tau`` becomes ``actuator``).
     metrics : dict
-        ``{"roof": int or None, "extra": tuple of str}``.
+        ``{"roof": int or None, "keep": tuple of str or None}``: the roof's
+        DOF and the metric columns to keep (None: all).
     tradeoff : dict or None
         ``{"kinds": tuple, "weights": dict kind -> tuple, "statistic": str}``.
     scheduler : str
@@ -559,10 +560,12 @@ def _options(path: Path, data: dict, structure: Structure) -> dict:
 def _metrics(path: Path, data: dict, n: int) -> dict:
     me = _sub(path, data, "metrics", KNOWN_KEYS["metrics"])
     roof = _integer(me, "roof", low=0, high=n - 1, default=None)
-    extra = me.get("extra", [])
-    if not isinstance(extra, list) or not all(isinstance(e, str) for e in extra):
-        raise me.error(f"must be a list of metric names, got {_show(extra)}", "extra")
-    return {"roof": roof, "extra": tuple(extra)}
+    keep = me.get("keep")
+    if keep is not None and (not isinstance(keep, list) or not keep
+                             or not all(isinstance(e, str) for e in keep)):
+        raise me.error(f"must be a non-empty list of metric names, got {_show(keep)}",
+                       "keep")
+    return {"roof": roof, "keep": None if keep is None else tuple(keep)}
 
 
 def _tradeoff(path: Path, data: dict) -> dict | None:
