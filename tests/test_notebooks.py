@@ -33,11 +33,11 @@ def kernel_path(tmp_path_factory):
     return root
 
 
-def test_the_five_notebooks_exist():
+def test_the_six_notebooks_exist():
     names = [p.name for p in NOTEBOOKS]
     assert names == ["01_paper_examples.ipynb", "02_imsc_vs_mimsc_frequency.ipynb",
                      "03_ucla_building.ipynb", "04_fewer_actuators_and_spillover.ipynb",
-                     "05_output_feedback.ipynb"]
+                     "05_output_feedback.ipynb", "06_studies.ipynb"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
@@ -62,6 +62,14 @@ def executed(kernel_path):
     mp = pytest.MonkeyPatch()
     mp.setenv("JUPYTER_PATH", str(kernel_path))
     mp.setenv("MPLBACKEND", "Agg")
+    # notebook 06: the shared records (when present) and small counts, so
+    # that its study, tuning and sweeps stay short
+    from conftest import RECORDS_DIR
+    if RECORDS_DIR.is_dir():
+        mp.setenv("MODALCTL_STUDY_RECORDS", str(RECORDS_DIR))
+    mp.setenv("MODALCTL_STUDY_MOTIONS", "3")
+    mp.setenv("MODALCTL_STUDY_SAMPLES", "2")
+    mp.setenv("MODALCTL_STUDY_WEIGHTS", "2")
 
     async def run(path):
         nb = nbformat.read(path, as_version=4)
