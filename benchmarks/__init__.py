@@ -69,6 +69,7 @@ import datetime as _dt
 import os
 import platform
 import statistics
+import sys
 import time
 import tracemalloc
 import warnings
@@ -1034,6 +1035,11 @@ def machine_info() -> dict:
 
 def main(argv=None) -> int:
     """Command line: ``python -m benchmarks [--quick] [--budget S] [--output PATH]``."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--studies" in argv:
+        # its own options (--only, --quick, ...): benchmarks/studies.py
+        from .studies import main as studies_main
+        return studies_main([a for a in argv if a != "--studies"])
     parser = argparse.ArgumentParser(
         prog="python -m benchmarks",
         description="Time modalctl's structured path against python-control's generic "
@@ -1063,6 +1069,9 @@ def main(argv=None) -> int:
     parser.add_argument("--saturated", action="store_true",
                         help="only the saturated loop at n = 200 against "
                              "control.input_output_response; rewrites its section")
+    parser.add_argument("--studies", action="store_true",
+                        help="only the study benchmarks (benchmarks/studies.py, its own "
+                             "options: --only, --quick); rewrites its section")
     args = parser.parse_args(argv)
     if args.saturated:
         machine = machine_info()
