@@ -70,6 +70,9 @@ from .excitation.spectrum import ResponseSpectrum, response_spectrum
 from .excitation.suite import RecordSuite, record_suite, synthetic_suite
 from .model.uncertainty import Uncertainty, uncertainty
 from ._core.exceptions import ScaleFactorWarning
+# studies
+from .loop.batched import BatchResponse, batch_time_response
+from .analysis.study import StudyOptions, study
 
 __all__ = [
     "Structure", "shear_building", "floor_actuators", "interstory_actuators",
@@ -112,4 +115,6 @@ __all__ = [
     # suites, spectra and uncertainty
     "record_suite", "synthetic_suite", "RecordSuite", "response_spectrum",
     "ResponseSpectrum", "uncertainty", "Uncertainty", "ScaleFactorWarning",
+    # studies
+    "study", "StudyOptions", "BatchResponse", "batch_time_response",
 ]
