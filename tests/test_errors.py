@@ -371,7 +371,7 @@ def study_toml(tmp: Path, change: tuple = ("", ""), extra: str = "") -> Path:
     return put(tmp / "STUDY.toml", STUDY_TOML.replace(*change) + extra)
 
 
-def study_frame():
+def one_row_study():
     """A one-row study DataFrame (the report's tables need only its columns)."""
     import pandas as pd
     return pd.DataFrame({"design": ["MIMSC"], "motion": ["m0"], "motion_index": [0],
@@ -1093,7 +1093,7 @@ TRIGGERS = {
     "study-file-options": lambda t: mc.io.study_file.load_study_file(study_toml(
         t, extra='[options]\nsensors = ["a[1]"]\nsensor_noise = 0.0\n')),
     "study-report-foreign-file": lambda t: mc.paper.study_report.study_report(
-        mc.io.study_file.load_study_file(study_toml(t)), study_frame(),
+        mc.io.study_file.load_study_file(study_toml(t)), one_row_study(),
         put(t / "out" / "study.csv", "mine").parent, progress=False),
     # report folders (the rules: test_output.py, test_report.py)
     "report-foreign-file": lambda t: mc.reproduce(

@@ -627,7 +627,7 @@ def _execute(tasks: list[_Task], scheduler, progress: bool) -> list[list[dict]]:
     delayed = [dask.delayed(_run_task, pure=False)(t) for t in tasks]
     if progress:
         from dask.diagnostics import ProgressBar
-        with ProgressBar():
+        with ProgressBar(out=sys.stderr):   # progress on stderr, not the results' stdout
             return list(dask.compute(*delayed, scheduler=scheduler))
     return list(dask.compute(*delayed, scheduler=scheduler))
 

@@ -214,27 +214,53 @@ def _show_value(v: Any) -> str:
     return str(v)
 
 
-def _figures(figure: _Figures, df, tradeoff_df, cov: str | None) -> None:
-    """The study's figures, each on a Figure of the report's own."""
+def _drawable(df, study, column: str) -> list:
+    """The file's controlled designs with a finite value of `column` in some run."""
+    names = [n for n, spec in study.designs.items() if spec["method"] != "uncontrolled"]
+    if column not in df.columns:
+        return []
+    return [n for n in names if _finite(df.loc[df["design"] == n, column]).size]
+
+
+def _figures(doc, figure: _Figures, df, study, tradeoff_df, cov: str | None) -> None:
+    """The study's figures, each on a Figure of the report's own.
+
+    A figure whose data no controlled design has (every run failed or was
+    unstable) is left out, and the report says so.
+    """
     from ..analysis.study_plots import (plot_force_cdf, plot_instability_rate,
                                         plot_reduction_cdf, plot_tradeoff)
-    if "reduction_peak_drift" in df and _finite(df["reduction_peak_drift"]).size:
+    missing = []
+    designs = _drawable(df, study, "reduction_peak_drift")
+    if designs:
         _, ax = _canvas(1, 1, height=3.2)
-        figure(plot_reduction_cdf(df, "peak_drift", ax=ax), "reduction_cdf",
-               "empirical CDF of the peak interstory drift reduction per design "
-               "(1 - controlled / uncontrolled)")
-    if "peak_force" in df and _finite(df["peak_force"]).size:
+        figure(plot_reduction_cdf(df, "peak_drift", designs=designs, ax=ax),
+               "reduction_cdf", "empirical CDF of the peak interstory drift reduction "
+               "per design (1 - controlled / uncontrolled)")
+    else:
+        missing.append("the CDF of the drift reduction")
+    designs = _drawable(df, study, "peak_force")
+    if designs:
         _, ax = _canvas(1, 1, height=3.2)
-        figure(plot_force_cdf(df, ax=ax), "force_cdf",
-               "empirical CDF of the peak actuator force per design (N)")
+        figure(plot_force_cdf(df, designs=designs, ax=ax), "force_cdf",
+               "empirical CDF of the peak actuator force per design")
+    else:
+        missing.append("the CDF of the peak force")
     if tradeoff_df is not None and len(tradeoff_df):
         _, ax = _canvas(1, 1, height=3.2)
         figure(plot_tradeoff(tradeoff_df, ax=ax), "tradeoff",
                "trade-off: response against force over the weight sweep")
     if cov is not None:
-        _, ax = _canvas(1, 1, height=3.2)
-        figure(plot_instability_rate(df, ax=ax), "instability_rate",
-               "instability rate against the coefficient of variation")
+        designs = _drawable(df, study, "stable")
+        if designs:
+            _, ax = _canvas(1, 1, height=3.2)
+            figure(plot_instability_rate(df, designs=designs, ax=ax), "instability_rate",
+                   "instability rate against the coefficient of variation")
+        else:
+            missing.append("the instability rate")
+    if missing:
+        doc.para(f"No figure of {' or '.join(missing)}: no controlled design has a run "
+                 f"with a finite value (see the failed runs).")
 
 
 def dataframe_files(df) -> dict[str, bytes]:
@@ -333,7 +359,7 @@ def study_report(study, df, out: str | Path, *, suite=None, tradeoff=None,
             doc.table(errors)
         step("figures")
         doc.heading(2, "Figures")
-        _figures(_Figures(doc), df, tradeoff, cov)
+        _figures(doc, _Figures(doc), df, study, tradeoff, cov)
         if tradeoff is not None and len(tradeoff):
             doc.heading(2, "Trade-off")
             doc.table(_frame_table("tradeoff", "Weight sweep (modalctl.tradeoff)",
