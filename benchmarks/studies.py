@@ -86,7 +86,8 @@ def _forced_response_loop(loops: dict, motions, n: int, runs: int) -> tuple[floa
     return time.perf_counter() - t0, out
 
 
-def table1(runs: int = 1000, loop_runs: int | None = None, log=print) -> dict:
+def table1(runs: int = 1000, loop_runs: int | None = None, duration: float = DURATION,
+           log=print) -> dict:
     """(a): the study of Table 1 over `runs` motions against a forced_response loop.
 
     `loop_runs` (default `runs`) motions per loop are timed through
@@ -95,7 +96,7 @@ def table1(runs: int = 1000, loop_runs: int | None = None, log=print) -> dict:
     import modalctl as mc
     from threadpoolctl import threadpool_limits
     b, designs = _six_story_designs()
-    motions = _white_noise(runs)
+    motions = _white_noise(runs, duration)
     loop_runs = runs if loop_runs is None else min(loop_runs, runs)
     with threadpool_limits(limits=1):
         mc.study(b, designs, motions[:2], scheduler="synchronous")    # warm-up

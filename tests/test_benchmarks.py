@@ -24,3 +24,35 @@ def test_loop_sections_are_markdown_with_their_table_and_targets():
         assert "| 200 | build + simulate | " in text and "| 160x | 2.4e-07 |" in text
         met = "met" if 2.4e-7 <= targets["agreement"] else "NOT met"
         assert f"agreement 2.4e-07 (needs <= {targets['agreement']:g}: {met})." in text
+
+
+def test_the_studies_section_is_markdown_with_its_tables_and_targets():
+    from benchmarks import studies
+    result = {"table1": {"runs": 3000, "motions": 1000, "study": 1.5, "loop": 150.0,
+                         "loop_runs": 3000, "loop_measured": 150.0, "ratio": 100.0,
+                         "agreement": 1e-12, "mean_reduction": {"IMSC": 0.2, "MIMSC": 0.3}},
+              "throughput": [{"n": 6, "route": "StateSpaceLoop", "batch": 256, "loops": 32,
+                              "generic_runs": 32, "batched": 2000.0, "simulate": 100.0,
+                              "forced_response": 50.0, "agreement": 1e-13,
+                              "agreement_simulate": 0.0}],
+              "scaling": {"runs": 100, "times": {1: 30.0, 2: 16.0}, "speedup": 1.875,
+                          "same": True},
+              "large": {"n": 20000, "runs": 200, "motions": 20, "samples": 10, "workers": 2,
+                        "duration": 10.0, "design": 3.0, "time": 100.0,
+                        "rss": [2 ** 30, 2 ** 31], "errors": 0, "stable": True}}
+    text = studies.markdown(result, {"date": "2026-12-15T00:00:00",
+                                     "load average (start)": "0 0 0"})
+    assert text.startswith(studies.SECTION)
+    assert "| 3000 | 1.50 s | 150.0 s | 100x | 1.0e-12 |" in text
+    assert "under 2 s (met), at least 50x (met; aim 100x)" in text
+    assert "| 6 | StateSpaceLoop | 2000.0 | 100.0 | 50 | 20.0x | 40x | 1.0e-13 |" in text
+    assert "speed-up 1.88x (target >= 1.6x: met)" in text and "are equal" in text
+    assert "1024, 2048 MiB" in text
+
+
+def test_the_table_1_benchmark_runs_on_a_few_motions():
+    """A smoke run (seconds): the study agrees with the forced_response loop."""
+    from benchmarks import studies
+    r = studies.table1(runs=2, loop_runs=1, duration=2.0, log=lambda s: None)
+    assert r["runs"] == 6 and r["loop_runs"] == 3
+    assert r["agreement"] < 1e-8
