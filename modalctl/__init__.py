@@ -73,6 +73,7 @@ from ._core.exceptions import ScaleFactorWarning
 # studies
 from .loop.batched import BatchResponse, batch_time_response
 from .analysis.study import StudyOptions, study
+from .io.study_output import publish_study
 # tuning and study figures
 from ._core.exceptions import MonotonicityWarning
 from .analysis.tuning import TuneResult, instability_sweep, tradeoff, tune
@@ -121,7 +122,7 @@ __all__ = [
     "record_suite", "synthetic_suite", "RecordSuite", "response_spectrum",
     "ResponseSpectrum", "uncertainty", "Uncertainty", "ScaleFactorWarning",
     # studies
-    "study", "StudyOptions", "BatchResponse", "batch_time_response",
+    "study", "StudyOptions", "BatchResponse", "batch_time_response", "publish_study",
     # tuning and study figures
     "tune", "TuneResult", "tradeoff", "instability_sweep", "MonotonicityWarning",
     "plot_reduction_cdf", "plot_force_cdf", "plot_tradeoff", "plot_instability_rate",
