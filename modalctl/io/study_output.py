@@ -15,10 +15,32 @@ from typing import Any, Mapping
 
 from .output import OutputDir
 
-__all__ = ["publish_study", "STUDY_FILES"]
+__all__ = ["publish_study", "study_files", "STUDY_FILES"]
 
 #: The files `publish_study` writes, relative to the output folder.
 STUDY_FILES = ("study.parquet", "study.csv")
+
+
+def study_files(df: Any) -> dict[str, bytes]:
+    """``{"study.parquet": bytes, "study.csv": bytes}`` of a study's DataFrame.
+
+    What `publish_study` writes, for a caller that commits them itself with
+    other files (the ``modalctl study`` report, whose folder it holds
+    locked for the whole run). The Parquet bytes keep ``df.attrs``.
+
+    Raises
+    ------
+    TypeError
+        If `df` is not a pandas DataFrame.
+    """
+    import pandas as pd
+    if not isinstance(df, pd.DataFrame):
+        raise TypeError(f"df must be a pandas.DataFrame (from modalctl.study), got "
+                        f"{type(df).__name__}")
+    buf = io.BytesIO()
+    df.to_parquet(buf, index=False)
+    return {"study.parquet": buf.getvalue(),
+            "study.csv": df.to_csv(index=False).encode("utf-8")}
 
 
 def publish_study(df: Any, out, *, force: bool = False,
@@ -70,14 +92,7 @@ def publish_study(df: Any, out, *, force: bool = False,
     ...     [p.name for p in modalctl.publish_study(df, folder)]
     ['study.parquet', 'study.csv']
     """
-    import pandas as pd
-    if not isinstance(df, pd.DataFrame):
-        raise TypeError(f"df must be a pandas.DataFrame (from modalctl.study), got "
-                        f"{type(df).__name__}")
-    buf = io.BytesIO()
-    df.to_parquet(buf, index=False)
-    payload = {"study.parquet": buf.getvalue(),
-               "study.csv": df.to_csv(index=False).encode("utf-8")}
+    payload = study_files(df)
     payload.update(files or {})
     with OutputDir(out, force=force, reserved=tuple(payload),
                    generator="modalctl study") as folder:

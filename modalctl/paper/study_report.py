@@ -18,8 +18,6 @@ and the rendering are `modalctl.paper.document`'s.
 from __future__ import annotations
 
 import contextlib
-import io
-import json
 import math
 import time
 from pathlib import Path
@@ -30,11 +28,7 @@ import numpy as np
 from .document import ReportTable, _Document, _fmt
 from .figures import _canvas, _Figures
 
-__all__ = ["study_report", "study_summary_table", "study_output_dir", "dataframe_files",
-           "STUDY_FILES"]
-
-#: The data files of a study folder, beside report.md and report.html.
-STUDY_FILES = ("study.parquet", "study.csv")
+__all__ = ["study_report", "study_summary_table", "study_output_dir"]
 #: Quantiles of the summary tables.
 QUANTILES = (0.1, 0.5, 0.9)
 
@@ -263,24 +257,6 @@ def _figures(doc, figure: _Figures, df, study, tradeoff_df, cov: str | None) -> 
                  f"with a finite value (see the failed runs).")
 
 
-def dataframe_files(df) -> dict[str, bytes]:
-    """``study.parquet`` and ``study.csv`` of a study's DataFrame, as bytes.
-
-    The Parquet file keeps ``df.attrs`` (the configuration snapshot and the
-    fingerprint) as JSON in its schema metadata (key ``modalctl``).
-    """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-    table = pa.Table.from_pandas(df, preserve_index=False)
-    meta = dict(table.schema.metadata or {})
-    meta[b"modalctl"] = json.dumps(df.attrs, default=str, sort_keys=True).encode()
-    table = table.replace_schema_metadata(meta)
-    buf = io.BytesIO()
-    pq.write_table(table, buf)
-    return {"study.parquet": buf.getvalue(),
-            "study.csv": df.to_csv(index=False).encode("utf-8")}
-
-
 def study_output_dir(out: str | Path, force: bool = False):
     """The locked, checked output folder of a study (`modalctl.io.output.OutputDir`).
 
@@ -289,6 +265,7 @@ def study_output_dir(out: str | Path, force: bool = False):
     work starts (unless `force`).
     """
     from ..io.output import OutputDir
+    from ..io.study_output import STUDY_FILES
     from .document import _generator
     from .report import _REPORT_FILES, _adopt_report
     return OutputDir(Path(out), force=force, reserved=_REPORT_FILES + STUDY_FILES,
@@ -332,6 +309,7 @@ def study_report(study, df, out: str | Path, *, suite=None, tradeoff=None,
     Report
         Its `markdown`, `html`, `figures` and `tables`.
     """
+    from ..io.study_output import study_files
     from .report import Report, _Progress, _versions
     from .sections import _section_versions
     t0 = time.perf_counter()
@@ -366,7 +344,7 @@ def study_report(study, df, out: str | Path, *, suite=None, tradeoff=None,
                                    tradeoff))
         vers = _versions()
         _section_versions(doc, vers)
-        files = dataframe_files(df)
+        files = study_files(df)
         if extra:
             files.update(extra)
         elapsed = time.perf_counter() - t0
