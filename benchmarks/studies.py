@@ -37,7 +37,6 @@ Results go to their own section of ``benchmarks/RESULTS.md``.
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from pathlib import Path
 
@@ -170,9 +169,9 @@ def throughput(sizes=(6, 100, 2000), batch: int | dict = 64, loops: int | dict =
         agree = max(float(np.max(np.abs(resp.outputs[0, i] - np.atleast_2d(gen[0].outputs)[i]))
                           / np.max(np.abs(np.atleast_2d(gen[0].outputs)[i])))
                     for i in range(len(outputs)))
-        agree_sim = float(np.max(np.abs(resp.outputs[0, 0] - sims[0].outputs(outputs[0]))) /
-                          np.max(np.abs(sims[0].outputs(outputs[0])))) \
-            if hasattr(sims[0], "outputs") and callable(sims[0].outputs) else math.nan
+        agree_sim = max(float(np.max(np.abs(resp.outputs[0, i] - sims[0].signals[o]))
+                              / np.max(np.abs(sims[0].signals[o])))
+                        for i, o in enumerate(outputs))
         rows.append({"n": n, "route": type(loop).__name__, "batch": R, "loops": L,
                      "generic_runs": G, "batched": 1 / t_batch, "simulate": 1 / t_sim,
                      "forced_response": 1 / t_gen, "agreement": agree,
@@ -286,11 +285,11 @@ def markdown(result: dict, machine: dict) -> str:
                          f"{r['simulate']:.1f} | {r['forced_response']:.3g} | "
                          f"{r['batched'] / r['simulate']:.1f}x | "
                          f"{r['batched'] / r['forced_response']:,.0f}x | "
-                         f"{r['agreement']:.1e} |")
+                         f"{r['agreement_simulate']:.1e}, {r['agreement']:.1e} |")
         lines += ["", "Batches of " + ", ".join(f"{r['batch']}" for r in tp) + " runs; "
                   "forced_response timed on " + ", ".join(f"{r['generic_runs']}" for r in tp)
                   + " runs (agreement: largest difference of run 0 against "
-                  "forced_response relative to its peak).", ""]
+                  "simulate and forced_response, relative to the peak).", ""]
     sc = result.get("scaling")
     if sc:
         ok = sc["speedup"] >= TARGETS["scaling"]

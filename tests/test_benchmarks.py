@@ -45,7 +45,8 @@ def test_the_studies_section_is_markdown_with_its_tables_and_targets():
     assert text.startswith(studies.SECTION)
     assert "| 3000 | 1.50 s | 150.0 s | 100x | 1.0e-12 |" in text
     assert "under 2 s (met), at least 50x (met; aim 100x)" in text
-    assert "| 6 | StateSpaceLoop | 2000.0 | 100.0 | 50 | 20.0x | 40x | 1.0e-13 |" in text
+    assert "| 6 | StateSpaceLoop | 2000.0 | 100.0 | 50 | 20.0x | 40x | 0.0e+00, 1.0e-13 |" \
+        in text
     assert "speed-up 1.88x (target >= 1.6x: met)" in text and "are equal" in text
     assert "1024, 2048 MiB" in text
 
