@@ -157,8 +157,11 @@ def throughput(sizes=(6, 100, 2000), batch: int | dict = 64, loops: int | dict =
             resp = batch_time_response(loop, t, U, outputs)
             t_batch = (time.perf_counter() - t0) / R
             L = per(loops, n)
+            # simulate computes every output of its loop: give it the same four
+            one = loop[outputs, ["ag"]] if isinstance(loop, ct.StateSpace) \
+                else mc.closed_loop(b, c, outputs=outputs)
             t0 = time.perf_counter()
-            sims = [mc.simulate(loop, gm) for gm in motions[:L]]
+            sims = [mc.simulate(one, gm) for gm in motions[:L]]
             t_sim = (time.perf_counter() - t0) / L
             G = per(generic_runs, n)
             dense = mc.closed_loop(b, c, method="direct")

@@ -312,8 +312,9 @@ def _run_study(study_file, out, *, resume: bool, progress: bool):
             spec = study_file.tradeoff
             trade = tradeoff(study_file.structure, list(spec["kinds"]),
                              {k: list(w) for k, w in spec["weights"].items()}, suite,
-                             statistic=spec["statistic"],
-                             options=options, scheduler=scheduler)
+                             statistic=spec["statistic"], options=options,
+                             scheduler=scheduler,
+                             design_weights=study_file.tradeoff_weights() or None)
     finally:
         if client is not None:
             client.close()

@@ -119,6 +119,10 @@ def test_tradeoff_and_scheduler_address(tmp_path):
     assert s.tradeoff == {"kinds": ("imsc", "mimsc"),
                           "weights": {"imsc": (1.0, 2.0), "mimsc": (0.1,)},
                           "statistic": "rms"}
+    # the fixed weights come from the file's MIMSC design; no IMSC design: defaults
+    assert s.tradeoff_weights() == {"mimsc": {"modes": [0], "Q1": 1e5, "Q2": 1e5,
+                                              "normalization": "unit",
+                                              "method": "closed-form"}}
 
 
 @pytest.mark.parametrize("change, message", [

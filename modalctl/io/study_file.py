@@ -228,6 +228,22 @@ class StudyFile:
         return [uncertainty(mass=cm, stiffness=ck, samples=u["samples"], seed=u["seed"])
                 for cm, ck in zip(u["mass"], u["stiffness"])]
 
+    def tradeoff_weights(self) -> dict:
+        """The fixed weights of each ``[tradeoff]`` kind (`modalctl.tradeoff`'s
+        ``design_weights``): those of the file's first design of that method,
+        all but the swept R (IMSC) or R1 (MIMSC); a kind without a design in
+        the file is left out (the paper's examples' weights)."""
+        out: dict = {}
+        kinds = () if self.tradeoff is None else self.tradeoff["kinds"]
+        for spec in self.designs.values():
+            kind = spec["method"]
+            if kind in kinds and kind not in out:
+                fixed = {k: v for k, v in spec["weights"].items() if k not in ("R", "R1")}
+                out[kind] = {"modes": list(spec["modes"]), **fixed,
+                             "normalization": spec["normalization"],
+                             "method": spec["solver"]}
+        return out
+
     @property
     def swept_cov(self) -> str | None:
         """``"stiffness"`` or ``"mass"`` when ``[uncertainty]`` sweeps it, else None."""
