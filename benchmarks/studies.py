@@ -24,8 +24,8 @@
     (``threads_per_worker=1``), on a study that takes more than 20 s on
     one. Target: a speed-up of at least 1.6x; the two DataFrames are
     checked to be equal.
-(d) **A large model**: a 20,000-DOF shear building (sparse), MIMSC of 10
-    modes, 20 motions x 10 structure samples (5 % stiffness uncertainty;
+(d) **A large model**: a 20,000-DOF shear building (sparse, Rayleigh
+    damping 2 % at modes 0 and 1), MIMSC of 10 modes, 20 motions x 10 structure samples (5 % stiffness uncertainty;
     each sample its own modes) on a LocalCluster of 2 workers: wall time
     and the peak resident memory of each worker process
     (``resource.getrusage(RUSAGE_SELF).ru_maxrss`` in the worker, which
@@ -224,7 +224,10 @@ def large(n: int = 20_000, motions: int = 20, samples: int = 10, workers: int = 
     """(d): a 20,000-DOF building, motions x samples runs on a LocalCluster."""
     import modalctl as mc
     from distributed import Client, LocalCluster
-    b = mc.shear_building(3.456e5, 3.405e8, n=n, damping=mc.modal_damping(0.02),
+    # Rayleigh damping (2 % at modes 0 and 1): C = a0 M + a1 K stays sparse.
+    # (With modal damping the study's fingerprint asks for the dense C, which
+    # cannot be formed at this size.)
+    b = mc.shear_building(3.456e5, 3.405e8, n=n, damping=mc.rayleigh_damping(0.02),
                           sparse=True)
     t0 = time.perf_counter()
     c = mc.mimsc(b, 10, 1e5, 1e5, 0.1)
@@ -307,10 +310,12 @@ def markdown(result: dict, machine: dict) -> str:
     lg = result.get("large")
     if lg:
         rss = ", ".join(f"{r / 2 ** 20:.0f}" for r in lg["rss"])
-        lines += [f"**(d) A large model**: a {lg['n']:,}-DOF shear building (sparse), MIMSC "
+        lines += [f"**(d) A large model**: a {lg['n']:,}-DOF shear building (sparse, Rayleigh "
+                  f"damping 2 % at modes 0 and 1), MIMSC "
                   f"of 10 modes (designed in {lg['design']:.1f} s), {lg['motions']} motions x "
                   f"{lg['samples']} structure samples (5 % stiffness uncertainty; each sample "
-                  f"its own modes), {lg['duration']:g} s at 0.01 s = {lg['runs']} runs on a "
+                  f"its own modes), {lg['duration']:g} s at 0.01 s: {lg['runs']} runs with the "
+                  f"uncontrolled run of each, on a "
                   f"LocalCluster of {lg['workers']} workers: {lg['time']:.1f} s; peak resident "
                   f"memory per worker (getrusage ru_maxrss in each worker process) {rss} MiB; "
                   f"{lg['errors']} errors, all stable: {lg['stable']}.", ""]
