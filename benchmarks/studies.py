@@ -220,7 +220,8 @@ def _worker_maxrss() -> int:
 
 
 def large(n: int = 20_000, motions: int = 20, samples: int = 10, workers: int = 2,
-          duration: float = 10.0, log=print) -> dict:
+          duration: float = 10.0, batch_size: int = 1, memory_limit: str = "6GB",
+          log=print) -> dict:
     """(d): a 20,000-DOF building, motions x samples runs on a LocalCluster."""
     import modalctl as mc
     from distributed import Client, LocalCluster
@@ -234,17 +235,21 @@ def large(n: int = 20_000, motions: int = 20, samples: int = 10, workers: int = 
     t_design = time.perf_counter() - t0
     suite = _white_noise(motions, duration)
     u = mc.uncertainty(stiffness=0.05, samples=samples, seed=0)
+    # one motion per task: a run's outputs on 20,000 DOFs are large (every
+    # story's drift), and the worker's memory is bounded (the machine is shared)
     with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None,
-                      processes=True, memory_limit=0) as cluster, Client(cluster) as client:
+                      processes=True, memory_limit=memory_limit) as cluster, \
+            Client(cluster) as client:
         t0 = time.perf_counter()
         df = mc.study(b, {"MIMSC": c}, suite, uncertainty=u, scheduler=client,
-                      batch_size=motions)
+                      batch_size=batch_size)
         elapsed = time.perf_counter() - t0
         rss = client.run(_worker_maxrss)
     log(f"large: n = {n}, {len(df)} runs in {elapsed:.1f} s, worker peak RSS "
         f"{max(rss.values()) / 2 ** 20:.0f} MiB")
     return {"n": n, "runs": len(df), "motions": motions, "samples": samples,
             "workers": workers, "duration": duration, "design": t_design,
+            "batch_size": batch_size, "memory_limit": memory_limit,
             "time": elapsed, "rss": sorted(rss.values()),
             "errors": int((df["error"] != "").sum()),
             "stable": bool(df["stable"].all())}
@@ -316,7 +321,9 @@ def markdown(result: dict, machine: dict) -> str:
                   f"{lg['samples']} structure samples (5 % stiffness uncertainty; each sample "
                   f"its own modes), {lg['duration']:g} s at 0.01 s: {lg['runs']} runs with the "
                   f"uncontrolled run of each, on a "
-                  f"LocalCluster of {lg['workers']} workers: {lg['time']:.1f} s; peak resident "
+                  f"LocalCluster of {lg['workers']} workers ({lg.get('batch_size', 1)} motion "
+                  f"per task, memory_limit {lg.get('memory_limit', '')} per worker): "
+                  f"{lg['time']:.1f} s; peak resident "
                   f"memory per worker (getrusage ru_maxrss in each worker process) {rss} MiB; "
                   f"{lg['errors']} errors, all stable: {lg['stable']}.", ""]
     return "\n".join(lines)
