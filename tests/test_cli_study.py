@@ -176,7 +176,8 @@ def test_an_interrupted_study_resumes_from_its_checkpoints(tmp_path, monkeypatch
     import modalctl.analysis.study as engine
     ran = []
     real = engine._run_task
-    monkeypatch.setattr(engine, "_run_task", lambda task: ran.append(task) or real(task))
+    monkeypatch.setattr(engine, "_run_task",
+                        lambda task, *args: ran.append(task) or real(task, *args))
     assert run(path, "--out", out, "--quiet") == 0
     assert len(ran) == 1
     pd.testing.assert_frame_equal(pd.read_parquet(out / "study.parquet"), full)
@@ -225,8 +226,8 @@ def test_a_scheduler_address_connects_a_client_and_closes_it(tmp_path, monkeypat
             self.address, self.closed = address, False
             made.append(self)
 
-        def map(self, fun, items, pure=False):
-            return [fun(x) for x in items]
+        def map(self, fun, *iterables, pure=False):
+            return [fun(*args) for args in zip(*iterables)]
 
         def gather(self, futures):
             return futures
