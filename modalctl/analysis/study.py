@@ -675,7 +675,7 @@ def _execute(tasks: list[_Task], scheduler, progress: bool) -> list[list[dict]]:
     with threadpool_limits(limits=1) if in_process else nullcontext():
         if progress:
             from dask.diagnostics import ProgressBar
-            with ProgressBar():
+            with ProgressBar(out=sys.stderr):   # on stderr, not the results' stdout
                 return list(dask.compute(*delayed, scheduler=scheduler))
         return list(dask.compute(*delayed, scheduler=scheduler))
 
