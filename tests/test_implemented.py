@@ -121,9 +121,10 @@ def test_uncontrolled_with_options_is_the_structure(six):
     assert np.all(mc.simulate(cl, GM).group("u_cmd") == 0)
 
 
-def test_the_modal_route_is_refused(six, design):
+def test_the_modal_route_refuses_a_modal_filter(six, design):
+    mf = mc.modal_filter(design, mc.sensors(six, ["z[2]", "z[5]", "v[2]", "v[5]"], 1e-5))
     with pytest.raises(NotImplementedError, match="use method='direct'"):
-        mc.closed_loop(six, design, actuator=mc.first_order_actuator(0.01),
+        mc.closed_loop(six, design, estimator=mf, actuator=mc.first_order_actuator(0.01),
                        method="modal")
 
 

@@ -132,9 +132,28 @@ def test_truncated_full_state_modal_loop():
     assert r.time_saturated.shape == (120,) and np.all(np.isfinite(r.y))
 
 
-def test_without_an_estimator_or_a_limit_the_modal_route_says_so(six, design):
-    with pytest.raises(NotImplementedError, match="takes an estimator"):
-        mc.closed_loop(six, design, actuator=ACT, method="modal")
+@pytest.mark.parametrize("delay", [None, 0.005])
+def test_full_state_with_actuators_on_the_modal_route_is_the_dense_loop(six, design, delay):
+    # no estimator, no force limit: the linear loop on the modal states
+    modal = mc.closed_loop(six, design, actuator=ACT, delay=delay, method="modal")
+    dense = mc.closed_loop(six, design, actuator=ACT, delay=delay, method="direct")
+    assert type(modal) is type(dense)
+    np.testing.assert_allclose(np.sort_complex(modal.poles()),
+                               np.sort_complex(dense.poles()), rtol=1e-8)
+    rm, rd = mc.simulate(modal, GM), mc.simulate(dense, GM)
+    for s in ("z[5]", "drift[0]", "a[5]", "u[0]", "u_cmd[0]"):
+        peak = np.max(np.abs(rd.outputs[s]))
+        np.testing.assert_allclose(rm.outputs[s], rd.outputs[s], atol=1e-9 * peak)
+
+
+def test_full_state_with_actuators_takes_the_modal_route_above_the_limit():
+    b = mc.shear_building(3.456e5, 3.4e8, n=120, damping=mc.modal_damping(0.02))
+    c = mc.mimsc(b, 2, 1e5, 1e5, 0.1)
+    loop = mc.closed_loop(b, c, actuator=ACT, outputs=["z[119]", "u[0]"])
+    assert loop.nstates == 2 * 120 + 120     # the modal states and the actuators
+    assert loop.state_labels[:2] == ["q[0]", "q[1]"]       # (the dense loop's: z[i])
+    r = mc.simulate(loop, GM)
+    assert np.all(np.isfinite(r.y))
 
 
 def test_highest_mode_below_the_excitation_band_warns():

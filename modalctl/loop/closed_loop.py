@@ -170,8 +170,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         of the controller (`sampled_loop`), given without a controller, or
         computation_delay without a sample time.
     NotImplementedError
-        For actuator or delay on the modal route without an estimator
-        (Kalman filter) or a force limit.
+        For actuator or delay on the modal route with a modal filter as the
+        estimator (the route takes a Kalman filter or full-state feedback).
 
     Warns
     -----

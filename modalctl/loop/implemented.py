@@ -649,7 +649,7 @@ def implemented_loop(structure, controller, *, estimator=None, actuator=None,
     d = 0.0 if delay is None else check_delay(delay)
     limits = None if force_limit is None else check_force_limit(force_limit, m)
     from .modal_implemented import modal_route, wants_modal
-    if estimator is None and limits is not None and controller is not None and \
+    if estimator is None and controller is not None and \
             wants_modal(structure, controller, estimator, method, modal_options, limits):
         return modal_fullstate_saturated(structure, controller, actuator=actuator,
                                          delay=d, pade_order=pade_order, limits=limits,
@@ -740,7 +740,8 @@ def _uncontrolled(structure, actuator, m: int, name):
 def modal_fullstate_saturated(structure, controller, *, actuator, delay: float,
                               pade_order: int, limits, n_modes, outputs,
                               static_correction, name, stacklevel: int = 2):
-    """The modal route of a saturated loop with full-state feedback (no estimator).
+    """The modal route of a loop with full-state feedback (no estimator) and
+    actuators, a delay or force limits.
 
     The loop cut at the actuator inputs, held on the N evaluation modes of
     `modal_closed_loop` (states q, q' and the actuators' x_a; the static
@@ -750,7 +751,9 @@ def modal_fullstate_saturated(structure, controller, *, actuator, delay: float,
     `SaturatedLoop` of 2N + n_a states, so the same fixed-step scheme and,
     with a delay, the exact delay (`DelayedLoop`'s method of steps); its
     `linear` loop has the Pade model. `modal_model` and `truncated` are
-    set, so `simulate` checks the excitation band.
+    set, so `simulate` checks the excitation band. Without force limits the
+    loop is that linear loop itself: a `StateSpaceLoop` on the modal states
+    (a `DelayedLoop` with a delay, its time response the exact delay).
     """
     from .modal_closed_loop import _static_correction, modal_closed_loop
     from .modal_implemented import command_rate
@@ -824,9 +827,11 @@ def modal_fullstate_saturated(structure, controller, *, actuator, delay: float,
         sys.delay_approximation = f"Pade order {int(pade_order)}"
     pole = sys.unstable_pole()
     if pole is not None:
-        warnings.warn(unstable_message(pole, f"the {controller.kind} closed loop "
-                                             f"(modal, without its force limits)"),
+        what = "(modal)" if limits is None else "(modal, without its force limits)"
+        warnings.warn(unstable_message(pole, f"the {controller.kind} closed loop {what}"),
                       StabilityWarning, stacklevel=stacklevel)
+    if limits is None:
+        return sys
     loop = SaturatedLoop(sys, H, order, limits, delay, name=label)
     loop._pole = (pole,)
     loop.command_rate = command_rate(controller, None, actuator, m)

@@ -312,8 +312,8 @@ def wants_modal(structure, controller, estimator, method: str, modal_options: bo
     """Whether `closed_loop` takes the modal route for these implementation effects.
 
     ``"modal"`` or a modal option asks for it; ``"auto"`` picks it for a
-    Kalman filter (with or without force limits), or full-state feedback
-    with force limits, above config ``interconnect_limit`` DOFs (100):
+    Kalman filter or full-state feedback (with or without force limits)
+    above config ``interconnect_limit`` DOFs (100):
     the dense loop has 2n + 2k + m
     (actuator + Pade order) states (at 100 DOFs with an actuator at every
     floor the modal route already builds 65 times faster, see
@@ -323,8 +323,7 @@ def wants_modal(structure, controller, estimator, method: str, modal_options: bo
         return True
     if method != "auto":
         return False
-    if estimator is None and limits is None or \
-            estimator is not None and not isinstance(estimator, KalmanFilter):
+    if estimator is not None and not isinstance(estimator, KalmanFilter):
         return False
     return structure.n > config.get("interconnect_limit")
 
@@ -334,25 +333,14 @@ def modal_route(structure, controller, estimator, *, method, modal_options, limi
     """`modal_implemented_loop` (a `ModalSaturatedLoop` with force limits)
     where `wants_modal`, else None (the dense route).
 
-    (Without an estimator and with force limits `implemented_loop` builds
+    (Without an estimator `implemented_loop` builds
     `implemented.modal_fullstate_saturated` instead.)
-
-    Raises
-    ------
-    NotImplementedError
-        When the modal route is asked for with actuator or delay and neither
-        an estimator nor force limits.
     """
     if controller is None or not wants_modal(structure, controller, estimator, method,
                                              modal_options, limits):
         return None
     if delay > 0:
         delay_bank(delay, 1, order=pade_order)        # check the order up front
-    if estimator is None:
-        # (with force limits `implemented_loop` takes `modal_fullstate_saturated`)
-        raise NotImplementedError(
-            "the modal route of a loop with actuator or delay takes an estimator "
-            "(Kalman filter) or force_limit: use method='direct'")
     loop = modal_implemented_loop(structure, controller, estimator, actuator=actuator,
                                   delay=delay, pade_order=pade_order, n_modes=n_modes,
                                   outputs=outputs, static_correction=static_correction,
