@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import modalctl
+from modalctl.loop.batched import batch_statistics
 
 T = np.arange(300) * 0.01
 OUTS = ["z[-1]", "drift", "u"]
@@ -135,3 +136,74 @@ def test_a_loop_without_batch_response_runs_one_response_per_run(six):
     assert r.output_labels == ("z[5]",) and r.time_saturated is None
     np.testing.assert_allclose(r.outputs, ref.outputs, rtol=0, atol=1e-10 * np.abs(
         ref.outputs).max())
+
+
+# batch_statistics: the reduced kernel of the studies (the StateSpaceLoop path) and
+# the reduction of batch_time_response (every other loop) give the same numbers.
+
+def _check_statistics(loop, U, outputs=None, t=T, tol=1e-10):
+    s = batch_statistics(loop, t, U, outputs)
+    for k in range(U.shape[0]):
+        u = U[k, 0] if U.shape[1] == 1 else U[k]
+        ref = loop.time_response(t, u, outputs)
+        y = np.asarray(ref.y).reshape(len(ref.output_labels), t.size)
+        assert tuple(ref.output_labels) == s.output_labels
+        peak = np.max(np.abs(y), axis=1)
+        ms = np.mean(y * y, axis=1)
+        assert np.all(np.abs(s.peak[k] - peak) <= tol * max(peak.max(), 1e-300))
+        assert np.all(np.abs(s.mean_square[k] - ms) <= tol * max(ms.max(), 1e-300))
+    return s
+
+
+@pytest.mark.parametrize("method", ["direct", "modal"])
+@pytest.mark.parametrize("nt", [2, 7, 8, 9, 300])
+def test_batch_statistics_match_the_time_responses(six, method, nt):
+    b, c, _ = six
+    loop = modalctl.closed_loop(b, c, method=method)
+    t = np.arange(nt) * 0.01
+    U = np.random.default_rng(nt).standard_normal((5, 1, nt))
+    s = _check_statistics(loop, U, ["z[5]", "drift", "a[5]", "u"], t)
+    assert s.peak.shape == (5, 14) and s.time_saturated is None
+
+
+def test_batch_statistics_of_feedthrough_static_and_plain_loops(six):
+    import control as ct
+    sys = modalctl.as_closed_loop(ct.ss([[-1.0, 0.5], [0.0, -2.0]], [[1.0, 0.0], [0.0, 1.0]],
+                                        [[1.0, 1.0]], [[0.5, -2.0]],
+                                        inputs=["ag", "w"]))
+    _check_statistics(sys, _inputs(sys, 3))
+    static = modalctl.as_closed_loop(ct.ss(np.zeros((0, 0)), np.zeros((0, 1)),
+                                           np.zeros((2, 0)), [[2.0], [-1.0]]))
+    _check_statistics(static, _inputs(static, 2))
+    b, c, _ = six
+    cl = modalctl.closed_loop(b, c)
+
+    class Plain:            # only the loop interface's time_response (the fallback)
+        input_labels = ["ag"]
+
+        def time_response(self, t, inputs, outputs=None):
+            return cl.time_response(t, inputs, outputs)
+
+    _check_statistics(Plain(), _inputs(cl, 3), ["z[5]", "u"])
+    empty = batch_statistics(cl, T, np.zeros((0, 1, T.size)), ["z[5]"])
+    assert empty.peak.shape == (0, 1) and empty.mean_square.shape == (0, 1)
+
+
+@settings(max_examples=15, deadline=None)
+@given(nt=st.integers(2, 60), block=st.integers(1, 12), runs=st.integers(1, 6),
+       ni=st.integers(1, 2), seed=st.integers(0, 1000))
+def test_propagate_batch_statistics_reduce_propagate_batch(nt, block, runs, ni, seed):
+    # internal on purpose: the block size and the chunking are free parameters
+    from modalctl.loop.batched import propagate_batch, propagate_batch_statistics
+    from modalctl.loop.kernels import DenseStep
+    rng = np.random.default_rng(seed)
+    nx, k = 4, 3
+    Ad = 0.3 * rng.standard_normal((nx, nx))
+    B0, B1 = rng.standard_normal((nx, ni)), rng.standard_normal((nx, ni))
+    C, D = rng.standard_normal((k, nx)), rng.standard_normal((k, ni))
+    U = rng.standard_normal((runs, ni, nt))
+    Y = propagate_batch(DenseStep(Ad), B0, B1, C, U, D=D)
+    peak, ms = propagate_batch_statistics(DenseStep(Ad), B0, B1, C, U, block=block, D=D)
+    scale = np.abs(Y).max()
+    np.testing.assert_allclose(peak, np.abs(Y).max(axis=2), rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(ms, np.mean(Y * Y, axis=2), rtol=0, atol=1e-12 * scale ** 2)

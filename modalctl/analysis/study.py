@@ -52,7 +52,7 @@ from .._core.version import __version__
 from ..design.controller import ModalController
 from ..excitation.ground_motion import GroundMotion
 from ..loop.actuators import first_order_actuator
-from ..loop.batched import batch_time_response
+from ..loop.batched import batch_statistics
 from ..loop.closed_loop import METHODS, closed_loop
 from ..loop.estimators import kalman_filter, modal_filter
 from ..loop.sensors import sensors as make_sensors
@@ -374,21 +374,14 @@ def _outputs(n: int, roof: int) -> list:
     return [f"z[{roof}]", "drift", f"a[{roof}]", "u"]
 
 
-def _metrics(Y: np.ndarray, labels: tuple, roof: int) -> dict:
-    """The response and force metrics of a batch (runs, k, nt), SI units.
-
-    Reduced over time (the contiguous last axis) for every output at once:
-    three passes over the batch, no copy.
-    """
+def _metrics(peak: np.ndarray, mean_square: np.ndarray, labels: tuple, roof: int) -> dict:
+    """The response and force metrics of a batch from the peak and mean
+    square (runs, k) of its outputs (`batch_statistics`), SI units."""
     idx = {s: i for i, s in enumerate(labels)}
-    Y = np.ascontiguousarray(Y)
-    # + 0.0: a signal identically zero has the peak 0.0, not -0.0
-    peak = np.maximum(np.max(Y, axis=2), -np.min(Y, axis=2)) + 0.0
-    mean_square = np.einsum("rkt,rkt->rk", Y, Y) / Y.shape[2]
     z, acc = idx[f"z[{roof}]"], idx[f"a[{roof}]"]
     drift = [i for s, i in idx.items() if s.startswith("drift[")]
     u = [i for s, i in idx.items() if s.startswith("u[")]
-    runs = Y.shape[0]
+    runs = peak.shape[0]
     return {
         "peak_roof_displacement": peak[:, z],
         "rms_roof_displacement": np.sqrt(mean_square[:, z]),
@@ -467,27 +460,25 @@ def loop_actuators(loop) -> int:
 
 
 def _batched_metrics(loop, task: _Task, motions: list, n: int) -> dict:
-    """The metrics of every motion of a task, `RUN_CHUNK_BYTES` of outputs at a time."""
+    """The metrics of every motion of a task (`batch_statistics` of its inputs)."""
     spec = task.spec
     t = motions[0].time
     inputs = list(loop.input_labels)
-    chunks = []
-    step = max(1, RUN_CHUNK_BYTES // (8 * t.size * (n + loop_actuators(loop) + 2)))
-    for lo in range(0, len(motions), step):
-        idx = task.motion_indices[lo:lo + step]
-        U = np.zeros((len(idx), len(inputs), t.size))
-        for r, k in enumerate(idx):
-            U[r, 0] = motions[lo + r].acceleration
-            if len(inputs) > 1:
-                U[r, 1:] = _noise_inputs(loop, inputs[1:], t,
-                                         run_noise_seed(spec.noise_seed, k, task.sample))
-        response = batch_time_response(loop, t, U, _outputs(n, spec.roof))
-        values = _metrics(response.outputs, response.output_labels, spec.roof)
-        sat = response.time_saturated
-        values["time_saturated"] = np.zeros(len(idx)) if sat is None or \
-            np.size(sat) == 0 else np.max(np.asarray(sat).reshape(len(idx), -1), axis=1)
-        chunks.append(values)
-    return {m: np.concatenate([c[m] for c in chunks]) for m in chunks[0]}
+    idx = task.motion_indices
+    U = np.zeros((len(idx), len(inputs), t.size))
+    for r, k in enumerate(idx):
+        U[r, 0] = motions[r].acceleration
+        if len(inputs) > 1:
+            U[r, 1:] = _noise_inputs(loop, inputs[1:], t,
+                                     run_noise_seed(spec.noise_seed, k, task.sample))
+    response = batch_statistics(loop, t, U, _outputs(n, spec.roof),
+                                chunk_bytes=RUN_CHUNK_BYTES)
+    values = _metrics(response.peak, response.mean_square, response.output_labels,
+                      spec.roof)
+    sat = response.time_saturated
+    values["time_saturated"] = np.zeros(len(idx)) if sat is None or \
+        np.size(sat) == 0 else np.max(np.asarray(sat).reshape(len(idx), -1), axis=1)
+    return values
 
 
 def _simulate_task(task: _Task) -> list[dict]:

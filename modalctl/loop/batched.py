@@ -25,6 +25,8 @@ import numpy as np
 from .kernels import CompanionStep, DenseStep, foh
 
 __all__ = ["BatchResponse", "batch_time_response", "propagate_batch",
+           "BatchStatistics", "batch_statistics", "propagate_batch_statistics",
+           "statespace_batch_statistics",
            "statespace_batch", "modal_batch", "estimator_batch", "check_batch",
            "fallback_batch", "uniform_step"]
 
@@ -126,6 +128,95 @@ def batch_time_response(loop, t, inputs, outputs=None) -> BatchResponse:
     return fallback_batch(loop, t, inputs, outputs)
 
 
+@dataclass(frozen=True)
+class BatchStatistics:
+    """The peak and mean square over time of every output of a batch.
+
+    Attributes
+    ----------
+    output_labels : tuple of str
+        Names of the outputs, in the order of axis 1.
+    peak : (runs, noutputs) ndarray
+        max over time of |y_rk(t)| (SI units of each output).
+    mean_square : (runs, noutputs) ndarray
+        Mean over the samples of y_rk(t)^2.
+    time_saturated : (runs, m) ndarray or None
+        As `BatchResponse.time_saturated`.
+    """
+
+    output_labels: tuple
+    peak: np.ndarray
+    mean_square: np.ndarray
+    time_saturated: np.ndarray | None = None
+
+
+def batch_statistics(loop, t, inputs, outputs=None, *,
+                     chunk_bytes: int = 2 ** 23) -> BatchStatistics:
+    """The peak and mean square of every output of `batch_time_response`.
+
+    What a study needs of each run, without the (runs, noutputs, nt)
+    outputs: a linear continuous-time `StateSpaceLoop` reduces its outputs
+    a few runs at a time while they are in cache
+    (`statespace_batch_statistics`); any other loop reduces the outputs of
+    `batch_time_response`. Either way the values are those of the outputs
+    of `batch_time_response` to round-off.
+
+    Parameters
+    ----------
+    loop, t, inputs, outputs
+        As `batch_time_response`.
+    chunk_bytes : int, optional
+        Bytes of the outputs of `batch_time_response` formed at once for a
+        loop without the reduced kernel (the runs are simulated in chunks).
+
+    Returns
+    -------
+    BatchStatistics
+
+    Raises
+    ------
+    ValueError
+        If `inputs` does not match `t` and the loop's inputs.
+
+    Examples
+    --------
+    >>> import numpy as np, modalctl
+    >>> from modalctl.loop.batched import batch_statistics
+    >>> b = modalctl.examples.six_story()
+    >>> cl = modalctl.closed_loop(b, modalctl.mimsc(b, 1, 1e5, 1e5, 0.1))
+    >>> t = np.arange(0, 2, 0.01)
+    >>> ag = np.random.default_rng(0).standard_normal((3, 1, t.size))
+    >>> s = batch_statistics(cl, t, ag, outputs=["z[5]", "u"])
+    >>> s.peak.shape, s.output_labels[0]
+    ((3, 7), 'z[5]')
+    """
+    from .interface import StateSpaceLoop
+    cls = type(loop)
+    if isinstance(loop, StateSpaceLoop) \
+            and getattr(cls, "batch_response", None) is StateSpaceLoop.batch_response \
+            and cls.time_response is StateSpaceLoop.time_response and loop.isctime():
+        t, U = check_batch(loop, t, inputs)
+        sys = loop.to_statespace(outputs)
+        peak, mean_square = statespace_batch_statistics(sys.A, sys.B, sys.C, sys.D, t, U)
+        return BatchStatistics(tuple(sys.output_labels), peak, mean_square)
+    t, U = check_batch(loop, t, inputs)
+    runs = U.shape[0]
+    nout = len(getattr(loop, "output_labels", None) or ()) or 1
+    step = max(1, int(chunk_bytes) // (8 * t.size * nout))
+    parts = []
+    for lo in range(0, runs, step) if runs else [0]:
+        r = batch_time_response(loop, t, U[lo:lo + step], outputs)
+        Y = np.ascontiguousarray(r.outputs)
+        # + 0.0: a signal identically zero has the peak 0.0, not -0.0
+        peak = np.maximum(np.max(Y, axis=2), -np.min(Y, axis=2)) + 0.0 if Y.size \
+            else np.zeros(Y.shape[:2])
+        mean_square = np.einsum("rkt,rkt->rk", Y, Y) / Y.shape[2]
+        parts.append((peak, mean_square, r.time_saturated))
+    saturated = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
+    return BatchStatistics(tuple(r.output_labels), np.concatenate([p[0] for p in parts]),
+                           np.concatenate([p[1] for p in parts]), saturated)
+
+
 def fallback_batch(loop, t, inputs, outputs=None) -> BatchResponse:
     """One ``loop.time_response`` per run, stacked (any loop)."""
     t, U = check_batch(loop, t, inputs)
@@ -173,6 +264,100 @@ def _block_size(nt: int, nx: int, k: int, ni: int) -> int:
     return max(1, min(root, 16))
 
 
+def _operators(step, B0, B1, C, D, s: int):
+    """The block operators of `propagate_batch` for blocks of `s` samples.
+
+    Returns Q0, Q1 (ni s, nx): the inputs' effect at a block's end; the
+    step Phi^s; T (ni s, s k): the Toeplitz matrix of the Markov
+    parameters (with D on its diagonal); Mr (nx, s k): the Markov rows.
+    """
+    k, nx = C.shape
+    ni = B0.shape[1]
+    # Phi^(s-1-l) B: the inputs' effect at a block's end
+    Q = np.empty((s, 2 * ni, nx))
+    Q[s - 1] = np.vstack([B0.T, B1.T])
+    for l in range(s - 2, -1, -1):
+        Q[l] = step.apply(Q[l + 1])
+    Q0 = Q[:, :ni].transpose(1, 0, 2).reshape(ni * s, nx)
+    Q1 = Q[:, ni:].transpose(1, 0, 2).reshape(ni * s, nx)
+    big = step.power(s)
+    Mc = np.empty((s, k, nx))
+    Mc[0] = C
+    for j in range(1, s):
+        Mc[j] = step.rapply(Mc[j - 1])
+    h0, h1 = Mc @ B0, Mc @ B1                                # s x k x ni
+    T = np.zeros((ni, s, s, k))                              # (input, m, j, output)
+    jj, mm = np.tril_indices(s, -1)                          # m < j
+    T[:, mm, jj] = h0[jj - 1 - mm].transpose(2, 0, 1)
+    jj, mm = np.tril_indices(s, 0)                           # 1 <= m <= j
+    keep = mm >= 1
+    jj, mm = jj[keep], mm[keep]
+    T[:, mm, jj] += h1[jj - mm].transpose(2, 0, 1)
+    if D is not None:
+        diag = np.arange(s)
+        T[:, diag, diag] += np.reshape(D, (k, ni)).T[:, None, :]
+    T = T.reshape(ni * s, s * k)
+    Mr = np.ascontiguousarray(Mc.reshape(s * k, nx).T)
+    return Q0, Q1, big, T, Mr
+
+
+def _block_states(U, nb: int, s: int, Q0, Q1, big, nx: int) -> np.ndarray:
+    """The states at the block starts, (runs, nb, nx) (a view)."""
+    runs = U.shape[0]
+    chunk = max(1, min(runs, int(_CHUNK_BYTES // (8 * U.shape[2] * (nx + 2 * U.shape[1])))))
+    G = np.empty((nb, runs, nx))
+    # u[bs + l + 1] is u[bs + l'] of the same block for l' = l + 1 < s, so
+    # one product with Q0[l] + Q1[l - 1] and the block's next sample
+    # u[(b + 1) s] through Q1[s - 1] = B1^T
+    ni = U.shape[1]
+    Qa = Q0.reshape(ni, s, nx).copy()
+    Qa[:, 1:] += Q1.reshape(ni, s, nx)[:, :-1]
+    Qa = Qa.reshape(ni * s, nx)
+    B1T = Q1.reshape(ni, s, nx)[:, s - 1]
+    for lo in range(0, runs, chunk):
+        hi = min(runs, lo + chunk)
+        U0, _ = _block_inputs(U[lo:hi], nb, s, both=False)
+        nxt = np.zeros((hi - lo, nb, ni))
+        nxt[:, :-1] = U0.reshape(hi - lo, nb, ni, s)[:, 1:, :, 0]
+        g = U0 @ Qa
+        g += nxt.reshape(-1, ni) @ B1T
+        G[:, lo:hi] = g.reshape(hi - lo, nb, nx).transpose(1, 0, 2)
+    X = np.zeros((nb, runs, nx))
+    for b in range(nb - 1):
+        X[b + 1] = big.apply(X[b])
+        X[b + 1] += G[b]
+    return X.transpose(1, 0, 2)
+
+
+def _block_states_t(U0: np.ndarray, Q0, Q1, big) -> np.ndarray:
+    """The states at the block starts (nx, runs, nb) from U0 (ni, s, runs, nb)."""
+    ni, s, runs, nb = U0.shape
+    nx = Q0.shape[1]
+    # u[bs + l + 1] is u[bs + l'] of the same block for l' = l + 1 < s, so
+    # one product with Q0[l] + Q1[l - 1] and the next block's first sample
+    # through Q1[s - 1] = B1^T
+    Qa = Q0.reshape(ni, s, nx).copy()
+    Qa[:, 1:] += Q1.reshape(ni, s, nx)[:, :-1]
+    B1T = Q1.reshape(ni, s, nx)[:, s - 1]
+    G = (Qa.reshape(ni * s, nx).T @ U0.reshape(ni * s, runs * nb)).reshape(nx, runs, nb)
+    G[:, :, :-1] += np.einsum("ix,irb->xrb", B1T, U0[:, 0, :, 1:])
+    G = np.ascontiguousarray(G.transpose(2, 0, 1))           # nb x nx x runs
+    Phi = big.apply(np.eye(nx)).T                            # Phi^s
+    X = np.zeros((nb, nx, runs))
+    for b in range(nb - 1):
+        np.matmul(Phi, X[b], out=X[b + 1])
+        X[b + 1] += G[b]
+    return np.ascontiguousarray(X.transpose(1, 2, 0))
+
+
+def _empty_case(U, k, ni, D):
+    runs, _, nt = U.shape
+    out = np.zeros((runs, k, nt))
+    if D is not None and k:
+        out += np.matmul(np.reshape(D, (k, ni)), U)
+    return out
+
+
 def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
                     U: np.ndarray, block: int | None = None,
                     D: np.ndarray | None = None) -> np.ndarray:
@@ -207,54 +392,17 @@ def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
     k, nx = C.shape
     B0, B1 = np.reshape(B0, (nx, ni)), np.reshape(B1, (nx, ni))
     if runs == 0 or k == 0 or nx == 0:
-        out = np.zeros((runs, k, nt))
-        if D is not None and k:
-            out += np.matmul(np.reshape(D, (k, ni)), U)
-        return out
+        return _empty_case(U, k, ni, D)
     s = block or _block_size(nt, nx, k, ni)
     nb = -(-nt // s)
-    # Phi^(s-1-l) B: the inputs' effect at a block's end
-    Q = np.empty((s, 2 * ni, nx))
-    Q[s - 1] = np.vstack([B0.T, B1.T])
-    for l in range(s - 2, -1, -1):
-        Q[l] = step.apply(Q[l + 1])
-    Q0 = Q[:, :ni].transpose(1, 0, 2).reshape(ni * s, nx)
-    Q1 = Q[:, ni:].transpose(1, 0, 2).reshape(ni * s, nx)
-    big = step.power(s)
-    Mc = np.empty((s, k, nx))
-    Mc[0] = C
-    for j in range(1, s):
-        Mc[j] = step.rapply(Mc[j - 1])
-    h0, h1 = Mc @ B0, Mc @ B1                                # s x k x ni
-    T = np.zeros((ni, s, s, k))                              # (input, m, j, output)
-    jj, mm = np.tril_indices(s, -1)                          # m < j
-    T[:, mm, jj] = h0[jj - 1 - mm].transpose(2, 0, 1)
-    jj, mm = np.tril_indices(s, 0)                           # 1 <= m <= j
-    keep = mm >= 1
-    jj, mm = jj[keep], mm[keep]
-    T[:, mm, jj] += h1[jj - mm].transpose(2, 0, 1)
-    if D is not None:
-        diag = np.arange(s)
-        T[:, diag, diag] += np.reshape(D, (k, ni)).T[:, None, :]
-    T = T.reshape(ni * s, s * k)
-    Mr = np.ascontiguousarray(Mc.reshape(s * k, nx).T)
+    Q0, Q1, big, T, Mr = _operators(step, B0, B1, C, D, s)
+    X = _block_states(U, nb, s, Q0, Q1, big, nx)
     out = np.empty((runs, nb * s, k))          # the blocks' layout (run, time, output)
     # Runs in chunks whose temporaries stay in cache (a 1000-run batch at
-    # once is several times slower: its arrays are only touched once); the
-    # block recursion runs once for the whole batch (nb Python steps).
+    # once is several times slower: its arrays are only touched once).
     chunk = max(1, min(runs, int(_CHUNK_BYTES // (8 * nt * (k + nx + 2 * ni)))))
-    spans = [(lo, min(runs, lo + chunk)) for lo in range(0, runs, chunk)]
-    G = np.empty((nb, runs, nx))
-    for lo, hi in spans:
-        U0, U1 = _block_inputs(U[lo:hi], nb, s, both=True)
-        G[:, lo:hi] = (U0 @ Q0 + U1 @ Q1).reshape(hi - lo, nb, nx).transpose(1, 0, 2)
-    X = np.zeros((nb, runs, nx))
-    for b in range(nb - 1):
-        X[b + 1] = big.apply(X[b])
-        X[b + 1] += G[b]
-    del G
-    X = X.transpose(1, 0, 2)                                 # runs x nb x nx (a view)
-    for lo, hi in spans:
+    for lo in range(0, runs, chunk):
+        hi = min(runs, lo + chunk)
         r = hi - lo
         U0, _ = _block_inputs(U[lo:hi], nb, s, both=False)
         Y = out[lo:hi].reshape(r * nb, s * k)                 # a view of out
@@ -262,6 +410,72 @@ def propagate_batch(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
         Y += U0 @ T
     # (runs, k, nt) contiguous: reductions over time then run on the last axis
     return np.ascontiguousarray(out[:, :nt].transpose(0, 2, 1))
+
+
+def propagate_batch_statistics(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarray,
+                               U: np.ndarray, block: int | None = None,
+                               D: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The peak and mean square over time of every output of `propagate_batch`.
+
+    The same recursion and block operators as `propagate_batch`, but the
+    outputs are reduced a few runs at a time, while they are in cache, and
+    never stored for the whole batch.
+
+    Returns
+    -------
+    peak, mean_square : (runs, k) ndarray
+        max_t |y_rk(t)| and mean_t y_rk(t)^2.
+    """
+    runs, ni, nt = U.shape
+    k, nx = C.shape
+    B0, B1 = np.reshape(B0, (nx, ni)), np.reshape(B1, (nx, ni))
+    if runs == 0 or k == 0 or nx == 0:
+        Y = _empty_case(U, k, ni, D)
+        return _reduce(Y.transpose(0, 2, 1))
+    s = block or _stat_block_size(nt, nx, k, ni)
+    nb = -(-nt // s)
+    Q0, Q1, big, T, Mr = _operators(step, B0, B1, C, D, s)
+    # Outputs laid out (j, output, run, block): time split into the block
+    # (the contiguous axis) and the sample in the block, so that the
+    # reductions run along the contiguous axis (along a short output axis
+    # numpy's reductions are about ten times slower).
+    # One product [C Phi^j | T] [x_b; u_b] per chunk: no second pass over y
+    W = np.ascontiguousarray(np.hstack([Mr.T, T.T]))        # s k x (nx + ni s)
+    up = np.zeros((runs, ni, nb * s))
+    up[:, :, :nt] = U
+    U0 = np.ascontiguousarray(up.reshape(runs, ni, nb, s).transpose(1, 3, 0, 2))
+    XU = np.concatenate([_block_states_t(U0, Q0, Q1, big),  # nx x runs x nb
+                         U0.reshape(ni * s, runs, nb)])
+    depth = XU.shape[0]
+    tail = nt - (nb - 1) * s                                 # samples of the last block
+    peak, mean_square = np.empty((k, runs)), np.empty((k, runs))
+    chunk = max(1, min(runs, int(_STAT_CHUNK_BYTES // (8 * nb * s * (k + ni)))))
+    buf = np.empty((s * k, chunk * nb))
+    for lo in range(0, runs, chunk):
+        hi = min(runs, lo + chunk)
+        r = hi - lo
+        Y = buf[:, :r * nb]
+        np.matmul(W, XU[:, lo:hi].reshape(depth, r * nb), out=Y)
+        Y4 = Y.reshape(s, k, r, nb)
+        last = Y4[:tail, :, :, nb - 1]                        # the padded block
+        top, bottom = np.max(last, axis=0), np.min(last, axis=0)
+        square = np.einsum("jkr,jkr->kr", last, last)
+        if nb > 1:
+            full = Y4[:, :, :, :nb - 1]
+            np.maximum(top, np.max(full, axis=3).max(axis=0), out=top)
+            np.minimum(bottom, np.min(full, axis=3).min(axis=0), out=bottom)
+            square += np.einsum("jkrb,jkrb->kr", full, full)
+        peak[:, lo:hi] = np.maximum(top, -bottom)
+        mean_square[:, lo:hi] = square
+    # + 0.0: a signal identically zero has the peak 0.0, not -0.0
+    return peak.T + 0.0, mean_square.T / nt
+
+
+def _reduce(Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """max |y| and mean y^2 over axis 1 of (runs, nt, k)."""
+    # + 0.0: a signal identically zero has the peak 0.0, not -0.0
+    peak = np.maximum(np.max(Y, axis=1), -np.min(Y, axis=1)) + 0.0
+    return peak, np.einsum("rtk,rtk->rk", Y, Y) / Y.shape[1]
 
 
 def _block_inputs(U: np.ndarray, nb: int, s: int, both: bool):
@@ -278,6 +492,13 @@ def _block_inputs(U: np.ndarray, nb: int, s: int, both: bool):
 
 #: Bytes of the per-chunk arrays of `propagate_batch` (about the L2/L3 cache).
 _CHUNK_BYTES = 2 ** 22
+#: Bytes of the outputs of one chunk of `propagate_batch_statistics` (in L2).
+_STAT_CHUNK_BYTES = 2 ** 20
+_STAT_BLOCK = 8
+
+
+def _stat_block_size(nt: int, nx: int, k: int, ni: int) -> int:
+    return max(1, min(_STAT_BLOCK, nt))
 
 
 def statespace_batch(A, B, C, D, t, U) -> np.ndarray:
@@ -290,6 +511,15 @@ def statespace_batch(A, B, C, D, t, U) -> np.ndarray:
     dt = uniform_step(t)
     Ad, B0, B1 = foh(A, B, dt) if A.shape[0] else (A, B, B)
     return propagate_batch(DenseStep(Ad), B0, B1, C, U, D=D if np.any(D) else None)
+
+
+def statespace_batch_statistics(A, B, C, D, t, U) -> tuple[np.ndarray, np.ndarray]:
+    """`statespace_batch`'s outputs reduced: (peak, mean_square), each (runs, k)."""
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (A, B, C, D))
+    dt = uniform_step(t)
+    Ad, B0, B1 = foh(A, B, dt) if A.shape[0] else (A, B, B)
+    return propagate_batch_statistics(DenseStep(Ad), B0, B1, C, U,
+                                      D=D if np.any(D) else None)
 
 
 def modal_batch(loop, t, inputs, outputs=None) -> BatchResponse:
