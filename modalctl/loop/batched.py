@@ -340,14 +340,35 @@ def _block_states_t(U0: np.ndarray, Q0, Q1, big) -> np.ndarray:
     Qa[:, 1:] += Q1.reshape(ni, s, nx)[:, :-1]
     B1T = Q1.reshape(ni, s, nx)[:, s - 1]
     G = (Qa.reshape(ni * s, nx).T @ U0.reshape(ni * s, runs * nb)).reshape(nx, runs, nb)
-    G[:, :, :-1] += np.einsum("ix,irb->xrb", B1T, U0[:, 0, :, 1:])
-    G = np.ascontiguousarray(G.transpose(2, 0, 1))           # nb x nx x runs
-    Phi = big.apply(np.eye(nx)).T                            # Phi^s
-    X = np.zeros((nb, nx, runs))
-    for b in range(nb - 1):
-        np.matmul(Phi, X[b], out=X[b + 1])
-        X[b + 1] += G[b]
-    return np.ascontiguousarray(X.transpose(1, 2, 0))
+    nxt = np.zeros((ni, runs, nb))
+    nxt[:, :, :-1] = U0[:, 0, :, 1:]
+    G += (B1T.T @ nxt.reshape(ni, runs * nb)).reshape(nx, runs, nb)
+    Phi = np.ascontiguousarray(big.apply(np.eye(nx)).T)      # Phi^s
+    # Two levels, so that Python iterates about 3 sqrt(nb) times, not nb:
+    # groups of m blocks; the groups' input effects by Horner's rule (all
+    # groups at once), the group starts by the recursion with Phi^(s m),
+    # then the block starts inside every group at once.
+    m = max(1, int(round(np.sqrt(nb))))
+    nc = -(-nb // m)
+    Gp = np.zeros((nx, runs, nc * m))
+    Gp[:, :, :nb] = G
+    Gp = np.ascontiguousarray(Gp.reshape(nx, runs, nc, m).transpose(3, 0, 2, 1))
+    acc, tmp = np.zeros((nx, nc * runs)), np.empty((nx, nc * runs))
+    for i in range(m):                                       # Gp: m x nx x nc x runs
+        np.matmul(Phi, acc, out=tmp)
+        np.add(tmp, Gp[i].reshape(nx, nc * runs), out=acc)
+    acc = np.ascontiguousarray(acc.reshape(nx, nc, runs).transpose(1, 0, 2))
+    Phi_m = np.linalg.matrix_power(Phi, m)
+    starts = np.zeros((nc, nx, runs))
+    for c in range(nc - 1):
+        np.matmul(Phi_m, starts[c], out=starts[c + 1])
+        starts[c + 1] += acc[c]
+    X = np.empty((m, nx, nc, runs))
+    X[0] = starts.transpose(1, 0, 2)
+    for i in range(m - 1):
+        np.matmul(Phi, X[i].reshape(nx, nc * runs), out=X[i + 1].reshape(nx, nc * runs))
+        X[i + 1] += Gp[i]
+    return np.ascontiguousarray(X.transpose(1, 3, 2, 0).reshape(nx, runs, nc * m)[:, :, :nb])
 
 
 def _empty_case(U, k, ni, D):
