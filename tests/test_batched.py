@@ -207,3 +207,21 @@ def test_propagate_batch_statistics_reduce_propagate_batch(nt, block, runs, ni, 
     scale = np.abs(Y).max()
     np.testing.assert_allclose(peak, np.abs(Y).max(axis=2), rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(ms, np.mean(Y * Y, axis=2), rtol=0, atol=1e-12 * scale ** 2)
+
+
+def test_batch_statistics_of_a_statespace_loop_use_the_reduced_kernel(six, monkeypatch):
+    # internal on purpose: the study's speed rests on this dispatch
+    from modalctl.loop import batched
+    b, c, _ = six
+    calls = []
+    real = batched.statespace_batch_statistics
+    monkeypatch.setattr(batched, "statespace_batch_statistics",
+                        lambda *a: calls.append(1) or real(*a))
+    batch_statistics(modalctl.closed_loop(b, c, method="direct"), T, _inputs_n(2))
+    assert calls == [1]
+    batch_statistics(modalctl.closed_loop(b, c, method="modal"), T, _inputs_n(2))
+    assert calls == [1]
+
+
+def _inputs_n(runs):
+    return np.random.default_rng(1).standard_normal((runs, 1, T.size))

@@ -655,8 +655,13 @@ def _execute(tasks: list[_Task], scheduler, progress: bool) -> list[list[dict]]:
             from distributed import progress as show
             show(futures)
         return scheduler.gather(futures)
-    import dask
     from threadpoolctl import threadpool_limits
+    if scheduler == "synchronous" and not progress:
+        # the same calls in the same order as dask's synchronous scheduler,
+        # without its graph (a noticeable share of a study of short tasks)
+        with threadpool_limits(limits=1):
+            return [_run_task(t, False) for t in tasks]
+    import dask
     in_process = scheduler != "processes"
     # traverse=False: a task is one opaque argument (dask would otherwise walk
     # its fields, every motion and matrix, looking for collections)
@@ -881,9 +886,13 @@ def study(structure: Structure, designs: Mapping[str, Any], motions: Sequence[Gr
     results = dict(zip((t.task_id for t in pending), _execute(pending, chosen,
                                                              bool(progress))))
     import pandas as pd
-    frames = [done[t.task_id] if t.task_id in done else _frame(results[t.task_id])
-              for t in tasks]
-    df = pd.concat(frames, ignore_index=True)
+    # the new rows as one frame (one per task costs more than the tasks of a
+    # small study); the order does not matter, the rows are sorted next
+    fresh = [row for t in tasks if t.task_id not in done for row in results[t.task_id]]
+    frames = [done[t.task_id] for t in tasks if t.task_id in done]
+    if fresh or not frames:
+        frames.append(_frame(fresh))
+    df = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
     df = df.sort_values(["_design_index", "motion_index", "sample"], kind="stable")
     df = df.drop(columns="_design_index").reset_index(drop=True)
     _reductions(df, reference)

@@ -18,6 +18,7 @@ product over all runs.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -190,15 +191,18 @@ def batch_statistics(loop, t, inputs, outputs=None, *,
     >>> s.peak.shape, s.output_labels[0]
     ((3, 7), 'z[5]')
     """
-    from .interface import StateSpaceLoop
+    # interface imports this module (StateSpaceLoop.batch_response): a loop
+    # of that class means its module is loaded, so look it up, not import it
+    iface = sys.modules.get(__name__.rpartition(".")[0] + ".interface")
+    StateSpaceLoop = getattr(iface, "StateSpaceLoop", None)
     cls = type(loop)
-    if isinstance(loop, StateSpaceLoop) \
+    if StateSpaceLoop is not None and isinstance(loop, StateSpaceLoop) \
             and getattr(cls, "batch_response", None) is StateSpaceLoop.batch_response \
             and cls.time_response is StateSpaceLoop.time_response and loop.isctime():
         t, U = check_batch(loop, t, inputs)
-        sys = loop.to_statespace(outputs)
-        peak, mean_square = statespace_batch_statistics(sys.A, sys.B, sys.C, sys.D, t, U)
-        return BatchStatistics(tuple(sys.output_labels), peak, mean_square)
+        ss = loop.to_statespace(outputs)
+        peak, mean_square = statespace_batch_statistics(ss.A, ss.B, ss.C, ss.D, t, U)
+        return BatchStatistics(tuple(ss.output_labels), peak, mean_square)
     t, U = check_batch(loop, t, inputs)
     runs = U.shape[0]
     nout = len(getattr(loop, "output_labels", None) or ()) or 1
