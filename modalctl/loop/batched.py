@@ -466,32 +466,36 @@ def propagate_batch_statistics(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarr
     # numpy's reductions are about ten times slower).
     # One product [C Phi^j | T] [x_b; u_b] per chunk: no second pass over y
     W = np.ascontiguousarray(np.hstack([Mr.T, T.T]))        # s k x (nx + ni s)
-    up = np.zeros((runs, ni, nb * s))
-    up[:, :, :nt] = U
-    U0 = np.ascontiguousarray(up.reshape(runs, ni, nb, s).transpose(1, 3, 0, 2))
-    XU = np.concatenate([_block_states_t(U0, Q0, Q1, big),  # nx x runs x nb
-                         U0.reshape(ni * s, runs, nb)])
-    depth = XU.shape[0]
     tail = nt - (nb - 1) * s                                 # samples of the last block
     peak, mean_square = np.empty((k, runs)), np.empty((k, runs))
     chunk = max(1, min(runs, int(_STAT_CHUNK_BYTES // (8 * nb * s * (k + ni)))))
     buf = np.empty((s * k, chunk * nb))
-    for lo in range(0, runs, chunk):
-        hi = min(runs, lo + chunk)
-        r = hi - lo
-        Y = buf[:, :r * nb]
-        np.matmul(W, XU[:, lo:hi].reshape(depth, r * nb), out=Y)
-        Y4 = Y.reshape(s, k, r, nb)
-        last = Y4[:tail, :, :, nb - 1]                        # the padded block
-        top, bottom = np.max(last, axis=0), np.min(last, axis=0)
-        square = np.einsum("jkr,jkr->kr", last, last)
-        if nb > 1:
-            full = Y4[:, :, :, :nb - 1]
-            np.maximum(top, np.max(full, axis=3).max(axis=0), out=top)
-            np.minimum(bottom, np.min(full, axis=3).min(axis=0), out=bottom)
-            square += np.einsum("jkrb,jkrb->kr", full, full)
-        peak[:, lo:hi] = np.maximum(top, -bottom)
-        mean_square[:, lo:hi] = square
+    # Groups of runs whose block states stay in cache too
+    group = max(chunk, min(runs, _STAT_GROUP_RUNS))
+    for glo in range(0, runs, group):
+        ghi = min(runs, glo + group)
+        up = np.zeros((ghi - glo, ni, nb * s))
+        up[:, :, :nt] = U[glo:ghi]
+        U0 = np.ascontiguousarray(up.reshape(ghi - glo, ni, nb, s).transpose(1, 3, 0, 2))
+        XU = np.concatenate([_block_states_t(U0, Q0, Q1, big),  # nx x runs x nb
+                             U0.reshape(ni * s, ghi - glo, nb)])
+        depth = XU.shape[0]
+        for lo in range(0, ghi - glo, chunk):
+            hi = min(ghi - glo, lo + chunk)
+            r = hi - lo
+            Y = buf[:, :r * nb]
+            np.matmul(W, XU[:, lo:hi].reshape(depth, r * nb), out=Y)
+            Y4 = Y.reshape(s, k, r, nb)
+            last = Y4[:tail, :, :, nb - 1]                        # the padded block
+            top, bottom = np.max(last, axis=0), np.min(last, axis=0)
+            square = np.einsum("jkr,jkr->kr", last, last)
+            if nb > 1:
+                full = Y4[:, :, :, :nb - 1]
+                np.maximum(top, np.max(full, axis=3).max(axis=0), out=top)
+                np.minimum(bottom, np.min(full, axis=3).min(axis=0), out=bottom)
+                square += np.einsum("jkrb,jkrb->kr", full, full)
+            peak[:, glo + lo:glo + hi] = np.maximum(top, -bottom)
+            mean_square[:, glo + lo:glo + hi] = square
     # + 0.0: a signal identically zero has the peak 0.0, not -0.0
     return peak.T + 0.0, mean_square.T / nt
 
@@ -520,6 +524,8 @@ _CHUNK_BYTES = 2 ** 22
 #: Bytes of the outputs of one chunk of `propagate_batch_statistics` (in L2).
 _STAT_CHUNK_BYTES = 2 ** 20
 _STAT_BLOCK = 8
+#: Runs whose block states `propagate_batch_statistics` forms at once.
+_STAT_GROUP_RUNS = 16
 
 
 def _stat_block_size(nt: int, nx: int, k: int, ni: int) -> int:
