@@ -226,8 +226,8 @@ def large(n: int = 20_000, motions: int = 20, samples: int = 10, workers: int = 
     import modalctl as mc
     from distributed import Client, LocalCluster
     # Rayleigh damping (2 % at modes 0 and 1): C = a0 M + a1 K stays sparse.
-    # (With modal damping the study's fingerprint asks for the dense C, which
-    # cannot be formed at this size.)
+    # (Modal damping works too: the study's fingerprint hashes the damping
+    # specification, never the dense C that cannot be formed at this size.)
     b = mc.shear_building(3.456e5, 3.405e8, n=n, damping=mc.rayleigh_damping(0.02),
                           sparse=True)
     t0 = time.perf_counter()
@@ -235,8 +235,8 @@ def large(n: int = 20_000, motions: int = 20, samples: int = 10, workers: int = 
     t_design = time.perf_counter() - t0
     suite = _white_noise(motions, duration)
     u = mc.uncertainty(stiffness=0.05, samples=samples, seed=0)
-    # one motion per task: a run's outputs on 20,000 DOFs are large (every
-    # story's drift), and the worker's memory is bounded (the machine is shared)
+    # one motion per task: the worker's memory is bounded (the machine is
+    # shared); a task simulates its outputs in groups (study.OUTPUT_CHUNK)
     with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None,
                       processes=True, memory_limit=memory_limit) as cluster, \
             Client(cluster) as client:

@@ -261,3 +261,83 @@ def test_motions_of_different_grids_are_separate_tasks(case):
     r = modalctl.simulate(modalctl.closed_loop(b, designs["MIMSC"]), other)
     row = df[(df.design == "MIMSC") & (df.motion_index == 1)].iloc[0]
     assert abs(row.peak_drift - np.max(r.peak_of("drift"))) <= 1e-10 * row.peak_drift
+
+
+def _fp(b, designs, gms, **kwargs):
+    return modalctl.study(b, designs, gms, **kwargs).attrs["fingerprint"]
+
+
+def test_a_model_over_the_dense_damping_limit_runs_without_forming_c():
+    # the limit lowered (a config value, shipped to every task): a sparse
+    # chain with modal damping whose C cannot be formed, as at 20,000 DOFs
+    # (where the automatic route is the modal one, as chosen here)
+    b = modalctl.shear_building(3.456e5, 3.405e8, n=30, sparse=True,
+                                damping=modalctl.modal_damping(0.02))
+    gm = modalctl.band_limited_white_noise(0.0159, 10.0, 1.0, 0.01, seed=0)
+    with modalctl.config.override(dense_damping_limit=10):
+        with pytest.raises(ValueError, match="damping matrix"):
+            b.C
+        df = modalctl.study(b, {"MIMSC": modalctl.mimsc(b, 2, 1e5, 1e5, 0.1)}, [gm],
+                            options={"method": "modal"})
+        assert (df["error"] == "").all() and df["stable"].all()
+        loop = modalctl.closed_loop(b, modalctl.mimsc(b, 2, 1e5, 1e5, 0.1),
+                                    method="modal")
+        r = modalctl.simulate(loop, gm)
+    row = df[df.design == "MIMSC"].iloc[0]
+    expected = _expected(r, roof=29)
+    for key, value in expected.items():
+        assert abs(getattr(row, key) - value) <= 1e-10 * max(abs(value), 1e-300), key
+
+
+def test_the_fingerprint_hashes_the_damping_specification_and_sparse_matrices(case):
+    _, _, gms = case
+    gm = gms[:1]
+
+    def chain(**kwargs):
+        return modalctl.shear_building(3.456e5, 3.405e8, n=8, **kwargs)
+
+    base = _fp(chain(damping=modalctl.modal_damping(0.02)), {"u": None}, gm)
+    # a ratio that the damping's repr ("2 %") rounds away still counts
+    assert _fp(chain(damping=modalctl.modal_damping(0.0200001)), {"u": None}, gm) != base
+    assert _fp(chain(damping=modalctl.rayleigh_damping(0.02)), {"u": None}, gm) != base
+    explicit = chain(damping=modalctl.modal_damping(0.02)).C
+    assert _fp(chain(damping=np.array(explicit)), {"u": None}, gm) != base
+    # sparse: the same matrices give the same fingerprint whatever their
+    # storage (format, explicit zeros), and a changed entry another one
+    chain_ = chain(damping=modalctl.modal_damping(0.02), sparse=True)
+
+    def sparse(M, K):
+        return modalctl.Structure(M, K, D=chain_.D, damping=modalctl.modal_damping(0.02))
+
+    fp_sparse = _fp(sparse(chain_.M, chain_.K), {"u": None}, gm)
+    K = chain_.K.tolil()
+    K[0, 7] = 0.0                      # an explicit zero: the same matrix
+    assert _fp(sparse(chain_.M.tocoo(), K.tocsc()), {"u": None}, gm) == fp_sparse
+    K[0, 0] *= 1 + 1e-12
+    assert _fp(sparse(chain_.M, K.tocsr()), {"u": None}, gm) != fp_sparse
+
+
+def test_a_changed_config_value_changes_the_fingerprint(case):
+    b, designs, gms = case
+    base = _fp(b, {"u": None}, gms[:1])
+    value = modalctl.config.get("verify_rtol")
+    with modalctl.config.override(verify_rtol=2 * value):
+        assert _fp(b, {"u": None}, gms[:1]) != base
+    assert _fp(b, {"u": None}, gms[:1]) == base
+
+
+def test_outputs_in_groups_give_the_same_rows(case, monkeypatch):
+    # an internal on purpose: the group size is what a 20,000-DOF model
+    # exercises (its drifts and forces simulated OUTPUT_CHUNK at a time);
+    # here 14 outputs in groups of 4, with force limits (time saturated)
+    b, designs, gms = case
+    opts = modalctl.StudyOptions(force_limit=5e4, actuator=0.01)
+    whole = modalctl.study(b, designs, gms, options=opts)
+    monkeypatch.setattr(modalctl.analysis.study, "OUTPUT_CHUNK", 4)
+    loop = opts.loop(b, designs["MIMSC"])
+    groups = modalctl.analysis.study._output_groups(loop, 6, 5)
+    assert [len(g) for g in groups] == [4, 4, 4, 2]
+    grouped = modalctl.study(b, designs, gms, options=opts)
+    assert (grouped["time_saturated"] > 0).any()
+    pd.testing.assert_frame_equal(grouped, whole, check_exact=False, rtol=1e-12)
+    _assert_rows_equal_simulate(grouped, b, designs, gms, options=opts)

@@ -45,6 +45,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+import scipy.sparse as sps
 
 from .._core import config
 from .._core.files import atomic_write
@@ -56,6 +57,7 @@ from ..loop.batched import batch_time_response
 from ..loop.closed_loop import METHODS, closed_loop
 from ..loop.estimators import kalman_filter, modal_filter
 from ..loop.sensors import sensors as make_sensors
+from ..model.damping import ModalDamping, RayleighDamping
 from ..model.structure import Structure
 from .simulate import _noise_inputs
 
@@ -374,21 +376,23 @@ def _outputs(n: int, roof: int) -> list:
     return [f"z[{roof}]", "drift", f"a[{roof}]", "u"]
 
 
-def _metrics(Y: np.ndarray, labels: tuple, roof: int) -> dict:
-    """The response and force metrics of a batch (runs, k, nt), SI units.
-
-    Reduced over time (the contiguous last axis) for every output at once:
-    three passes over the batch, no copy.
-    """
-    idx = {s: i for i, s in enumerate(labels)}
+def _statistics(Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Peak and mean square over time (the contiguous last axis) of outputs
+    (runs, k, nt): two passes, no copy."""
     Y = np.ascontiguousarray(Y)
     # + 0.0: a signal identically zero has the peak 0.0, not -0.0
     peak = np.maximum(np.max(Y, axis=2), -np.min(Y, axis=2)) + 0.0
-    mean_square = np.einsum("rkt,rkt->rk", Y, Y) / Y.shape[2]
+    return peak, np.einsum("rkt,rkt->rk", Y, Y) / Y.shape[2]
+
+
+def _metrics(peak: np.ndarray, mean_square: np.ndarray, labels: tuple, roof: int) -> dict:
+    """The response and force metrics of a batch from the peak and mean
+    square (runs, k) of its outputs (`batch_statistics`), SI units."""
+    idx = {s: i for i, s in enumerate(labels)}
     z, acc = idx[f"z[{roof}]"], idx[f"a[{roof}]"]
     drift = [i for s, i in idx.items() if s.startswith("drift[")]
     u = [i for s, i in idx.items() if s.startswith("u[")]
-    runs = Y.shape[0]
+    runs = peak.shape[0]
     return {
         "peak_roof_displacement": peak[:, z],
         "rms_roof_displacement": np.sqrt(mean_square[:, z]),
@@ -457,6 +461,13 @@ def _failed_rows(task: _Task, error: str) -> list[dict]:
 #: mapped (and page-faulted) afresh for every batch.
 RUN_CHUNK_BYTES = 2 ** 23
 
+#: Outputs simulated at once: a batched kernel's arrays grow with the
+#: outputs asked for (its Markov rows are blocks x outputs x states), so a
+#: large model's outputs (every story's drift, every actuator's force) are
+#: simulated and reduced to peaks and mean squares in groups of this many,
+#: the metrics then taken over all groups at once (the same numbers).
+OUTPUT_CHUNK = 1024
+
 
 def loop_actuators(loop) -> int:
     """Number of ``u[j]`` outputs of a loop (for the batch sizes)."""
@@ -466,13 +477,28 @@ def loop_actuators(loop) -> int:
         return 0
 
 
+def _output_groups(loop, n: int, roof: int) -> list:
+    """The study's outputs in the groups simulated at once (`OUTPUT_CHUNK`)."""
+    labels = loop.resolve_outputs(_outputs(n, roof))
+    if len(labels) <= OUTPUT_CHUNK:     # a small model: one simulation of all
+        return [_outputs(n, roof)]
+    return [list(labels[lo:lo + OUTPUT_CHUNK]) for lo in range(0, len(labels), OUTPUT_CHUNK)]
+
+
 def _batched_metrics(loop, task: _Task, motions: list, n: int) -> dict:
-    """The metrics of every motion of a task, `RUN_CHUNK_BYTES` of outputs at a time."""
+    """The metrics of every motion of a task, `RUN_CHUNK_BYTES` of outputs at a time.
+
+    The outputs are simulated in groups (`_output_groups`): memory
+    O(states x outputs of a group + runs x group x samples), not
+    O(n x samples) per run for every story's drift at once.
+    """
     spec = task.spec
     t = motions[0].time
     inputs = list(loop.input_labels)
+    groups = _output_groups(loop, n, spec.roof)
+    width = max(len(loop.resolve_outputs(g)) for g in groups)
     chunks = []
-    step = max(1, RUN_CHUNK_BYTES // (8 * t.size * (n + loop_actuators(loop) + 2)))
+    step = max(1, RUN_CHUNK_BYTES // (8 * t.size * width))
     for lo in range(0, len(motions), step):
         idx = task.motion_indices[lo:lo + step]
         U = np.zeros((len(idx), len(inputs), t.size))
@@ -481,9 +507,17 @@ def _batched_metrics(loop, task: _Task, motions: list, n: int) -> dict:
             if len(inputs) > 1:
                 U[r, 1:] = _noise_inputs(loop, inputs[1:], t,
                                          run_noise_seed(spec.noise_seed, k, task.sample))
-        response = batch_time_response(loop, t, U, _outputs(n, spec.roof))
-        values = _metrics(response.outputs, response.output_labels, spec.roof)
-        sat = response.time_saturated
+        labels, peaks, squares, sat = [], [], [], None
+        for g, outputs in enumerate(groups):
+            response = batch_time_response(loop, t, U, outputs)
+            peak, mean_square = _statistics(response.outputs)
+            labels += response.output_labels
+            peaks.append(peak)
+            squares.append(mean_square)
+            if g == 0:                  # of every actuator, whatever the outputs
+                sat = response.time_saturated
+            del response                # before the next group's outputs
+        values = _metrics(np.hstack(peaks), np.hstack(squares), tuple(labels), spec.roof)
         values["time_saturated"] = np.zeros(len(idx)) if sat is None or \
             np.size(sat) == 0 else np.max(np.asarray(sat).reshape(len(idx), -1), axis=1)
         chunks.append(values)
@@ -547,8 +581,21 @@ def _partition(designs: dict, n_samples: int, motions: list, batch_size: int,
 
 
 def _hash_value(h, value) -> None:
-    """Feed `value` into the sha256 `h`, arrays by their bytes."""
-    if isinstance(value, np.ndarray) or hasattr(value, "toarray"):
+    """Feed `value` into the sha256 `h`, arrays by their bytes.
+
+    A sparse matrix is hashed in sparse form (its canonical CSR: format,
+    shape, data, indices, indptr), never densified: at 20,000 DOFs a dense
+    copy of M, C or K is 3.2 GB.
+    """
+    if sps.issparse(value):
+        csr = sps.csr_matrix(value, copy=True)
+        csr.sum_duplicates()
+        csr.eliminate_zeros()
+        csr.sort_indices()
+        h.update(f"csr{csr.dtype.str}{csr.shape}".encode())
+        for part in (csr.data, csr.indices.astype(np.int64), csr.indptr.astype(np.int64)):
+            _hash_value(h, part)
+    elif isinstance(value, np.ndarray) or hasattr(value, "toarray"):
         arr = value.toarray() if hasattr(value, "toarray") else value
         arr = np.ascontiguousarray(arr)
         h.update(f"array{arr.dtype.str}{arr.shape}".encode())
@@ -563,6 +610,26 @@ def _hash_value(h, value) -> None:
             _hash_value(h, value[key])
     else:
         h.update(repr(value).encode())
+
+
+def _damping_identity(structure: Structure) -> tuple:
+    """The damping as given: an explicit C, or the specification's numbers.
+
+    Never `structure.C`: a modal damping specification cannot form C above
+    ``config.get("dense_damping_limit")`` DOFs, and its C follows from M, K
+    and the ratios anyway. The specification's fields, not its repr (which
+    rounds the ratios to a few digits).
+    """
+    if structure.C_given is not None:
+        return ("C", structure.C_given)
+    damping = structure.damping
+    if damping is None:
+        return ("undamped",)
+    if isinstance(damping, ModalDamping):
+        return ("modal", np.asarray(damping.ratios, dtype=float))
+    if isinstance(damping, RayleighDamping):
+        return ("rayleigh", float(damping.a0), float(damping.a1), damping.anchors)
+    raise TypeError(f"unknown damping specification {type(damping).__name__}")
 
 
 def _design_identity(value) -> tuple:
@@ -593,8 +660,11 @@ def _options_identity(options: StudyOptions) -> list:
 def _fingerprint(structure: Structure, designs: dict, motions: list, labels, factors,
                  uncertainty, options, roof, noise_seed, batch_size, snapshot) -> str:
     h = hashlib.sha256(b"modalctl-study-1")
-    for attr in ("M", "C", "K", "D", "r"):
+    for attr in ("M", "K", "D", "r"):
         _hash_value(h, getattr(structure, attr))
+    _hash_value(h, _damping_identity(structure))
+    # a chain's story stiffnesses steer its eigensolver (see Structure)
+    _hash_value(h, getattr(structure, "_story_stiffnesses", None))
     for name, value in designs.items():
         h.update(name.encode())
         _hash_value(h, _design_identity(value))
