@@ -45,6 +45,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping, Sequence
 
 import numpy as np
+import scipy.sparse as sps
 
 from .._core import config
 from .._core.files import atomic_write
@@ -56,6 +57,7 @@ from ..loop.batched import batch_statistics
 from ..loop.closed_loop import METHODS, closed_loop
 from ..loop.estimators import kalman_filter, modal_filter
 from ..loop.sensors import sensors as make_sensors
+from ..model.damping import ModalDamping, RayleighDamping
 from ..model.structure import Structure
 from .simulate import _noise_inputs
 
@@ -450,6 +452,13 @@ def _failed_rows(task: _Task, error: str) -> list[dict]:
 #: mapped (and page-faulted) afresh for every batch.
 RUN_CHUNK_BYTES = 2 ** 23
 
+#: Outputs simulated at once: a batched kernel's arrays grow with the
+#: outputs asked for (its Markov rows are blocks x outputs x states), so a
+#: large model's outputs (every story's drift, every actuator's force) are
+#: simulated and reduced to peaks and mean squares in groups of this many,
+#: the metrics then taken over all groups at once (the same numbers).
+OUTPUT_CHUNK = 1024
+
 
 def loop_actuators(loop) -> int:
     """Number of ``u[j]`` outputs of a loop (for the batch sizes)."""
@@ -459,8 +468,22 @@ def loop_actuators(loop) -> int:
         return 0
 
 
+def _output_groups(loop, n: int, roof: int) -> list:
+    """The study's outputs in the groups simulated at once (`OUTPUT_CHUNK`)."""
+    labels = loop.resolve_outputs(_outputs(n, roof))
+    if len(labels) <= OUTPUT_CHUNK:     # a small model: one simulation of all
+        return [_outputs(n, roof)]
+    return [list(labels[lo:lo + OUTPUT_CHUNK]) for lo in range(0, len(labels), OUTPUT_CHUNK)]
+
+
 def _batched_metrics(loop, task: _Task, motions: list, n: int) -> dict:
-    """The metrics of every motion of a task (`batch_statistics` of its inputs)."""
+    """The metrics of every motion of a task (`batch_statistics` of its inputs).
+
+    The outputs are simulated in groups (`_output_groups`): memory
+    O(states x outputs of a group + runs x group x samples), not
+    O(n x samples) per run for every story's drift at once; the runs are
+    taken `RUN_CHUNK_BYTES` of outputs at a time by `batch_statistics`.
+    """
     spec = task.spec
     t = motions[0].time
     inputs = list(loop.input_labels)
@@ -471,11 +494,15 @@ def _batched_metrics(loop, task: _Task, motions: list, n: int) -> dict:
         if len(inputs) > 1:
             U[r, 1:] = _noise_inputs(loop, inputs[1:], t,
                                      run_noise_seed(spec.noise_seed, k, task.sample))
-    response = batch_statistics(loop, t, U, _outputs(n, spec.roof),
-                                chunk_bytes=RUN_CHUNK_BYTES)
-    values = _metrics(response.peak, response.mean_square, response.output_labels,
-                      spec.roof)
-    sat = response.time_saturated
+    labels, peaks, squares, sat = [], [], [], None
+    for g, outputs in enumerate(_output_groups(loop, n, spec.roof)):
+        response = batch_statistics(loop, t, U, outputs, chunk_bytes=RUN_CHUNK_BYTES)
+        labels += response.output_labels
+        peaks.append(response.peak)
+        squares.append(response.mean_square)
+        if g == 0:                  # of every actuator, whatever the outputs
+            sat = response.time_saturated
+    values = _metrics(np.hstack(peaks), np.hstack(squares), tuple(labels), spec.roof)
     values["time_saturated"] = np.zeros(len(idx)) if sat is None or \
         np.size(sat) == 0 else np.max(np.asarray(sat).reshape(len(idx), -1), axis=1)
     return values
@@ -538,8 +565,21 @@ def _partition(designs: dict, n_samples: int, motions: list, batch_size: int,
 
 
 def _hash_value(h, value) -> None:
-    """Feed `value` into the sha256 `h`, arrays by their bytes."""
-    if isinstance(value, np.ndarray) or hasattr(value, "toarray"):
+    """Feed `value` into the sha256 `h`, arrays by their bytes.
+
+    A sparse matrix is hashed in sparse form (its canonical CSR: format,
+    shape, data, indices, indptr), never densified: at 20,000 DOFs a dense
+    copy of M, C or K is 3.2 GB.
+    """
+    if sps.issparse(value):
+        csr = sps.csr_matrix(value, copy=True)
+        csr.sum_duplicates()
+        csr.eliminate_zeros()
+        csr.sort_indices()
+        h.update(f"csr{csr.dtype.str}{csr.shape}".encode())
+        for part in (csr.data, csr.indices.astype(np.int64), csr.indptr.astype(np.int64)):
+            _hash_value(h, part)
+    elif isinstance(value, np.ndarray) or hasattr(value, "toarray"):
         arr = value.toarray() if hasattr(value, "toarray") else value
         arr = np.ascontiguousarray(arr)
         h.update(f"array{arr.dtype.str}{arr.shape}".encode())
@@ -554,6 +594,26 @@ def _hash_value(h, value) -> None:
             _hash_value(h, value[key])
     else:
         h.update(repr(value).encode())
+
+
+def _damping_identity(structure: Structure) -> tuple:
+    """The damping as given: an explicit C, or the specification's numbers.
+
+    Never `structure.C`: a modal damping specification cannot form C above
+    ``config.get("dense_damping_limit")`` DOFs, and its C follows from M, K
+    and the ratios anyway. The specification's fields, not its repr (which
+    rounds the ratios to a few digits).
+    """
+    if structure.C_given is not None:
+        return ("C", structure.C_given)
+    damping = structure.damping
+    if damping is None:
+        return ("undamped",)
+    if isinstance(damping, ModalDamping):
+        return ("modal", np.asarray(damping.ratios, dtype=float))
+    if isinstance(damping, RayleighDamping):
+        return ("rayleigh", float(damping.a0), float(damping.a1), damping.anchors)
+    raise TypeError(f"unknown damping specification {type(damping).__name__}")
 
 
 def _design_identity(value) -> tuple:
@@ -584,8 +644,11 @@ def _options_identity(options: StudyOptions) -> list:
 def _fingerprint(structure: Structure, designs: dict, motions: list, labels, factors,
                  uncertainty, options, roof, noise_seed, batch_size, snapshot) -> str:
     h = hashlib.sha256(b"modalctl-study-1")
-    for attr in ("M", "C", "K", "D", "r"):
+    for attr in ("M", "K", "D", "r"):
         _hash_value(h, getattr(structure, attr))
+    _hash_value(h, _damping_identity(structure))
+    # a chain's story stiffnesses steer its eigensolver (see Structure)
+    _hash_value(h, getattr(structure, "_story_stiffnesses", None))
     for name, value in designs.items():
         h.update(name.encode())
         _hash_value(h, _design_identity(value))
