@@ -72,9 +72,9 @@ def test_force_limit_is_half_the_unsaturated_peak_and_holds(study):
     linear = np.max(np.abs(r["+ actuators"].control_forces))
     assert study.force_limit == pytest.approx(0.5 * linear, rel=1e-12)
     z, u, sat = study.peaks("MIMSC", "+ actuators, force limit")
-    # a first-order actuator fed a clipped command stays within the limit (to
-    # the O(h^2) of the saturated loops' fixed-step scheme, loop/saturation.py)
-    assert u <= study.force_limit * (1 + 2e-3)
+    # a first-order actuator fed a clipped command stays within the limit (its
+    # state projected onto the exact bound, loop/saturation.py), to round-off
+    assert u <= study.force_limit * (1 + 1e-9)
     assert sat > 0
     assert study.peaks("MIMSC", "+ actuators")[2] == 0.0
     unc = np.max(np.abs(study.responses["uncontrolled"].signals["z[9]"]))
@@ -84,7 +84,7 @@ def test_force_limit_is_half_the_unsaturated_peak_and_holds(study):
 def test_a_given_force_limit_is_used(study):
     st = output_feedback_study(study.record.truncated(3.0), force_limit=1e6)
     assert st.force_limit == 1e6
-    assert st.peaks("MIMSC", "+ actuators, force limit")[1] <= 1e6 * (1 + 2e-3)
+    assert st.peaks("MIMSC", "+ actuators, force limit")[1] <= 1e6 * (1 + 1e-9)
 
 
 def test_table_cells_are_the_studys_numbers(study):

@@ -301,8 +301,9 @@ def test_first_order_actuator_keeps_the_force_within_the_limit(six, design, line
     loop = mc.closed_loop(six, design, actuator=mc.first_order_actuator(0.01),
                           force_limit=limit, method="direct")
     r = mc.simulate(loop, GM)
-    # within the limit to the fixed-step scheme's O(h^2) (loop/saturation.py)
-    assert np.max(np.abs(r.group("u"))) <= limit * (1 + 2e-3)
+    # within the limit at every sample (the actuator states are projected onto
+    # their exact bound, loop/saturation.py), to round-off
+    assert np.max(np.abs(r.group("u"))) <= limit * (1 + 1e-9)
     assert np.max(np.abs(r.group("u_cmd"))) > 1.2 * limit      # it did saturate
     sat = r.time_saturated
     assert sat.shape == (6,) and np.all(sat >= 0) and sat.max() > 0.1
@@ -350,18 +351,22 @@ def test_saturated_estimator_loop_simulates(six, design, kf):
     r = loop.time_response(GM.time, np.vstack([GM.acceleration,
                                                np.zeros((2, GM.time.size))]))
     u = np.asarray(r.y)[[r.output_labels.index(s) for s in signal_names("u", 6)]]
-    # heavily saturated (the command up to 33 x the limit): within 2 % at the
-    # default step, the excess shrinking as O(h^2) with substeps
-    assert np.max(np.abs(u)) <= 2e4 * (1 + 2e-2)
+    # heavily saturated (the command up to 33 x the limit): within the limit
+    # to round-off at every step (the projection of the actuator states), and
+    # the force reaches it
+    assert np.max(np.abs(u)) <= 2e4 * (1 + 1e-9)
+    assert np.max(np.abs(u)) >= 2e4 * (1 - 1e-6)
     assert loop.sensors is kf.sensors
-    excess = []
+    peaks = []
     for p in (8, 16, 32):
         loop.substeps = p
         r = loop.time_response(GM.time, np.vstack([GM.acceleration,
                                                    np.zeros((2, GM.time.size))]))
         u = np.asarray(r.y)[[r.output_labels.index(s) for s in signal_names("u", 6)]]
-        excess.append(np.max(np.abs(u)) / 2e4 - 1)
-    assert excess[0] > 0 and excess[1] < excess[0] / 3 and excess[2] < excess[1] / 3
+        assert np.max(np.abs(u)) <= 2e4 * (1 + 1e-9)
+        peaks.append(np.max(np.abs(np.asarray(r.y)[r.output_labels.index("z[5]")])))
+    # the scheme converges as O(h^2) in the step
+    assert abs(peaks[1] - peaks[2]) < abs(peaks[0] - peaks[2]) / 2.5
 
 
 def test_linear_simulation_reports_no_saturation(six, design):
@@ -379,7 +384,7 @@ def test_time_saturated_never_exceeds_the_record(scale, tau):
                           force_limit=scale * 3e4, method="direct")
     r = mc.simulate(loop, gm)
     assert np.all((r.time_saturated >= 0) & (r.time_saturated <= gm.time[-1] + 1e-12))
-    assert np.max(np.abs(r.group("u"))) <= scale * 3e4 * (1 + 2e-2)
+    assert np.max(np.abs(r.group("u"))) <= scale * 3e4 * (1 + 1e-9)
 
 
 def test_saturated_loop_in_the_frequency_tables(six, design, kf):

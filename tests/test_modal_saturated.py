@@ -53,7 +53,7 @@ def test_pade_delay_with_a_high_limit_equals_the_linear_modal_loop(six, design, 
                          force_limit=3e4, method="modal")
     r = mc.simulate(low, GM)
     assert r.time_saturated.max() > 0.5
-    assert np.abs(r.group("u")).max() <= 3e4 * 1.05
+    assert np.abs(r.group("u")).max() <= 3e4 * (1 + 1e-9)        # the lags projected
 
 
 def test_batch_equals_single_runs(six, design, kf):

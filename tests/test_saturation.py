@@ -8,7 +8,8 @@ from hypothesis import given, settings, strategies as st
 import modalctl as mc
 # internal: the active-set solve and the batch type, tested on their own
 from modalctl.loop.batched import BatchResponse
-from modalctl.loop.saturation import deficit, default_substeps
+from modalctl.loop.saturation import (bounded_states, deficit, default_substeps, fixed_step,
+                                      integrate)
 
 GM = mc.band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
 
@@ -40,6 +41,55 @@ def test_default_substeps():
     assert default_substeps(0.01, 0.0) == 1
     assert default_substeps(0.01, 100.0) == 4
     assert default_substeps(0.01, 25.0) == 1
+
+
+def test_bounded_states_are_the_first_order_lags_of_one_channel():
+    # internal: the states the projection bounds (x' = -a x + b s_j only)
+    A = np.array([[-100.0, 0, 0, 0], [0, -50.0, 3.0, 0], [1.0, 0, -2.0, 0],
+                  [0, 0, 0, -10.0]])
+    Bs = np.array([[-200.0, 0], [0, 1.0], [0, 0], [1.0, 1.0]])
+    idx, ch, gain = bounded_states(A, Bs)
+    assert idx.tolist() == [0] and ch.tolist() == [0]
+    np.testing.assert_allclose(gain, [2.0])
+    # another input in the row: not a lag of the clipped signal alone
+    assert bounded_states(A, Bs, np.array([[1.0], [0], [0], [0]]))[0].size == 0
+
+
+def _sdof_with_a_lag(tau=0.05):
+    """A clipped SDOF loop: states z, v and a first-order actuator's force."""
+    w, zeta, kp, kd = 2 * np.pi, 0.02, 60.0, 15.0
+    A = np.array([[0, 1, 0], [-w ** 2, -2 * zeta * w, 1.0], [0, 0, -1 / tau]])
+    Bs, Bw = np.array([[0], [0], [1 / tau]]), np.array([[0], [1.0], [0]])
+    Cc, Dc = np.array([[-kp, -kd, 0.0]]), np.zeros((1, 1))
+    return A, Bs, Bw, Cc, Dc
+
+
+def test_projection_bounds_the_lag_and_is_coordinate_free():
+    # internal: the projection of `integrate`, in the loop's coordinates and
+    # in transformed ones (x = T X, the lag's state x_a = X_a + r X, the
+    # `bounded` tuple's R as in the modal route's upstream decoupling)
+    A, Bs, Bw, Cc, Dc = _sdof_with_a_lag()
+    t = np.arange(0, 4.0, 0.01)
+    W = (3.0 * np.sin(2 * np.pi * t) * np.exp(-0.3 * t))[None, None]
+    lim = np.array([1.0])
+    h = 0.01
+    plain = fixed_step(A + Bs @ Cc, Bw, Bs, Cc, Dc, h)
+    X0, U0 = integrate(plain, lim, W)
+    bounded = bounded_states(A, Bs, Bw)
+    assert bounded[0].tolist() == [2]
+    X1, U1 = integrate(fixed_step(A + Bs @ Cc, Bw, Bs, Cc, Dc, h, bounded), lim, W)
+    assert np.abs(X0[:, 2]).max() > 1 + 1e-3            # the linear hold overshoots
+    assert np.abs(X1[:, 2]).max() <= 1 + 1e-12          # the projection does not
+    T = np.eye(3)
+    T[2, :2] = [0.7, -0.02]
+    Ti = np.linalg.inv(T)
+    At, Bst, Bwt, Cct = Ti @ A @ T, Ti @ Bs, Ti @ Bw, Cc @ T
+    R = T[bounded[0]]
+    step = fixed_step(At + Bst @ Cct, Bwt, Bst, Cct, Dc, h, bounded + (R,))
+    X2, U2 = integrate(step, lim, W)
+    np.testing.assert_allclose(np.einsum("ij,tjr->tir", T, X2), X1, rtol=0,
+                               atol=1e-10 * np.abs(X1).max())
+    np.testing.assert_allclose(U2, U1, rtol=0, atol=1e-10 * np.abs(U1).max())
 
 
 @pytest.fixture(scope="module")

@@ -31,8 +31,10 @@ Time simulation (from rest, the ground motion linear between its samples):
   value implicit. Exact while no channel saturates (a limit above the peak
   force gives the linear response to round-off), global error O(h^2) in
   the step h = record step / ``substeps`` (local O(h^2) at entries into and
-  exits from the limits). `SaturatedLoop.batch_response` runs many records
-  at once on the same code.
+  exits from the limits); the states of first-order actuators projected
+  onto their exact bound after every step, so their forces stay within the
+  limits. `SaturatedLoop.batch_response` runs many records at once on the
+  same code.
 
 Both schemes cost O(N^2) per step for the N states of the dense loop (a
 matrix-vector product; one matrix exponential per step length up front).
@@ -59,8 +61,8 @@ from .compensator import output_feedback
 from .estimators import check_estimator, estimator_labels
 from .interface import StateSpaceLoop, expand_names, statespace_h2_norm, unstable_message
 from .plant import output_names, plant
-from .saturation import (batch_inputs as _batch_inputs, default_substeps, fixed_step,
-                         grid as _grid, integrate, record_inputs as _inputs,
+from .saturation import (batch_inputs as _batch_inputs, bounded_states, default_substeps,
+                         fixed_step, grid as _grid, integrate, record_inputs as _inputs,
                          time_saturated)
 from .sensors import check_sensors
 
@@ -281,7 +283,8 @@ def saturated_step(H: _OpenLoop, h: float):
     actuators' input columns Bs.
     """
     Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
-    return fixed_step(H.A + Bs @ Cu, Bw + Bs @ Duw, Bs, Cu, Duw, h)
+    return fixed_step(H.A + Bs @ Cu, Bw + Bs @ Duw, Bs, Cu, Duw, h,
+                      bounded_states(H.A, Bs, Bw))
 
 
 # ----------------------------------------------------------------------
@@ -389,11 +392,13 @@ class SaturatedLoop:
     `linear` and warn `SaturationWarning`.
 
     The signal entering the actuators is the clipped command at every
-    step's end; between the ends it may leave the limits by the scheme's
-    O(h^2) error, so with a first-order actuator (or any with a
-    non-negative impulse response and DC gain 1) the applied force stays
-    within the limits to that order; a user's LTI actuator may overshoot
-    them.
+    step's end (between the ends it may leave the limits by the scheme's
+    O(h^2) error); the state of a first-order actuator
+    (`first_order_actuator`, or any first-order lag of one channel) is
+    projected onto its exact bound after every step, so its applied force
+    stays within the limits at every sample to round-off (without a delay;
+    with one the method of steps interpolates clipped values, within the
+    limits). A user's LTI actuator of higher order may overshoot them.
 
     Parameters
     ----------
@@ -423,7 +428,7 @@ class SaturatedLoop:
     ...                             force_limit=2e4)
     >>> gm = modalctl.band_limited_white_noise(0.0159, 10.0, 2.0, 0.01, seed=0)
     >>> r = modalctl.simulate(loop, gm)
-    >>> loop.is_linear, bool(abs(r.group("u")).max() <= 2e4 * (1 + 2e-2))
+    >>> loop.is_linear, bool(abs(r.group("u")).max() <= 2e4 * (1 + 1e-9))
     (False, True)
     >>> r.time_saturated.shape
     (6,)

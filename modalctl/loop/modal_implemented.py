@@ -65,8 +65,8 @@ from .modal_estimator_loop import (ModalEstimatorLoop, _resolve_with_sensors, _s
                                    _terms, build_modal_estimator_loop, extra_group)
 from .kernels import foh, foh_companion
 from .plant import output_names
-from .saturation import (FixedStep, batch_inputs as _batch_inputs, default_substeps,
-                         fastest_rate, grid as _grid, integrate,
+from .saturation import (FixedStep, batch_inputs as _batch_inputs, bounded_states,
+                         default_substeps, fastest_rate, grid as _grid, integrate,
                          record_inputs as _inputs, time_saturated)
 
 __all__ = ["ModalImplementedLoop", "ModalSaturatedLoop", "modal_implemented_loop",
@@ -395,8 +395,11 @@ class ModalSaturatedLoop:
     the N evaluation modes, decoupled as in `ModalEstimatorLoop`), the
     clipping deficit entering through the actuators' input: exact while no
     channel saturates, global error O(h^2) in the step h (the record step /
-    `substeps`). The actuator banks act on the m forces (clipping does not
-    commute with the modal-space bank). `poles`, `frequency_response`,
+    `substeps`); the states of first-order actuators are projected onto
+    their exact bound after every step (`saturation.bounded_states`), so
+    their forces stay within the limits at every sample. The actuator
+    banks act on the m forces (clipping does not commute with the
+    modal-space bank). `poles`, `frequency_response`,
     `h2_norm` and `to_statespace` are the unsaturated loop's (`linear`) and
     warn `SaturationWarning`. ``time_saturated`` (s) counts the time each
     clipped signal (the delayed command) spent beyond its limit.
@@ -555,6 +558,32 @@ class ModalSaturatedLoop:
         self._cache["parts"] = out
         return out
 
+    def _bounded(self) -> tuple:
+        """`FixedStep.bounded` of the first-order actuators on the decoupled state.
+
+        The actuators' block (the last rows of the core's x): its own
+        matrix Ax[a, a] = A_a and its input from the clipped signal
+        -Xd[a] = B_a. Upstream blocks read through the core (x_core = w +
+        sum_i Y_i x_i), so the actuator state is a row R of the decoupled
+        state there.
+        """
+        p = self.linear._parts
+        dec = self.linear._decoupling
+        nx, na = p["Ax"].shape[0], p["nxa"]
+        ncm, nd = p["core_idx"].size, p["drv"].size
+        a_ = slice(nx - na, nx)
+        k, ch, gain = bounded_states(p["Ax"][a_, a_], -p["Xd"][a_])
+        idx = 2 * ncm + nx - na + k
+        if dec["kind"] != "upstream" or not nd or not k.size:
+            return (idx, ch, gain)
+        nc = 2 * ncm + nx
+        R = np.zeros((k.size, nc + 2 * nd))
+        R[np.arange(k.size), idx] = 1.0
+        Y = dec["Y"]                                   # (nd, nc, 2)
+        R[:, nc:nc + nd] = Y[:, idx, 0].T
+        R[:, nc + nd:] = Y[:, idx, 1].T
+        return (idx, ch, gain, R)
+
     def _step(self, h: float) -> FixedStep:
         key = ("step", h)
         if key not in self._cache:
@@ -590,7 +619,7 @@ class ModalSaturatedLoop:
 
             self._cache[key] = FixedStep(h, step, np.vstack([B0, G0b]),
                                          np.vstack([B1, G1b]), dp["Cc"],
-                                         np.zeros((dp["m"], nw)))
+                                         np.zeros((dp["m"], nw)), self._bounded())
         return self._cache[key]
 
     def _output_rows(self, labels) -> tuple:

@@ -38,12 +38,37 @@ has a kink of d inside it: O(h^2) locally. The global error is O(h^2) in
 the step h (the record step divided by ``substeps``), with the constant
 set by how fast the command reacts to the clipping, omega_c (the fastest
 pole of the actuators and of the controller's dynamics): the default
-``substeps`` keeps h omega_c <= `STEP_RATE` (`default_substeps`). The signal entering
-the actuators equals the clipped command at every step's end and is within
-the limits there; between the ends it may leave them by the O(h^2)
-interpolation error, so a first-order actuator's force stays within the
-limits to that order, not exactly (1.8 % over a limit that the command
-exceeds up to 33 times, at h omega_c = 0.25; 0.07 % at 0.06).
+``substeps`` keeps h omega_c <= `STEP_RATE` (`default_substeps`).
+
+*First-order actuators: the projection.* The signal entering the actuators
+equals the clipped command at every step's end, but between the ends the
+linear hold of d lets it leave the limits by O(h^2), and a first-order
+actuator's force, which truly never leaves them, overshot them by that
+much (up to 11 % on the six-story building with tau = 0.05 s at the default
+step, whose omega_c = 20 rad/s understates how fast the command moves). A state whose row is x_i' = -a_i x_i + b_i s_j (a first-order lag of
+one clipped channel: the state of `modalctl.first_order_actuator`, found
+from the matrices by `bounded_states`) obeys |x_i| <= (|b_i| / a_i) F_j
+exactly; after every step `integrate` projects such states onto that bound
+(`FixedStep.bounded`). Projecting onto a set that holds the true solution
+never moves a state away from it, so the order stays O(h^2), and the
+applied force of a first-order actuator is within its limit at every
+sample to round-off. Measured on the six-story building (full-state MIMSC,
+R = 1 and 2, tau = 0.01 and 0.05 s, limits 1.5e3 to 2.5e4 N, 2 s of
+band-limited white noise) against `control.input_output_response` (Radau,
+rtol 1e-8) at the default step: the overshoot 0.07-11 % before, none after;
+the displacements' largest error 7.5e-6 to 2.0e-4 of their peak before,
+8.7e-6 to 7.0e-5 after, their peaks within 1.1e-4 before and 1.8e-5 after;
+the cost (one clip of the actuator states per step) is not measurable. Other actuators (higher order, or MIMO) are not
+projected: their force may overshoot (so may the true one). Not chosen:
+the exact deficit of a channel saturated through a step is a state
+feedback (d = +-F - u_c(t)), so its exact propagator is that of the loop
+cut at the saturated channels, one matrix exponential per saturated set
+(the former scheme; about 2 s each for the 606-state dense loop at n =
+200, against 0.5 s for all 2000 steps of a 5 s record), and no
+polynomial hold of d over the unsaturated loop's propagator is exact; a
+smaller default step (the overshoot falls as h^2: 4x the steps for 0.07 %)
+would break the n = 200 benchmark's 100x margin and does not bound the
+overshoot for a command faster than omega_c.
 
 The scheme runs on a batch of runs at once: states (nx, runs), the
 active-set solve vectorised over the runs (only the channels saturated in
@@ -63,7 +88,7 @@ import numpy as np
 
 from .kernels import foh
 
-__all__ = ["FixedStep", "fixed_step", "deficit", "integrate", "time_saturated",
+__all__ = ["FixedStep", "fixed_step", "bounded_states", "deficit", "integrate", "time_saturated",
            "default_substeps", "fastest_rate", "STEP_RATE", "grid", "record_inputs",
            "batch_inputs"]
 
@@ -71,8 +96,8 @@ __all__ = ["FixedStep", "fixed_step", "deficit", "integrate", "time_saturated",
 #: fastest pole of the actuators and the controller's own dynamics (the
 #: rate at which the command reacts to the clipping). The deficit's linear
 #: hold errs by O((h omega_c)^2): at h omega_c = 0.25 the six-story
-#: building's peaks agree with LSODA (rtol 1e-9) to 1e-5 and a first-order
-#: actuator's force exceeds a limit 33 times below the command by 1.8 %.
+#: building's peaks agree with LSODA (rtol 1e-9) to 1e-5 (a first-order
+#: actuator's force is kept within its limit by the projection, see above).
 STEP_RATE = 0.25
 
 
@@ -108,6 +133,14 @@ class FixedStep:
         then the m deficit columns.
     Cc : (m, nx) ndarray
     Dc : (m, nw) ndarray
+    bounded : tuple, optional
+        (states, channels, gains[, R]), (k,) arrays and an optional (k, nx)
+        matrix: the states x_i with x_i' = -a_i x_i + b_i s_j, s_j the
+        clipped signal of channel j, so that |x_i| <= gain_i F_j (gain_i =
+        |b_i| / a_i) holds exactly (`bounded_states`); `integrate` projects
+        them onto that bound after every step. With R (a transformed state:
+        x_i = R_i X, R_i one at the state's own index) the correction is
+        added to that index.
     """
 
     h: float
@@ -116,10 +149,51 @@ class FixedStep:
     G1: np.ndarray
     Cc: np.ndarray
     Dc: np.ndarray
+    bounded: tuple | None = None
+
+
+def bounded_states(A: np.ndarray, Bs: np.ndarray, Bw: np.ndarray | None = None,
+                   states=None) -> tuple:
+    """The states whose bound the clipping makes exact: first-order lags of one channel.
+
+    A state x_i whose row is x_i' = -a_i x_i + b_i s_j (a_i > 0, no other
+    state or input: the state of a first-order actuator, e.g.
+    `modalctl.first_order_actuator`, whose force is c_i x_i) stays within
+    |x_i| <= (|b_i| / a_i) F_j when |s_j| <= F_j, from rest.
+
+    Parameters
+    ----------
+    A : (nx, nx) ndarray
+        The system cut at the clipped signals s (not closed).
+    Bs : (nx, m) ndarray
+        The input columns of s.
+    Bw : (nx, nw) ndarray, optional
+        The other inputs' columns.
+    states : sequence of int, optional
+        The rows to consider (default every row).
+
+    Returns
+    -------
+    tuple of three (k,) ndarrays
+        (states, channels, gains), for `FixedStep.bounded`.
+    """
+    rows = range(A.shape[0]) if states is None else states
+    idx, ch, gain = [], [], []
+    for i in rows:
+        a = A[i, i]
+        others = np.count_nonzero(A[i]) - (a != 0)
+        cols = np.flatnonzero(Bs[i])
+        if not a < 0 or others or cols.size != 1 or \
+                (Bw is not None and np.any(Bw[i])):
+            continue
+        idx.append(i)
+        ch.append(int(cols[0]))
+        gain.append(abs(Bs[i, cols[0]]) / -a)
+    return (np.array(idx, dtype=int), np.array(ch, dtype=int), np.array(gain, dtype=float))
 
 
 def fixed_step(A: np.ndarray, Bw: np.ndarray, Bd: np.ndarray, Cc: np.ndarray,
-               Dc: np.ndarray, h: float) -> FixedStep:
+               Dc: np.ndarray, h: float, bounded: tuple | None = None) -> FixedStep:
     """The `FixedStep` of a dense system (one matrix exponential).
 
     Parameters
@@ -133,9 +207,11 @@ def fixed_step(A: np.ndarray, Bw: np.ndarray, Bd: np.ndarray, Cc: np.ndarray,
     Dc : (m, nw) ndarray
     h : float
         Step (s), > 0.
+    bounded : tuple, optional
+        `FixedStep.bounded` (from `bounded_states` of the open system).
     """
     Phi, G0, G1 = foh(A, np.hstack([Bw, Bd]), h)
-    return FixedStep(float(h), lambda X: Phi @ X, G0, G1, Cc, Dc)
+    return FixedStep(float(h), lambda X: Phi @ X, G0, G1, Cc, Dc, bounded)
 
 
 def deficit(c: np.ndarray, J: np.ndarray, lim: np.ndarray,
@@ -237,6 +313,13 @@ def integrate(disc: FixedStep, limits: np.ndarray, W: np.ndarray, substeps: int 
     J = disc.Cc @ G1d
     Cc, Dc = disc.Cc, disc.Dc
     lim = np.asarray(limits, dtype=float)
+    bi = None
+    if disc.bounded is not None and disc.bounded[0].size:
+        bi, bch, bgain = disc.bounded[:3]
+        bR = disc.bounded[3] if len(disc.bounded) > 3 else None
+        bmax = (bgain * lim[bch])[:, None]
+        if np.all(np.isinf(bmax)):
+            bi = None
     Wt = np.ascontiguousarray(W.transpose(2, 1, 0))          # (nt, nw, runs)
     X = np.zeros((nx, runs))
     Xrec = None if record is not None else np.empty((nt, nx, runs))
@@ -260,6 +343,14 @@ def integrate(disc: FixedStep, limits: np.ndarray, W: np.ndarray, substeps: int 
             c = Cc @ base + Dc @ w1
             d0 = deficit(c, J, lim, d0)
             X = base + G1d @ d0 if d0.any() else base
+            if bi is not None:
+                # project the first-order lags of the clipped signal onto their
+                # exact bound (the linear hold of d may leave it by O(h^2))
+                if bR is None:
+                    X[bi] = np.clip(X[bi], -bmax, bmax)
+                else:
+                    xb = bR @ X
+                    X[bi] += np.clip(xb, -bmax, bmax) - xb
         Uc[k] = Cc @ X + Dc @ wb
         if record is not None:
             record(k, X)
