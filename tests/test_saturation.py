@@ -37,6 +37,16 @@ def test_deficit_solves_the_clipped_equation(m, runs, seed):
     np.testing.assert_allclose(deficit(c, J, lim, guess), d, atol=1e-10)
 
 
+def test_deficit_from_a_guess_that_cycles():
+    # J = -0.54: from the wrong set (saturated) the iteration alternates
+    # between the two signs; the solve restarts from the sets of c alone
+    c, J, lim = np.array([[0.0145, -3.7578]]), np.array([[-0.5405]]), np.array([1.7303])
+    d = deficit(c, J, lim, np.array([[-0.125, 0.931]]))
+    u = c + J @ d
+    np.testing.assert_allclose(d, np.clip(u, -lim[:, None], lim[:, None]) - u, atol=1e-12)
+    assert d[0, 0] == 0.0
+
+
 def test_default_substeps():
     assert default_substeps(0.01, 0.0) == 1
     assert default_substeps(0.01, 100.0) == 4

@@ -251,6 +251,7 @@ def deficit(c: np.ndarray, J: np.ndarray, lim: np.ndarray,
     cols = np.flatnonzero(sat.any(axis=0))
     if not cols.size:
         return d
+    c_all = c
     c = c[:, cols]
     sat = sat[:, cols]
     sign = sign[:, cols]
@@ -275,6 +276,12 @@ def deficit(c: np.ndarray, J: np.ndarray, lim: np.ndarray,
         if not todo.size:
             break
     d[:, cols] = dd
+    if todo.size and previous is not None:
+        # A wrong first guess can cycle between two sets (J of order 1, a
+        # step long against the loop's time scales): start those runs again
+        # from the sets of c alone.
+        redo = cols[todo]
+        d[:, redo] = deficit(c_all[:, redo], J, lim)
     return d
 
 
