@@ -27,6 +27,10 @@ def test_deficit_solves_the_clipped_equation(m, runs, seed):
     rng = np.random.default_rng(seed)
     c = rng.normal(scale=3.0, size=(m, runs))
     J = 0.3 * rng.normal(size=(m, m)) / m
+    # ||J|| < 1/2 makes u = (I + J)^-1 (c + J clip(u)) a contraction: one
+    # solution (a short step keeps J small; with J <= -1 a scalar channel
+    # has two, and a guess may pick the other)
+    J *= min(1.0, 0.45 / np.linalg.norm(J, 2))
     lim = rng.uniform(0.5, 2.0, size=m)
     d = deficit(c, J, lim)
     u = c + J @ d
