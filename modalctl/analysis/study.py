@@ -79,8 +79,12 @@ STUDY_COLUMNS = (("design", "motion", "motion_index", "sample") + RESPONSE_METRI
 #: synchronous scheduler by default: a process pool costs about a second
 #: to start, more than such a study takes.
 SYNCHRONOUS_LIMIT = 4_000_000
-#: Motions per task by default (`study`'s ``batch_size``).
-DEFAULT_BATCH_SIZE = 64
+#: Motions per task by default (`study`'s ``batch_size``): each task builds
+#: its loop and checks its stability once, so larger tasks spread that cost
+#: (Table 1 over 1000 motions: 0.53 s at 64, 0.43 s at 256, 0.38 s at 1000,
+#: CPU, one BLAS thread) while a 1000-motion study still has 4 tasks per
+#: design and structure sample for the workers.
+DEFAULT_BATCH_SIZE = 256
 #: The checkpoint folder inside ``out``: ``<prefix><fingerprint>``.
 CHECKPOINT_PREFIX = ".modalctl-study-"
 _UNCONTROLLED = "uncontrolled"
@@ -829,7 +833,7 @@ def study(structure: Structure, designs: Mapping[str, Any], motions: Sequence[Gr
         fingerprint and run only the other tasks (default True); False
         deletes them first.
     batch_size : int, optional
-        Motions per task (default 64); the partition depends only on it.
+        Motions per task (default 256); the partition depends only on it.
     progress : bool, optional
         A progress bar (default: when stderr is a terminal and the study
         is not synchronous).
