@@ -255,6 +255,23 @@ def _hold_integrals(A: np.ndarray, B: np.ndarray, t: float) -> tuple:
     return E[:ns, :ns], E[:ns, ns:]
 
 
+def _delayed_hold(A: np.ndarray, B: np.ndarray, T: float, d: float) -> tuple:
+    """(l, f, Phi, Gamma_0, Gamma_1) of a command held over T and delayed d = l T + f.
+
+    0 <= f < T (f below 1e-12 T counts as 0); see `_sampled` for the
+    recursion these make.
+    """
+    l = int(math.floor(d / T + 1e-12))
+    f = d - l * T
+    if f < 1e-12 * T:
+        f = 0.0
+    Phi, G0 = _hold_integrals(A, B, T - f)
+    if f > 0:
+        Ef, Gf = _hold_integrals(A, B, f)
+        return l, f, Phi @ Ef, G0, Phi @ Gf
+    return l, f, Phi, G0, np.zeros_like(G0)
+
+
 def _sampled(structure, controller, actuator, d, T, inputs, outputs, label):
     """The discrete loop transfer of a full-state controller sampled at T.
 
@@ -272,17 +289,7 @@ def _sampled(structure, controller, actuator, d, T, inputs, outputs, label):
     B = np.asarray(P.B, dtype=float)[:, :m]
     Cx = np.asarray(P.C, dtype=float)[rows]
     # the outputs z, v read states without feed-through from u_in
-    l = int(math.floor(d / T + 1e-12))
-    f = d - l * T
-    if f < 1e-12 * T:
-        f = 0.0
-    Phi, G0 = _hold_integrals(A, B, T - f)
-    if f > 0:
-        Ef, Gf = _hold_integrals(A, B, f)
-        G1 = Phi @ Gf
-        Phi = Phi @ Ef
-    else:
-        G1 = np.zeros_like(G0)
+    l, f, Phi, G0, G1 = _delayed_hold(A, B, T, d)
     nb = l + 1 if f > 0 else l          # past commands kept: u_{k-1} .. u_{k-nb}
     ns = A.shape[0]
     N = ns + nb * m
@@ -332,17 +339,7 @@ def _sampled_output_feedback(structure, controller, estimator, actuator, d, T,
     Cr = np.asarray(P.C, dtype=float)[rows]
     Dr = np.asarray(P.D, dtype=float)[rows][:, :m]
     Ac, Bc, Cc, Dc, dkf = discrete_compensator(controller, estimator, T, computation_delay)
-    l = int(math.floor(d / T + 1e-12))
-    f = d - l * T
-    if f < 1e-12 * T:
-        f = 0.0
-    Phi, G0 = _hold_integrals(A, B, T - f)
-    if f > 0:
-        Ef, Gf = _hold_integrals(A, B, f)
-        G1 = Phi @ Gf
-        Phi = Phi @ Ef
-    else:
-        G1 = np.zeros_like(G0)
+    l, f, Phi, G0, G1 = _delayed_hold(A, B, T, d)
     feed = bool(np.any(Dr))
     # past commands kept: u_{k-1} .. u_{k-nb} (the reading needs u_{k-l-1})
     nb = max(l + 1 if (f > 0 or feed) else l, 0)
