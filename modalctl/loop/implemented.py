@@ -377,7 +377,31 @@ def _response(names, inputs, name, t, W, Y, outputs, **extra) -> ct.TimeResponse
     return response
 
 
-class SaturatedLoop:
+class LimitedLoopLabels:
+    """What the force-limited loops (`SaturatedLoop`, the sampled
+    `SampledSaturatedLoop`) share: their labels default to those of the
+    unsaturated loop `linear`, and the analyses of that loop warn."""
+
+    #: How `_warn` names the loop ("the sampled loop" for a sampled one).
+    _noun = "the loop"
+
+    @property
+    def input_labels(self) -> list:
+        return list(self._inputs) if self._inputs is not None \
+            else list(self.linear.input_labels)
+
+    @property
+    def output_labels(self) -> list:
+        return list(self._outputs) if self._outputs is not None \
+            else list(self.linear.output_labels)
+
+    def _warn(self, what: str) -> None:
+        warnings.warn(f"{what} of {self._noun} without its force limits (clipping is "
+                      f"nonlinear and not part of it); simulate shows the effect of "
+                      f"the limits", SaturationWarning, stacklevel=3)
+
+
+class SaturatedLoop(LimitedLoopLabels):
     """A loop with force limits: the command is clipped before the actuators.
 
     Nonlinear (`is_linear` is False). `time_response` (and `simulate`) and
@@ -475,21 +499,6 @@ class SaturatedLoop:
         return (f"SaturatedLoop({self.name!r}: {len(self.output_labels)} outputs, "
                 f"force limits {np.array2string(self.force_limit, precision=4)} N"
                 + (f", delay {self.delay:g} s" if self.delay else "") + ")")
-
-    @property
-    def input_labels(self) -> list:
-        return list(self._inputs) if self._inputs is not None \
-            else list(self.linear.input_labels)
-
-    @property
-    def output_labels(self) -> list:
-        return list(self._outputs) if self._outputs is not None \
-            else list(self.linear.output_labels)
-
-    def _warn(self, what: str) -> None:
-        warnings.warn(f"{what} of the loop without its force limits (clipping is "
-                      f"nonlinear and not part of it); simulate shows the effect of "
-                      f"the limits", SaturationWarning, stacklevel=3)
 
     def poles(self) -> np.ndarray:
         """Poles (rad/s) of the unsaturated loop (warns `SaturationWarning`)."""

@@ -47,7 +47,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .._core import config
-from .._core.exceptions import ModalctlWarning, SaturationWarning, StabilityWarning
+from .._core.exceptions import ModalctlWarning, StabilityWarning
 from .._core.pycontrol import dare
 from .._core.signals import signal_names
 from ..design.controller import ModalController
@@ -55,6 +55,7 @@ from .actuators import actuated_plant, check_delay
 from .arguments import check_controller_fits, check_loop_arguments
 from .compensator import compensator_matrices
 from .estimators import KalmanFilter, ModalFilter, check_estimator, gain_matrix
+from .implemented import LimitedLoopLabels, check_force_limit
 from .interface import ClosedLoop, expand_names
 from .plant import plant
 from .sensors import check_sensors
@@ -845,7 +846,7 @@ class SampledLoop(ClosedLoop):
                 f"{len(self._all_inputs)} inputs, {len(self._all_outputs)} outputs)")
 
 
-class SampledSaturatedLoop(ClosedLoop):
+class SampledSaturatedLoop(LimitedLoopLabels, ClosedLoop):
     """A sampled controller with force limits: each command clipped before it is held.
 
     ``closed_loop(structure, controller, sample_time=h, force_limit=F)``.
@@ -914,6 +915,7 @@ class SampledSaturatedLoop(ClosedLoop):
     is_linear = False
     modal_model = None
     hybrid = True
+    _noun = "the sampled loop"
 
     def __init__(self, linear: SampledLoop, limits, *, outputs=None, inputs=None):
         self.linear = linear
@@ -942,21 +944,6 @@ class SampledSaturatedLoop(ClosedLoop):
     def sample_time(self) -> float:
         """h (s), the same as `dt`."""
         return self.dt
-
-    @property
-    def input_labels(self) -> list:
-        return list(self._inputs) if self._inputs is not None \
-            else list(self.linear.input_labels)
-
-    @property
-    def output_labels(self) -> list:
-        return list(self._outputs) if self._outputs is not None \
-            else list(self.linear.output_labels)
-
-    def _warn(self, what: str) -> None:
-        warnings.warn(f"{what} of the sampled loop without its force limits (clipping "
-                      f"is nonlinear and not part of it); simulate shows the effect "
-                      f"of the limits", SaturationWarning, stacklevel=3)
 
     def _linear_part(self, outputs=None) -> SampledLoop:
         return self.linear.select(list(self.resolve_outputs(outputs)), self.input_labels)
@@ -1228,7 +1215,6 @@ def sampled_loop(structure, controller: ModalController, *, sample_time: float,
     d = 0.0 if delay is None else check_delay(delay)
     limits = None
     if force_limit is not None:
-        from .implemented import check_force_limit
         limits = check_force_limit(force_limit, m)
     sens = None
     if estimator is not None:
