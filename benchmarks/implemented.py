@@ -7,55 +7,111 @@ benchmark building: modalctl's modal route (``closed_loop(...,
 method="modal")`` + `simulate`) against python-control's generic path on
 the same loop (``control.interconnect`` of the plant with its sensors, the
 Pade bank, the actuator bank and `output_feedback`, then
-`control.forced_response`), and rewrites its section of RESULTS.md.
+`control.forced_response`), both run in full at n, and rewrites its section
+of RESULTS.md.
 
-The generic path grows fast: at n DOFs its loop has 2n + 2k + 6m states
-(8020 at n = 1000), ``control.interconnect`` linearises it numerically (one
-evaluation of every block per state and input) and
-`control.forced_response` takes a dense matrix exponential of it. It runs
-in full at the sizes `GENERIC_SIZES` (default 100 and 200); at a larger n
-its times are extrapolated from the two largest of them with the exponent
-measured between them (at least 3), and the table says so.
+Actuator layout. The issue's "Large models" are models with few sensors and
+actuators. Here the R = 10 actuators are *modal actuator groups*: actuator
+j drives every floor in the pattern M phi_j (D = M Phi_R, phi_j the mass-
+normalised controlled modes), so MIMSC allocates exactly (P = I, spillover
+index 0) and one command per controlled mode reaches the structure. With
+identical actuators and one common delay on every channel, this is the
+same physical loop as the building with an actuator at every floor (MIMSC
+there applies u = M Phi_R f, and the lag and delay commute with that fixed
+allocation); the benchmark checks it (the structural outputs and the
+measurements of the two layouts' modal routes agree to round-off). What
+changes is the generic realisation: 2n + 2k + 6R states (2080 at n = 1000)
+instead of 2n + 2k + 6n (8020), whose 6(n - R) extra bank states only
+carry commands confined to an R-dimensional subspace. Physical few-actuator
+layouts were tried and rejected: 10 interstory or floor actuators with
+MIMSC or IMSC (and 3 with IMSC) make this loop unstable through spillover
+(poles up to 1e4 rad/s: accelerometer feed-through of the uncontrolled
+modes through the Kalman gain), and the chain's stable layout (3
+interstory actuators, IMSC, sensor noise 1) couples every mode both ways,
+so the modal route's dense core is the whole loop and it has nothing to
+gain over the interconnect (see RESULTS.md).
 
-Agreement. Both routes simulate the same Pade model with the inputs linear
-between samples, but `control.forced_response` of the interconnect's
-physical-coordinates realisation (states in m, m/s and N, Pade states of
-6000 rad/s) carries round-off of ~1e-8 to 1e-7 of the peaks: its result
-moves by that much when the step is refined, or when the same loop is
-written in other coordinates, while the modal route's does not (1e-13 with
-the step halved). So the agreement that the target reads is
-`control.forced_response` on the modal loop's own realisation
-(``loop.to_statespace()``, every mode kept: the same model, in coordinates
-that python-control's exponential handles well), at n itself; the
-agreement with the interconnect is reported beside it at the sizes where
-that ran.
+Why the generic path is slow. ``control.interconnect`` of StateSpace blocks
+returns a `LinearICSystem`, which linearises the interconnection
+numerically (``InterconnectedSystem.linearize``): for each of its states
+and inputs it evaluates ``_rhs`` and ``_out``, each running
+``_compute_static_io`` (up to len(syslist) + 1 passes over every block's
+dense ``C x + D u`` until the signals stop changing, then a dense
+``connect_map`` product of (total inputs) x (total outputs)). With the
+plant's 4n + p outputs that is O(n^2) per column and O(n^3) in all, most
+of it the plant's output matrix and the connection map; then
+`control.forced_response` takes one dense `scipy.linalg.expm` of the
+(states + 2 inputs) augmented matrix and steps 2000 dense products.
+
+The every-floor layout (m = n, D = I, the benchmark building of the other
+sections) is kept at the sizes `FLOOR_SIZES` (default 100 and 200), both
+routes run in full: there its generic loop has 2n + 2k + 6n states and its
+connection map is O(n) x O(n), so it grows much faster (interconnect 18 s
+at n = 200 on an idle machine in a profile, so some 40 minutes at n = 1000
+by n^3; not run).
+
+Agreement. The target reads the modal route's time response of the Pade
+model (``loop.time_response(..., exact_delay=False)`` where the loop has
+that option) against `control.forced_response` of the interconnect,
+directly, relative to each output's peak. Beside it: the same against
+`control.forced_response` of the modal loop's own realisation
+(``loop.to_statespace()``, every mode kept), and, when the direct
+agreement misses the target, how much each route's result moves when the
+record step is halved (inputs interpolated linearly, which both routes
+assume between samples): a route whose result moves by more than the
+target cannot be compared to it. With the actuator groups the
+interconnect's realisation agrees to ~1e-9; with an actuator at every
+floor (1200 bank states at n = 200, poles near 6000 rad/s) it carried
+1e-8 to 1e-7 of round-off in earlier runs.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
+import inspect
 import tracemalloc
 from pathlib import Path
 
 import numpy as np
 
-from . import (DELAY, DT, IMPL_SECTION, IMPL_TARGETS, S0, STEPS, TAU, Row, _building,
-               _excitation, _fmt_t, _loop_table, _measure, _outputs, _rows_rel,
-               _write_switch_section, machine_info)
+from . import (DELAY, DT, IMPL_SECTION, IMPL_TARGETS, MASS, S0, STEPS, STIFFNESS, TAU, XI,
+               Row, _building, _excitation, _fmt_t, _loop_table, _measure, _outputs,
+               _rows_rel, _write_switch_section, machine_info)
 
-__all__ = ["implemented", "implemented_markdown", "main", "GENERIC_SIZES"]
+__all__ = ["implemented", "implemented_markdown", "main", "FLOOR_SIZES"]
 
-#: Sizes (DOFs) at which the generic path runs in full when n is larger.
-GENERIC_SIZES = (100, 200)
+#: Sizes (DOFs) at which the every-floor layout (m = n) runs, both routes in full.
+FLOOR_SIZES = (100, 200)
 
 
-def _case(n: int, pade_order: int) -> dict:
+def _pade_kw(loop) -> dict:
+    """Keyword arguments that make `loop.time_response` simulate the Pade model."""
+    params = inspect.signature(loop.time_response).parameters
+    return {"exact_delay": False} if "exact_delay" in params else {}
+
+
+def _structure(n: int, layout: str):
+    """The benchmark building with `layout` "floors" (D = I) or "groups" (D = M Phi_R)."""
+    import modalctl as mc
+
+    b = _building(n)
+    if layout == "floors":
+        return b
+    Phi = np.asarray(mc.modal_analysis(b, _controlled(n)).Phi)
+    return mc.shear_building(MASS, STIFFNESS, n=n, damping=mc.modal_damping(XI),
+                             actuators=np.asarray(b.M @ Phi), sparse=n >= 1000)
+
+
+def _controlled(n: int) -> int:
+    return min(10, max(1, n // 2))
+
+
+def _case(n: int, pade_order: int, layout: str = "groups") -> dict:
     import modalctl as mc
     from modalctl.excitation.ground_motion import GroundMotion
 
-    R = min(10, max(1, n // 2))
-    b = _building(n)
+    R = _controlled(n)
+    b = _structure(n, layout)
     c = mc.mimsc(b, R, 1e5, 1e5, 0.1)
     floors = [int(round(k * n / 5)) - 1 for k in range(1, 6)]
     S = mc.sensors(b, [f"a[{i}]" for i in floors], 1e-6)
@@ -66,27 +122,32 @@ def _case(n: int, pade_order: int) -> dict:
     noise = S.noise_samples(t.size, DT, seed=0)
     _ = b.C                               # the generic plant's C, formed untimed
     return dict(n=n, R=R, b=b, c=c, S=S, kf=kf, act=mc.first_order_actuator(TAU),
-                motion=motion, t=t, W=np.vstack([ag, noise]), noise=noise,
+                motion=motion, t=t, W=np.vstack([ag, noise]), noise=noise, layout=layout,
                 outs=_outputs(n) + ["u_cmd[0]"] + S.labels, pade_order=pade_order)
+
+
+def _modal_loop(case: dict):
+    import modalctl as mc
+    return mc.closed_loop(case["b"], case["c"], estimator=case["kf"], actuator=case["act"],
+                          delay=DELAY, pade_order=case["pade_order"], method="modal",
+                          outputs=case["outs"])
 
 
 def _modal(case: dict, log) -> dict:
     import modalctl as mc
 
-    def build():
-        return mc.closed_loop(case["b"], case["c"], estimator=case["kf"],
-                              actuator=case["act"], delay=DELAY,
-                              pade_order=case["pade_order"], method="modal",
-                              outputs=case["outs"])
-    loop, t_b, mb_b = _measure(build)
+    loop, t_b, mb_b = _measure(lambda: _modal_loop(case))
     # each simulation on a fresh loop: its first run decouples and discretises
-    fresh = [build() for _ in range(3)]
+    fresh = [_modal_loop(case) for _ in range(3)]
     res, t_s, mb_s = _measure(lambda: mc.simulate(fresh.pop(), case["motion"]))
-    _, t_t, mb_t = _measure(lambda: mc.simulate(build(), case["motion"]))
-    log(f"  n = {case['n']} modal: build {_fmt_t(t_b)}, simulate {_fmt_t(t_s)}, "
-        f"both {_fmt_t(t_t)}")
-    return dict(loop=loop, y=np.asarray(res.y), times=(t_b, t_s, t_t),
-                mb=(mb_b, mb_s, mb_t),
+    _, t_t, mb_t = _measure(lambda: mc.simulate(_modal_loop(case), case["motion"]))
+    # the Pade model's response (what the generic path simulates), untimed
+    y = np.asarray(loop.time_response(case["t"], case["W"], outputs=case["outs"],
+                                      **_pade_kw(loop)).y)
+    log(f"  n = {case['n']} {case['layout']} modal: build {_fmt_t(t_b)}, simulate "
+        f"{_fmt_t(t_s)}, both {_fmt_t(t_t)}")
+    return dict(loop=loop, y=y, times=(t_b, t_s, t_t), mb=(mb_b, mb_s, mb_t),
+                simulate_vs_pade=_rows_rel(np.asarray(res.y), y),
                 same_noise=bool(np.array_equal(np.asarray(res.u)[1:], case["noise"])))
 
 
@@ -101,44 +162,79 @@ def _same_model(case: dict, modal: dict, log) -> float:
     return agree
 
 
-def _generic(case: dict, modal: dict, log) -> dict:
+def _interconnect(case: dict):
     import control as ct
     import modalctl as mc
     from modalctl.loop.actuators import actuator_bank, delay_bank
 
     b, m, S, order = case["b"], case["b"].m, case["S"], case["pade_order"]
-    sys, t_b, mb_b = _measure(lambda: ct.interconnect(
+    return ct.interconnect(
         [mc.plant(b, sensors=S),
          delay_bank(DELAY, m, order=order, inputs="u_cmd", outputs="u_del"),
          actuator_bank(case["act"], m, inputs="u_del", outputs="u"),
          mc.output_feedback(case["c"], case["kf"], outputs="u_cmd", applied="u")],
-        inputs=["ag"] + S.noise_labels, outputs=case["outs"], check_unused=False),
-        repeat=False)
+        inputs=["ag"] + S.noise_labels, outputs=case["outs"], check_unused=False)
+
+
+def _generic(case: dict, modal: dict, log) -> dict:
+    import control as ct
+
+    sys, t_b, mb_b = _measure(lambda: _interconnect(case), repeat=False)
     resp, t_s, mb_s = _measure(lambda: ct.forced_response(sys, case["t"], case["W"]),
                                repeat=False)
     agree = _rows_rel(modal["y"], resp.y)
-    log(f"  n = {case['n']} generic: build {_fmt_t(t_b)} ({sys.nstates} states), "
-        f"simulate {_fmt_t(t_s)}, agreement {agree:.1e}")
-    return dict(times=(t_b, t_s), mb=(mb_b, mb_s), states=sys.nstates, agreement=agree)
+    log(f"  n = {case['n']} {case['layout']} generic: build {_fmt_t(t_b)} "
+        f"({sys.nstates} states), simulate {_fmt_t(t_s)}, agreement {agree:.1e}")
+    return dict(times=(t_b, t_s), mb=(mb_b, mb_s), states=sys.nstates, agreement=agree,
+                sys=sys, y=np.asarray(resp.y))
 
 
-def _bank_states(case: dict, pade_order: int) -> int:
-    """States of the delay and actuator banks: m (pade_order + 1)."""
-    return case["b"].m * (pade_order + 1)
+def _refined(case: dict, modal: dict, generic: dict, log) -> dict:
+    """How much each route's result moves with the record step halved."""
+    import control as ct
+
+    t = case["t"]
+    t2 = np.linspace(t[0], t[-1], 2 * t.size - 1)
+    W2 = np.vstack([np.interp(t2, t, w) for w in case["W"]])
+    yg = np.asarray(ct.forced_response(generic["sys"], t2, W2).y)[:, ::2]
+    ym = np.asarray(modal["loop"].time_response(t2, W2, outputs=case["outs"],
+                                                **_pade_kw(modal["loop"])).y)[:, ::2]
+    out = dict(generic=_rows_rel(yg, generic["y"]), modal=_rows_rel(ym, modal["y"]),
+               refined_agreement=_rows_rel(ym, yg))
+    log(f"  n = {case['n']} step halved: generic moves {out['generic']:.1e}, modal "
+        f"{out['modal']:.1e}; agreement at h/2 {out['refined_agreement']:.1e}")
+    return out
+
+
+def _layouts_agree(case: dict, modal: dict, log) -> float:
+    """The groups layout's modal route against the every-floor layout's, same inputs.
+
+    Compared on the outputs both layouts share (displacement, acceleration,
+    drift, measurements), not the actuator channels (u[0] is a floor's force
+    in one and a group's command in the other).
+    """
+    floors = _case(case["n"], case["pade_order"], "floors")
+    loop = _modal_loop(floors)
+    shared = [k for k, name in enumerate(case["outs"]) if not name.startswith("u")]
+    y = np.asarray(loop.time_response(floors["t"], floors["W"], outputs=floors["outs"],
+                                      **_pade_kw(loop)).y)
+    rel = _rows_rel(modal["y"][shared], y[shared])
+    log(f"  n = {case['n']} groups against every-floor layout (modal routes): {rel:.1e}")
+    return rel
 
 
 def implemented(n: int = 1000, pade_order: int = 5, log=print,
-                generic_sizes: tuple = GENERIC_SIZES) -> dict:
+                floor_sizes: tuple = FLOOR_SIZES) -> dict:
     """The loop with a Kalman filter, first-order actuators and a delay.
 
-    The benchmark building (an actuator at every floor), MIMSC (R = 10,
-    Q1 = Q2 = 1e5, R1 = 0.1), a Kalman filter of its modes (S0, process
-    noise 1e-3) from accelerometers at five floors up to the roof (noise
-    1e-6 (m/s^2)^2 s), a first-order actuator (tau = `TAU`) on every
-    channel and one common delay `DELAY` (Pade of `pade_order`), `STEPS`
-    steps of band-limited white noise with seeded sensor noise. See the
-    module docstring for the generic path, its extrapolation above
-    `generic_sizes` and the agreement measures.
+    The benchmark building with R = 10 modal actuator groups (D = M Phi_R,
+    see the module docstring), MIMSC (R = 10, Q1 = Q2 = 1e5, R1 = 0.1), a
+    Kalman filter of its modes (S0, process noise 1e-3) from accelerometers
+    at five floors up to the roof (noise 1e-6 (m/s^2)^2 s), a first-order
+    actuator (tau = `TAU`) on every channel and one common delay `DELAY`
+    (Pade of `pade_order`), `STEPS` steps of band-limited white noise with
+    seeded sensor noise; both routes in full at n. The every-floor layout
+    (D = I) runs at `floor_sizes` (those not above n), both routes in full.
     """
     started = tracemalloc.is_tracing()
     if not started:
@@ -147,79 +243,104 @@ def implemented(n: int = 1000, pade_order: int = 5, log=print,
         case = _case(n, pade_order)
         modal = _modal(case, log)
         same = _same_model(case, modal, log)
-        sizes = [n] if n <= max(generic_sizes) else sorted(generic_sizes)[-2:]
-        generic = {}
-        for k in sizes:
-            small = case if k == n else _case(k, pade_order)
-            gm = modal if k == n else _modal(small, log)
-            generic[k] = _generic(small, gm, log)
+        generic = _generic(case, modal, log)
+        refined = (_refined(case, modal, generic, log)
+                   if generic["agreement"] > IMPL_TARGETS["agreement"] else None)
+        layouts = _layouts_agree(case, modal, log)
+        floor_runs = {}
+        for k in sorted(s for s in floor_sizes if s <= n):
+            small = _case(k, pade_order, "floors")
+            sm = _modal(small, log)
+            sg = _generic(small, sm, log)
+            floor_runs[k] = dict(modal=sm["times"], generic=sg["times"],
+                                 states=sg["states"], agreement=sg["agreement"])
     finally:
         if not started:
             tracemalloc.stop()
-    if n in generic:
-        g_times, g_mb, estimated = generic[n]["times"], generic[n]["mb"], None
-        g_states = generic[n]["states"]
-    else:
-        lo, hi = sizes
-        exps = [max(3.0, math.log(generic[hi]["times"][i] / generic[lo]["times"][i])
-                    / math.log(hi / lo)) for i in range(2)]
-        g_times = tuple(generic[hi]["times"][i] * (n / hi) ** exps[i] for i in range(2))
-        g_mb = (None, None)
-        g_states = 2 * n + 2 * len(case["kf"].modes) + _bank_states(case, pade_order)
-        estimated = dict(base=hi, exponents=exps, sizes=sizes)
     t_b, t_s, t_t = modal["times"]
     mb_b, mb_s, mb_t = modal["mb"]
-    tag = "" if estimated is None else " (generic est.)"
-    rows = [Row(n, "build" + tag, t_b, mb_b, g_times[0], g_mb[0]),
-            Row(n, f"simulate ({STEPS} steps)" + tag, t_s, mb_s, g_times[1], g_mb[1],
-                agreement=same),
-            Row(n, "build + simulate" + tag, t_t, mb_t, g_times[0] + g_times[1],
-                None if g_mb[0] is None else max(g_mb), agreement=same)]
-    return {"n": n, "R": case["R"], "sensors": case["S"].channels,
+    (g_b, g_s), (gmb_b, gmb_s) = generic["times"], generic["mb"]
+    agree = generic["agreement"]
+    rows = [Row(n, "build", t_b, mb_b, g_b, gmb_b),
+            Row(n, f"simulate ({STEPS} steps)", t_s, mb_s, g_s, gmb_s, agreement=agree),
+            Row(n, "build + simulate", t_t, mb_t, g_b + g_s, max(gmb_b, gmb_s),
+                agreement=agree)]
+    return {"n": n, "R": case["R"], "m": case["b"].m, "sensors": case["S"].channels,
             "core": modal["loop"]._parts["A_core"].shape[0],
             "coupling": f"{modal['loop'].coupling} ({modal['loop'].block_coupling})",
-            "generic_states": g_states, "pade_order": pade_order, "rows": rows,
+            "generic_states": generic["states"], "pade_order": pade_order, "rows": rows,
             "same_noise": modal["same_noise"], "outputs": case["outs"],
-            "same_model_agreement": same, "generic": generic, "estimated": estimated}
+            "same_model_agreement": same, "simulate_vs_pade": modal["simulate_vs_pade"],
+            "refined": refined, "layouts_agreement": layouts, "floors": floor_runs}
 
 
 def implemented_markdown(result: dict, machine: dict) -> str:
     """The RESULTS.md section of `implemented`."""
     total = result["rows"][-1]
+    n, R = result["n"], result["R"]
     lines = [IMPL_SECTION, "",
              f"Run: {machine.get('date', '')}, `python -m benchmarks --implemented`, "
              f"load average {machine.get('load average (start)', '')} (2 cores shared: "
-             f"times are indicative). n = {result['n']} (an actuator at every floor), "
-             f"MIMSC R = {result['R']}, Kalman filter from accelerometers "
-             f"{', '.join(result['sensors'])}, first-order actuators tau = {TAU} s, "
-             f"delay {DELAY} s (Pade order {result['pade_order']}), {STEPS} steps of "
-             f"{DT} s, seeded sensor noise ({'identical' if result['same_noise'] else 'NOT identical'} "
-             f"samples). Modal: `closed_loop(b, c, estimator=kf, actuator=..., delay=..., "
+             f"times are indicative; the ratio is measured in one run). n = {n}, "
+             f"{result.get('m', R)} modal actuator groups (D = M Phi_R: group j drives "
+             f"every floor in the pattern M phi_j; see benchmarks/implemented.py), MIMSC "
+             f"R = {R}, Kalman filter from accelerometers {', '.join(result['sensors'])}, "
+             f"first-order actuators tau = {TAU} s, delay {DELAY} s (Pade order "
+             f"{result['pade_order']}), {STEPS} steps of {DT} s, seeded sensor noise "
+             f"({'identical' if result['same_noise'] else 'NOT identical'} samples). "
+             f"Modal: `closed_loop(b, c, estimator=kf, actuator=..., delay=..., "
              f"method=\"modal\")` ({result['coupling']} coupling, dense core "
-             f"{result['core']} states: the actuators and the delay act on the R modal "
-             f"commands; all {result['n']} modes kept) and `simulate` (the Pade model); "
-             f"generic: `control.interconnect` of the plant with sensors, the Pade and "
+             f"{result['core']} states, all {n} modes kept) and `simulate`; generic, run "
+             f"in full: `control.interconnect` of the plant with sensors, the Pade and "
              f"actuator banks and `output_feedback(c, kf, outputs=\"u_cmd\", "
              f"applied=\"u\")` ({result['generic_states']} states), then "
              f"`control.forced_response`. Outputs {', '.join(result['outputs'])}; "
-             f"*agree*: largest error of an output relative to its peak, of the modal "
-             f"route against `control.forced_response` of the same loop in the modal "
-             f"route's own realisation (`loop.to_statespace()`; see benchmarks/"
-             f"implemented.py for why not the interconnect's).", ""]
+             f"*agree*: largest error of an output relative to its peak, the modal "
+             f"route's time response of the Pade model against the generic "
+             f"`control.forced_response`.", ""]
     lines += _loop_table(result["rows"], total, IMPL_TARGETS)
-    est = result.get("estimated")
-    for k, g in sorted(result.get("generic", {}).items()):
-        lines.append(f"- generic path run in full at n = {k}: build "
-                     f"{_fmt_t(g['times'][0])}, simulate {_fmt_t(g['times'][1])} "
-                     f"({g['states']} states); modal route against it: "
-                     f"{g['agreement']:.1e}.")
-    if est:
-        lines.append(f"- *generic est.*: the generic times at n = {result['n']} are NOT "
-                     f"measured: extrapolated from n = {est['base']} as n^p with p "
-                     f"measured between n = {est['sizes'][0]} and {est['sizes'][1]} "
-                     f"(at least 3): build p = {est['exponents'][0]:.2f}, simulate "
-                     f"p = {est['exponents'][1]:.2f}.")
+    if "same_model_agreement" in result:
+        lines.append(f"- same realisation: the modal route against "
+                     f"`control.forced_response` of its own realisation "
+                     f"(`loop.to_statespace()`, every mode kept): "
+                     f"{result['same_model_agreement']:.1e}.")
+    if "simulate_vs_pade" in result:
+        lines.append(f"- `simulate` (timed) against the Pade model's time response "
+                     f"(compared): {result['simulate_vs_pade']:.1e}.")
+    ref = result.get("refined")
+    if ref:
+        lines.append(f"- record step halved (inputs linear between samples): the "
+                     f"generic result moves by {ref['generic']:.1e}, the modal route's "
+                     f"by {ref['modal']:.1e}; agreement at h/2 "
+                     f"{ref['refined_agreement']:.1e}.")
+    if "layouts_agreement" in result:
+        lines.append(f"- same physical loop: the structural outputs and measurements "
+                     f"of this layout against the every-floor layout (D = I, MIMSC "
+                     f"u = M Phi_R f), both by the modal route: "
+                     f"{result['layouts_agreement']:.1e}.")
+    for k, f in sorted(result.get("floors", {}).items()):
+        ratio = sum(f["generic"]) / f["modal"][2]
+        lines.append(f"- every-floor layout (m = n = {k}), both in full: modal build "
+                     f"{_fmt_t(f['modal'][0])}, simulate {_fmt_t(f['modal'][1])}, both "
+                     f"{_fmt_t(f['modal'][2])}; generic build {_fmt_t(f['generic'][0])}, "
+                     f"simulate {_fmt_t(f['generic'][1])} ({f['states']} states); ratio "
+                     f"{ratio:,.0f}x, agreement {f['agreement']:.1e}.")
+    lines += ["", NOTES]
     return "\n".join(lines + [""])
+
+
+NOTES = (
+    "Layout: the issue's large models have few sensors and actuators. With a few physical "
+    "actuators (10 interstory or floor actuators, or 3) this loop is unstable through "
+    "spillover, and the chain's stable layout (3 interstory actuators, IMSC, noisier "
+    "sensors) couples every mode both ways, so the modal route's dense core is the whole "
+    "loop. The R modal actuator groups are the every-floor loop with one channel per "
+    "controlled mode (checked above), so the generic loop has 2n + 2k + 6R states instead "
+    "of 2n + 2k + 6n. Generic times: `control.interconnect` of StateSpace blocks "
+    "linearises the interconnection numerically (two evaluations of every block and of "
+    "the dense connection map per state and input, O(n^3) with the plant's 4n + p "
+    "outputs); `control.forced_response` is one dense `expm` of the augmented matrix and "
+    "2000 dense steps. Every generic time above is measured, none extrapolated.")
 
 
 def main(argv=None) -> int:

@@ -28,15 +28,47 @@ def test_loop_sections_are_markdown_with_their_table_and_targets():
         assert f"agreement 2.4e-07 (needs <= {targets['agreement']:g}: {met})." in text
 
 
-def test_implemented_section_marks_extrapolated_generic_times():
-    result = dict(_result(), n=1000, same_model_agreement=3e-10,
-                  generic={100: dict(times=(1.0, 20.0), states=820, agreement=3e-8),
-                           200: dict(times=(50.0, 40.0), states=1620, agreement=2e-7)},
-                  estimated=dict(base=200, exponents=[5.8, 3.0], sizes=[100, 200]))
+def test_implemented_section_lists_the_checks_beside_the_target():
+    result = dict(_result(), n=1000, m=10, same_model_agreement=3e-10, simulate_vs_pade=0.0,
+                  refined=dict(generic=5e-8, modal=1e-13, refined_agreement=4e-8),
+                  layouts_agreement=2e-9,
+                  floors={100: dict(modal=(0.1, 0.5, 0.6), generic=(4.0, 5.0), states=820,
+                                    agreement=3e-8)})
     text = benchmarks.implemented_markdown(result, {})
-    assert "NOT measured: extrapolated from n = 200" in text
-    assert "build p = 5.80, simulate p = 3.00" in text
-    assert "generic path run in full at n = 100" in text and "2.0e-07" in text
+    assert "10 modal actuator groups (D = M Phi_R" in text
+    assert "own realisation (`loop.to_statespace()`, every mode kept): 3.0e-10." in text
+    assert "the generic result moves by 5.0e-08, the modal route's by 1.0e-13" in text
+    assert "both by the modal route: 2.0e-09." in text
+    assert "every-floor layout (m = n = 100)" in text and "ratio 15x, agreement 3.0e-08" in text
+
+
+def test_implemented_pade_keywords_follow_the_loop_signature():
+    from benchmarks.implemented import _pade_kw
+
+    class WithOption:
+        def time_response(self, t, inputs, outputs=None, *, exact_delay=True):
+            return None
+
+    class Without:
+        def time_response(self, t, inputs, outputs=None):
+            return None
+
+    assert _pade_kw(WithOption()) == {"exact_delay": False}
+    assert _pade_kw(Without()) == {}
+
+
+def test_implemented_actuator_groups_allocate_the_controlled_modes_exactly():
+    # D = M Phi_R: MIMSC's allocation is the identity (no control spillover),
+    # the property that makes it the every-floor loop with R channels
+    import modalctl as mc
+    from benchmarks.implemented import _structure
+
+    b = _structure(12, "groups")
+    c = mc.mimsc(b, 6, 1e5, 1e5, 0.1)
+    assert b.m == 6
+    np.testing.assert_allclose(c.P, np.eye(6), atol=1e-10)
+    assert c.spillover_index < 1e-10
+    assert _structure(12, "floors").m == 12
 
 
 def test_chain_smoke_and_section():
