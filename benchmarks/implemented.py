@@ -281,7 +281,9 @@ def implemented_markdown(result: dict, machine: dict) -> str:
     lines = [IMPL_SECTION, "",
              f"Run: {machine.get('date', '')}, `python -m benchmarks --implemented`, "
              f"load average {machine.get('load average (start)', '')} (2 cores shared: "
-             f"times are indicative; the ratio is measured in one run). n = {n}, "
+             f"times are indicative; the ratio is measured in one run; "
+             f"OPENBLAS_NUM_THREADS {machine.get('OPENBLAS_NUM_THREADS', '(unset)')}). "
+             f"n = {n}, "
              f"{result.get('m', R)} modal actuator groups (D = M Phi_R: group j drives "
              f"every floor in the pattern M phi_j; see benchmarks/implemented.py), MIMSC "
              f"R = {R}, Kalman filter from accelerometers {', '.join(result['sensors'])}, "
@@ -340,7 +342,10 @@ NOTES = (
     "linearises the interconnection numerically (two evaluations of every block and of "
     "the dense connection map per state and input, O(n^3) with the plant's 4n + p "
     "outputs); `control.forced_response` is one dense `expm` of the augmented matrix and "
-    "2000 dense steps. Every generic time above is measured, none extrapolated.")
+    "2000 dense steps. Every generic time above is measured, none extrapolated. Under "
+    "load on the shared cores a threaded OpenBLAS slows the modal route's small dense "
+    "factorisations (the core's Schur form) far more than the generic path's large "
+    "products, so the BLAS thread setting of the run is stated.")
 
 
 def main(argv=None) -> int:
