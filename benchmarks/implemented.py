@@ -61,8 +61,9 @@ record step is halved (inputs interpolated linearly, which both routes
 assume between samples): a route whose result moves by more than the
 target cannot be compared to it. With the actuator groups the
 interconnect's realisation agrees to ~1e-9; with an actuator at every
-floor (1200 bank states at n = 200, poles near 6000 rad/s) it carried
-1e-8 to 1e-7 of round-off in earlier runs.
+floor (1200 bank states at n = 200, Pade poles near 6000 rad/s) it
+misses the target by 1e-8 to 1e-7, and the same step-halving check is
+listed beside those rows.
 """
 
 from __future__ import annotations
@@ -253,7 +254,9 @@ def implemented(n: int = 1000, pade_order: int = 5, log=print,
             sm = _modal(small, log)
             sg = _generic(small, sm, log)
             floor_runs[k] = dict(modal=sm["times"], generic=sg["times"],
-                                 states=sg["states"], agreement=sg["agreement"])
+                                 states=sg["states"], agreement=sg["agreement"],
+                                 refined=(_refined(small, sm, sg, log) if sg["agreement"]
+                                          > IMPL_TARGETS["agreement"] else None))
     finally:
         if not started:
             tracemalloc.stop()
@@ -326,7 +329,10 @@ def implemented_markdown(result: dict, machine: dict) -> str:
                      f"{_fmt_t(f['modal'][0])}, simulate {_fmt_t(f['modal'][1])}, both "
                      f"{_fmt_t(f['modal'][2])}; generic build {_fmt_t(f['generic'][0])}, "
                      f"simulate {_fmt_t(f['generic'][1])} ({f['states']} states); ratio "
-                     f"{ratio:,.0f}x, agreement {f['agreement']:.1e}.")
+                     f"{ratio:,.0f}x, agreement {f['agreement']:.1e}"
+                     + (f" (record step halved: the generic result moves by "
+                        f"{f['refined']['generic']:.1e}, the modal route's by "
+                        f"{f['refined']['modal']:.1e})" if f.get("refined") else "") + ".")
     lines += ["", NOTES]
     return "\n".join(lines + [""])
 

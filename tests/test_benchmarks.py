@@ -33,13 +33,16 @@ def test_implemented_section_lists_the_checks_beside_the_target():
                   refined=dict(generic=5e-8, modal=1e-13, refined_agreement=4e-8),
                   layouts_agreement=2e-9,
                   floors={100: dict(modal=(0.1, 0.5, 0.6), generic=(4.0, 5.0), states=820,
-                                    agreement=3e-8)})
+                                    agreement=3e-8,
+                                    refined=dict(generic=2e-8, modal=3e-14,
+                                                 refined_agreement=3e-8))})
     text = benchmarks.implemented_markdown(result, {})
     assert "10 modal actuator groups (D = M Phi_R" in text
     assert "own realisation (`loop.to_statespace()`, every mode kept): 3.0e-10." in text
     assert "the generic result moves by 5.0e-08, the modal route's by 1.0e-13" in text
     assert "both by the modal route: 2.0e-09." in text
     assert "every-floor layout (m = n = 100)" in text and "ratio 15x, agreement 3.0e-08" in text
+    assert "(record step halved: the generic result moves by 2.0e-08" in text
 
 
 def test_implemented_pade_keywords_follow_the_loop_signature():
