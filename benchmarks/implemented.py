@@ -23,13 +23,15 @@ measurements of the two layouts' modal routes agree to round-off). What
 changes is the generic realisation: 2n + 2k + 6R states (2080 at n = 1000)
 instead of 2n + 2k + 6n (8020), whose 6(n - R) extra bank states only
 carry commands confined to an R-dimensional subspace. Physical few-actuator
-layouts were tried and rejected: 10 interstory or floor actuators with
-MIMSC or IMSC (and 3 with IMSC) make this loop unstable through spillover
-(poles up to 1e4 rad/s: accelerometer feed-through of the uncontrolled
-modes through the Kalman gain), and the chain's stable layout (3
-interstory actuators, IMSC, sensor noise 1) couples every mode both ways,
-so the modal route's dense core is the whole loop and it has nothing to
-gain over the interconnect (see RESULTS.md).
+layouts were tried and rejected (2026-12-25, n = 1000): on this building
+10 interstory or floor actuators with MIMSC or IMSC, and 3 interstory ones
+with IMSC, make this loop unstable through spillover (closed_loop's
+stability check: poles with real parts up to 1e4 rad/s; displacement
+sensors instead of accelerometers did not help); the chain's stable layout
+(benchmarks/chain.py scaled to n = 1000: 3 interstory actuators, IMSC,
+sensor noise 1) drives and observes every mode, so the modal route's dense
+core is the whole loop (2024 states, no decoupled blocks; its build alone
+took 80-100 s) and it has nothing to gain over the interconnect.
 
 Why the generic path is slow. ``control.interconnect`` of StateSpace blocks
 returns a `LinearICSystem`, which linearises the interconnection
