@@ -65,7 +65,9 @@ target cannot be compared to it. With the actuator groups the
 interconnect's realisation agrees to ~1e-9; with an actuator at every
 floor (1200 bank states at n = 200, Pade poles near 6000 rad/s) it
 misses the target by 1e-8 to 1e-7, and the same step-halving check is
-listed beside those rows.
+listed beside those rows: in the run of 2026-12-25 the generic result
+moved by only 4e-10 (n = 100) and 5e-9 (n = 200) with the step halved,
+so that gap is not the record step; its cause is not established here.
 """
 
 from __future__ import annotations
