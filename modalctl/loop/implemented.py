@@ -67,7 +67,8 @@ from .saturation import (batch_inputs as _batch_inputs, bounded_states, default_
 from .sensors import check_sensors
 
 __all__ = ["implemented_loop", "SaturatedLoop", "DelayedLoop", "check_force_limit",
-           "saturated_step", "modal_fullstate_saturated"]
+           "saturated_step", "modal_fullstate_saturated", "delay_grid", "internal_inputs",
+           "method_of_steps"]
 
 
 def check_force_limit(force_limit: Any, m: int) -> np.ndarray:
@@ -204,6 +205,117 @@ def _foh(A, B, h):
     return Phi, G1 - G2, G2
 
 
+def delay_grid(h: float, delay: float, substeps: int | None) -> tuple:
+    """(p, hi, N, f): the internal grid of the method of steps for a delay (s).
+
+    p internal steps per record step h (default the fewest with hi = h / p
+    at most the delay), and the delay as N whole internal steps plus the
+    fraction f (0 <= f < 1) of one, where each step is split.
+
+    Raises
+    ------
+    ValueError
+        If `substeps` leaves the internal step longer than the delay.
+    """
+    p = max(1, math.ceil(h / delay - 1e-12)) if substeps is None else int(substeps)
+    if h / p > delay * (1 + 1e-12):
+        raise ValueError(f"substeps must make the step at most the delay: "
+                         f"{h} / {p} s > {delay} s")
+    hi = h / p
+    N = int(math.floor(delay / hi + 1e-9))
+    f = delay / hi - N
+    return p, hi, N, (0.0 if f < 1e-9 else f)
+
+
+def internal_inputs(W: np.ndarray, p: int) -> np.ndarray:
+    """Inputs (runs, nw, nt) on the record's grid -> (nti, nw, runs) on the
+    internal grid of p steps per record step (linear between samples: exact)."""
+    runs, nw, nt = W.shape
+    if p == 1:
+        return np.ascontiguousarray(W.transpose(2, 1, 0))
+    a, b = W[:, :, :-1], W[:, :, 1:]
+    th = np.arange(p) / p
+    Wi = a[..., None] + (b - a)[..., None] * th                 # (runs, nw, nt-1, p)
+    Wi = np.concatenate([Wi.reshape(runs, nw, (nt - 1) * p), W[:, :, -1:]], axis=2)
+    return np.ascontiguousarray(Wi.transpose(2, 1, 0))
+
+
+def method_of_steps(advance, command, Wi: np.ndarray, N: int, f: float, limits, m: int,
+                    p: int, record) -> np.ndarray:
+    """The node logic of the delay differential equation's method of steps.
+
+    The signal entering the actuators is s(t) = clip(u_cmd)(t - delay), the
+    commands linear between the internal nodes (the delay is N internal
+    steps and the fraction f of one). Over internal step k-1 -> k, s is
+    then linear on [k-1, k-1+f] and on [k-1+f, k] and known (N >= 1), so
+    the integrator advances each part exactly, and the command at node k
+    follows from the state there. Every array carries a last axis of runs.
+
+    Parameters
+    ----------
+    advance : callable
+        ``advance(part, s0, w0, s1, w1)`` advances the integrator's state
+        over part 0 (length f hi) or 1 ((1 - f) hi) of a step with s and w
+        linear from (s0, w0) to (s1, w1).
+    command : callable
+        ``command(k, s, w)`` -> (m, runs): u_cmd at node k (the state there,
+        s and w its applied signal and inputs).
+    Wi : (nti, nw, runs) ndarray
+        The inputs at the internal nodes (`internal_inputs`).
+    N, f
+        From `delay_grid`.
+    limits : (m,) ndarray or None
+        Force limits (N) of the clipping, None for none.
+    m : int
+        Number of command channels.
+    p : int
+        Internal steps per record step.
+    record : callable
+        ``record(j, s)`` at record sample j (node j p), s the applied signal.
+
+    Returns
+    -------
+    (nti, m, runs) ndarray
+        The commands u_cmd at the internal nodes.
+    """
+    nti, _, runs = Wi.shape
+    zero = np.zeros((m, runs))
+    ucmd = np.zeros((nti, m, runs))
+    clipped = np.zeros((nti, m, runs))
+    lim = None if limits is None else np.asarray(limits, dtype=float)[:, None]
+
+    def s_at(k_float):
+        """clip(u_cmd) at internal time index k_float, linear between nodes."""
+        if k_float < -1e-12:
+            return zero
+        k0 = int(math.floor(k_float + 1e-12))
+        th = k_float - k0
+        if th < 1e-12:
+            return clipped[k0]
+        return (1 - th) * clipped[k0] + th * clipped[k0 + 1]
+
+    for k in range(nti):
+        if k > 0:
+            # step [k-1, k]: s(t) = clip(u_cmd)(t - delay), kink at (k-1) + f
+            sa = s_at(k - 1 - N - f)
+            wa = Wi[k - 1]
+            if f > 0:
+                # at (k-1) + f the delayed time is the node k-1-N
+                sm = clipped[k - N - 1] if k - N - 1 >= 0 else zero
+                wm = wa + f * (Wi[k] - wa)
+                advance(0, sa, wa, sm, wm)
+                sa, wa = sm, wm
+            s0 = s_at(k - N - f)
+            advance(1, sa, wa, s0, Wi[k])
+        else:
+            s0 = zero
+        ucmd[k] = command(k, s0, Wi[k])
+        clipped[k] = ucmd[k] if lim is None else np.clip(ucmd[k], -lim, lim)
+        if k % p == 0:
+            record(k // p, s0)
+    return ucmd
+
+
 def _simulate_delay(H: _OpenLoop, delay: float, limits, t, W, substeps: int | None):
     """The delay differential equation by the method of steps (see the module).
 
@@ -215,62 +327,25 @@ def _simulate_delay(H: _OpenLoop, delay: float, limits, t, W, substeps: int | No
     Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
     if h == 0:
         return np.vstack([Dow @ W, Duw @ W]), np.zeros((m, 1))
-    p = max(1, math.ceil(h / delay - 1e-12)) if substeps is None else int(substeps)
-    if h / p > delay * (1 + 1e-12):
-        raise ValueError(f"substeps must make the step at most the delay: "
-                         f"{h} / {p} s > {delay} s")
-    hi = h / p
-    N = int(math.floor(delay / hi + 1e-9))
-    f = delay / hi - N
-    if f < 1e-9:
-        f = 0.0
+    p, hi, N, f = delay_grid(h, delay, substeps)
     B = np.hstack([Bs, Bw])
     parts = [(_foh(H.A, B, f * hi) if f > 0 else None), _foh(H.A, B, (1 - f) * hi)]
-    # w on the internal grid (linear between the record's samples: exact)
-    nti = (nt - 1) * p + 1
-    ti = np.arange(nti) * hi
-    Wi = np.vstack([np.interp(ti, ti[::p], row) for row in W]) if p > 1 else W
-    X = np.zeros(nx)
-    lim = limits
-
-    def s_at(k_float):
-        """clip(u_cmd) at internal time index k_float, linear between nodes."""
-        if k_float < -1e-12:
-            return np.zeros(m)
-        k0 = int(math.floor(k_float + 1e-12))
-        th = k_float - k0
-        if th < 1e-12:
-            return clipped[:, k0]
-        return (1 - th) * clipped[:, k0] + th * clipped[:, k0 + 1]
-
-    ucmd = np.zeros((m, nti))            # commands at the internal nodes
-    clipped = np.zeros((m, nti))         # and clipped
+    state = {"X": np.zeros((nx, 1))}
     Xrec = np.zeros((nx, nt))
     Srec = np.zeros((m, nt))
-    s0 = np.zeros(m)
-    for k in range(nti):
-        if k > 0:
-            # step [k-1, k]: s(t) = clip(u_cmd)(t - delay), kink at (k-1) + f
-            sa = s_at(k - 1 - N - f)
-            wa = Wi[:, k - 1]
-            if f > 0:
-                # at (k-1) + f the delayed time is the node k-1-N
-                sm = clipped[:, k - N - 1] if k - N - 1 >= 0 else np.zeros(m)
-                wm = wa + f * (Wi[:, k] - wa)
-                Phi, G0, G1 = parts[0]
-                X = Phi @ X + G0 @ np.r_[sa, wa] + G1 @ np.r_[sm, wm]
-                sa, wa = sm, wm
-            sb = s_at(k - N - f)
-            Phi, G0, G1 = parts[1]
-            X = Phi @ X + G0 @ np.r_[sa, wa] + G1 @ np.r_[sb, Wi[:, k]]
-            s0 = sb
-        else:
-            s0 = np.zeros(m)
-        ucmd[:, k] = Cu @ X + Dus @ s0 + Duw @ Wi[:, k]
-        clipped[:, k] = ucmd[:, k] if lim is None else np.clip(ucmd[:, k], -lim, lim)
-        if k % p == 0:
-            Xrec[:, k // p] = X
-            Srec[:, k // p] = s0
+
+    def advance(part, s0, w0, s1, w1):
+        Phi, G0, G1 = parts[part]
+        state["X"] = Phi @ state["X"] + G0 @ np.vstack([s0, w0]) + G1 @ np.vstack([s1, w1])
+
+    def command(k, s, w):
+        return Cu @ state["X"] + Dus @ s + Duw @ w
+
+    def record(j, s):
+        Xrec[:, j], Srec[:, j] = state["X"][:, 0], s[:, 0]
+
+    method_of_steps(advance, command, internal_inputs(W[None], p), N, f, limits, m, p,
+                    record)
     Y = np.vstack([Co @ Xrec + Dos @ Srec + Dow @ W, Cu @ Xrec + Dus @ Srec + Duw @ W])
     return Y, Srec
 
