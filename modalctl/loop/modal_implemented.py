@@ -47,7 +47,8 @@ blocks, the clipping deficit an extra input through the actuators' input
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 from types import SimpleNamespace
 from typing import Sequence
 
@@ -63,7 +64,9 @@ from .estimators import KalmanFilter, estimator_labels
 from .modal_closed_loop import _static_correction, _summary
 from .modal_estimator_loop import (ModalEstimatorLoop, _resolve_with_sensors, _split,
                                    _terms, build_modal_estimator_loop, extra_group)
-from .kernels import foh, foh_companion
+from .batched import BatchResponse, check_batch, estimator_batch, propagate_batch
+from .implemented import delay_grid, internal_inputs, method_of_steps
+from .kernels import CompanionStep, foh, foh_companion
 from .plant import output_names
 from .saturation import (FixedStep, batch_inputs as _batch_inputs, bounded_states,
                          default_substeps, fastest_rate, grid as _grid, integrate,
@@ -148,6 +151,83 @@ class ModalImplementedLoop(ModalEstimatorLoop):
         Cx[cmd] = p["Ucmd"][[int(labels[i][6:-1]) for i in cmd]]
         return Cq, Cv, Cx, dg, dn
 
+    # ------------------------------------------------------------------
+    # time responses: the exact delay
+    # ------------------------------------------------------------------
+    @cached_property
+    def _cut(self) -> "ModalImplementedLoop":
+        """The loop cut at the actuators' input (`_exact_delay`), decoupled
+        as this one is (its parts: `_implemented_terms` with ``cut=True``)."""
+        return replace(self, _parts=self._parts["cut"])
+
+    @cached_property
+    def _extra_input(self) -> dict:
+        """`_input_parts`: the columns and rows of the actuators' extra input."""
+        return _input_parts(self)
+
+    def time_response(self, t, inputs, outputs=None, *, substeps: int | None = None,
+                      exact_delay: bool = True) -> ct.TimeResponseData:
+        """Response from rest with the exact delay (or the Pade model).
+
+        The delay differential equation by the method of steps on the
+        modal loop cut at the actuators' input (`_exact_delay`): exact
+        for everything but the delayed command, held linear between the
+        internal nodes, global error O(h^2) in the internal step h; as
+        `DelayedLoop.time_response` of the dense route. Without a delay
+        (or with ``exact_delay=False``) the exact first-order-hold
+        response of this loop's state space (the Pade model).
+
+        Parameters
+        ----------
+        t : (nt,) array_like
+            Equally spaced times (s).
+        inputs : (n_inputs, nt) array_like
+            One row per input of `input_labels` (``ag``, ``noise[k]``).
+        outputs : str or sequence of str, optional
+        substeps : int, optional
+            Internal steps per record step (default: the fewest that make
+            the internal step at most the delay).
+        exact_delay : bool, optional
+            False: the response of the Pade model.
+
+        Returns
+        -------
+        control.TimeResponseData
+
+        Raises
+        ------
+        ValueError
+            If `t` is not equally spaced, `inputs` does not match it, or
+            `substeps` makes the internal step longer than the delay.
+        """
+        if not (exact_delay and self.delay > 0):
+            return super().time_response(t, inputs, outputs)
+        t, _ = _grid(t)
+        given = _inputs(inputs, self.ninputs, t.size)
+        labels = self.resolve_outputs(outputs)
+        full = np.zeros((1, len(self.all_inputs), t.size))
+        full[0, self._input_columns()] = given
+        Y, _, _ = _exact_delay(self, t, full, labels, None, substeps)
+        return ct.TimeResponseData(t, Y[0], inputs=given, output_labels=list(labels),
+                                   input_labels=self.input_labels,
+                                   sysname=self.name, squeeze=False)
+
+    def batch_response(self, t, inputs, outputs=None):
+        """Responses to a batch of inputs (runs, ninputs, nt) at once.
+
+        With a delay the exact delay of `time_response`, all runs stepped
+        together (run r equals ``time_response(t, inputs[r])`` to
+        round-off); without, `modalctl.loop.batched.estimator_batch`.
+        """
+        if not self.delay > 0:
+            return estimator_batch(self, t, inputs, outputs)
+        t, U = check_batch(self, t, inputs)
+        labels = self.resolve_outputs(outputs)
+        full = np.zeros((U.shape[0], len(self.all_inputs), t.size))
+        full[:, self._input_columns()] = U
+        Y, _, _ = _exact_delay(self, t, full, labels)
+        return BatchResponse(t, Y, tuple(labels))
+
     def __repr__(self) -> str:
         st, N = self.structure, self.n_modes
         est = self.estimator
@@ -218,9 +298,17 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
                                 "none", float(delay), int(pade_order) if delay else 0)
     if labels is None:
         object.__setattr__(loop, "outputs", loop.resolve_outputs(outputs))
+    rows = loop._plant_rows(list(sens.channels))
+    modal_terms = dict(parts)
     parts.update(_implemented_terms(estimator, controller, parts["P"], modal_space,
-                                    actuator, delay, pade_order,
-                                    *loop._plant_rows(list(sens.channels))))
+                                    actuator, delay, pade_order, *rows))
+    if delay > 0:
+        # the open loop of the exact delay's time response (`_exact_delay`)
+        cut = dict(modal_terms)
+        cut.update(_implemented_terms(estimator, controller, parts["P"], modal_space,
+                                      actuator, 0.0, 0, *rows, cut=True))
+        cut.update(_split(cut))
+        parts["cut"] = cut
     parts.update(_split(parts))
     object.__setattr__(loop, "core", tuple(int(j) for j in parts["core_idx"]))
     bk = parts["block_coupling"]
@@ -237,7 +325,8 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
 
 
 def _implemented_terms(estimator, controller, P, modal_space: bool, actuator,
-                       delay: float, pade_order: int, Cq, Cv, Cu, dg) -> dict:
+                       delay: float, pade_order: int, Cq, Cv, Cu, dg,
+                       cut: bool = False) -> dict:
     """The parts of the dense states x = [x_c; x_d; x_a] (module docstring).
 
     The delay and actuator bank acts on b, the command in the loop's force
@@ -247,6 +336,13 @@ def _implemented_terms(estimator, controller, P, modal_space: bool, actuator,
     block-triangular coupling of MIMSC survives), else on b = -u_cmd with
     P = I. The bank's output is v. The sensor rows are y = Cq q + Cv q' -
     Cu v + dg a_g + n (`_plant_rows`).
+
+    With ``cut=True`` (and no delay) the loop is cut at the actuators'
+    input: nothing of x reaches it, and the actuators are driven by the
+    extra input alone (the deficit's columns ``Xd``, ``Vd``: input sigma
+    makes the actuators' input -sigma), while ``Sc`` (= -b) is the signal
+    to delay (u_cmd for P = I): the open loop of the exact delay,
+    sigma(t) = clip(Sc x)(t - delay).
     """
     Ac, Bc, Cc, _ = (np.asarray(x, dtype=float)
                      for x in compensator_matrices(controller, estimator, applied=True))
@@ -281,7 +377,8 @@ def _implemented_terms(estimator, controller, P, modal_space: bool, actuator,
     Bx[:, c_] = Gb                                      # b = Bx x
     S = Dd @ Bx                                         # s = S x
     S[:, d_] += Cd
-    V = Da @ S                                          # v = V x, u = -P v
+    Sf = np.zeros_like(S) if cut else S                 # what x feeds the actuators
+    V = Da @ Sf                                         # v = V x, u = -P v
     V[:, a_] += Ca
     Ax = np.zeros((nx, nx))
     Ax[c_, c_] = Ac
@@ -289,7 +386,7 @@ def _implemented_terms(estimator, controller, P, modal_space: bool, actuator,
     Ax[d_, d_] = Ad
     Ax[d_] += Bd @ Bx
     Ax[a_, a_] = Aa
-    Ax[a_] += Ba @ S
+    Ax[a_] += Ba @ Sf
     N = Cq.shape[1]
     Oq, Ov = np.zeros((nx, N)), np.zeros((nx, N))
     Oq[c_], Ov[c_] = By @ Cq, By @ Cv
@@ -520,31 +617,9 @@ class ModalSaturatedLoop:
     # --- time responses -------------------------------------------------
     def _deficit_parts(self) -> dict:
         """The deficit's input columns and the clipped signal's rows, decoupled."""
-        if "parts" in self._cache:
-            return self._cache["parts"]
-        lin = self.linear
-        p = lin._parts
-        dec = lin._decoupling
-        core, drv = p["core_idx"], p["drv"]
-        W, Vd, Xd = p["W"], p["Vd"], p["Xd"]
-        ncm = core.size
-        nx = p["Ax"].shape[0]
-        m = Vd.shape[1]
-        # q'' = ... - W v and v gets Vd d
-        Bd = np.vstack([np.zeros((ncm, m)), -W[core] @ Vd, Xd])
-        beta = np.zeros((drv.size, 2, m))
-        beta[:, 1, :] = -W[drv] @ Vd
-        Cc = np.hstack([np.zeros((m, 2 * ncm)), p["Sc"]])
-        Cbq, Cbv = np.zeros((m, drv.size)), np.zeros((m, drv.size))
-        if dec["kind"] == "upstream":
-            Y = dec["Y"]
-            Bd = Bd - np.einsum("ick,ikj->cj", Y, beta)
-            Cbq, Cbv = Cc @ Y[:, :, 0].T, Cc @ Y[:, :, 1].T
-        elif dec["kind"] == "downstream":
-            beta = beta - dec["Z"] @ Bd
-        out = dict(Bd=Bd, beta=beta, Cc=np.hstack([Cc, Cbq, Cbv]), nx=nx, m=m)
-        self._cache["parts"] = out
-        return out
+        if "parts" not in self._cache:
+            self._cache["parts"] = _input_parts(self.linear)
+        return self._cache["parts"]
 
     def _bounded(self) -> tuple:
         """`FixedStep.bounded` of the first-order actuators on the decoupled state.
@@ -575,55 +650,12 @@ class ModalSaturatedLoop:
     def _step(self, h: float) -> FixedStep:
         key = ("step", h)
         if key not in self._cache:
-            lin = self.linear
-            p = lin._parts
-            dec = lin._decoupling
             dp = self._deficit_parts()
-            drv = p["drv"]
-            nw = dec["B"].shape[1]
-            Bcore = np.hstack([dec["B"], dp["Bd"]])
-            nc = Bcore.shape[0]
-            if nc:
-                Ad, B0, B1 = foh(p["A_core"], Bcore, h)
-            else:
-                Ad, B0, B1 = np.zeros((0, 0)), np.zeros((0, Bcore.shape[1])), \
-                    np.zeros((0, Bcore.shape[1]))
-            beta = np.concatenate([dec["beta"], dp["beta"]], axis=2)
-            nd, ni = drv.size, beta.shape[2]
-            G0b, G1b = np.zeros((2 * nd, ni)), np.zeros((2 * nd, ni))
-            P00 = P01 = P10 = P11 = np.zeros((nd, 1))
-            if nd:
-                for j in range(ni):
-                    Phi, g0, g1 = foh_companion(p["a"][drv], p["c"][drv], beta[:, :, j],
-                                                h)
-                    G0b[:nd, j], G0b[nd:, j] = g0[:, 0], g0[:, 1]
-                    G1b[:nd, j], G1b[nd:, j] = g1[:, 0], g1[:, 1]
-                P00, P01 = Phi[:, 0, 0, None], Phi[:, 0, 1, None]
-                P10, P11 = Phi[:, 1, 0, None], Phi[:, 1, 1, None]
-
-            def step(X):
-                xc, xq, xv = X[:nc], X[nc:nc + nd], X[nc + nd:]
-                return np.concatenate([Ad @ xc, P00 * xq + P01 * xv, P10 * xq + P11 * xv])
-
-            self._cache[key] = FixedStep(h, step, np.vstack([B0, G0b]),
-                                         np.vstack([B1, G1b]), dp["Cc"],
+            Ad, Phi, G0, G1 = _decoupled_step(self.linear, dp, h)
+            nw = self.linear._decoupling["B"].shape[1]
+            self._cache[key] = FixedStep(h, _transition(Ad, Phi), G0, G1, dp["Cc"],
                                          np.zeros((dp["m"], nw)), self._bounded())
         return self._cache[key]
-
-    def _output_rows(self, labels) -> tuple:
-        """(C (k, nx), Dw (k, 1 + p), Dd (k, m)) of the outputs on the decoupled state."""
-        lin = self.linear
-        C_core, Cbq, Cbv, dg, dn = lin._decoupled_rows(labels)
-        sens = lin.estimator.sensors
-        m = self._deficit_parts()["m"]
-        Dd = np.zeros((len(labels), m))
-        rest = [k for k, s in enumerate(labels) if not s.startswith("u_cmd[")]
-        if rest:
-            phys = [sens.channels[int(labels[k][2:-1])] if labels[k].startswith("y[")
-                    else labels[k] for k in rest]
-            Cu = lin._plant_rows(phys)[2]
-            Dd[rest] = -Cu @ lin._parts["Vd"]       # the outputs read v = ... + Vd d
-        return np.hstack([C_core, Cbq, Cbv]), np.hstack([dg[:, None], dn]), Dd
 
     def _run(self, t, W: np.ndarray, labels) -> tuple:
         """Outputs (runs, k, nt) and the unclipped signals (runs, m, nt)."""
@@ -632,8 +664,11 @@ class ModalSaturatedLoop:
         runs, nt = W.shape[0], t.size
         full = np.zeros((runs, len(lin.all_inputs), nt))
         full[:, lin._input_columns()] = W
-        C, Dw, Dd = self._output_rows(labels)
         lim = self.force_limit
+        if self.delay > 0:
+            # the command clipped, then delayed exactly (the method of steps)
+            return _exact_delay(lin, t, full, labels, lim, self.substeps)
+        C, Dw, Dd = _output_rows(lin, labels)
         if h == 0:
             Uc = np.zeros((runs, lim.size, nt))
             X = np.zeros((nt, C.shape[1], runs))
@@ -673,10 +708,217 @@ class ModalSaturatedLoop:
             Run r equals ``time_response(t, inputs[r])`` to round-off;
             ``time_saturated`` (runs, m).
         """
-        from .batched import BatchResponse
         t, _ = _grid(t)
         W = _batch_inputs(inputs, len(self.input_labels), t.size)
         labels = self.resolve_outputs(outputs)
         Y, Uc, h = self._run(t, W, labels)
         return BatchResponse(t, Y, tuple(labels), time_saturated(Uc, self.force_limit, h))
 
+
+
+# ----------------------------------------------------------------------
+# the decoupled loop driven by one more input, and the exact delay
+# ----------------------------------------------------------------------
+def _input_parts(lin) -> dict:
+    """The extra input's columns and the signal s = Cc x, on the decoupled state.
+
+    The extra input enters at the actuators' input through
+    `_implemented_terms`' ``Xd`` and ``Vd``: the clipping deficit of
+    `ModalSaturatedLoop` (Cc the clipped signal), or the delayed command
+    of the loop cut at the actuators (Cc the command to delay). Returns
+    ``Bd`` (core), ``beta`` (nd, 2, m) (blocks), ``Cc`` (m, nc + 2 nd) and
+    ``m``.
+    """
+    p = lin._parts
+    dec = lin._decoupling
+    core, drv = p["core_idx"], p["drv"]
+    W, Vd, Xd = p["W"], p["Vd"], p["Xd"]
+    ncm = core.size
+    m = Vd.shape[1]
+    # q'' = ... - W v and v gets Vd d
+    Bd = np.vstack([np.zeros((ncm, m)), -W[core] @ Vd, Xd])
+    beta = np.zeros((drv.size, 2, m))
+    beta[:, 1, :] = -W[drv] @ Vd
+    Cc = np.hstack([np.zeros((m, 2 * ncm)), p["Sc"]])
+    Cbq, Cbv = np.zeros((m, drv.size)), np.zeros((m, drv.size))
+    if dec["kind"] == "upstream":
+        Y = dec["Y"]
+        Bd = Bd - np.einsum("ick,ikj->cj", Y, beta)
+        Cbq, Cbv = Cc @ Y[:, :, 0].T, Cc @ Y[:, :, 1].T
+    elif dec["kind"] == "downstream":
+        beta = beta - dec["Z"] @ Bd
+    return dict(Bd=Bd, beta=beta, Cc=np.hstack([Cc, Cbq, Cbv]), m=m)
+
+
+def _output_rows(lin, labels) -> tuple:
+    """(C (k, nx), Dw (k, 1 + p), Dd (k, m)) of the outputs on the decoupled state.
+
+    Dd: the outputs' feed-through of the extra input (`_input_parts`).
+    """
+    C_core, Cbq, Cbv, dg, dn = lin._decoupled_rows(labels)
+    sens = lin.estimator.sensors
+    Dd = np.zeros((len(labels), lin._parts["Vd"].shape[1]))
+    rest = [k for k, s in enumerate(labels) if not s.startswith("u_cmd[")]
+    if rest:
+        phys = [sens.channels[int(labels[k][2:-1])] if labels[k].startswith("y[")
+                else labels[k] for k in rest]
+        Cu = lin._plant_rows(phys)[2]
+        Dd[rest] = -Cu @ lin._parts["Vd"]       # the outputs read v = ... + Vd d
+    return np.hstack([C_core, Cbq, Cbv]), np.hstack([dg[:, None], dn]), Dd
+
+
+def _decoupled_step(lin, dp: dict, h: float, blocks=None) -> tuple:
+    """(Ad, Phi, G0, G1): one step h of the decoupled core and 2x2 blocks.
+
+    The state [core; q-parts; v-parts] of the blocks `blocks` (indices
+    into the blocks, default all), x_1 = (Ad, Phi) x_0 + G0 u_0 + G1 u_1
+    with u = [w; the extra input] linear over the step (`kernels.foh` for
+    the core, `kernels.foh_companion` for every block at once).
+    """
+    p = lin._parts
+    dec = lin._decoupling
+    drv = p["drv"] if blocks is None else p["drv"][blocks]
+    sel = slice(None) if blocks is None else blocks
+    Bcore = np.hstack([dec["B"], dp["Bd"]])
+    nc, ni = Bcore.shape
+    if nc:
+        Ad, B0, B1 = foh(p["A_core"], Bcore, h)
+    else:
+        Ad, B0, B1 = np.zeros((0, 0)), np.zeros((0, ni)), np.zeros((0, ni))
+    beta = np.concatenate([dec["beta"][sel], dp["beta"][sel]], axis=2)
+    nd = drv.size
+    G0b, G1b = np.zeros((2 * nd, ni)), np.zeros((2 * nd, ni))
+    Phi = np.zeros((nd, 2, 2))
+    if nd:
+        for j in range(ni):
+            Phi, g0, g1 = foh_companion(p["a"][drv], p["c"][drv], beta[:, :, j], h)
+            G0b[:nd, j], G0b[nd:, j] = g0[:, 0], g0[:, 1]
+            G1b[:nd, j], G1b[nd:, j] = g1[:, 0], g1[:, 1]
+    return Ad, Phi, np.vstack([B0, G0b]), np.vstack([B1, G1b])
+
+
+def _transition(Ad: np.ndarray, Phi: np.ndarray):
+    """x -> (Ad, Phi) x on [core; q-parts; v-parts], columns the runs."""
+    nc, nd = Ad.shape[0], Phi.shape[0]
+    P00, P01 = Phi[:, 0, 0, None], Phi[:, 0, 1, None]
+    P10, P11 = Phi[:, 1, 0, None], Phi[:, 1, 1, None]
+
+    def step(X):
+        xc, xq, xv = X[:nc], X[nc:nc + nd], X[nc + nd:]
+        return np.concatenate([Ad @ xc, P00 * xq + P01 * xv, P10 * xq + P11 * xv])
+    return step
+
+
+def _delay_kernels(cut, dp: dict, hi: float, f: float, active, passive) -> dict:
+    """The exact delay's discretisation for the internal step hi (s).
+
+    ``part0``/``part1``: `_decoupled_step` of the core and the blocks
+    driven by the delayed command (`active`) over f hi and (1 - f) hi;
+    ``passive``: the other blocks (driven by w alone) over hi, per live
+    input column (``cols``).
+    """
+    out = {"part1": _decoupled_step(cut, dp, (1 - f) * hi, active)}
+    if f > 0:
+        out["part0"] = _decoupled_step(cut, dp, f * hi, active)
+    p = cut._parts
+    beta = cut._decoupling["beta"][passive]
+    cols = np.flatnonzero(np.any(beta, axis=(0, 1)))
+    if passive.size and cols.size:
+        drv = p["drv"][passive]
+        steps = [foh_companion(p["a"][drv], p["c"][drv], beta[:, :, j], hi) for j in cols]
+        G0 = np.stack([g[1] for g in steps]).transpose(0, 2, 1).reshape(cols.size, -1).T
+        G1 = np.stack([g[2] for g in steps]).transpose(0, 2, 1).reshape(cols.size, -1).T
+        out["passive"] = (steps[0][0], G0, G1, cols)
+    return out
+
+
+def _exact_delay(lin, t, full: np.ndarray, labels, limits=None,
+                 substeps: int | None = None) -> tuple:
+    """The loop with the exact delay, from rest, for a batch of runs.
+
+    The loop cut at the actuators' input is an LTI cascade (actuators ->
+    modes -> sensors -> Kalman filter -> command c) driven by the inputs w
+    and the delayed signal sigma(t) = clip(c)(t - delay): decoupled as the
+    loop is (a dense core, 2x2 blocks), it is stepped exactly with sigma
+    linear between the internal nodes, each step split at the delay
+    fraction (`implemented.method_of_steps`, shared with the dense
+    `DelayedLoop`). Only the core and the blocks sigma drives are stepped
+    node by node; the blocks driven by w alone (the upstream modes of
+    MIMSC) are propagated for the whole record at once
+    (`batched.propagate_batch`). Global error O(h^2) in the internal
+    step h (the interpolation of sigma).
+
+    Parameters
+    ----------
+    lin : ModalImplementedLoop
+        With a delay (> 0).
+    t : (nt,) ndarray
+        Equally spaced times (s).
+    full : (runs, 1 + p, nt) ndarray
+        Every input (``ag``, ``noise[k]``).
+    labels : sequence of str
+        Resolved output names.
+    limits : (m,) ndarray, optional
+        Force limits (N) of the command (P = I).
+    substeps : int, optional
+        Internal steps per record step (default the fewest that make the
+        internal step at most the delay).
+
+    Returns
+    -------
+    Y : (runs, k, nt) ndarray
+    Uc : (runs, r, nt) ndarray
+        The command c before clipping (u_cmd for P = I) at the samples.
+    h : float
+        The record step (s).
+    """
+    t, h = _grid(t)
+    cut = lin._cut
+    runs, nt = full.shape[0], t.size
+    C, Dw, Dd = _output_rows(cut, labels)
+    dp = cut._extra_input
+    r = dp["m"]
+    Yw = np.einsum("ij,rjt->rit", Dw, full)
+    if h == 0:
+        return Yw, np.zeros((runs, r, nt)), h
+    p, hi, N, f = delay_grid(h, lin.delay, substeps)
+    pc = cut._parts
+    nc, nd = pc["A_core"].shape[0], pc["drv"].size
+    driven = np.any(dp["beta"], axis=(1, 2))
+    active, passive = np.flatnonzero(driven), np.flatnonzero(~driven)
+    kern = cut._kernel_cache.get(hi, lambda x: _delay_kernels(cut, dp, x, f, active,
+                                                              passive))
+    act = np.r_[np.arange(nc), nc + active, nc + nd + active]
+    pas = np.r_[nc + passive, nc + nd + passive]
+    Wi = internal_inputs(full, p)                       # (nti, 1 + p, runs)
+    nti = Wi.shape[0]
+    Cc = dp["Cc"][:, act]
+    c_pas = np.zeros((nti, r, 1))
+    Y = Yw
+    if "passive" in kern:
+        Phi, G0, G1, cols = kern["passive"]
+        rows = np.vstack([dp["Cc"][:, pas], C[:, pas]])
+        out = propagate_batch(CompanionStep(Phi), G0, G1, rows,
+                              np.ascontiguousarray(Wi[:, cols].transpose(2, 1, 0)))
+        c_pas = np.ascontiguousarray(out[:, :r].transpose(2, 1, 0))
+        Y = Y + out[:, r:, ::p]
+    steps = [kern.get("part0"), kern["part1"]]
+    moves = [None if k is None else (_transition(k[0], k[1]), k[2], k[3]) for k in steps]
+    X = [np.zeros((act.size, runs))]
+    Xrec = np.zeros((nt, act.size, runs))
+    Srec = np.zeros((nt, r, runs))
+
+    def advance(part, s0, w0, s1, w1):
+        step, G0, G1 = moves[part]
+        X[0] = step(X[0]) + G0 @ np.vstack([w0, s0]) + G1 @ np.vstack([w1, s1])
+
+    def command(k, s, w):
+        return Cc @ X[0] + c_pas[k]
+
+    def record(j, s):
+        Xrec[j], Srec[j] = X[0], s
+
+    ucmd = method_of_steps(advance, command, Wi, N, f, limits, r, p, record)
+    Y = Y + np.einsum("ij,tjr->rit", C[:, act], Xrec) \
+        + np.einsum("ij,tjr->rit", Dd, Srec)
+    return Y, ucmd[::p].transpose(2, 1, 0), h
