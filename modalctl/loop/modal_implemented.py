@@ -30,18 +30,34 @@ actuator and Pade poles that the commands never excite (uncontrollable
 from the loop's inputs). Per-actuator dynamics act on the m forces
 (P = I).
 
-The delay is its Pade approximation of order ``pade_order`` everywhere on
-this route, the time response included (the dense `DelayedLoop` integrates
-the exact delay): compare with ``DelayedLoop.time_response(...,
-exact_delay=False)``. Modal filters are not on this route yet
+The LTI model holds the delay's Pade approximation of order
+``pade_order`` (the states x_d above): `poles`, frequency responses, H2
+norms and `to_statespace` see it (`delay_approximation`). Time responses
+(`time_response`, hence `simulate`, and `batch_response`, hence `study`)
+integrate the exact delay, as the dense `DelayedLoop` does. The loop cut
+at the actuators' input (no x_d; the delayed command sigma(t) = c(t -
+delay), c = -b, an input) has no feedback path: actuators -> modes ->
+sensors -> Kalman filter -> c is a cascade, decoupled into a dense core
+and 2x2 blocks by the same machinery. The method of steps shared with the
+dense route (`implemented.method_of_steps`) steps the core and the blocks
+sigma drives exactly with sigma linear between the internal nodes
+(internal step at most the delay, each step split at the delay fraction)
+and reads c at every node; the blocks driven by the inputs alone (the
+upstream modes of MIMSC) are propagated for the whole record at once.
+Only the interpolation of sigma is approximate: global error O(h^2) in
+the internal step h. ``time_response(..., exact_delay=False)`` gives the
+Pade model's response (as ``DelayedLoop.time_response(...,
+exact_delay=False)``). Modal filters are not on this route yet
 (NotImplementedError).
 
 With ``force_limit=`` the loop is a `ModalSaturatedLoop`: the banks act on
-the m forces (clipping does not commute with P), the signal entering the
-actuators (after the Pade delay) is clipped, and time responses run the
-fixed-step scheme of modalctl/loop/saturation.py on the decoupled core and
-blocks, the clipping deficit an extra input through the actuators' input
-(`_implemented_terms`' ``Xd``, ``Vd``).
+the m forces (clipping does not commute with P) and the command is
+clipped. Without a delay its time responses run the fixed-step scheme of
+modalctl/loop/saturation.py on the decoupled core and blocks, the
+clipping deficit an extra input through the actuators' input
+(`_implemented_terms`' ``Xd``, ``Vd``); with a delay the clipped command
+is delayed exactly by the same method of steps (clipped at the nodes, as
+the dense `SaturatedLoop` with a delay).
 """
 
 from __future__ import annotations
@@ -78,12 +94,18 @@ __all__ = ["ModalImplementedLoop", "ModalSaturatedLoop", "modal_implemented_loop
 
 @dataclass(frozen=True, eq=False)
 class ModalImplementedLoop(ModalEstimatorLoop):
-    """A `ModalEstimatorLoop` with actuator dynamics and a Pade delay in its core.
+    """A `ModalEstimatorLoop` with actuator dynamics and a delay: LTI by Pade,
+    simulated exactly.
 
     Outputs as `ModalEstimatorLoop`'s plus ``u_cmd[j]`` (the commanded
     force, N); ``u[j]`` is the force applied. States ``q[j]``, ``dq[j]``
     of the evaluation modes, then the estimator's, the Pade states
-    ``xd[i]`` and the actuator states ``xa[i]``.
+    ``xd[i]`` and the actuator states ``xa[i]``: the LTI model of
+    `poles`, frequency responses, H2 norms and `to_statespace`, with the
+    delay's Pade approximation. `time_response` (hence `simulate`) and
+    `batch_response` integrate the exact delay (method of steps on the
+    modal loop cut at the actuators' input, global error O(h^2), see the
+    module docstring); ``exact_delay=False`` gives the Pade model's.
 
     Attributes
     ----------
@@ -91,7 +113,8 @@ class ModalImplementedLoop(ModalEstimatorLoop):
         The delay (s), 0 for none.
     pade_order : int
     delay_approximation : str
-        ``"Pade order k"`` (time responses included), or ``"none"``.
+        How the LTI model represents the delay, ``"Pade order k"``, or
+        ``"none"`` (time responses have the exact delay).
     """
 
     delay: float = 0.0
@@ -158,7 +181,9 @@ class ModalImplementedLoop(ModalEstimatorLoop):
     def _cut(self) -> "ModalImplementedLoop":
         """The loop cut at the actuators' input (`_exact_delay`), decoupled
         as this one is (its parts: `_implemented_terms` with ``cut=True``)."""
-        return replace(self, _parts=self._parts["cut"])
+        parts = dict(self._parts["cut"])
+        parts.update(_split(parts))
+        return replace(self, _parts=parts)
 
     @cached_property
     def _extra_input(self) -> dict:
@@ -233,7 +258,8 @@ class ModalImplementedLoop(ModalEstimatorLoop):
         est = self.estimator
         return (f"ModalImplementedLoop({self.controller.kind} with {est.kind} "
                 f"({est.sensors.p} sensors), actuators, delay {self.delay:g} s "
-                f"({self.delay_approximation}), n={st.n} DOFs, {N} of {st.n} modes, "
+                f"({self.delay_approximation} in the poles, exact in time responses), "
+                f"n={st.n} DOFs, {N} of {st.n} modes, "
                 f"{self.coupling} coupling ({self.block_coupling} blocks), dense core "
                 f"{self._parts['A_core'].shape[0]} states, outputs "
                 f"{_summary(self.outputs)})")
@@ -307,8 +333,7 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
         cut = dict(modal_terms)
         cut.update(_implemented_terms(estimator, controller, parts["P"], modal_space,
                                       actuator, 0.0, 0, *rows, cut=True))
-        cut.update(_split(cut))
-        parts["cut"] = cut
+        parts["cut"] = cut                 # split into core and blocks when used
     parts.update(_split(parts))
     object.__setattr__(loop, "core", tuple(int(j) for j in parts["core_idx"]))
     bk = parts["block_coupling"]
@@ -454,8 +479,8 @@ def command_rate(controller, estimator, actuator, m: int) -> float:
     """omega_c (rad/s): the fastest pole of the actuators and the compensator.
 
     The rate at which the command reacts to the clipping, for
-    `saturation.default_substeps` (a Pade delay's poles are left out: the
-    deficit enters after the delay).
+    `saturation.default_substeps` without a delay (a delay sets the
+    internal step itself, at most the delay).
     """
     mats = []
     if actuator is not None:
@@ -473,21 +498,29 @@ def command_rate(controller, estimator, actuator, m: int) -> float:
 class ModalSaturatedLoop:
     """A `ModalImplementedLoop` with force limits: the modal route of a saturated loop.
 
-    The signal entering each actuator (the command after the Pade delay) is
-    clipped to the limits; the loop is nonlinear (`is_linear` False). Its
-    time responses run the fixed-step scheme of modalctl/loop/saturation.py
-    on the modal loop's small state (the dense core and the 2x2 blocks of
-    the N evaluation modes, decoupled as in `ModalEstimatorLoop`), the
-    clipping deficit entering through the actuators' input: exact while no
-    channel saturates, global error O(h^2) in the step h (the record step /
+    The command is clipped to the limits before the actuators; the loop is
+    nonlinear (`is_linear` False). Without a delay its time responses run
+    the fixed-step scheme of modalctl/loop/saturation.py on the modal
+    loop's small state (the dense core and the 2x2 blocks of the N
+    evaluation modes, decoupled as in `ModalEstimatorLoop`), the clipping
+    deficit entering through the actuators' input: exact while no channel
+    saturates, global error O(h^2) in the step h (the record step /
     `substeps`); the states of first-order actuators are projected onto
     their exact bound after every step (`saturation.bounded_states`), so
-    their forces stay within the limits at every sample. The actuator
-    banks act on the m forces (clipping does not commute with the
-    modal-space bank). `poles`, `frequency_response`,
-    `h2_norm` and `to_statespace` are the unsaturated loop's (`linear`) and
-    warn `SaturationWarning`. ``time_saturated`` (s) counts the time each
-    clipped signal (the delayed command) spent beyond its limit.
+    their forces stay within the limits at every sample. With a delay the
+    clipped command is delayed exactly: the method of steps of
+    `ModalImplementedLoop.time_response` (the commands clipped at the
+    internal nodes, linear between them, so within the limits: a
+    first-order actuator's force stays within them to round-off; global
+    error O(h^2) in the internal step, the record step / `substeps`, by
+    default the fewest that make it at most the delay), as the dense
+    `SaturatedLoop` with a delay. The actuator banks act on the m forces
+    (clipping does not commute with the modal-space bank). `poles`,
+    `frequency_response`, `h2_norm` and `to_statespace` are the
+    unsaturated loop's (`linear`, the delay by Pade) and warn
+    `SaturationWarning`. ``time_saturated`` (s) counts the time each
+    command ``u_cmd[j]`` spent beyond its limit (without a delay: the
+    signal entering the actuators).
 
     Parameters
     ----------
@@ -498,7 +531,8 @@ class ModalSaturatedLoop:
     command_rate : float
         omega_c (rad/s) of `saturation.default_substeps`.
     substeps : int, optional
-        Internal steps per record step (default from `command_rate`).
+        Internal steps per record step (default from `command_rate`; with
+        a delay the fewest that make the internal step at most the delay).
 
     Examples
     --------
@@ -800,6 +834,8 @@ def _decoupled_step(lin, dp: dict, h: float, blocks=None) -> tuple:
 def _transition(Ad: np.ndarray, Phi: np.ndarray):
     """x -> (Ad, Phi) x on [core; q-parts; v-parts], columns the runs."""
     nc, nd = Ad.shape[0], Phi.shape[0]
+    if not nd:
+        return lambda X: Ad @ X
     P00, P01 = Phi[:, 0, 0, None], Phi[:, 0, 1, None]
     P10, P11 = Phi[:, 1, 0, None], Phi[:, 1, 1, None]
 
@@ -903,14 +939,16 @@ def _exact_delay(lin, t, full: np.ndarray, labels, limits=None,
         c_pas = np.ascontiguousarray(out[:, :r].transpose(2, 1, 0))
         Y = Y + out[:, r:, ::p]
     steps = [kern.get("part0"), kern["part1"]]
-    moves = [None if k is None else (_transition(k[0], k[1]), k[2], k[3]) for k in steps]
+    # x_1 = step(x_0) + [G0, G1] [w_0; s_0; w_1; s_1]: one product per part
+    moves = [None if k is None else (_transition(k[0], k[1]), np.hstack([k[2], k[3]]))
+             for k in steps]
     X = [np.zeros((act.size, runs))]
     Xrec = np.zeros((nt, act.size, runs))
     Srec = np.zeros((nt, r, runs))
 
     def advance(part, s0, w0, s1, w1):
-        step, G0, G1 = moves[part]
-        X[0] = step(X[0]) + G0 @ np.vstack([w0, s0]) + G1 @ np.vstack([w1, s1])
+        step, G = moves[part]
+        X[0] = step(X[0]) + G @ np.concatenate([w0, s0, w1, s1])
 
     def command(k, s, w):
         return Cc @ X[0] + c_pas[k]
