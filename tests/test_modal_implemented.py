@@ -1,7 +1,10 @@
 """The modal route of loops with an estimator, actuators and a delay (loop/modal_implemented.py).
 
 Independent check: the dense `closed_loop(..., method="direct")` of the same
-loop (its Pade model, ``exact_delay=False``), with every mode kept.
+loop, with every mode kept: its Pade model (``exact_delay=False``) for the
+LTI model, its exact delay (the method of steps on the dense 2n-state loop)
+for the time responses; and the second-order convergence of the exact delay
+as the step is refined.
 """
 
 import numpy as np
@@ -74,7 +77,7 @@ def test_same_actuator_everywhere_equals_dense(six, design, delay):
     outs = list(dense.output_labels)
     kw = dict(exact_delay=False) if delay else {}
     yd = dense.time_response(t, W, **kw).y
-    ym = modal.time_response(t, W, outputs=outs).y
+    ym = modal.time_response(t, W, outputs=outs, **kw).y
     scale = np.abs(yd).max(axis=1, keepdims=True)
     assert np.max(np.abs(yd - ym) / scale) < 1e-8
     hs = dense.select(["z", "drift", "u", "u_cmd"], "ag")
@@ -92,8 +95,87 @@ def test_per_actuator_lags_equal_dense(six, design):
     W = _inputs(dense, t)
     outs = ["z[5]", "drift[0]", "u[3]", "u_cmd[3]", "y[1]"]
     yd = dense.time_response(t, W, outputs=outs, exact_delay=False).y
-    ym = modal.time_response(t, W, outputs=outs).y
+    ym = modal.time_response(t, W, outputs=outs, exact_delay=False).y
     assert np.max(np.abs(yd - ym) / np.abs(yd).max(axis=1, keepdims=True)) < 1e-8
+
+
+def _max_rel(ya, yb):
+    """Largest error of a row relative to that row's peak."""
+    ya, yb = np.asarray(ya), np.asarray(yb)
+    return float(np.max(np.abs(ya - yb) / np.abs(yb).max(axis=1, keepdims=True)))
+
+
+@pytest.mark.parametrize("taus", [0.01, TAUS])
+@pytest.mark.parametrize("delay, substeps", [(0.005, None), (0.0123, None), (0.0123, 3)])
+def test_exact_delay_equals_the_dense_delayed_loop(six, design, taus, delay, substeps):
+    # 0.005 s: two internal steps per record step, no split; 0.0123 s: the
+    # step split at the delay fraction 0.23 (0.69 with three substeps)
+    dense, modal = _pair(six, design, mc.first_order_actuator(taus), delay)
+    assert type(dense).__name__ == "DelayedLoop"
+    t = np.arange(0, 2, 0.01)
+    W = _inputs(dense, t)
+    outs = list(dense.output_labels)
+    yd = dense.time_response(t, W, substeps=substeps).y
+    ym = modal.time_response(t, W, outputs=outs, substeps=substeps).y
+    assert _max_rel(ym, yd) < 1e-9
+    # the exact delay, not the Pade model (which both routes keep for the poles)
+    pade = modal.time_response(t, W, outputs=outs, exact_delay=False).y
+    assert _max_rel(pade, yd) > 1e-5
+    assert modal.delay_approximation == "Pade order 5"
+    # simulate takes the exact delay
+    gm = mc.band_limited_white_noise(0.0159, 10.0, 1.0, 0.01, seed=0)
+    rd = mc.simulate(dense, gm, noise_seed=4)
+    rm = mc.simulate(modal, gm, noise_seed=4)
+    assert _max_rel(rm.y, rd.y[[outs.index(s) for s in rm.labels]]) < 1e-9
+
+
+def test_exact_delay_converges_at_second_order(six, design):
+    # the delayed command is held linear between the internal nodes: the
+    # error falls 4x per halving of the internal step
+    c, kf = design
+    loop = mc.closed_loop(six, c, estimator=kf, actuator=mc.first_order_actuator(0.01),
+                          delay=0.031, method="modal")
+    t = np.arange(0, 1.5, 0.02)
+    W = np.zeros((3, t.size))
+    W[0] = 3.0 * np.sin(7.0 * t) * np.exp(-t)
+    outs = ["z[5]", "drift[0]", "u[0]", "u_cmd[1]"]
+    y = {p: loop.time_response(t, W, outputs=outs, substeps=p).y for p in (1, 2, 4, 32)}
+    err = [_max_rel(y[p], y[32]) for p in (1, 2, 4)]
+    assert 3.0 < err[0] / err[1] < 5.5 and 3.0 < err[1] / err[2] < 5.5
+    with pytest.raises(ValueError, match="substeps must make the step at most the delay"):
+        mc.closed_loop(six, c, estimator=kf, delay=0.005, method="modal").time_response(
+            t, W, substeps=1)
+
+
+def test_batch_and_study_rows_equal_simulate(six, design):
+    pytest.importorskip("pandas")
+    c, kf = design
+    loop = mc.closed_loop(six, c, estimator=kf, actuator=mc.first_order_actuator(0.01),
+                          delay=0.0123, method="modal")
+    t = np.arange(0, 2, 0.01)
+    U = np.random.default_rng(2).standard_normal((3, 3, t.size)) * np.array(
+        [[1.0], [1e-3], [1e-3]])
+    outs = ["z[5]", "drift", "u", "u_cmd[0]", "y"]
+    batch = mc.batch_time_response(loop, t, U, outs)
+    for r in range(U.shape[0]):
+        one = loop.time_response(t, U[r], outs)
+        assert tuple(one.output_labels) == batch.output_labels
+        assert _max_rel(batch.outputs[r], one.y) < 1e-12
+    opts = mc.StudyOptions(sensors=["a[2]", "a[5]"], sensor_noise=1e-5, S0=0.0159,
+                           process_noise=1e-3, actuator=0.01, delay=0.0123,
+                           method="modal")
+    gms = [mc.band_limited_white_noise(0.0159, 10.0, 1.0, 0.01, seed=k) for k in range(2)]
+    df = mc.study(six, {"MIMSC": c}, gms, options=opts, noise_seed=3)
+    rows = df[df.design == "MIMSC"]
+    assert len(rows) == 2
+    for row in rows.itertuples():
+        built = opts.loop(six, c)
+        assert type(built).__name__ == "ModalImplementedLoop"
+        res = mc.simulate(built, gms[row.motion_index], noise_seed=mc.analysis.study.
+                          run_noise_seed(3, row.motion_index, row.sample))
+        for key, value in (("peak_drift", np.max(res.peak_of("drift"))),
+                           ("peak_force", np.max(np.abs(res.control_forces)))):
+            assert getattr(row, key) == pytest.approx(value, rel=1e-10), key
 
 
 def test_outputs_and_states(six, design):

@@ -1,4 +1,9 @@
-"""The modal route of saturated loops (ModalSaturatedLoop, loop/modal_implemented.py)."""
+"""The modal route of saturated loops (ModalSaturatedLoop, loop/modal_implemented.py).
+
+Independent check: the dense `SaturatedLoop` of the same loop (every mode
+kept), without a delay by the same fixed-step scheme, with one by the
+dense method of steps (the command clipped, then delayed exactly).
+"""
 
 import numpy as np
 import pytest
@@ -42,12 +47,29 @@ def test_modal_equals_dense(six, design, kf, actuator):
     np.testing.assert_allclose(rm.time_saturated, rd.time_saturated, atol=1e-9)
 
 
-def test_pade_delay_with_a_high_limit_equals_the_linear_modal_loop(six, design, kf):
+@pytest.mark.parametrize("actuator", [ACT, None])
+@pytest.mark.parametrize("delay", [0.005, 0.0123])
+def test_delay_equals_the_dense_saturated_loop(six, design, kf, actuator, delay):
+    kw = dict(estimator=kf, force_limit=3e4, delay=delay)
+    if actuator is not None:
+        kw["actuator"] = actuator
+    dense = mc.closed_loop(six, design, method="direct", **kw)
+    modal = mc.closed_loop(six, design, method="modal", **kw)
+    assert isinstance(modal, mc.ModalSaturatedLoop) and dense.delay == modal.delay
+    rd, rm = mc.simulate(dense, GM, noise_seed=2), mc.simulate(modal, GM, noise_seed=2)
+    assert rm.time_saturated.max() > 0.5
+    assert _max_rel(rm, rd) < 1e-9                 # the exact delay on both
+    np.testing.assert_allclose(rm.time_saturated, rd.time_saturated, atol=1e-9)
+    if actuator is not None:                       # a first-order lag of clipped values
+        assert np.abs(rm.group("u")).max() <= 3e4 * (1 + 1e-9)
+
+
+def test_delay_with_a_high_limit_equals_the_linear_modal_loop(six, design, kf):
     lin = mc.closed_loop(six, design, estimator=kf, actuator=ACT, delay=0.005,
                          method="modal")
     sat = mc.closed_loop(six, design, estimator=kf, actuator=ACT, delay=0.005,
                          force_limit=1e9, method="modal")
-    assert sat.linear.delay_approximation == "Pade order 5"
+    assert sat.linear.delay_approximation == "Pade order 5"      # in the poles
     assert _max_rel(mc.simulate(sat, GM), mc.simulate(lin, GM)) < 1e-9
     low = mc.closed_loop(six, design, estimator=kf, actuator=ACT, delay=0.005,
                          force_limit=3e4, method="modal")
@@ -56,9 +78,10 @@ def test_pade_delay_with_a_high_limit_equals_the_linear_modal_loop(six, design, 
     assert np.abs(r.group("u")).max() <= 3e4 * (1 + 1e-9)        # the lags projected
 
 
-def test_batch_equals_single_runs(six, design, kf):
+@pytest.mark.parametrize("delay", [None, 0.005])
+def test_batch_equals_single_runs(six, design, kf, delay):
     loop = mc.closed_loop(six, design, estimator=kf, actuator=ACT, force_limit=3e4,
-                          method="modal")
+                          delay=delay, method="modal")
     rng = np.random.default_rng(1)
     W = np.zeros((2, 3, GM.time.size))
     W[:, 0] = GM.acceleration * np.array([[1.0], [1.7]])

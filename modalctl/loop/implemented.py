@@ -42,7 +42,6 @@ matrix-vector product; one matrix exponential per step length up front).
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import replace
 from types import SimpleNamespace
@@ -60,6 +59,7 @@ from .actuators import (DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, check
 from .compensator import output_feedback
 from .estimators import check_estimator, estimator_labels
 from .interface import StateSpaceLoop, expand_names, statespace_h2_norm, unstable_message
+from .kernels import delay_grid, internal_inputs, method_of_steps
 from .plant import output_names, plant
 from .saturation import (batch_inputs as _batch_inputs, bounded_states, default_substeps,
                          fixed_step, grid as _grid, integrate, record_inputs as _inputs,
@@ -67,8 +67,7 @@ from .saturation import (batch_inputs as _batch_inputs, bounded_states, default_
 from .sensors import check_sensors
 
 __all__ = ["implemented_loop", "SaturatedLoop", "DelayedLoop", "check_force_limit",
-           "saturated_step", "modal_fullstate_saturated", "delay_grid", "internal_inputs",
-           "method_of_steps"]
+           "saturated_step", "modal_fullstate_saturated"]
 
 
 def check_force_limit(force_limit: Any, m: int) -> np.ndarray:
@@ -203,117 +202,6 @@ def _foh(A, B, h):
     E = sla.expm(M)
     Phi, G1, G2 = E[:nx, :nx], E[:nx, nx:nx + nu], E[:nx, nx + nu:]
     return Phi, G1 - G2, G2
-
-
-def delay_grid(h: float, delay: float, substeps: int | None) -> tuple:
-    """(p, hi, N, f): the internal grid of the method of steps for a delay (s).
-
-    p internal steps per record step h (default the fewest with hi = h / p
-    at most the delay), and the delay as N whole internal steps plus the
-    fraction f (0 <= f < 1) of one, where each step is split.
-
-    Raises
-    ------
-    ValueError
-        If `substeps` leaves the internal step longer than the delay.
-    """
-    p = max(1, math.ceil(h / delay - 1e-12)) if substeps is None else int(substeps)
-    if h / p > delay * (1 + 1e-12):
-        raise ValueError(f"substeps must make the step at most the delay: "
-                         f"{h} / {p} s > {delay} s")
-    hi = h / p
-    N = int(math.floor(delay / hi + 1e-9))
-    f = delay / hi - N
-    return p, hi, N, (0.0 if f < 1e-9 else f)
-
-
-def internal_inputs(W: np.ndarray, p: int) -> np.ndarray:
-    """Inputs (runs, nw, nt) on the record's grid -> (nti, nw, runs) on the
-    internal grid of p steps per record step (linear between samples: exact)."""
-    runs, nw, nt = W.shape
-    if p == 1:
-        return np.ascontiguousarray(W.transpose(2, 1, 0))
-    a, b = W[:, :, :-1], W[:, :, 1:]
-    th = np.arange(p) / p
-    Wi = a[..., None] + (b - a)[..., None] * th                 # (runs, nw, nt-1, p)
-    Wi = np.concatenate([Wi.reshape(runs, nw, (nt - 1) * p), W[:, :, -1:]], axis=2)
-    return np.ascontiguousarray(Wi.transpose(2, 1, 0))
-
-
-def method_of_steps(advance, command, Wi: np.ndarray, N: int, f: float, limits, m: int,
-                    p: int, record) -> np.ndarray:
-    """The node logic of the delay differential equation's method of steps.
-
-    The signal entering the actuators is s(t) = clip(u_cmd)(t - delay), the
-    commands linear between the internal nodes (the delay is N internal
-    steps and the fraction f of one). Over internal step k-1 -> k, s is
-    then linear on [k-1, k-1+f] and on [k-1+f, k] and known (N >= 1), so
-    the integrator advances each part exactly, and the command at node k
-    follows from the state there. Every array carries a last axis of runs.
-
-    Parameters
-    ----------
-    advance : callable
-        ``advance(part, s0, w0, s1, w1)`` advances the integrator's state
-        over part 0 (length f hi) or 1 ((1 - f) hi) of a step with s and w
-        linear from (s0, w0) to (s1, w1).
-    command : callable
-        ``command(k, s, w)`` -> (m, runs): u_cmd at node k (the state there,
-        s and w its applied signal and inputs).
-    Wi : (nti, nw, runs) ndarray
-        The inputs at the internal nodes (`internal_inputs`).
-    N, f
-        From `delay_grid`.
-    limits : (m,) ndarray or None
-        Force limits (N) of the clipping, None for none.
-    m : int
-        Number of command channels.
-    p : int
-        Internal steps per record step.
-    record : callable
-        ``record(j, s)`` at record sample j (node j p), s the applied signal.
-
-    Returns
-    -------
-    (nti, m, runs) ndarray
-        The commands u_cmd at the internal nodes.
-    """
-    nti, _, runs = Wi.shape
-    zero = np.zeros((m, runs))
-    ucmd = np.zeros((nti, m, runs))
-    clipped = np.zeros((nti, m, runs))
-    lim = None if limits is None else np.asarray(limits, dtype=float)[:, None]
-
-    def s_at(k_float):
-        """clip(u_cmd) at internal time index k_float, linear between nodes."""
-        if k_float < -1e-12:
-            return zero
-        k0 = int(math.floor(k_float + 1e-12))
-        th = k_float - k0
-        if th < 1e-12:
-            return clipped[k0]
-        return (1 - th) * clipped[k0] + th * clipped[k0 + 1]
-
-    for k in range(nti):
-        if k > 0:
-            # step [k-1, k]: s(t) = clip(u_cmd)(t - delay), kink at (k-1) + f
-            sa = s_at(k - 1 - N - f)
-            wa = Wi[k - 1]
-            if f > 0:
-                # at (k-1) + f the delayed time is the node k-1-N
-                sm = clipped[k - N - 1] if k - N - 1 >= 0 else zero
-                wm = wa + f * (Wi[k] - wa)
-                advance(0, sa, wa, sm, wm)
-                sa, wa = sm, wm
-            s0 = s_at(k - N - f)
-            advance(1, sa, wa, s0, Wi[k])
-        else:
-            s0 = zero
-        ucmd[k] = command(k, s0, Wi[k])
-        clipped[k] = ucmd[k] if lim is None else np.clip(ucmd[k], -lim, lim)
-        if k % p == 0:
-            record(k // p, s0)
-    return ucmd
 
 
 def _simulate_delay(H: _OpenLoop, delay: float, limits, t, W, substeps: int | None):

@@ -39,7 +39,7 @@ at the actuators' input (no x_d; the delayed command sigma(t) = c(t -
 delay), c = -b, an input) has no feedback path: actuators -> modes ->
 sensors -> Kalman filter -> c is a cascade, decoupled into a dense core
 and 2x2 blocks by the same machinery. The method of steps shared with the
-dense route (`implemented.method_of_steps`) steps the core and the blocks
+dense route (`kernels.method_of_steps`) steps the core and the blocks
 sigma drives exactly with sigma linear between the internal nodes
 (internal step at most the delay, each step split at the delay fraction)
 and reads c at every node; the blocks driven by the inputs alone (the
@@ -81,8 +81,8 @@ from .modal_closed_loop import _static_correction, _summary
 from .modal_estimator_loop import (ModalEstimatorLoop, _resolve_with_sensors, _split,
                                    _terms, build_modal_estimator_loop, extra_group)
 from .batched import BatchResponse, check_batch, estimator_batch, propagate_batch
-from .implemented import delay_grid, internal_inputs, method_of_steps
-from .kernels import CompanionStep, foh, foh_companion
+from .kernels import (CompanionStep, delay_grid, foh, foh_companion, internal_inputs,
+                      method_of_steps)
 from .plant import output_names
 from .saturation import (FixedStep, batch_inputs as _batch_inputs, bounded_states,
                          default_substeps, fastest_rate, grid as _grid, integrate,
@@ -877,7 +877,7 @@ def _exact_delay(lin, t, full: np.ndarray, labels, limits=None,
     and the delayed signal sigma(t) = clip(c)(t - delay): decoupled as the
     loop is (a dense core, 2x2 blocks), it is stepped exactly with sigma
     linear between the internal nodes, each step split at the delay
-    fraction (`implemented.method_of_steps`, shared with the dense
+    fraction (`kernels.method_of_steps`, shared with the dense
     `DelayedLoop`). Only the core and the blocks sigma drives are stepped
     node by node; the blocks driven by w alone (the upstream modes of
     MIMSC) are propagated for the whole record at once
