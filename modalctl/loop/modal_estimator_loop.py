@@ -392,6 +392,16 @@ class ModalEstimatorLoop(ModalClosedLoop):
         -------
         control.TimeResponseData
         """
+        t, u, full, dt = self._time_inputs(t, inputs)
+        labels = self.resolve_outputs(outputs)
+        Y = self._forced(full, dt, labels)
+        return ct.TimeResponseData(t, Y, inputs=u, output_labels=list(labels),
+                                   input_labels=self.input_labels,
+                                   sysname=self.name, squeeze=False)
+
+    def _time_inputs(self, t: Any, inputs: Any) -> tuple:
+        """(t, u, full, dt) of `time_response`: the checked times and inputs,
+        and the inputs on every input of `all_inputs` (the others zero)."""
         t = _real_array(t, "t", "a 1-D array of real times (s)")
         u = _real_array(inputs, "inputs", "an (n_inputs, nt) array of input samples")
         u = u.reshape(1, -1) if u.ndim == 1 else u
@@ -403,11 +413,7 @@ class ModalEstimatorLoop(ModalClosedLoop):
         t, ag, dt = _check_time(t, full[0])
         if not np.all(np.isfinite(full)):
             raise ValueError("inputs must be finite")
-        labels = self.resolve_outputs(outputs)
-        Y = self._forced(full, dt, labels)
-        return ct.TimeResponseData(t, Y, inputs=u, output_labels=list(labels),
-                                   input_labels=self.input_labels,
-                                   sysname=self.name, squeeze=False)
+        return t, u, full, dt
 
     def batch_response(self, t: Any, inputs: Any,
                        outputs: str | Sequence[str] | None = None):

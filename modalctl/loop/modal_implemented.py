@@ -227,12 +227,9 @@ class ModalImplementedLoop(ModalEstimatorLoop):
         """
         if not (exact_delay and self.delay > 0):
             return super().time_response(t, inputs, outputs)
-        t, _ = _grid(t)
-        given = _inputs(inputs, self.ninputs, t.size)
+        t, given, full, _ = self._time_inputs(t, inputs)
         labels = self.resolve_outputs(outputs)
-        full = np.zeros((1, len(self.all_inputs), t.size))
-        full[0, self._input_columns()] = given
-        Y, _, _ = _exact_delay(self, t, full, labels, None, substeps)
+        Y, _, _ = _exact_delay(self, t, full[None], labels, None, substeps)
         return ct.TimeResponseData(t, Y[0], inputs=given, output_labels=list(labels),
                                    input_labels=self.input_labels,
                                    sysname=self.name, squeeze=False)
