@@ -589,6 +589,9 @@ TRIGGERS = {
     "implemented-substeps": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), delay=0.002).time_response(
         np.arange(5) * 0.01, np.zeros(5), substeps=2),
+    "implemented-substeps-type": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), delay=0.002).time_response(
+        np.arange(5) * 0.01, np.zeros(5), substeps=0),
     "warn-implemented-actuator-gain": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), actuator=ct.tf([2.0], [0.01, 1.0])),
     "warn-implemented-unstable": lambda t: mc.closed_loop(

@@ -425,8 +425,14 @@ def delay_grid(h: float, delay: float, substeps: int | None) -> tuple:
     Raises
     ------
     ValueError
-        If `substeps` leaves the internal step longer than the delay.
+        If `substeps` is not a positive integer or leaves the internal step
+        longer than the delay.
     """
+    if substeps is not None and (isinstance(substeps, (bool, np.bool_))
+                                 or not isinstance(substeps, (int, np.integer))
+                                 or substeps < 1):
+        raise ValueError(f"substeps must be a positive integer (internal steps per "
+                         f"record step), got {substeps!r}")
     p = max(1, math.ceil(h / delay - 1e-12)) if substeps is None else int(substeps)
     if h / p > delay * (1 + 1e-12):
         raise ValueError(f"substeps must make the step at most the delay: "
