@@ -107,7 +107,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         (``method="direct"``), or with a Kalman filter the modal route
         (``method="modal"``, or ``"auto"`` for large n: a
         `ModalImplementedLoop`, modalctl/loop/modal_implemented.py, whose
-        delay is its Pade model in time responses too; with force limits a
+        delay is its Pade model in the poles and the exact delay in time
+        responses, as a `DelayedLoop`'s; with force limits a
         `ModalSaturatedLoop`), or with full-state feedback and force limits
         the modal route's `SaturatedLoop` on the evaluation modes; the
         loop gains the
@@ -118,7 +119,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         actuator states).
     delay : float, optional
         One common pure delay (s, >= 0) of the commands, at the actuators.
-        The loop is then a `DelayedLoop`: its matrices, `poles`, frequency
+        The loop is then a `DelayedLoop` (on the modal route a
+        `ModalImplementedLoop`): its matrices, `poles`, frequency
         responses and H2 norms are those of the Pade approximation of order
         `pade_order` (states ``xd[i]``), its time response (`simulate`)
         has the exact delay (method of steps, error O(h^2) in the step).
