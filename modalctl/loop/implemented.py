@@ -42,7 +42,6 @@ matrix-vector product; one matrix exponential per step length up front).
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import replace
 from types import SimpleNamespace
@@ -60,6 +59,7 @@ from .actuators import (DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, check
 from .compensator import output_feedback
 from .estimators import check_estimator, estimator_labels
 from .interface import StateSpaceLoop, expand_names, statespace_h2_norm, unstable_message
+from .kernels import delay_grid, internal_inputs, method_of_steps
 from .plant import output_names, plant
 from .saturation import (batch_inputs as _batch_inputs, bounded_states, default_substeps,
                          fixed_step, grid as _grid, integrate, record_inputs as _inputs,
@@ -215,62 +215,25 @@ def _simulate_delay(H: _OpenLoop, delay: float, limits, t, W, substeps: int | No
     Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
     if h == 0:
         return np.vstack([Dow @ W, Duw @ W]), np.zeros((m, 1))
-    p = max(1, math.ceil(h / delay - 1e-12)) if substeps is None else int(substeps)
-    if h / p > delay * (1 + 1e-12):
-        raise ValueError(f"substeps must make the step at most the delay: "
-                         f"{h} / {p} s > {delay} s")
-    hi = h / p
-    N = int(math.floor(delay / hi + 1e-9))
-    f = delay / hi - N
-    if f < 1e-9:
-        f = 0.0
+    p, hi, N, f = delay_grid(h, delay, substeps)
     B = np.hstack([Bs, Bw])
     parts = [(_foh(H.A, B, f * hi) if f > 0 else None), _foh(H.A, B, (1 - f) * hi)]
-    # w on the internal grid (linear between the record's samples: exact)
-    nti = (nt - 1) * p + 1
-    ti = np.arange(nti) * hi
-    Wi = np.vstack([np.interp(ti, ti[::p], row) for row in W]) if p > 1 else W
-    X = np.zeros(nx)
-    lim = limits
-
-    def s_at(k_float):
-        """clip(u_cmd) at internal time index k_float, linear between nodes."""
-        if k_float < -1e-12:
-            return np.zeros(m)
-        k0 = int(math.floor(k_float + 1e-12))
-        th = k_float - k0
-        if th < 1e-12:
-            return clipped[:, k0]
-        return (1 - th) * clipped[:, k0] + th * clipped[:, k0 + 1]
-
-    ucmd = np.zeros((m, nti))            # commands at the internal nodes
-    clipped = np.zeros((m, nti))         # and clipped
+    state = {"X": np.zeros((nx, 1))}
     Xrec = np.zeros((nx, nt))
     Srec = np.zeros((m, nt))
-    s0 = np.zeros(m)
-    for k in range(nti):
-        if k > 0:
-            # step [k-1, k]: s(t) = clip(u_cmd)(t - delay), kink at (k-1) + f
-            sa = s_at(k - 1 - N - f)
-            wa = Wi[:, k - 1]
-            if f > 0:
-                # at (k-1) + f the delayed time is the node k-1-N
-                sm = clipped[:, k - N - 1] if k - N - 1 >= 0 else np.zeros(m)
-                wm = wa + f * (Wi[:, k] - wa)
-                Phi, G0, G1 = parts[0]
-                X = Phi @ X + G0 @ np.r_[sa, wa] + G1 @ np.r_[sm, wm]
-                sa, wa = sm, wm
-            sb = s_at(k - N - f)
-            Phi, G0, G1 = parts[1]
-            X = Phi @ X + G0 @ np.r_[sa, wa] + G1 @ np.r_[sb, Wi[:, k]]
-            s0 = sb
-        else:
-            s0 = np.zeros(m)
-        ucmd[:, k] = Cu @ X + Dus @ s0 + Duw @ Wi[:, k]
-        clipped[:, k] = ucmd[:, k] if lim is None else np.clip(ucmd[:, k], -lim, lim)
-        if k % p == 0:
-            Xrec[:, k // p] = X
-            Srec[:, k // p] = s0
+
+    def advance(part, s0, w0, s1, w1):
+        Phi, G0, G1 = parts[part]
+        state["X"] = Phi @ state["X"] + G0 @ np.vstack([s0, w0]) + G1 @ np.vstack([s1, w1])
+
+    def command(k, s, w):
+        return Cu @ state["X"] + Dus @ s + Duw @ w
+
+    def record(j, s):
+        Xrec[:, j], Srec[:, j] = state["X"][:, 0], s[:, 0]
+
+    method_of_steps(advance, command, internal_inputs(W[None], p), N, f, limits, m, p,
+                    record)
     Y = np.vstack([Co @ Xrec + Dos @ Srec + Dow @ W, Cu @ Xrec + Dus @ Srec + Duw @ W])
     return Y, Srec
 
