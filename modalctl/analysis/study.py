@@ -370,6 +370,7 @@ class _Spec:
     options: StudyOptions
     labels: tuple
     factors: tuple
+    pgas: tuple                # of every motion, formed once (not once per design)
     roof: int
     noise_seed: Any
     config: tuple
@@ -443,10 +444,10 @@ def _failed_rows(task: _Task, error: str) -> list[dict]:
     rows = _base_rows(task)
     for row in rows:
         row.update({m: math.nan for m in RESPONSE_METRICS + FORCE_METRICS})
-    for row, gm in zip(rows, task.motions):
+    for row in rows:
+        k = row["motion_index"]
         row.update(stable=None, spillover_index=math.nan,
-                   scale_factor=task.spec.factors[row["motion_index"]], pga=gm.pga,
-                   error=error)
+                   scale_factor=task.spec.factors[k], pga=task.spec.pgas[k], error=error)
     return rows
 
 
@@ -536,11 +537,14 @@ def _simulate_task(task: _Task) -> list[dict]:
         values = {m: np.full(len(motions), math.inf) for m in RESPONSE_METRICS
                   + ("peak_force", "rms_force")}
         values["time_saturated"] = np.full(len(motions), math.nan)
-    for r, (row, gm) in enumerate(zip(rows, motions)):
-        row.update({m: float(values[m][r]) for m in RESPONSE_METRICS + FORCE_METRICS})
+    # every metric to Python floats at once (tolist), not one float() per value
+    names = RESPONSE_METRICS + FORCE_METRICS
+    columns = [np.asarray(values[m], dtype=float).tolist() for m in names]
+    for row, metrics in zip(rows, zip(*columns)):
+        k = row["motion_index"]
+        row.update(zip(names, metrics))
         row.update(stable=bool(stable), spillover_index=spill,
-                   scale_factor=float(spec.factors[row["motion_index"]]),
-                   pga=float(gm.pga), error="")
+                   scale_factor=spec.factors[k], pga=spec.pgas[k], error="")
     return rows
 
 
@@ -780,10 +784,13 @@ def _columns(uncertain: bool, metrics) -> list:
 
 def _reductions(df, reference: str) -> None:
     """reduction_<m> = 1 - value / uncontrolled value of the same motion and sample."""
-    ref = df[df["design"] == reference].set_index(["motion_index", "sample"])
-    key = list(zip(df["motion_index"], df["sample"]))
+    import pandas as pd
+    ref = df[df["design"] == reference]
+    # each row's reference row, looked up once for all the metrics
+    at = pd.MultiIndex.from_frame(ref[["motion_index", "sample"]]).get_indexer(
+        pd.MultiIndex.from_frame(df[["motion_index", "sample"]]))
     for m in RESPONSE_METRICS:
-        base = ref[m].reindex(key).to_numpy(dtype=float)
+        base = np.where(at >= 0, ref[m].to_numpy(dtype=float)[at], math.nan)
         value = df[m].to_numpy(dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
             red = 1.0 - value / base
@@ -940,7 +947,7 @@ def study(structure: Structure, designs: Mapping[str, Any], motions: Sequence[Gr
                 if entry.startswith("part-") and entry.endswith(".parquet"):
                     os.remove(os.path.join(folder, entry))
     spec = _Spec(structure, uncertainty, options, tuple(labels),
-                 tuple(float(f) for f in factors), roof, noise_seed, snapshot, folder)
+                 tuple(float(f) for f in factors), tuple(gm.pga for gm in items), roof, noise_seed, snapshot, folder)
     tasks = _partition(all_designs, n_samples, items, batch_size, spec)
     done = _read_parts(folder) if folder is not None else {}
     pending = [t for t in tasks if t.task_id not in done]

@@ -333,9 +333,13 @@ def _block_states(U, nb: int, s: int, Q0, Q1, big, nx: int) -> np.ndarray:
     return X.transpose(1, 0, 2)
 
 
-def _block_states_t(U0: np.ndarray, Q0, Q1, big) -> np.ndarray:
-    """The states at the block starts (nx, runs, nb) from U0 (ni, s, runs, nb)."""
-    ni, s, runs, nb = U0.shape
+def _state_operators(Q0, Q1, big, nb: int, ni: int, s: int):
+    """What `_block_states_t` uses for every group of runs (formed once per call).
+
+    Returns Qa (ni s, nx): the block's own samples' effect at its end;
+    B1T (ni, nx): the next block's first sample's; Phi = Phi^s (nx, nx);
+    m, the blocks per group of the two-level recursion, and Phi^(s m).
+    """
     nx = Q0.shape[1]
     # u[bs + l + 1] is u[bs + l'] of the same block for l' = l + 1 < s, so
     # one product with Q0[l] + Q1[l - 1] and the next block's first sample
@@ -343,16 +347,28 @@ def _block_states_t(U0: np.ndarray, Q0, Q1, big) -> np.ndarray:
     Qa = Q0.reshape(ni, s, nx).copy()
     Qa[:, 1:] += Q1.reshape(ni, s, nx)[:, :-1]
     B1T = Q1.reshape(ni, s, nx)[:, s - 1]
-    G = (Qa.reshape(ni * s, nx).T @ U0.reshape(ni * s, runs * nb)).reshape(nx, runs, nb)
+    Phi = np.ascontiguousarray(big.apply(np.eye(nx)).T)      # Phi^s
+    m = max(1, int(round(np.sqrt(nb))))
+    return np.ascontiguousarray(Qa.reshape(ni * s, nx).T), np.ascontiguousarray(B1T.T), \
+        Phi, m, np.linalg.matrix_power(Phi, m)
+
+
+def _block_states_t(U0: np.ndarray, operators) -> np.ndarray:
+    """The states at the block starts (nx, runs, nb) from U0 (ni, s, runs, nb).
+
+    `operators` from `_state_operators`.
+    """
+    ni, s, runs, nb = U0.shape
+    QaT, B1, Phi, m, Phi_m = operators
+    nx = Phi.shape[0]
+    G = (QaT @ U0.reshape(ni * s, runs * nb)).reshape(nx, runs, nb)
     nxt = np.zeros((ni, runs, nb))
     nxt[:, :, :-1] = U0[:, 0, :, 1:]
-    G += (B1T.T @ nxt.reshape(ni, runs * nb)).reshape(nx, runs, nb)
-    Phi = np.ascontiguousarray(big.apply(np.eye(nx)).T)      # Phi^s
+    G += (B1 @ nxt.reshape(ni, runs * nb)).reshape(nx, runs, nb)
     # Two levels, so that Python iterates about 3 sqrt(nb) times, not nb:
     # groups of m blocks; the groups' input effects by Horner's rule (all
     # groups at once), the group starts by the recursion with Phi^(s m),
     # then the block starts inside every group at once.
-    m = max(1, int(round(np.sqrt(nb))))
     nc = -(-nb // m)
     Gp = np.zeros((nx, runs, nc * m))
     Gp[:, :, :nb] = G
@@ -362,7 +378,6 @@ def _block_states_t(U0: np.ndarray, Q0, Q1, big) -> np.ndarray:
         np.matmul(Phi, acc, out=tmp)
         np.add(tmp, Gp[i].reshape(nx, nc * runs), out=acc)
     acc = np.ascontiguousarray(acc.reshape(nx, nc, runs).transpose(1, 0, 2))
-    Phi_m = np.linalg.matrix_power(Phi, m)
     starts = np.zeros((nc, nx, runs))
     for c in range(nc - 1):
         np.matmul(Phi_m, starts[c], out=starts[c + 1])
@@ -444,7 +459,18 @@ def propagate_batch_statistics(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarr
 
     The same recursion and block operators as `propagate_batch`, but the
     outputs are reduced a few runs at a time, while they are in cache, and
-    never stored for the whole batch.
+    never stored for the whole batch. An output whose row of [C D] is zero
+    or a multiple of an earlier output's (`_output_sources`: a loop's
+    forces u = -K x of one controlled mode, the uncontrolled structure's
+    forces) is not simulated: its peak and mean square are the source's,
+    scaled.
+
+    Run r's values depend on U[r] alone, bit for bit, not on the other runs
+    or their number: every matrix product has at least two columns of runs
+    (a group of an odd number of runs gets a run of zeros), and BLAS's
+    products of two or more columns do not depend on the columns beside
+    them (a one-column product is a matrix-vector product, summed in
+    another order).
 
     Returns
     -------
@@ -457,9 +483,19 @@ def propagate_batch_statistics(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarr
     if runs == 0 or k == 0 or nx == 0:
         Y = _empty_case(U, k, ni, D)
         return _reduce(Y.transpose(0, 2, 1))
+    keep, source, factor = _output_sources(C, D)
+    if keep.size < k:
+        if keep.size == 0:
+            return np.zeros((runs, k)), np.zeros((runs, k))
+        peak, mean_square = propagate_batch_statistics(
+            step, B0, B1, C[keep], U, block, None if D is None else np.reshape(D, (k, ni))[keep])
+        # + 0.0: a zero factor gives the peak 0.0, not -0.0
+        return (peak[:, source] * np.abs(factor) + 0.0,
+                mean_square[:, source] * (factor * factor))
     s = block or _stat_block_size(nt, nx, k, ni)
     nb = -(-nt // s)
     Q0, Q1, big, T, Mr = _operators(step, B0, B1, C, D, s)
+    operators = _state_operators(Q0, Q1, big, nb, ni, s)
     # Outputs laid out (j, output, run, block): time split into the block
     # (the contiguous axis) and the sample in the block, so that the
     # reductions run along the contiguous axis (along a short output axis
@@ -468,20 +504,24 @@ def propagate_batch_statistics(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarr
     W = np.ascontiguousarray(np.hstack([Mr.T, T.T]))        # s k x (nx + ni s)
     tail = nt - (nb - 1) * s                                 # samples of the last block
     peak, mean_square = np.empty((k, runs)), np.empty((k, runs))
-    chunk = max(1, min(runs, int(_STAT_CHUNK_BYTES // (8 * nb * s * (k + ni)))))
+    # even chunks and groups: no one-column product (see above)
+    chunk = int(_STAT_CHUNK_BYTES // (8 * nb * s * (k + ni)))
+    chunk = max(2, chunk - chunk % 2)
     buf = np.empty((s * k, chunk * nb))
     # Groups of runs whose block states stay in cache too
-    group = max(chunk, min(runs, _STAT_GROUP_RUNS))
+    group = max(chunk, _STAT_GROUP_RUNS)
     for glo in range(0, runs, group):
         ghi = min(runs, glo + group)
-        up = np.zeros((ghi - glo, ni, nb * s))
-        up[:, :, :nt] = U[glo:ghi]
-        U0 = np.ascontiguousarray(up.reshape(ghi - glo, ni, nb, s).transpose(1, 3, 0, 2))
-        XU = np.concatenate([_block_states_t(U0, Q0, Q1, big),  # nx x runs x nb
-                             U0.reshape(ni * s, ghi - glo, nb)])
+        g = ghi - glo
+        up = np.zeros((g + g % 2, ni, nb * s))
+        up[:g, :, :nt] = U[glo:ghi]
+        g += g % 2
+        U0 = np.ascontiguousarray(up.reshape(g, ni, nb, s).transpose(1, 3, 0, 2))
+        XU = np.concatenate([_block_states_t(U0, operators),  # nx x runs x nb
+                             U0.reshape(ni * s, g, nb)])
         depth = XU.shape[0]
-        for lo in range(0, ghi - glo, chunk):
-            hi = min(ghi - glo, lo + chunk)
+        for lo in range(0, g, chunk):
+            hi = min(g, lo + chunk)
             r = hi - lo
             Y = buf[:, :r * nb]
             np.matmul(W, XU[:, lo:hi].reshape(depth, r * nb), out=Y)
@@ -494,10 +534,67 @@ def propagate_batch_statistics(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarr
                 np.maximum(top, np.max(full, axis=3).max(axis=0), out=top)
                 np.minimum(bottom, np.min(full, axis=3).min(axis=0), out=bottom)
                 square += np.einsum("jkrb,jkrb->kr", full, full)
-            peak[:, glo + lo:glo + hi] = np.maximum(top, -bottom)
-            mean_square[:, glo + lo:glo + hi] = square
+            hi = min(hi, ghi - glo)                              # not the run of zeros
+            peak[:, glo + lo:glo + hi] = np.maximum(top, -bottom)[:, :hi - lo]
+            mean_square[:, glo + lo:glo + hi] = square[:, :hi - lo]
     # + 0.0: a signal identically zero has the peak 0.0, not -0.0
     return peak.T + 0.0, mean_square.T / nt
+
+
+#: Relative difference, entry by entry, below which an output row of [C D]
+#: counts as a multiple of another (`_output_sources`): a few ulps of the
+#: products that form a gain K = b g^T, far below the 1e-10 to which the
+#: kernels agree with `simulate`.
+_SAME_ROW_RTOL = 64 * np.finfo(float).eps
+#: Largest k^2 (nx + ni) for which `_output_sources` compares the rows.
+_SAME_ROW_WORK = 2 ** 22
+
+
+def _output_sources(C: np.ndarray, D: np.ndarray | None):
+    """The output rows to simulate, and every output as a multiple of one.
+
+    Row i of R = [C D] is zero (its output is 0) or, entry by entry to
+    `_SAME_ROW_RTOL`, ``factor[i]`` times the row ``keep[source[i]]``
+    (itself for a kept row, factor 1). Rows are compared only for k^2 (nx +
+    ni) up to `_SAME_ROW_WORK` (else every nonzero row is kept).
+
+    Returns
+    -------
+    keep : (nk,) int ndarray
+        The rows simulated, in order.
+    source : (k,) int ndarray
+        Index into `keep` of each output's source (0 for a zero row).
+    factor : (k,) ndarray
+        y_i = factor[i] y_keep[source[i]] (0.0 for a zero row).
+    """
+    k = C.shape[0]
+    R = C if D is None else np.hstack([C, np.reshape(D, (k, -1))])
+    source, factor = np.zeros(k, dtype=np.intp), np.ones(k)
+    keep: list = []
+    if k * k * R.shape[1] > _SAME_ROW_WORK:
+        nonzero = np.flatnonzero(np.any(R != 0, axis=1))
+        source[nonzero] = np.arange(nonzero.size)
+        factor[np.all(R == 0, axis=1)] = 0.0
+        return nonzero, source, factor
+    for i in range(k):
+        row = R[i]
+        p = int(np.argmax(np.abs(row)))
+        if row[p] == 0:                                  # a zero row
+            factor[i] = 0.0
+            continue
+        if keep:
+            kept = R[keep]
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                c = row[p] / kept[:, p]             # inf or NaN: not a multiple
+                same = np.isfinite(c) & np.all(
+                    np.abs(row - c[:, None] * kept) <= _SAME_ROW_RTOL * np.abs(row), axis=1)
+            if np.any(same):
+                j = int(np.argmax(same))
+                source[i], factor[i] = j, c[j]
+                continue
+        source[i] = len(keep)
+        keep.append(i)
+    return np.asarray(keep, dtype=np.intp), source, factor
 
 
 def _reduce(Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
