@@ -8,9 +8,11 @@
     m^2/s^3, 10 Hz, 20 s at 0.01 s), every study column: `modalctl.study`
     on the synchronous scheduler, on one core (threadpoolctl: one BLAS
     thread), against a loop of `control.forced_response` over the same
-    3000 runs of the dense closed loops, with the same metrics computed
-    from its outputs; measured in the same run. Goal: under 2 s, at least
-    50x (aim 100x).
+    3000 runs (one call per realisation, python-control's ordinary use) of
+    the dense closed loops with the 14 outputs the columns need (roof z,
+    the drifts, roof a, the forces), with the same metrics computed from
+    its outputs; measured in the same run. Goal: under 2 s, at least 50x
+    (aim 100x).
 (b) **Throughput** (runs per second) of the batched kernel
     (`modalctl.loop.batched.batch_time_response`) against a loop of
     `modalctl.simulate` and a loop of `control.forced_response`, at n = 6,
@@ -61,9 +63,15 @@ def _white_noise(count: int, duration: float = DURATION):
                               S0=S0, f_max=F_MAX)
 
 
+def _table1_outputs(n: int) -> list:
+    """The outputs Table 1's columns need: roof z, every drift, roof a, every u."""
+    return ([f"z[{n - 1}]"] + [f"drift[{i}]" for i in range(n)] + [f"a[{n - 1}]"]
+            + [f"u[{i}]" for i in range(n)])
+
+
 def _metrics_of(y: np.ndarray, n: int) -> dict:
-    """The study's metrics of one forced_response (outputs z, drift, a, u of the dense loop)."""
-    z, drift, a, u = y[n - 1], y[3 * n:4 * n], y[2 * n + n - 1], y[4 * n:]
+    """The study's metrics of one forced_response (the outputs `_table1_outputs`)."""
+    z, drift, a, u = y[0], y[1:n + 1], y[n + 1], y[n + 2:]
     return {"peak_roof_displacement": float(np.max(np.abs(z))),
             "rms_roof_displacement": float(np.sqrt(np.mean(z * z))),
             "peak_drift": float(np.max(np.abs(drift))),
@@ -85,29 +93,51 @@ def _forced_response_loop(loops: dict, motions, n: int, runs: int) -> tuple[floa
     return time.perf_counter() - t0, out
 
 
+def _loadavg() -> str:
+    try:
+        with open("/proc/loadavg") as f:
+            return " ".join(f.read().split()[:3])
+    except OSError:
+        return ""
+
+
 def table1(runs: int = 1000, loop_runs: int | None = None, duration: float = DURATION,
-           log=print) -> dict:
+           repeats: int = 1, log=print) -> dict:
     """(a): the study of Table 1 over `runs` motions against a forced_response loop.
 
     `loop_runs` (default `runs`) motions per loop are timed through
     `control.forced_response`; its time is scaled to `runs` when fewer.
+    `repeats` pairs (the study, then the loop) are timed one after the
+    other; the ratio reported is the median of the pairs' ratios, the
+    times the medians (the machine is shared: a pair sees one load).
     """
     import modalctl as mc
     from threadpoolctl import threadpool_limits
     b, designs = _six_story_designs()
     motions = _white_noise(runs, duration)
     loop_runs = runs if loop_runs is None else min(loop_runs, runs)
+    pairs, loads = [], []
     with threadpool_limits(limits=1):
         mc.study(b, designs, motions[:2], scheduler="synchronous")    # warm-up
-        t0 = time.perf_counter()
-        df = mc.study(b, designs, motions, scheduler="synchronous", progress=False)
-        t_study = time.perf_counter() - t0
-        log(f"table 1: study of {len(df)} runs in {t_study:.2f} s")
-        loops = {"uncontrolled": mc.closed_loop(b, method="direct")}
-        loops.update({k: mc.closed_loop(b, c, method="direct") for k, c in designs.items()})
-        t_loop, ref = _forced_response_loop(loops, motions, b.n, loop_runs)
+        # the ordinary use of python-control: the dense closed loop with the
+        # outputs the columns need, one forced_response per realisation
+        outputs = _table1_outputs(b.n)
+        loops = {"uncontrolled": mc.closed_loop(b, method="direct")[outputs, ["ag"]]}
+        loops.update({k: mc.closed_loop(b, c, method="direct")[outputs, ["ag"]]
+                      for k, c in designs.items()})
+        for _ in range(max(1, int(repeats))):
+            loads.append(_loadavg())
+            t0 = time.perf_counter()
+            df = mc.study(b, designs, motions, scheduler="synchronous", progress=False)
+            t_study = time.perf_counter() - t0
+            log(f"table 1: study of {len(df)} runs in {t_study:.2f} s (load {loads[-1]})")
+            t_loop, ref = _forced_response_loop(loops, motions, b.n, loop_runs)
+            log(f"table 1: forced_response loop of {len(ref)} runs in {t_loop:.2f} s")
+            pairs.append((t_study, t_loop))
+    ratios = [t_loop * runs / loop_runs / t_study for t_study, t_loop in pairs]
+    t_study = float(np.median([p[0] for p in pairs]))
+    t_loop = float(np.median([p[1] for p in pairs]))
     t_loop_all = t_loop * runs / loop_runs
-    log(f"table 1: forced_response loop of {len(ref)} runs in {t_loop:.2f} s")
     worst = 0.0
     by = df.set_index(["design", "motion_index"])
     for (name, k), m in ref.items():
@@ -118,7 +148,8 @@ def table1(runs: int = 1000, loop_runs: int | None = None, duration: float = DUR
     means = df.groupby("design", sort=False)["reduction_peak_drift"].mean()
     return {"runs": len(df), "motions": runs, "study": t_study, "loop": t_loop_all,
             "loop_runs": loop_runs * len(loops), "loop_measured": t_loop,
-            "ratio": t_loop_all / t_study, "agreement": worst,
+            "ratio": float(np.median(ratios)), "ratios": ratios, "loads": loads,
+            "agreement": worst,
             "mean_reduction": {k: float(v) for k, v in means.items() if k != "uncontrolled"}}
 
 
@@ -271,12 +302,19 @@ def markdown(result: dict, machine: dict) -> str:
              f"to {t1['runs']})")
         lines += ["**(a) Table 1 over 1000 white-noise realisations** (six-story building, "
                   "Example 1 IMSC, Example 2 MIMSC and the uncontrolled structure, 20 s at "
-                  "0.01 s, every study column; one core, one BLAS thread):", "",
+                  "0.01 s, every study column; one core, one BLAS thread; `forced_response` "
+                  "on the dense closed loop with the 14 outputs the columns need):", "",
                   "| runs | `study` (synchronous) | loop of `forced_response` | ratio | "
                   "agreement |", "|---:|---:|---:|---:|---:|",
                   f"| {t1['runs']} | {t1['study']:.2f} s | {t1['loop']:.1f} s{loop_note} | "
-                  f"{t1['ratio']:,.0f}x | {t1['agreement']:.1e} |", "",
-                  f"Targets: under {TARGETS['table1_seconds']:g} s "
+                  f"{t1['ratio']:,.0f}x | {t1['agreement']:.1e} |", ""]
+        if len(t1.get("ratios", ())) > 1:
+            lines += [f"Median of {len(t1['ratios'])} pairs (the study, then the loop, "
+                      f"timed one after the other); the pairs' ratios "
+                      + ", ".join(f"{r:.0f}x" for r in t1["ratios"])
+                      + "; 1-minute load averages at their starts "
+                      + "; ".join(t1.get("loads", ())) + ".", ""]
+        lines += [f"Targets: under {TARGETS['table1_seconds']:g} s "
                   f"({'met' if ok_t else 'NOT met'}), at least "
                   f"{TARGETS['table1_ratio']:g}x ({'met' if ok_r else 'NOT met'}; aim 100x). "
                   f"Mean drift reduction: " + ", ".join(
@@ -335,7 +373,7 @@ def run(which=("table1", "throughput", "scaling", "large"), quick: bool = False,
     out: dict = {}
     if "table1" in which:
         out["table1"] = table1(20 if quick else 1000, loop_runs=5 if quick else None,
-                               log=log)
+                               repeats=1 if quick else 3, log=log)
     if "throughput" in which:
         out["throughput"] = throughput(
             (6, 20) if quick else (6, 100, 2000),

@@ -225,3 +225,47 @@ def test_batch_statistics_of_a_statespace_loop_use_the_reduced_kernel(six, monke
 
 def _inputs_n(runs):
     return np.random.default_rng(1).standard_normal((runs, 1, T.size))
+
+
+def test_zero_and_proportional_output_rows_are_simulated_once():
+    # internal on purpose: which rows the reduced kernel simulates is its own
+    from modalctl.loop.batched import (_output_sources, propagate_batch,
+                                       propagate_batch_statistics)
+    from modalctl.loop.kernels import DenseStep
+    rng = np.random.default_rng(4)
+    nx, ni, nt = 5, 1, 90
+    Ad = 0.3 * rng.standard_normal((nx, nx))
+    B0, B1 = rng.standard_normal((nx, ni)), rng.standard_normal((nx, ni))
+    g = rng.standard_normal(nx)
+    # rows: a, 0, -3 g, b, 2.5 g (u = -K x of one mode), a + tiny (not a multiple)
+    a, bb = rng.standard_normal(nx), rng.standard_normal(nx)
+    C = np.vstack([a, np.zeros(nx), -3 * g, bb, 2.5 * g, a + 1e-9 * bb])
+    D = np.zeros((6, ni))
+    D[0] = 0.5
+    D[5] = 0.5
+    keep, source, factor = _output_sources(C, D)
+    np.testing.assert_array_equal(keep, [0, 2, 3, 5])
+    assert factor[1] == 0.0 and keep[source[4]] == 2
+    np.testing.assert_allclose(factor[4], -2.5 / 3, rtol=1e-15)
+    U = rng.standard_normal((3, ni, nt))
+    Y = propagate_batch(DenseStep(Ad), B0, B1, C, U, D=D)
+    peak, ms = propagate_batch_statistics(DenseStep(Ad), B0, B1, C, U, D=D)
+    scale = np.abs(Y).max()
+    np.testing.assert_allclose(peak, np.abs(Y).max(axis=2), rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(ms, np.mean(Y * Y, axis=2), rtol=0, atol=1e-12 * scale ** 2)
+    assert np.all(peak[:, 1] == 0) and not np.signbit(peak[:, 1]).any()
+    zero = propagate_batch_statistics(DenseStep(Ad), B0, B1, np.zeros((2, nx)), U)
+    assert all(np.all(z == 0) and z.shape == (3, 2) for z in zero)
+
+
+def test_reduced_kernel_runs_do_not_depend_on_their_batch(six):
+    # the study's rows must not depend on its batch partition (bit for bit)
+    from modalctl.loop.batched import statespace_batch_statistics
+    b, c, _ = six
+    ss = modalctl.closed_loop(b, c, method="direct").to_statespace(["z[5]", "drift", "u"])
+    U = np.random.default_rng(5).standard_normal((37, 1, T.size))
+    whole = statespace_batch_statistics(ss.A, ss.B, ss.C, ss.D, T, U)
+    for part in (slice(0, 1), slice(5, 6), slice(3, 20), slice(16, 33), slice(36, 37)):
+        peak, ms = statespace_batch_statistics(ss.A, ss.B, ss.C, ss.D, T, U[part])
+        np.testing.assert_array_equal(peak, whole[0][part])
+        np.testing.assert_array_equal(ms, whole[1][part])

@@ -341,3 +341,12 @@ def test_outputs_in_groups_give_the_same_rows(case, monkeypatch):
     assert (grouped["time_saturated"] > 0).any()
     pd.testing.assert_frame_equal(grouped, whole, check_exact=False, rtol=1e-12)
     _assert_rows_equal_simulate(grouped, b, designs, gms, options=opts)
+
+
+def test_the_batch_partition_does_not_change_the_rows(case):
+    # one run's rows, bit for bit, whatever the motions beside it in its task
+    b, designs, gms = case
+    ref = modalctl.study(b, designs, gms, batch_size=1)
+    for size in (2, 3):
+        df = modalctl.study(b, designs, gms, batch_size=size)
+        pd.testing.assert_frame_equal(df, ref, check_exact=True)
