@@ -334,60 +334,71 @@ def _block_states(U, nb: int, s: int, Q0, Q1, big, nx: int) -> np.ndarray:
 
 
 def _state_operators(Q0, Q1, big, nb: int, ni: int, s: int):
-    """What `_block_states_t` uses for every group of runs (formed once per call).
+    """What `_block_columns` uses for every group of runs (formed once per call).
 
-    Returns Qa (ni s, nx): the block's own samples' effect at its end;
-    B1T (ni, nx): the next block's first sample's; Phi = Phi^s (nx, nx);
-    m, the blocks per group of the two-level recursion, and Phi^(s m).
+    Returns QB (nx, ni s + ni): a block's own samples' effect at its end
+    (Q0[l] + Q1[l - 1], since u[bs + l + 1] is the block's sample l + 1 for
+    l + 1 < s) beside the next block's first sample's (Q1[s - 1] = B1^T);
+    Phi = Phi^s (nx, nx); m, the blocks per group of the two-level
+    recursion, and Phi^(s m).
     """
     nx = Q0.shape[1]
-    # u[bs + l + 1] is u[bs + l'] of the same block for l' = l + 1 < s, so
-    # one product with Q0[l] + Q1[l - 1] and the next block's first sample
-    # through Q1[s - 1] = B1^T
     Qa = Q0.reshape(ni, s, nx).copy()
     Qa[:, 1:] += Q1.reshape(ni, s, nx)[:, :-1]
     B1T = Q1.reshape(ni, s, nx)[:, s - 1]
+    QB = np.ascontiguousarray(np.hstack([Qa.reshape(ni * s, nx).T, B1T.T]))
     Phi = np.ascontiguousarray(big.apply(np.eye(nx)).T)      # Phi^s
     m = max(1, int(round(np.sqrt(nb))))
-    return np.ascontiguousarray(Qa.reshape(ni * s, nx).T), np.ascontiguousarray(B1T.T), \
-        Phi, m, np.linalg.matrix_power(Phi, m)
+    return QB, Phi, m, np.linalg.matrix_power(Phi, m)
 
 
-def _block_states_t(U0: np.ndarray, operators) -> np.ndarray:
-    """The states at the block starts (nx, runs, nb) from U0 (ni, s, runs, nb).
+def _block_columns(U: np.ndarray, nb: int, s: int, operators) -> np.ndarray:
+    """[x_b; u_b] of every run and block: (nx + ni s, runs, L), L >= nb.
 
-    `operators` from `_state_operators`.
+    Rows: the state at the start of block b, then the block's inputs
+    u[bs + l] in (input, l) order; columns (run, block). Blocks nb, ..., L
+    - 1 (whole groups of the recursion) are to be ignored. `operators` from
+    `_state_operators`; U (runs, ni, nt).
     """
-    ni, s, runs, nb = U0.shape
-    QaT, B1, Phi, m, Phi_m = operators
+    runs, ni, nt = U.shape
+    QB, Phi, m, Phi_m = operators
     nx = Phi.shape[0]
-    G = (QaT @ U0.reshape(ni * s, runs * nb)).reshape(nx, runs, nb)
-    nxt = np.zeros((ni, runs, nb))
-    nxt[:, :, :-1] = U0[:, 0, :, 1:]
-    G += (B1 @ nxt.reshape(ni, runs * nb)).reshape(nx, runs, nb)
     # Two levels, so that Python iterates about 3 sqrt(nb) times, not nb:
-    # groups of m blocks; the groups' input effects by Horner's rule (all
-    # groups at once), the group starts by the recursion with Phi^(s m),
-    # then the block starts inside every group at once.
+    # groups of m blocks (block b = c m + i); the groups' input effects by
+    # Horner's rule (all groups at once), the group starts by the recursion
+    # with Phi^(s m), then the block starts inside every group at once.
+    # The recursion's columns are (run, group), so that its results reach
+    # the (run, block) columns by one transpose of (m, ...) to (..., m).
     nc = -(-nb // m)
-    Gp = np.zeros((nx, runs, nc * m))
-    Gp[:, :, :nb] = G
-    Gp = np.ascontiguousarray(Gp.reshape(nx, runs, nc, m).transpose(3, 0, 2, 1))
-    acc, tmp = np.zeros((nx, nc * runs)), np.empty((nx, nc * runs))
-    for i in range(m):                                       # Gp: m x nx x nc x runs
+    L = nc * m
+    XU = np.empty((nx + ni * s, runs, L))
+    u = np.zeros((runs, ni, L * s + 1))        # zeros past nt (and u[L s] for B1)
+    u[:, :, :nt] = U
+    XU[nx:].reshape(ni, s, runs, L)[...] = \
+        u[:, :, :L * s].reshape(runs, ni, L, s).transpose(1, 3, 0, 2)
+    # the inputs again in the recursion's columns (i, run, c), with the next
+    # block's first sample u[(b + 1) s]: every block's input effect in one product
+    V = np.empty((ni * s + ni, m, runs, nc))
+    V[:ni * s].reshape(ni * s, m, runs, nc)[...] = \
+        XU[nx:].reshape(ni * s, runs, nc, m).transpose(0, 3, 1, 2)
+    V[ni * s:] = u[:, :, s::s].reshape(runs, ni, nc, m).transpose(1, 3, 0, 2)
+    G = (QB @ V.reshape(ni * s + ni, m * runs * nc)).reshape(nx, m, runs * nc)
+    acc, tmp = np.zeros((nx, runs * nc)), np.empty((nx, runs * nc))
+    for i in range(m):
         np.matmul(Phi, acc, out=tmp)
-        np.add(tmp, Gp[i].reshape(nx, nc * runs), out=acc)
-    acc = np.ascontiguousarray(acc.reshape(nx, nc, runs).transpose(1, 0, 2))
+        np.add(tmp, G[:, i], out=acc)
+    acc = np.ascontiguousarray(acc.reshape(nx, runs, nc).transpose(2, 0, 1))
     starts = np.zeros((nc, nx, runs))
     for c in range(nc - 1):
         np.matmul(Phi_m, starts[c], out=starts[c + 1])
         starts[c + 1] += acc[c]
-    X = np.empty((m, nx, nc, runs))
-    X[0] = starts.transpose(1, 0, 2)
+    X = np.empty((m, nx, runs * nc))
+    X[0].reshape(nx, runs, nc)[...] = starts.transpose(1, 2, 0)
     for i in range(m - 1):
-        np.matmul(Phi, X[i].reshape(nx, nc * runs), out=X[i + 1].reshape(nx, nc * runs))
-        X[i + 1] += Gp[i]
-    return np.ascontiguousarray(X.transpose(1, 3, 2, 0).reshape(nx, runs, nc * m)[:, :, :nb])
+        np.matmul(Phi, X[i], out=X[i + 1])
+        X[i + 1] += G[:, i]
+    XU[:nx].reshape(nx, runs, nc, m)[...] = X.reshape(m, nx, runs, nc).transpose(1, 2, 3, 0)
+    return XU
 
 
 def _empty_case(U, k, ni, D):
@@ -507,25 +518,25 @@ def propagate_batch_statistics(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarr
     # even chunks and groups: no one-column product (see above)
     chunk = int(_STAT_CHUNK_BYTES // (8 * nb * s * (k + ni)))
     chunk = max(2, chunk - chunk % 2)
-    buf = np.empty((s * k, chunk * nb))
+    L = -(-nb // operators[2]) * operators[2]               # blocks of `_block_columns`
+    buf = np.empty((s * k, chunk * L))
     # Groups of runs whose block states stay in cache too
     group = max(chunk, _STAT_GROUP_RUNS)
     for glo in range(0, runs, group):
         ghi = min(runs, glo + group)
         g = ghi - glo
-        up = np.zeros((g + g % 2, ni, nb * s))
-        up[:g, :, :nt] = U[glo:ghi]
-        g += g % 2
-        U0 = np.ascontiguousarray(up.reshape(g, ni, nb, s).transpose(1, 3, 0, 2))
-        XU = np.concatenate([_block_states_t(U0, operators),  # nx x runs x nb
-                             U0.reshape(ni * s, g, nb)])
+        Ug = U[glo:ghi]
+        if g % 2:
+            Ug = np.concatenate([Ug, np.zeros((1, ni, nt))])
+            g += 1
+        XU = _block_columns(Ug, nb, s, operators)             # depth x runs x L
         depth = XU.shape[0]
         for lo in range(0, g, chunk):
             hi = min(g, lo + chunk)
             r = hi - lo
-            Y = buf[:, :r * nb]
-            np.matmul(W, XU[:, lo:hi].reshape(depth, r * nb), out=Y)
-            Y4 = Y.reshape(s, k, r, nb)
+            Y = buf[:, :r * L]
+            np.matmul(W, XU[:, lo:hi].reshape(depth, r * L), out=Y)
+            Y4 = Y.reshape(s, k, r, L)
             last = Y4[:tail, :, :, nb - 1]                        # the padded block
             top, bottom = np.max(last, axis=0), np.min(last, axis=0)
             square = np.einsum("jkr,jkr->kr", last, last)
