@@ -228,9 +228,9 @@ def _inputs_n(runs):
 
 
 def test_zero_and_proportional_output_rows_are_simulated_once():
-    # internal on purpose: which rows the reduced kernel simulates is its own
-    from modalctl.loop.batched import (_output_sources, propagate_batch,
-                                       propagate_batch_statistics)
+    from modalctl.loop.batched import propagate_batch, propagate_batch_statistics
+    # internal: which rows the reduced kernel simulates is its own business
+    from modalctl.loop.batched import _output_sources
     from modalctl.loop.kernels import DenseStep
     rng = np.random.default_rng(4)
     nx, ni, nt = 5, 1, 90
