@@ -947,7 +947,8 @@ def study(structure: Structure, designs: Mapping[str, Any], motions: Sequence[Gr
                 if entry.startswith("part-") and entry.endswith(".parquet"):
                     os.remove(os.path.join(folder, entry))
     spec = _Spec(structure, uncertainty, options, tuple(labels),
-                 tuple(float(f) for f in factors), tuple(gm.pga for gm in items), roof, noise_seed, snapshot, folder)
+                 tuple(float(f) for f in factors), tuple(gm.pga for gm in items), roof,
+                 noise_seed, snapshot, folder)
     tasks = _partition(all_designs, n_samples, items, batch_size, spec)
     done = _read_parts(folder) if folder is not None else {}
     pending = [t for t in tasks if t.task_id not in done]
