@@ -477,11 +477,12 @@ def propagate_batch_statistics(step, B0: np.ndarray, B1: np.ndarray, C: np.ndarr
     scaled.
 
     Run r's values depend on U[r] alone, bit for bit, not on the other runs
-    or their number: every matrix product has at least two columns of runs
-    (a group of an odd number of runs gets a run of zeros), and BLAS's
-    products of two or more columns do not depend on the columns beside
+    or their number: the runs are always columns of the matrix products,
+    never fewer than two (a group of an odd number of runs gets a run of
+    zeros), and the BLAS products of two or more columns (OpenBLAS here;
+    tests/test_batched.py checks it) do not depend on the columns beside
     them (a one-column product is a matrix-vector product, summed in
-    another order).
+    another order; the rows of a product do depend on their number).
 
     Returns
     -------
