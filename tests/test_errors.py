@@ -581,10 +581,6 @@ TRIGGERS = {
         actuator=ct.ss([[0.5]], [[0.5]], [[1.0]], [[0.0]], dt=0.01)),
     "implemented-actuator-type": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), actuator=0.01),
-    "implemented-modal-filter": lambda t: mc.closed_loop(
-        six(), of_ctrl(), estimator=mc.modal_filter(
-            of_ctrl(), mc.sensors(six(), ["z[2]", "z[5]", "v[2]", "v[5]"], 1e-5)),
-        actuator=mc.first_order_actuator(0.01), method="modal"),
     "implemented-too-large": lambda t: _too_large_implemented(),
     "implemented-substeps": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), delay=0.002).time_response(

@@ -121,11 +121,14 @@ def test_uncontrolled_with_options_is_the_structure(six):
     assert np.all(mc.simulate(cl, GM).group("u_cmd") == 0)
 
 
-def test_the_modal_route_refuses_a_modal_filter(six, design):
+def test_the_modal_route_of_a_modal_filter_is_the_loop_on_the_modes(six, design):
+    # (its agreement with the dense loop: tests/test_modal_saturated.py)
     mf = mc.modal_filter(design, mc.sensors(six, ["z[2]", "z[5]", "v[2]", "v[5]"], 1e-5))
-    with pytest.raises(NotImplementedError, match="use method='direct'"):
-        mc.closed_loop(six, design, estimator=mf, actuator=mc.first_order_actuator(0.01),
-                       method="modal")
+    cl = mc.closed_loop(six, design, estimator=mf, actuator=mc.first_order_actuator(0.01),
+                        method="modal")
+    assert isinstance(cl, mc.StateSpaceLoop) and cl.state_labels[0] == "q[0]"
+    assert cl.input_labels == ["ag"] + [f"noise[{k}]" for k in range(4)]
+    assert cl.sensors is mf.sensors
 
 
 def test_auto_takes_the_dense_route(six, design):

@@ -108,9 +108,11 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         (``method="modal"``, or ``"auto"`` for large n: a
         `ModalImplementedLoop`, modalctl/loop/modal_implemented.py, whose
         delay is its Pade model in time responses too; with force limits a
-        `ModalSaturatedLoop`), or with full-state feedback and force limits
-        the modal route's `SaturatedLoop` on the evaluation modes; the
-        loop gains the
+        `ModalSaturatedLoop`), or with full-state feedback or a modal
+        filter the modal route's dense loop on the evaluation modes (a
+        `StateSpaceLoop`, `DelayedLoop` or `SaturatedLoop` of the states
+        ``q[j]``, ``dq[j]`` and the actuators', the delay exact in time);
+        the loop gains the
         outputs ``u_cmd[j]`` (N)
         after ``u[j]``, the actuators' states ``xa[i]``, and is always
         checked for stability. Without a controller the loop is the
@@ -170,8 +172,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         of the controller (`sampled_loop`), given without a controller, or
         computation_delay without a sample time.
     NotImplementedError
-        For actuator or delay on the modal route with a modal filter as the
-        estimator (the route takes a Kalman filter or full-state feedback).
+        For actuator, delay or force_limit on the modal route without a
+        controller, or on the dense route above 5000 DOFs; for a sampled
+        loop on the modal route.
 
     Warns
     -----

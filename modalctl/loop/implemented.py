@@ -38,6 +38,13 @@ Time simulation (from rest, the ground motion linear between its samples):
 
 Both schemes cost O(N^2) per step for the N states of the dense loop (a
 matrix-vector product; one matrix exponential per step length up front).
+
+The modal route of full-state feedback and of a modal filter (both static:
+`modal_fullstate_saturated`, `modal_filter_loop`) builds the same H on the
+N evaluation modes instead of the n DOFs (states q, q' and the actuators'),
+so these loops are the same classes with the same schemes: the exact delay
+and the fixed-step clipping for free. (A Kalman filter's modal route is
+`modal_implemented_loop`.)
 """
 
 from __future__ import annotations
@@ -45,6 +52,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import replace
+from functools import partial
 from types import SimpleNamespace
 from typing import Any, Sequence
 
@@ -57,8 +65,8 @@ from .._core.exceptions import SaturationWarning, StabilityWarning
 from .._core.signals import signal_names
 from .actuators import (DEFAULT_PADE_ORDER, actuated_plant, actuator_bank, check_delay,
                         delay_bank)
-from .compensator import output_feedback
-from .estimators import check_estimator, estimator_labels
+from .compensator import compensator_matrices, output_feedback
+from .estimators import KalmanFilter, check_estimator, estimator_labels
 from .interface import StateSpaceLoop, expand_names, statespace_h2_norm, unstable_message
 from .plant import output_names, plant
 from .saturation import (batch_inputs as _batch_inputs, bounded_states, default_substeps,
@@ -67,7 +75,7 @@ from .saturation import (batch_inputs as _batch_inputs, bounded_states, default_
 from .sensors import check_sensors
 
 __all__ = ["implemented_loop", "SaturatedLoop", "DelayedLoop", "check_force_limit",
-           "saturated_step", "modal_fullstate_saturated"]
+           "saturated_step", "modal_fullstate_saturated", "modal_filter_loop"]
 
 
 def check_force_limit(force_limit: Any, m: int) -> np.ndarray:
@@ -278,13 +286,21 @@ def _simulate_delay(H: _OpenLoop, delay: float, limits, t, W, substeps: int | No
 def saturated_step(H: _OpenLoop, h: float):
     """The fixed step (`saturation.fixed_step`) of H closed with s = u_cmd + d.
 
-    The unsaturated loop (s = u_cmd; no algebraic loop, Dus = 0, see
-    `implemented_loop`) driven by w and the clipping deficit d through the
-    actuators' input columns Bs.
+    The unsaturated loop (s = u_cmd) driven by w and the clipping deficit d
+    through the actuators' input columns Bs. Where the command reads s at
+    the same instant (Dus != 0: a modal loop's static correction with an
+    actuator that has feed-through, or none) u_cmd = E^-1 (Cu X + Duw w +
+    Dus d), E = I - Dus, so s = E^-1 (Cu X + Duw w) + E^-1 d and the
+    deficit reaches the command directly (`FixedStep.Dd` = E^-1 Dus); the
+    dense loops have Dus = 0 (see `implemented_loop`).
     """
     Bs, Bw, Co, Cu, Dos, Dow, Dus, Duw = H.split()
-    return fixed_step(H.A + Bs @ Cu, Bw + Bs @ Duw, Bs, Cu, Duw, h,
-                      bounded_states(H.A, Bs, Bw))
+    bounded = bounded_states(H.A, Bs, Bw)
+    if not np.any(Dus):
+        return fixed_step(H.A + Bs @ Cu, Bw + Bs @ Duw, Bs, Cu, Duw, h, bounded)
+    Ei = np.linalg.inv(np.eye(H.m) - Dus)
+    Cc, Dc, Bd = Ei @ Cu, Ei @ Duw, Bs @ Ei
+    return fixed_step(H.A + Bs @ Cc, Bw + Bs @ Dc, Bd, Cc, Dc, h, bounded, Ei @ Dus)
 
 
 # ----------------------------------------------------------------------
@@ -656,20 +672,24 @@ def implemented_loop(structure, controller, *, estimator=None, actuator=None,
                      static_correction=True):
     """The loop with actuators, a delay and force limits (see `closed_loop`).
 
-    Dense here; the modal route (`modal_implemented_loop`, with force limits
-    a `ModalSaturatedLoop`) for a Kalman filter.
+    Dense here; on the modal route (`modal_implemented.wants_modal`)
+    `modal_implemented_loop` (with force limits a `ModalSaturatedLoop`)
+    for a Kalman filter, and for full-state feedback or a modal filter the
+    dense loop on the evaluation modes (`modal_fullstate_saturated`,
+    `modal_filter_loop`).
     """
     n, m = structure.n, structure.m
     d = 0.0 if delay is None else check_delay(delay)
     limits = None if force_limit is None else check_force_limit(force_limit, m)
     from .modal_implemented import modal_route, wants_modal
-    if estimator is None and controller is not None and \
+    if controller is not None and not isinstance(estimator, KalmanFilter) and \
             wants_modal(structure, controller, estimator, method, modal_options, limits):
-        return modal_fullstate_saturated(structure, controller, actuator=actuator,
-                                         delay=d, pade_order=pade_order, limits=limits,
-                                         n_modes=n_modes, outputs=outputs,
-                                         static_correction=static_correction,
-                                         name=name, stacklevel=4)
+        build = modal_fullstate_saturated if estimator is None else \
+            partial(modal_filter_loop, estimator=estimator)
+        return build(structure, controller, actuator=actuator, delay=d,
+                     pade_order=pade_order, limits=limits, n_modes=n_modes,
+                     outputs=outputs, static_correction=static_correction, name=name,
+                     stacklevel=4)
     loop = modal_route(structure, controller, estimator, method=method,
                        modal_options=modal_options, limits=limits, actuator=actuator,
                        delay=d, pade_order=pade_order, n_modes=n_modes, outputs=outputs,
@@ -696,44 +716,73 @@ def implemented_loop(structure, controller, *, estimator=None, actuator=None,
         return _uncontrolled(structure, actuator, m, name)
     H = _open_loop(structure, controller, estimator, actuator)
     order, names = _loop_outputs(H)
-    if d > 0:
-        F = delay_bank(d, m, order=pade_order, inputs="u_cmd", outputs="u_act")
+    kind = controller.kind + (f" with {estimator.kind}" if estimator is not None else "")
+    label = name or f"{kind} closed loop with implementation effects"
+    sys = _linear_loop(H, order, names, d, pade_order, label)
+    if estimator is not None:
+        sys.sensors = estimator.sensors
+    # No algebraic loop through the clipping: the command never depends on the
+    # applied force at the same instant (full-state feedback and a modal filter
+    # read z and v, a Kalman filter has no feed-through), Dus = 0.
+    return _finish(sys, H, order, limits, d, label, kind, actuator,
+                   (controller, estimator, m), stacklevel=4)
+
+
+def _linear_loop(H: _OpenLoop, order, names, delay: float, pade_order: int,
+                 label: str) -> StateSpaceLoop:
+    """H closed with s = u_cmd, or through the Pade delay: then a `DelayedLoop`
+    (exact delay in time), its open loop H kept for the method of steps."""
+    m = H.m
+    if delay > 0:
+        F = delay_bank(delay, m, order=pade_order, inputs="u_cmd", outputs="u_act")
         Af, Bf, Cf, Df = (np.asarray(x, dtype=float) for x in (F.A, F.B, F.C, F.D))
         fstates = list(F.state_labels)
     else:
         Af, Bf, Cf, Df = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m)
         fstates = []
     A, B, C, D = _close(H, Af, Bf, Cf, Df)
-    kind = controller.kind + (f" with {estimator.kind}" if estimator is not None else "")
-    label = name or f"{kind} closed loop with implementation effects"
     sys = StateSpaceLoop(A, B, C[order], D[order], inputs=H.w_labels, outputs=names,
                          states=H.state_labels + fstates, name=label)
-    if d > 0:
+    if delay > 0:
         sys.__class__ = DelayedLoop
         sys._open, sys._order = H, order
-        sys.delay, sys.pade_order = d, int(pade_order)
+        sys.delay, sys.pade_order = delay, int(pade_order)
         sys.delay_approximation = f"Pade order {int(pade_order)}"
-    if estimator is not None:
-        sys.sensors = estimator.sensors
-    # A loop with implementation effects is always checked (never assumed stable).
+    return sys
+
+
+def _finish(sys: StateSpaceLoop, H: _OpenLoop, order, limits, delay: float, label: str,
+            kind: str, actuator, rate_of: tuple, *, route: str = "", stacklevel: int,
+            modal=None):
+    """Check the linear loop's stability (always: never assumed stable) and
+    add the force limits (a `SaturatedLoop`, its omega_c the `command_rate`
+    of `rate_of` = (controller, estimator, m)), if any.
+
+    `route` (e.g. ``"modal"``) goes into the warning; `modal`, a
+    (`ModalModel`, truncated, N) triple, is set on a `SaturatedLoop` so
+    that `simulate` checks the excitation band.
+    """
     pole = sys.unstable_pole()
     if pole is not None:
         parts = (["actuators"] if actuator is not None else []) \
-            + (["delay (Pade)"] if d > 0 else [])
+            + (["delay (Pade)"] if delay > 0 else [])
         what = f"the {kind} closed loop" + (f" with its {' and '.join(parts)}" if parts
                                              else "")
-        if limits is not None:
-            what += " (without its force limits)"
-        warnings.warn(unstable_message(pole, what), StabilityWarning, stacklevel=3)
+        notes = ([route] if route else []) \
+            + (["without its force limits"] if limits is not None else [])
+        if notes:
+            what += f" ({', '.join(notes)})"
+        warnings.warn(unstable_message(pole, what), StabilityWarning,
+                      stacklevel=stacklevel)
     if limits is None:
         return sys
-    # No algebraic loop through the clipping: the command never depends on the
-    # applied force at the same instant (full-state feedback and a modal filter
-    # read z and v, a Kalman filter has no feed-through), Dus = 0.
-    loop = SaturatedLoop(sys, H, order, limits, d, name=label)
+    loop = SaturatedLoop(sys, H, order, limits, delay, name=label)
     loop._pole = (pole,)
     from .modal_implemented import command_rate
+    controller, estimator, m = rate_of
     loop.command_rate = command_rate(controller, estimator, actuator, m)
+    if modal is not None:
+        loop.modal_model, loop.truncated, loop.n_modes = modal
     return loop
 
 
@@ -751,6 +800,64 @@ def _uncontrolled(structure, actuator, m: int, name):
                           states=list(P.state_labels), name=name or "uncontrolled")
 
 
+# ----------------------------------------------------------------------
+# the modal route of full-state feedback and of a modal filter
+# ----------------------------------------------------------------------
+class _ModalPlant:
+    """The structure on the N evaluation modes of a modal loop, driven through
+    the actuators by the signal s entering them (the loop cut at s, without
+    the controller).
+
+    States x = [q; q'; x_a]: q'' + (diag(c) + C_d) q' + diag(a) q = W u -
+    Gamma a_g with W = M*^-1 Phi^T D (N x m, the modal force per applied
+    force), u = C_a x_a + D_a s, x_a' = A_a x_a + B_a s; so x' = A x + Bs s
+    + Bg a_g. The static correction of the truncated modes is recomputed
+    for the m forces (P = I).
+    """
+
+    def __init__(self, structure, base, actuator):
+        from .modal_closed_loop import _static_correction
+        m = structure.m
+        mm = base.modal_model
+        N = base.n_modes
+        p = dict(base._parts)
+        W = np.asarray(mm.Phi.T @ (structure.D @ np.eye(m))) / mm.m_star[:, None]
+        p["W"], p["P"] = W, np.eye(m)
+        p.pop("RU", None)
+        if base.truncated and base.static_correction:
+            p.update(_static_correction(structure, SimpleNamespace(P=p["P"]), mm))
+        self._per_force = replace(base, _parts=p)
+        if actuator is not None:
+            G = actuator_bank(actuator, m, inputs="s", outputs="u")
+            Aa, Ba, Ca, Da = (np.asarray(x, dtype=float) for x in (G.A, G.B, G.C, G.D))
+        else:
+            Aa, Ba, Ca, Da = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), \
+                np.eye(m)
+        na = Aa.shape[0]
+        nx = 2 * N + na
+        A = np.zeros((nx, nx))
+        A[:N, N:2 * N] = np.eye(N)
+        A[N:2 * N, :N] = -np.diag(p["a"])
+        A[N:2 * N, N:2 * N] = -np.diag(p["c"])
+        if p["Cd"] is not None:
+            A[N:2 * N, N:2 * N] -= p["Cd"]
+        A[N:2 * N, 2 * N:] = W @ Ca
+        A[2 * N:, 2 * N:] = Aa
+        Bs = np.zeros((nx, m))
+        Bs[N:2 * N] = W @ Da
+        Bs[2 * N:] = Ba
+        Bg = np.zeros(nx)
+        Bg[N:2 * N] = -p["gamma"]
+        self.A, self.Bs, self.Bg, self.Ca, self.Da = A, Bs, Bg, Ca, Da
+        self.N, self.parts = N, p
+        self.states = signal_names("q", N) + signal_names("dq", N) + signal_names("xa", na)
+
+    def rows(self, labels) -> tuple:
+        """(C, Ds, dg): the plant outputs `labels` = C x + Ds s + dg a_g."""
+        Cq, Cv, Cu, dg = self._per_force._plant_rows(list(labels))  # - Cu v, u = -v
+        return np.hstack([Cq, Cv, Cu @ self.Ca]), Cu @ self.Da, dg
+
+
 def modal_fullstate_saturated(structure, controller, *, actuator, delay: float,
                               pade_order: int, limits, n_modes, outputs,
                               static_correction, name, stacklevel: int = 2):
@@ -758,96 +865,106 @@ def modal_fullstate_saturated(structure, controller, *, actuator, delay: float,
     actuators, a delay or force limits.
 
     The loop cut at the actuator inputs, held on the N evaluation modes of
-    `modal_closed_loop` (states q, q' and the actuators' x_a; the static
-    correction of the others), the structure driven by the m applied
-    forces (W = M*^-1 Phi^T D) and the command u_cmd = -P (g1 T q + g2 T q')
-    read from the modes (T the controller's modal filter on them): a dense
-    `SaturatedLoop` of 2N + n_a states, so the same fixed-step scheme and,
-    with a delay, the exact delay (`DelayedLoop`'s method of steps); its
-    `linear` loop has the Pade model. `modal_model` and `truncated` are
-    set, so `simulate` checks the excitation band. Without force limits the
-    loop is that linear loop itself: a `StateSpaceLoop` on the modal states
-    (a `DelayedLoop` with a delay, its time response the exact delay).
+    `modal_closed_loop` (`_ModalPlant`: states q, q' and the actuators'
+    x_a; the static correction of the others), the structure driven by the
+    m applied forces (W = M*^-1 Phi^T D) and the command u_cmd = -P (g1 T q
+    + g2 T q') read from the modes (T the controller's modal filter on
+    them): a dense `SaturatedLoop` of 2N + n_a states, so the same
+    fixed-step scheme and, with a delay, the exact delay (`DelayedLoop`'s
+    method of steps); its `linear` loop has the Pade model. `modal_model`
+    and `truncated` are set, so `simulate` checks the excitation band.
+    Without force limits the loop is that linear loop itself: a
+    `StateSpaceLoop` on the modal states (a `DelayedLoop` with a delay, its
+    time response the exact delay).
     """
-    from .modal_closed_loop import _static_correction, modal_closed_loop
-    from .modal_implemented import command_rate
+    from .modal_closed_loop import modal_closed_loop
     if delay > 0:
         delay_bank(delay, 1, order=pade_order)        # check the order up front
     base = modal_closed_loop(structure, controller, n_modes=n_modes, outputs=outputs,
                              static_correction=static_correction, name=name)
     m = structure.m
-    mm = base.modal_model
-    N = base.n_modes
-    p = dict(base._parts)
-    W = np.asarray(mm.Phi.T @ (structure.D @ np.eye(m))) / mm.m_star[:, None]
-    p["W"], p["P"] = W, np.eye(m)
-    p.pop("RU", None)
-    if base.truncated and base.static_correction:
-        p.update(_static_correction(structure, SimpleNamespace(P=p["P"]), mm))
-    per_force = replace(base, _parts=p)
+    G = _ModalPlant(structure, base, actuator)
+    N = G.N
     labels = list(base.outputs)
-    Cq, Cv, Cu, dg = per_force._plant_rows(labels)     # y = ... - Cu v, u = -v
-    G = actuator_bank(actuator, m, inputs="s", outputs="u") if actuator is not None \
-        else None
-    if G is not None:
-        Aa, Ba, Ca, Da = (np.asarray(x, dtype=float) for x in (G.A, G.B, G.C, G.D))
-    else:
-        Aa, Ba, Ca, Da = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m)
-    na = Aa.shape[0]
-    a, c = p["a"], p["c"]
-    T = p["T"]
+    Co, Dos, dg = G.rows(labels)
+    T = G.parts["T"]
     if T is None:
         T = np.zeros((controller.n_controlled, N))
         T[np.arange(controller.n_controlled), list(controller.modes)] = 1.0
     Pc = np.asarray(controller.P)
     g1, g2 = np.asarray(controller.g1), np.asarray(controller.g2)
-    nx = 2 * N + na
-    A = np.zeros((nx, nx))
-    A[:N, N:2 * N] = np.eye(N)
-    A[N:2 * N, :N] = -np.diag(a)
-    A[N:2 * N, N:2 * N] = -np.diag(c)
-    if p["Cd"] is not None:
-        A[N:2 * N, N:2 * N] -= p["Cd"]
-    A[N:2 * N, 2 * N:] = W @ Ca                    # u = Ca x_a + Da s
-    A[2 * N:, 2 * N:] = Aa
-    B = np.zeros((nx, m + 1))
-    B[N:2 * N, :m] = W @ Da
-    B[2 * N:, :m] = Ba
-    B[N:2 * N, m] = -p["gamma"]
-    Cmd = np.zeros((m, nx))                         # u_cmd = -P (g1 T q + g2 T q')
+    Cmd = np.zeros((m, G.A.shape[0]))               # u_cmd = -P (g1 T q + g2 T q')
     Cmd[:, :N] = -Pc @ (g1[:, None] * T)
     Cmd[:, N:2 * N] = -Pc @ (g2[:, None] * T)
-    Co = np.hstack([Cq, Cv, -Cu @ (-Ca)])          # -Cu v = Cu u
-    Do = np.hstack([Cu @ Da, dg[:, None]])
-    H = _OpenLoop(A, B, np.vstack([Co, Cmd]), np.vstack([Do, np.zeros((m, m + 1))]), m,
-                  labels, ["ag"], signal_names("q", N) + signal_names("dq", N)
-                  + signal_names("xa", na))
+    H = _OpenLoop(G.A, np.column_stack([G.Bs, G.Bg]), np.vstack([Co, Cmd]),
+                  np.vstack([np.column_stack([Dos, dg]), np.zeros((m, m + 1))]), m,
+                  labels, ["ag"], G.states)
     order, names = _loop_outputs(H)
-    if delay > 0:
-        F = delay_bank(delay, m, order=pade_order, inputs="u_cmd", outputs="u_act")
-        Af, Bf, Cf, Df = (np.asarray(x, dtype=float) for x in (F.A, F.B, F.C, F.D))
-        fstates = list(F.state_labels)
-    else:
-        Af, Bf, Cf, Df = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m)
-        fstates = []
-    Al, Bl, Cl, Dl = _close(H, Af, Bf, Cf, Df)
     label = name or f"{controller.kind} closed loop with implementation effects (modal)"
-    sys = StateSpaceLoop(Al, Bl, Cl[order], Dl[order], inputs=["ag"], outputs=names,
-                         states=H.state_labels + fstates, name=label)
+    sys = _linear_loop(H, order, names, delay, pade_order, label)
+    return _finish(sys, H, order, limits, delay, label, controller.kind, actuator,
+                   (controller, None, m), route="modal", stacklevel=stacklevel + 1,
+                   modal=(base.modal_model, base.truncated, N))
+
+
+def modal_filter_loop(structure, controller, *, estimator, actuator, delay: float,
+                      pade_order: int, limits, n_modes, outputs, static_correction,
+                      name, stacklevel: int = 2):
+    """The modal route of a loop with a modal filter and actuators, a delay or
+    force limits.
+
+    A modal filter is static: u_cmd = K y, K = -P [G1, G2] F (m x p), y
+    the sensors (displacements, drifts, velocities) with their noise n. So
+    the loop is `modal_fullstate_saturated`'s with the command read through
+    the sensors: the structure on the N evaluation modes driven through the
+    actuators (`_ModalPlant`), y = C_y x + D_y s + d_y a_g + n (D_y, d_y:
+    the static correction of truncated modes, zero with every mode kept)
+    and u_cmd = K y, inputs ``ag`` and ``noise[k]``, a dense
+    `StateSpaceLoop` (`DelayedLoop`, `SaturatedLoop`) of 2N + n_a states
+    (+ the Pade states). The command reads the applied force only through
+    D_y: with a first-order actuator (no feed-through) never; otherwise the
+    algebraic loop s -> u_cmd is solved exactly (`_close`, and the
+    deficit's feed-through `FixedStep.Dd` with force limits). Outputs as
+    `modal_implemented_loop`'s (``u_cmd[j]``, ``y[k]``).
+    """
+    from .modal_estimator_loop import build_modal_estimator_loop
+    from .modal_implemented import implemented_outputs
     if delay > 0:
-        sys.__class__ = DelayedLoop
-        sys._open, sys._order = H, order
-        sys.delay, sys.pade_order = delay, int(pade_order)
-        sys.delay_approximation = f"Pade order {int(pade_order)}"
-    pole = sys.unstable_pole()
-    if pole is not None:
-        what = "(modal)" if limits is None else "(modal, without its force limits)"
-        warnings.warn(unstable_message(pole, f"the {controller.kind} closed loop {what}"),
-                      StabilityWarning, stacklevel=stacklevel)
-    if limits is None:
-        return sys
-    loop = SaturatedLoop(sys, H, order, limits, delay, name=label)
-    loop._pole = (pole,)
-    loop.command_rate = command_rate(controller, None, actuator, m)
-    loop.modal_model, loop.truncated, loop.n_modes = mm, base.truncated, N
-    return loop
+        delay_bank(delay, 1, order=pade_order)        # check the order up front
+    # the estimator loop checks every argument and picks N; its modal model
+    # and terms are all that is used
+    base = build_modal_estimator_loop(structure, controller, estimator, n_modes=n_modes,
+                                      outputs=None, static_correction=static_correction,
+                                      name=name, stacklevel=stacklevel + 1,
+                                      assemble=False)
+    n, m = structure.n, structure.m
+    sens = estimator.sensors
+    p = sens.p
+    labels = list(implemented_outputs(outputs, n, m, p))
+    G = _ModalPlant(structure, base, actuator)
+    K = np.asarray(compensator_matrices(controller, estimator)[3], dtype=float)
+    Cy, Dys, dgy = G.rows(sens.channels)
+    # H's outputs o: the plant's and sensors' rows asked for (u_cmd follows)
+    olabels = list(dict.fromkeys(s for s in labels if not s.startswith("u_cmd[")))
+    phys = [sens.channels[int(s[2:-1])] if s.startswith("y[") else s for s in olabels]
+    Co, Dos, dgo = G.rows(phys)
+    Don = np.zeros((len(olabels), p))
+    for row, s in enumerate(olabels):
+        if s.startswith("y["):
+            Don[row, int(s[2:-1])] = 1.0
+    nx = G.A.shape[0]
+    B = np.column_stack([G.Bs, G.Bg, np.zeros((nx, p))])
+    C = np.vstack([Co, K @ Cy])
+    D = np.vstack([np.column_stack([Dos, dgo, Don]),
+                   np.column_stack([K @ Dys, K @ dgy, K])])
+    H = _OpenLoop(G.A, B, C, D, m, olabels, ["ag"] + list(sens.noise_labels), G.states)
+    no = len(olabels)
+    order = np.array([no + int(s[6:-1]) if s.startswith("u_cmd[") else olabels.index(s)
+                      for s in labels], dtype=int)
+    kind = f"{controller.kind} with {estimator.kind}"
+    label = name or f"{kind} closed loop with implementation effects (modal)"
+    sys = _linear_loop(H, order, labels, delay, pade_order, label)
+    sys.sensors = sens
+    return _finish(sys, H, order, limits, delay, label, kind, actuator,
+                   (controller, estimator, m), route="modal", stacklevel=stacklevel + 1,
+                   modal=(base.modal_model, base.truncated, base.n_modes))

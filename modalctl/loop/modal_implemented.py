@@ -33,8 +33,9 @@ from the loop's inputs). Per-actuator dynamics act on the m forces
 The delay is its Pade approximation of order ``pade_order`` everywhere on
 this route, the time response included (the dense `DelayedLoop` integrates
 the exact delay): compare with ``DelayedLoop.time_response(...,
-exact_delay=False)``. Modal filters are not on this route yet
-(NotImplementedError).
+exact_delay=False)``. (A modal filter, static, has a loop of its own on
+the modal route: `implemented.modal_filter_loop`, the dense loop on the
+evaluation modes, as for full-state feedback.)
 
 With ``force_limit=`` the loop is a `ModalSaturatedLoop`: the banks act on
 the m forces (clipping does not commute with P), the signal entering the
@@ -121,14 +122,8 @@ class ModalImplementedLoop(ModalEstimatorLoop):
         """
         if outputs is None:
             return self.outputs
-        items = [outputs] if isinstance(outputs, str) else list(outputs)
-        m = self.structure.m
-        labels: list = []
-        for item in items:
-            group = extra_group(item, "u_cmd", m, "a command output")
-            labels.extend(group if group is not None else _resolve_with_sensors(
-                [item], self.structure.n, m, self.estimator.sensors.p))
-        return tuple(labels)
+        return implemented_outputs(outputs, self.structure.n, self.structure.m,
+                                   self.estimator.sensors.p)
 
     def _loop_rows(self, labels: Sequence[str]):
         labels = list(labels)
@@ -159,6 +154,27 @@ class ModalImplementedLoop(ModalEstimatorLoop):
                 f"{_summary(self.outputs)})")
 
 
+def implemented_outputs(outputs, n: int, m: int, p: int) -> tuple:
+    """The outputs of a modal loop with an estimator and implementation effects.
+
+    None: every plant output up to config ``all_modes_limit`` DOFs (else
+    those of the last DOF, ``drift[0]`` and ``u[0]``), then ``u_cmd[j]``
+    and ``y[k]``; else names or prefixes, ``u_cmd[j]`` and ``y[k]``
+    included.
+    """
+    if outputs is None:
+        labels = tuple(output_names(n, m)) if n <= config.get("all_modes_limit") else \
+            (f"z[{n - 1}]", f"v[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]")
+        return labels + tuple(signal_names("u_cmd", m)) + tuple(signal_names("y", p))
+    items = [outputs] if isinstance(outputs, str) else list(outputs)
+    labels: list = []
+    for item in items:
+        group = extra_group(item, "u_cmd", m, "a command output")
+        labels.extend(group if group is not None else
+                      _resolve_with_sensors([item], n, m, p))
+    return tuple(labels)
+
+
 def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
                            delay: float = 0.0, pade_order: int = 5,
                            n_modes: int | None = None,
@@ -171,7 +187,8 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
     Raises
     ------
     NotImplementedError
-        For a modal filter (only a Kalman filter is on this route).
+        For a modal filter (`closed_loop` builds
+        `implemented.modal_filter_loop` for it).
 
     Warns
     -----
@@ -179,8 +196,8 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
         If the loop (with the Pade delay) is not asymptotically stable.
     """
     if not isinstance(estimator, KalmanFilter):
-        raise NotImplementedError("the modal route of a loop with actuator or delay "
-                                  "takes a Kalman filter only: use method='direct'")
+        raise NotImplementedError("modal_implemented_loop takes a Kalman filter (a "
+                                  "modal filter's loop is implemented.modal_filter_loop)")
     # The estimator loop checks every argument and picks N and the outputs;
     # its parts are then rebuilt with the applied forces as the coupling.
     base = build_modal_estimator_loop(structure, controller, estimator, n_modes=n_modes,
@@ -190,12 +207,7 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
     n, m = structure.n, structure.m
     sens = estimator.sensors
     mm = base.modal_model
-    if outputs is None:
-        labels = tuple(output_names(n, m)) if n <= config.get("all_modes_limit") else \
-            (f"z[{n - 1}]", f"v[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]")
-        labels = labels + tuple(signal_names("u_cmd", m)) + tuple(sens.labels)
-    else:
-        labels = None
+    labels = implemented_outputs(None, n, m, sens.p) if outputs is None else None
     siso = actuator is None or getattr(actuator, "ninputs", 1) == 1
     # clipping acts on each actuator's force: no modal-space bank then
     modal_space = siso and controller.n_controlled <= m and not per_actuator
@@ -311,19 +323,20 @@ def wants_modal(structure, controller, estimator, method: str, modal_options: bo
                 limits) -> bool:
     """Whether `closed_loop` takes the modal route for these implementation effects.
 
-    ``"modal"`` or a modal option asks for it; ``"auto"`` picks it for a
-    Kalman filter or full-state feedback (with or without force limits)
-    above config ``interconnect_limit`` DOFs (100):
-    the dense loop has 2n + 2k + m
+    ``"modal"`` or a modal option asks for it; ``"auto"`` picks it for
+    every controller (full-state feedback, a Kalman filter or a modal
+    filter; with or without force limits) above config
+    ``interconnect_limit`` DOFs (100): the dense loop has 2n + 2k + m
     (actuator + Pade order) states (at 100 DOFs with an actuator at every
     floor the modal route already builds 65 times faster, see
-    benchmarks/RESULTS.md).
+    benchmarks/RESULTS.md). Where it is taken, `implemented_loop` builds
+    full-state feedback and a modal filter itself
+    (`implemented.modal_fullstate_saturated`,
+    `implemented.modal_filter_loop`) and `modal_route` a Kalman filter's.
     """
     if method == "modal" or modal_options:
         return True
     if method != "auto":
-        return False
-    if estimator is not None and not isinstance(estimator, KalmanFilter):
         return False
     return structure.n > config.get("interconnect_limit")
 
@@ -333,8 +346,9 @@ def modal_route(structure, controller, estimator, *, method, modal_options, limi
     """`modal_implemented_loop` (a `ModalSaturatedLoop` with force limits)
     where `wants_modal`, else None (the dense route).
 
-    (Without an estimator `implemented_loop` builds
-    `implemented.modal_fullstate_saturated` instead.)
+    (Without an estimator or with a modal filter `implemented_loop` builds
+    `implemented.modal_fullstate_saturated` or
+    `implemented.modal_filter_loop` instead.)
     """
     if controller is None or not wants_modal(structure, controller, estimator, method,
                                              modal_options, limits):

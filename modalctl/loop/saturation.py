@@ -15,7 +15,9 @@ input, d, through the actuators' input matrix:
     x' = A x + B_w w + B_d d, \qquad u_c = C_c x + D_c w,
 
 where A is the closed unsaturated loop (s = u_c). d vanishes while no
-channel saturates. One step h of the scheme is the exact first-order-hold
+channel saturates. (A command that reads the applied force at the same
+instant, as a modal filter through a truncated model's static correction,
+has u_c = C_c x + D_c w + D_d d too: `FixedStep.Dd`.) One step h of the scheme is the exact first-order-hold
 propagator of that linear system (one matrix exponential, cached per step
 length: `fixed_step`) with w and d both held linear over the step:
 
@@ -24,7 +26,7 @@ length: `fixed_step`) with w and d both held linear over the step:
     x_1 = \Phi x_0 + G_0 [w_0; d_0] + G_1 [w_1; d_1].
 
 The end value d_1 is implicit: u_c1 = c + J d_1 (c from x_0, w and d_0; J =
-C_c G_{1,d}, m x m) and d_1 = clip(c + J d_1) - (c + J d_1), piecewise
+C_c G_{1,d} + D_d, m x m) and d_1 = clip(c + J d_1) - (c + J d_1), piecewise
 linear in d_1, solved exactly by an active-set iteration (`deficit`):
 saturated channels satisfy d_i + (J d)_i = sign_i F_i - c_i, the others d_i =
 0, the set updated until it repeats.
@@ -120,7 +122,7 @@ class FixedStep:
     """One step h of x' = A x + B_w w + B_d d with w, d linear over the step.
 
     x_1 = step(x_0) + G0 [w_0; d_0] + G1 [w_1; d_1]; the clipped signal's
-    unclipped value u_c = Cc x + Dc w.
+    unclipped value u_c = Cc x + Dc w + Dd d.
 
     Attributes
     ----------
@@ -141,6 +143,10 @@ class FixedStep:
         them onto that bound after every step. With R (a transformed state:
         x_i = R_i X, R_i one at the state's own index) the correction is
         added to that index.
+    Dd : (m, m) ndarray, optional
+        The command's feed-through of the deficit (a command that reads
+        the applied force at the same instant, e.g. through the static
+        correction of a modal loop's truncated modes); default none.
     """
 
     h: float
@@ -150,6 +156,7 @@ class FixedStep:
     Cc: np.ndarray
     Dc: np.ndarray
     bounded: tuple | None = None
+    Dd: np.ndarray | None = None
 
 
 def bounded_states(A: np.ndarray, Bs: np.ndarray, Bw: np.ndarray | None = None,
@@ -193,7 +200,8 @@ def bounded_states(A: np.ndarray, Bs: np.ndarray, Bw: np.ndarray | None = None,
 
 
 def fixed_step(A: np.ndarray, Bw: np.ndarray, Bd: np.ndarray, Cc: np.ndarray,
-               Dc: np.ndarray, h: float, bounded: tuple | None = None) -> FixedStep:
+               Dc: np.ndarray, h: float, bounded: tuple | None = None,
+               Dd: np.ndarray | None = None) -> FixedStep:
     """The `FixedStep` of a dense system (one matrix exponential).
 
     Parameters
@@ -209,9 +217,11 @@ def fixed_step(A: np.ndarray, Bw: np.ndarray, Bd: np.ndarray, Cc: np.ndarray,
         Step (s), > 0.
     bounded : tuple, optional
         `FixedStep.bounded` (from `bounded_states` of the open system).
+    Dd : (m, m) ndarray, optional
+        `FixedStep.Dd`.
     """
     Phi, G0, G1 = foh(A, np.hstack([Bw, Bd]), h)
-    return FixedStep(float(h), lambda X: Phi @ X, G0, G1, Cc, Dc, bounded)
+    return FixedStep(float(h), lambda X: Phi @ X, G0, G1, Cc, Dc, bounded, Dd)
 
 
 def deficit(c: np.ndarray, J: np.ndarray, lim: np.ndarray,
@@ -319,6 +329,9 @@ def integrate(disc: FixedStep, limits: np.ndarray, W: np.ndarray, substeps: int 
     G1w, G1d = disc.G1[:, :nw], disc.G1[:, nw:]
     J = disc.Cc @ G1d
     Cc, Dc = disc.Cc, disc.Dc
+    Dd = disc.Dd if disc.Dd is not None and np.any(disc.Dd) else None
+    if Dd is not None:
+        J = J + Dd                      # the end deficit also reaches u_c directly
     lim = np.asarray(limits, dtype=float)
     bi = None
     if disc.bounded is not None and disc.bounded[0].size:
@@ -332,7 +345,11 @@ def integrate(disc: FixedStep, limits: np.ndarray, W: np.ndarray, substeps: int 
     Xrec = None if record is not None else np.empty((nt, nx, runs))
     Uc = np.empty((nt, m, runs))
     u0 = Dc @ Wt[0]
-    d0 = np.clip(u0, -lim[:, None], lim[:, None]) - u0
+    if Dd is None:
+        d0 = np.clip(u0, -lim[:, None], lim[:, None]) - u0
+    else:
+        d0 = deficit(u0, Dd, lim)
+        u0 = u0 + Dd @ d0
     Uc[0] = u0
     if record is not None:
         record(0, X)
@@ -358,7 +375,7 @@ def integrate(disc: FixedStep, limits: np.ndarray, W: np.ndarray, substeps: int 
                 else:
                     xb = bR @ X
                     X[bi] += np.clip(xb, -bmax, bmax) - xb
-        Uc[k] = Cc @ X + Dc @ wb
+        Uc[k] = Cc @ X + Dc @ wb if Dd is None else Cc @ X + Dc @ wb + Dd @ d0
         if record is not None:
             record(k, X)
         else:
