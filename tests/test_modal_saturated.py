@@ -280,6 +280,11 @@ def test_modal_filter_outputs_on_the_modal_route(six, design, mf):
     with pytest.raises(ValueError, match="u_cmd has indices 0..5"):
         mc.closed_loop(six, design, estimator=mf, method="modal", outputs="u_cmd[6]",
                        actuator=ACT)
+    with pytest.raises(TypeError, match="outputs must be a name, a prefix"):
+        mc.closed_loop(six, design, estimator=mf, method="modal", outputs=5, actuator=ACT)
+    with pytest.raises(ValueError, match="y has indices"):
+        mc.closed_loop(six, design, estimator=mf, method="modal", delay=0.005,
+                       outputs=["z[5]", f"y[{mf.sensors.p}]"])
 
 
 @pytest.fixture(scope="module")

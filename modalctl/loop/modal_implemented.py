@@ -58,6 +58,7 @@ import numpy as np
 from .._core import config
 from .._core.exceptions import SaturationWarning, StabilityWarning
 from .._core.signals import signal_names
+from .._core.validation import nonempty_list
 from .actuators import actuator_bank, delay_bank
 from .compensator import compensator_matrices
 from .estimators import KalmanFilter, estimator_labels
@@ -166,7 +167,12 @@ def implemented_outputs(outputs, n: int, m: int, p: int) -> tuple:
         labels = tuple(output_names(n, m)) if n <= config.get("all_modes_limit") else \
             (f"z[{n - 1}]", f"v[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]")
         return labels + tuple(signal_names("u_cmd", m)) + tuple(signal_names("y", p))
-    items = [outputs] if isinstance(outputs, str) else list(outputs)
+    if isinstance(outputs, (bytes, bytearray)):
+        raise TypeError(f"outputs must be a name, a prefix or a sequence of them "
+                        f"(str), got {outputs!r}")
+    items = [outputs] if isinstance(outputs, str) else nonempty_list(
+        outputs, f"outputs must be a name, a prefix or a sequence of them, got "
+                 f"{outputs!r}", "outputs must name at least one output")
     labels: list = []
     for item in items:
         group = extra_group(item, "u_cmd", m, "a command output")
