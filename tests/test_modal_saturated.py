@@ -355,3 +355,21 @@ def test_modal_filter_study_rows_equal_simulate(six, design):
                         noise_seed=run_noise_seed(3, row.motion_index, row.sample))
         assert row.peak_roof_displacement == pytest.approx(r.peak["z[5]"], rel=1e-10)
         assert row.peak_force == pytest.approx(np.abs(r.control_forces).max(), rel=1e-10)
+
+
+def test_unstable_modal_filter_loop_on_the_modal_route_warns_at_the_caller(six):
+    strong = mc.mimsc(six, 3, 1e7, 1e7, 1e-4)
+    mf = mc.modal_filter(strong, mc.sensors(six, ["z[1]", "z[3]", "z[5]", "v[1]", "v[3]",
+                                                  "v[5]"], 0.0))
+    slow = ct.tf([2500.0], [1.0, 20.0, 2500.0])     # 50 rad/s, 20 % damping
+    for limit in (None, 1e6):
+        with pytest.warns(mc.StabilityWarning) as rec:
+            loop = mc.closed_loop(six, strong, estimator=mf, actuator=slow,
+                                  force_limit=limit, method="modal")
+        text = str(rec[0].message)
+        assert "with its actuators (modal" in text and rec[0].filename == __file__
+        assert ("without its force limits" in text) == (limit is not None)
+        assert loop.unstable_pole() is not None
+    with pytest.warns(mc.StabilityWarning):
+        dense = mc.closed_loop(six, strong, estimator=mf, actuator=slow, method="direct")
+    _same_poles(loop.linear.poles(), dense.poles())     # the unsaturated loop's
