@@ -338,7 +338,10 @@ def wants_modal(structure, controller, estimator, method: str, modal_options: bo
     benchmarks/RESULTS.md). Where it is taken, `implemented_loop` builds
     full-state feedback and a modal filter itself
     (`implemented.modal_fullstate_saturated`,
-    `implemented.modal_filter_loop`) and `modal_route` a Kalman filter's.
+    `implemented.modal_filter_loop`: dense on the N evaluation modes, as
+    many states as the dense loop while every mode is kept, fewer above
+    config ``all_modes_limit`` or with ``n_modes``, and beyond
+    ``dense_plant_limit``) and `modal_route` a Kalman filter's.
     """
     if method == "modal" or modal_options:
         return True
