@@ -877,8 +877,9 @@ def extra_group(item, prefix: str, count: int, what: str) -> list | None:
     return [f"{prefix}[{index}]"]
 
 
-def _resolve_with_sensors(outputs, n: int, m: int, p: int) -> tuple:
-    """`_resolve_outputs` with the sensor outputs ``y[k]`` (and ``"y"``) added."""
+def _resolve_with_sensors(outputs, n: int, m: int, p: int, commands: int = 0) -> tuple:
+    """`_resolve_outputs` with the sensor outputs ``y[k]`` (and ``"y"``) added,
+    and with `commands` > 0 the commands ``u_cmd[j]`` (j < commands)."""
     if isinstance(outputs, (bytes, bytearray)):
         raise TypeError(f"outputs must be a name, a prefix or a sequence of "
                         f"them (str), got {outputs!r}")
@@ -888,5 +889,7 @@ def _resolve_with_sensors(outputs, n: int, m: int, p: int) -> tuple:
     labels: list = []
     for item in items:
         group = extra_group(item, "y", p, "a sensor output")
+        if group is None and commands:
+            group = extra_group(item, "u_cmd", commands, "a command output")
         labels.extend(group if group is not None else _resolve_outputs([item], n, m))
     return tuple(labels)

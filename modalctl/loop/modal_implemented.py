@@ -58,13 +58,12 @@ import numpy as np
 from .._core import config
 from .._core.exceptions import SaturationWarning, StabilityWarning
 from .._core.signals import signal_names
-from .._core.validation import nonempty_list
 from .actuators import actuator_bank, delay_bank
 from .compensator import compensator_matrices
 from .estimators import KalmanFilter, estimator_labels
 from .modal_closed_loop import _static_correction, _summary
 from .modal_estimator_loop import (ModalEstimatorLoop, _resolve_with_sensors, _split,
-                                   _terms, build_modal_estimator_loop, extra_group)
+                                   _terms, build_modal_estimator_loop)
 from .kernels import foh, foh_companion
 from .plant import output_names
 from .saturation import (FixedStep, batch_inputs as _batch_inputs, bounded_states,
@@ -167,18 +166,7 @@ def implemented_outputs(outputs, n: int, m: int, p: int) -> tuple:
         labels = tuple(output_names(n, m)) if n <= config.get("all_modes_limit") else \
             (f"z[{n - 1}]", f"v[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]")
         return labels + tuple(signal_names("u_cmd", m)) + tuple(signal_names("y", p))
-    if isinstance(outputs, (bytes, bytearray)):
-        raise TypeError(f"outputs must be a name, a prefix or a sequence of them "
-                        f"(str), got {outputs!r}")
-    items = [outputs] if isinstance(outputs, str) else nonempty_list(
-        outputs, f"outputs must be a name, a prefix or a sequence of them, got "
-                 f"{outputs!r}", "outputs must name at least one output")
-    labels: list = []
-    for item in items:
-        group = extra_group(item, "u_cmd", m, "a command output")
-        labels.extend(group if group is not None else
-                      _resolve_with_sensors([item], n, m, p))
-    return tuple(labels)
+    return _resolve_with_sensors(outputs, n, m, p, commands=m)
 
 
 def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
