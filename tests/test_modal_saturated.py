@@ -373,3 +373,20 @@ def test_unstable_modal_filter_loop_on_the_modal_route_warns_at_the_caller(six):
     with pytest.warns(mc.StabilityWarning):
         dense = mc.closed_loop(six, strong, estimator=mf, actuator=slow, method="direct")
     _same_poles(loop.linear.poles(), dense.poles())     # the unsaturated loop's
+
+
+def test_truncated_linear_loops_on_the_modal_route_check_the_band(chain):
+    # without force limits the loop is a StateSpaceLoop on the evaluation
+    # modes: its evaluation_model makes simulate check the excitation band
+    b, c, mf = chain
+    for kw in (dict(estimator=mf, actuator=ACT), dict(estimator=mf, delay=0.005),
+               dict(actuator=ACT)):
+        few = mc.closed_loop(b, c, method="modal", n_modes=30, outputs=["z[119]"], **kw)
+        assert isinstance(few, mc.StateSpaceLoop) and few.modal_model is None
+        assert few.truncated and few.n_modes == 30
+        assert few.evaluation_model.omega.size == 30
+        with pytest.warns(mc.ModeTruncationWarning, match=r"\(30 modes\)"):
+            mc.simulate(few, GM)
+    every = mc.closed_loop(b, c, estimator=mf, actuator=ACT, method="modal",
+                           outputs=["z[119]"])
+    assert not every.truncated and every.evaluation_model is not None

@@ -616,6 +616,8 @@ def warn_if_below_band(loop, motion: GroundMotion, *, stacklevel: int = 2) -> No
     energy), naming both and the fix (more modes, ``n_modes=``).
     """
     mm = getattr(loop, "modal_model", None)
+    if mm is None:          # a StateSpaceLoop on the evaluation modes
+        mm = getattr(loop, "evaluation_model", None)
     if mm is None or not getattr(loop, "truncated", False):
         return
     top = float(np.max(np.asarray(mm.omega, dtype=float)))

@@ -759,8 +759,9 @@ def _finish(sys: StateSpaceLoop, H: _OpenLoop, order, limits, delay: float, labe
     of `rate_of` = (controller, estimator, m)), if any.
 
     `route` (e.g. ``"modal"``) goes into the warning; `modal`, a
-    (`ModalModel`, truncated, N) triple, is set on a `SaturatedLoop` so
-    that `simulate` checks the excitation band.
+    (`ModalModel`, truncated, N) triple, is set on a `SaturatedLoop`
+    (``modal_model``) or the linear loop (``evaluation_model``) so that
+    `simulate` checks the excitation band.
     """
     pole = sys.unstable_pole()
     if pole is not None:
@@ -774,6 +775,8 @@ def _finish(sys: StateSpaceLoop, H: _OpenLoop, order, limits, delay: float, labe
             what += f" ({', '.join(notes)})"
         warnings.warn(unstable_message(pole, what), StabilityWarning,
                       stacklevel=stacklevel)
+    if modal is not None:
+        sys.evaluation_model, sys.truncated, sys.n_modes = modal
     if limits is None:
         return sys
     loop = SaturatedLoop(sys, H, order, limits, delay, name=label)

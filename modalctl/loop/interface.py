@@ -272,6 +272,15 @@ class StateSpaceLoop(ct.StateSpace, ClosedLoop):
     #: `closed_loop`; `simulate` draws the seeded noise from them), else None.
     sensors = None
 
+    #: The `ModalModel` of the N evaluation modes when the states are modal
+    #: coordinates ``q[j]``, ``dq[j]`` (the modal route's loop of full-state
+    #: feedback or a modal filter with actuators or a delay; `closed_loop`
+    #: sets it with `truncated` and ``n_modes``), else None; `simulate` then
+    #: checks the excitation band (`ModeTruncationWarning`). `modal_model`
+    #: stays None: the loop is a dense StateSpace all the same.
+    evaluation_model = None
+    truncated = False
+
     def __getitem__(self, key):
         sub = super().__getitem__(key)
         if type(sub) is ct.StateSpace:
