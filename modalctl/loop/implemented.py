@@ -943,12 +943,12 @@ def modal_filter_loop(structure, controller, *, estimator, actuator, delay: floa
     n, m = structure.n, structure.m
     sens = estimator.sensors
     p = sens.p
-    labels = list(implemented_outputs(outputs, n, m, p))
+    labels = list(dict.fromkeys(implemented_outputs(outputs, n, m, p)))   # once each
     G = _ModalPlant(structure, base, actuator)
     K = np.asarray(compensator_matrices(controller, estimator)[3], dtype=float)
     Cy, Dys, dgy = G.rows(sens.channels)
     # H's outputs o: the plant's and sensors' rows asked for (u_cmd follows)
-    olabels = list(dict.fromkeys(s for s in labels if not s.startswith("u_cmd[")))
+    olabels = [s for s in labels if not s.startswith("u_cmd[")]
     phys = [sens.channels[int(s[2:-1])] if s.startswith("y[") else s for s in olabels]
     Co, Dos, dgo = G.rows(phys)
     Don = np.zeros((len(olabels), p))
