@@ -47,8 +47,9 @@ upstream modes of MIMSC) are propagated for the whole record at once.
 Only the interpolation of sigma is approximate: global error O(h^2) in
 the internal step h. ``time_response(..., exact_delay=False)`` gives the
 Pade model's response (as ``DelayedLoop.time_response(...,
-exact_delay=False)``). Modal filters are not on this route yet
-(NotImplementedError).
+exact_delay=False)``). (A modal filter, static, has a loop of its own on
+the modal route: `implemented.modal_filter_loop`, the dense loop on the
+evaluation modes, as for full-state feedback.)
 
 With ``force_limit=`` the loop is a `ModalSaturatedLoop`: the banks act on
 the m forces (clipping does not commute with P) and the command is
@@ -79,7 +80,7 @@ from .compensator import compensator_matrices
 from .estimators import KalmanFilter, estimator_labels
 from .modal_closed_loop import _static_correction, _summary
 from .modal_estimator_loop import (ModalEstimatorLoop, _resolve_with_sensors, _split,
-                                   _terms, build_modal_estimator_loop, extra_group)
+                                   _terms, build_modal_estimator_loop)
 from .batched import BatchResponse, check_batch, estimator_batch, propagate_batch
 from .kernels import (CompanionStep, delay_grid, foh, foh_companion, internal_inputs,
                       method_of_steps)
@@ -147,14 +148,8 @@ class ModalImplementedLoop(ModalEstimatorLoop):
         """
         if outputs is None:
             return self.outputs
-        items = [outputs] if isinstance(outputs, str) else list(outputs)
-        m = self.structure.m
-        labels: list = []
-        for item in items:
-            group = extra_group(item, "u_cmd", m, "a command output")
-            labels.extend(group if group is not None else _resolve_with_sensors(
-                [item], self.structure.n, m, self.estimator.sensors.p))
-        return tuple(labels)
+        return implemented_outputs(outputs, self.structure.n, self.structure.m,
+                                   self.estimator.sensors.p)
 
     def _loop_rows(self, labels: Sequence[str]):
         labels = list(labels)
@@ -262,6 +257,21 @@ class ModalImplementedLoop(ModalEstimatorLoop):
                 f"{_summary(self.outputs)})")
 
 
+def implemented_outputs(outputs, n: int, m: int, p: int) -> tuple:
+    """The outputs of a modal loop with an estimator and implementation effects.
+
+    None: every plant output up to config ``all_modes_limit`` DOFs (else
+    those of the last DOF, ``drift[0]`` and ``u[0]``), then ``u_cmd[j]``
+    and ``y[k]``; else names or prefixes, ``u_cmd[j]`` and ``y[k]``
+    included.
+    """
+    if outputs is None:
+        labels = tuple(output_names(n, m)) if n <= config.get("all_modes_limit") else \
+            (f"z[{n - 1}]", f"v[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]")
+        return labels + tuple(signal_names("u_cmd", m)) + tuple(signal_names("y", p))
+    return _resolve_with_sensors(outputs, n, m, p, commands=m)
+
+
 def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
                            delay: float = 0.0, pade_order: int = 5,
                            n_modes: int | None = None,
@@ -274,7 +284,8 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
     Raises
     ------
     NotImplementedError
-        For a modal filter (only a Kalman filter is on this route).
+        For a modal filter (`closed_loop` builds
+        `implemented.modal_filter_loop` for it).
 
     Warns
     -----
@@ -282,8 +293,8 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
         If the loop (with the Pade delay) is not asymptotically stable.
     """
     if not isinstance(estimator, KalmanFilter):
-        raise NotImplementedError("the modal route of a loop with actuator or delay "
-                                  "takes a Kalman filter only: use method='direct'")
+        raise NotImplementedError("modal_implemented_loop takes a Kalman filter (a "
+                                  "modal filter's loop is implemented.modal_filter_loop)")
     # The estimator loop checks every argument and picks N and the outputs;
     # its parts are then rebuilt with the applied forces as the coupling.
     base = build_modal_estimator_loop(structure, controller, estimator, n_modes=n_modes,
@@ -293,12 +304,7 @@ def modal_implemented_loop(structure, controller, estimator, *, actuator=None,
     n, m = structure.n, structure.m
     sens = estimator.sensors
     mm = base.modal_model
-    if outputs is None:
-        labels = tuple(output_names(n, m)) if n <= config.get("all_modes_limit") else \
-            (f"z[{n - 1}]", f"v[{n - 1}]", f"a[{n - 1}]", "drift[0]", "u[0]")
-        labels = labels + tuple(signal_names("u_cmd", m)) + tuple(sens.labels)
-    else:
-        labels = None
+    labels = implemented_outputs(None, n, m, sens.p) if outputs is None else None
     siso = actuator is None or getattr(actuator, "ninputs", 1) == 1
     # clipping acts on each actuator's force: no modal-space bank then
     modal_space = siso and controller.n_controlled <= m and not per_actuator
@@ -430,19 +436,23 @@ def wants_modal(structure, controller, estimator, method: str, modal_options: bo
                 limits) -> bool:
     """Whether `closed_loop` takes the modal route for these implementation effects.
 
-    ``"modal"`` or a modal option asks for it; ``"auto"`` picks it for a
-    Kalman filter or full-state feedback (with or without force limits)
-    above config ``interconnect_limit`` DOFs (100):
-    the dense loop has 2n + 2k + m
+    ``"modal"`` or a modal option asks for it; ``"auto"`` picks it for
+    every controller (full-state feedback, a Kalman filter or a modal
+    filter; with or without force limits) above config
+    ``interconnect_limit`` DOFs (100): the dense loop has 2n + 2k + m
     (actuator + Pade order) states (at 100 DOFs with an actuator at every
     floor the modal route already builds 65 times faster, see
-    benchmarks/RESULTS.md).
+    benchmarks/RESULTS.md). Where it is taken, `implemented_loop` builds
+    full-state feedback and a modal filter itself
+    (`implemented.modal_fullstate_saturated`,
+    `implemented.modal_filter_loop`: dense on the N evaluation modes, as
+    many states as the dense loop while every mode is kept, fewer above
+    config ``all_modes_limit`` or with ``n_modes``, and beyond
+    ``dense_plant_limit``) and `modal_route` a Kalman filter's.
     """
     if method == "modal" or modal_options:
         return True
     if method != "auto":
-        return False
-    if estimator is not None and not isinstance(estimator, KalmanFilter):
         return False
     return structure.n > config.get("interconnect_limit")
 
@@ -452,8 +462,9 @@ def modal_route(structure, controller, estimator, *, method, modal_options, limi
     """`modal_implemented_loop` (a `ModalSaturatedLoop` with force limits)
     where `wants_modal`, else None (the dense route).
 
-    (Without an estimator `implemented_loop` builds
-    `implemented.modal_fullstate_saturated` instead.)
+    (Without an estimator or with a modal filter `implemented_loop` builds
+    `implemented.modal_fullstate_saturated` or
+    `implemented.modal_filter_loop` instead.)
     """
     if controller is None or not wants_modal(structure, controller, estimator, method,
                                              modal_options, limits):
