@@ -70,6 +70,7 @@ def executed(kernel_path):
     mp.setenv("MODALCTL_STUDY_MOTIONS", "3")
     mp.setenv("MODALCTL_STUDY_SAMPLES", "2")
     mp.setenv("MODALCTL_STUDY_WEIGHTS", "2")
+    mp.setenv("MODALCTL_STUDY_FEW", "2")
 
     async def run(path):
         nb = nbformat.read(path, as_version=4)
