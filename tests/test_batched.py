@@ -225,3 +225,63 @@ def test_batch_statistics_of_a_statespace_loop_use_the_reduced_kernel(six, monke
 
 def _inputs_n(runs):
     return np.random.default_rng(1).standard_normal((runs, 1, T.size))
+
+
+@pytest.fixture(scope="module")
+def truncated():
+    # 120 sparse DOFs, 40 evaluation modes with the static correction; the
+    # controller designed on the nominal chain acts on a perturbed sample
+    # (every mode coupled: one dense core) and on the nominal one (triangular)
+    b = modalctl.shear_building(3.456e5, 3.405e8, n=120, sparse=True,
+                                damping=modalctl.rayleigh_damping(0.02))
+    c = modalctl.mimsc(b, 3, 1e5, 1e5, 0.1)
+    sample = modalctl.uncertainty(stiffness=0.05, samples=1, seed=0).sample(b, 0)
+    return b, c, sample
+
+
+@pytest.mark.filterwarnings("ignore::modalctl.OverdampedModeWarning")
+@pytest.mark.parametrize("which", ["nominal", "sample", "uncontrolled"])
+def test_modal_statistics_in_output_chunks_match_the_time_responses(truncated, which,
+                                                                    monkeypatch):
+    # internal on purpose: chunks of 7 outputs x 1 run, so that groups of
+    # outputs (drifts, forces, velocities, accelerations) split across chunks
+    from modalctl.loop import batched
+    b, c, sample = truncated
+    structure = sample if which == "sample" else b
+    loop = modalctl.closed_loop(structure, None if which == "uncontrolled" else c,
+                                method="modal", n_modes=40)
+    assert loop.truncated and batched.statistics_in_output_chunks(loop)
+    assert loop.coupling == {"nominal": "triangular", "sample": "full",
+                             "uncontrolled": "none"}[which]
+    monkeypatch.setattr(batched, "_MODAL_CHUNK_BYTES", 7 * 8 * T.size)
+    outputs = ["z[119]", "drift", "v[3]", "a[119]", "a[0]", "u"]
+    U = _inputs_n(3)
+    s = batch_statistics(loop, T, U, outputs)
+    assert s.output_labels == loop.resolve_outputs(outputs)
+    kind = np.array([name.split("[")[0] for name in s.output_labels])
+    for k in range(U.shape[0]):
+        ref = loop.time_response(T, U[k, 0], outputs)
+        y = np.asarray(ref.y).reshape(len(s.output_labels), T.size)
+        peak, ms = np.max(np.abs(y), axis=1), np.mean(y * y, axis=1)
+        for name in set(kind):     # each signal kind to 1e-10 of its own scale
+            on = kind == name
+            np.testing.assert_allclose(s.peak[k, on], peak[on], rtol=0,
+                                       atol=1e-10 * max(peak[on].max(), 1e-300))
+            np.testing.assert_allclose(s.mean_square[k, on], ms[on], rtol=0,
+                                       atol=1e-10 * max(ms[on].max(), 1e-300))
+    assert (s.peak[:, kind == "drift"] > 0).all()
+    forces = s.peak[:, kind == "u"]
+    assert (forces == 0).all() and not np.signbit(forces).any() if which == "uncontrolled" \
+        else (forces > 0).all()
+
+
+def test_only_linear_state_feedback_modal_loops_take_the_chunked_statistics(six):
+    from modalctl.loop.batched import statistics_in_output_chunks
+    b, c, _ = six
+    assert statistics_in_output_chunks(modalctl.closed_loop(b, c, method="modal"))
+    assert not statistics_in_output_chunks(modalctl.closed_loop(b, c, method="direct"))
+    est = modalctl.kalman_filter(c, modalctl.sensors(b, ["a[5]"], 1e-6), S0=0.0159)
+    assert not statistics_in_output_chunks(
+        modalctl.closed_loop(b, c, estimator=est, method="modal"))
+    assert not statistics_in_output_chunks(
+        modalctl.closed_loop(b, c, method="modal", force_limit=1e4))

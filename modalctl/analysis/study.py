@@ -53,7 +53,7 @@ from .._core.version import __version__
 from ..design.controller import ModalController
 from ..excitation.ground_motion import GroundMotion
 from ..loop.actuators import first_order_actuator
-from ..loop.batched import batch_statistics
+from ..loop.batched import batch_statistics, statistics_in_output_chunks
 from ..loop.closed_loop import METHODS, closed_loop
 from ..loop.estimators import kalman_filter, modal_filter
 from ..loop.sensors import sensors as make_sensors
@@ -475,7 +475,9 @@ def loop_actuators(loop) -> int:
 def _output_groups(loop, n: int, roof: int) -> list:
     """The study's outputs in the groups simulated at once (`OUTPUT_CHUNK`)."""
     labels = loop.resolve_outputs(_outputs(n, roof))
-    if len(labels) <= OUTPUT_CHUNK:     # a small model: one simulation of all
+    # a small model, or a loop whose statistics take any number of outputs
+    # in chunks of their own (its states advanced once): one call for all
+    if len(labels) <= OUTPUT_CHUNK or statistics_in_output_chunks(loop):
         return [_outputs(n, roof)]
     return [list(labels[lo:lo + OUTPUT_CHUNK]) for lo in range(0, len(labels), OUTPUT_CHUNK)]
 

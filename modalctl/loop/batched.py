@@ -27,7 +27,8 @@ from .kernels import CompanionStep, DenseStep, foh
 
 __all__ = ["BatchResponse", "batch_time_response", "propagate_batch",
            "BatchStatistics", "batch_statistics", "propagate_batch_statistics",
-           "statespace_batch_statistics",
+           "statespace_batch_statistics", "modal_batch_statistics",
+           "statistics_in_output_chunks",
            "statespace_batch", "modal_batch", "estimator_batch", "check_batch",
            "fallback_batch", "uniform_step"]
 
@@ -203,6 +204,8 @@ def batch_statistics(loop, t, inputs, outputs=None, *,
         ss = loop.to_statespace(outputs)
         peak, mean_square = statespace_batch_statistics(ss.A, ss.B, ss.C, ss.D, t, U)
         return BatchStatistics(tuple(ss.output_labels), peak, mean_square)
+    if statistics_in_output_chunks(loop):
+        return modal_batch_statistics(loop, t, inputs, outputs)
     t, U = check_batch(loop, t, inputs)
     runs = U.shape[0]
     nout = len(getattr(loop, "output_labels", None) or ()) or 1
@@ -219,6 +222,22 @@ def batch_statistics(loop, t, inputs, outputs=None, *,
     saturated = None if parts[0][2] is None else np.concatenate([p[2] for p in parts])
     return BatchStatistics(tuple(r.output_labels), np.concatenate([p[0] for p in parts]),
                            np.concatenate([p[1] for p in parts]), saturated)
+
+
+def statistics_in_output_chunks(loop) -> bool:
+    """Whether `batch_statistics` reduces any number of outputs of `loop` in chunks.
+
+    True for a linear `ModalClosedLoop` (state feedback or none): its modal
+    states are advanced once for the batch and every output is a row on
+    them (`modal_batch_statistics`), so the memory does not grow with the
+    outputs asked for and a caller need not simulate them in groups.
+    """
+    module = sys.modules.get(__name__.rpartition(".")[0] + ".modal_closed_loop")
+    ModalClosedLoop = getattr(module, "ModalClosedLoop", None)
+    cls = type(loop)
+    return ModalClosedLoop is not None and isinstance(loop, ModalClosedLoop) \
+        and cls.batch_response is ModalClosedLoop.batch_response \
+        and cls.time_response is ModalClosedLoop.time_response
 
 
 def fallback_batch(loop, t, inputs, outputs=None) -> BatchResponse:
@@ -609,3 +628,97 @@ def estimator_batch(loop, t, inputs, outputs=None) -> BatchResponse:
             Y += propagate_batch(CompanionStep(Phi_d), B0, B1, np.hstack([Cbq, Cbv]),
                                  full[:, cols[on]])
     return BatchResponse(t, Y, labels)
+
+
+#: Bytes of the outputs (runs x samples x outputs) that `modal_batch_statistics`
+#: forms at once: in L2/L3 while they are reduced.
+_MODAL_CHUNK_BYTES = 2 ** 21
+
+
+def _modal_coordinates(loop, dt: float, ag: np.ndarray) -> np.ndarray:
+    """[q', q, v, a_g] of every run and sample, (runs, nt, 2N + R + 1).
+
+    q (N) are the evaluation modes' coordinates, v (R) the modal control
+    forces v = g1 T q + g2 T q' (u = -P v): every output of the loop is a
+    row on them and a_g (`ModalClosedLoop._plant_rows`). The core's states
+    and the 2x2 blocks' decoupled states w_i come from the same cached
+    discretisations and recursion (`propagate_batch` with C = I) as
+    `modal_batch`; q_i = w_i + Y_i x_core restores the coupling.
+    """
+    p = loop._parts
+    N = loop.n_modes
+    runs, _, nt = ag.shape
+    core, drv = p["core_idx"], p["drv"]
+    nc, nd = core.size, drv.size
+    R = 0 if p["T"] is None else p["T"].shape[0]
+    Z = np.zeros((runs, nt, 2 * N + R + 1))
+    Z[:, :, -1] = ag[:, 0]
+    Yd, beta = loop._decoupling
+    xc = None
+    if p["A_core"].shape[0]:
+        Ad, B0, B1 = loop._steps(dt)["core"]
+        xc = propagate_batch(DenseStep(Ad), B0, B1, np.eye(2 * nc), ag).transpose(0, 2, 1)
+        Z[:, :, core] = xc[:, :, nc:]
+        Z[:, :, N + core] = xc[:, :, :nc]
+    if beta.shape[0]:
+        Phi_d, G0, G1 = loop._steps(dt)["driven"]
+        w = propagate_batch(CompanionStep(Phi_d), G0.T.reshape(-1), G1.T.reshape(-1),
+                            np.eye(2 * nd), ag).transpose(0, 2, 1)
+        if xc is not None:
+            w = w + xc @ np.vstack([Yd[:, 0, :], Yd[:, 1, :]]).T
+        Z[:, :, drv] = w[:, :, nd:]
+        Z[:, :, N + drv] = w[:, :, :nd]
+    if R:
+        T = p["T"]
+        Z[:, :, 2 * N:2 * N + R] = (Z[:, :, N:2 * N] @ (T.T * p["g1"])
+                                    + Z[:, :, :N] @ (T.T * p["g2"]))
+    return Z
+
+
+def modal_batch_statistics(loop, t, inputs, outputs=None) -> BatchStatistics:
+    """`batch_statistics` of a linear `ModalClosedLoop`, any number of outputs.
+
+    The modal coordinates [q', q, v, a_g] of every run are advanced once
+    (`_modal_coordinates`: O(runs nt N^2)); each output is then a row on
+    them, y = Cv q' + Cq q - Cu v + dg a_g. The outputs are taken in
+    groups that read the same columns (a drift or a displacement reads q,
+    v and a_g, a force v alone, a velocity q'), a few hundred at a time,
+    and reduced to their peak and mean square while in cache: work O(runs
+    nt outputs x columns read), memory O(runs nt (N + R)) plus one chunk,
+    for 20,000 drifts and forces as for one. The numbers are those of
+    `modal_batch` to round-off.
+    """
+    t, U = check_batch(loop, t, inputs)
+    dt = uniform_step(t)
+    labels = tuple(loop.resolve_outputs(outputs))
+    runs, nt, k = U.shape[0], t.size, len(labels)
+    peak, mean_square = np.zeros((runs, k)), np.zeros((runs, k))
+    if not (runs and k):
+        return BatchStatistics(labels, peak, mean_square)
+    Cq, Cv, Cu, dg = loop._plant_rows(labels)
+    blocks = (Cv, Cq, -Cu, dg[:, None])              # the columns of [q', q, v, a_g]
+    Z = _modal_coordinates(loop, dt, U[:, :1])
+    edges = np.cumsum([0] + [b.shape[1] for b in blocks])
+    reads = np.stack([np.any(b != 0, axis=1) for b in blocks], axis=1)
+    groups: dict = {}
+    for i, key in enumerate(map(tuple, reads)):
+        groups.setdefault(key, []).append(i)
+    width = max(1, int(_MODAL_CHUNK_BYTES // (8 * nt)))
+    for key, rows in groups.items():
+        on = np.flatnonzero(key)
+        if not on.size:                              # an output identically zero
+            continue
+        lo, hi = int(edges[on[0]]), int(edges[on[-1] + 1])
+        rows = np.asarray(rows)
+        per = min(rows.size, width)                  # outputs per chunk
+        step = max(1, width // per)                  # runs per chunk
+        for o in range(0, rows.size, per):
+            sel = rows[o:o + per]
+            W = np.hstack([b[sel] for b in blocks])[:, lo:hi].T
+            for r0 in range(0, runs, step):
+                r1 = min(runs, r0 + step)
+                Y = Z[r0:r1, :, lo:hi] @ W               # (runs, nt, outputs)
+                peak[r0:r1, sel] = np.maximum(Y.max(axis=1), -Y.min(axis=1))
+                mean_square[r0:r1, sel] = np.einsum("rtk,rtk->rk", Y, Y)
+    # + 0.0: a signal identically zero has the peak 0.0, not -0.0
+    return BatchStatistics(labels, peak + 0.0, mean_square / nt)
