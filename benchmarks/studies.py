@@ -25,11 +25,15 @@
     one. Target: a speed-up of at least 1.6x; the two DataFrames are
     checked to be equal.
 (d) **A large model**: a 20,000-DOF shear building (sparse, Rayleigh
-    damping 2 % at modes 0 and 1), MIMSC of 10 modes, 20 motions x 10 structure samples (5 % stiffness uncertainty;
-    each sample its own modes) on a LocalCluster of 2 workers: wall time
-    and the peak resident memory of each worker process
-    (``resource.getrusage(RUSAGE_SELF).ru_maxrss`` in the worker, which
-    counts everything the process ever held, numpy and LAPACK included).
+    damping 2 % at modes 0 and 1, an actuator at every floor), MIMSC of 10
+    modes, 20 motions x 10 structure samples (5 % stiffness uncertainty;
+    each sample its own modes), 10 s records, on a LocalCluster of 2
+    workers (20 motions per task): wall time, the CPU time and peak
+    resident memory of each worker process
+    (``resource.getrusage(RUSAGE_SELF)`` in the worker; ru_maxrss counts
+    everything the process ever held, numpy and LAPACK included), the load
+    average during the run, and the agreement of the rows of one run
+    (controlled and uncontrolled) with `simulate`.
 
 Results go to their own section of ``benchmarks/RESULTS.md``.
 """
@@ -37,6 +41,7 @@ Results go to their own section of ``benchmarks/RESULTS.md``.
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from pathlib import Path
 
@@ -213,16 +218,79 @@ def scaling(motions: int = 200, samples: int = 40, workers=(1, 2), log=print) ->
             "speedup": times[workers[0]] / times[workers[-1]], "same": same}
 
 
-def _worker_maxrss() -> int:
-    """Peak resident memory of this process, bytes (Linux reports KiB)."""
+def _worker_usage() -> tuple[int, float]:
+    """Peak resident memory (bytes; Linux reports KiB) and CPU seconds of this process."""
     import resource
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    use = resource.getrusage(resource.RUSAGE_SELF)
+    return use.ru_maxrss * 1024, use.ru_utime + use.ru_stime
+
+
+class _LoadSampler:
+    """The 1-minute load average every `period` seconds while a block runs."""
+
+    def __init__(self, period: float = 10.0):
+        import threading
+        self.period, self.samples = period, []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        import os
+        while True:
+            self.samples.append(os.getloadavg()[0])
+            if self._stop.wait(self.period):
+                return
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+
+
+def _large_agreement(b, c, u, gm, roof: int, df) -> float:
+    """Largest relative difference of the study's rows (motion 0, sample 0)
+    against `simulate` of the same runs, over the response and force metrics.
+
+    `simulate` runs with one BLAS thread, as the study's tasks do: at this
+    size the modal model itself differs in the last digits between BLAS
+    thread counts (up to 4e-9 in the controlled roof displacement, measured
+    2026-12-25), which is not the kernel's difference.
+    """
+    import modalctl as mc
+    from threadpoolctl import threadpool_limits
+    sample = u.sample(b, 0)
+    worst = 0.0
+    for name, ctrl in (("uncontrolled", None), ("MIMSC", c)):
+        with threadpool_limits(limits=1):
+            loop = mc.closed_loop(sample, ctrl, outputs=[f"z[{roof}]", "drift",
+                                                         f"a[{roof}]", "u"])
+            r = mc.simulate(loop, gm)
+        f = r.control_forces
+        ref = {"peak_roof_displacement": r.peak[f"z[{roof}]"],
+               "rms_roof_displacement": r.rms[f"z[{roof}]"],
+               "peak_drift": float(np.max(r.peak_of("drift"))),
+               "peak_roof_acceleration": r.peak[f"a[{roof}]"],
+               "peak_force": float(np.max(np.abs(f))) if f.size else 0.0,
+               "rms_force": float(np.sqrt(np.mean(np.sum(f * f, axis=0)))) if f.size
+               else 0.0}
+        row = df[(df.design == name) & (df.motion_index == 0) & (df["sample"] == 0)].iloc[0]
+        for key, value in ref.items():
+            if value:
+                worst = max(worst, abs(float(row[key]) - value) / abs(value))
+    return worst
 
 
 def large(n: int = 20_000, motions: int = 20, samples: int = 10, workers: int = 2,
-          duration: float = 10.0, batch_size: int = 1, memory_limit: str = "6GB",
-          log=print) -> dict:
-    """(d): a 20,000-DOF building, motions x samples runs on a LocalCluster."""
+          duration: float = 10.0, batch_size: int = 20, memory_limit: str = "6GB",
+          check: bool = True, log=print) -> dict:
+    """(d): a 20,000-DOF building, motions x samples runs on a LocalCluster.
+
+    `check`: one controlled and one uncontrolled row (motion 0, sample 0)
+    compared with `simulate` of the same runs afterwards (not timed).
+    """
     import modalctl as mc
     from distributed import Client, LocalCluster
     # Rayleigh damping (2 % at modes 0 and 1): C = a0 M + a1 K stays sparse.
@@ -235,23 +303,31 @@ def large(n: int = 20_000, motions: int = 20, samples: int = 10, workers: int = 
     t_design = time.perf_counter() - t0
     suite = _white_noise(motions, duration)
     u = mc.uncertainty(stiffness=0.05, samples=samples, seed=0)
-    # one motion per task: the worker's memory is bounded (the machine is
-    # shared); a task simulates its outputs in groups (study.OUTPUT_CHUNK)
+    # all motions of a (design, sample) in one task: each task builds its
+    # loop (the sample's own modes) once; its memory is a few hundred MB
+    # (the modal coordinates of its runs, the output rows of one chunk)
     with LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None,
                       processes=True, memory_limit=memory_limit) as cluster, \
             Client(cluster) as client:
-        t0 = time.perf_counter()
-        df = mc.study(b, {"MIMSC": c}, suite, uncertainty=u, scheduler=client,
-                      batch_size=batch_size)
-        elapsed = time.perf_counter() - t0
-        rss = client.run(_worker_maxrss)
+        with _LoadSampler() as load:
+            t0 = time.perf_counter()
+            df = mc.study(b, {"MIMSC": c}, suite, uncertainty=u, scheduler=client,
+                          batch_size=batch_size)
+            elapsed = time.perf_counter() - t0
+        usage = client.run(_worker_usage)
+    rss = sorted(v[0] for v in usage.values())
+    cpu = sorted(v[1] for v in usage.values())
     log(f"large: n = {n}, {len(df)} runs in {elapsed:.1f} s, worker peak RSS "
-        f"{max(rss.values()) / 2 ** 20:.0f} MiB")
+        f"{max(rss) / 2 ** 20:.0f} MiB, worker CPU {sum(cpu):.0f} s, load "
+        f"{min(load.samples):.1f}-{max(load.samples):.1f}")
+    agreement = _large_agreement(b, c, u, suite[0], n - 1, df) if check else None
+    if check:
+        log(f"large: agreement with simulate (motion 0, sample 0) {agreement:.1e}")
     return {"n": n, "runs": len(df), "motions": motions, "samples": samples,
             "workers": workers, "duration": duration, "design": t_design,
             "batch_size": batch_size, "memory_limit": memory_limit,
-            "time": elapsed, "rss": sorted(rss.values()),
-            "errors": int((df["error"] != "").sum()),
+            "time": elapsed, "rss": rss, "cpu": cpu, "load": list(load.samples),
+            "agreement": agreement, "errors": int((df["error"] != "").sum()),
             "stable": bool(df["stable"].all())}
 
 
@@ -315,17 +391,28 @@ def markdown(result: dict, machine: dict) -> str:
     lg = result.get("large")
     if lg:
         rss = ", ".join(f"{r / 2 ** 20:.0f}" for r in lg["rss"])
+        cpu = ", ".join(f"{t:.0f}" for t in lg.get("cpu", ()))
+        loads = lg.get("load") or [math.nan]
+        controlled = lg["motions"] * lg["samples"]
+        agree = "" if lg.get("agreement") is None else \
+            (f" The rows of motion 0, sample 0 (controlled and uncontrolled) agree with "
+             f"`simulate` of the same runs (one BLAS thread, as the study's tasks) to "
+             f"{lg['agreement']:.1e} (relative, every metric).")
         lines += [f"**(d) A large model**: a {lg['n']:,}-DOF shear building (sparse, Rayleigh "
-                  f"damping 2 % at modes 0 and 1), MIMSC "
+                  f"damping 2 % at modes 0 and 1; an actuator at every floor), MIMSC "
                   f"of 10 modes (designed in {lg['design']:.1f} s), {lg['motions']} motions x "
                   f"{lg['samples']} structure samples (5 % stiffness uncertainty; each sample "
-                  f"its own modes), {lg['duration']:g} s at 0.01 s: {lg['runs']} runs with the "
-                  f"uncontrolled run of each, on a "
-                  f"LocalCluster of {lg['workers']} workers ({lg.get('batch_size', 1)} motion "
-                  f"per task, memory_limit {lg.get('memory_limit', '')} per worker): "
-                  f"{lg['time']:.1f} s; peak resident "
+                  f"its own modes), {lg['duration']:g} s at 0.01 s, every study column "
+                  f"(peak_drift over {lg['n']:,} drifts, peak_force over {lg['n']:,} "
+                  f"forces): {controlled} controlled runs and the uncontrolled run of "
+                  f"each, {lg['runs']} rows, on a LocalCluster of {lg['workers']} workers "
+                  f"(threads_per_worker=1, {lg.get('batch_size', 1)} motions per task, "
+                  f"memory_limit {lg.get('memory_limit', '')} per worker): "
+                  f"**{lg['time']:.1f} s** wall; CPU per worker {cpu} s; peak resident "
                   f"memory per worker (getrusage ru_maxrss in each worker process) {rss} MiB; "
-                  f"{lg['errors']} errors, all stable: {lg['stable']}.", ""]
+                  f"1-minute load average {min(loads):.1f}-{max(loads):.1f} during the run "
+                  f"(sampled every 10 s; the 2 cores were shared with other helpers' work); "
+                  f"{lg['errors']} errors, all stable: {lg['stable']}.{agree}", ""]
     return "\n".join(lines)
 
 
@@ -346,7 +433,8 @@ def run(which=("table1", "throughput", "scaling", "large"), quick: bool = False,
     if "scaling" in which:
         out["scaling"] = scaling(4, 2, log=log) if quick else scaling(log=log)
     if "large" in which:
-        out["large"] = large(200, 2, 2, duration=2.0, log=log) if quick else large(log=log)
+        out["large"] = large(200, 2, 2, duration=2.0, batch_size=2, log=log) if quick \
+            else large(log=log)
     return out
 
 

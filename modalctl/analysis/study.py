@@ -460,7 +460,9 @@ RUN_CHUNK_BYTES = 2 ** 23
 #: outputs asked for (its Markov rows are blocks x outputs x states), so a
 #: large model's outputs (every story's drift, every actuator's force) are
 #: simulated and reduced to peaks and mean squares in groups of this many,
-#: the metrics then taken over all groups at once (the same numbers).
+#: the metrics then taken over all groups at once (the same numbers). A
+#: linear `ModalClosedLoop` takes all of them in one call: its statistics
+#: chunk the outputs themselves (`statistics_in_output_chunks`).
 OUTPUT_CHUNK = 1024
 
 
@@ -485,7 +487,8 @@ def _output_groups(loop, n: int, roof: int) -> list:
 def _batched_metrics(loop, task: _Task, motions: list, n: int) -> dict:
     """The metrics of every motion of a task (`batch_statistics` of its inputs).
 
-    The outputs are simulated in groups (`_output_groups`): memory
+    The outputs are simulated in groups (`_output_groups`; one for a loop
+    whose statistics chunk the outputs themselves): memory
     O(states x outputs of a group + runs x group x samples), not
     O(n x samples) per run for every story's drift at once; the runs are
     taken `RUN_CHUNK_BYTES` of outputs at a time by `batch_statistics`.

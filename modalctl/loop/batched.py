@@ -159,9 +159,11 @@ def batch_statistics(loop, t, inputs, outputs=None, *,
     What a study needs of each run, without the (runs, noutputs, nt)
     outputs: a linear continuous-time `StateSpaceLoop` reduces its outputs
     a few runs at a time while they are in cache
-    (`statespace_batch_statistics`); any other loop reduces the outputs of
-    `batch_time_response`. Either way the values are those of the outputs
-    of `batch_time_response` to round-off.
+    (`statespace_batch_statistics`); a linear state-feedback
+    `ModalClosedLoop` advances its modal coordinates once and reduces any
+    number of outputs in chunks (`modal_batch_statistics`); any other loop
+    reduces the outputs of `batch_time_response`. Either way the values are
+    those of the outputs of `batch_time_response` to round-off.
 
     Parameters
     ----------
