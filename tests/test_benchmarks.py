@@ -77,7 +77,9 @@ def test_the_studies_section_is_markdown_with_its_tables_and_targets():
                           "same": True},
               "large": {"n": 20000, "runs": 200, "motions": 20, "samples": 10, "workers": 2,
                         "duration": 10.0, "design": 3.0, "time": 100.0,
-                        "rss": [2 ** 30, 2 ** 31], "errors": 0, "stable": True}}
+                        "rss": [2 ** 30, 2 ** 31], "cpu": [150.0, 160.0], "load": [1.5, 2.5],
+                        "agreement": 2e-14, "batch_size": 20, "memory_limit": "6GB",
+                        "errors": 0, "stable": True}}
     text = studies.markdown(result, {"date": "2026-12-15T00:00:00",
                                      "load average (start)": "0 0 0"})
     assert text.startswith(studies.SECTION)
@@ -86,7 +88,9 @@ def test_the_studies_section_is_markdown_with_its_tables_and_targets():
     assert "| 6 | StateSpaceLoop | 2000.0 | 100.0 | 50 | 20.0x | 40x | 0.0e+00, 1.0e-13 |" \
         in text
     assert "speed-up 1.88x (target >= 1.6x: met)" in text and "are equal" in text
-    assert "1024, 2048 MiB" in text
+    assert "1024, 2048 MiB" in text and "CPU per worker 150, 160 s" in text
+    assert "load average 1.5-2.5 during the run" in text and "to 2.0e-14" in text
+    assert "20 motions per task" in text and "**100.0 s** wall" in text
 
 
 def test_the_table_1_benchmark_runs_on_a_few_motions():
