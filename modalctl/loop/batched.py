@@ -644,8 +644,9 @@ def _modal_coordinates(loop, dt: float, ag: np.ndarray) -> np.ndarray:
     forces v = g1 T q + g2 T q' (u = -P v): every output of the loop is a
     row on them and a_g (`ModalClosedLoop._plant_rows`). The core's states
     and the 2x2 blocks' decoupled states w_i come from the same cached
-    discretisations and recursion (`propagate_batch` with C = I) as
-    `modal_batch`; q_i = w_i + Y_i x_core restores the coupling.
+    discretisations as `modal_batch` (the core by `propagate_batch` with C
+    = I, the blocks by their elementwise recursion, `_companion_states`);
+    q_i = w_i + Y_i x_core restores the coupling.
     """
     p = loop._parts
     N = loop.n_modes
@@ -663,9 +664,7 @@ def _modal_coordinates(loop, dt: float, ag: np.ndarray) -> np.ndarray:
         Z[:, :, core] = xc[:, :, nc:]
         Z[:, :, N + core] = xc[:, :, :nc]
     if beta.shape[0]:
-        Phi_d, G0, G1 = loop._steps(dt)["driven"]
-        w = propagate_batch(CompanionStep(Phi_d), G0.T.reshape(-1), G1.T.reshape(-1),
-                            np.eye(2 * nd), ag).transpose(0, 2, 1)
+        w = _companion_states(*loop._steps(dt)["driven"], ag[:, 0])
         if xc is not None:
             w = w + xc @ np.vstack([Yd[:, 0, :], Yd[:, 1, :]]).T
         Z[:, :, drv] = w[:, :, nd:]
@@ -675,6 +674,26 @@ def _modal_coordinates(loop, dt: float, ag: np.ndarray) -> np.ndarray:
         Z[:, :, 2 * N:2 * N + R] = (Z[:, :, N:2 * N] @ (T.T * p["g1"])
                                     + Z[:, :, :N] @ (T.T * p["g2"]))
     return Z
+
+
+def _companion_states(Phi, G0, G1, u: np.ndarray) -> np.ndarray:
+    """States [q-parts, v-parts] (runs, nt, 2 nd) of independent 2x2 modes from rest.
+
+    w_i[j+1] = Phi_i w_i[j] + G0_i u[j] + G1_i u[j+1] for every mode and run
+    at once, one step at a time: elementwise, O(runs nt nd), where the block
+    recursion with C = I would multiply by a dense (2 nd)^2 Markov row.
+    """
+    runs, nt = u.shape
+    nd = Phi.shape[0]
+    W = np.zeros((runs, nt, 2 * nd))
+    # the inputs' share of every step, for all steps at once
+    F = u[:, :-1, None, None] * G0 + u[:, 1:, None, None] * G1   # runs, nt-1, nd, 2
+    p00, p01, p10, p11 = Phi[:, 0, 0], Phi[:, 0, 1], Phi[:, 1, 0], Phi[:, 1, 1]
+    q, v = np.zeros((runs, nd)), np.zeros((runs, nd))
+    for j in range(nt - 1):
+        q, v = p00 * q + p01 * v + F[:, j, :, 0], p10 * q + p11 * v + F[:, j, :, 1]
+        W[:, j + 1, :nd], W[:, j + 1, nd:] = q, v
+    return W
 
 
 def modal_batch_statistics(loop, t, inputs, outputs=None) -> BatchStatistics:
