@@ -581,14 +581,13 @@ TRIGGERS = {
         actuator=ct.ss([[0.5]], [[0.5]], [[1.0]], [[0.0]], dt=0.01)),
     "implemented-actuator-type": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), actuator=0.01),
-    "implemented-modal-filter": lambda t: mc.closed_loop(
-        six(), of_ctrl(), estimator=mc.modal_filter(
-            of_ctrl(), mc.sensors(six(), ["z[2]", "z[5]", "v[2]", "v[5]"], 1e-5)),
-        actuator=mc.first_order_actuator(0.01), method="modal"),
     "implemented-too-large": lambda t: _too_large_implemented(),
     "implemented-substeps": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), delay=0.002).time_response(
         np.arange(5) * 0.01, np.zeros(5), substeps=2),
+    "implemented-substeps-type": lambda t: mc.closed_loop(
+        mc.examples.six_story(), _mimsc6(), delay=0.002).time_response(
+        np.arange(5) * 0.01, np.zeros(5), substeps=0),
     "warn-implemented-actuator-gain": lambda t: mc.closed_loop(
         mc.examples.six_story(), _mimsc6(), actuator=ct.tf([2.0], [0.01, 1.0])),
     "warn-implemented-unstable": lambda t: mc.closed_loop(

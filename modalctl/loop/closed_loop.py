@@ -107,10 +107,13 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         (``method="direct"``), or with a Kalman filter the modal route
         (``method="modal"``, or ``"auto"`` for large n: a
         `ModalImplementedLoop`, modalctl/loop/modal_implemented.py, whose
-        delay is its Pade model in time responses too; with force limits a
-        `ModalSaturatedLoop`), or with full-state feedback and force limits
-        the modal route's `SaturatedLoop` on the evaluation modes; the
-        loop gains the
+        delay is its Pade model in the poles and the exact delay in time
+        responses, as a `DelayedLoop`'s; with force limits a
+        `ModalSaturatedLoop`), or with full-state feedback or a modal
+        filter the modal route's dense loop on the evaluation modes (a
+        `StateSpaceLoop`, `DelayedLoop` or `SaturatedLoop` of the states
+        ``q[j]``, ``dq[j]`` and the actuators', the delay exact in time);
+        the loop gains the
         outputs ``u_cmd[j]`` (N)
         after ``u[j]``, the actuators' states ``xa[i]``, and is always
         checked for stability. Without a controller the loop is the
@@ -118,7 +121,8 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         actuator states).
     delay : float, optional
         One common pure delay (s, >= 0) of the commands, at the actuators.
-        The loop is then a `DelayedLoop`: its matrices, `poles`, frequency
+        The loop is then a `DelayedLoop` (on the modal route a
+        `ModalImplementedLoop`): its matrices, `poles`, frequency
         responses and H2 norms are those of the Pade approximation of order
         `pade_order` (states ``xd[i]``), its time response (`simulate`)
         has the exact delay (method of steps, error O(h^2) in the step).
@@ -170,8 +174,9 @@ def closed_loop(structure: Structure, controller: ModalController | None = None,
         of the controller (`sampled_loop`), given without a controller, or
         computation_delay without a sample time.
     NotImplementedError
-        For actuator or delay on the modal route with a modal filter as the
-        estimator (the route takes a Kalman filter or full-state feedback).
+        For actuator, delay or force_limit on the modal route without a
+        controller, or on the dense route above 5000 DOFs; for a sampled
+        loop on the modal route.
 
     Warns
     -----
