@@ -53,7 +53,7 @@ from .._core.version import __version__
 from ..design.controller import ModalController
 from ..excitation.ground_motion import GroundMotion
 from ..loop.actuators import first_order_actuator
-from ..loop.batched import batch_statistics
+from ..loop.batched import batch_statistics, statistics_in_output_chunks
 from ..loop.closed_loop import METHODS, closed_loop
 from ..loop.estimators import kalman_filter, modal_filter
 from ..loop.sensors import sensors as make_sensors
@@ -461,7 +461,9 @@ RUN_CHUNK_BYTES = 2 ** 23
 #: outputs asked for (its Markov rows are blocks x outputs x states), so a
 #: large model's outputs (every story's drift, every actuator's force) are
 #: simulated and reduced to peaks and mean squares in groups of this many,
-#: the metrics then taken over all groups at once (the same numbers).
+#: the metrics then taken over all groups at once (the same numbers). A
+#: linear `ModalClosedLoop` takes all of them in one call: its statistics
+#: chunk the outputs themselves (`statistics_in_output_chunks`).
 OUTPUT_CHUNK = 1024
 
 
@@ -476,7 +478,9 @@ def loop_actuators(loop) -> int:
 def _output_groups(loop, n: int, roof: int) -> list:
     """The study's outputs in the groups simulated at once (`OUTPUT_CHUNK`)."""
     labels = loop.resolve_outputs(_outputs(n, roof))
-    if len(labels) <= OUTPUT_CHUNK:     # a small model: one simulation of all
+    # a small model, or a loop whose statistics take any number of outputs
+    # in chunks of their own (its states advanced once): one call for all
+    if len(labels) <= OUTPUT_CHUNK or statistics_in_output_chunks(loop):
         return [_outputs(n, roof)]
     return [list(labels[lo:lo + OUTPUT_CHUNK]) for lo in range(0, len(labels), OUTPUT_CHUNK)]
 
@@ -484,7 +488,8 @@ def _output_groups(loop, n: int, roof: int) -> list:
 def _batched_metrics(loop, task: _Task, motions: list, n: int) -> dict:
     """The metrics of every motion of a task (`batch_statistics` of its inputs).
 
-    The outputs are simulated in groups (`_output_groups`): memory
+    The outputs are simulated in groups (`_output_groups`; one for a loop
+    whose statistics chunk the outputs themselves): memory
     O(states x outputs of a group + runs x group x samples), not
     O(n x samples) per run for every story's drift at once; the runs are
     taken `RUN_CHUNK_BYTES` of outputs at a time by `batch_statistics`.
