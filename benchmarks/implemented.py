@@ -131,6 +131,23 @@ def _case(n: int, pade_order: int, layout: str = "groups") -> dict:
                 outs=_outputs(n) + ["u_cmd[0]"] + S.labels, pade_order=pade_order)
 
 
+def _timed(fun, repeat: bool = True):
+    """(value, seconds, peak MB) of fun(): the clock with tracemalloc stopped,
+    the memory from one more, traced run.
+
+    tracemalloc hooks every allocation, so it slows the modal route's
+    Python-level stepping (about 2x at n = 1000) far more than the generic
+    path's large array products: timing with it active would bias the ratio.
+    """
+    tracemalloc.stop()
+    try:
+        value, seconds, _ = _measure(fun, repeat)
+    finally:
+        tracemalloc.start()
+    _, _, peak = _measure(fun, repeat=False)
+    return value, seconds, peak
+
+
 def _modal_loop(case: dict):
     import modalctl as mc
     return mc.closed_loop(case["b"], case["c"], estimator=case["kf"], actuator=case["act"],
@@ -141,11 +158,12 @@ def _modal_loop(case: dict):
 def _modal(case: dict, log) -> dict:
     import modalctl as mc
 
-    loop, t_b, mb_b = _measure(lambda: _modal_loop(case))
+    loop, t_b, mb_b = _timed(lambda: _modal_loop(case))
     # each simulation on a fresh loop: its first run decouples and discretises
-    fresh = [_modal_loop(case) for _ in range(3)]
-    res, t_s, mb_s = _measure(lambda: mc.simulate(fresh.pop(), case["motion"]))
-    _, t_t, mb_t = _measure(lambda: mc.simulate(_modal_loop(case), case["motion"]))
+    # (three timed runs at most, one traced)
+    fresh = [_modal_loop(case) for _ in range(4)]
+    res, t_s, mb_s = _timed(lambda: mc.simulate(fresh.pop(), case["motion"]))
+    _, t_t, mb_t = _timed(lambda: mc.simulate(_modal_loop(case), case["motion"]))
     # the Pade model's response (what the generic path simulates), untimed
     y = np.asarray(loop.time_response(case["t"], case["W"], outputs=case["outs"],
                                       **_pade_kw(loop)).y)
@@ -184,8 +202,8 @@ def _interconnect(case: dict):
 def _generic(case: dict, modal: dict, log) -> dict:
     import control as ct
 
-    sys, t_b, mb_b = _measure(lambda: _interconnect(case), repeat=False)
-    resp, t_s, mb_s = _measure(lambda: ct.forced_response(sys, case["t"], case["W"]),
+    sys, t_b, mb_b = _timed(lambda: _interconnect(case), repeat=False)
+    resp, t_s, mb_s = _timed(lambda: ct.forced_response(sys, case["t"], case["W"]),
                                repeat=False)
     agree = _rows_rel(modal["y"], resp.y)
     log(f"  n = {case['n']} {case['layout']} generic: build {_fmt_t(t_b)} "
@@ -306,7 +324,9 @@ def implemented_markdown(result: dict, machine: dict) -> str:
              f"`control.forced_response`. Outputs {', '.join(result['outputs'])}; "
              f"*agree*: largest error of an output relative to its peak, the modal "
              f"route's time response of the Pade model against the generic "
-             f"`control.forced_response`.", ""]
+             f"`control.forced_response`. Times with tracemalloc stopped (it slows the "
+             f"modal route's Python-level stepping far more than the generic path's "
+             f"array products); MB from one more, traced run of each step.", ""]
     lines += _loop_table(result["rows"], total, IMPL_TARGETS)
     if "same_model_agreement" in result:
         lines.append(f"- same realisation: the modal route against "
